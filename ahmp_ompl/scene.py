@@ -1,0 +1,291 @@
+"""Scenes: obstacles in the world frame, loaded from YAML, with a version counter.
+
+Schema (``version: 1``)::
+
+    name: tank                         # free text
+    version: 1                         # schema version (integer)
+    robot_pose: {xyz: [x, y, z], rpy: [r, p, y]}   # robot root link in the world (default identity)
+    obstacles:
+      - name: floor                    # unique, non-empty
+        type: box                      # box | sphere | cylinder | mesh
+        size: [sx, sy, sz]             # box: full extents (m), all > 0
+        radius: r                      # sphere, cylinder (m, > 0)
+        length: l                      # cylinder, along its local z (m, > 0)
+        file: meshes/rock.stl          # mesh: path relative to the YAML file
+        scale: [1, 1, 1]               # mesh: optional scale
+        pose: {xyz: [x, y, z], rpy: [r, p, y]}     # shape centre in the world (rpy: fixed-axis XYZ)
+
+Every change of the obstacle set (add, remove, move) bumps :attr:`Scene.version`; collision
+checkers and cached paths compare versions to know when to re-validate.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import SceneError, UnknownNameError
+
+logger = logging.getLogger(__name__)
+
+SCHEMA_VERSION = 1
+OBSTACLE_TYPES = ("box", "sphere", "cylinder", "mesh")
+_FIELDS = {
+    "box": {"name", "type", "size", "pose"},
+    "sphere": {"name", "type", "radius", "pose"},
+    "cylinder": {"name", "type", "radius", "length", "pose"},
+    "mesh": {"name", "type", "file", "scale", "pose"},
+}
+
+
+def rpy_to_matrix(rpy: Sequence[float]) -> np.ndarray:
+    """Rotation matrix of fixed-axis roll-pitch-yaw angles (URDF convention: R = Rz Ry Rx)."""
+    r, p, y = (float(a) for a in rpy)
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A rigid transform: translation ``xyz`` (m) and fixed-axis ``rpy`` angles (rad)."""
+
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def matrix(self) -> np.ndarray:
+        """4x4 homogeneous matrix."""
+        m = np.eye(4)
+        m[:3, :3] = rpy_to_matrix(self.rpy)
+        m[:3, 3] = self.xyz
+        return m
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """One obstacle. ``size`` for boxes (full extents), ``radius``/``length`` for spheres and
+    cylinders (length along local z), ``file``/``scale`` for meshes; ``pose`` in the world frame."""
+
+    name: str
+    type: str
+    pose: Pose = field(default_factory=Pose)
+    size: tuple[float, float, float] | None = None
+    radius: float | None = None
+    length: float | None = None
+    file: Path | None = None
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+    def __post_init__(self) -> None:
+        where = f"obstacle {self.name!r}"
+        if not self.name:
+            raise SceneError("obstacle name must be a non-empty string")
+        if self.type not in OBSTACLE_TYPES:
+            raise SceneError(f"{where}: type {self.type!r} is not one of {', '.join(OBSTACLE_TYPES)}")
+        if self.type == "box":
+            if self.size is None or len(self.size) != 3 or not all(_pos(v) for v in self.size):
+                raise SceneError(f"{where}: field 'size' must be three positive numbers, got {self.size}")
+        if self.type in ("sphere", "cylinder") and not _pos(self.radius):
+            raise SceneError(f"{where}: field 'radius' must be a positive number, got {self.radius}")
+        if self.type == "cylinder" and not _pos(self.length):
+            raise SceneError(f"{where}: field 'length' must be a positive number, got {self.length}")
+        if self.type == "mesh":
+            if self.file is None or not Path(self.file).is_file():
+                raise SceneError(f"{where}: field 'file' must name an existing mesh file, got {self.file}")
+            if len(self.scale) != 3 or not all(_pos(v) for v in self.scale):
+                raise SceneError(f"{where}: field 'scale' must be three positive numbers")
+
+
+def _pos(v: float | None) -> bool:
+    return v is not None and math.isfinite(v) and v > 0
+
+
+class Scene:
+    """A set of named obstacles in the world frame plus the robot's root pose.
+
+    Mutating methods (:meth:`add`, :meth:`remove`, :meth:`move`, :meth:`set_robot_pose`) bump
+    :attr:`version`. Iterating yields the obstacles in insertion order.
+    """
+
+    def __init__(
+        self,
+        obstacles: Sequence[Obstacle] = (),
+        *,
+        name: str = "scene",
+        robot_pose: Pose | None = None,
+        source: Path | None = None,
+    ) -> None:
+        self.name = name
+        self.source = source
+        self.robot_pose = robot_pose or Pose()
+        self._obstacles: dict[str, Obstacle] = {}
+        self.version = 0
+        for ob in obstacles:
+            self.add(ob)
+        self.version = 0
+
+    def __iter__(self) -> Iterator[Obstacle]:
+        return iter(list(self._obstacles.values()))
+
+    def __len__(self) -> int:
+        return len(self._obstacles)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._obstacles
+
+    def __getitem__(self, name: str) -> Obstacle:
+        try:
+            return self._obstacles[name]
+        except KeyError:
+            raise UnknownNameError("obstacle", name, self._obstacles) from None
+
+    @property
+    def obstacle_names(self) -> tuple[str, ...]:
+        """Names of the obstacles, in insertion order."""
+        return tuple(self._obstacles)
+
+    def add(self, obstacle: Obstacle) -> None:
+        """Add an obstacle (its name must be new) and bump the version."""
+        if obstacle.name in self._obstacles:
+            raise SceneError(f"an obstacle named {obstacle.name!r} already exists")
+        self._obstacles[obstacle.name] = obstacle
+        self.version += 1
+
+    def remove(self, name: str) -> Obstacle:
+        """Remove and return an obstacle; bump the version."""
+        ob = self[name]
+        del self._obstacles[name]
+        self.version += 1
+        return ob
+
+    def move(self, name: str, pose: Pose) -> None:
+        """Give an obstacle a new world pose; bump the version."""
+        self._obstacles[name] = replace(self[name], pose=pose)
+        self.version += 1
+
+    def set_robot_pose(self, pose: Pose) -> None:
+        """Place the robot's root link in the world; bump the version."""
+        self.robot_pose = pose
+        self.version += 1
+
+    def fingerprint(self) -> str:
+        """A stable text digest of the obstacle set (for stores and logs)."""
+        import hashlib
+
+        text = repr((self.robot_pose, sorted((o.name, repr(o)) for o in self)))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    # ------------------------------------------------------------------ YAML
+    @classmethod
+    def from_yaml(cls, path: str | os.PathLike[str]) -> Scene:
+        """Load a scene file; errors name the file, the obstacle entry and the field."""
+        import yaml
+
+        p = Path(path).expanduser()
+        if not p.is_file():
+            raise SceneError(f"scene file not found: {path}")
+        try:
+            doc = yaml.safe_load(p.read_text())
+        except yaml.YAMLError as exc:
+            raise SceneError(f"{p}: not valid YAML: {exc}") from exc
+        return cls.from_dict(doc, source=p)
+
+    @classmethod
+    def from_dict(cls, doc: Any, *, source: Path | None = None) -> Scene:
+        """Build a scene from a parsed YAML mapping (see the module docstring for the schema)."""
+        where = str(source) if source else "scene"
+        if not isinstance(doc, Mapping):
+            raise SceneError(f"{where}: top level must be a mapping with an 'obstacles' list")
+        unknown = set(doc) - {"name", "version", "robot_pose", "obstacles"}
+        if unknown:
+            raise SceneError(
+                f"{where}: unknown top-level field(s) {sorted(unknown)}; "
+                "allowed: name, version, robot_pose, obstacles"
+            )
+        ver = doc.get("version", SCHEMA_VERSION)
+        if ver != SCHEMA_VERSION:
+            raise SceneError(f"{where}: schema version {ver!r} is not supported (expected {SCHEMA_VERSION})")
+        robot_pose = _parse_pose(doc.get("robot_pose"), f"{where}: robot_pose")
+        entries = doc.get("obstacles", [])
+        if entries is None:
+            entries = []
+        if not isinstance(entries, list):
+            raise SceneError(f"{where}: 'obstacles' must be a list")
+        base = source.parent if source else Path.cwd()
+        obstacles = []
+        seen: set[str] = set()
+        for i, entry in enumerate(entries):
+            label = f"{where}: obstacle #{i}"
+            if not isinstance(entry, Mapping):
+                raise SceneError(f"{label}: must be a mapping")
+            name = entry.get("name")
+            if not isinstance(name, str) or not name:
+                raise SceneError(f"{label}: field 'name' must be a non-empty string")
+            label = f"{where}: obstacle {name!r}"
+            if name in seen:
+                raise SceneError(f"{label}: duplicate name")
+            seen.add(name)
+            typ = entry.get("type")
+            if typ not in OBSTACLE_TYPES:
+                raise SceneError(f"{label}: field 'type' must be one of {', '.join(OBSTACLE_TYPES)}, got {typ!r}")
+            extra = set(entry) - _FIELDS[typ]
+            if extra:
+                raise SceneError(
+                    f"{label}: field(s) {sorted(extra)} do not apply to a {typ}; "
+                    f"allowed: {', '.join(sorted(_FIELDS[typ]))}"
+                )
+            kwargs: dict[str, Any] = {"name": name, "type": typ}
+            kwargs["pose"] = _parse_pose(entry.get("pose"), f"{label}: field 'pose'")
+            try:
+                if typ == "box":
+                    kwargs["size"] = _vec(entry.get("size"), 3, f"{label}: field 'size'")
+                if typ in ("sphere", "cylinder"):
+                    kwargs["radius"] = _num(entry.get("radius"), f"{label}: field 'radius'")
+                if typ == "cylinder":
+                    kwargs["length"] = _num(entry.get("length"), f"{label}: field 'length'")
+                if typ == "mesh":
+                    f = entry.get("file")
+                    if not isinstance(f, str):
+                        raise SceneError(f"{label}: field 'file' must be a path string")
+                    kwargs["file"] = (base / f).resolve()
+                    if "scale" in entry:
+                        kwargs["scale"] = _vec(entry["scale"], 3, f"{label}: field 'scale'")
+                obstacles.append(Obstacle(**kwargs))
+            except SceneError as exc:
+                msg = str(exc)
+                raise SceneError(msg if msg.startswith(where) else f"{where}: {msg}") from None
+        name = doc.get("name", source.stem if source else "scene")
+        return cls(obstacles, name=str(name), robot_pose=robot_pose, source=source)
+
+
+def _num(v: Any, where: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(float(v)):
+        raise SceneError(f"{where} must be a finite number, got {v!r}")
+    return float(v)
+
+
+def _vec(v: Any, n: int, where: str) -> tuple[float, ...]:
+    if not isinstance(v, list | tuple) or len(v) != n:
+        raise SceneError(f"{where} must be a list of {n} numbers, got {v!r}")
+    return tuple(_num(x, where) for x in v)
+
+
+def _parse_pose(v: Any, where: str) -> Pose:
+    if v is None:
+        return Pose()
+    if not isinstance(v, Mapping) or set(v) - {"xyz", "rpy"}:
+        raise SceneError(f"{where} must be a mapping with 'xyz' and/or 'rpy', got {v!r}")
+    xyz = _vec(v.get("xyz", [0, 0, 0]), 3, f"{where}.xyz")
+    rpy = _vec(v.get("rpy", [0, 0, 0]), 3, f"{where}.rpy")
+    return Pose(xyz=xyz, rpy=rpy)  # type: ignore[arg-type]

@@ -1,0 +1,305 @@
+"""OMPL set-up for a robot in a scene: state space, validity checking, planning with OMPL planners.
+
+:class:`PlanningContext` ties a :class:`RobotModel`, a :class:`Scene` and a
+:class:`CollisionChecker` to one ``ob.SpaceInformation`` (a ``RealVectorStateSpace`` bounded by the
+planning joints' limits; continuous joints get [-pi, pi]). Motion checks run at a fixed joint-space
+step (``motion_resolution``, converted to OMPL's fraction of the space's maximum extent).
+
+Every path returned by :meth:`PlanningContext.plan` is re-checked densely (at half the motion
+resolution, with the same checker) before it is returned; a path that fails that check is reported
+as ``invalid_path`` and never returned as a solution.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import util as ou
+
+from .collision import CollisionChecker, CollisionOptions
+from .errors import ConfigurationError, OptionsError, UnknownNameError
+from .robot import RobotModel
+from .scene import Scene
+
+logger = logging.getLogger(__name__)
+
+#: OMPL planners selectable by name (the AHMP planner registers itself as "ahmp" in the CLI).
+OMPL_PLANNERS: dict[str, Callable[[ob.SpaceInformation], ob.Planner]] = {
+    "rrt": og.RRT,
+    "rrtconnect": og.RRTConnect,
+    "prm": og.PRM,
+    "prmstar": og.PRMstar,
+}
+
+#: Factor between the planning motion resolution and the dense re-check of returned paths.
+DENSE_RECHECK_FACTOR = 0.5
+
+#: Re-plans (each at half the previous motion resolution) after a path fails the dense re-check.
+MAX_REPLANS = 3
+
+_STATUS_NAMES = {
+    ob.PlannerStatus.EXACT_SOLUTION: "exact_solution",
+    ob.PlannerStatus.APPROXIMATE_SOLUTION: "approximate_solution",
+    ob.PlannerStatus.TIMEOUT: "timeout",
+    ob.PlannerStatus.INVALID_START: "invalid_start",
+    ob.PlannerStatus.INVALID_GOAL: "invalid_goal",
+    ob.PlannerStatus.UNRECOGNIZED_GOAL_TYPE: "unrecognized_goal_type",
+    ob.PlannerStatus.CRASH: "crash",
+    ob.PlannerStatus.ABORT: "abort",
+    ob.PlannerStatus.INFEASIBLE: "infeasible",
+    ob.PlannerStatus.UNKNOWN: "unknown",
+}
+
+
+def status_name(status: ob.PlannerStatus) -> str:
+    """Snake-case name of an OMPL planner status (``exact_solution``, ``timeout``, ...)."""
+    return _STATUS_NAMES.get(status.getStatus(), str(status).lower().replace(" ", "_"))
+
+
+_seeded: list[int] = []
+
+
+def seed_ompl(seed: int) -> bool:
+    """Seed OMPL's global RNG. OMPL accepts this only before its first random draw in the
+    process; returns False (and logs) when it was too late for the seed to take effect."""
+    if _seeded:
+        if _seeded[0] != seed:
+            logger.warning("OMPL's RNG was already seeded with %d in this process; %d ignored", _seeded[0], seed)
+        return _seeded[0] == seed
+    ou.RNG.setSeed(int(seed))
+    _seeded.append(int(seed))
+    return True
+
+
+@dataclass(frozen=True)
+class SpaceOptions:
+    """Options of the planning space.
+
+    Attributes:
+        motion_resolution: joint-space step (rad, or m for prismatic joints, Euclidean over the
+            planning joints) between validity checks along a motion. 0.02 rad moves a point
+            0.4 m from the joint by 8 mm, well below the 40 mm link diameter of the UVMS arm.
+    """
+
+    motion_resolution: float = 0.02
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.motion_resolution) and self.motion_resolution > 0):
+            raise OptionsError(f"motion_resolution must be a positive number (rad), got {self.motion_resolution}")
+
+
+@dataclass
+class PlanResult:
+    """Outcome of one planning query."""
+
+    status: str
+    planner: str
+    joint_names: list[str]
+    path: np.ndarray | None
+    planning_time_s: float
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def solved(self) -> bool:
+        """True for an exact solution with a path."""
+        return self.status == "exact_solution" and self.path is not None
+
+    @property
+    def path_length(self) -> float | None:
+        """Joint-space Euclidean length of the path, ``None`` when there is none."""
+        if self.path is None:
+            return None
+        return path_length(self.path)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (the ``ahmp plan --json`` contract)."""
+        out: dict[str, Any] = {
+            "status": self.status,
+            "planner": self.planner,
+            "joint_names": list(self.joint_names),
+            "path": None if self.path is None else self.path.tolist(),
+            "planning_time_s": self.planning_time_s,
+            "path_length": self.path_length,
+        }
+        out.update(self.extra)
+        return out
+
+
+def path_length(path: np.ndarray) -> float:
+    """Sum of Euclidean joint-space distances between consecutive waypoints."""
+    p = np.asarray(path, dtype=float)
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
+
+
+class PlanningContext:
+    """A robot, a scene, a collision checker and the OMPL ``SpaceInformation`` that uses them.
+
+    Args:
+        robot: the robot (its planning joints define the space).
+        scene: obstacles; ``None`` for none.
+        collision: collision-checker options (backend, pair filters).
+        options: space options (motion resolution).
+        reference: rest configuration for the checker's default-contact pair filter.
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        scene: Scene | None = None,
+        *,
+        collision: CollisionOptions | None = None,
+        options: SpaceOptions | None = None,
+        reference: np.ndarray | None = None,
+    ) -> None:
+        self.robot = robot
+        self.scene = scene if scene is not None else Scene(name="empty")
+        self.options = options or SpaceOptions()
+        self.checker = CollisionChecker(robot, self.scene, collision, reference=reference)
+        self.dof = robot.dof
+        self.space = ob.RealVectorStateSpace(self.dof)
+        bounds = ob.RealVectorBounds(self.dof)
+        for i in range(self.dof):
+            bounds.setLow(i, float(robot.lower[i]))
+            bounds.setHigh(i, float(robot.upper[i]))
+        self.space.setBounds(bounds)
+        self.si = ob.SpaceInformation(self.space)
+        self._buf = np.zeros(self.dof)
+        checker = self.checker
+        dof = self.dof
+        buf = self._buf
+
+        def valid(state: ob.State) -> bool:
+            for i in range(dof):
+                buf[i] = state[i]
+            return not checker.in_collision(buf)
+
+        self._valid_fn = valid  # keep a reference: OMPL holds only the C++ side
+        self.si.setStateValidityChecker(valid)
+        self._set_resolution(self.options.motion_resolution)
+        self.si.setup()
+
+    # ------------------------------------------------------------------ states
+    def state(self, q: Sequence[float] | np.ndarray) -> ob.State:
+        """A new OMPL state holding planning configuration ``q``."""
+        s = self.space.allocState()
+        for i in range(self.dof):
+            s[i] = float(q[i])
+        return s
+
+    def array(self, state: ob.State) -> np.ndarray:
+        """Planning configuration of an OMPL state."""
+        return np.array([state[i] for i in range(self.dof)], dtype=float)
+
+    def path_array(self, path: og.PathGeometric) -> np.ndarray:
+        """(N, dof) array of a geometric path's states."""
+        return np.array([self.array(path.getState(i)) for i in range(path.getStateCount())])
+
+    def validate(self, q: Sequence[float] | np.ndarray, what: str) -> np.ndarray:
+        """Check size, finiteness, limits and collisions of a start or goal configuration.
+
+        Raises:
+            ConfigurationError: naming the joint out of limits or the colliding pairs.
+        """
+        arr = self.robot.validate_configuration(q, what)
+        if self.checker.in_collision(arr):
+            pairs = self.checker.colliding_pairs(arr)
+            shown = ", ".join(f"{a}–{b}" for a, b in pairs[:4]) or "a collision pair"
+            raise ConfigurationError(f"{what} configuration is in collision ({shown})")
+        return arr
+
+    def named_configuration(self, values: dict[str, float]) -> np.ndarray:
+        """Planning configuration from a ``{joint: value}`` mapping covering every planning joint."""
+        missing = [n for n in self.robot.joint_names if n not in values]
+        for n in values:
+            if n not in self.robot.joint_names:
+                raise UnknownNameError("planning joint", n, self.robot.joint_names)
+        if missing:
+            raise ConfigurationError(f"no value for planning joint(s) {', '.join(missing)}")
+        return np.array([values[n] for n in self.robot.joint_names], dtype=float)
+
+    # ------------------------------------------------------------------ checks
+    def _set_resolution(self, step: float) -> None:
+        extent = self.space.getMaximumExtent()
+        self.si.setStateValidityCheckingResolution(min(1.0, step / extent))
+
+    def path_is_valid(self, path: np.ndarray, resolution: float | None = None) -> bool:
+        """Dense independent re-check of a path (default: half the motion resolution)."""
+        res = resolution or self.options.motion_resolution * DENSE_RECHECK_FACTOR
+        arr = np.asarray(path, dtype=float)
+        if not all(self.robot.within_limits(q) for q in arr):
+            return False
+        return self.checker.first_invalid_segment(arr, res) is None
+
+    # ------------------------------------------------------------------ planning
+    def make_planner(self, name: str) -> ob.Planner:
+        """An OMPL planner by name (see :data:`OMPL_PLANNERS`)."""
+        key = name.lower()
+        if key not in OMPL_PLANNERS:
+            raise UnknownNameError("planner", name, OMPL_PLANNERS)
+        return OMPL_PLANNERS[key](self.si)
+
+    def plan(
+        self,
+        start: np.ndarray,
+        goal: np.ndarray,
+        *,
+        planner: str | ob.Planner = "rrtconnect",
+        time_limit: float = 5.0,
+        simplify: bool = True,
+    ) -> PlanResult:
+        """Plan from ``start`` to ``goal`` with an OMPL planner (or any ``ob.Planner``).
+
+        Start and goal are validated first (:class:`ConfigurationError` on bad input). The
+        returned path is simplified (OMPL's shortcutting) when ``simplify`` and re-checked densely.
+        """
+        if not (math.isfinite(time_limit) and time_limit > 0):
+            raise OptionsError(f"time limit must be a positive number of seconds, got {time_limit}")
+        q0 = self.validate(start, "start")
+        q1 = self.validate(goal, "goal")
+        pl = self.make_planner(planner) if isinstance(planner, str) else planner
+        ss = og.SimpleSetup(self.si)
+        ss.setPlanner(pl)
+        ss.setStartAndGoalStates(self.state(q0), self.state(q1))
+        t0 = time.perf_counter()
+        resolution = self.options.motion_resolution
+        path = None
+        name = "timeout"
+        try:
+            for attempt in range(MAX_REPLANS + 1):
+                remaining = time_limit - (time.perf_counter() - t0)
+                if remaining <= 0:
+                    break
+                status = ss.solve(remaining)
+                name = status_name(status)
+                path = None
+                if name not in ("exact_solution", "approximate_solution") or not ss.haveSolutionPath():
+                    break
+                if simplify and name == "exact_solution":
+                    left = time_limit - (time.perf_counter() - t0)
+                    ss.simplifySolution(min(1.0, max(0.05, left)))
+                path = self.path_array(ss.getSolutionPath())
+                if self.path_is_valid(path):
+                    break
+                # a thin obstacle slipped between two motion-check samples: halve the step, re-plan
+                logger.warning(
+                    "%s path fails the dense re-check at resolution %.4f; re-planning at %.4f (attempt %d)",
+                    pl.getName(), resolution, resolution / 2, attempt + 1,
+                )
+                name, path = "invalid_path", None
+                resolution /= 2
+                self._set_resolution(resolution)
+                pl.clear()
+                ss.getProblemDefinition().clearSolutionPaths()
+        finally:
+            self._set_resolution(self.options.motion_resolution)
+        elapsed = time.perf_counter() - t0
+        logger.info("%s: %s in %.3f s", pl.getName(), name, elapsed)
+        return PlanResult(name, pl.getName(), list(self.robot.joint_names), path, elapsed)

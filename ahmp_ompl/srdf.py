@@ -1,0 +1,40 @@
+"""Minimal SRDF reading: named joint states (``<group_state>``).
+
+Collision-pair disabling from ``<disable_collisions>`` lives in :mod:`ahmp_ompl.collision`.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .robot import RobotModel
+
+
+def read_group_state(path: Path, name: str, robot: RobotModel) -> np.ndarray | None:
+    """Planning configuration of the SRDF group state ``name``, or ``None`` if it has none.
+
+    Joints the state does not mention take the robot's default (:meth:`RobotModel.home`);
+    joints it names that are not planning joints are ignored.
+    """
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise InputError(f"cannot read SRDF {path}: {exc}") from exc
+    q = robot.home()
+    found = False
+    for state in root.iter("group_state"):
+        if state.get("name") != name:
+            continue
+        found = True
+        for joint in state.iter("joint"):
+            jname, value = joint.get("name"), joint.get("value")
+            if jname in robot.joint_names and value is not None:
+                try:
+                    q[robot.joint_names.index(jname)] = float(value.split()[0])
+                except ValueError as exc:
+                    raise InputError(f"SRDF {path}: group_state {name!r} joint {jname!r}: bad value {value!r}") from exc
+    return q if found else None
