@@ -23,7 +23,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import coal
 import numpy as np
@@ -347,9 +347,9 @@ def _mesh_to_fcl(path: str, scale: np.ndarray) -> object:
     import fcl
     import trimesh
 
-    mesh = trimesh.load(path, force="mesh")
-    verts = np.asarray(mesh.vertices, dtype=float) * np.asarray(scale, dtype=float)
-    tris = np.asarray(mesh.faces, dtype=int)
+    mesh: Any = trimesh.load(path, force="mesh")
+    verts = np.asarray(mesh.vertices, dtype=np.float64) * np.asarray(scale, dtype=np.float64)
+    tris = np.asarray(mesh.faces, dtype=np.int64)
     bvh = fcl.BVHModel()
     bvh.beginModel(len(verts), len(tris))
     bvh.addSubModel(verts, tris)

@@ -93,9 +93,10 @@ class Obstacle:
             raise SceneError("obstacle name must be a non-empty string")
         if self.type not in OBSTACLE_TYPES:
             raise SceneError(f"{where}: type {self.type!r} is not one of {', '.join(OBSTACLE_TYPES)}")
-        if self.type == "box":
-            if self.size is None or len(self.size) != 3 or not all(_pos(v) for v in self.size):
-                raise SceneError(f"{where}: field 'size' must be three positive numbers, got {self.size}")
+        if self.type == "box" and (
+            self.size is None or len(self.size) != 3 or not all(_pos(v) for v in self.size)
+        ):
+            raise SceneError(f"{where}: field 'size' must be three positive numbers, got {self.size}")
         if self.type in ("sphere", "cylinder") and not _pos(self.radius):
             raise SceneError(f"{where}: field 'radius' must be a positive number, got {self.radius}")
         if self.type == "cylinder" and not _pos(self.length):
