@@ -1,0 +1,956 @@
+"""Belief over execution success: a small discrete Bayesian network and a disturbance simulator.
+
+AHMP (Buchholz et al., "Context-Aware Behavior Learning with Heuristic Motion Memory for Underwater
+Manipulation", arXiv 2507.14099, IROS 2025) gives every cached motion primitive M_i an uncertainty
+U_i = 1 - P(Success | E, features of M_i). This module computes it with a discrete Bayesian network
+
+::
+
+    CurrentSpeed ──┐
+    Visibility ────┼──► Disturbance ──► TrackingError ──┐
+    StationKeeping ┘                                    ├──► Success
+                                          Clearance ────┤
+                                          Length ───────┘
+
+Every node has three states except Success (fail / success). Continuous readings are discretised by
+the thresholds of :class:`BeliefOptions` (a value equal to a threshold falls in the upper bin).
+
+Conditional probability distributions (CPDs) are Dirichlet pseudo-count arrays. They start from the
+stated priors below (each row scaled to ``prior_strength`` pseudo-counts) and are updated by counting
+execution outcomes. Disturbance and TrackingError are latent, so an outcome is counted softly (one
+step of EM): the posterior over the latent states given the evidence, the path features and the
+outcome is added as fractional counts to every CPD row it touches. A measured tracking error makes
+TrackingError observed.
+
+Stated priors (see :func:`prior_probabilities`; they encode the physics):
+
+* Roots (CurrentSpeed, Visibility, StationKeepingError, Clearance, Length): uniform.
+* Disturbance | c, v, k: a discretised Gaussian over d in {0, 1, 2} with mean
+  ``2 z`` and spread ``DISTURBANCE_SPREAD``, where
+  ``z = (w_c c + w_k k + w_v (2 - v)) / (w_c + w_k + w_v)`` in [0, 1] and c, v, k are the state
+  indices (v = 0 is poor visibility). More current, more station-keeping error and worse visibility
+  (visual station keeping degrades) shift the mass to more disturbance; current weighs most.
+* TrackingError | Disturbance: the table ``TRACKING_GIVEN_DISTURBANCE`` (rows stochastically
+  increasing: more disturbance, more tracking error).
+* Success | t, l, n: logistic, ``logit = b0 - b_t t - b_c (2 - l) - b_x t (2 - l) - b_n n``
+  (t tracking error, l clearance, n length state). More tracking error, less clearance and longer
+  paths give less success; tracking error hurts most when the clearance is tight (the ``b_x`` term).
+
+Each prior row is stochastically monotone in its parents, so at the prior P(success) is
+non-increasing in current speed and station-keeping error and non-decreasing in visibility and
+clearance.
+
+Inference is exact, by enumeration: the joint over the 8 nodes (3^7 x 2 = 4,374 entries) is
+rebuilt (a broadcast tensor product) after each update, so a posterior query is a slice and a sum, and
+:meth:`BayesianNetwork.p_success` is a lookup in a precomputed table (about 0.25 µs; an update
+about 85 µs).
+
+:class:`DisturbanceSimulator` closes the loop without a vehicle: it executes a sampled trajectory with
+an Ornstein-Uhlenbeck tracking error per DOF whose stationary standard deviation grows with the
+current speed (most on the heave DOF) and reports success or failure.
+"""
+
+from __future__ import annotations
+
+import bisect
+import itertools
+import logging
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, fields
+from types import MappingProxyType
+from typing import Any, ClassVar, Final
+
+import numpy as np
+
+from ahmp_ompl.errors import InputError, OptionsError, UnknownNameError
+
+logger = logging.getLogger(__name__)
+
+__all__ = [
+    "CLEARANCE",
+    "CURRENT_SPEED",
+    "DISTURBANCE",
+    "LENGTH",
+    "NODES",
+    "PARENTS",
+    "STATES",
+    "STATION_KEEPING_ERROR",
+    "SUCCESS",
+    "TRACKING_ERROR",
+    "VISIBILITY",
+    "BayesianNetwork",
+    "BeliefOptions",
+    "DisturbanceOptions",
+    "DisturbanceSimulator",
+    "ExecutionOutcome",
+    "Observation",
+    "PathFeatures",
+    "prior_probabilities",
+]
+
+# --------------------------------------------------------------------------------------------
+# Network structure
+# --------------------------------------------------------------------------------------------
+
+CURRENT_SPEED: Final = "CurrentSpeed"
+VISIBILITY: Final = "Visibility"
+STATION_KEEPING_ERROR: Final = "StationKeepingError"
+DISTURBANCE: Final = "Disturbance"
+TRACKING_ERROR: Final = "TrackingError"
+CLEARANCE: Final = "Clearance"
+LENGTH: Final = "Length"
+SUCCESS: Final = "Success"
+
+#: Node order; it is also the axis order of the joint tensor. Every family (parents, node) is in
+#: increasing axis order, so a family marginal of the joint has the layout of the node's CPD.
+NODES: Final[tuple[str, ...]] = (
+    CURRENT_SPEED,
+    VISIBILITY,
+    STATION_KEEPING_ERROR,
+    DISTURBANCE,
+    TRACKING_ERROR,
+    CLEARANCE,
+    LENGTH,
+    SUCCESS,
+)
+
+#: State names per node, in index order (index 0 is the calm / bad-clearance / short end).
+STATES: Final[Mapping[str, tuple[str, ...]]] = MappingProxyType(
+    {
+        CURRENT_SPEED: ("low", "medium", "high"),
+        VISIBILITY: ("poor", "moderate", "good"),
+        STATION_KEEPING_ERROR: ("low", "medium", "high"),
+        DISTURBANCE: ("low", "medium", "high"),
+        TRACKING_ERROR: ("small", "medium", "large"),
+        CLEARANCE: ("tight", "moderate", "wide"),
+        LENGTH: ("short", "medium", "long"),
+        SUCCESS: ("fail", "success"),
+    }
+)
+
+#: Parents of each node (CPD layout: parents' states..., node's states).
+PARENTS: Final[Mapping[str, tuple[str, ...]]] = MappingProxyType(
+    {
+        CURRENT_SPEED: (),
+        VISIBILITY: (),
+        STATION_KEEPING_ERROR: (),
+        DISTURBANCE: (CURRENT_SPEED, VISIBILITY, STATION_KEEPING_ERROR),
+        TRACKING_ERROR: (DISTURBANCE,),
+        CLEARANCE: (),
+        LENGTH: (),
+        SUCCESS: (TRACKING_ERROR, CLEARANCE, LENGTH),
+    }
+)
+
+_AXIS: Final[Mapping[str, int]] = MappingProxyType({name: i for i, name in enumerate(NODES)})
+_CARD: Final[tuple[int, ...]] = tuple(len(STATES[name]) for name in NODES)
+_FAMILY_AXES: Final[Mapping[str, tuple[int, ...]]] = MappingProxyType(
+    {name: tuple(_AXIS[p] for p in PARENTS[name]) + (_AXIS[name],) for name in NODES}
+)
+_SUCCESS_STATE: Final = 1
+
+# --------------------------------------------------------------------------------------------
+# Stated priors (see the module docstring)
+# --------------------------------------------------------------------------------------------
+
+#: Weight of the current-speed state in the disturbance score: the dominant physical driver.
+DISTURBANCE_WEIGHT_CURRENT: Final = 0.5
+#: Weight of the station-keeping-error state: the vehicle already moves under the arm.
+DISTURBANCE_WEIGHT_SKERR: Final = 0.3
+#: Weight of the visibility state (reversed: poor visibility degrades visual station keeping).
+DISTURBANCE_WEIGHT_VISIBILITY: Final = 0.2
+#: Spread (in disturbance-state units) of the discretised Gaussian P(Disturbance | parents):
+#: calm water gives about [0.73, 0.26, 0.01], the worst evidence the mirror image.
+DISTURBANCE_SPREAD: Final = 0.7
+
+#: P(TrackingError | Disturbance); rows are disturbance low/medium/high, columns tracking error
+#: small/medium/large. Each row is stochastically larger than the one above.
+TRACKING_GIVEN_DISTURBANCE: Final[tuple[tuple[float, float, float], ...]] = (
+    (0.70, 0.25, 0.05),
+    (0.25, 0.50, 0.25),
+    (0.05, 0.25, 0.70),
+)
+
+#: Success logit with small tracking error, wide clearance and a short path (P ≈ 0.95).
+SUCCESS_LOGIT_BASE: Final = 3.0
+#: Logit lost per tracking-error state.
+SUCCESS_LOGIT_TRACKING: Final = 0.8
+#: Logit lost per clearance state below "wide".
+SUCCESS_LOGIT_CLEARANCE: Final = 0.5
+#: Logit lost per (tracking-error state x clearance state below wide): error hurts in tight spaces.
+SUCCESS_LOGIT_INTERACTION: Final = 0.5
+#: Logit lost per length state: a longer motion is exposed to the disturbance for longer.
+SUCCESS_LOGIT_LENGTH: Final = 0.4
+
+
+def prior_probabilities() -> dict[str, np.ndarray]:
+    """Return the stated prior CPDs, normalised (the last axis of each array sums to 1).
+
+    Layout of each array: the parents' states (in :data:`PARENTS` order), then the node's states.
+    The Dirichlet pseudo-counts of a fresh network are these times ``BeliefOptions.prior_strength``.
+    """
+    priors: dict[str, np.ndarray] = {}
+    for name in NODES:
+        if not PARENTS[name]:
+            priors[name] = np.full(len(STATES[name]), 1.0 / len(STATES[name]))
+
+    c, v, k = np.meshgrid(np.arange(3.0), np.arange(3.0), np.arange(3.0), indexing="ij")
+    total_weight = (
+        DISTURBANCE_WEIGHT_CURRENT + DISTURBANCE_WEIGHT_SKERR + DISTURBANCE_WEIGHT_VISIBILITY
+    )
+    z = (
+        DISTURBANCE_WEIGHT_CURRENT * c
+        + DISTURBANCE_WEIGHT_SKERR * k
+        + DISTURBANCE_WEIGHT_VISIBILITY * (2.0 - v)
+    ) / (2.0 * total_weight)
+    mean = 2.0 * z
+    d = np.arange(3.0)
+    weights = np.exp(-((d - mean[..., None]) ** 2) / (2.0 * DISTURBANCE_SPREAD**2))
+    priors[DISTURBANCE] = weights / weights.sum(axis=-1, keepdims=True)
+
+    priors[TRACKING_ERROR] = np.array(TRACKING_GIVEN_DISTURBANCE, dtype=float)
+
+    t, lc, n = np.meshgrid(np.arange(3.0), np.arange(3.0), np.arange(3.0), indexing="ij")
+    logit = (
+        SUCCESS_LOGIT_BASE
+        - SUCCESS_LOGIT_TRACKING * t
+        - SUCCESS_LOGIT_CLEARANCE * (2.0 - lc)
+        - SUCCESS_LOGIT_INTERACTION * t * (2.0 - lc)
+        - SUCCESS_LOGIT_LENGTH * n
+    )
+    p_ok = 1.0 / (1.0 + np.exp(-logit))
+    priors[SUCCESS] = np.stack([1.0 - p_ok, p_ok], axis=-1)
+    return priors
+
+
+# --------------------------------------------------------------------------------------------
+# Value objects
+# --------------------------------------------------------------------------------------------
+
+
+def _real(name: str, value: object, error: type[Exception] = InputError) -> float:
+    """Convert a real number (not a bool, not NaN) to float, or raise ``error`` naming it."""
+    if isinstance(value, bool | np.bool_) or not isinstance(
+        value, int | float | np.integer | np.floating
+    ):
+        raise error(f"{name} must be a real number, got {value!r}")
+    out = float(value)
+    if math.isnan(out):
+        raise error(f"{name} must not be NaN")
+    return out
+
+
+@dataclass(frozen=True)
+class Observation:
+    """Environment evidence at execution time.
+
+    Attributes:
+        current_speed: water current speed, m/s, finite and >= 0.
+        visibility: visibility in [0, 1] (0 opaque, 1 clear water).
+        station_keeping_error: vehicle station-keeping error, m, finite and >= 0.
+    """
+
+    current_speed: float = 0.0
+    visibility: float = 1.0
+    station_keeping_error: float = 0.0
+
+    #: Keys accepted by :meth:`parse` and the field each sets.
+    PARSE_KEYS: ClassVar[Mapping[str, str]] = MappingProxyType(
+        {
+            "current": "current_speed",
+            "current_speed": "current_speed",
+            "visibility": "visibility",
+            "skerr": "station_keeping_error",
+            "station_keeping_error": "station_keeping_error",
+        }
+    )
+
+    def __post_init__(self) -> None:
+        current = _real("current_speed", self.current_speed)
+        if not (math.isfinite(current) and current >= 0.0):
+            raise InputError(f"current_speed must be finite and >= 0 m/s, got {current!r}")
+        visibility = _real("visibility", self.visibility)
+        if not 0.0 <= visibility <= 1.0:
+            raise InputError(f"visibility must be in [0, 1], got {visibility!r}")
+        skerr = _real("station_keeping_error", self.station_keeping_error)
+        if not (math.isfinite(skerr) and skerr >= 0.0):
+            raise InputError(f"station_keeping_error must be finite and >= 0 m, got {skerr!r}")
+        object.__setattr__(self, "current_speed", current)
+        object.__setattr__(self, "visibility", visibility)
+        object.__setattr__(self, "station_keeping_error", skerr)
+
+    @classmethod
+    def parse(cls, text: str) -> Observation:
+        """Parse ``"current=0.4,visibility=0.8,skerr=0.05"`` (CLI form).
+
+        Keys may be given in any order; a missing key keeps its default (calm, clear water).
+        Valid keys: ``current`` (or ``current_speed``), ``visibility``, ``skerr`` (or
+        ``station_keeping_error``).
+
+        Raises:
+            InputError: empty text, a pair without ``=``, an unknown or repeated key, or a value
+                that is not a number or is out of range.
+        """
+        valid = ", ".join(cls.PARSE_KEYS)
+        if not isinstance(text, str) or not text.strip():
+            raise InputError(
+                f"empty observation {text!r}; expected key=value pairs with keys {valid}"
+            )
+        values: dict[str, float] = {}
+        for raw in text.split(","):
+            item = raw.strip()
+            if not item:
+                continue
+            key, sep, value_text = item.partition("=")
+            key = key.strip().lower()
+            if not sep:
+                raise InputError(f"observation item {item!r} is not key=value; valid keys: {valid}")
+            if key not in cls.PARSE_KEYS:
+                raise InputError(f"unknown observation key {key!r}; valid keys: {valid}")
+            field_name = cls.PARSE_KEYS[key]
+            if field_name in values:
+                raise InputError(f"observation key {key!r} given twice ({field_name})")
+            try:
+                values[field_name] = float(value_text)
+            except ValueError:
+                raise InputError(
+                    f"observation value for {key!r} is not a number: {value_text.strip()!r}"
+                ) from None
+        return cls(**values)
+
+
+@dataclass(frozen=True)
+class PathFeatures:
+    """Features of a path that the network conditions on.
+
+    Attributes:
+        length: joint-space length of the path (sum of segment norms; rad and m mixed), >= 0.
+        min_clearance: minimum distance to obstacles along the path, m; may be negative
+            (penetration) or +inf (no obstacle in range), not NaN or -inf.
+        duration: execution time of the trajectory, s (>= 0), or None if not time-parameterised.
+            Stored for the experience store; the network does not use it (yet).
+    """
+
+    length: float
+    min_clearance: float
+    duration: float | None = None
+
+    def __post_init__(self) -> None:
+        length = _real("length", self.length)
+        if not (math.isfinite(length) and length >= 0.0):
+            raise InputError(f"path length must be finite and >= 0, got {length!r}")
+        clearance = _real("min_clearance", self.min_clearance)
+        if clearance == -math.inf:
+            raise InputError("min_clearance must not be -inf")
+        object.__setattr__(self, "length", length)
+        object.__setattr__(self, "min_clearance", clearance)
+        if self.duration is not None:
+            duration = _real("duration", self.duration)
+            if not (math.isfinite(duration) and duration >= 0.0):
+                raise InputError(f"duration must be finite and >= 0 s or None, got {duration!r}")
+            object.__setattr__(self, "duration", duration)
+
+
+_THRESHOLD_FIELDS: Final = (
+    "current_thresholds",
+    "visibility_thresholds",
+    "skerr_thresholds",
+    "clearance_thresholds",
+    "length_thresholds",
+    "tracking_error_thresholds",
+)
+
+
+@dataclass(frozen=True)
+class BeliefOptions:
+    """Discretisation thresholds and prior strength of :class:`BayesianNetwork`.
+
+    Each threshold pair ``(a, b)`` splits a reading into three states: ``x < a``, ``a <= x < b``,
+    ``x >= b``. Pairs must be finite, positive and strictly increasing.
+
+    Attributes:
+        current_thresholds: m/s, CurrentSpeed low / medium / high.
+        visibility_thresholds: in (0, 1), Visibility poor / moderate / good.
+        skerr_thresholds: m, StationKeepingError low / medium / high.
+        clearance_thresholds: m, Clearance tight / moderate / wide.
+        length_thresholds: joint-space length, Length short / medium / long.
+        tracking_error_thresholds: measured tracking error (same units as clearance), TrackingError
+            small / medium / large; used only when an update is given a measurement.
+        prior_strength: Dirichlet pseudo-counts per CPD row (> 0): how many outcomes it takes for
+            data to outweigh the stated priors.
+    """
+
+    current_thresholds: tuple[float, float] = (0.15, 0.35)
+    visibility_thresholds: tuple[float, float] = (0.3, 0.7)
+    skerr_thresholds: tuple[float, float] = (0.05, 0.15)
+    clearance_thresholds: tuple[float, float] = (0.03, 0.08)
+    length_thresholds: tuple[float, float] = (1.5, 4.0)
+    tracking_error_thresholds: tuple[float, float] = (0.03, 0.08)
+    prior_strength: float = 10.0
+
+    def __post_init__(self) -> None:
+        for name in _THRESHOLD_FIELDS:
+            raw = getattr(self, name)
+            if isinstance(raw, str) or not hasattr(raw, "__len__") or len(raw) != 2:
+                raise OptionsError(f"{name} must be a pair (a, b) with 0 < a < b, got {raw!r}")
+            pair = tuple(_real(f"{name}[{i}]", x, OptionsError) for i, x in enumerate(raw))
+            if not all(math.isfinite(x) and x > 0.0 for x in pair) or not pair[0] < pair[1]:
+                raise OptionsError(
+                    f"{name} must be finite, positive and strictly increasing, got {pair!r}"
+                )
+            object.__setattr__(self, name, pair)
+        if not self.visibility_thresholds[1] < 1.0:
+            raise OptionsError(
+                f"visibility_thresholds must lie in (0, 1), got {self.visibility_thresholds!r}"
+            )
+        strength = _real("prior_strength", self.prior_strength, OptionsError)
+        if not (math.isfinite(strength) and strength > 0.0):
+            raise OptionsError(f"prior_strength must be finite and > 0, got {strength!r}")
+        object.__setattr__(self, "prior_strength", strength)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return a JSON-serialisable dict (lists for the pairs)."""
+        out: dict[str, Any] = {name: list(getattr(self, name)) for name in _THRESHOLD_FIELDS}
+        out["prior_strength"] = self.prior_strength
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> BeliefOptions:
+        """Inverse of :meth:`to_dict`; unknown keys raise :class:`OptionsError` listing valid ones."""
+        valid = [f.name for f in fields(cls)]
+        unknown = sorted(set(data) - set(valid))
+        if unknown:
+            raise OptionsError(
+                f"unknown BeliefOptions keys {unknown}; valid keys: {', '.join(valid)}"
+            )
+        kwargs: dict[str, Any] = {
+            k: (tuple(v) if isinstance(v, list) else v) for k, v in data.items()
+        }
+        return cls(**kwargs)
+
+
+# --------------------------------------------------------------------------------------------
+# The network
+# --------------------------------------------------------------------------------------------
+
+_FORMAT: Final = "ahmp_ompl.belief.BayesianNetwork"
+_FORMAT_VERSION: Final = 1
+
+
+class BayesianNetwork:
+    """Discrete Bayesian network over evidence and path features → P(success).
+
+    Structure, states and priors are described in the module docstring. Evidence for
+    :meth:`posterior` maps node names to state indices or state names (see :data:`STATES`).
+
+    Not thread-safe: :meth:`update` replaces the cached tables.
+    """
+
+    def __init__(self, options: BeliefOptions | None = None) -> None:
+        """Create a network at the stated priors (``options`` default: ``BeliefOptions()``)."""
+        self._options = options if options is not None else BeliefOptions()
+        strength = self._options.prior_strength
+        self._counts: dict[str, np.ndarray] = {
+            name: strength * prior for name, prior in prior_probabilities().items()
+        }
+        self._num_outcomes = 0
+        self._refresh()
+
+    # -- properties ---------------------------------------------------------------------------
+
+    @property
+    def options(self) -> BeliefOptions:
+        """The options the network was built with."""
+        return self._options
+
+    @property
+    def num_outcomes(self) -> int:
+        """Number of execution outcomes learned by :meth:`update`."""
+        return self._num_outcomes
+
+    def counts(self, node: str) -> np.ndarray:
+        """Return a copy of the Dirichlet pseudo-counts of ``node`` (parents..., states)."""
+        return self._counts[self._check_node(node)].copy()
+
+    def cpd(self, node: str) -> np.ndarray:
+        """Return the normalised CPD of ``node`` (the posterior-mean of its Dirichlet rows)."""
+        return self._cpds[self._check_node(node)].copy()
+
+    # -- discretisation -----------------------------------------------------------------------
+
+    def evidence(
+        self,
+        observation: Observation,
+        features: PathFeatures | None = None,
+        tracking_error: float | None = None,
+    ) -> dict[str, int]:
+        """Discretise readings into evidence ``{node: state index}`` for :meth:`posterior`."""
+        o = self._options
+        ev = {
+            CURRENT_SPEED: bisect.bisect_right(o.current_thresholds, observation.current_speed),
+            VISIBILITY: bisect.bisect_right(o.visibility_thresholds, observation.visibility),
+            STATION_KEEPING_ERROR: bisect.bisect_right(
+                o.skerr_thresholds, observation.station_keeping_error
+            ),
+        }
+        if features is not None:
+            ev[CLEARANCE] = bisect.bisect_right(o.clearance_thresholds, features.min_clearance)
+            ev[LENGTH] = bisect.bisect_right(o.length_thresholds, features.length)
+        if tracking_error is not None:
+            value = _real("tracking_error", tracking_error)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise InputError(f"tracking_error must be finite and >= 0, got {value!r}")
+            ev[TRACKING_ERROR] = bisect.bisect_right(o.tracking_error_thresholds, value)
+        return ev
+
+    # -- inference ----------------------------------------------------------------------------
+
+    def p_success(self, observation: Observation, features: PathFeatures) -> float:
+        """P(Success | observation, features), a lookup in a table rebuilt after each update."""
+        o = self._options
+        c = bisect.bisect_right(o.current_thresholds, observation.current_speed)
+        v = bisect.bisect_right(o.visibility_thresholds, observation.visibility)
+        k = bisect.bisect_right(o.skerr_thresholds, observation.station_keeping_error)
+        cl = bisect.bisect_right(o.clearance_thresholds, features.min_clearance)
+        n = bisect.bisect_right(o.length_thresholds, features.length)
+        return self._p_success_table[c][v][k][cl][n]  # type: ignore[no-any-return]
+
+    def uncertainty(self, observation: Observation, features: PathFeatures) -> float:
+        """AHMP's U_i = 1 - P(Success | observation, features)."""
+        return 1.0 - self.p_success(observation, features)
+
+    def posterior(self, node: str, evidence: Mapping[str, int | str] | None = None) -> np.ndarray:
+        """Return P(node | evidence) as an array over ``STATES[node]`` (sums to 1).
+
+        ``evidence`` may name any subset of the nodes (the query node too, which gives a one-hot
+        answer). Raises :class:`UnknownNameError` for an unknown node or state.
+        """
+        name = self._check_node(node)
+        index = self._evidence_index(evidence or {})
+        sub = self._joint[index]
+        axis = _AXIS[name]
+        marginal = sub.sum(axis=tuple(a for a in range(len(NODES)) if a != axis))
+        total = float(marginal.sum())
+        if not total > 0.0:
+            raise InputError(f"evidence {dict(evidence or {})!r} has zero probability")
+        if marginal.shape[0] == 1:  # the query node is itself observed
+            out = np.zeros(_CARD[axis])
+            out[index[axis].start] = 1.0
+            return out
+        return marginal / total
+
+    # -- learning -----------------------------------------------------------------------------
+
+    def update(
+        self,
+        observation: Observation,
+        features: PathFeatures,
+        success: bool,
+        tracking_error: float | None = None,
+    ) -> None:
+        """Learn from one execution outcome (soft counts, one EM step).
+
+        The posterior over all nodes given the observation, the path features, the outcome (and the
+        measured ``tracking_error``, if given, which makes TrackingError observed) is computed
+        exactly; each node's family marginal of it is added to that node's pseudo-counts. Observed
+        nodes receive whole counts, latent ones fractional counts summing to one.
+        """
+        if not isinstance(success, bool | np.bool_):
+            raise InputError(f"success must be a bool, got {success!r}")
+        ev = self.evidence(observation, features, tracking_error)
+        ev[SUCCESS] = _SUCCESS_STATE if success else 0
+        index = self._evidence_index(ev)
+        post = self._joint[index]
+        post = post / post.sum()
+        all_axes = range(len(NODES))
+        for name in NODES:
+            family = _FAMILY_AXES[name]
+            expected = post.sum(axis=tuple(a for a in all_axes if a not in family))
+            self._counts[name][tuple(index[a] for a in family)] += expected
+        self._num_outcomes += 1
+        self._refresh()
+        logger.debug(
+            "belief update %d: evidence %s success=%s", self._num_outcomes, ev, bool(success)
+        )
+
+    # -- persistence --------------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return a JSON-serialisable dict (format tag, version, options, structure, counts)."""
+        return {
+            "format": _FORMAT,
+            "version": _FORMAT_VERSION,
+            "options": self._options.to_dict(),
+            "nodes": {
+                name: {"states": list(STATES[name]), "parents": list(PARENTS[name])}
+                for name in NODES
+            },
+            "counts": {name: self._counts[name].tolist() for name in NODES},
+            "num_outcomes": self._num_outcomes,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> BayesianNetwork:
+        """Inverse of :meth:`to_dict`; raises :class:`InputError` on a malformed or foreign dict."""
+        if not isinstance(data, Mapping):
+            raise InputError(f"belief network data must be a mapping, got {type(data).__name__}")
+        if data.get("format") != _FORMAT or data.get("version") != _FORMAT_VERSION:
+            raise InputError(
+                f"not a belief network of format {_FORMAT!r} version {_FORMAT_VERSION}: "
+                f"format={data.get('format')!r} version={data.get('version')!r}"
+            )
+        missing = [key for key in ("options", "nodes", "counts", "num_outcomes") if key not in data]
+        if missing:
+            raise InputError(f"belief network data is missing {missing}")
+        expected_nodes = {
+            name: {"states": list(STATES[name]), "parents": list(PARENTS[name])} for name in NODES
+        }
+        if data["nodes"] != expected_nodes:
+            raise InputError("belief network data has another structure (nodes, states, parents)")
+        net = cls(BeliefOptions.from_dict(data["options"]))
+        counts = data["counts"]
+        if not isinstance(counts, Mapping) or set(counts) != set(NODES):
+            raise InputError(f"belief network counts must have exactly the nodes {list(NODES)}")
+        for name in NODES:
+            shape = tuple(_CARD[a] for a in _FAMILY_AXES[name])
+            try:
+                array = np.asarray(counts[name], dtype=float)
+            except (TypeError, ValueError):
+                raise InputError(f"counts of {name} are not numeric") from None
+            if array.shape != shape:
+                raise InputError(f"counts of {name} have shape {array.shape}, expected {shape}")
+            if not (np.all(np.isfinite(array)) and np.all(array > 0.0)):
+                raise InputError(f"counts of {name} must be finite and > 0")
+            net._counts[name] = array
+        num = data["num_outcomes"]
+        if isinstance(num, bool) or not isinstance(num, int) or num < 0:
+            raise InputError(f"num_outcomes must be an integer >= 0, got {num!r}")
+        net._num_outcomes = num
+        net._refresh()
+        return net
+
+    def to_bif(self, name: str = "ahmp_belief") -> str:
+        """Export the normalised CPDs in the Bayesian Interchange Format (BIF 0.15) text."""
+        lines = [f"network {name} {{", "}"]
+        for node in NODES:
+            states = ", ".join(STATES[node])
+            lines += [
+                f"variable {node} {{",
+                f"  type discrete [ {len(STATES[node])} ] {{ {states} }};",
+                "}",
+            ]
+        for node in NODES:
+            cpd = self._cpds[node]
+            parents = PARENTS[node]
+            if not parents:
+                lines += [f"probability ( {node} ) {{", f"  table {_bif_row(cpd)};", "}"]
+                continue
+            lines.append(f"probability ( {node} | {', '.join(parents)} ) {{")
+            for combo in itertools.product(*(range(len(STATES[p])) for p in parents)):
+                label = ", ".join(STATES[p][s] for p, s in zip(parents, combo, strict=True))
+                lines.append(f"  ({label}) {_bif_row(cpd[combo])};")
+            lines.append("}")
+        return "\n".join(lines) + "\n"
+
+    # -- internals ----------------------------------------------------------------------------
+
+    def _refresh(self) -> None:
+        """Rebuild the normalised CPDs, the joint tensor and the P(success) lookup table."""
+        self._cpds = {
+            name: counts / counts.sum(axis=-1, keepdims=True)
+            for name, counts in self._counts.items()
+        }
+        cpd = self._cpds
+        # Joint P(c,v,k,d,t,l,n,s) by broadcasting (4x faster than one 8-operand einsum).
+        roots = (
+            cpd[CURRENT_SPEED][:, None, None]
+            * cpd[VISIBILITY][:, None]
+            * cpd[STATION_KEEPING_ERROR]
+        )
+        upper = (roots[..., None] * cpd[DISTURBANCE])[..., None] * cpd[TRACKING_ERROR]
+        features = cpd[CLEARANCE][:, None] * cpd[LENGTH]
+        lower = cpd[SUCCESS] * features[None, :, :, None]
+        self._joint = upper[..., None, None, None] * lower
+        # P(success | c, v, k, l, n) = sum_d,t P(d | c,v,k) P(t | d) P(s=1 | t, l, n).
+        p_tracking = cpd[DISTURBANCE] @ cpd[TRACKING_ERROR]
+        table = np.tensordot(p_tracking, cpd[SUCCESS][..., _SUCCESS_STATE], axes=([3], [0]))
+        self._p_success_table: list[Any] = table.tolist()
+
+    @staticmethod
+    def _check_node(node: str) -> str:
+        if node not in _AXIS:
+            raise UnknownNameError("network node", node, NODES)
+        return node
+
+    def _evidence_index(self, evidence: Mapping[str, int | str]) -> tuple[slice, ...]:
+        """Index into the joint that keeps each observed axis as a length-1 slice."""
+        index = [slice(None)] * len(NODES)
+        for node, state in evidence.items():
+            axis = _AXIS[self._check_node(node)]
+            states = STATES[node]
+            if isinstance(state, str):
+                if state not in states:
+                    raise UnknownNameError(f"state of {node}", state, states)
+                s = states.index(state)
+            elif isinstance(state, int | np.integer) and 0 <= int(state) < len(states):
+                s = int(state)
+            else:
+                raise UnknownNameError(f"state of {node}", repr(state), states)
+            index[axis] = slice(s, s + 1)
+        return tuple(index)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, BayesianNetwork):
+            return NotImplemented
+        return (
+            self._options == other._options
+            and self._num_outcomes == other._num_outcomes
+            and all(np.array_equal(self._counts[n], other._counts[n]) for n in NODES)
+        )
+
+    __hash__ = None  # type: ignore[assignment]  # mutable
+
+    def __repr__(self) -> str:
+        return f"BayesianNetwork(num_outcomes={self._num_outcomes}, options={self._options!r})"
+
+
+def _bif_row(values: np.ndarray) -> str:
+    return ", ".join(f"{float(x):.12g}" for x in values)
+
+
+# --------------------------------------------------------------------------------------------
+# Disturbance simulator
+# --------------------------------------------------------------------------------------------
+
+
+def _positive_vector(name: str, value: object, allow_zero: bool) -> float | tuple[float, ...]:
+    items = value if isinstance(value, tuple | list) else None
+    values = [value] if items is None else list(items)
+    if not values:
+        raise OptionsError(f"{name} must not be empty")
+    out = [_real(name, x, OptionsError) for x in values]
+    bad = [x for x in out if not math.isfinite(x) or x < 0.0 or (x == 0.0 and not allow_zero)]
+    if bad:
+        bound = ">= 0" if allow_zero else "> 0"
+        raise OptionsError(f"{name} must be finite and {bound}, got {value!r}")
+    return out[0] if items is None else tuple(out)
+
+
+@dataclass(frozen=True)
+class DisturbanceOptions:
+    """Tracking-error model of :class:`DisturbanceSimulator`.
+
+    The tracking error of DOF j is an Ornstein-Uhlenbeck process with time constant
+    ``time_constant`` and stationary standard deviation
+
+        sigma_j = (base_j + gain_j * current^2) * h_j * (1 + visibility_gain * (1 - visibility))
+                  + [j == heave_index] * skerr_gain * station_keeping_error
+
+    with ``h_j = heave_factor`` on the heave DOF and 1 elsewhere (drag grows with the square of
+    the current; the vehicle's heave is the least stiff DOF). Units are those of each DOF (rad for
+    revolute joints, m for the prismatic heave).
+
+    Attributes:
+        base_sigma: std in still water, per DOF or one value for all (>= 0).
+        current_gain: std per (m/s)^2 of current, per DOF or one value for all (>= 0).
+        heave_index: index of the heave DOF, or None for no DOF singled out.
+        heave_factor: multiplier of base and gain on the heave DOF (> 0).
+        skerr_gain: heave std per metre of station-keeping error (>= 0).
+        visibility_gain: relative std increase at zero visibility (>= 0).
+        time_constant: OU time constant tau, s (> 0); the error decorrelates over ~tau.
+        settle_factor: in [0, 1]; the final error is the OU error at the last sample times this
+            factor: at the goal the controller holds position and removes most of the error.
+        collision_stride: check every ``collision_stride``-th perturbed sample (the last one always).
+            At a 100 Hz control rate the default 5 checks every 50 ms, far below tau, so the error
+            hardly moves between checks while the cost falls five-fold; use 1 for every sample.
+    """
+
+    base_sigma: float | tuple[float, ...] = 0.004
+    current_gain: float | tuple[float, ...] = 0.03
+    heave_index: int | None = 0
+    heave_factor: float = 4.0
+    skerr_gain: float = 1.0
+    visibility_gain: float = 0.5
+    time_constant: float = 1.0
+    settle_factor: float = 0.2
+    collision_stride: int = 5
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "base_sigma", _positive_vector("base_sigma", self.base_sigma, True)
+        )
+        object.__setattr__(
+            self, "current_gain", _positive_vector("current_gain", self.current_gain, True)
+        )
+        if self.heave_index is not None and (
+            isinstance(self.heave_index, bool)
+            or not isinstance(self.heave_index, int)
+            or self.heave_index < 0
+        ):
+            raise OptionsError(
+                f"heave_index must be an integer >= 0 or None, got {self.heave_index!r}"
+            )
+        for name, allow_zero in (
+            ("heave_factor", False),
+            ("skerr_gain", True),
+            ("visibility_gain", True),
+            ("time_constant", False),
+        ):
+            value = _real(name, getattr(self, name), OptionsError)
+            if not math.isfinite(value) or value < 0.0 or (value == 0.0 and not allow_zero):
+                raise OptionsError(
+                    f"{name} must be finite and {'>= 0' if allow_zero else '> 0'}, got {value!r}"
+                )
+            object.__setattr__(self, name, value)
+        settle = _real("settle_factor", self.settle_factor, OptionsError)
+        if not 0.0 <= settle <= 1.0:
+            raise OptionsError(f"settle_factor must be in [0, 1], got {settle!r}")
+        object.__setattr__(self, "settle_factor", settle)
+        stride = self.collision_stride
+        if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
+            raise OptionsError(f"collision_stride must be an integer >= 1, got {stride!r}")
+
+    def stationary_sigma(self, observation: Observation, dof: int) -> np.ndarray:
+        """Return the stationary tracking-error std per DOF, shape (dof,), for an observation."""
+        base = _per_dof("base_sigma", self.base_sigma, dof)
+        gain = _per_dof("current_gain", self.current_gain, dof)
+        scale = np.ones(dof)
+        if self.heave_index is not None:
+            if self.heave_index >= dof:
+                raise InputError(
+                    f"heave_index {self.heave_index} is outside the {dof} DOF of the trajectory"
+                )
+            scale[self.heave_index] = self.heave_factor
+        sigma = (base + gain * observation.current_speed**2) * scale
+        sigma *= 1.0 + self.visibility_gain * (1.0 - observation.visibility)
+        if self.heave_index is not None:
+            sigma[self.heave_index] += self.skerr_gain * observation.station_keeping_error
+        return sigma
+
+
+def _per_dof(name: str, value: float | tuple[float, ...], dof: int) -> np.ndarray:
+    if isinstance(value, tuple):
+        if len(value) != dof:
+            raise InputError(f"{name} has {len(value)} values but the trajectory has {dof} DOF")
+        return np.array(value, dtype=float)
+    return np.full(dof, float(value))
+
+
+@dataclass(frozen=True)
+class ExecutionOutcome:
+    """Result of one simulated execution.
+
+    Attributes:
+        success: no checked perturbed sample in collision and ``final_error <= goal_tolerance``.
+        collided: a checked perturbed sample was invalid (execution stops there).
+        first_collision_time: time of that sample, s, or None.
+        final_error: Euclidean norm of the settled error at the goal (OU error at the last sample
+            times ``settle_factor``); after a collision, the distance of the stopped configuration
+            from the goal configuration.
+        max_tracking_error: largest Euclidean norm of the tracking error over the executed samples.
+    """
+
+    success: bool
+    collided: bool
+    first_collision_time: float | None
+    final_error: float
+    max_tracking_error: float
+
+
+class DisturbanceSimulator:
+    """Execute sampled trajectories under an Ornstein-Uhlenbeck tracking error.
+
+    The error starts at zero (the robot starts where it is) and evolves with the exact OU
+    transition for each (possibly non-uniform) time step: ``e' = a e + sigma sqrt(1 - a^2) xi``,
+    ``a = exp(-dt / tau)``, ``xi ~ N(0, I)``. Randomness comes only from the injected ``rng``; each
+    call draws (T - 1) x dof normals whatever happens, so runs are reproducible from the seed.
+    """
+
+    def __init__(
+        self,
+        options: DisturbanceOptions | None = None,
+        rng: np.random.Generator | int | None = None,
+    ) -> None:
+        self._options = options if options is not None else DisturbanceOptions()
+        self._rng = np.random.default_rng(rng)
+
+    @property
+    def options(self) -> DisturbanceOptions:
+        """The tracking-error model."""
+        return self._options
+
+    def execute(
+        self,
+        times: np.ndarray,
+        positions: np.ndarray,
+        observation: Observation,
+        state_valid: Callable[[np.ndarray], bool],
+        goal_tolerance: float,
+    ) -> ExecutionOutcome:
+        """Execute ``positions`` (T, dof) sampled at ``times`` (T,) s under ``observation``.
+
+        ``state_valid`` is called on perturbed configurations (dof,) every ``collision_stride``
+        samples and on the last one. ``goal_tolerance`` (> 0) bounds the norm of the final error.
+        """
+        t, q = _check_trajectory(times, positions)
+        tol = _real("goal_tolerance", goal_tolerance)
+        if not (math.isfinite(tol) and tol > 0.0):
+            raise InputError(f"goal_tolerance must be finite and > 0, got {tol!r}")
+        opts = self._options
+        num, dof = q.shape
+        sigma = opts.stationary_sigma(observation, dof)
+
+        decay = np.exp(-np.diff(t) / opts.time_constant)
+        kicks = self._rng.standard_normal((num - 1, dof))
+        kicks *= np.sqrt(1.0 - decay**2)[:, None] * sigma[None, :]
+        error = np.zeros((num, dof))
+        for i in range(num - 1):
+            np.multiply(error[i], decay[i], out=error[i + 1])
+            error[i + 1] += kicks[i]
+        executed = q + error
+
+        checked = list(range(0, num, opts.collision_stride))
+        if checked[-1] != num - 1:
+            checked.append(num - 1)
+        stop = None
+        for i in checked:
+            if not state_valid(executed[i]):
+                stop = i
+                break
+
+        norms = np.linalg.norm(error, axis=1)
+        if stop is not None:
+            final_error = float(np.linalg.norm(executed[stop] - q[-1]))
+            return ExecutionOutcome(
+                success=False,
+                collided=True,
+                first_collision_time=float(t[stop]),
+                final_error=final_error,
+                max_tracking_error=float(norms[: stop + 1].max()),
+            )
+        final_error = float(opts.settle_factor * norms[-1])
+        return ExecutionOutcome(
+            success=final_error <= tol,
+            collided=False,
+            first_collision_time=None,
+            final_error=final_error,
+            max_tracking_error=float(norms.max()),
+        )
+
+
+def _check_trajectory(times: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    try:
+        t = np.asarray(times, dtype=float)
+        q = np.asarray(positions, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("times and positions must be numeric arrays") from None
+    if t.ndim != 1 or t.size < 1:
+        raise InputError(f"times must have shape (T,) with T >= 1, got {t.shape}")
+    if q.ndim != 2 or q.shape[0] != t.size or q.shape[1] < 1:
+        raise InputError(f"positions must have shape ({t.size}, dof), got {q.shape}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(q))):
+        raise InputError("times and positions must be finite")
+    if np.any(np.diff(t) <= 0.0):
+        raise InputError("times must be strictly increasing")
+    return t, q
