@@ -1,0 +1,350 @@
+"""Heuristic Motion Space (HMS): the experience database of cached motion primitives.
+
+After Buchholz et al., "Context-Aware Behavior Learning with Heuristic Motion Memory for Underwater
+Manipulation" (IROS 2025, arXiv:2507.14099), Sec. III. A *primitive* M_i is a validated path that
+AHMP returned: its exact waypoints (start configuration, roadmap vertices, goal configuration), the
+roadmap vertex id of each waypoint (-1 for the exact endpoints that are not roadmap vertices), its
+metrics (length, energy proxy, execution time, minimum clearance, uses, successes, failures) and the
+world version it was last validated against. *Highway nodes* H are the roadmap vertices lying on
+primitives; each carries a prior weight w(u), p(u) = w(u) / sum_v w(v).
+
+Prior update (our consistent reading of the paper's p(u) <- p(u) exp(-alpha |Pi|)): every time a
+path Pi of length |Pi| is cached or reused, each of its highway nodes gains exp(-alpha |Pi|), so
+nodes on many short, often-used paths carry the most prior mass; p is the normalised weight.
+
+Off-ramp selection (design step 3): among highway nodes u with d(u, g) <= tau,
+
+    oNode = argmax_u  p(u) * exp(-lambda * U_u) / (1 + d(u, g)),
+
+U_u the Bayesian-network uncertainty of the best primitive through u. The on-ramp h_s is the vertex
+of that primitive nearest to the start s (it must lie within tau of s too, else the next candidate
+is tried).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .errors import StoreError
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class Primitive:
+    """One cached motion (see the module docstring).
+
+    Attributes:
+        pid: unique id within its HMS.
+        waypoints: (N, d) configurations, start first.
+        vertex_ids: (N,) roadmap vertex id of each waypoint, -1 when it is not a roadmap vertex.
+        length: joint-space length.
+        energy: energy proxy (weighted L1 joint travel).
+        duration: execution time estimate (s).
+        min_clearance: smallest robot-obstacle distance at the waypoints (m; ``inf`` if unknown).
+        world_version: world version the primitive was last validated against.
+        uses, successes, failures: how often it was returned / executed successfully / failed.
+        created: UNIX time of creation.
+    """
+
+    pid: int
+    waypoints: np.ndarray
+    vertex_ids: np.ndarray
+    length: float
+    energy: float = 0.0
+    duration: float = 0.0
+    min_clearance: float = math.inf
+    world_version: int = 0
+    uses: int = 0
+    successes: int = 0
+    failures: int = 0
+    created: float = field(default_factory=time.time)
+
+    @property
+    def start(self) -> np.ndarray:
+        """First waypoint."""
+        return self.waypoints[0]
+
+    @property
+    def goal(self) -> np.ndarray:
+        """Last waypoint."""
+        return self.waypoints[-1]
+
+    def highway_vertices(self) -> np.ndarray:
+        """The roadmap vertex ids on this primitive (waypoints that are roadmap vertices)."""
+        return self.vertex_ids[self.vertex_ids >= 0]
+
+    def metrics(self) -> dict[str, float]:
+        """Metric fields as a dictionary (for stores and ``ahmp inspect``)."""
+        return {
+            "length": self.length,
+            "energy": self.energy,
+            "duration": self.duration,
+            "min_clearance": self.min_clearance,
+            "uses": self.uses,
+            "successes": self.successes,
+            "failures": self.failures,
+        }
+
+
+@dataclass(frozen=True)
+class OffRamp:
+    """A chosen highway: primitive ``pid`` entered at waypoint ``i_on`` (vertex ``on_vertex``,
+    nearest to the start) and left at waypoint ``i_off`` (vertex ``off_vertex``, the oNode)."""
+
+    pid: int
+    i_on: int
+    i_off: int
+    on_vertex: int
+    off_vertex: int
+    score: float
+
+
+class HeuristicMotionSpace:
+    """The HMS over a roadmap of dimension ``dim`` (see the module docstring).
+
+    Args:
+        dim: configuration dimension.
+        alpha: prior decay per unit of path length in the prior update (>= 0).
+    """
+
+    def __init__(self, dim: int, alpha: float = 0.05) -> None:
+        self.dim = int(dim)
+        self.alpha = float(alpha)
+        self.primitives: dict[int, Primitive] = {}
+        self.weights: dict[int, float] = {}
+        self._through: dict[int, list[tuple[int, int]]] = {}
+        self._next_pid = 0
+        self._tree: cKDTree | None = None
+        self._tree_ids: np.ndarray = np.zeros(0, dtype=np.int64)
+        self._ends: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    # ------------------------------------------------------------------ content
+    def __len__(self) -> int:
+        return len(self.primitives)
+
+    def __iter__(self) -> Iterator[Primitive]:
+        return iter(list(self.primitives.values()))
+
+    @property
+    def highway_nodes(self) -> np.ndarray:
+        """Sorted ids of the roadmap vertices on some primitive."""
+        return np.array(sorted(self._through), dtype=np.int64)
+
+    def prior(self, u: int) -> float:
+        """p(u): normalised prior of highway node ``u`` (0 when it is not a highway node)."""
+        total = sum(self.weights.values())
+        return self.weights.get(u, 0.0) / total if total > 0 else 0.0
+
+    def add(
+        self,
+        waypoints: np.ndarray,
+        vertex_ids: np.ndarray,
+        *,
+        length: float,
+        energy: float = 0.0,
+        duration: float = 0.0,
+        min_clearance: float = math.inf,
+        world_version: int = 0,
+    ) -> Primitive:
+        """Cache a validated path as a new primitive and reinforce its highway nodes."""
+        wp = np.array(waypoints, dtype=np.float64).reshape(-1, self.dim)
+        vid = np.array(vertex_ids, dtype=np.int64).reshape(-1)
+        if len(wp) < 2 or len(wp) != len(vid):
+            raise ValueError("a primitive needs >= 2 waypoints and one vertex id per waypoint")
+        prim = Primitive(
+            self._next_pid, wp, vid, float(length), float(energy), float(duration), float(min_clearance), world_version
+        )
+        self._next_pid += 1
+        self._insert(prim)
+        self.reinforce(prim)
+        return prim
+
+    def _insert(self, prim: Primitive) -> None:
+        self.primitives[prim.pid] = prim
+        for idx, u in enumerate(prim.vertex_ids.tolist()):
+            if u >= 0:
+                self._through.setdefault(u, []).append((prim.pid, idx))
+        self._tree = None
+        self._ends = None
+
+    def reinforce(self, prim: Primitive) -> None:
+        """Prior update for one use of ``prim``: w(u) += exp(-alpha * length) on its nodes."""
+        gain = math.exp(-self.alpha * prim.length)
+        for u in set(prim.highway_vertices().tolist()):
+            self.weights[u] = self.weights.get(u, 0.0) + gain
+
+    def remove(self, pid: int) -> Primitive:
+        """Drop a primitive; highway nodes no other primitive uses leave H."""
+        prim = self.primitives.pop(pid)
+        for idx, u in enumerate(prim.vertex_ids.tolist()):
+            if u < 0:
+                continue
+            lst = [e for e in self._through.get(u, []) if e != (pid, idx)]
+            if lst:
+                self._through[u] = lst
+            else:
+                self._through.pop(u, None)
+                self.weights.pop(u, None)
+        self._tree = None
+        self._ends = None
+        return prim
+
+    def clear(self) -> None:
+        """Forget every primitive and highway node."""
+        self.__init__(self.dim, self.alpha)  # type: ignore[misc]
+
+    # ------------------------------------------------------------------ queries
+    def find_exact(self, start: np.ndarray, goal: np.ndarray, tol: float) -> tuple[Primitive, bool] | None:
+        """A primitive joining ``start`` and ``goal`` within ``tol`` (Euclidean, each end), either
+        direction; returns ``(primitive, reversed)`` with the most-used match first, else None."""
+        if not self.primitives:
+            return None
+        if self._ends is None:
+            pids = np.array(list(self.primitives), dtype=np.int64)
+            starts = np.array([self.primitives[p].start for p in pids])
+            goals = np.array([self.primitives[p].goal for p in pids])
+            self._ends = (pids, starts, goals)
+        pids, starts, goals = self._ends
+        s, g = np.asarray(start, float), np.asarray(goal, float)
+        fwd = (np.linalg.norm(starts - s, axis=1) <= tol) & (np.linalg.norm(goals - g, axis=1) <= tol)
+        rev = (np.linalg.norm(starts - g, axis=1) <= tol) & (np.linalg.norm(goals - s, axis=1) <= tol)
+        matches = [(int(p), False) for p in pids[fwd]] + [(int(p), True) for p in pids[rev]]
+        if not matches:
+            return None
+        pid, reverse = max(matches, key=lambda m: (self.primitives[m[0]].successes - self.primitives[m[0]].failures,
+                                                   self.primitives[m[0]].uses, -m[0]))
+        return self.primitives[pid], reverse
+
+    def _index(self, vertices: np.ndarray) -> tuple[cKDTree | None, np.ndarray]:
+        if self._tree is None and self._through:
+            ids = self.highway_nodes
+            self._tree = cKDTree(vertices[ids])
+            self._tree_ids = ids
+        return self._tree, self._tree_ids
+
+    def near_highway(self, vertices: np.ndarray, q: np.ndarray, radius: float) -> list[tuple[int, float]]:
+        """Highway nodes within ``radius`` of ``q`` (Euclidean), as ``(vertex id, distance)``."""
+        tree, ids = self._index(vertices)
+        if tree is None:
+            return []
+        hits = tree.query_ball_point(np.asarray(q, float), r=radius)
+        out = [(int(ids[h]), float(np.linalg.norm(vertices[ids[h]] - q))) for h in hits]
+        out.sort(key=lambda t: (t[1], t[0]))
+        return out
+
+    def select_offramp(
+        self,
+        vertices: np.ndarray,
+        start: np.ndarray,
+        goal: np.ndarray,
+        *,
+        tau: float,
+        lam: float,
+        uncertainty: Callable[[Primitive], float],
+        usable: Callable[[Primitive], bool] | None = None,
+    ) -> OffRamp | None:
+        """Choose oNode near ``goal`` and the on-ramp near ``start`` (module docstring)."""
+        cands = self.near_highway(vertices, goal, tau)
+        if not cands:
+            return None
+        total = sum(self.weights.values()) or 1.0
+        u_cache: dict[int, float] = {}
+
+        def unc(pid: int) -> float:
+            if pid not in u_cache:
+                u_cache[pid] = float(uncertainty(self.primitives[pid]))
+            return u_cache[pid]
+
+        scored = []
+        for u, d in cands:
+            pids = {pid for pid, _ in self._through[u]}
+            best_u = min(unc(p) for p in pids)
+            score = (self.weights[u] / total) * math.exp(-lam * best_u) / (1.0 + d)
+            scored.append((score, u))
+        scored.sort(key=lambda t: (-t[0], t[1]))
+        s = np.asarray(start, float)
+        for score, u in scored:
+            best: tuple[float, float, int, int, int] | None = None
+            for pid, i_off in self._through[u]:
+                prim = self.primitives[pid]
+                if usable is not None and not usable(prim):
+                    continue
+                mask = prim.vertex_ids >= 0
+                idxs = np.nonzero(mask)[0]
+                dists = np.linalg.norm(prim.waypoints[idxs] - s, axis=1)
+                k = int(np.argmin(dists))
+                if dists[k] > tau:
+                    continue
+                key = (unc(pid), float(dists[k]), pid, int(idxs[k]), i_off)
+                if best is None or key < best:
+                    best = key
+            if best is not None:
+                _, _, pid, i_on, i_off = best
+                prim = self.primitives[pid]
+                return OffRamp(pid, i_on, i_off, int(prim.vertex_ids[i_on]), u, score)
+        return None
+
+    def segment(self, pid: int, i: int, j: int) -> tuple[np.ndarray, np.ndarray]:
+        """Waypoints and vertex ids of primitive ``pid`` from waypoint ``i`` to ``j`` inclusive
+        (reversed when ``j < i``)."""
+        prim = self.primitives[pid]
+        if i <= j:
+            return prim.waypoints[i : j + 1], prim.vertex_ids[i : j + 1]
+        return prim.waypoints[j : i + 1][::-1], prim.vertex_ids[j : i + 1][::-1]
+
+    # ------------------------------------------------------------------ persistence
+    def to_state(self) -> dict[str, Any]:
+        """Plain-data snapshot (numpy arrays and JSON-able values) for the experience store."""
+        return {
+            "dim": self.dim,
+            "alpha": self.alpha,
+            "next_pid": self._next_pid,
+            "weights": {int(k): float(v) for k, v in self.weights.items()},
+            "primitives": [
+                {
+                    "pid": p.pid,
+                    "waypoints": p.waypoints,
+                    "vertex_ids": p.vertex_ids,
+                    "world_version": p.world_version,
+                    "created": p.created,
+                    **p.metrics(),
+                }
+                for p in self.primitives.values()
+            ],
+        }
+
+    @classmethod
+    def from_state(cls, state: Mapping[str, Any]) -> HeuristicMotionSpace:
+        """Rebuild an HMS from :meth:`to_state` output."""
+        try:
+            hms = cls(int(state["dim"]), float(state["alpha"]))
+            for rec in state["primitives"]:
+                prim = Primitive(
+                    int(rec["pid"]),
+                    np.asarray(rec["waypoints"], dtype=np.float64).reshape(-1, hms.dim),
+                    np.asarray(rec["vertex_ids"], dtype=np.int64).reshape(-1),
+                    float(rec["length"]),
+                    float(rec["energy"]),
+                    float(rec["duration"]),
+                    float(rec["min_clearance"]),
+                    int(rec["world_version"]),
+                    int(rec["uses"]),
+                    int(rec["successes"]),
+                    int(rec["failures"]),
+                    float(rec["created"]),
+                )
+                hms._insert(prim)
+            hms.weights = {int(k): float(v) for k, v in state["weights"].items()}
+            hms._next_pid = int(state["next_pid"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise StoreError(f"the stored heuristic motion space is malformed: {exc}") from exc
+        return hms

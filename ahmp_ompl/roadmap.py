@@ -1,0 +1,1105 @@
+"""PRM roadmap as plain numpy arrays, with A* search and start/goal connection.
+
+The roadmap is grown by OMPL's own :class:`ompl.geometric.PRM` (Kavraki, Svestka, Latombe, Overmars,
+"Probabilistic roadmaps for path planning in high-dimensional configuration spaces", IEEE T-RA 12(4),
+1996, doi:10.1109/70.508439) to ``max_samples`` milestones, then exported through
+:class:`ompl.base.PlannerData` into arrays that need no OMPL object afterwards:
+
+* ``vertices`` (n, d) float64: milestone coordinates, in the flattened order of the state space
+  (a :class:`~ompl.base.RealVectorStateSpace`, an :class:`~ompl.base.SO2StateSpace`, or a
+  :class:`~ompl.base.CompoundStateSpace` of those, nested to any depth);
+* an undirected graph in CSR form (``indptr``, ``indices``, ``weights``), both directions stored,
+  ``weights`` the space's distance between the endpoint states (OMPL's path-length edge cost);
+* ``component`` (n,) int: connected-component labels.
+
+A* (Hart, Nilsson, Raphael, "A formal basis for the heuristic determination of minimum cost paths",
+IEEE T-SSC 4(2), 1968, doi:10.1109/TSSC.1968.300136) runs over those arrays from a virtual start
+node to a virtual goal node, so several start and goal vertices (the result of :func:`connect`) are
+searched at once. With a closed set and a consistent heuristic, each vertex is expanded at most
+once; ``expansions`` is what the benchmarks report (not the O(b^d) of tree search).
+
+Determinism: OMPL's global ``ou.RNG.setSeed`` only works before the first random number is drawn
+in the process, so :func:`build_roadmap` does not rely on it. It installs a seeded
+:class:`SeededValidStateSampler` (numpy ``Generator``) on the ``SpaceInformation`` and only *grows*
+the roadmap (PRM's ``expandRoadmap`` uses PRM's internal RNG): same seed, same roadmap, in one
+process or across processes.
+
+Binding quirks of OMPL 2.0.1's nanobind wheel this module works around:
+
+* ``StateSpace.copyToReals(list, state)`` fills a temporary copy of the list (the caller's list is
+  unchanged) and ``copyFromReals`` crashes the interpreter, so states are read and written by
+  index (``state[i]``, ``compound[k]``, ``so2.value``);
+* ``PlannerData`` has no ``getEdgeWeight``, so weights are recomputed from the coordinates;
+* ``PlannerData.addEdge(v1, v2, edge, weight)`` takes an ``ob.Cost``.
+"""
+
+from __future__ import annotations
+
+import heapq
+import logging
+import math
+import os
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import scipy.sparse as sp
+from ompl import base as ob
+from ompl import geometric as og
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from ahmp_ompl.errors import ConfigurationError, InputError, OptionsError, PlanningError
+
+__all__ = [
+    "ROADMAP_FORMAT_VERSION",
+    "Roadmap",
+    "RoadmapOptions",
+    "SearchResult",
+    "SeededValidStateSampler",
+    "SpaceMetric",
+    "array_to_path",
+    "array_to_state",
+    "astar",
+    "astar_vertices",
+    "build_roadmap",
+    "connect",
+    "path_to_array",
+    "roadmap_from_prm",
+    "state_to_array",
+]
+
+logger = logging.getLogger(__name__)
+
+# --- named constants -------------------------------------------------------------------------
+#: Version of the array layout written by :meth:`Roadmap.to_arrays`; bump on incompatible change.
+ROADMAP_FORMAT_VERSION = 1
+#: Uniform draws generated per numpy call by the seeded sampler: amortizes the ~1 µs call cost.
+_SAMPLE_BLOCK = 4096
+#: Consecutive failed ``sample()`` calls (each of ``getNrAttempts()`` draws, 100 by default) after
+#: which growth stops: the free space is then (nearly) empty and PRM would loop forever.
+_MAX_CONSECUTIVE_SAMPLE_FAILURES = 100
+#: A* checks the caller's termination condition every this many expansions (~0.5 ms of search).
+_PTC_CHECK_EVERY = 1000
+#: ``progress`` is called about this many times over a build (plus once at the end).
+_PROGRESS_STEPS = 100
+#: Relative tolerance of the admissibility check of a composite edge cost (float round-off).
+_ADMISSIBLE_RTOL = 1e-9
+#: Subspace kinds of :class:`SpaceMetric`.
+_REAL = "real"
+_SO2 = "so2"
+_TWO_PI = 2.0 * math.pi
+
+
+# --- state conversion --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Leaf:
+    """One real-vector or SO(2) subspace of a (possibly compound) state space."""
+
+    kind: str  # _REAL or _SO2
+    path: tuple[int, ...]  # subspace indices from the root state down to this leaf
+    offset: int  # first coordinate in the flattened array
+    size: int  # number of coordinates
+    weight: float  # product of the compound weights along ``path``
+    low: tuple[float, ...]
+    high: tuple[float, ...]
+
+
+def _leaves(space: ob.StateSpace) -> tuple[_Leaf, ...]:
+    """Flatten ``space`` into its real-vector / SO(2) leaves, in OMPL's subspace order."""
+    out: list[_Leaf] = []
+
+    def visit(s: ob.StateSpace, path: tuple[int, ...], weight: float) -> None:
+        offset = sum(leaf.size for leaf in out)
+        if isinstance(s, ob.RealVectorStateSpace):
+            b = s.getBounds()
+            low, high = tuple(float(x) for x in b.low), tuple(float(x) for x in b.high)
+            out.append(_Leaf(_REAL, path, offset, s.getDimension(), weight, low, high))
+        elif isinstance(s, ob.SO2StateSpace):
+            out.append(_Leaf(_SO2, path, offset, 1, weight, (-math.pi,), (math.pi,)))
+        elif type(s) is ob.CompoundStateSpace:
+            for k in range(s.getSubspaceCount()):
+                visit(s.getSubspace(k), (*path, k), weight * float(s.getSubspaceWeight(k)))
+        else:
+            raise InputError(
+                f"state space {s.getName()!r} of type {type(s).__name__} is not supported; "
+                "supported: RealVectorStateSpace, SO2StateSpace, and CompoundStateSpace of those"
+            )
+
+    visit(space, (), 1.0)
+    return tuple(out)
+
+
+_LEAF_CACHE: dict[int, tuple[Any, tuple[_Leaf, ...]]] = {}
+
+
+def _leaves_cached(space: ob.StateSpace) -> tuple[_Leaf, ...]:
+    """:func:`_leaves` memoized per space object (keeps a reference, so ids are not reused)."""
+    hit = _LEAF_CACHE.get(id(space))
+    if hit is not None and hit[0] is space:
+        return hit[1]
+    leaves = _leaves(space)
+    _LEAF_CACHE[id(space)] = (space, leaves)
+    return leaves
+
+
+def _substate(state: Any, path: tuple[int, ...]) -> Any:
+    for k in path:
+        state = state[k]
+    return state
+
+
+def _read(leaves: tuple[_Leaf, ...], state: Any) -> list[float]:
+    if len(leaves) == 1 and leaves[0].kind == _REAL and not leaves[0].path:
+        return [state[i] for i in range(leaves[0].size)]
+    out: list[float] = []
+    for leaf in leaves:
+        sub = _substate(state, leaf.path)
+        if leaf.kind == _REAL:
+            out.extend(sub[i] for i in range(leaf.size))
+        else:
+            out.append(sub.value)
+    return out
+
+
+def _write(leaves: tuple[_Leaf, ...], state: Any, values: Sequence[float]) -> None:
+    if len(leaves) == 1 and leaves[0].kind == _REAL and not leaves[0].path:
+        for i, x in enumerate(values):
+            state[i] = x
+        return
+    for leaf in leaves:
+        sub = _substate(state, leaf.path)
+        if leaf.kind == _REAL:
+            for i in range(leaf.size):
+                sub[i] = values[leaf.offset + i]
+        else:
+            sub.value = values[leaf.offset]
+
+
+def _as_config(leaves: tuple[_Leaf, ...], arr: Any, what: str = "configuration") -> np.ndarray:
+    d = sum(leaf.size for leaf in leaves)
+    q = np.asarray(arr, dtype=np.float64)
+    if q.shape != (d,):
+        raise ConfigurationError(f"{what} has shape {q.shape}; expected ({d},)")
+    if not np.all(np.isfinite(q)):
+        raise ConfigurationError(f"{what} is not finite: {q.tolist()}")
+    return q
+
+
+def state_to_array(space: ob.StateSpace, state: ob.State) -> np.ndarray:
+    """Coordinates of ``state`` as a (d,) float64 array, in the flattened order of ``space``.
+
+    SO(2) angles are read as stored (radians, OMPL keeps them in [-pi, pi)).
+    """
+    return np.array(_read(_leaves_cached(space), state), dtype=np.float64)
+
+
+def array_to_state(space: ob.StateSpace, arr: Any) -> ob.State:
+    """A new state of ``space`` holding the (d,) coordinates ``arr`` (every coordinate is set).
+
+    Raises ConfigurationError if ``arr`` has the wrong size or is not finite.
+    """
+    leaves = _leaves_cached(space)
+    q = _as_config(leaves, arr)
+    state = space.allocState()
+    _write(leaves, state, q.tolist())
+    return state
+
+
+def path_to_array(space: ob.StateSpace, path: og.PathGeometric) -> np.ndarray:
+    """Waypoints of an OMPL geometric path as an (m, d) float64 array."""
+    leaves = _leaves_cached(space)
+    rows = [_read(leaves, path.getState(i)) for i in range(path.getStateCount())]
+    d = sum(leaf.size for leaf in leaves)
+    return np.array(rows, dtype=np.float64).reshape(len(rows), d)
+
+
+def array_to_path(si: ob.SpaceInformation, waypoints: Any) -> og.PathGeometric:
+    """An OMPL geometric path through the (m, d) ``waypoints`` (states are copied into the path)."""
+    space = si.getStateSpace()
+    path = og.PathGeometric(si)
+    for row in np.asarray(waypoints, dtype=np.float64):
+        path.append(array_to_state(space, row))
+    return path
+
+
+# --- metric ------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SpaceMetric:
+    """OMPL's distance of a real-vector / SO(2) / compound space, on flattened coordinates.
+
+    ``d(a, b) = sum_i w_i d_i(a_i, b_i)`` over the leaves: ``d_i`` is the L2 norm for a real-vector
+    leaf and the wrapped angle difference ``min(|da|, 2 pi - |da|)`` for an SO(2) leaf; ``w_i`` the
+    product of the compound weights. It is a metric (triangle inequality), so the A* heuristic built
+    on it is consistent. ``euclidean`` is True when it is the plain Euclidean norm.
+    """
+
+    kinds: tuple[str, ...]
+    sizes: tuple[int, ...]
+    weights: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        if not (len(self.kinds) == len(self.sizes) == len(self.weights)) or not self.kinds:
+            raise InputError("SpaceMetric needs one kind, size and weight per leaf (at least one)")
+        for k, s, w in zip(self.kinds, self.sizes, self.weights, strict=True):
+            if k not in (_REAL, _SO2):
+                raise InputError(f"unknown metric leaf kind {k!r}; available: {_REAL}, {_SO2}")
+            if s < 1 or (k == _SO2 and s != 1):
+                raise InputError(f"metric leaf {k!r} has invalid size {s}")
+            if not (math.isfinite(w) and w >= 0.0):
+                raise InputError(f"metric leaf weight {w} must be finite and >= 0")
+
+    @classmethod
+    def euclid(cls, dim: int) -> SpaceMetric:
+        """The Euclidean metric of R^dim."""
+        return cls((_REAL,), (int(dim),), (1.0,))
+
+    @classmethod
+    def from_space(cls, space: ob.StateSpace) -> SpaceMetric:
+        """The metric OMPL's ``space.distance`` computes."""
+        leaves = _leaves(space)
+        return cls(
+            tuple(leaf.kind for leaf in leaves),
+            tuple(leaf.size for leaf in leaves),
+            tuple(leaf.weight for leaf in leaves),
+        )
+
+    @property
+    def dim(self) -> int:
+        """Number of flattened coordinates."""
+        return sum(self.sizes)
+
+    @property
+    def euclidean(self) -> bool:
+        """True if this is the Euclidean norm (one real-vector leaf of weight 1)."""
+        return self.kinds == (_REAL,) and self.weights == (1.0,)
+
+    def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Distances between rows of ``a`` and ``b`` (broadcast over the leading axes)."""
+        a = np.asarray(a, dtype=np.float64)
+        b = np.asarray(b, dtype=np.float64)
+        if self.euclidean:
+            return np.asarray(np.linalg.norm(a - b, axis=-1))
+        total: np.ndarray = np.zeros(np.broadcast_shapes(a.shape[:-1], b.shape[:-1]))
+        off = 0
+        for kind, size, w in zip(self.kinds, self.sizes, self.weights, strict=True):
+            diff = a[..., off : off + size] - b[..., off : off + size]
+            if kind == _REAL:
+                total = total + w * np.linalg.norm(diff, axis=-1)
+            else:
+                ad = np.abs(diff[..., 0]) % _TWO_PI
+                total = total + w * np.minimum(ad, _TWO_PI - ad)
+            off += size
+        return total
+
+    def scalar(self) -> Callable[[Sequence[float], Sequence[float]], float]:
+        """A fast pure-Python ``d(a, b)`` on sequences (used by A* per vertex)."""
+        if self.euclidean:
+            return math.dist
+        spans = []
+        off = 0
+        for kind, size, w in zip(self.kinds, self.sizes, self.weights, strict=True):
+            spans.append((kind == _REAL, off, off + size, w))
+            off += size
+
+        def dist(a: Sequence[float], b: Sequence[float]) -> float:
+            total = 0.0
+            for real, lo, hi, w in spans:
+                if real:
+                    total += w * math.dist(a[lo:hi], b[lo:hi])
+                else:
+                    ad = abs(a[lo] - b[lo]) % _TWO_PI
+                    total += w * min(ad, _TWO_PI - ad)
+            return total
+
+        return dist
+
+
+# --- options -----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RoadmapOptions:
+    """Options of :func:`build_roadmap` and of start/goal connection.
+
+    Attributes:
+        max_samples: milestones to grow (> 0); the paper uses 1,000 / 5,000 / 10,000 / 30,000.
+        k_neighbors: k of PRM's KStrategy, the neighbours each new milestone tries to join (>= 1;
+            OMPL's default is 10).
+        seed: seed of the roadmap's sampler; ``None`` draws one from OS entropy (it is logged and
+            recorded in :attr:`Roadmap.seed`, so the run can be repeated).
+        connect_k: nearest roadmap vertices tried when connecting a start or goal (>= 1).
+        sampler: ``"seeded"`` (default, deterministic: :class:`SeededValidStateSampler`) or
+            ``"ompl"`` (the ``SpaceInformation``'s own valid-state sampler, not reproducible).
+    """
+
+    max_samples: int = 5000
+    k_neighbors: int = 10
+    seed: int | None = 0
+    connect_k: int = 10
+    sampler: Literal["seeded", "ompl"] = "seeded"
+
+    def __post_init__(self) -> None:
+        for name, minimum in (("max_samples", 1), ("k_neighbors", 1), ("connect_k", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+                raise OptionsError(f"RoadmapOptions.{name} must be an int >= {minimum}, got {value!r}")
+        if self.seed is not None and (
+            isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0
+        ):
+            raise OptionsError(f"RoadmapOptions.seed must be None or an int >= 0, got {self.seed!r}")
+        if self.sampler not in ("seeded", "ompl"):
+            raise OptionsError(
+                f"RoadmapOptions.sampler must be one of 'seeded', 'ompl', got {self.sampler!r}"
+            )
+
+
+# --- the roadmap ---------------------------------------------------------------------------------
+def _ro(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+class Roadmap:
+    """An undirected PRM roadmap held in numpy arrays (no OMPL object needed).
+
+    Attributes:
+        vertices: (n, d) float64 milestone coordinates.
+        indptr, indices: CSR adjacency, (n + 1,) and (2 m,) int64; both directions stored, each row
+            sorted by neighbour id.
+        weights: (2 m,) float64 edge lengths aligned with ``indices`` (the space's distance).
+        component: (n,) int64 connected-component labels (0 .. n_components - 1).
+        metric: the space's metric on the coordinates.
+        complete: False if growth stopped before ``max_samples`` (termination condition).
+        seed: seed of the sampler that grew it (None if unknown or OMPL's own sampler).
+
+    All arrays are read-only. Derived structures (k-d tree, Python adjacency lists for A*) are
+    built lazily on first use and cached.
+    """
+
+    def __init__(
+        self,
+        vertices: np.ndarray,
+        indptr: np.ndarray,
+        indices: np.ndarray,
+        weights: np.ndarray,
+        component: np.ndarray | None = None,
+        *,
+        metric: SpaceMetric | None = None,
+        complete: bool = True,
+        seed: int | None = None,
+    ) -> None:
+        v = np.array(vertices, dtype=np.float64, copy=True)
+        if v.ndim != 2:
+            raise InputError(f"roadmap vertices must be (n, d), got shape {v.shape}")
+        n, d = v.shape
+        ip = np.array(indptr, dtype=np.int64, copy=True)
+        ix = np.array(indices, dtype=np.int64, copy=True)
+        w = np.array(weights, dtype=np.float64, copy=True)
+        if ip.shape != (n + 1,) or ip[0] != 0 or np.any(np.diff(ip) < 0) or ip[-1] != ix.size:
+            raise InputError(f"roadmap indptr must be a non-decreasing (n + 1,) = ({n + 1},) array "
+                             f"from 0 to len(indices) = {ix.size}")
+        if ix.ndim != 1 or w.shape != ix.shape:
+            raise InputError(f"roadmap indices {ix.shape} and weights {w.shape} must be equal 1-D")
+        if ix.size and (ix.min() < 0 or ix.max() >= n):
+            raise InputError(f"roadmap indices must lie in [0, {n})")
+        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(w)) and np.all(w >= 0.0)):
+            raise InputError("roadmap vertices and weights must be finite, weights >= 0")
+        if metric is None:
+            metric = SpaceMetric.euclid(d)
+        if metric.dim != d:
+            raise InputError(f"roadmap metric has {metric.dim} coordinates, vertices have {d}")
+        if component is None:
+            component = _components(n, ip, ix, w)
+        c = np.array(component, dtype=np.int64, copy=True)
+        if c.shape != (n,):
+            raise InputError(f"roadmap component must be ({n},), got {c.shape}")
+        self.vertices = _ro(v)
+        self.indptr = _ro(ip)
+        self.indices = _ro(ix)
+        self.weights = _ro(w)
+        self.component = _ro(c)
+        self.metric = metric
+        self.complete = bool(complete)
+        self.seed = seed
+        self._kdtree: cKDTree | None = None
+        self._lists: _SearchLists | None = None
+        self._cost_cache: tuple[np.ndarray, list[float], float] | None = None
+
+    # basic sizes
+    @property
+    def n_vertices(self) -> int:
+        """Number of vertices."""
+        return int(self.vertices.shape[0])
+
+    @property
+    def n_edges(self) -> int:
+        """Number of undirected edges (half the stored directed entries)."""
+        return int(self.indices.size // 2)
+
+    @property
+    def dim(self) -> int:
+        """Number of coordinates of a vertex."""
+        return int(self.vertices.shape[1])
+
+    @property
+    def n_components(self) -> int:
+        """Number of connected components."""
+        return int(self.component.max()) + 1 if self.component.size else 0
+
+    def neighbors(self, v: int) -> tuple[np.ndarray, np.ndarray]:
+        """Neighbour ids of vertex ``v`` and the matching edge weights."""
+        a, b = self.indptr[v], self.indptr[v + 1]
+        return self.indices[a:b], self.weights[a:b]
+
+    def csr_matrix(self, data: np.ndarray | None = None) -> sp.csr_matrix:
+        """The roadmap as a scipy CSR matrix (``data`` defaults to ``weights``)."""
+        n = self.n_vertices
+        values = self.weights if data is None else np.asarray(data, dtype=np.float64)
+        return sp.csr_matrix((values, self.indices, self.indptr), shape=(n, n))
+
+    def __repr__(self) -> str:
+        return (f"Roadmap(n_vertices={self.n_vertices}, n_edges={self.n_edges}, dim={self.dim}, "
+                f"n_components={self.n_components}, complete={self.complete}, seed={self.seed})")
+
+    # nearest neighbours
+    def nearest(
+        self,
+        q: Any,
+        k: int = 1,
+        *,
+        distance: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The ``k`` vertices nearest to ``q``: (ids, distances), nearest first.
+
+        For a Euclidean metric (a plain ``RealVectorStateSpace``) this queries a k-d tree
+        (``scipy.spatial.cKDTree``, built on first use), which is exact only for Euclidean
+        distance. Otherwise, or if ``distance`` is given, it is an exact brute-force numpy scan:
+        ``distance(q, vertices)`` must return the (n,) distances from ``q`` (default: the
+        roadmap's :class:`SpaceMetric`). ``k`` is clipped to the number of vertices.
+        """
+        qa = np.asarray(q, dtype=np.float64)
+        if qa.shape != (self.dim,):
+            raise ConfigurationError(f"query has shape {qa.shape}; expected ({self.dim},)")
+        if k < 1:
+            raise InputError(f"k must be >= 1, got {k}")
+        k = min(int(k), self.n_vertices)
+        if k == 0:
+            return np.zeros(0, dtype=np.int64), np.zeros(0)
+        if distance is None and self.metric.euclidean:
+            if self._kdtree is None:
+                self._kdtree = cKDTree(self.vertices)
+            dist, idx = self._kdtree.query(qa, k=k)
+            return np.atleast_1d(idx).astype(np.int64), np.atleast_1d(dist).astype(np.float64)
+        dfun = distance if distance is not None else self.metric.distance
+        dall = np.asarray(dfun(qa, self.vertices), dtype=np.float64)
+        if dall.shape != (self.n_vertices,):
+            raise InputError(f"distance returned shape {dall.shape}; expected ({self.n_vertices},)")
+        part = np.argpartition(dall, k - 1)[:k] if k < self.n_vertices else np.arange(k)
+        order = part[np.lexsort((part, dall[part]))]
+        return order.astype(np.int64), dall[order]
+
+    # persistence
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """All state as named numpy arrays (for ``np.savez`` or the experience store)."""
+        return {
+            "format_version": np.array(ROADMAP_FORMAT_VERSION, dtype=np.int64),
+            "vertices": np.array(self.vertices),
+            "indptr": np.array(self.indptr),
+            "indices": np.array(self.indices),
+            "weights": np.array(self.weights),
+            "component": np.array(self.component),
+            "metric_kinds": np.array(list(self.metric.kinds), dtype=np.str_),
+            "metric_sizes": np.array(self.metric.sizes, dtype=np.int64),
+            "metric_weights": np.array(self.metric.weights, dtype=np.float64),
+            "complete": np.array(self.complete, dtype=np.bool_),
+            "seed": np.array(-1 if self.seed is None else self.seed, dtype=np.int64),
+        }
+
+    @classmethod
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray]) -> Roadmap:
+        """Rebuild a roadmap from :meth:`to_arrays` output (validates shapes and symmetry)."""
+        required = ("format_version", "vertices", "indptr", "indices", "weights")
+        missing = [k for k in required if k not in arrays]
+        if missing:
+            raise InputError(f"roadmap arrays lack {missing}; present: {sorted(arrays)}")
+        version = int(np.asarray(arrays["format_version"]))
+        if version != ROADMAP_FORMAT_VERSION:
+            raise InputError(f"roadmap format version {version} is not supported; "
+                             f"supported: {ROADMAP_FORMAT_VERSION}")
+        vertices = np.asarray(arrays["vertices"])
+        metric = None
+        if "metric_kinds" in arrays:
+            metric = SpaceMetric(
+                tuple(str(x) for x in np.asarray(arrays["metric_kinds"]).tolist()),
+                tuple(int(x) for x in np.asarray(arrays["metric_sizes"]).tolist()),
+                tuple(float(x) for x in np.asarray(arrays["metric_weights"]).tolist()),
+            )
+        seed = int(np.asarray(arrays.get("seed", -1)))
+        rm = cls(
+            vertices,
+            np.asarray(arrays["indptr"]),
+            np.asarray(arrays["indices"]),
+            np.asarray(arrays["weights"]),
+            arrays.get("component"),
+            metric=metric,
+            complete=bool(np.asarray(arrays.get("complete", True))),
+            seed=None if seed < 0 else seed,
+        )
+        m = rm.csr_matrix()
+        if (m != m.T).nnz:
+            raise InputError("roadmap arrays are not symmetric (each edge must be stored both ways)")
+        return rm
+
+    def export_planner_data_storage(self, si: ob.SpaceInformation, path: str | os.PathLike[str]) -> None:
+        """Write the roadmap as an OMPL ``PlannerDataStorage`` file, loadable from C++ OMPL.
+
+        Vertices are tagged with their component label (as OMPL's PRM does); each undirected edge
+        is stored in both directions with its weight as the edge cost. ``si`` must describe the
+        roadmap's space. Raises PlanningError if OMPL reports a failed write.
+        """
+        space = si.getStateSpace()
+        leaves = _leaves_cached(space)
+        if sum(leaf.size for leaf in leaves) != self.dim:
+            raise InputError(f"space has {sum(lf.size for lf in leaves)} coordinates; "
+                             f"the roadmap has {self.dim}")
+        pd = ob.PlannerData(si)
+        states = []  # PlannerDataVertex keeps a pointer: the states must outlive the store call
+        for row, tag in zip(self.vertices.tolist(), self.component.tolist(), strict=True):
+            st = space.allocState()
+            _write(leaves, st, row)
+            states.append(st)
+            pd.addVertex(ob.PlannerDataVertex(st, int(tag)))
+        edge = ob.PlannerDataEdge()
+        ip = self.indptr.tolist()
+        ix = self.indices.tolist()
+        ws = self.weights.tolist()
+        for v in range(self.n_vertices):
+            for e in range(ip[v], ip[v + 1]):
+                pd.addEdge(v, ix[e], edge, ob.Cost(ws[e]))
+        if not ob.PlannerDataStorage().store(pd, os.fspath(path)):
+            raise PlanningError(f"OMPL could not write the PlannerDataStorage file {os.fspath(path)!r}")
+        logger.info("exported roadmap (%d vertices, %d edges) to %s",
+                    self.n_vertices, self.n_edges, os.fspath(path))
+        del states
+
+    # cached search structures
+    def _search_lists(self) -> _SearchLists:
+        if self._lists is None:
+            self._lists = _SearchLists(
+                self.indptr.tolist(), self.indices.tolist(), self.weights.tolist(),
+                self.vertices.tolist(), self.component.tolist(),
+            )
+        return self._lists
+
+    def _edge_cost_list(self, edge_cost: np.ndarray, scale: float) -> list[float]:
+        ec = np.asarray(edge_cost, dtype=np.float64)
+        if ec.shape != self.weights.shape:
+            raise InputError(f"edge_cost has shape {ec.shape}; expected {self.weights.shape} "
+                             "(aligned with Roadmap.indices)")
+        cache = self._cost_cache
+        if cache is None or not np.array_equal(cache[0], ec):
+            if np.any(np.isnan(ec)) or np.any(ec < 0.0):
+                raise InputError("edge_cost must be >= 0 and not NaN (inf removes an edge)")
+            positive = self.weights > 0.0
+            ratio = float(np.min(ec[positive] / self.weights[positive])) if positive.any() else math.inf
+            cache = (ec.copy(), ec.tolist(), ratio)
+            self._cost_cache = cache
+        if scale > cache[2] * (1.0 + _ADMISSIBLE_RTOL):
+            raise InputError(
+                "edge_cost must be >= heuristic_scale * weights for the heuristic to stay "
+                f"admissible; heuristic_scale={scale} but min(edge_cost / weights) = {cache[2]:.6g}"
+            )
+        return cache[1]
+
+
+@dataclass
+class _SearchLists:
+    """Python-list copies of the roadmap arrays (list indexing is ~10x faster than numpy's)."""
+
+    indptr: list[int]
+    indices: list[int]
+    weights: list[float]
+    vertices: list[list[float]]
+    component: list[int]
+
+
+def _components(n: int, indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    graph = sp.csr_matrix((np.ones_like(weights), indices, indptr), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    return labels.astype(np.int64)
+
+
+# --- seeded sampler ----------------------------------------------------------------------------
+class SeededValidStateSampler(ob.ValidStateSampler):
+    """Uniform valid-state sampler drawing from a numpy ``Generator`` (reproducible by seed).
+
+    Draws states uniformly within the bounds of every real-vector leaf and in [-pi, pi) for SO(2)
+    leaves, and rejects invalid ones with ``si.isValid``, up to ``getNrAttempts()`` draws per
+    ``sample`` call (OMPL's default 100). ``sampleNear`` draws uniformly in the axis-aligned box of
+    half-width ``distance`` around ``near`` (clipped to the bounds; SO(2) wrapped).
+    """
+
+    def __init__(self, si: ob.SpaceInformation, rng: np.random.Generator) -> None:
+        super().__init__(si)
+        self.setName("seeded_uniform")
+        self._si = si
+        self._leaves = _leaves_cached(si.getStateSpace())
+        self._low = np.concatenate([np.asarray(lf.low, dtype=np.float64) for lf in self._leaves])
+        self._high = np.concatenate([np.asarray(lf.high, dtype=np.float64) for lf in self._leaves])
+        if not (np.all(np.isfinite(self._low)) and np.all(np.isfinite(self._high))
+                and np.all(self._high >= self._low)):
+            raise InputError(f"state space bounds must be finite with low <= high; "
+                             f"low={self._low.tolist()}, high={self._high.tolist()}")
+        self._so2 = np.concatenate([
+            np.full(lf.size, lf.kind == _SO2, dtype=bool) for lf in self._leaves
+        ])
+        self._rng = rng
+        self._buffer: list[list[float]] = []
+        self._pos = 0
+        #: ``sample`` calls, and consecutive ones that failed (read by build_roadmap).
+        self.calls = 0
+        self.consecutive_failures = 0
+        #: accepted states in order (PRM makes each a milestone); None stops recording.
+        self.accepted: list[list[float]] | None = []
+
+    def _next_uniform(self) -> list[float]:
+        if self._pos >= len(self._buffer):
+            u = self._rng.random((_SAMPLE_BLOCK, self._low.size))
+            self._buffer = (self._low + (self._high - self._low) * u).tolist()
+            self._pos = 0
+        row = self._buffer[self._pos]
+        self._pos += 1
+        return row
+
+    def sample(self, state: ob.State) -> bool:
+        """Fill ``state`` with a uniform valid state; False after ``getNrAttempts()`` failures."""
+        self.calls += 1
+        leaves, is_valid = self._leaves, self._si.isValid
+        for _ in range(self.getNrAttempts()):
+            row = self._next_uniform()
+            _write(leaves, state, row)
+            if is_valid(state):
+                self.consecutive_failures = 0
+                if self.accepted is not None:
+                    self.accepted.append(row)
+                return True
+        self.consecutive_failures += 1
+        return False
+
+    def sampleNear(self, state: ob.State, near: ob.State, distance: float) -> bool:  # noqa: N802
+        """Fill ``state`` with a valid state within ``distance`` (per coordinate) of ``near``."""
+        centre = np.asarray(_read(self._leaves, near), dtype=np.float64)
+        low = np.where(self._so2, centre - distance, np.maximum(self._low, centre - distance))
+        high = np.where(self._so2, centre + distance, np.minimum(self._high, centre + distance))
+        for _ in range(self.getNrAttempts()):
+            x = low + (high - low) * self._rng.random(low.size)
+            x = np.where(self._so2, (x + math.pi) % _TWO_PI - math.pi, x)
+            _write(self._leaves, state, x.tolist())
+            if self._si.isValid(state):
+                return True
+        return False
+
+
+# --- building ----------------------------------------------------------------------------------
+def build_roadmap(
+    si: ob.SpaceInformation,
+    options: RoadmapOptions | None = None,
+    *,
+    ptc: Callable[[], bool] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[Roadmap, og.PRM]:
+    """Grow OMPL's PRM on ``si`` to ``options.max_samples`` milestones and export it to arrays.
+
+    Only PRM's *growth* phase runs (sample a valid state, join it to its ``k_neighbors`` nearest
+    milestones with valid straight motions); the expansion phase, which draws from PRM's internal
+    unseeded RNG, does not. With ``options.sampler == "seeded"`` a :class:`SeededValidStateSampler`
+    is installed on ``si`` for the build, so the same seed gives the same roadmap; afterwards
+    ``si``'s valid-state sampler allocator is cleared (back to OMPL's default) and ``si`` set up
+    again. A user allocator set before the call is therefore not restored.
+
+    Args:
+        si: space information with a validity checker (a Python callback is fine).
+        options: roadmap options (default ``RoadmapOptions()``).
+        ptc: optional termination condition (a callable returning True to stop, e.g. an
+            ``ob.PlannerTerminationCondition``); growth then stops early, ``complete=False``.
+        progress: optional ``progress(milestones, max_samples)`` callback.
+
+    Returns:
+        The roadmap and the PRM that grew it (it keeps its graph and sampler, so callers may run
+        OMPL's own PRM queries on it: ``clearQuery()`` + ``setProblemDefinition`` + ``solve``).
+        With the seeded sampler, vertex ``i`` is PRM's ``i``-th milestone and isolated milestones
+        are included (``n_vertices == prm.milestoneCount()``); with OMPL's sampler vertices come
+        in PlannerData order and isolated milestones, which PlannerData omits, are missing.
+    """
+    opts = options if options is not None else RoadmapOptions()
+    space = si.getStateSpace()
+    metric = SpaceMetric.from_space(space)
+    seed: int | None = opts.seed
+    sampler_ref: list[SeededValidStateSampler] = []
+    if opts.sampler == "seeded":
+        if seed is None:
+            seed = int(np.random.SeedSequence().generate_state(1, np.uint64)[0] >> np.uint64(1))
+            logger.info("roadmap seed drawn from OS entropy: %d", seed)
+        rng = np.random.default_rng(seed)
+
+        def allocate(si_: ob.SpaceInformation) -> ob.ValidStateSampler:
+            sampler = SeededValidStateSampler(si_, rng)
+            sampler_ref.append(sampler)
+            return sampler
+
+        si.setValidStateSamplerAllocator(allocate)
+    else:
+        seed = None
+    try:
+        prm = og.PRM(si)
+        prm.setMaxNearestNeighbors(opts.k_neighbors)
+        prm.setProblemDefinition(ob.ProblemDefinition(si))
+        if not si.isSetup():
+            si.setup()
+        prm.setup()
+        n_target = opts.max_samples
+        step = max(1, n_target // _PROGRESS_STEPS)
+        next_report = step
+        stopped_by = ""
+
+        def done() -> bool:
+            nonlocal next_report, stopped_by
+            count = prm.milestoneCount()
+            if progress is not None and count >= next_report:
+                progress(count, n_target)
+                next_report = (count // step + 1) * step
+            if count >= n_target:
+                return True
+            if ptc is not None and ptc():
+                stopped_by = "termination condition"
+                return True
+            if sampler_ref and sampler_ref[0].consecutive_failures >= _MAX_CONSECUTIVE_SAMPLE_FAILURES:
+                stopped_by = "sampler failures (free space nearly empty?)"
+                return True
+            return False
+
+        prm.growRoadmapPtc(ob.PlannerTerminationCondition(done))
+    finally:
+        if opts.sampler == "seeded":
+            si.clearValidStateSamplerAllocator()
+            si.setup()
+    n_milestones = prm.milestoneCount()
+    complete = n_milestones >= n_target
+    if progress is not None:
+        progress(n_milestones, n_target)
+    if not complete:
+        logger.warning("roadmap growth stopped at %d of %d milestones (%s)",
+                       n_milestones, n_target, stopped_by)
+    milestones = None
+    if sampler_ref:
+        milestones = sampler_ref[0].accepted
+        sampler_ref[0].accepted = None  # later PRM solve() calls reuse the sampler: stop recording
+    roadmap = roadmap_from_prm(si, prm, metric, complete=complete, seed=seed,
+                                milestones=milestones)
+    logger.info("roadmap: %d milestones, %d exported vertices, %d edges, %d components (seed %s)",
+                n_milestones, roadmap.n_vertices, roadmap.n_edges, roadmap.n_components, seed)
+    return roadmap, prm
+
+
+def roadmap_from_prm(
+    si: ob.SpaceInformation,
+    prm: og.PRM,
+    metric: SpaceMetric | None = None,
+    *,
+    complete: bool = True,
+    seed: int | None = None,
+    milestones: list[list[float]] | None = None,
+) -> Roadmap:
+    """Export a PRM's graph (``prm.getPlannerData``) into a :class:`Roadmap`.
+
+    Edge weights are recomputed from the coordinates with ``metric`` (default: the space's), as
+    PlannerData has no weight getter in the bindings. Start/goal milestones that OMPL's own
+    ``prm.solve`` added are ordinary vertices here.
+
+    ``milestones``: the states the seeded sampler handed to PRM, in order (PRM adds every one as
+    a milestone). When given, vertex ids follow milestone order and the isolated milestones, which
+    PlannerData omits, are included; otherwise vertices are in PlannerData order.
+    """
+    leaves = _leaves_cached(si.getStateSpace())
+    if metric is None:
+        metric = SpaceMetric.from_space(si.getStateSpace())
+    pd = ob.PlannerData(si)
+    prm.getPlannerData(pd)
+    n_pd = pd.numVertices()
+    rows = [_read(leaves, pd.getVertex(i).getState()) for i in range(n_pd)]
+    src: list[int] = []
+    dst: list[int] = []
+    for i in range(n_pd):
+        for j in pd.getEdges(i):
+            if j > i:
+                src.append(i)
+                dst.append(j)
+    a = np.array(src, dtype=np.int64)
+    b = np.array(dst, dtype=np.int64)
+    perm = None
+    if milestones is not None and len(milestones) == prm.milestoneCount():
+        where = {tuple(row): k for k, row in enumerate(milestones)}
+        found = [where.get(tuple(row), -1) for row in rows]
+        if -1 not in found:
+            perm = np.array(found, dtype=np.int64)
+    if perm is not None and milestones is not None:
+        vertices = np.array(milestones, dtype=np.float64).reshape(len(milestones), metric.dim)
+        a, b = np.minimum(perm[a], perm[b]), np.maximum(perm[a], perm[b])
+    else:
+        if milestones is not None:
+            logger.warning("could not match PlannerData vertices to sampled milestones; "
+                           "keeping PlannerData order (isolated milestones are dropped)")
+        vertices = np.array(rows, dtype=np.float64).reshape(n_pd, metric.dim)
+    n = vertices.shape[0]
+    if a.size:
+        a, b = np.unique(np.stack([a, b]), axis=1)
+    w = metric.distance(vertices[a], vertices[b]) if a.size else np.zeros(0)
+    m = sp.csr_matrix(
+        (np.concatenate([w, w]), (np.concatenate([a, b]), np.concatenate([b, a]))), shape=(n, n)
+    )
+    m.sort_indices()
+    return Roadmap(vertices, m.indptr, m.indices, m.data, metric=metric, complete=complete, seed=seed)
+
+
+# --- connection --------------------------------------------------------------------------------
+def connect(
+    roadmap: Roadmap,
+    si: ob.SpaceInformation,
+    q: Any,
+    k: int,
+    *,
+    reverse: bool = False,
+) -> list[tuple[int, float]]:
+    """Roadmap vertices among the ``k`` nearest to ``q`` joined to it by a valid straight motion.
+
+    Motions are checked with ``si.checkMotion(q, v)`` (``checkMotion(v, q)`` if ``reverse``, for a
+    goal in a space with asymmetric interpolation). Returns ``(vertex id, si.distance)`` pairs,
+    nearest first; empty if ``q`` is itself invalid or out of bounds (check it first to report an
+    invalid start or goal). Raises ConfigurationError if ``q`` has the wrong size or is not finite.
+    """
+    space = si.getStateSpace()
+    leaves = _leaves_cached(space)
+    qa = _as_config(leaves, q)
+    if roadmap.n_vertices == 0:
+        return []
+    sq = space.allocState()
+    _write(leaves, sq, qa.tolist())
+    if not (si.satisfiesBounds(sq) and si.isValid(sq)):
+        logger.debug("connect: configuration %s is invalid or out of bounds", qa.tolist())
+        return []
+    ids, _ = roadmap.nearest(qa, k)
+    sv = space.allocState()
+    out: list[tuple[int, float]] = []
+    vertices = roadmap.vertices
+    for vid in ids.tolist():
+        _write(leaves, sv, vertices[vid].tolist())
+        ok = si.checkMotion(sv, sq) if reverse else si.checkMotion(sq, sv)
+        if ok:
+            out.append((int(vid), float(si.distance(sq, sv))))
+    out.sort(key=lambda item: (item[1], item[0]))
+    return out
+
+
+# --- A* ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SearchResult:
+    """Outcome of :func:`astar`.
+
+    Attributes:
+        path: roadmap vertex ids from the chosen start vertex to the chosen goal vertex, or None.
+        cost: total cost including the start and goal connection costs; ``inf`` if not found.
+        expansions: vertices taken off the open list and expanded (closed).
+        stopped: True if the termination condition fired before the search finished.
+    """
+
+    path: tuple[int, ...] | None
+    cost: float
+    expansions: int
+    stopped: bool = False
+
+    @property
+    def found(self) -> bool:
+        """True if a path was found."""
+        return self.path is not None
+
+
+HeuristicSpec = Literal["euclidean", "zero"] | Callable[[int], float]
+
+
+def astar(
+    roadmap: Roadmap,
+    start_ids_costs: Sequence[tuple[int, float]],
+    goal_ids_costs: Sequence[tuple[int, float]],
+    *,
+    heuristic: HeuristicSpec = "euclidean",
+    goal_q: Any = None,
+    heuristic_scale: float = 1.0,
+    edge_cost: np.ndarray | None = None,
+    ptc: Callable[[], bool] | None = None,
+) -> SearchResult:
+    """A* from a virtual start node to a virtual goal node over the roadmap.
+
+    The virtual start joins each ``(vertex id, cost)`` of ``start_ids_costs``; each goal vertex
+    joins the virtual goal with its cost (e.g. the output of :func:`connect`). The heuristic is
+    built on ``d``, the roadmap's metric (Euclidean for a real-vector space), with
+    ``s = heuristic_scale``, for ``"euclidean"``:
+
+    * ``h(v) = min_g [s d(v, g) + c_g]`` over the goal vertices ``g`` with connection costs
+      ``c_g`` (default; exact at the goal vertices), or
+    * ``h(v) = s d(v, goal_q)`` if ``goal_q`` (the goal configuration) is given: cheaper per
+      vertex, admissible when every goal connection cost is ``>= s d(g, goal_q)``;
+
+    ``"zero"`` gives Dijkstra; a callable ``h(vertex_id)`` is used as is (caller's duty to keep it
+    consistent). Both metric heuristics are consistent because ``d`` obeys the triangle inequality
+    and each edge costs at least ``heuristic_scale * d`` of its endpoints, so with the closed set
+    the first path to the virtual goal is optimal.
+
+    Args:
+        edge_cost: optional per-edge cost (2 m,) aligned with ``roadmap.indices`` for composite
+            costs (distance + uncertainty + energy...). It must be ``>= heuristic_scale * weights``
+            (checked, InputError otherwise) to keep the heuristic admissible; ``inf`` removes an
+            edge. The Python-list copy is cached while the same values are passed again.
+        ptc: a callable returning True to stop; checked every 1000 expansions.
+
+    Returns:
+        A :class:`SearchResult`; ``path`` None and ``cost`` inf if the goal is unreachable.
+    """
+    if not (math.isfinite(heuristic_scale) and heuristic_scale >= 0.0):
+        raise InputError(f"heuristic_scale must be finite and >= 0, got {heuristic_scale}")
+    n = roadmap.n_vertices
+    starts = _check_ids_costs(start_ids_costs, n, "start")
+    goals = _check_ids_costs(goal_ids_costs, n, "goal")
+    if not starts or not goals:
+        return SearchResult(None, math.inf, 0)
+    lists = roadmap._search_lists()
+    comp = lists.component
+    goal_comps = {comp[g] for g, _ in goals}
+    if not any(comp[s] in goal_comps for s, _ in starts):
+        return SearchResult(None, math.inf, 0)
+    if edge_cost is None:
+        weights = lists.weights
+    else:
+        weights = roadmap._edge_cost_list(edge_cost, heuristic_scale)
+    hfun = _make_heuristic(roadmap, lists, heuristic, goals, goal_q, heuristic_scale)
+    return _astar_core(lists.indptr, lists.indices, weights, n, starts, goals, hfun, ptc)
+
+
+def astar_vertices(roadmap: Roadmap, src_id: int, dst_id: int, **kwargs: Any) -> SearchResult:
+    """A* between two roadmap vertices (keyword arguments as :func:`astar`)."""
+    return astar(roadmap, [(src_id, 0.0)], [(dst_id, 0.0)], **kwargs)
+
+
+def _check_ids_costs(items: Sequence[tuple[int, float]], n: int, what: str) -> list[tuple[int, float]]:
+    best: dict[int, float] = {}
+    for vid, cost in items:
+        v = int(vid)
+        c = float(cost)
+        if not 0 <= v < n:
+            raise InputError(f"{what} vertex id {v} is not in [0, {n})")
+        if math.isnan(c) or c < 0.0:
+            raise InputError(f"{what} connection cost {c} of vertex {v} must be >= 0")
+        if c < best.get(v, math.inf):
+            best[v] = c
+    return sorted(best.items())
+
+
+def _make_heuristic(
+    roadmap: Roadmap,
+    lists: _SearchLists,
+    heuristic: HeuristicSpec,
+    goals: list[tuple[int, float]],
+    goal_q: Any,
+    scale: float,
+) -> Callable[[int], float] | None:
+    if callable(heuristic):
+        return heuristic
+    if heuristic == "zero" or scale == 0.0:
+        return None
+    if heuristic != "euclidean":
+        raise InputError(f"unknown heuristic {heuristic!r}; available: 'euclidean', 'zero', "
+                         "or a callable h(vertex_id)")
+    dist = roadmap.metric.scalar()
+    verts = lists.vertices
+    if goal_q is not None:
+        gq = np.asarray(goal_q, dtype=np.float64)
+        if gq.shape != (roadmap.dim,):
+            raise ConfigurationError(f"goal_q has shape {gq.shape}; expected ({roadmap.dim},)")
+        target = gq.tolist()
+        return lambda v: scale * dist(verts[v], target)
+    if len(goals) == 1:
+        g0, c0 = goals[0]
+        target = verts[g0]
+        return lambda v: scale * dist(verts[v], target) + c0
+    pairs = [(verts[g], c) for g, c in goals]
+    return lambda v: min(scale * dist(verts[v], p) + c for p, c in pairs)
+
+
+def _astar_core(
+    indptr: list[int],
+    indices: list[int],
+    weights: list[float],
+    n: int,
+    starts: list[tuple[int, float]],
+    goals: list[tuple[int, float]],
+    hfun: Callable[[int], float] | None,
+    ptc: Callable[[], bool] | None,
+) -> SearchResult:
+    """Pure-Python heapq A* with a closed set; vertex ``n`` is the virtual goal."""
+    inf = math.inf
+    goal_node = n
+    g = [inf] * (n + 1)
+    parent = [-1] * (n + 1)
+    closed = bytearray(n + 1)
+    hcache: dict[int, float] = {}
+    goal_cost = dict(goals)
+    heap: list[tuple[float, int]] = []
+    push, pop = heapq.heappush, heapq.heappop
+    for v, c in starts:
+        if c < g[v]:
+            g[v] = c
+            h = hfun(v) if hfun is not None else 0.0
+            hcache[v] = h
+            push(heap, (c + h, v))
+    expansions = 0
+    next_check = _PTC_CHECK_EVERY
+    while heap:
+        _, v = pop(heap)
+        if closed[v]:
+            continue
+        if v == goal_node:
+            path = [parent[goal_node]]
+            while parent[path[-1]] >= 0:
+                path.append(parent[path[-1]])
+            path.reverse()
+            return SearchResult(tuple(path), g[goal_node], expansions)
+        closed[v] = 1
+        expansions += 1
+        if ptc is not None and expansions >= next_check:
+            next_check += _PTC_CHECK_EVERY
+            if ptc():
+                return SearchResult(None, inf, expansions, stopped=True)
+        gv = g[v]
+        cg = goal_cost.get(v)
+        if cg is not None and gv + cg < g[goal_node]:
+            g[goal_node] = gv + cg
+            parent[goal_node] = v
+            push(heap, (gv + cg, goal_node))
+        lo, hi = indptr[v], indptr[v + 1]
+        for u, w in zip(indices[lo:hi], weights[lo:hi], strict=True):
+            if closed[u]:
+                continue
+            ng = gv + w
+            if ng < g[u]:
+                g[u] = ng
+                parent[u] = v
+                if hfun is None:
+                    push(heap, (ng, u))
+                else:
+                    hu = hcache.get(u)
+                    if hu is None:
+                        hu = hfun(u)
+                        hcache[u] = hu
+                    push(heap, (ng + hu, u))
+    return SearchResult(None, inf, expansions)
