@@ -366,6 +366,13 @@ class AHMP(ob.Planner):
             self._save_roadmap()
         return roadmap
 
+    def use_roadmap(self, roadmap: Roadmap, prm: og.PRM | None = None) -> None:
+        """Adopt an existing roadmap (e.g. one shared with OMPL's PRM in a benchmark, or built by
+        another AHMP instance on the same problem); the HMS is kept."""
+        if roadmap.dim != self.dim:
+            raise OptionsError(f"roadmap has dimension {roadmap.dim}, the problem {self.dim}")
+        self._install_roadmap(roadmap, prm)
+
     def query(
         self,
         start: Sequence[float] | np.ndarray,
@@ -472,19 +479,30 @@ class AHMP(ob.Planner):
             return
         rm = self.roadmap
         highway = set(self.hms.highway_nodes.tolist())
-        ids = []
-        for v in range(rm.n_vertices):
-            ids.append(data.addVertex(ob.PlannerDataVertex(self._to_state(rm.vertices[v]), 1 if v in highway else 0)))
+        # PlannerData keeps state pointers: hold the states until it has copied them
+        keep: list[ob.State] = []
+
+        def state(q: np.ndarray) -> ob.State:
+            st = self._to_state(q)
+            keep.append(st)
+            return st
+
+        ids = [
+            data.addVertex(ob.PlannerDataVertex(state(rm.vertices[v]), 1 if v in highway else 0))
+            for v in range(rm.n_vertices)
+        ]
         for v in range(rm.n_vertices):
             for k in range(rm.indptr[v], rm.indptr[v + 1]):
                 data.addEdge(ids[v], ids[int(rm.indices[k])], ob.PlannerDataEdge(), ob.Cost(float(rm.weights[k])))
         if self._start is not None and self._goal is not None:
-            si_ = data.addStartVertex(ob.PlannerDataVertex(self._to_state(self._start), 2))
-            gi_ = data.addGoalVertex(ob.PlannerDataVertex(self._to_state(self._goal), 3))
+            si_ = data.addStartVertex(ob.PlannerDataVertex(state(self._start), 2))
+            gi_ = data.addGoalVertex(ob.PlannerDataVertex(state(self._goal), 3))
             for q, idx, rev in ((self._start, si_, False), (self._goal, gi_, True)):
                 for vid, c in self._connections(q, rev):
                     data.addEdge(idx, ids[vid], ob.PlannerDataEdge(), ob.Cost(c))
                     data.addEdge(ids[vid], idx, ob.PlannerDataEdge(), ob.Cost(c))
+        data.decoupleFromPlanner()
+        del keep
 
     def save(self) -> None:
         """Write everything to the store now (no-op without a store)."""
@@ -517,7 +535,7 @@ class AHMP(ob.Planner):
                     path = prim.waypoints[::-1].copy() if rev else prim.waypoints.copy()
                     path[0], path[-1] = s, g
                     return QueryResult(
-                        "exact_solution", SOURCE_REUSE, path, self._path_cost(path, objective), 0, 0.0, prim.pid,
+                        "exact_solution", SOURCE_REUSE, path, self._path_cost(path, objective, obs), 0, 0.0, prim.pid,
                         details={"p_success": p_ok},
                     )
                 logger.debug("cached primitive %d not reused (P(success)=%.2f)", prim.pid, p_ok)
@@ -526,7 +544,7 @@ class AHMP(ob.Planner):
         if cost is None and objective is None and self._motion_ok(s, g):
             path = np.vstack([s, g])
             pid = self._cache(path, np.array([-1, -1], dtype=np.int64))
-            return QueryResult("exact_solution", SOURCE_DIRECT, path, self._path_cost(path, None), 0, 0.0, pid)
+            return QueryResult("exact_solution", SOURCE_DIRECT, path, self._path_cost(path, None, obs), 0, 0.0, pid)
         # 3-4. highway
         expansions = 0
         if opts.use_hms and len(self.hms) and self.roadmap is not None:
@@ -536,11 +554,11 @@ class AHMP(ob.Planner):
                 usable=self._primitive_valid,
             )
             if ramp is not None:
-                first = self._search(self._connections(s, False), [(ramp.on_vertex, 0.0)], cost, stop, g_q=None)
+                first = self._search(self._conn(s, False, obs, objective), [(ramp.on_vertex, 0.0)], cost, stop, g_q=None)
                 expansions += first.expansions
                 second = None
                 if first.found:
-                    second = self._search([(ramp.off_vertex, 0.0)], self._connections(g, True), cost, stop, g_q=g)
+                    second = self._search([(ramp.off_vertex, 0.0)], self._conn(g, True, obs, objective), cost, stop, g_q=g)
                     expansions += second.expansions
                 if first.found and second is not None and second.found:
                     assert first.path is not None and second.path is not None
@@ -551,13 +569,13 @@ class AHMP(ob.Planner):
                     path, vids = _dedupe(path, vids)
                     pid = self._cache(path, vids)
                     return QueryResult(
-                        "exact_solution", SOURCE_HIGHWAY, path, self._path_cost(path, objective), expansions, 0.0, pid,
+                        "exact_solution", SOURCE_HIGHWAY, path, self._path_cost(path, objective, obs), expansions, 0.0, pid,
                         details={"on_ramp": ramp.on_vertex, "off_ramp": ramp.off_vertex, "via_primitive": ramp.pid},
                     )
                 if stop():
                     return QueryResult("timeout", None, None, math.inf, expansions, 0.0)
         # fallback: full A*
-        res = self._search(self._connections(s, False), self._connections(g, True), cost, stop, g_q=g)
+        res = self._search(self._conn(s, False, obs, objective), self._conn(g, True, obs, objective), cost, stop, g_q=g)
         expansions += res.expansions
         if not res.found:
             status = "timeout" if res.stopped or stop() else "no_path"
@@ -568,7 +586,7 @@ class AHMP(ob.Planner):
         vids = np.array([-1] + ids + [-1], dtype=np.int64)
         path, vids = _dedupe(path, vids)
         pid = self._cache(path, vids)
-        return QueryResult("exact_solution", SOURCE_SEARCH, path, res.cost, expansions, 0.0, pid)
+        return QueryResult("exact_solution", SOURCE_SEARCH, path, self._path_cost(path, objective, obs), expansions, 0.0, pid)
 
     def _search(
         self,
@@ -691,6 +709,36 @@ class AHMP(ob.Planner):
         self._cost_key, self._cost = key, cost
         return cost
 
+    def _conn(self, q: np.ndarray, reverse: bool, obs: Observation, objective: Any) -> list[tuple[int, float]]:
+        """Roadmap connections of ``q`` with their cost under the current search cost."""
+        conns = self._connections(q, reverse)
+        o = self.options
+        if objective is None and o.w_uncertainty == 0 and o.w_energy == 0 and o.w_time == 0:
+            return conns if o.w_distance == 1.0 else [(v, o.w_distance * c) for v, c in conns]
+        assert self.roadmap is not None
+        out = []
+        for v, c in conns:
+            a, b = (self.roadmap.vertices[v], q) if reverse else (q, self.roadmap.vertices[v])
+            out.append((v, self._motion_cost(a, b, c, obs, objective)))
+        return out
+
+    def _motion_cost(self, a: np.ndarray, b: np.ndarray, length: float, obs: Observation, objective: Any) -> float:
+        """Cost of one straight motion under the objective or the composite cost."""
+        if objective is not None:
+            return float(objective.motionCost(self._to_state(a), self._to_state(b)).value())
+        o = self.options
+        delta = np.abs(np.asarray(b) - np.asarray(a))
+        cost = o.w_distance * length
+        if o.w_energy:
+            cost += o.w_energy * float(delta @ self._energy_w)
+        if o.w_time:
+            cost += o.w_time * float(np.max(delta / self._vel))
+        if o.w_uncertainty:
+            fn = self._clearance_fn()
+            clear = min(fn(a), fn(b)) if fn is not None else math.inf
+            cost += o.w_uncertainty * length * float(self._uncertainty_of_clearance(obs, np.array([clear]))[0])
+        return cost
+
     def _uncertainty_of_clearance(self, obs: Observation, clearance: np.ndarray) -> np.ndarray:
         lo, hi = self.belief.options.clearance_thresholds
         reps = np.array([lo / 2, (lo + hi) / 2, 2 * hi])
@@ -717,13 +765,17 @@ class AHMP(ob.Planner):
             return None
         return self.context.checker.clearance  # type: ignore[no-any-return]
 
-    def _path_cost(self, path: np.ndarray, objective: Any) -> float:
-        if objective is None:
-            return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
-        total = 0.0
-        for a, b in zip(path[:-1], path[1:], strict=True):
-            total += objective.motionCost(self._to_state(a), self._to_state(b)).value()
-        return total
+    def _path_cost(self, path: np.ndarray, objective: Any, obs: Observation | None = None) -> float:
+        """Cost of a path under the search cost (length with the default weights)."""
+        lengths = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        o = self.options
+        if objective is None and o.w_uncertainty == 0 and o.w_energy == 0 and o.w_time == 0:
+            return float(o.w_distance * lengths.sum())
+        ev = obs or self.observation
+        return float(sum(
+            self._motion_cost(a, b, float(n), ev, objective)
+            for a, b, n in zip(path[:-1], path[1:], lengths, strict=True)
+        ))
 
     # ------------------------------------------------------------------ HMS helpers
     def _features(self, prim: Primitive) -> PathFeatures:

@@ -74,7 +74,7 @@ def seed_ompl(seed: int) -> bool:
         if _seeded[0] != seed:
             logger.warning("OMPL's RNG was already seeded with %d in this process; %d ignored", _seeded[0], seed)
         return _seeded[0] == seed
-    ou.RNG.setSeed(int(seed))
+    ou.RNG.setSeed(int(seed) + 1)  # OMPL refuses 0; seeds are shifted by one
     _seeded.append(int(seed))
     return True
 

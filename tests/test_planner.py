@@ -1,0 +1,266 @@
+"""The AHMP planner: OMPL contract, drop-in use, reuse, safety under scene changes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import tools as ot
+
+from ahmp_ompl.errors import OptionsError
+from ahmp_ompl.planner import AHMP, AHMPOptions
+from ahmp_ompl.scene import Obstacle, Pose
+
+WALL_X = (0.45, 0.55)
+WALL_TOP = 0.7
+
+
+def wall_valid(state: ob.State) -> bool:
+    """A wall at x in (0.45, 0.55) from y = 0 to 0.7: the only passage is above it."""
+    return not (WALL_X[0] < state[0] < WALL_X[1] and state[1] < WALL_TOP)
+
+
+def make_setup(dim: int = 2) -> og.SimpleSetup:
+    space = ob.RealVectorStateSpace(dim)
+    bounds = ob.RealVectorBounds(dim)
+    bounds.setLow(0.0)
+    bounds.setHigh(1.0)
+    space.setBounds(bounds)
+    ss = og.SimpleSetup(space)
+    ss.setStateValidityChecker(wall_valid)
+    ss.getSpaceInformation().setStateValidityCheckingResolution(0.005)
+    return ss
+
+
+def set_query(ss: og.SimpleSetup, start: tuple[float, ...], goal: tuple[float, ...]) -> None:
+    space = ss.getStateSpace()
+    s, g = space.allocState(), space.allocState()
+    for i, v in enumerate(start):
+        s[i] = v
+    for i, v in enumerate(goal):
+        g[i] = v
+    ss.setStartAndGoalStates(s, g)
+
+
+def solution_array(ss: og.SimpleSetup) -> np.ndarray:
+    path = ss.getSolutionPath()
+    dim = ss.getSpaceInformation().getStateDimension()
+    return np.array([[path.getState(i)[j] for j in range(dim)] for i in range(path.getStateCount())])
+
+
+def crosses_wall(path: np.ndarray, step: float = 1e-3) -> bool:
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        n = max(1, math.ceil(np.linalg.norm(b - a) / step))
+        for t in np.linspace(0.0, 1.0, n + 1):
+            q = a + t * (b - a)
+            if WALL_X[0] < q[0] < WALL_X[1] and q[1] < WALL_TOP:
+                return True
+    return False
+
+
+@pytest.fixture
+def setup_and_planner() -> tuple[og.SimpleSetup, AHMP]:
+    ss = make_setup()
+    planner = AHMP(ss.getSpaceInformation(), AHMPOptions(max_samples=300, seed=1))
+    ss.setPlanner(planner)
+    return ss, planner
+
+
+def test_contract_solve_clear_twice_zero_time_triple_clear(setup_and_planner: tuple[og.SimpleSetup, AHMP]) -> None:
+    """OMPL's PlannerTest::testSolveAndClear: solve, clear, solve twice, zero budget, clear x3."""
+    ss, planner = setup_and_planner
+    set_query(ss, (0.1, 0.1), (0.9, 0.1))
+    assert ss.solve(10.0) == ob.PlannerStatus.EXACT_SOLUTION
+    assert not crosses_wall(solution_array(ss))
+    planner.clear()
+    assert planner.roadmap is None
+    ss.getProblemDefinition().clearSolutionPaths()
+    assert ss.solve(10.0) == ob.PlannerStatus.EXACT_SOLUTION
+    assert ss.solve(10.0) == ob.PlannerStatus.EXACT_SOLUTION  # continues: roadmap kept
+    planner.clear()
+    ss.getProblemDefinition().clearSolutionPaths()
+    status = ss.solve(0.0)  # zero budget: no roadmap can be grown
+    assert status in (ob.PlannerStatus.TIMEOUT, ob.PlannerStatus.EXACT_SOLUTION)
+    planner.clear()
+    planner.clear()
+    planner.clear()
+    ss.getProblemDefinition().clearSolutionPaths()
+    assert ss.solve(10.0) == ob.PlannerStatus.EXACT_SOLUTION
+    assert not crosses_wall(solution_array(ss))
+
+
+def test_zero_budget_before_any_roadmap_is_timeout() -> None:
+    """With no roadmap and a termination condition already true, solve reports TIMEOUT."""
+    ss = make_setup()
+    planner = AHMP(ss.getSpaceInformation(), AHMPOptions(max_samples=300))
+    ss.setPlanner(planner)
+    set_query(ss, (0.1, 0.1), (0.9, 0.1))
+    ss.setup()
+    ptc = ob.PlannerTerminationCondition(lambda: True)
+    assert planner.solve(ptc) == ob.PlannerStatus.TIMEOUT
+
+
+def test_multi_query_keeps_roadmap_and_reuses(setup_and_planner: tuple[og.SimpleSetup, AHMP]) -> None:
+    """The OMPL multi-query sequence keeps the roadmap; a repeated query is answered by reuse."""
+    ss, planner = setup_and_planner
+    set_query(ss, (0.1, 0.1), (0.9, 0.2))
+    assert ss.solve(10.0) == ob.PlannerStatus.EXACT_SOLUTION
+    roadmap = planner.roadmap
+    assert planner.last_result is not None and planner.last_result.source == "search"
+    first = solution_array(ss)
+    for start, goal in [((0.9, 0.2), (0.1, 0.1)), ((0.1, 0.1), (0.9, 0.2))]:
+        ss.getProblemDefinition().clearSolutionPaths()
+        planner.clearQuery()
+        set_query(ss, start, goal)
+        assert ss.solve(10.0) == ob.PlannerStatus.EXACT_SOLUTION
+        assert planner.roadmap is roadmap
+        assert planner.last_result is not None
+        assert planner.last_result.source == "reuse"
+        assert planner.last_result.expansions == 0
+        assert not crosses_wall(solution_array(ss))
+    np.testing.assert_allclose(solution_array(ss), first)
+
+
+def test_invalid_start_and_goal_statuses(setup_and_planner: tuple[og.SimpleSetup, AHMP]) -> None:
+    """A start or goal inside the wall gives INVALID_START / INVALID_GOAL."""
+    ss, _ = setup_and_planner
+    set_query(ss, (0.5, 0.1), (0.9, 0.1))
+    assert ss.solve(5.0) == ob.PlannerStatus.INVALID_START
+    ss.getProblemDefinition().clearSolutionPaths()
+    set_query(ss, (0.1, 0.1), (0.5, 0.3))
+    assert ss.solve(5.0) == ob.PlannerStatus.INVALID_GOAL
+
+
+def test_same_seed_same_path() -> None:
+    """Two planners with the same seed return the same path."""
+    paths = []
+    for _ in range(2):
+        ss = make_setup()
+        ss.setPlanner(AHMP(ss.getSpaceInformation(), AHMPOptions(max_samples=300, seed=7)))
+        set_query(ss, (0.1, 0.1), (0.9, 0.1))
+        assert ss.solve(10.0) == ob.PlannerStatus.EXACT_SOLUTION
+        paths.append(solution_array(ss))
+    np.testing.assert_array_equal(paths[0], paths[1])
+
+
+def test_highway_used_for_goal_near_cached_path() -> None:
+    """A new goal close to a cached path's end is reached via the highway, with fewer expansions
+    than the full search of the HMS-off ablation on the same roadmap."""
+    ss = make_setup()
+    si = ss.getSpaceInformation()
+    planner = AHMP(si, AHMPOptions(max_samples=600, seed=3, tau=0.2))
+    planner.query((0.05, 0.05), (0.95, 0.05))
+    ablation = AHMP(si, AHMPOptions(use_hms=False))
+    assert planner.roadmap is not None
+    ablation.use_roadmap(planner.roadmap)
+    res = planner.query((0.07, 0.06), (0.93, 0.08))
+    base = ablation.query((0.07, 0.06), (0.93, 0.08))
+    assert res.source == "highway" and base.source == "search"
+    assert res.expansions < base.expansions
+    assert res.path is not None and not crosses_wall(res.path)
+    assert res.length <= 1.25 * base.length
+
+
+def test_benchmark_runs_next_to_prm(tmp_path: pytest.TempPathFactory) -> None:
+    """AHMP runs inside ompl.tools.Benchmark next to OMPL's PRM and is logged as solved."""
+    ss = make_setup()
+    set_query(ss, (0.1, 0.1), (0.9, 0.1))
+    si = ss.getSpaceInformation()
+    bench = ot.Benchmark(ss, "wall")
+    bench.addPlanner(AHMP(si, AHMPOptions(max_samples=200)))
+    bench.addPlanner(og.PRM(si))
+    req = ot.Request()
+    req.maxTime = 5.0
+    req.runCount = 2
+    req.displayProgress = False
+    req.saveConsoleOutput = False
+    bench.benchmark(req)
+    log = tmp_path / "wall.log"  # type: ignore[operator]
+    bench.saveResultsToFile(str(log))
+    text = log.read_text()
+    assert "AHMP" in text and "PRM" in text
+    block = text.split("AHMP", 1)[1]
+    assert "solved BOOLEAN" in block
+
+
+def test_optimization_objective_is_honoured() -> None:
+    """A non-length objective on the problem definition sets the search cost."""
+    ss = make_setup()
+    si = ss.getSpaceInformation()
+    objective = ob.MultiOptimizationObjective(si)
+    objective.addObjective(ob.PathLengthOptimizationObjective(si), 3.0)
+    ss.setOptimizationObjective(objective)
+    planner = AHMP(si, AHMPOptions(max_samples=300))
+    ss.setPlanner(planner)
+    set_query(ss, (0.1, 0.1), (0.9, 0.1))
+    assert ss.solve(10.0) == ob.PlannerStatus.EXACT_SOLUTION
+    res = planner.last_result
+    assert res is not None and res.path is not None
+    assert res.cost == pytest.approx(3.0 * res.length, rel=1e-9)
+
+
+def test_export_planner_data_marks_highways(setup_and_planner: tuple[og.SimpleSetup, AHMP]) -> None:
+    """export_planner_data gives every roadmap vertex, tag 1 on highway nodes, and start/goal."""
+    ss, planner = setup_and_planner
+    set_query(ss, (0.1, 0.1), (0.9, 0.1))
+    assert ss.solve(10.0) == ob.PlannerStatus.EXACT_SOLUTION
+    data = ob.PlannerData(ss.getSpaceInformation())
+    planner.export_planner_data(data)
+    assert planner.roadmap is not None
+    n = planner.roadmap.n_vertices
+    assert data.numVertices() == n + 2
+    assert data.numStartVertices() == 1 and data.numGoalVertices() == 1
+    tags = [data.getVertex(i).getTag() for i in range(n)]
+    assert sum(tags) == len(planner.hms.highway_nodes) > 0
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"max_samples": 0}, {"tau": 0.0}, {"success_floor": 1.5}, {"lam": -1.0}, {"seed": -3},
+     {"w_distance": 0.0}, {"energy_weights": (1.0, -1.0)}],
+)
+def test_options_are_validated(kwargs: dict[str, object]) -> None:
+    """Invalid AHMPOptions raise OptionsError naming the field."""
+    with pytest.raises(OptionsError) as err:
+        AHMPOptions(**kwargs)  # type: ignore[arg-type]
+    assert next(iter(kwargs)) in str(err.value) or "weight" in str(err.value)
+
+
+# --------------------------------------------------------------------------- UVMS, scene changes
+def test_uvms_scene_change_never_returns_a_colliding_path(uvms_robot, fresh_tank_scene, uvms_home, tank_goals) -> None:  # type: ignore[no-untyped-def]
+    """Cache highways, put an obstacle across them: no returned path crosses it, the cache drops
+    what became invalid, and every path re-checks collision-free with the fcl backend."""
+    from ahmp_ompl.collision import CollisionChecker, CollisionOptions
+    from ahmp_ompl.space import PlanningContext
+
+    ctx = PlanningContext(uvms_robot, fresh_tank_scene, reference=uvms_home)
+    planner = AHMP(ctx.si, AHMPOptions(max_samples=1500, seed=0), context=ctx)
+    home = np.asarray(tank_goals["home"])
+    goals = [np.asarray(g) for g in tank_goals["goals"][:5]]
+    current = home
+    for g in goals:
+        res = planner.query(current, g)
+        assert res.solved
+        current = g
+    n_before = len(planner.hms)
+    assert n_before >= 3
+    # a sphere at a waypoint in the middle of the longest cached path
+    prim = max(planner.hms, key=lambda p: len(p.waypoints))
+    mid = prim.waypoints[len(prim.waypoints) // 2]
+    tcp = ctx.robot.link_position(mid, "m1_link")
+    ctx.scene.add(Obstacle("intruder", "sphere", Pose(tuple(tcp)), radius=0.05))
+    fcl_checker = CollisionChecker(ctx.robot, ctx.scene, CollisionOptions(backend="fcl"), reference=home)
+    assert fcl_checker.in_collision(mid)
+    current = home
+    for g in goals:
+        if fcl_checker.in_collision(g):
+            continue
+        res = planner.query(current, g)
+        if res.path is not None:
+            assert fcl_checker.first_invalid_segment(res.path, 0.01) is None
+            assert ctx.path_is_valid(res.path)
+        current = g if res.solved else current
+    assert prim.pid not in planner.hms.primitives
