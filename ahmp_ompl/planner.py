@@ -502,7 +502,7 @@ class AHMP(ob.Planner):
                     data.addEdge(idx, ids[vid], ob.PlannerDataEdge(), ob.Cost(c))
                     data.addEdge(ids[vid], idx, ob.PlannerDataEdge(), ob.Cost(c))
         data.decoupleFromPlanner()
-        del keep
+        keep.clear()
 
     def save(self) -> None:
         """Write everything to the store now (no-op without a store)."""
