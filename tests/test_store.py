@@ -1,0 +1,630 @@
+"""Tests of ahmp_ompl.store: the fingerprinted, transactional experience store file."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+import math
+import multiprocessing
+import os
+import sqlite3
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from ahmp_ompl import __version__
+from ahmp_ompl.belief import BayesianNetwork
+from ahmp_ompl.errors import FingerprintMismatchError, StoreError
+from ahmp_ompl.hms import HeuristicMotionSpace
+from ahmp_ompl.store import FORMAT_VERSION, ExperienceStore, Fingerprint
+
+DIM = 3
+TESTS_DIR = str(Path(__file__).resolve().parent)
+
+
+# --------------------------------------------------------------------------------------------
+# Helpers (module level so a spawned child process can import them)
+# --------------------------------------------------------------------------------------------
+
+
+def make_fingerprint(**changes: Any) -> Fingerprint:
+    """The fingerprint used by these tests, with optional field replacements."""
+    fp = Fingerprint(
+        format_version=FORMAT_VERSION,
+        package_version=__version__,
+        robot_hash="ab" * 32,
+        joint_names=("j1", "j2", "j3"),
+        lower=(-1.0, -2.0, -3.0),
+        upper=(1.0, 2.0, 3.0),
+        resolution=0.05,
+    )
+    return dataclasses.replace(fp, **changes)
+
+
+def make_primitive(pid: int, n: int, rng: np.random.Generator, **overrides: Any) -> dict[str, Any]:
+    """One primitive record in HeuristicMotionSpace.to_state() shape."""
+    rec: dict[str, Any] = {
+        "pid": pid,
+        "waypoints": rng.standard_normal((n, DIM)),
+        "vertex_ids": np.concatenate([[-1], rng.integers(0, 10_000, max(n - 2, 0)), [-1]])[:n]
+        .astype(np.int64),
+        "world_version": 3,
+        "created": 1_700_000_000.25 + pid,
+        "length": 1.5 + pid,
+        "energy": 0.25,
+        "duration": 2.0,
+        "min_clearance": 0.125,
+        "uses": 4,
+        "successes": 3,
+        "failures": 1,
+    }
+    rec.update(overrides)
+    return rec
+
+
+def make_state(n_prims: int, n_wp: int = 5, seed: int = 0) -> dict[str, Any]:
+    """An HMS state with ``n_prims`` primitives of ``n_wp`` waypoints each."""
+    rng = np.random.default_rng(seed)
+    prims = [make_primitive(pid, n_wp, rng) for pid in range(n_prims)]
+    weights = {int(u): 0.5 + 0.01 * i
+               for i, u in enumerate(sorted({int(v) for p in prims for v in p["vertex_ids"]
+                                             if v >= 0}))}
+    return {"dim": DIM, "alpha": 0.05, "next_pid": n_prims, "weights": weights,
+            "primitives": prims}
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return (isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.dtype == b.dtype
+                and a.shape == b.shape and np.array_equal(a, b, equal_nan=a.dtype.kind in "fc"))
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, list | tuple) and isinstance(b, list | tuple):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    return type(a) is type(b) and a == b
+
+
+def assert_hms_equal(got: dict[str, Any] | None, want: dict[str, Any]) -> None:
+    """HMS states are equal field by field (arrays by dtype, shape and values; NaN == NaN)."""
+    assert got is not None
+    assert {k: got[k] for k in ("dim", "alpha", "next_pid", "weights")} == {
+        k: want[k] for k in ("dim", "alpha", "next_pid", "weights")}
+    got_p = {p["pid"]: p for p in got["primitives"]}
+    want_p = {p["pid"]: p for p in want["primitives"]}
+    assert sorted(got_p) == sorted(want_p)
+    for pid, w in want_p.items():
+        g = got_p[pid]
+        assert g.keys() == w.keys(), pid
+        for key in w:
+            assert _same(g[key], np.asarray(w[key]) if isinstance(w[key], np.ndarray)
+                         else w[key]), (pid, key, g[key], w[key])
+
+
+def digest(path: str) -> str:
+    """sha256 of everything a store holds, read through a fresh ExperienceStore."""
+    h = hashlib.sha256()
+
+    def feed(obj: Any) -> None:
+        if isinstance(obj, np.ndarray):
+            h.update(f"nd:{obj.dtype.str}:{obj.shape}:".encode())
+            h.update(np.ascontiguousarray(obj).tobytes())
+        elif isinstance(obj, dict):
+            h.update(b"{")
+            for k in sorted(obj, key=repr):
+                feed(k)
+                feed(obj[k])
+            h.update(b"}")
+        elif isinstance(obj, list | tuple):
+            h.update(b"[")
+            for x in obj:
+                feed(x)
+            h.update(b"]")
+        else:
+            h.update(repr((type(obj).__name__, obj)).encode())
+
+    fp = ExperienceStore.read_fingerprint(path)
+    with ExperienceStore(path, fp, create=False) as store:
+        summary = store.summary()
+        feed(fp.to_dict())
+        feed(store.load_roadmap())
+        feed(store.load_hms())
+        feed(store.load_belief())
+        feed({k: store.get_meta(k) for k in summary["meta_keys"]})
+        feed(store.outcomes())
+    return h.hexdigest()
+
+
+def _crash_child(path: str, n_prims: int) -> None:
+    """Open the store, write a big HMS and a roadmap inside one transaction, die before COMMIT."""
+    store = ExperienceStore(path, make_fingerprint())
+    with store.transaction():
+        store.save_hms(make_state(n_prims, n_wp=1000, seed=99))
+        store.save_roadmap({"vertices": np.ones((10, DIM))}, {"crashed": True})
+        os._exit(1)
+
+
+@pytest.fixture
+def store_path(tmp_path: Path) -> Path:
+    """Path of a not yet existing store file."""
+    return tmp_path / "exp.ahmp"
+
+
+@pytest.fixture
+def store(store_path: Path) -> Any:
+    """A freshly created store, closed after the test."""
+    s = ExperienceStore(store_path, make_fingerprint())
+    yield s
+    s.close()
+
+
+# --------------------------------------------------------------------------------------------
+# Round trips
+# --------------------------------------------------------------------------------------------
+
+
+def test_empty_store_has_nothing(store: ExperienceStore) -> None:
+    """A new store holds no roadmap, HMS, belief, meta or outcomes."""
+    assert not store.has_roadmap()
+    assert store.load_roadmap() is None
+    assert store.load_hms() is None
+    assert store.load_belief() is None
+    assert store.get_meta("x") is None
+    assert store.get_meta("x", 7) == 7
+    assert store.outcomes() == []
+    assert store.fingerprint == make_fingerprint()
+
+
+def test_roadmap_round_trip_keeps_dtype_shape_values(store: ExperienceStore) -> None:
+    """Roadmap arrays come back with the same dtype, shape and values; meta as JSON."""
+    rng = np.random.default_rng(1)
+    arrays: dict[str, np.ndarray] = {
+        "vertices": rng.standard_normal((50, DIM)),
+        "indptr": np.arange(51, dtype=np.int64),
+        "indices": rng.integers(0, 50, 100).astype(np.int32),
+        "weights": np.array([0.5, np.inf, np.nan], dtype=np.float32),
+        "empty": np.zeros((0, DIM)),
+        "format_version": np.array(2),
+        "complete": np.array(True),
+        "metric_kinds": np.array(["RealVectorStateSpace", "SO2"]),
+        "fortran": np.asfortranarray(rng.standard_normal((4, 3))),
+    }
+    meta = {"seed": 5, "name": "prm", "nested": {"a": [1, 2.5, None]}, "n_vertices": 50}
+    store.save_roadmap(arrays, meta)
+    assert store.has_roadmap()
+    loaded = store.load_roadmap()
+    assert loaded is not None
+    got, got_meta = loaded
+    assert got_meta == meta
+    assert sorted(got) == sorted(arrays)
+    for name, a in arrays.items():
+        assert _same(got[name], a), name
+
+
+def test_save_roadmap_replaces_previous(store: ExperienceStore) -> None:
+    """A second save_roadmap drops arrays of the first."""
+    store.save_roadmap({"a": np.ones(3), "b": np.zeros(2)}, {"v": 1})
+    store.save_roadmap({"c": np.arange(4)}, {"v": 2})
+    loaded = store.load_roadmap()
+    assert loaded is not None
+    assert sorted(loaded[0]) == ["c"]
+    assert loaded[1] == {"v": 2}
+
+
+def test_roadmap_object_array_is_refused(store: ExperienceStore) -> None:
+    """Arrays that would need pickling raise StoreError and leave the store unchanged."""
+    with pytest.raises(StoreError, match="pickling"):
+        store.save_roadmap({"bad": np.array([{"x": 1}], dtype=object)}, {})
+    assert not store.has_roadmap()
+
+
+def test_hms_round_trip_with_inf_nan_and_extra_fields(store: ExperienceStore) -> None:
+    """HMS state round-trips exactly, including inf/NaN metrics and unknown extra keys."""
+    state = make_state(4)
+    state["primitives"][0]["min_clearance"] = math.inf
+    state["primitives"][1]["energy"] = math.nan
+    state["primitives"][2]["duration"] = -math.inf
+    state["primitives"][3]["note"] = {"source": "demo"}
+    store.save_hms(state)
+    got = store.load_hms()
+    assert_hms_equal(got, state)
+    assert got is not None
+    assert got["primitives"][0]["waypoints"].dtype == np.float64
+    assert got["primitives"][0]["vertex_ids"].dtype == np.int64
+    assert all(isinstance(k, int) for k in got["weights"])
+
+
+def test_hms_empty_state_round_trip(store: ExperienceStore) -> None:
+    """An HMS with no primitives and no weights round-trips (and is not None)."""
+    state = {"dim": DIM, "alpha": 0.1, "next_pid": 0, "weights": {}, "primitives": []}
+    store.save_hms(state)
+    assert store.load_hms() == state
+
+
+def test_hms_incremental_changed_and_removed(store: ExperienceStore) -> None:
+    """changed/removed upsert and delete only those pids; header and weights are rewritten."""
+    state = make_state(5)
+    store.save_hms(state)
+    rng = np.random.default_rng(7)
+    prims = {p["pid"]: p for p in state["primitives"]}
+    prims[1] = make_primitive(1, 8, rng, uses=40)          # changed
+    prims[5] = make_primitive(5, 3, rng)                   # added
+    del prims[2]                                           # removed explicitly
+    del prims[3]                                           # gone from state, listed as changed
+    prims[0] = make_primitive(0, 2, rng)                   # edited but not listed: store keeps old
+    new = {"dim": DIM, "alpha": 0.07, "next_pid": 6, "weights": {1: 2.0, 9: 0.5},
+           "primitives": list(prims.values())}
+    store.save_hms(new, changed=[1, 5, 3], removed=[2])
+    orig = {p["pid"]: p for p in state["primitives"]}
+    want = dict(new, primitives=[orig[0], orig[4], prims[1], prims[5]])
+    assert_hms_equal(store.load_hms(), want)
+
+
+def test_hms_full_rewrite_drops_missing_primitives(store: ExperienceStore) -> None:
+    """changed=None rewrites the whole primitive table."""
+    store.save_hms(make_state(5))
+    small = make_state(2, seed=3)
+    store.save_hms(small)
+    assert_hms_equal(store.load_hms(), small)
+
+
+def test_hms_malformed_state_raises_and_keeps_previous(store: ExperienceStore) -> None:
+    """A malformed state raises StoreError naming the problem; the stored HMS is unchanged."""
+    state = make_state(2)
+    store.save_hms(state)
+    bad = make_state(2)
+    del bad["primitives"][1]["uses"]
+    with pytest.raises(StoreError, match="uses"):
+        store.save_hms(bad)
+    wrong_dim = make_state(2)
+    wrong_dim["primitives"][0]["waypoints"] = np.zeros((3, DIM + 1))
+    with pytest.raises(StoreError, match="shape"):
+        store.save_hms(wrong_dim)
+    with pytest.raises(StoreError, match="dim"):
+        store.save_hms({"alpha": 1.0})
+    assert_hms_equal(store.load_hms(), state)
+
+
+def test_real_hms_and_belief_round_trip(store: ExperienceStore) -> None:
+    """HeuristicMotionSpace.to_state and BayesianNetwork.to_dict survive save/load/rebuild."""
+    hms = HeuristicMotionSpace(DIM, alpha=0.2)
+    rng = np.random.default_rng(4)
+    for k in range(3):
+        hms.add(rng.standard_normal((4, DIM)), np.array([-1, 10 + k, 20 + k, -1]),
+                length=1.0 + k, energy=0.5, duration=2.0)
+    store.save_hms(hms.to_state())
+    rebuilt = HeuristicMotionSpace.from_state(store.load_hms() or {})
+    assert_hms_equal(rebuilt.to_state(), hms.to_state())
+    bn = BayesianNetwork()
+    store.save_belief(bn.to_dict())
+    loaded = store.load_belief()
+    assert loaded == bn.to_dict()
+    assert BayesianNetwork.from_dict(loaded).to_dict() == bn.to_dict()
+
+
+def test_belief_round_trip_nested_json(store: ExperienceStore) -> None:
+    """Belief JSON keeps nested lists and floats (inf too); a second save replaces it."""
+    data = {"counts": {"A": [[0.5, 1.25], [3.0, math.inf]]}, "n": 3, "tags": ["x"],
+            "np": np.float64(0.1), "arr": np.arange(3)}
+    store.save_belief(data)
+    assert store.load_belief() == {"counts": {"A": [[0.5, 1.25], [3.0, math.inf]]}, "n": 3,
+                                   "tags": ["x"], "np": 0.1, "arr": [0, 1, 2]}
+    store.save_belief({"n": 4})
+    assert store.load_belief() == {"n": 4}
+
+
+def test_meta_round_trip_and_overwrite(store: ExperienceStore) -> None:
+    """set_meta/get_meta store JSON values; setting a key again replaces it."""
+    store.set_meta("scene", {"digest": "abc", "obstacles": [1, 2]})
+    store.set_meta("world_version", 3)
+    store.set_meta("world_version", 4)
+    store.set_meta("none", None)
+    assert store.get_meta("scene") == {"digest": "abc", "obstacles": [1, 2]}
+    assert store.get_meta("world_version") == 4
+    assert store.get_meta("none", "default") is None
+    with pytest.raises(StoreError, match="JSON"):
+        store.set_meta("bad", object())
+
+
+def test_outcomes_append_with_id_and_timestamp(store: ExperienceStore) -> None:
+    """Outcome records come back in order with increasing ids and a timestamp added."""
+    store.append_outcomes([{"status": "success", "t": 0.5}, {"status": "timeout"}])
+    store.append_outcomes(iter([{"status": "success", "path": [1, 2]}]))
+    store.append_outcomes([])
+    out = store.outcomes()
+    assert [o["status"] for o in out] == ["success", "timeout", "success"]
+    assert [o["id"] for o in out] == sorted(o["id"] for o in out)
+    assert len({o["id"] for o in out}) == 3
+    assert all(isinstance(o["timestamp"], float) and o["timestamp"] > 1e9 for o in out)
+    assert {k: v for k, v in out[2].items() if k not in ("id", "timestamp")} == {
+        "status": "success", "path": [1, 2]}
+
+
+def test_outcome_reserved_key_raises(store: ExperienceStore) -> None:
+    """A record holding 'id' or 'timestamp' raises StoreError and appends nothing."""
+    with pytest.raises(StoreError, match="reserved"):
+        store.append_outcomes([{"ok": 1}, {"timestamp": 3.0}])
+    assert store.outcomes() == []
+
+
+# --------------------------------------------------------------------------------------------
+# Persistence across processes and crashes
+# --------------------------------------------------------------------------------------------
+
+
+def _fill(store: ExperienceStore) -> dict[str, Any]:
+    state = make_state(6)
+    state["primitives"][0]["min_clearance"] = math.inf
+    store.save_hms(state)
+    store.save_roadmap({"vertices": np.arange(30.0).reshape(10, DIM),
+                        "indices": np.arange(8, dtype=np.int64)}, {"seed": 1})
+    store.save_belief({"counts": [[1.0, 2.0]]})
+    store.set_meta("scene", "s1")
+    store.append_outcomes([{"status": "success"}])
+    return state
+
+
+def test_reopen_in_new_process_gives_identical_data(store: ExperienceStore,
+                                                    store_path: Path) -> None:
+    """A new Python process reading the file gets exactly what this process reads."""
+    state = _fill(store)
+    store.close()
+    code = f"import sys; sys.path.insert(0, {TESTS_DIR!r}); import test_store; " \
+           f"print(test_store.digest({str(store_path)!r}))"
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=False)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == digest(str(store_path))
+    with ExperienceStore(store_path, make_fingerprint(), create=False) as again:
+        assert_hms_equal(again.load_hms(), state)
+
+
+def test_crash_mid_transaction_leaves_previous_state(store: ExperienceStore,
+                                                     store_path: Path) -> None:
+    """A writer killed inside a transaction (after its data hit the file) changes nothing."""
+    state = _fill(store)
+    store.close()
+    before = digest(str(store_path))
+    size_before = store_path.stat().st_size
+    ctx = multiprocessing.get_context("spawn")
+    child = ctx.Process(target=_crash_child, args=(str(store_path), 600))
+    child.start()
+    child.join(timeout=120)
+    assert child.exitcode == 1
+    journal = store_path.with_name(store_path.name + "-journal")
+    assert journal.exists() and journal.stat().st_size > 0   # a hot journal was left behind
+    assert store_path.stat().st_size > size_before          # and uncommitted pages were written
+    assert ExperienceStore.read_fingerprint(store_path) == make_fingerprint()
+    assert digest(str(store_path)) == before
+    with ExperienceStore(store_path, make_fingerprint()) as again:
+        assert_hms_equal(again.load_hms(), state)
+        again.set_meta("after", True)                        # still writable
+        assert again.get_meta("after") is True
+    assert not journal.exists()
+
+
+def test_transaction_rolls_back_on_exception(store: ExperienceStore) -> None:
+    """An exception inside transaction() undoes every write of the block, nested ones too."""
+    store.set_meta("k", 1)
+    with pytest.raises(RuntimeError), store.transaction():
+        store.set_meta("k", 2)
+        with store.transaction():
+            store.save_belief({"x": 1})
+            store.append_outcomes([{"s": 1}])
+        raise RuntimeError("boom")
+    assert store.get_meta("k") == 1
+    assert store.load_belief() is None
+    assert store.outcomes() == []
+
+
+def test_nested_transaction_commits_at_outermost(store: ExperienceStore,
+                                                 store_path: Path) -> None:
+    """Writes of an inner block are invisible to another connection until the outer commits."""
+    with ExperienceStore(store_path, make_fingerprint()) as reader:
+        with store.transaction():
+            with store.transaction():
+                store.set_meta("k", "v")
+            assert reader.get_meta("k") is None
+        assert reader.get_meta("k") == "v"
+
+
+# --------------------------------------------------------------------------------------------
+# Fingerprints
+# --------------------------------------------------------------------------------------------
+
+MISMATCH_CASES = [
+    ("format_version", 2, "format_version: store has 1, this problem has 2"),
+    ("robot_hash", None, f"robot_hash: store has {'ab' * 32!r}, this problem has None"),
+    ("joint_names", ("j1", "j2", "jX"),
+     "joint_names: store has ['j1', 'j2', 'j3'], this problem has ['j1', 'j2', 'jX']"),
+    ("lower", (-1.0, -2.5, -3.0),
+     "lower: store has [-1.0, -2.0, -3.0], this problem has [-1.0, -2.5, -3.0]"),
+    ("upper", (1.0, 2.0, 3.5),
+     "upper: store has [1.0, 2.0, 3.0], this problem has [1.0, 2.0, 3.5]"),
+    ("resolution", 0.1, "resolution: store has 0.05, this problem has 0.1"),
+]
+
+
+@pytest.mark.parametrize(("field", "value", "expected"), MISMATCH_CASES,
+                         ids=[c[0] for c in MISMATCH_CASES])
+def test_fingerprint_mismatch_names_field_and_both_values(
+    store: ExperienceStore, store_path: Path, field: str, value: Any, expected: str
+) -> None:
+    """Each compared field, when different, fails the open naming the file, field and values."""
+    store.close()
+    with pytest.raises(FingerprintMismatchError) as info:
+        ExperienceStore(store_path, make_fingerprint(**{field: value}))
+    msg = str(info.value)
+    assert expected in msg
+    assert str(store_path) in msg
+    assert ExperienceStore.read_fingerprint(store_path) == make_fingerprint()
+
+
+def test_fingerprint_mismatch_lists_every_field(store: ExperienceStore, store_path: Path) -> None:
+    """A problem differing in several fields gets all of them in one message."""
+    store.close()
+    other = make_fingerprint(joint_names=("a", "b", "c"), resolution=0.2, robot_hash="ff")
+    with pytest.raises(FingerprintMismatchError) as info:
+        ExperienceStore(store_path, other)
+    msg = str(info.value)
+    for field in ("joint_names", "resolution", "robot_hash"):
+        assert f"{field}: store has" in msg
+    for field in ("format_version", "lower", "upper"):
+        assert f"{field}:" not in msg
+    assert isinstance(info.value, StoreError)
+
+
+def test_fingerprint_tolerances() -> None:
+    """Bounds within 1e-9 and resolution within relative 1e-9 match; larger differences do not."""
+    fp = make_fingerprint()
+    assert fp.mismatch(make_fingerprint(lower=(-1.0 + 1e-12, -2.0, -3.0),
+                                        resolution=0.05 * (1 + 1e-12))) == []
+    assert fp.mismatch(make_fingerprint(package_version="0.0.0")) == []
+    diffs = fp.mismatch(make_fingerprint(lower=(-1.0, -2.0, -3.0 + 1e-6)))
+    assert len(diffs) == 1 and diffs[0].startswith("lower:") and "j3" in diffs[0]
+    assert fp.mismatch(make_fingerprint(resolution=0.05 * (1 + 1e-6)))[0].startswith("resolution")
+    fewer = fp.mismatch(make_fingerprint(joint_names=("j1", "j2"), lower=(-1.0, -2.0),
+                                         upper=(1.0, 2.0)))
+    assert [d.split(":")[0] for d in fewer] == ["joint_names", "lower", "upper"]
+    assert "length 3 vs 2" in fewer[1]
+
+
+def test_package_version_mismatch_only_warns(store: ExperienceStore, store_path: Path,
+                                             caplog: pytest.LogCaptureFixture) -> None:
+    """Another package version opens the store and logs one warning naming both versions."""
+    store.close()
+    with caplog.at_level(logging.WARNING, logger="ahmp_ompl.store"), \
+            ExperienceStore(store_path, make_fingerprint(package_version="9.9.9")) as s:
+        assert s.fingerprint.package_version == __version__
+    warnings = [r for r in caplog.records if r.levelno == logging.WARNING]
+    assert len(warnings) == 1
+    assert "9.9.9" in warnings[0].getMessage() and __version__ in warnings[0].getMessage()
+
+
+def test_fingerprint_dict_round_trip_and_validation() -> None:
+    """to_dict is JSON-able and from_dict inverts it; sequences become tuples; bad input raises."""
+    fp = make_fingerprint(lower=np.array([-1.0, -2.0, -3.0]), joint_names=["j1", "j2", "j3"])
+    assert fp == make_fingerprint()
+    assert Fingerprint.from_dict(json.loads(json.dumps(fp.to_dict()))) == fp
+    with pytest.raises(StoreError, match="resolution"):
+        Fingerprint.from_dict({k: v for k, v in fp.to_dict().items() if k != "resolution"})
+    with pytest.raises(StoreError, match="resolution"):
+        make_fingerprint(resolution=0.0)
+    with pytest.raises(StoreError, match="length"):
+        make_fingerprint(upper=(1.0,))
+    plain = make_fingerprint(robot_hash=None)
+    assert Fingerprint.from_dict(plain.to_dict()).robot_hash is None
+
+
+def test_read_fingerprint_does_not_need_the_problem(store: ExperienceStore,
+                                                    store_path: Path) -> None:
+    """read_fingerprint returns the stored fingerprint of a file (even while it is open)."""
+    assert ExperienceStore.read_fingerprint(store_path) == make_fingerprint()
+    with pytest.raises(StoreError, match="does not exist"):
+        ExperienceStore.read_fingerprint(store_path.with_name("missing.ahmp"))
+
+
+# --------------------------------------------------------------------------------------------
+# Bad files and paths
+# --------------------------------------------------------------------------------------------
+
+
+def test_non_sqlite_file_raises_store_error(tmp_path: Path) -> None:
+    """A file that is not SQLite raises StoreError saying so, and is left untouched."""
+    path = tmp_path / "notes.txt"
+    content = b"this is not a database\n" * 200
+    path.write_bytes(content)
+    with pytest.raises(StoreError, match="not an SQLite database"):
+        ExperienceStore(path, make_fingerprint())
+    with pytest.raises(StoreError, match="not an SQLite database"):
+        ExperienceStore.read_fingerprint(path)
+    assert path.read_bytes() == content
+
+
+def test_foreign_sqlite_db_raises_store_error(tmp_path: Path) -> None:
+    """An SQLite database of another application raises StoreError and is not modified."""
+    path = tmp_path / "other.db"
+    conn = sqlite3.connect(path)
+    conn.execute("CREATE TABLE runs (x INTEGER)")
+    conn.commit()
+    conn.close()
+    with pytest.raises(StoreError, match="not an ahmp_ompl experience store"):
+        ExperienceStore(path, make_fingerprint())
+    with pytest.raises(StoreError, match="not an ahmp_ompl experience store"):
+        ExperienceStore.read_fingerprint(path)
+    conn = sqlite3.connect(path)
+    tables = [r[0] for r in conn.execute("SELECT name FROM sqlite_master")]
+    conn.close()
+    assert tables == ["runs"]
+
+
+def test_zero_byte_file_becomes_a_store(tmp_path: Path) -> None:
+    """An empty existing file is initialised like a new one."""
+    path = tmp_path / "empty.ahmp"
+    path.touch()
+    with ExperienceStore(path, make_fingerprint(), create=False) as s:
+        s.set_meta("k", 1)
+    assert ExperienceStore.read_fingerprint(path) == make_fingerprint()
+
+
+def test_create_false_on_missing_file_raises(store_path: Path) -> None:
+    """create=False refuses to create a missing file."""
+    with pytest.raises(StoreError, match="does not exist"):
+        ExperienceStore(store_path, make_fingerprint(), create=False)
+    assert not store_path.exists()
+
+
+def test_missing_parent_directory_raises(tmp_path: Path) -> None:
+    """A path whose directory does not exist raises StoreError naming the directory."""
+    path = tmp_path / "nope" / "exp.ahmp"
+    with pytest.raises(StoreError, match="nope"):
+        ExperienceStore(path, make_fingerprint())
+
+
+def test_directory_path_raises(tmp_path: Path) -> None:
+    """A directory given as the store path raises StoreError."""
+    with pytest.raises(StoreError, match="directory"):
+        ExperienceStore(tmp_path, make_fingerprint())
+
+
+def test_closed_store_raises(store_path: Path) -> None:
+    """Using a closed store raises StoreError; close is idempotent; `with` closes."""
+    with ExperienceStore(store_path, make_fingerprint()) as s:
+        s.set_meta("k", 1)
+    with pytest.raises(StoreError, match="closed"):
+        s.get_meta("k")
+    s.close()
+
+
+# --------------------------------------------------------------------------------------------
+# Summary
+# --------------------------------------------------------------------------------------------
+
+
+def test_summary_counts(store: ExperienceStore, store_path: Path) -> None:
+    """summary reports sizes and counts from shapes, or from roadmap meta when given."""
+    s0 = store.summary()
+    assert s0["has_roadmap"] is False and s0["roadmap_vertices"] is None
+    assert s0["n_primitives"] == 0 and s0["n_highway_nodes"] == 0 and s0["has_belief"] is False
+    state = _fill(store)
+    s1 = store.summary()
+    assert s1["path"] == str(store_path)
+    assert s1["size_bytes"] == store_path.stat().st_size
+    assert s1["fingerprint"] == make_fingerprint().to_dict()
+    assert (s1["roadmap_vertices"], s1["roadmap_edges"]) == (10, 4)   # indices: both directions
+    assert s1["n_primitives"] == 6
+    assert s1["n_highway_nodes"] == len(state["weights"])
+    assert s1["n_outcomes"] == 1
+    assert s1["has_belief"] is True
+    assert s1["meta_keys"] == ["scene"]
+    assert s0["created"] == s1["created"] <= s1["updated"]
+    store.save_roadmap({"vertices": np.zeros((3, DIM))}, {"n_vertices": 11, "n_edges": 22})
+    assert (store.summary()["roadmap_vertices"], store.summary()["roadmap_edges"]) == (11, 22)
+    json.dumps(store.summary())
