@@ -1,0 +1,292 @@
+"""The AHMP parts of the ``ahmp`` command: ``roadmap build``, ``inspect`` and ``plan --planner ahmp``.
+
+Kept apart from :mod:`ahmp_ompl.cli` (which owns the argument parser and the OMPL planners) so the
+experience-store handling reads in one place.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError, StoreError
+
+
+def add_store_subcommands(sub: Any, add_robot_args: Callable[[argparse.ArgumentParser], None]) -> None:
+    """Register ``roadmap build`` and ``inspect`` on the ``ahmp`` sub-parser set."""
+    r = sub.add_parser(
+        "roadmap",
+        help="build and store the AHMP roadmap",
+        description="Roadmap commands. 'ahmp roadmap build' grows OMPL's PRM to --samples milestones "
+        "and writes it into the experience store.",
+    )
+    rsub = r.add_subparsers(dest="roadmap_command", metavar="ACTION", parser_class=type(r))
+    rsub.required = True
+    b = rsub.add_parser(
+        "build",
+        help="grow the roadmap and save it in a store",
+        description="Grow OMPL's PRM to --samples milestones on the robot + scene and save it (with its "
+        "fingerprint) in --store. Exit 0 on success, 2 on bad input.",
+    )
+    add_robot_args(b)
+    b.add_argument("--samples", type=int, default=5000, metavar="N", help="milestones (default 5000)")
+    b.add_argument("--k", type=int, default=10, metavar="K", help="PRM neighbours per milestone (default 10)")
+    b.add_argument("--store", required=True, metavar="FILE", help="experience store file (SQLite; created if absent)")
+    b.add_argument("--seed", type=int, default=0, help="seed of the roadmap sampler (default 0)")
+    b.add_argument("--force", action="store_true", help="replace a roadmap already in the store")
+    b.add_argument("--export-ompl", metavar="FILE", help="also write the roadmap as an OMPL PlannerDataStorage file")
+    b.add_argument("--json", metavar="OUT.json", help="write a summary as JSON ('-' for stdout)")
+    b.set_defaults(func=cmd_roadmap_build)
+
+    i = sub.add_parser(
+        "inspect",
+        help="show what an experience store holds",
+        description="Roadmap size, cached primitives, highway nodes, the Bayesian network's CPDs and the "
+        "outcome log of an experience store.",
+    )
+    i.add_argument("--store", required=True, metavar="FILE", help="experience store file")
+    i.add_argument("--json", metavar="OUT.json", help="write the summary as JSON ('-' for stdout)")
+    i.add_argument("--cpds", action="store_true", help="print every CPD of the Bayesian network")
+    i.set_defaults(func=cmd_inspect)
+
+
+def add_ahmp_plan_args(p: argparse.ArgumentParser) -> None:
+    """Options of ``ahmp plan`` that only apply to ``--planner ahmp``."""
+    g = p.add_argument_group("AHMP (with --planner ahmp)")
+    g.add_argument("--store", metavar="FILE", help="experience store (roadmap, HMS, network); built if absent")
+    g.add_argument("--samples", type=int, default=5000, metavar="N", help="roadmap milestones when building (default 5000)")
+    g.add_argument(
+        "--evidence",
+        metavar="K=V,..",
+        help="sensor readings for the Bayesian network: current=M/S,visibility=0..1,skerr=M",
+    )
+    g.add_argument("--tau", type=float, metavar="RAD", help="off-ramp radius (default from AHMPOptions)")
+    g.add_argument("--no-hms", action="store_true", help="plain A* on the roadmap (the ablation)")
+
+
+def _progress_bar(total: int, label: str) -> tuple[Callable[[int, int], None], Callable[[], None]]:
+    """A rich progress bar on stderr (silent when stderr is not a terminal)."""
+    if not sys.stderr.isatty():
+        return (lambda done, tot: None), (lambda: None)
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    progress = Progress(
+        TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+        console=Console(stderr=True), transient=True,
+    )
+    task = progress.add_task(label, total=total)
+    progress.start()
+
+    def update(done: int, tot: int) -> None:
+        progress.update(task, completed=done, total=tot)
+
+    return update, progress.stop
+
+
+def _options(args: argparse.Namespace, ctx: Any) -> Any:
+    from .planner import AHMPOptions
+
+    kwargs: dict[str, Any] = {
+        "max_samples": int(getattr(args, "samples", 5000)),
+        "seed": int(args.seed),
+        "store": args.store,
+        "use_hms": not getattr(args, "no_hms", False),
+    }
+    if getattr(args, "k", None) is not None:
+        kwargs["k_neighbors"] = int(args.k)
+    if getattr(args, "tau", None) is not None:
+        kwargs["tau"] = float(args.tau)
+    return AHMPOptions(**kwargs)
+
+
+def make_planner(ctx: Any, args: argparse.Namespace) -> Any:
+    """An AHMP planner on the context, opened on ``--store`` if given."""
+    from .planner import AHMP
+
+    if args.store:
+        parent = Path(args.store).expanduser().resolve().parent
+        if not parent.is_dir():
+            raise InputError(f"folder of the store does not exist: {parent}")
+    return AHMP(ctx.si, _options(args, ctx), context=ctx)
+
+
+def cmd_roadmap_build(args: argparse.Namespace) -> int:
+    """``ahmp roadmap build``."""
+    from .cli import _emit_json, load_context
+
+    if args.samples < 1:
+        raise InputError(f"--samples must be >= 1, got {args.samples}")
+    ctx = load_context(args)
+    planner = make_planner(ctx, args)
+    if planner.roadmap is not None and not args.force:
+        rm = planner.roadmap
+        print(f"{args.store} already holds a roadmap of {rm.n_vertices} milestones ({rm.n_edges} edges); "
+              "use --force to rebuild")
+        return 0
+    if args.force:
+        planner.roadmap = None
+    update, done = _progress_bar(args.samples, "growing roadmap")
+    t0 = time.perf_counter()
+    try:
+        rm = planner.ensure_roadmap(progress=update)
+    finally:
+        done()
+    elapsed = time.perf_counter() - t0
+    planner.save()
+    if args.export_ompl:
+        rm.export_planner_data_storage(ctx.si, args.export_ompl)
+    summary = {
+        "store": str(args.store),
+        "milestones": rm.n_vertices,
+        "edges": rm.n_edges,
+        "components": rm.n_components,
+        "build_time_s": elapsed,
+        "seed": args.seed,
+        "joint_names": list(ctx.robot.joint_names),
+    }
+    _emit_json(args.json, summary)
+    if args.json != "-":
+        print(f"roadmap of {rm.n_vertices} milestones, {rm.n_edges} edges, {rm.n_components} component(s) "
+              f"built in {elapsed:.1f} s and saved to {args.store}")
+    planner.close()
+    return 0
+
+
+def cmd_inspect(args: argparse.Namespace) -> int:
+    """``ahmp inspect``."""
+    from .belief import BayesianNetwork
+    from .cli import _emit_json
+    from .store import ExperienceStore
+
+    path = Path(args.store)
+    if not path.is_file():
+        raise InputError(f"store file not found: {args.store}")
+    try:
+        fp = ExperienceStore.read_fingerprint(path)
+    except StoreError as exc:
+        raise InputError(str(exc)) from exc
+    with ExperienceStore(path, fp, create=False) as store:
+        summary = store.summary()
+        belief_data = store.load_belief()
+        hms = store.load_hms()
+    out: dict[str, Any] = dict(summary)
+    bn = BayesianNetwork.from_dict(belief_data) if belief_data else BayesianNetwork()
+    out["belief"] = {
+        "learned_outcomes": bn.num_outcomes,
+        "cpds": {node: np.asarray(bn.cpd(node)).tolist() for node in _bn_nodes()},
+    }
+    if hms:
+        prims = hms["primitives"]
+        out["primitives"] = [
+            {k: (v if not isinstance(v, float) or math.isfinite(v) else None) for k, v in p.items()
+             if k not in ("waypoints", "vertex_ids")} | {"waypoints": len(p["waypoints"])}
+            for p in prims
+        ]
+    _emit_json(args.json, _jsonable(out))
+    if args.json == "-":
+        return 0
+    fpd = summary.get("fingerprint", {})
+    print(f"store {path} ({summary.get('size_bytes', 0) / 1e6:.2f} MB)")
+    print(f"  robot hash {str(fpd.get('robot_hash'))[:12]}..., joints {', '.join(fpd.get('joint_names', []))}")
+    print(f"  roadmap: {summary.get('roadmap_vertices')} milestones, {summary.get('roadmap_edges')} edges")
+    print(f"  heuristic motion space: {summary.get('n_primitives')} primitives, "
+          f"{summary.get('n_highway_nodes')} highway nodes")
+    print(f"  Bayesian network: {bn.num_outcomes} outcomes learned; {summary.get('n_outcomes')} in the log")
+    if args.cpds:
+        for node in _bn_nodes():
+            print(f"  P({node} | parents) =\n{np.array2string(np.asarray(bn.cpd(node)), precision=3)}")
+    else:
+        print(f"  P(Success | TrackingError, Clearance, Length):\n{np.array2string(np.asarray(bn.cpd('Success')), precision=3)}")
+    return 0
+
+
+def _bn_nodes() -> tuple[str, ...]:
+    from .belief import NODES
+
+    return tuple(NODES)
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, np.generic):
+        return x.item()
+    return x
+
+
+def plan_legs_ahmp(ctx: Any, start: np.ndarray, goals: list[np.ndarray], args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
+    """Plan the goal sequence with AHMP; returns the legs as ``PlanResult`` objects and extras."""
+    from .belief import Observation
+    from .space import PlanResult
+
+    planner = make_planner(ctx, args)
+    if args.evidence:
+        planner.set_observation(Observation.parse(args.evidence))
+    if planner.roadmap is None:
+        update, done = _progress_bar(planner.options.max_samples, "growing roadmap")
+        try:
+            planner.ensure_roadmap(progress=update)
+        finally:
+            done()
+    legs = []
+    current = start
+    for g in goals:
+        deadline = time.perf_counter() + args.time
+        res = planner.query(current, g, ptc=lambda d=deadline: time.perf_counter() >= d)
+        path = res.path
+        status = res.status if res.status in ("exact_solution", "timeout", "invalid_start", "invalid_goal") else "no_solution"
+        if path is not None and not ctx.path_is_valid(path):
+            status, path = "invalid_path", None
+        leg = PlanResult(status, "AHMP", list(ctx.robot.joint_names), path, res.time_s,
+                         extra={"source": res.source, "expansions": res.expansions, "primitive_id": res.primitive_id})
+        legs.append(leg)
+        if not leg.solved:
+            break
+        current = g
+    extras = {
+        "store": args.store,
+        "roadmap_milestones": planner.roadmap.n_vertices if planner.roadmap is not None else 0,
+        "primitives": len(planner.hms),
+        "evidence": args.evidence,
+    }
+    planner.close()
+    return legs, extras
+
+
+def load_goals_file(path: str, dof: int) -> list[np.ndarray]:
+    """Goals from a YAML/JSON file: a list of configurations, or a mapping with a ``goals`` list."""
+    import yaml
+
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"goals file not found: {path}")
+    try:
+        doc = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as exc:
+        raise InputError(f"{path}: not valid YAML/JSON: {exc}") from exc
+    goals = doc.get("goals") if isinstance(doc, dict) else doc
+    if not isinstance(goals, list) or not goals:
+        raise InputError(f"{path}: expected a non-empty list of goals (or a mapping with 'goals')")
+    out = []
+    for i, g in enumerate(goals):
+        if not isinstance(g, list) or len(g) != dof or not all(isinstance(v, int | float) for v in g):
+            raise InputError(f"{path}: goal #{i} must be a list of {dof} numbers, got {g!r}")
+        out.append(np.asarray(g, dtype=float))
+    return out
+
+
+__all__ = ["add_ahmp_plan_args", "add_store_subcommands", "load_goals_file", "plan_legs_ahmp"]

@@ -1,0 +1,107 @@
+"""AHMP persistence: solve -> save -> a new process loads the store -> recall without rebuilding."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ahmp_ompl.errors import FingerprintMismatchError
+from ahmp_ompl.planner import AHMP, AHMPOptions
+from ahmp_ompl.store import ExperienceStore
+
+ROOT = Path(__file__).resolve().parents[1]
+
+_CHILD = textwrap.dedent(
+    """
+    import json, sys, time
+    import numpy as np, yaml
+    from ahmp_ompl.robot import RobotModel
+    from ahmp_ompl.scene import Scene
+    from ahmp_ompl.space import PlanningContext
+    from ahmp_ompl.planner import AHMP, AHMPOptions
+    root, store = sys.argv[1], sys.argv[2]
+    doc = yaml.safe_load(open(root + "/urdf/scenes/tank_goals.yaml"))
+    robot = RobotModel.from_urdf(root + "/urdf/uvms.urdf")
+    ctx = PlanningContext(robot, Scene.from_yaml(root + "/urdf/scenes/tank.yaml"), reference=np.array(doc["home"]))
+    pl = AHMP(ctx.si, AHMPOptions(max_samples=800, seed=0, store=store), context=ctx)
+    loaded = pl.roadmap is not None
+    checks0 = ctx.checker.checks
+    legs = pl.plan_sequence(np.array(doc["home"]), [np.array(g) for g in doc["goals"][:4]])
+    out = {"loaded": loaded, "prm": pl.prm is not None, "sources": [l.source for l in legs],
+           "expansions": [l.expansions for l in legs], "checks": ctx.checker.checks - checks0,
+           "valid": [bool(ctx.path_is_valid(l.path)) for l in legs],
+           "paths": [l.path.tolist() for l in legs], "outcomes": pl.belief.num_outcomes}
+    print(json.dumps(out))
+    """
+)
+
+
+def _run_child(store: Path) -> dict[str, object]:
+    proc = subprocess.run(
+        [sys.executable, "-c", _CHILD, str(ROOT), str(store)], capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    line = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")][-1]
+    return json.loads(line)  # type: ignore[no-any-return]
+
+
+def test_store_survives_a_new_process_and_answers_from_recall(tmp_path: Path) -> None:
+    """A second process loads roadmap + HMS + network from the store and answers the repeated
+    goal sequence by reuse alone: no roadmap rebuild, no search, no motion re-validation."""
+    store = tmp_path / "uvms.ahmp"
+    first = _run_child(store)
+    assert not first["loaded"] and all(first["valid"])  # type: ignore[union-attr]
+    second = _run_child(store)
+    assert second["loaded"] and not second["prm"]
+    assert second["sources"] == ["reuse"] * 4
+    assert second["expansions"] == [0, 0, 0, 0]
+    assert second["checks"] <= 2 * 4  # only each leg's start and goal are checked
+    assert all(second["valid"])  # type: ignore[arg-type]
+    for a, b in zip(first["paths"], second["paths"], strict=True):  # type: ignore[call-overload]
+        np.testing.assert_allclose(np.array(a), np.array(b))
+
+
+def test_outcomes_and_network_persist(tmp_path: Path, uvms_context, tank_goals) -> None:  # type: ignore[no-untyped-def]
+    """Recorded outcomes update the network, are logged, and come back after a reopen."""
+    from ahmp_ompl.belief import Observation
+
+    store = tmp_path / "b.ahmp"
+    pl = AHMP(uvms_context.si, AHMPOptions(max_samples=400, store=store), context=uvms_context)
+    res = pl.query(np.array(tank_goals["home"]), np.array(tank_goals["goals"][0]))
+    assert res.primitive_id is not None
+    obs = Observation(current_speed=0.5, visibility=0.4, station_keeping_error=0.1)
+    before = pl.primitive_uncertainty(pl.hms.primitives[res.primitive_id], obs)
+    for _ in range(5):
+        pl.record_outcome(res.primitive_id, False, observation=obs)
+    after = pl.primitive_uncertainty(pl.hms.primitives[res.primitive_id], obs)
+    assert after > before
+    pl.close()
+    again = AHMP(uvms_context.si, AHMPOptions(max_samples=400, store=store), context=uvms_context)
+    assert again.belief.num_outcomes == 5
+    assert again.hms.primitives[res.primitive_id].failures == 5
+    assert again.primitive_uncertainty(again.hms.primitives[res.primitive_id], obs) == pytest.approx(after)
+    with ExperienceStore(store, again.fingerprint()) as st:
+        assert len(st.outcomes()) == 5
+
+
+def test_store_of_another_joint_set_is_refused(tmp_path: Path, uvms_robot, tank_goals, _shared_tank_scene) -> None:  # type: ignore[no-untyped-def]
+    """Opening a store made for another planning-joint set fails and names the field."""
+    from ahmp_ompl.robot import RobotModel
+    from ahmp_ompl.space import PlanningContext
+
+    store = tmp_path / "j.ahmp"
+    ctx = PlanningContext(uvms_robot, _shared_tank_scene, reference=np.array(tank_goals["home"]))
+    AHMP(ctx.si, AHMPOptions(max_samples=200, store=store), context=ctx).close()
+    arm_only = RobotModel.from_urdf(
+        uvms_robot.urdf_path, joints=["axis_e", "axis_d", "axis_c", "axis_b"], fixed_values={"heave": 1.2}
+    )
+    ctx2 = PlanningContext(arm_only, _shared_tank_scene, reference=np.array(tank_goals["home"][1:]))
+    with pytest.raises(FingerprintMismatchError) as err:
+        AHMP(ctx2.si, AHMPOptions(max_samples=200, store=store), context=ctx2)
+    assert "joint_names" in str(err.value)
