@@ -6,11 +6,12 @@ Implements the planner of Buchholz, Carlucho, Grimaldi, Koskinopoulou and Petill
 
 The public API is importable from the package root::
 
-    from ahmp_ompl import RobotModel, Scene, PlanningContext
+    from ahmp_ompl import AHMP, AHMPOptions, PlanningContext, RobotModel, Scene
 """
 
 from __future__ import annotations
 
+from .belief import BayesianNetwork, DisturbanceSimulator, Observation, PathFeatures
 from .collision import CollisionChecker, CollisionOptions
 from .errors import (
     AHMPError,
@@ -27,15 +28,39 @@ from .errors import (
     UnknownNameError,
     UnreachableGoalError,
 )
+from .hms import HeuristicMotionSpace, Primitive
 from .ik import IKOptions, solve_position_ik
+from .planner import AHMP, AHMPOptions, QueryResult, make_ahmp
+from .roadmap import Roadmap, RoadmapOptions, build_roadmap
 from .robot import RobotModel
 from .scene import Obstacle, Pose, Scene
 from .space import PlanningContext, PlanResult, SpaceOptions
+from .store import ExperienceStore, Fingerprint
+from .trajectory import Trajectory, TrajectoryOptions, time_parameterize, verify_trajectory
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "AHMP",
     "AHMPError",
+    "AHMPOptions",
+    "BayesianNetwork",
+    "DisturbanceSimulator",
+    "ExperienceStore",
+    "Fingerprint",
+    "HeuristicMotionSpace",
+    "Observation",
+    "PathFeatures",
+    "Primitive",
+    "QueryResult",
+    "Roadmap",
+    "RoadmapOptions",
+    "Trajectory",
+    "TrajectoryOptions",
+    "build_roadmap",
+    "make_ahmp",
+    "time_parameterize",
+    "verify_trajectory",
     "CollisionChecker",
     "CollisionOptions",
     "ConfigurationError",

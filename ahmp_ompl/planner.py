@@ -43,7 +43,7 @@ import math
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -1032,4 +1032,4 @@ def make_ahmp(context: Any, options: AHMPOptions | None = None, **kwargs: Any) -
     return AHMP(context.si, options, context=context, **kwargs)
 
 
-__all__ = ["AHMP", "AHMPOptions", "QueryResult", "make_ahmp", "replace"]
+__all__ = ["AHMP", "AHMPOptions", "QueryResult", "make_ahmp"]
