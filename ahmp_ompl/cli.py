@@ -88,14 +88,27 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "plan",
         help="plan a motion for a robot in a scene",
-        description="Plan from a start configuration to one goal (joint values or an end-effector "
-        "position solved by IK). Exit 0 solved, 1 not solved, 2 bad input.",
+        description="Plan from a start configuration to one goal, or through a sequence of goals "
+        "(repeat --goal or --goal-xyz; each leg starts at the previous goal and gets the full --time), "
+        "given as joint values or end-effector positions solved by IK; optionally time-parameterize "
+        "the path with Ruckig (--trajectory). Exit 0 solved, 1 not solved or verification failed, "
+        "2 bad input.",
     )
     _add_robot_args(p)
     q = p.add_argument_group("query")
     q.add_argument("--start", metavar="Q1,Q2,..", help="start joint values (default: the robot's home)")
-    q.add_argument("--goal", metavar="Q1,Q2,..", help="goal joint values, in planning-joint order")
-    q.add_argument("--goal-xyz", metavar="X,Y,Z", help="goal end-effector position in the world frame (m)")
+    q.add_argument(
+        "--goal",
+        action="append",
+        metavar="Q1,Q2,..",
+        help="goal joint values, in planning-joint order (repeat for a goal sequence)",
+    )
+    q.add_argument(
+        "--goal-xyz",
+        action="append",
+        metavar="X,Y,Z",
+        help="goal end-effector position in the world frame, m (repeat for a goal sequence)",
+    )
     q.add_argument("--ee-link", metavar="LINK", help="end-effector link for --goal-xyz (default: tcp or the last link)")
     s = p.add_argument_group("planner")
     s.add_argument(
@@ -109,6 +122,32 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-simplify", action="store_true", help="return the planner's raw path")
     o = p.add_argument_group("output")
     o.add_argument("--json", metavar="OUT.json", help="write the result as JSON ('-' for stdout)")
+    t = p.add_argument_group(
+        "trajectory",
+        "Ruckig time parameterization of the path (velocity limits from the URDF); through a goal "
+        "sequence the trajectory stops at each goal",
+    )
+    t.add_argument(
+        "--trajectory",
+        metavar="OUT.json",
+        help="write the trajectory as JSON shaped like ROS trajectory_msgs/JointTrajectory",
+    )
+    t.add_argument(
+        "--mode",
+        choices=("exact", "blend"),
+        help="exact: stop at every waypoint, stay on the path (default); blend: pass through "
+        "waypoints where the collision-checked result allows it",
+    )
+    t.add_argument("--rate", type=float, metavar="HZ", help="sampling rate of the exported points (default 100)")
+    t.add_argument("--plot", metavar="OUT.png", help="plot positions and velocities per joint over time")
+    t.add_argument("--csv", metavar="OUT.csv", help="write the sampled trajectory as CSV")
+    t.add_argument(
+        "--verify",
+        action="store_true",
+        help="verify at 1 kHz (limits, endpoints, stops, collisions with the other backend); exit 1 on failure",
+    )
+    t.add_argument("--accel", metavar="A|A1,A2,..", help="acceleration limit(s), rad/s^2 or m/s^2 (default 1)")
+    t.add_argument("--jerk", metavar="J|J1,J2,..", help="jerk limit(s), rad/s^3 or m/s^3 (default 5)")
     p.set_defaults(func=cmd_plan)
 
     d = sub.add_parser(
@@ -213,6 +252,247 @@ def _emit_json(target: str | None, payload: dict[str, Any]) -> None:
             raise InputError(f"cannot write {target}: {exc}") from exc
 
 
+# ---------------------------------------------------------------------------- goal sequences, trajectories
+#: Rate (Hz) at which ``--verify`` samples the trajectory.
+VERIFY_RATE_HZ = 1000.0
+
+
+def _goals_from_args(ctx: Any, args: argparse.Namespace, start: np.ndarray) -> list[np.ndarray]:
+    """The goal sequence of ``ahmp plan`` (repeated --goal or --goal-xyz), each validated.
+
+    Position goals are solved by IK from the previous goal (the start for the first one).
+    """
+    from .ik import solve_position_ik
+
+    joint_goals = list(args.goal or [])
+    xyz_goals = list(args.goal_xyz or [])
+    if joint_goals and xyz_goals:
+        raise InputError("give either --goal or --goal-xyz (each repeatable), not both")
+    if not joint_goals and not xyz_goals:
+        raise InputError("a goal is required: --goal Q1,Q2,.. or --goal-xyz X,Y,Z")
+    many = len(joint_goals) + len(xyz_goals) > 1
+    goals: list[np.ndarray] = []
+    for n, text in enumerate(joint_goals):
+        what = f"goal {n + 1}" if many else "goal"
+        goals.append(np.asarray(ctx.validate(_floats(text, f"--goal {text}"), what)))
+    reference = start
+    for text in xyz_goals:
+        xyz = _floats(text, "--goal-xyz")
+        if xyz.size != 3:
+            raise InputError(f"--goal-xyz needs 3 values (x,y,z), got {xyz.size}: {text!r}")
+        link = args.ee_link or ctx.robot.default_ee_link()
+        sols = solve_position_ik(ctx.checker, link, _world_to_root(ctx, xyz), reference=reference, rng=args.seed)
+        reference = np.asarray(sols[0])
+        goals.append(reference)
+    return goals
+
+
+def _plan_legs(ctx: Any, start: np.ndarray, goals: Sequence[np.ndarray], args: argparse.Namespace) -> list[Any]:
+    """Plan start → goals[0] → goals[1] → ... with an OMPL planner: one ``ctx.plan`` per leg, each
+    with the full ``--time`` budget, starting at the previous goal. Stops after the first leg that
+    is not solved, so the list can be shorter than ``goals``."""
+    legs = []
+    current = start
+    for goal in goals:
+        res = ctx.plan(current, goal, planner=args.planner, time_limit=args.time, simplify=not args.no_simplify)
+        legs.append(res)
+        if not res.solved:
+            break
+        current = goal
+    return legs
+
+
+def _sequence_result(legs: Sequence[Any], n_goals: int) -> Any:
+    """One PlanResult for a goal sequence: the legs' paths joined (the junction waypoint once),
+    exact_solution only if every goal was reached, the planning times summed."""
+    from .space import PlanResult
+
+    if n_goals == 1:
+        return legs[0]
+    status = "exact_solution"
+    if len(legs) < n_goals or not all(leg.solved for leg in legs):
+        status = next((leg.status for leg in legs if not leg.solved), "timeout")
+    parts: list[np.ndarray] = []
+    for leg in legs:
+        if leg.path is None:
+            break
+        parts.append(leg.path if not parts else leg.path[1:])
+    path = np.vstack(parts) if parts else None
+    return PlanResult(
+        status, legs[0].planner, list(legs[0].joint_names), path, float(sum(leg.planning_time_s for leg in legs))
+    )
+
+
+def _limit_values(ctx: Any, text: str | None, flag: str) -> float | tuple[float, ...] | None:
+    if text is None:
+        return None
+    vals = _floats(text, flag)
+    if vals.size == 1:
+        return float(vals[0])
+    if vals.size != ctx.robot.dof:
+        raise InputError(
+            f"{flag} needs 1 value or {ctx.robot.dof} (one per planning joint: "
+            f"{', '.join(ctx.robot.joint_names)}), got {vals.size}"
+        )
+    return tuple(float(v) for v in vals)
+
+
+def _trajectory_options(ctx: Any, args: argparse.Namespace) -> Any:
+    """TrajectoryOptions from the trajectory flags, or None when no trajectory output is asked for.
+
+    Validates the URDF velocity limits first (LimitsError, exit 2, naming the joint), so bad
+    input is reported before planning.
+    """
+    from .errors import LimitsError
+    from .trajectory import TrajectoryOptions
+
+    wanted = bool(args.trajectory or args.plot or args.csv or args.verify)
+    tuning = {"--mode": args.mode, "--rate": args.rate, "--accel": args.accel, "--jerk": args.jerk}
+    if not wanted:
+        given = [flag for flag, value in tuning.items() if value is not None]
+        if given:
+            raise InputError(f"{', '.join(given)} need(s) --trajectory, --csv, --plot or --verify")
+        return None
+    vlim = np.asarray(ctx.robot.velocity_limits, dtype=float)
+    bad = [(n, float(v)) for n, v in zip(ctx.robot.joint_names, vlim, strict=True) if not (math.isfinite(v) and v > 0)]
+    if bad:
+        name, value = bad[0]
+        what = "no velocity limit (<limit velocity> missing or 0)" if math.isnan(value) else f"velocity limit {value}"
+        others = f"; also: {', '.join(n for n, _ in bad[1:])}" if len(bad) > 1 else ""
+        raise LimitsError(
+            f"joint {name!r} has {what} in {ctx.robot.urdf_path.name}; a trajectory needs a velocity "
+            f"limit > 0 for every planning joint{others}"
+        )
+    kwargs: dict[str, Any] = {"mode": args.mode or "exact"}
+    if args.rate is not None:
+        kwargs["control_rate_hz"] = args.rate
+    for key, flag, text in (("max_acceleration", "--accel", args.accel), ("max_jerk", "--jerk", args.jerk)):
+        limit = _limit_values(ctx, text, flag)
+        if limit is not None:
+            kwargs[key] = limit
+    return TrajectoryOptions(**kwargs)
+
+
+def _other_backend_checker(ctx: Any) -> Any:
+    """A checker of the same robot and scene with the other collision backend (for --verify)."""
+    from dataclasses import replace
+
+    from .collision import CollisionChecker
+
+    other = "fcl" if ctx.checker.backend == "coal" else "coal"
+    return CollisionChecker(
+        ctx.robot, ctx.scene, replace(ctx.checker.options, backend=other), reference=ctx.checker.reference
+    )
+
+
+def _trajectory_outputs(ctx: Any, path: np.ndarray | Sequence[np.ndarray], args: argparse.Namespace) -> dict[str, Any]:
+    """Time-parameterize a solved path and write the requested outputs; returns the JSON summary.
+
+    ``path`` is one (N, dof) path or the paths of the legs of a goal sequence: each leg is
+    parameterized on its own (starting and ending at rest) and the legs are joined, so the
+    trajectory stops at every goal. With ``--verify`` the result is checked at 1 kHz against the
+    limits, the endpoints, the stops and the other collision backend; the summary's ``verified``
+    is then True or False (None without --verify).
+    """
+    from .trajectory import (
+        concatenate_trajectories,
+        plot_trajectories,
+        time_parameterize,
+        verify_trajectory,
+    )
+
+    opts = _trajectory_options(ctx, args)
+    legs = [np.asarray(path, dtype=float)] if isinstance(path, np.ndarray) and path.ndim == 2 else [
+        np.asarray(p, dtype=float) for p in path
+    ]
+    robot, checker = ctx.robot, ctx.checker
+    names, vlim, limits = list(robot.joint_names), robot.velocity_limits, (robot.lower, robot.upper)
+    units = ["m" if robot.joints[n].type == "prismatic" else "rad" for n in names]
+
+    def valid(q: np.ndarray) -> bool:
+        return not checker.in_collision(q)
+
+    t0 = time.perf_counter()
+    parts = [
+        time_parameterize(leg, names, vlim, opts, position_limits=limits, state_valid=valid) for leg in legs
+    ]
+    traj = concatenate_trajectories(parts)
+    compute = time.perf_counter() - t0
+    stop_times, t_end = [], 0.0
+    for part in parts:
+        t_end += part.duration
+        stop_times.append(t_end)
+
+    summary: dict[str, Any] = {
+        "file": args.trajectory,
+        "csv": args.csv,
+        "plot": args.plot,
+        "mode": opts.mode,
+        "rate_hz": opts.control_rate_hz,
+        "duration_s": traj.duration,
+        "compute_time_s": compute,
+        "segments": len(traj.segments),
+        "blended_segments": traj.mode_used.count("blend"),
+        "stop_times_s": stop_times,
+        "max_acceleration": opts.max_acceleration,
+        "max_jerk": opts.max_jerk,
+        "verified": None,
+    }
+    for target, write in (
+        (args.trajectory, traj.save_json),
+        (args.csv, traj.save_csv),
+        (args.plot, lambda f: plot_trajectories({f"{args.planner} ({opts.mode})": traj}, f, units=units)),
+    ):
+        if target:
+            try:
+                write(target)
+            except OSError as exc:
+                raise InputError(f"cannot write {target}: {exc}") from exc
+    stream = sys.stderr if args.json == "-" else sys.stdout
+    print(
+        f"trajectory ({opts.mode}): {traj.duration:.3f} s through {len(legs)} goal(s), {len(traj.segments)} "
+        f"segments ({summary['blended_segments']} blended), computed in {compute * 1e3:.1f} ms"
+        + "".join(f"; {label} {f}" for label, f in (("->", args.trajectory), ("csv", args.csv), ("plot", args.plot)) if f),
+        file=stream,
+    )
+    if args.verify:
+        other = _other_backend_checker(ctx)
+        report = verify_trajectory(
+            traj,
+            velocity_limits=vlim,
+            acceleration_limits=opts.max_acceleration,
+            jerk_limits=opts.max_jerk,
+            position_limits=limits,
+            path_start=legs[0][0],
+            path_end=legs[-1][-1],
+            state_valid=lambda q: not other.in_collision(q),
+            rate_hz=VERIFY_RATE_HZ,
+            stops=[(t, leg[-1]) for t, leg in zip(stop_times[:-1], legs[:-1], strict=True)],
+        )
+        summary["verified"] = report.ok
+        summary["verification"] = {
+            "backend": other.backend,
+            "rate_hz": VERIFY_RATE_HZ,
+            "n_samples": report.n_samples,
+            "max_velocity_ratio": report.max_velocity_ratio,
+            "max_acceleration_ratio": report.max_acceleration_ratio,
+            "max_jerk_ratio": report.max_jerk_ratio,
+            "endpoint_error": report.endpoint_error,
+            "n_colliding_samples": report.n_colliding_samples,
+            "n_position_violations": report.n_position_violations,
+            "first_failure": report.first_failure,
+        }
+        verdict = "ok" if report.ok else f"FAILED ({report.first_failure})"
+        print(
+            f"verify ({VERIFY_RATE_HZ:.0f} Hz, {other.backend}): {verdict}: {report.n_samples} samples, peak "
+            f"velocity/acceleration/jerk {report.max_velocity_ratio:.3f}/{report.max_acceleration_ratio:.3f}/"
+            f"{report.max_jerk_ratio:.3f} of the limits, endpoint error {report.endpoint_error:.1e}, "
+            f"{report.n_colliding_samples} colliding, {report.n_position_violations} outside the limits",
+            file=stream,
+        )
+    return summary
+
+
 # ---------------------------------------------------------------------------- commands
 def cmd_plan(args: argparse.Namespace) -> int:
     """``ahmp plan``."""
@@ -223,21 +503,38 @@ def cmd_plan(args: argparse.Namespace) -> int:
     seed_ompl(args.seed)
     ctx = load_context(args)
     start = ctx.validate(_floats(args.start, "--start"), "start") if args.start else ctx.validate(ctx.home, "start (home)")
-    goal = _goal_from_args(ctx, args, start)
-    res = ctx.plan(start, goal, planner=args.planner, time_limit=args.time, simplify=not args.no_simplify)
+    goals = _goals_from_args(ctx, args, start)
+    _trajectory_options(ctx, args)  # bad trajectory flags or URDF velocity limits: exit 2 before planning
+    legs = _plan_legs(ctx, start, goals, args)
+    res = _sequence_result(legs, len(goals))
+    solved = res.solved and len(legs) == len(goals)
     out = res.to_dict()
     out["start"] = start.tolist()
-    out["goal"] = goal.tolist()
-    _emit_json(args.json, out)
+    out["goal"] = goals[-1].tolist()
+    if len(goals) > 1:
+        out["goals"] = [g.tolist() for g in goals]
+        out["legs"] = [leg.to_dict() for leg in legs]
     if args.json != "-":
+        through = f" through {len(goals)} goals ({len(legs)} legs planned)" if len(goals) > 1 else ""
         if res.path is not None:
             print(
-                f"{res.status}: {res.planner} found a path of {len(res.path)} waypoints, length "
+                f"{res.status}: {res.planner} found a path{through} of {len(res.path)} waypoints, length "
                 f"{res.path_length:.3f}, in {res.planning_time_s:.3f} s"
             )
         else:
-            print(f"{res.status}: {res.planner} found no path in {res.planning_time_s:.3f} s")
-    return EXIT_SOLVED if res.solved else EXIT_NOT_SOLVED
+            print(f"{res.status}: {res.planner} found no path{through} in {res.planning_time_s:.3f} s")
+    verified = None
+    if solved and (args.trajectory or args.plot or args.csv or args.verify):
+        summary = _trajectory_outputs(ctx, [leg.path for leg in legs], args)
+        out["trajectory"] = summary
+        verified = summary["verified"]
+    elif args.trajectory or args.plot or args.csv or args.verify:
+        out["trajectory"] = None
+        print("ahmp: no trajectory: the plan is not solved", file=sys.stderr)
+    _emit_json(args.json, out)
+    if not solved or verified is False:
+        return EXIT_NOT_SOLVED
+    return EXIT_SOLVED
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -283,6 +580,11 @@ def _demo_goals(folder: Path) -> list[np.ndarray]:
 
 
 # ---------------------------------------------------------------------------- entry points
+def _one_line(exc: BaseException) -> str:
+    """An error message on one line (messages of wrapped parsers may contain newlines)."""
+    return " ".join(str(exc).split())
+
+
 def run(argv: Sequence[str] | None = None) -> int:
     """Run the command line in-process and return the exit code (used by tests)."""
     parser = build_parser()
@@ -298,10 +600,10 @@ def run(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except (InputError, ConfigurationError) as exc:
-        print(f"ahmp: error: {exc}", file=sys.stderr)
+        print(f"ahmp: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except AHMPError as exc:
-        print(f"ahmp: {type(exc).__name__}: {exc}", file=sys.stderr)
+        print(f"ahmp: {type(exc).__name__}: {_one_line(exc)}", file=sys.stderr)
         return EXIT_NOT_SOLVED
     except KeyboardInterrupt:
         print("ahmp: interrupted", file=sys.stderr)

@@ -36,7 +36,15 @@ Modes
     makes the corners around it stop (zero velocity) and the neighbourhood is solved again, until
     every segment passes. Exact segments are not re-checked: they lie on the planner's path.
     Hence blend is never slower than exact and never leaves the checked free space (up to the
-    sampling resolution, like any discrete collision check).
+    sampling resolution, like any discrete collision check). The checks along a blended segment
+    are spaced by the segment's exact per-joint peak speeds (from Ruckig's profiles), not by the
+    limits, which keeps their number near the segment's joint-space length / resolution.
+
+Goal sequences
+--------------
+A trajectory through several goals that must stop at each one is made by parameterizing each leg
+on its own and joining the results with :func:`concatenate_trajectories` (every leg starts and ends
+at rest); :func:`verify_trajectory` checks the intermediate stops with ``stops``.
 """
 
 from __future__ import annotations
@@ -63,6 +71,7 @@ __all__ = [
     "TrajectoryOptions",
     "TrajectorySegment",
     "VerificationReport",
+    "concatenate_trajectories",
     "plot_trajectories",
     "shortcut_path",
     "simplify_path",
@@ -100,6 +109,12 @@ _BLEND_FRACTION_WARN = 0.5
 #: Sampling intervals shorter than this (s) are skipped when differentiating acceleration (the
 #: interval up to the exact final time can be arbitrarily short and amplify rounding).
 _MIN_JERK_DT = 1e-6
+#: Largest gap (rad, per joint) between the end of one trajectory and the start of the next that
+#: :func:`concatenate_trajectories` accepts (the goal of one leg is the start of the next).
+_JOIN_TOLERANCE = 1e-9
+#: Relative margin on the exact per-joint peak speed of a blended segment when spacing its
+#: collision checks (absorbs rounding in the closed-form extremum).
+_PEAK_SPEED_MARGIN = 1e-6
 
 
 # --- Options -------------------------------------------------------------------------------------
@@ -563,6 +578,53 @@ class Trajectory:
         )
 
 
+def concatenate_trajectories(trajs: Sequence[Trajectory], tol: float = _JOIN_TOLERANCE) -> Trajectory:
+    """One trajectory that runs ``trajs`` one after another (e.g. the legs of a goal sequence).
+
+    Every trajectory made by :func:`time_parameterize` starts and ends at rest, so the result
+    stops at each junction (each intermediate goal) with zero velocity and acceleration. The
+    segments keep their Ruckig solutions and modes, shifted in time; the junction waypoint appears
+    once in :attr:`Trajectory.waypoints`. The control rate is the first trajectory's.
+
+    Args:
+        trajs: at least one trajectory, all with the same joint names.
+        tol: rad, largest allowed distance (per joint) between the end of one trajectory and the
+            start of the next.
+
+    Raises:
+        TrajectoryError: no trajectories, different joints, or a gap at a junction.
+    """
+    items = list(trajs)
+    if not items:
+        raise TrajectoryError("no trajectories to concatenate")
+    names = items[0].joint_names
+    segments: list[TrajectorySegment] = []
+    waypoints = [items[0].waypoints]
+    offset = 0.0
+    for n, tr in enumerate(items):
+        if tr.joint_names != names:
+            raise TrajectoryError(
+                f"trajectory {n} has joints {', '.join(tr.joint_names)}; expected {', '.join(names)}"
+            )
+        if n > 0:
+            gap = np.abs(tr.waypoints[0] - items[n - 1].waypoints[-1])
+            if float(gap.max()) > tol:
+                j = int(np.argmax(gap))
+                raise TrajectoryError(
+                    f"trajectory {n} starts {float(gap[j]):.3g} rad away from the end of trajectory "
+                    f"{n - 1} (joint {names[j]!r})"
+                )
+            waypoints.append(tr.waypoints[1:])
+        for seg in tr.segments:
+            segments.append(
+                TrajectorySegment(
+                    len(segments), offset + seg.start_time, seg.ruckig_trajectory, seg.mode
+                )
+            )
+        offset += tr.duration
+    return Trajectory(names, np.vstack(waypoints), segments, items[0].control_rate_hz)
+
+
 # --- Ruckig wrapping -----------------------------------------------------------------------------
 _DOF_PATTERN = re.compile(r"dof:?\s*(\d+)", re.IGNORECASE)
 
@@ -732,12 +794,42 @@ def _blend_velocities(
     return vel
 
 
-def _segment_check_times(duration: float, vmax: FloatArray, resolution: float) -> FloatArray:
+def _peak_speeds(traj: ruckig.Trajectory, vmax: FloatArray) -> FloatArray:
+    """Largest |velocity| of each joint over a single-section Ruckig trajectory.
+
+    Within a profile phase the jerk is constant, so the velocity is a quadratic in time whose
+    extremum is at a phase boundary or where the acceleration crosses zero inside the phase; both
+    are evaluated exactly. Profiles with a braking or pre-acceleration part (never produced for
+    states within the limits) fall back to the velocity limits.
+    """
+    peaks = np.array(vmax, dtype=float)
+    profiles = traj.profiles
+    if len(profiles) != 1:
+        return peaks
+    for i, prof in enumerate(profiles[0]):
+        if prof.brake.duration > 0.0 or prof.accel.duration > 0.0:
+            continue
+        v, a, j, t = prof.v, prof.a, prof.j, prof.t
+        best = max(abs(x) for x in v)
+        for k in range(len(t)):
+            if j[k] != 0.0:
+                tz = -a[k] / j[k]
+                if 0.0 < tz < t[k]:
+                    best = max(best, abs(v[k] + a[k] * tz + 0.5 * j[k] * tz * tz))
+        peaks[i] = min(peaks[i], best * (1.0 + _PEAK_SPEED_MARGIN))
+    return peaks
+
+
+def _segment_check_times(duration: float, speeds: FloatArray, resolution: float) -> FloatArray:
     """Interior times such that the joint-space step between samples is ≤ ``resolution``.
 
-    Each joint speed is bounded by its limit, so ||q̇||₂ ≤ ||vmax||₂ bounds the step.
+    ``speeds`` bound each joint's |velocity| over the segment (its peak speeds, at most the
+    limits), so ||q̇||₂ ≤ ||speeds||₂ bounds the step.
     """
-    dt = resolution / float(np.linalg.norm(vmax))
+    norm = float(np.linalg.norm(speeds))
+    if norm == 0.0:
+        return np.empty(0)
+    dt = resolution / norm
     n = max(2, math.ceil(duration / dt))
     return np.linspace(0.0, duration, n + 1)[1:-1]
 
@@ -757,7 +849,8 @@ def _blend_failure(
             if ext.min < lower[i] - _POSITION_TOLERANCE or ext.max > upper[i] + _POSITION_TOLERANCE:
                 return f"joint {joint_names[i]!r} leaves its position limits"
     if state_valid is not None:
-        for t in _segment_check_times(traj.duration, vmax, options.check_resolution):
+        speeds = _peak_speeds(traj, vmax)
+        for t in _segment_check_times(traj.duration, speeds, options.check_resolution):
             q = np.array(traj.at_time(float(t))[0])
             if not state_valid(q):
                 return f"invalid state at t={t:.4g} s"
@@ -946,6 +1039,7 @@ def verify_trajectory(
     state_valid: StateValid | None = None,
     rate_hz: float = 1000.0,
     tol: float = 1e-6,
+    stops: Sequence[tuple[float, ArrayLike]] = (),
 ) -> VerificationReport:
     """Check a trajectory by sampling it at ``rate_hz`` (1 kHz by default).
 
@@ -953,7 +1047,9 @@ def verify_trajectory(
     acceleration (the mean jerk over each interval, so it never exceeds a piecewise-constant jerk
     bound; intervals shorter than 1 µs are skipped). A ratio is a failure above ``1 + tol``;
     positions and endpoints may be off by ``tol · max(1, |value|)``; endpoint velocities must be
-    below ``tol`` times the limit.
+    below ``tol`` times the limit. ``stops`` are (time in s, configuration) pairs at which the
+    trajectory must be at rest at that configuration (the intermediate goals of a sequence), with
+    the same tolerances; their errors count in ``endpoint_error``.
     """
     names = traj.joint_names
     vlim = _validate_limits("velocity", velocity_limits, names, allow_scalar=True)
@@ -994,6 +1090,18 @@ def verify_trajectory(
     end_speed = max(float((np.abs(vel[0]) / vlim).max()), float((np.abs(vel[-1]) / vlim).max()))
     if end_speed > tol:
         failures.append(f"endpoint velocity is {end_speed:.3g}x the limit (should be 0)")
+    for n, (t_stop, q_stop) in enumerate(stops):
+        q_ref = np.asarray(q_stop, dtype=float).ravel()
+        if q_ref.size != traj.dof:
+            raise ConfigurationError(f"stop {n} must have {traj.dof} values, got {q_ref.size}")
+        p_s, v_s, _ = traj.sample(float(t_stop))
+        err = float(np.abs(p_s - q_ref).max())
+        endpoint_error = max(endpoint_error, err)
+        if err > tol * max(1.0, float(np.abs(q_ref).max())):
+            failures.append(f"stop {n} at t={float(t_stop):.4g} s is {err:.3g} rad from its goal")
+        speed = float((np.abs(v_s) / vlim).max())
+        if speed > tol:
+            failures.append(f"stop {n} at t={float(t_stop):.4g} s moves at {speed:.3g}x the limit")
 
     n_pos = 0
     if plim is not None:
@@ -1029,13 +1137,17 @@ def verify_trajectory(
 
 # --- Plotting ------------------------------------------------------------------------------------
 def plot_trajectories(
-    trajs: Mapping[str, Trajectory], path_png: str | Path, rate_hz: float = 100.0
+    trajs: Mapping[str, Trajectory],
+    path_png: str | Path,
+    rate_hz: float = 100.0,
+    units: Sequence[str] | None = None,
 ) -> Path:
     """Plot positions (left) and velocities (right) per joint over time, planners overlaid.
 
     One subplot row per joint, like the joint-trajectory figure of the AHMP paper. Uses the Agg
     canvas directly (no pyplot, no global backend change). All trajectories must have the same
-    joints.
+    joints. ``units`` gives each joint's position unit (default ``"rad"``; ``"m"`` for a prismatic
+    joint); velocities are labelled per second.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -1050,6 +1162,9 @@ def plot_trajectories(
                 f"trajectory {label!r} has joints {', '.join(tr.joint_names)}; "
                 f"expected {', '.join(names)}"
             )
+    unit_list = ["rad"] * len(names) if units is None else [str(u) for u in units]
+    if len(unit_list) != len(names):
+        raise TrajectoryError(f"got {len(unit_list)} units for {len(names)} joints")
     fig = Figure(figsize=(10.0, 1.0 + 1.8 * len(names)), layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(len(names), 2, squeeze=False, sharex=True)
@@ -1059,8 +1174,8 @@ def plot_trajectories(
             axes[j, 0].plot(times, pos[:, j], label=label)
             axes[j, 1].plot(times, vel[:, j], label=label)
     for j, name in enumerate(names):
-        axes[j, 0].set_ylabel(f"{name}\n[rad]")
-        axes[j, 1].set_ylabel(f"{name}\n[rad/s]")
+        axes[j, 0].set_ylabel(f"{name}\n[{unit_list[j]}]")
+        axes[j, 1].set_ylabel(f"{name}\n[{unit_list[j]}/s]")
         for ax in axes[j]:
             ax.grid(True, alpha=0.3)
     axes[0, 0].set_title("Joint positions")

@@ -1,0 +1,381 @@
+"""Tests of ``ahmp plan --trajectory`` (single goals and goal sequences) and of the trajectory
+helpers it relies on (joining legs, stops in the verification, peak speeds of blended segments).
+
+Every CLI run is in-process (``run([...])``) with ``--seed 0``; assertions are properties of the
+result (limits, endpoints, stops, file shapes), which hold for any path the planner returns.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import ruckig
+
+from ahmp_ompl import cli
+from ahmp_ompl.cli import run
+from ahmp_ompl.errors import TrajectoryError
+from ahmp_ompl.space import PlanResult
+from ahmp_ompl.trajectory import (
+    TrajectoryOptions,
+    _peak_speeds,
+    concatenate_trajectories,
+    time_parameterize,
+    verify_trajectory,
+)
+
+UVMS_JOINTS = ["heave", "axis_e", "axis_d", "axis_c", "axis_b"]
+UR5_JOINTS = [
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+]
+#: Allowed position error (rad) of exported endpoints and of stops (sampled exactly).
+EXACT_TOL = 1e-9
+#: Joint-space distance (rad) within which an `exact` trajectory stays on the planned polyline.
+ON_PATH_TOL = 1e-5
+PLAN_KEYS = {"status", "planner", "joint_names", "path", "planning_time_s", "path_length"}
+SUMMARY_KEYS = {"file", "mode", "duration_s", "verified", "compute_time_s"}
+
+
+def _csv_arg(q: np.ndarray) -> str:
+    return ",".join(f"{x:.6g}" for x in q)
+
+
+def _run_json(args: list[str], out: Path) -> tuple[int, dict[str, Any]]:
+    code = run(["plan", *args, "--seed", "0", "--json", str(out)])
+    return code, json.loads(out.read_text()) if out.exists() else {}
+
+
+def _check_joint_trajectory(doc: dict[str, Any], names: list[str], lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Shape of ROS trajectory_msgs/JointTrajectory; positions within limits. Returns times."""
+    assert set(doc) == {"joint_names", "points"}
+    assert doc["joint_names"] == names
+    pts = doc["points"]
+    assert len(pts) >= 2
+    for p in pts:
+        assert set(p) == {"time_from_start", "positions", "velocities", "accelerations"}
+        assert len(p["positions"]) == len(p["velocities"]) == len(p["accelerations"]) == len(names)
+    times = np.array([p["time_from_start"] for p in pts])
+    assert times[0] == 0.0 and np.all(np.diff(times) > 0.0)
+    pos = np.array([p["positions"] for p in pts])
+    assert np.all(pos >= lower - 1e-9) and np.all(pos <= upper + 1e-9)
+    for p in (pts[0], pts[-1]):
+        assert np.abs(p["velocities"]).max() == 0.0 and np.abs(p["accelerations"]).max() == 0.0
+    return times
+
+
+def _polyline_distance(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    best = np.full(len(points), np.inf)
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        d = b - a
+        dd = float(d @ d)
+        s = np.zeros(len(points)) if dd == 0.0 else np.clip(((points - a) @ d) / dd, 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(points - (a + s[:, None] * d), axis=1))
+    return best
+
+
+# --------------------------------------------------------------------------- UVMS in the tank
+def test_uvms_single_goal_blend_writes_verified_trajectory(tmp_path, tank_goals, uvms_robot, capsys):
+    """One goal around the pipe: JSON, CSV and PNG written, verified with fcl, endpoints = path's."""
+    goal = tank_goals["goals"][2]  # home -> goals[2]: the straight segment hits the pipe
+    traj_file, csv_file, png = tmp_path / "t.json", tmp_path / "t.csv", tmp_path / "t.png"
+    code, out = _run_json(
+        ["--goal", _csv_arg(goal), "--trajectory", str(traj_file), "--mode", "blend", "--csv", str(csv_file),
+         "--plot", str(png), "--verify", "--rate", "50"],
+        tmp_path / "out.json",
+    )
+    assert code == 0, capsys.readouterr()
+    assert set(out) >= PLAN_KEYS and out["status"] == "exact_solution" and "legs" not in out
+    summary = out["trajectory"]
+    assert set(summary) >= SUMMARY_KEYS
+    assert summary["file"] == str(traj_file) and summary["mode"] == "blend" and summary["verified"] is True
+    assert summary["verification"]["backend"] == "fcl" and summary["verification"]["n_colliding_samples"] == 0
+    assert 0.0 < summary["compute_time_s"] < 1.0
+    path = np.array(out["path"])
+    doc = json.loads(traj_file.read_text())
+    times = _check_joint_trajectory(doc, UVMS_JOINTS, uvms_robot.lower, uvms_robot.upper)
+    assert times[-1] == pytest.approx(summary["duration_s"], abs=1e-12)
+    assert np.all(np.diff(times[:-1]) == pytest.approx(1.0 / 50.0))
+    pos = np.array([p["positions"] for p in doc["points"]])
+    assert np.abs(pos[0] - path[0]).max() <= EXACT_TOL and np.abs(pos[-1] - path[-1]).max() <= EXACT_TOL
+    assert np.abs(path[-1] - goal).max() <= 1e-9
+    with csv_file.open() as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0] == ["time"] + [f"{k}_{j}" for k in ("pos", "vel", "acc") for j in UVMS_JOINTS]
+    assert len(rows) - 1 == len(doc["points"])
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "verify (1000 Hz, fcl): ok" in capsys.readouterr().out
+
+
+def test_uvms_goal_sequence_stops_at_each_goal(tmp_path, tank_goals, uvms_robot, capsys):
+    """Three goals: legs joined without duplicates, times summed, the trajectory rests at each goal."""
+    home, g = tank_goals["home"], tank_goals["goals"]
+    goals = [g[2], g[8], g[0]]  # every leg's straight segment is blocked by the pipe or the block
+    traj_file = tmp_path / "seq.json"
+    args = ["--goal", _csv_arg(goals[0]), "--goal", _csv_arg(goals[1]), "--goal", _csv_arg(goals[2]),
+            "--trajectory", str(traj_file), "--csv", str(tmp_path / "seq.csv"), "--plot", str(tmp_path / "seq.png"),
+            "--verify"]
+    code, out = _run_json(args, tmp_path / "out.json")
+    assert code == 0, capsys.readouterr()
+    assert set(out) >= PLAN_KEYS and out["status"] == "exact_solution"
+    legs = out["legs"]
+    assert [leg["status"] for leg in legs] == ["exact_solution"] * 3
+    assert out["planning_time_s"] == pytest.approx(sum(leg["planning_time_s"] for leg in legs))
+    path = np.array(out["path"])
+    assert len(path) == sum(len(leg["path"]) for leg in legs) - 2
+    assert np.abs(path[0] - home).max() <= 1e-9 and np.abs(path[-1] - goals[-1]).max() <= 1e-9
+    assert np.all(np.linalg.norm(np.diff(path, axis=0), axis=1) > 0.0)  # no duplicated waypoint
+    assert out["path_length"] == pytest.approx(sum(leg["path_length"] for leg in legs))
+    assert out["goals"] == [list(map(float, q)) for q in goals]
+
+    summary = out["trajectory"]
+    assert summary["mode"] == "exact" and summary["verified"] is True
+    stops = summary["stop_times_s"]
+    assert len(stops) == 3 and stops[-1] == pytest.approx(summary["duration_s"])
+    doc = json.loads(traj_file.read_text())
+    times = _check_joint_trajectory(doc, UVMS_JOINTS, uvms_robot.lower, uvms_robot.upper)
+    pos = np.array([p["positions"] for p in doc["points"]])
+    vel = np.array([p["velocities"] for p in doc["points"]])
+    assert np.abs(pos[0] - path[0]).max() <= EXACT_TOL and np.abs(pos[-1] - path[-1]).max() <= EXACT_TOL
+    for t_stop, goal in zip(stops[:-1], goals[:-1], strict=True):
+        k = int(np.argmin(np.abs(times - t_stop)))  # within half a sample (5 ms) of the stop
+        assert np.abs(pos[k] - goal).max() < 1e-4
+        assert np.abs(vel[k] / uvms_robot.velocity_limits).max() < 1e-2
+    assert _polyline_distance(pos, path).max() < ON_PATH_TOL  # exact mode stays on the planned path
+
+
+def test_uvms_position_goal_sequence(tmp_path, tank_goals, uvms_robot, capsys):
+    """Repeated --goal-xyz: each goal solved by IK, a verified trajectory through both."""
+    g = tank_goals["goals"]
+    link = uvms_robot.default_ee_link()
+    ctx_pose = cli.load_context(
+        argparse.Namespace(robot=None, scene=None, joints=None, hold=None, package_dir=[], srdf=None,
+                           backend="coal", resolution=0.02)
+    ).scene.robot_pose.matrix()
+    xyz = [ctx_pose[:3, :3] @ uvms_robot.link_position(q, link) + ctx_pose[:3, 3] for q in (g[3], g[6])]
+    code, out = _run_json(
+        ["--goal-xyz", _csv_arg(xyz[0]), "--goal-xyz", _csv_arg(xyz[1]), "--trajectory",
+         str(tmp_path / "x.json"), "--verify"],
+        tmp_path / "out.json",
+    )
+    assert code == 0, capsys.readouterr()
+    assert len(out["legs"]) == 2 and out["trajectory"]["verified"] is True
+    for q, target in zip(out["goals"], xyz, strict=True):
+        reached = ctx_pose[:3, :3] @ uvms_robot.link_position(np.array(q), link) + ctx_pose[:3, 3]
+        assert np.linalg.norm(reached - target) < 5e-3
+
+
+def test_failed_verification_exits_1(tmp_path, tank_goals, monkeypatch, capsys):
+    """--verify reports a failure and exits 1 when the other backend finds collisions."""
+
+    class AlwaysColliding:
+        backend = "fcl"
+
+        def in_collision(self, q: np.ndarray) -> bool:
+            return True
+
+    monkeypatch.setattr(cli, "_other_backend_checker", lambda ctx: AlwaysColliding())
+    code, out = _run_json(
+        ["--goal", _csv_arg(tank_goals["goals"][0]), "--trajectory", str(tmp_path / "t.json"), "--verify"],
+        tmp_path / "out.json",
+    )
+    assert code == 1
+    assert out["status"] == "exact_solution" and out["trajectory"]["verified"] is False
+    assert out["trajectory"]["verification"]["n_colliding_samples"] > 0
+    assert "FAILED" in capsys.readouterr().out
+
+
+# --------------------------------------------------------------------------- other robots, bad input
+def test_ur5_trajectory_to_stdout_json(tmp_path, ur5_urdf, capsys):
+    """A URDF the project does not ship (UR5): trajectory written, JSON on stdout stays parseable."""
+    traj_file = tmp_path / "ur5.json"
+    goal = np.array([1.0, -1.0, 1.0, -0.5, 0.5, 0.3])
+    code = run(["plan", "--robot", str(ur5_urdf), "--goal", _csv_arg(goal), "--trajectory", str(traj_file),
+                "--mode", "blend", "--verify", "--seed", "0", "--json", "-"])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    out = json.loads(captured.out)
+    assert out["joint_names"] == UR5_JOINTS and out["trajectory"]["verified"] is True
+    doc = json.loads(traj_file.read_text())
+    lower = np.full(6, -2 * math.pi)
+    lower[2] = -math.pi
+    _check_joint_trajectory(doc, UR5_JOINTS, lower - 1e-9, -lower + 1e-9)
+    pos = np.array([p["positions"] for p in doc["points"]])
+    path = np.array(out["path"])
+    assert np.abs(pos[0] - path[0]).max() <= EXACT_TOL and np.abs(pos[-1] - goal).max() <= 1e-9
+    assert "verify (1000 Hz, fcl): ok" in captured.err  # the report goes to stderr with --json -
+
+
+TINY_URDF = """<?xml version="1.0"?>
+<robot name="tiny">
+  <link name="base"/>
+  <link name="arm">
+    <collision><origin xyz="0.2 0 0"/><geometry><box size="0.4 0.05 0.05"/></geometry></collision>
+  </link>
+  <joint name="shoulder" type="revolute">
+    <parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" velocity="{velocity}" effort="1"/>
+  </joint>
+</robot>
+"""
+
+
+def test_zero_velocity_limit_is_one_line_error(tmp_path, capsys):
+    """A joint with velocity 0 in its URDF: exit 2, one stderr line naming the joint, no file."""
+    urdf = tmp_path / "tiny.urdf"
+    urdf.write_text(TINY_URDF.format(velocity="0"))
+    traj_file = tmp_path / "t.json"
+    code = run(["plan", "--robot", str(urdf), "--goal", "0.5", "--trajectory", str(traj_file), "--seed", "0"])
+    err = capsys.readouterr().err
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "'shoulder'" in lines[0] and "velocity limit" in lines[0]
+    assert "Traceback" not in err and not traj_file.exists()
+    urdf.write_text(TINY_URDF.format(velocity="1.5"))  # the same robot with a limit works
+    assert run(["plan", "--robot", str(urdf), "--goal", "0.5", "--trajectory", str(traj_file), "--seed", "0"]) == 0
+    assert json.loads(traj_file.read_text())["joint_names"] == ["shoulder"]
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (["--mode", "blend"], "--mode"),  # a trajectory flag without a trajectory output
+        (["--trajectory", "T", "--accel", "1,2"], "--accel needs 1 value or 5"),
+        (["--trajectory", "T", "--jerk", "-3"], "jerk"),
+        (["--trajectory", "T", "--accel", "nan"], "--accel"),
+        (["--trajectory", "T", "--rate", "0"], "control_rate_hz"),
+        (["--trajectory", "T", "--mode", "fast"], "invalid choice"),
+    ],
+)
+def test_bad_trajectory_flags_exit_2(tmp_path, tank_goals, capsys, extra, needle):
+    """Bad trajectory flags are rejected before planning with one line on stderr."""
+    extra = [str(tmp_path / "t.json") if x == "T" else x for x in extra]
+    code = run(["plan", "--goal", _csv_arg(tank_goals["goals"][0]), *extra])
+    err = capsys.readouterr().err
+    assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "t.json").exists()
+
+
+def test_goal_and_goal_xyz_cannot_mix(tank_goals, capsys):
+    """--goal and --goal-xyz in one sequence: exit 2."""
+    code = run(["plan", "--goal", _csv_arg(tank_goals["goals"][0]), "--goal-xyz", "0.3,0,-0.5"])
+    assert code == 2 and "not both" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- legs (no planner)
+class _FakeContext:
+    """Returns scripted PlanResults, one per ctx.plan call."""
+
+    def __init__(self, statuses: list[str]) -> None:
+        self.statuses = list(statuses)
+        self.calls: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def plan(self, start: np.ndarray, goal: np.ndarray, *, planner: str, time_limit: float, simplify: bool) -> PlanResult:
+        self.calls.append((np.asarray(start), np.asarray(goal)))
+        status = self.statuses[len(self.calls) - 1]
+        path = np.array([start, (start + goal) / 2, goal]) if status != "timeout" else None
+        return PlanResult(status, "RRTConnect", ["a", "b"], path, 0.25)
+
+
+def _plan_args() -> argparse.Namespace:
+    return argparse.Namespace(planner="rrtconnect", time=1.0, no_simplify=False)
+
+
+def test_plan_legs_chain_and_stop_at_first_unsolved_leg():
+    """Each leg starts at the previous goal; planning stops after the first unsolved leg."""
+    start = np.zeros(2)
+    goals = [np.array([1.0, 0.0]), np.array([1.0, 1.0]), np.array([0.0, 1.0])]
+    ctx = _FakeContext(["exact_solution", "timeout", "exact_solution"])
+    legs = cli._plan_legs(ctx, start, goals, _plan_args())
+    assert len(legs) == 2 and len(ctx.calls) == 2
+    assert np.array_equal(ctx.calls[1][0], goals[0]) and np.array_equal(ctx.calls[1][1], goals[1])
+    res = cli._sequence_result(legs, len(goals))
+    assert res.status == "timeout" and not (res.solved and len(legs) == len(goals))
+    assert res.path is not None and len(res.path) == 3  # the solved prefix
+    assert res.planning_time_s == pytest.approx(0.5)
+
+    ctx = _FakeContext(["exact_solution"] * 3)
+    legs = cli._plan_legs(ctx, start, goals, _plan_args())
+    res = cli._sequence_result(legs, len(goals))
+    assert res.status == "exact_solution" and len(res.path) == 7  # 3 + 2 + 2, junctions once
+    assert res.planning_time_s == pytest.approx(0.75)
+    ctx = _FakeContext(["exact_solution", "approximate_solution", "exact_solution"])
+    res = cli._sequence_result(cli._plan_legs(ctx, start, goals, _plan_args()), len(goals))
+    assert res.status == "approximate_solution" and len(ctx.calls) == 2
+
+
+# --------------------------------------------------------------------------- library helpers
+NAMES = ("j0", "j1")
+VEL = (1.0, 0.5)
+
+
+def test_concatenate_trajectories_rests_at_junctions():
+    """Joined legs: durations add, waypoints once, rest exactly at the junction."""
+    a = time_parameterize([[0, 0], [1, 0.2], [1.5, 1.0]], NAMES, VEL, TrajectoryOptions(mode="blend"))
+    b = time_parameterize([[1.5, 1.0], [0.5, 0.5]], NAMES, VEL)
+    joined = concatenate_trajectories([a, b])
+    assert joined.duration == pytest.approx(a.duration + b.duration)
+    assert len(joined.segments) == len(a.segments) + len(b.segments)
+    assert [s.index for s in joined.segments] == list(range(len(joined.segments)))
+    assert joined.mode_used == a.mode_used + b.mode_used
+    assert len(joined.waypoints) == len(a.waypoints) + len(b.waypoints) - 1
+    p, v, acc = joined.sample(a.duration)
+    assert np.abs(p - [1.5, 1.0]).max() <= EXACT_TOL and not v.any() and not acc.any()
+    for t in (0.3 * a.duration, a.duration + 0.5 * b.duration):
+        ref = (a.sample(t) if t < a.duration else b.sample(t - a.duration))[0]
+        assert np.allclose(joined.sample(t)[0], ref, atol=1e-12)
+    rep = verify_trajectory(
+        joined, velocity_limits=VEL, acceleration_limits=1.0, jerk_limits=5.0, path_start=[0, 0],
+        path_end=[0.5, 0.5], stops=[(a.duration, [1.5, 1.0])],
+    )
+    assert rep.ok, rep.first_failure
+    bad = verify_trajectory(
+        joined, velocity_limits=VEL, acceleration_limits=1.0, jerk_limits=5.0, path_start=[0, 0],
+        path_end=[0.5, 0.5], stops=[(0.5 * a.duration, [1.5, 1.0])],
+    )
+    assert not bad.ok and "stop 0" in (bad.first_failure or "")
+
+
+def test_concatenate_rejects_gaps_and_other_joints():
+    """A gap at a junction or different joint names raise TrajectoryError naming the problem."""
+    a = time_parameterize([[0, 0], [1, 0]], NAMES, VEL)
+    b = time_parameterize([[1, 0.1], [0, 0]], NAMES, VEL)
+    with pytest.raises(TrajectoryError, match="joint 'j1'"):
+        concatenate_trajectories([a, b])
+    c = time_parameterize([[1, 0], [0, 0]], ("x", "y"), VEL)
+    with pytest.raises(TrajectoryError, match="expected j0, j1"):
+        concatenate_trajectories([a, c])
+    with pytest.raises(TrajectoryError):
+        concatenate_trajectories([])
+
+
+def test_peak_speeds_bound_the_sampled_speeds():
+    """Closed-form peak speeds of Ruckig profiles bound dense samples, tightly, and ≤ the limits."""
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        n = 3
+        vmax = rng.uniform(0.3, 1.0, n)
+        inp = ruckig.InputParameter(n)
+        inp.current_position = rng.uniform(-1, 1, n).tolist()
+        inp.target_position = rng.uniform(-1, 1, n).tolist()
+        inp.current_velocity = (0.5 * vmax * rng.uniform(-1, 1, n)).tolist()
+        inp.target_velocity = (0.5 * vmax * rng.uniform(-1, 1, n)).tolist()
+        inp.max_velocity, inp.max_acceleration, inp.max_jerk = vmax.tolist(), [1.0] * n, [5.0] * n
+        inp.synchronization = ruckig.Synchronization.Time
+        traj = ruckig.Trajectory(n)
+        assert ruckig.Ruckig(n).calculate(inp, traj) == ruckig.Result.Working
+        peaks = _peak_speeds(traj, vmax)
+        ts = np.linspace(0.0, traj.duration, 2001)
+        sampled = np.abs(np.array([traj.at_time(float(t))[1] for t in ts])).max(axis=0)
+        assert np.all(sampled <= peaks + 1e-12) and np.all(peaks <= vmax)
+        assert np.all(peaks - sampled < 1e-3)
