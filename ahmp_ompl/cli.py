@@ -20,7 +20,8 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from .errors import AHMPError, ConfigurationError, InputError
+from .cli_ahmp import add_ahmp_plan_args, add_store_subcommands, load_goals_file, plan_legs_ahmp
+from .errors import AHMPError, ConfigurationError, InputError, StoreError
 
 logger = logging.getLogger("ahmp_ompl.cli")
 
@@ -110,12 +111,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="goal end-effector position in the world frame, m (repeat for a goal sequence)",
     )
     q.add_argument("--ee-link", metavar="LINK", help="end-effector link for --goal-xyz (default: tcp or the last link)")
+    q.add_argument("--goals", metavar="FILE", help="YAML/JSON file with a goal sequence (a list of joint configurations, "
+                   "or a mapping with a 'goals' list); combines with --goal")
     s = p.add_argument_group("planner")
     s.add_argument(
         "--planner",
         default="rrtconnect",
-        choices=("rrt", "rrtconnect", "prm", "prmstar"),
-        help="OMPL planner (default rrtconnect)",
+        choices=("rrt", "rrtconnect", "prm", "prmstar", "ahmp"),
+        help="OMPL planner, or ahmp (the AHMP planner with its experience store; default rrtconnect)",
     )
     s.add_argument("--time", type=float, default=5.0, metavar="SECONDS", help="planning time limit (default 5)")
     s.add_argument("--seed", type=int, default=0, help="seed of OMPL's RNG and of IK (default 0)")
@@ -148,6 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     t.add_argument("--accel", metavar="A|A1,A2,..", help="acceleration limit(s), rad/s^2 or m/s^2 (default 1)")
     t.add_argument("--jerk", metavar="J|J1,J2,..", help="jerk limit(s), rad/s^3 or m/s^3 (default 5)")
+    add_ahmp_plan_args(p)
     p.set_defaults(func=cmd_plan)
 
     d = sub.add_parser(
@@ -160,6 +164,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--time", type=float, default=2.0, metavar="SECONDS", help="time limit per goal (default 2)")
     d.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     d.set_defaults(func=cmd_demo)
+    add_store_subcommands(sub, _add_robot_args)
     return parser
 
 
@@ -266,15 +271,18 @@ def _goals_from_args(ctx: Any, args: argparse.Namespace, start: np.ndarray) -> l
 
     joint_goals = list(args.goal or [])
     xyz_goals = list(args.goal_xyz or [])
-    if joint_goals and xyz_goals:
-        raise InputError("give either --goal or --goal-xyz (each repeatable), not both")
-    if not joint_goals and not xyz_goals:
-        raise InputError("a goal is required: --goal Q1,Q2,.. or --goal-xyz X,Y,Z")
+    file_goals = load_goals_file(args.goals, ctx.dof) if getattr(args, "goals", None) else []
+    if (joint_goals or file_goals) and xyz_goals:
+        raise InputError("give either --goal/--goals or --goal-xyz (each repeatable), not both")
+    if not joint_goals and not xyz_goals and not file_goals:
+        raise InputError("a goal is required: --goal Q1,Q2,.., --goals FILE or --goal-xyz X,Y,Z")
     many = len(joint_goals) + len(xyz_goals) > 1
     goals: list[np.ndarray] = []
     for n, text in enumerate(joint_goals):
         what = f"goal {n + 1}" if many else "goal"
         goals.append(np.asarray(ctx.validate(_floats(text, f"--goal {text}"), what)))
+    for n, q in enumerate(file_goals):
+        goals.append(np.asarray(ctx.validate(q, f"goal {len(joint_goals) + n + 1} of {args.goals}")))
     reference = start
     for text in xyz_goals:
         xyz = _floats(text, "--goal-xyz")
@@ -291,6 +299,10 @@ def _plan_legs(ctx: Any, start: np.ndarray, goals: Sequence[np.ndarray], args: a
     """Plan start → goals[0] → goals[1] → ... with an OMPL planner: one ``ctx.plan`` per leg, each
     with the full ``--time`` budget, starting at the previous goal. Stops after the first leg that
     is not solved, so the list can be shorter than ``goals``."""
+    if args.planner == "ahmp":
+        legs_ahmp, extras = plan_legs_ahmp(ctx, start, list(goals), args)
+        args._ahmp_extras = extras
+        return legs_ahmp
     legs = []
     current = start
     for goal in goals:
@@ -500,6 +512,15 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     if not (math.isfinite(args.time) and args.time > 0):
         raise InputError(f"--time must be a positive number of seconds, got {args.time}")
+    if args.planner != "ahmp":
+        used = [flag for flag, v in (("--store", args.store), ("--evidence", args.evidence), ("--tau", args.tau),
+                                     ("--no-hms", args.no_hms)) if v]
+        if used:
+            raise InputError(f"{', '.join(used)} only apply to --planner ahmp")
+    elif args.evidence:
+        from .belief import Observation
+
+        Observation.parse(args.evidence)  # bad readings: exit 2 before any work
     seed_ompl(args.seed)
     ctx = load_context(args)
     start = ctx.validate(_floats(args.start, "--start"), "start") if args.start else ctx.validate(ctx.home, "start (home)")
@@ -511,9 +532,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
     out = res.to_dict()
     out["start"] = start.tolist()
     out["goal"] = goals[-1].tolist()
-    if len(goals) > 1:
+    if len(goals) > 1 or args.planner == "ahmp":
         out["goals"] = [g.tolist() for g in goals]
         out["legs"] = [leg.to_dict() for leg in legs]
+    if args.planner == "ahmp":
+        out["ahmp"] = getattr(args, "_ahmp_extras", {})
+        if len(legs) == 1:
+            out.update({k: v for k, v in legs[0].extra.items()})
     if args.json != "-":
         through = f" through {len(goals)} goals ({len(legs)} legs planned)" if len(goals) > 1 else ""
         if res.path is not None:
@@ -599,7 +624,7 @@ def run(argv: Sequence[str] | None = None) -> int:
     ou.setLogLevel(ou.LOG_ERROR if args.verbose == 0 else ou.LOG_INFO if args.verbose == 1 else ou.LOG_DEBUG)
     try:
         return int(args.func(args))
-    except (InputError, ConfigurationError) as exc:
+    except (InputError, ConfigurationError, StoreError) as exc:
         print(f"ahmp: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except AHMPError as exc:

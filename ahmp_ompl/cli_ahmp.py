@@ -204,8 +204,24 @@ def cmd_inspect(args: argparse.Namespace) -> int:
         for node in _bn_nodes():
             print(f"  P({node} | parents) =\n{np.array2string(np.asarray(bn.cpd(node)), precision=3)}")
     else:
-        print(f"  P(Success | TrackingError, Clearance, Length):\n{np.array2string(np.asarray(bn.cpd('Success')), precision=3)}")
+        print(_success_table(bn))
     return 0
+
+
+def _success_table(bn: Any) -> str:
+    """P(Success = yes | TrackingError, Clearance, Length) as a small text table."""
+    from .belief import PARENTS, STATES
+
+    cpd = np.asarray(bn.cpd("Success"))
+    parents = PARENTS["Success"]
+    yes = STATES["Success"].index("success")
+    a, b, c = (STATES[p] for p in parents)
+    lines = [f"  P(Success | {', '.join(parents)}); rows {parents[1]}, columns {parents[2]}:"]
+    for i, te in enumerate(a):
+        lines.append(f"    {parents[0]} = {te}:   " + "  ".join(f"{x:>8}" for x in c))
+        for j, cl in enumerate(b):
+            lines.append(f"      {cl:>10}      " + "  ".join(f"{cpd[i, j, k, yes]:8.3f}" for k in range(len(c))))
+    return "\n".join(lines)
 
 
 def _bn_nodes() -> tuple[str, ...]:

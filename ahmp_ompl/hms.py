@@ -204,10 +204,18 @@ class HeuristicMotionSpace:
 
     # ------------------------------------------------------------------ queries
     def find_exact(self, start: np.ndarray, goal: np.ndarray, tol: float) -> tuple[Primitive, bool] | None:
-        """A primitive joining ``start`` and ``goal`` within ``tol`` (Euclidean, each end), either
-        direction; returns ``(primitive, reversed)`` with the most-used match first, else None."""
-        if not self.primitives:
+        """The best-proven primitive joining ``start`` and ``goal`` (see :meth:`find_exact_all`):
+        most net successes, then most uses; ``None`` if there is none."""
+        matches = self.find_exact_all(start, goal, tol)
+        if not matches:
             return None
+        return max(matches, key=lambda m: (m[0].successes - m[0].failures, m[0].uses, -m[0].pid))
+
+    def find_exact_all(self, start: np.ndarray, goal: np.ndarray, tol: float) -> list[tuple[Primitive, bool]]:
+        """Every primitive joining ``start`` and ``goal`` within ``tol`` (Euclidean, each end), in
+        either direction, as ``(primitive, reversed)`` pairs."""
+        if not self.primitives:
+            return []
         if self._ends is None:
             pids = np.array(list(self.primitives), dtype=np.int64)
             starts = np.array([self.primitives[p].start for p in pids])
@@ -217,12 +225,9 @@ class HeuristicMotionSpace:
         s, g = np.asarray(start, float), np.asarray(goal, float)
         fwd = (np.linalg.norm(starts - s, axis=1) <= tol) & (np.linalg.norm(goals - g, axis=1) <= tol)
         rev = (np.linalg.norm(starts - g, axis=1) <= tol) & (np.linalg.norm(goals - s, axis=1) <= tol)
-        matches = [(int(p), False) for p in pids[fwd]] + [(int(p), True) for p in pids[rev]]
-        if not matches:
-            return None
-        pid, reverse = max(matches, key=lambda m: (self.primitives[m[0]].successes - self.primitives[m[0]].failures,
-                                                   self.primitives[m[0]].uses, -m[0]))
-        return self.primitives[pid], reverse
+        return [(self.primitives[int(p)], False) for p in pids[fwd]] + [
+            (self.primitives[int(p)], True) for p in pids[rev]
+        ]
 
     def _index(self, vertices: np.ndarray) -> tuple[cKDTree | None, np.ndarray]:
         if self._tree is None and self._through:

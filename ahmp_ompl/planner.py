@@ -90,6 +90,9 @@ class AHMPOptions:
             searches (distance, BN uncertainty x length, energy proxy, execution time); the
             defaults make it path length. An optimization objective set on the problem
             definition replaces them.
+        caution_weight: when a cached primitive is refused because P(success | E) is below
+            ``success_floor``, the replacement search weighs uncertainty by at least this much, so
+            it looks for a safer motion instead of finding the same one again.
         energy_weights: per-joint weights of the energy proxy sum_j c_j |dq_j| (default 1 each).
         velocity_limits: per-joint speeds for the execution-time estimate (default: the robot's
             URDF limits with a context, else 1 each).
@@ -113,6 +116,7 @@ class AHMPOptions:
     w_uncertainty: float = 0.0
     w_energy: float = 0.0
     w_time: float = 0.0
+    caution_weight: float = 2.0
     energy_weights: tuple[float, ...] | None = None
     velocity_limits: tuple[float, ...] | None = None
     autosave: bool = True
@@ -122,7 +126,8 @@ class AHMPOptions:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 raise OptionsError(f"AHMPOptions.{name} must be an int >= {lo}, got {v!r}")
-        for name in ("tau", "lam", "alpha", "goal_tolerance", "w_distance", "w_uncertainty", "w_energy", "w_time"):
+        for name in ("tau", "lam", "alpha", "goal_tolerance", "w_distance", "w_uncertainty", "w_energy", "w_time",
+                     "caution_weight"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise OptionsError(f"AHMPOptions.{name} must be a finite number >= 0, got {v!r}")
@@ -252,6 +257,7 @@ class AHMP(ob.Planner):
         self._cost_key: Any = None
         self._cost: np.ndarray | None = None
         self._cost_scale = 1.0
+        self._wu = self.options.w_uncertainty
         n = self.dim
         ew = self.options.energy_weights
         if ew is not None and len(ew) != n:
@@ -522,23 +528,32 @@ class AHMP(ob.Planner):
         self, s: np.ndarray, g: np.ndarray, obs: Observation, stop: Callable[[], bool], objective: Any
     ) -> QueryResult:
         opts = self.options
+        caution = False
         # 2. exact reuse
         if opts.use_hms and len(self.hms):
-            hit = self.hms.find_exact(s, g, opts.goal_tolerance)
-            if hit is not None:
-                prim, rev = hit
-                p_ok = 1.0 - self.primitive_uncertainty(prim, obs) if opts.use_belief else 1.0
-                if p_ok >= opts.success_floor and self._primitive_valid(prim):
-                    prim.uses += 1
-                    self.hms.reinforce(prim)
-                    self._dirty.add(prim.pid)
-                    path = prim.waypoints[::-1].copy() if rev else prim.waypoints.copy()
-                    path[0], path[-1] = s, g
-                    return QueryResult(
-                        "exact_solution", SOURCE_REUSE, path, self._path_cost(path, objective, obs), 0, 0.0, prim.pid,
-                        details={"p_success": p_ok},
-                    )
-                logger.debug("cached primitive %d not reused (P(success)=%.2f)", prim.pid, p_ok)
+            matches = self.hms.find_exact_all(s, g, opts.goal_tolerance)
+            scored = sorted(
+                ((1.0 - self.primitive_uncertainty(p, obs) if opts.use_belief else 1.0, -p.length, p.pid, p, rev)
+                 for p, rev in matches),
+                key=lambda t: (t[0], t[1], -t[2]), reverse=True,
+            )
+            for p_ok, _, _, prim, rev in scored:
+                if p_ok < opts.success_floor:
+                    logger.debug("cached primitive %d not reused (P(success)=%.2f)", prim.pid, p_ok)
+                    caution = True
+                    break
+                if not self._primitive_valid(prim):
+                    continue
+                prim.uses += 1
+                self.hms.reinforce(prim)
+                self._dirty.add(prim.pid)
+                path = prim.waypoints[::-1].copy() if rev else prim.waypoints.copy()
+                path[0], path[-1] = s, g
+                return QueryResult(
+                    "exact_solution", SOURCE_REUSE, path, self._path_cost(path, objective, obs), 0, 0.0, prim.pid,
+                    details={"p_success": p_ok},
+                )
+        self._wu = max(opts.w_uncertainty, opts.caution_weight) if caution else opts.w_uncertainty
         cost = self._edge_cost(obs, objective)
         # a valid straight motion is optimal for path length (triangle inequality): no search
         if cost is None and objective is None and self._motion_ok(s, g):
@@ -684,12 +699,12 @@ class AHMP(ob.Planner):
                 )
                 self._cost_key, self._cost, self._cost_scale = key, cost, 0.0
             return self._cost
-        if o.w_uncertainty == 0 and o.w_energy == 0 and o.w_time == 0:
+        if self._wu == 0 and o.w_energy == 0 and o.w_time == 0:
             self._cost_scale = o.w_distance
             if o.w_distance == 1.0:
                 return None
             return o.w_distance * np.asarray(rm.weights)
-        key = ("composite", obs, self.belief.num_outcomes if o.w_uncertainty else 0, self._world)
+        key = ("composite", obs, self.belief.num_outcomes if self._wu else 0, self._world, self._wu)
         if self._cost_key == key and self._cost is not None:
             return self._cost
         src = np.repeat(np.arange(rm.n_vertices), np.diff(rm.indptr))
@@ -700,10 +715,10 @@ class AHMP(ob.Planner):
             cost = cost + o.w_energy * (delta @ self._energy_w)
         if o.w_time:
             cost = cost + o.w_time * np.max(delta / self._vel, axis=1)
-        if o.w_uncertainty:
+        if self._wu:
             clear = self._clearances()
             edge_clear = np.minimum(clear[src], clear[rm.indices])
-            cost = cost + o.w_uncertainty * w * self._uncertainty_of_clearance(obs, edge_clear)
+            cost = cost + self._wu * w * self._uncertainty_of_clearance(obs, edge_clear)
         # admissible heuristic scale: every term is >= its coefficient x Euclidean length
         self._cost_scale = o.w_distance + o.w_energy * float(self._energy_w.min())
         self._cost_key, self._cost = key, cost
@@ -713,7 +728,7 @@ class AHMP(ob.Planner):
         """Roadmap connections of ``q`` with their cost under the current search cost."""
         conns = self._connections(q, reverse)
         o = self.options
-        if objective is None and o.w_uncertainty == 0 and o.w_energy == 0 and o.w_time == 0:
+        if objective is None and self._wu == 0 and o.w_energy == 0 and o.w_time == 0:
             return conns if o.w_distance == 1.0 else [(v, o.w_distance * c) for v, c in conns]
         assert self.roadmap is not None
         out = []
@@ -733,10 +748,10 @@ class AHMP(ob.Planner):
             cost += o.w_energy * float(delta @ self._energy_w)
         if o.w_time:
             cost += o.w_time * float(np.max(delta / self._vel))
-        if o.w_uncertainty:
+        if self._wu:
             fn = self._clearance_fn()
             clear = min(fn(a), fn(b)) if fn is not None else math.inf
-            cost += o.w_uncertainty * length * float(self._uncertainty_of_clearance(obs, np.array([clear]))[0])
+            cost += self._wu * length * float(self._uncertainty_of_clearance(obs, np.array([clear]))[0])
         return cost
 
     def _uncertainty_of_clearance(self, obs: Observation, clearance: np.ndarray) -> np.ndarray:
@@ -769,7 +784,7 @@ class AHMP(ob.Planner):
         """Cost of a path under the search cost (length with the default weights)."""
         lengths = np.linalg.norm(np.diff(path, axis=0), axis=1)
         o = self.options
-        if objective is None and o.w_uncertainty == 0 and o.w_energy == 0 and o.w_time == 0:
+        if objective is None and self._wu == 0 and o.w_energy == 0 and o.w_time == 0:
             return float(o.w_distance * lengths.sum())
         ev = obs or self.observation
         return float(sum(
@@ -784,13 +799,13 @@ class AHMP(ob.Planner):
     def _cache(self, path: np.ndarray, vids: np.ndarray) -> int | None:
         if not self.options.cache_paths:
             return None
-        hit = self.hms.find_exact(path[0], path[-1], self.options.goal_tolerance)
-        if hit is not None and not hit[1]:
-            prim = hit[0]
-            prim.uses += 1
-            self.hms.reinforce(prim)
-            self._dirty.add(prim.pid)
-            return prim.pid
+        for prim, rev in self.hms.find_exact_all(path[0], path[-1], self.options.goal_tolerance):
+            same = prim.waypoints[::-1] if rev else prim.waypoints
+            if same.shape == path.shape and np.allclose(same, path, atol=1e-9):
+                prim.uses += 1
+                self.hms.reinforce(prim)
+                self._dirty.add(prim.pid)
+                return prim.pid
         delta = np.abs(np.diff(path, axis=0))
         length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
         energy = float((delta @ self._energy_w).sum())
@@ -947,7 +962,7 @@ class AHMP(ob.Planner):
             arrays, meta = loaded
             rm = Roadmap.from_arrays(arrays)
             if meta.get("max_samples") != self.options.max_samples or meta.get("seed") != self.options.seed:
-                logger.warning(
+                logger.info(
                     "store %s holds a roadmap of %s samples (seed %s); using it instead of building %d (seed %s)",
                     self.options.store, meta.get("max_samples"), meta.get("seed"), self.options.max_samples, self.options.seed,
                 )
