@@ -157,11 +157,15 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser(
         "demo",
         help="run the UVMS demo: plan through the shipped goals in the test tank",
-        description="Plans the UVMS (BlueROV2 Heavy + Alpha 5) from home through typical goals in the "
-        "shipped test tank with RRTConnect, re-checks every path and prints a summary.",
+        description="Plans the UVMS (BlueROV2 Heavy + Alpha 5) from home through the shipped goals in the "
+        "test tank with OMPL's RRTConnect and with AHMP (twice: by search, then from its motion memory), "
+        "time-parameterizes AHMP's plan with Ruckig, verifies it at 1 kHz and prints a summary.",
     )
     d.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     d.add_argument("--time", type=float, default=2.0, metavar="SECONDS", help="time limit per goal (default 2)")
+    d.add_argument("--samples", type=int, default=3000, metavar="N", help="AHMP roadmap milestones (default 3000)")
+    d.add_argument("--trajectory", metavar="OUT.json", help="write AHMP's trajectory (JointTrajectory JSON)")
+    d.add_argument("--plot", metavar="OUT.png", help="plot AHMP's joint trajectory")
     d.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     d.set_defaults(func=cmd_demo)
     add_store_subcommands(sub, _add_robot_args)
@@ -563,7 +567,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    """``ahmp demo``: the UVMS in the tank, home through the shipped goals."""
+    """``ahmp demo``: the UVMS in the tank. Plans home through the shipped goals with OMPL's
+    RRTConnect, then with AHMP (roadmap grown by OMPL's PRM, first pass by search, second pass
+    from the Heuristic Motion Space), and time-parameterizes AHMP's sequence with Ruckig,
+    verified at 1 kHz with the other collision backend."""
+    from .planner import AHMP, AHMPOptions
     from .resources import data_dir
     from .space import seed_ompl
 
@@ -573,28 +581,64 @@ def cmd_demo(args: argparse.Namespace) -> int:
     )
     ctx = load_context(ns)
     goals = _demo_goals(data_dir())
-    current = ctx.validate(ctx.home, "home")
-    legs = []
-    ok = True
-    t0 = time.perf_counter()
+    home = ctx.validate(ctx.home, "home")
+    t_all = time.perf_counter()
     print(f"UVMS demo: {ctx.robot.urdf_path.name} in scene {ctx.scene.name!r} ({len(ctx.scene)} obstacles), "
-          f"joints {', '.join(ctx.robot.joint_names)}")
-    for i, g in enumerate(goals):
+          f"joints {', '.join(ctx.robot.joint_names)}; {len(goals)} goals from home")
+    report: dict[str, Any] = {"joint_names": list(ctx.robot.joint_names)}
+
+    # 1. OMPL RRTConnect, leg by leg
+    rrt_legs = []
+    current = home
+    for g in goals:
         res = ctx.plan(current, g, planner="rrtconnect", time_limit=args.time)
-        ee = ctx.robot.link_position(g, ctx.robot.default_ee_link())
-        line = f"  goal {i + 1}/{len(goals)} tcp at ({ee[0]:+.2f}, {ee[1]:+.2f}, {ee[2]:+.2f}): {res.status}"
-        if res.path is not None:
-            line += f", {len(res.path)} waypoints, length {res.path_length:.2f}, {res.planning_time_s * 1e3:.0f} ms"
-        print(line)
-        legs.append(res.to_dict())
-        if not res.solved:
-            ok = False
-            continue
-        current = g
-    print(f"{sum(1 for leg in legs if leg['status'] == 'exact_solution')}/{len(goals)} goals reached, "
-          f"every path re-checked collision-free; total {time.perf_counter() - t0:.2f} s")
-    _emit_json(args.json, {"legs": legs})
-    return EXIT_SOLVED if ok else EXIT_NOT_SOLVED
+        rrt_legs.append(res)
+        if res.solved:
+            current = g
+    rrt_ok = sum(r.solved for r in rrt_legs)
+    rrt_time = sum(r.planning_time_s for r in rrt_legs)
+    rrt_len = sum(r.path_length or 0.0 for r in rrt_legs)
+    print(f"  OMPL RRTConnect: {rrt_ok}/{len(goals)} goals, total planning {rrt_time * 1e3:.0f} ms, "
+          f"path length {rrt_len:.2f}")
+    report["rrtconnect"] = [r.to_dict() for r in rrt_legs]
+
+    # 2. AHMP: roadmap, first pass (search), second pass (recall)
+    planner = AHMP(ctx.si, AHMPOptions(max_samples=args.samples, seed=args.seed), context=ctx)
+    t0 = time.perf_counter()
+    rm = planner.ensure_roadmap()
+    print(f"  AHMP roadmap: {rm.n_vertices} milestones, {rm.n_edges} edges grown by OMPL's PRM in "
+          f"{time.perf_counter() - t0:.1f} s")
+    passes: list[dict[str, Any]] = []
+    last_paths: list[np.ndarray] = []
+    for name in ("first pass", "second pass"):
+        legs = planner.plan_sequence(home, goals, time_limit=args.time)
+        ok = all(leg.solved for leg in legs) and len(legs) == len(goals)
+        if ok and not all(ctx.path_is_valid(leg.path) for leg in legs):
+            raise AHMPError("an AHMP path failed the independent re-check")  # never expected
+        sources: dict[str, int] = {}
+        for leg in legs:
+            sources[str(leg.source)] = sources.get(str(leg.source), 0) + 1
+        total = sum(leg.time_s for leg in legs)
+        print(f"  AHMP {name}: {sum(leg.solved for leg in legs)}/{len(goals)} goals, total planning "
+              f"{total * 1e3:.1f} ms, {sum(leg.expansions for leg in legs)} A* expansions, sources "
+              + ", ".join(f"{k} {v}" for k, v in sorted(sources.items())))
+        passes.append({"legs": [leg.to_dict() for leg in legs], "ok": ok, "time_s": total})
+        last_paths = [leg.path for leg in legs if leg.path is not None]
+    report["ahmp"] = passes
+    ok = passes[-1]["ok"]
+
+    # 3. Ruckig trajectory of AHMP's sequence, verified with the other backend
+    if ok:
+        ns_traj = argparse.Namespace(
+            trajectory=args.trajectory, mode="blend", rate=100.0, plot=args.plot, csv=None, verify=True,
+            accel=None, jerk=None, planner="ahmp", json=None,
+        )
+        summary = _trajectory_outputs(ctx, last_paths, ns_traj)
+        report["trajectory"] = summary
+        ok = bool(summary["verified"])
+    print(f"done in {time.perf_counter() - t_all:.1f} s; every path re-checked collision-free")
+    _emit_json(args.json, report)
+    return EXIT_SOLVED if ok and rrt_ok == len(goals) else EXIT_NOT_SOLVED
 
 
 def _demo_goals(folder: Path) -> list[np.ndarray]:
@@ -633,6 +677,10 @@ def run(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("ahmp: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug: one line for users, the traceback with -vv
+        logger.debug("internal error", exc_info=True)
+        print(f"ahmp: internal error: {type(exc).__name__}: {exc} (run with -vv for the traceback)", file=sys.stderr)
+        return EXIT_NOT_SOLVED
 
 
 def main(argv: Sequence[str] | None = None) -> None:

@@ -2,7 +2,12 @@
 
 * ``coal`` (default): pinocchio's GeometryModel with the scene's obstacles added to the universe
   joint; one ``pin.computeCollisions(..., stop_at_first_collision=True)`` call per configuration
-  (forward kinematics, placements and narrow phase in C++).
+  (forward kinematics, placements and narrow phase in C++). The yes/no query goes through a
+  pinocchio broad-phase manager (``NaiveCollisionManager``: an AABB overlap test per object pair,
+  then the narrow phase only on overlapping active pairs), about 5x faster than running the narrow
+  phase on every active pair; the pair filter is the same (the manager's callback skips object
+  pairs that are not active collision pairs). Queries that need per-pair results
+  (:meth:`CollisionChecker.colliding_pairs`, clearance) run on the plain pair list.
 * ``fcl``: python-fcl objects, transforms set from pinocchio's geometry placements in a Python
   loop over the active pairs. Slower; kept as an independent second opinion (the trajectory
   verifier re-checks with the other backend).
@@ -199,6 +204,11 @@ class CollisionChecker:
         # collision model: scene pairs first (cheap, usually the ones that fire), then self pairs
         self._gm = self._make_geom_model(obstacles, self.scene_pairs + self.self_pairs)
         self._gd = self._gm.createData()
+        # yes/no hot path: AABB broad phase over the same pairs. Naive (all object pairs) is the
+        # fastest manager for a few tens of objects; the DynamicAABBTreeArray manager was seen to
+        # disagree with the pair-list result, so it is not used.
+        self._gd_bp = self._gm.createData()
+        self._bp = pin.BroadPhaseManager_NaiveCollisionManager(self.robot.model, self._gm, self._gd_bp)
         self._gm_dist = self._make_geom_model(obstacles, self.scene_pairs)
         self._gd_dist = self._gm_dist.createData()
         if self.options.backend == "fcl":
@@ -227,9 +237,7 @@ class CollisionChecker:
         if self.options.backend == "fcl":
             return self._fcl.in_collision(q)
         return bool(
-            pin.computeCollisions(
-                self.robot.model, self.robot.data, self._gm, self._gd, self.robot.full_configuration(q), True
-            )
+            pin.computeCollisions(self.robot.model, self.robot.data, self._bp, self.robot.full_configuration(q), True)
         )
 
     def is_valid(self, q: np.ndarray) -> bool:

@@ -49,7 +49,8 @@ class Primitive:
         length: joint-space length.
         energy: energy proxy (weighted L1 joint travel).
         duration: execution time estimate (s).
-        min_clearance: smallest robot-obstacle distance at the waypoints (m; ``inf`` if unknown).
+        min_clearance: smallest robot-obstacle distance at the waypoints (m; ``inf`` without
+            obstacles, ``nan`` until first measured).
         world_version: world version the primitive was last validated against.
         uses, successes, failures: how often it was returned / executed successfully / failed.
         created: UNIX time of creation.

@@ -794,6 +794,9 @@ class AHMP(ob.Planner):
 
     # ------------------------------------------------------------------ HMS helpers
     def _features(self, prim: Primitive) -> PathFeatures:
+        if math.isnan(prim.min_clearance):  # computed on first use, not when caching
+            prim.min_clearance = self._path_clearance(prim.waypoints, prim.vertex_ids)
+            self._dirty.add(prim.pid)
         return PathFeatures(prim.length, prim.min_clearance, prim.duration)
 
     def _cache(self, path: np.ndarray, vids: np.ndarray) -> int | None:
@@ -812,7 +815,7 @@ class AHMP(ob.Planner):
         duration = float(np.max(delta / self._vel, axis=1).sum()) if len(delta) else 0.0
         prim = self.hms.add(
             path, vids, length=length, energy=energy, duration=duration,
-            min_clearance=self._path_clearance(path, vids), world_version=self._world,
+            min_clearance=math.nan, world_version=self._world,
         )
         prim.uses = 1
         self._dirty.add(prim.pid)
@@ -840,6 +843,7 @@ class AHMP(ob.Planner):
         )
         if ok:
             prim.world_version = self._world
+            prim.min_clearance = math.nan  # obstacles moved: measure again when needed
             self._dirty.add(prim.pid)
             return True
         logger.info("%s: cached primitive %d collides in the changed world; dropped", self.getName(), prim.pid)
@@ -883,7 +887,9 @@ class AHMP(ob.Planner):
 
     def _connections(self, q: np.ndarray, reverse: bool) -> list[tuple[int, float]]:
         assert self.roadmap is not None
-        key = (np.asarray(q, dtype=np.float64).tobytes(), reverse)
+        # real-vector motions are symmetric (both ends are valid), so a goal's connections serve
+        # as the next leg's start connections
+        key = (np.asarray(q, dtype=np.float64).tobytes(), False)
         hit = self._conn_cache.get(key)
         if hit is not None and hit[0] == self._world:
             self._conn_cache.move_to_end(key)

@@ -199,7 +199,11 @@ class Scene:
         try:
             doc = yaml.safe_load(p.read_text())
         except yaml.YAMLError as exc:
-            raise SceneError(f"{p}: not valid YAML: {exc}") from exc
+            # PyYAML's message spans several lines (context, snippet, caret); keep one line
+            mark = getattr(exc, "problem_mark", None)
+            at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+            problem = getattr(exc, "problem", None) or str(exc)
+            raise SceneError(f"{p}: not valid YAML{at}: {' '.join(str(problem).split())}") from exc
         return cls.from_dict(doc, source=p)
 
     @classmethod

@@ -5,9 +5,9 @@
 planning joints' limits; continuous joints get [-pi, pi]). Motion checks run at a fixed joint-space
 step (``motion_resolution``, converted to OMPL's fraction of the space's maximum extent).
 
-Every path returned by :meth:`PlanningContext.plan` is re-checked densely (at half the motion
-resolution, with the same checker) before it is returned; a path that fails that check is reported
-as ``invalid_path`` and never returned as a solution.
+Every path returned by :meth:`PlanningContext.plan` is re-checked densely (at a quarter of the
+motion resolution, with the same checker) before it is returned; a path that fails that check is
+reported as ``invalid_path`` and never returned as a solution.
 """
 
 from __future__ import annotations
@@ -39,8 +39,10 @@ OMPL_PLANNERS: dict[str, Callable[[ob.SpaceInformation], ob.Planner]] = {
     "prmstar": og.PRMstar,
 }
 
-#: Factor between the planning motion resolution and the dense re-check of returned paths.
-DENSE_RECHECK_FACTOR = 0.5
+#: Factor between the planning motion resolution and the dense re-check of returned paths: a
+#: quarter, i.e. 0.005 rad for the default 0.02. At half (0.01) about 5 % of the simplified tank
+#: paths passed the re-check yet penetrated the block by 0.01-0.13 mm at 0.005 (both backends).
+DENSE_RECHECK_FACTOR = 0.25
 
 #: Re-plans (each at half the previous motion resolution) after a path fails the dense re-check.
 MAX_REPLANS = 3
@@ -231,7 +233,7 @@ class PlanningContext:
         self.si.setStateValidityCheckingResolution(min(1.0, step / extent))
 
     def path_is_valid(self, path: np.ndarray, resolution: float | None = None) -> bool:
-        """Dense independent re-check of a path (default: half the motion resolution)."""
+        """Dense independent re-check of a path (default: a quarter of the motion resolution)."""
         res = resolution or self.options.motion_resolution * DENSE_RECHECK_FACTOR
         arr = np.asarray(path, dtype=float)
         if not all(self.robot.within_limits(q) for q in arr):
@@ -258,7 +260,8 @@ class PlanningContext:
         """Plan from ``start`` to ``goal`` with an OMPL planner (or any ``ob.Planner``).
 
         Start and goal are validated first (:class:`ConfigurationError` on bad input). The
-        returned path is simplified (OMPL's shortcutting) when ``simplify`` and re-checked densely.
+        returned path is simplified (OMPL's shortcutting) when ``simplify`` and re-checked densely;
+        if only the simplified path fails that check, the planner's unsimplified path is returned.
         """
         if not (math.isfinite(time_limit) and time_limit > 0):
             raise OptionsError(f"time limit must be a positive number of seconds, got {time_limit}")
@@ -282,11 +285,22 @@ class PlanningContext:
                 path = None
                 if name not in ("exact_solution", "approximate_solution") or not ss.haveSolutionPath():
                     break
+                raw = None
                 if simplify and name == "exact_solution":
+                    raw = self.path_array(ss.getSolutionPath())
                     left = time_limit - (time.perf_counter() - t0)
                     ss.simplifySolution(min(1.0, max(0.05, left)))
                 path = self.path_array(ss.getSolutionPath())
                 if self.path_is_valid(path):
+                    break
+                # shortcutting pulls the path tight against obstacles, so a graze the planning
+                # resolution missed is most often in the simplified path: fall back to the raw one
+                if raw is not None and self.path_is_valid(raw):
+                    logger.info(
+                        "%s simplified path fails the dense re-check; returning the unsimplified path",
+                        pl.getName(),
+                    )
+                    path = raw
                     break
                 # a thin obstacle slipped between two motion-check samples: halve the step, re-plan
                 logger.warning(

@@ -1,0 +1,139 @@
+"""Shared fixtures: the shipped UVMS robot, the tank scene and goals, an OMPL planning context, and
+the example-robot-data folder (robots the project does not ship).
+
+Session-scoped objects are read-only. A test that mutates a scene must use ``fresh_tank_scene``;
+``tank_scene`` fails the test that changed the shared one.
+"""
+
+from __future__ import annotations
+
+import sys
+import sysconfig
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+
+from ahmp_ompl.collision import CollisionOptions
+from ahmp_ompl.resources import data_dir, default_robot, default_scene
+from ahmp_ompl.robot import RobotModel
+from ahmp_ompl.scene import Scene
+from ahmp_ompl.space import PlanningContext, seed_ompl
+from ahmp_ompl.srdf import read_group_state
+
+#: OMPL's global seed for the test process: the CLI default, so in-process `ahmp plan` runs
+#: agree with it (OMPL takes a seed only before its first draw, and maps 0 to 1).
+OMPL_TEST_SEED = 0
+
+#: example-robot-data's robots folder inside a cmeel-packaged install.
+_ERD_RELATIVE = Path("cmeel.prefix") / "share" / "example-robot-data" / "robots"
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Seed OMPL once, before any test draws from its RNG, so planner runs repeat."""
+    seed_ompl(OMPL_TEST_SEED)
+
+
+def find_erd_dir() -> Path | None:
+    """example-robot-data's ``robots`` folder, or ``None`` when the package is not installed."""
+    roots = [sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"], *sys.path]
+    for root in roots:
+        if not root:
+            continue
+        cand = Path(root) / _ERD_RELATIVE
+        if cand.is_dir():
+            return cand
+    return None
+
+
+@pytest.fixture(scope="session")
+def erd_dir() -> Path:
+    """example-robot-data's robots folder (skips the test when it is absent)."""
+    found = find_erd_dir()
+    if found is None:
+        pytest.skip("example-robot-data is not installed (pip install 'ahmp_ompl[test]')")
+    return found
+
+
+@pytest.fixture(scope="session")
+def ur5_urdf(erd_dir: Path) -> Path:
+    """The UR5 URDF of example-robot-data (STL collision meshes behind package:// URIs)."""
+    path = erd_dir / "ur_description" / "urdf" / "ur5_robot.urdf"
+    if not path.is_file():
+        pytest.skip(f"{path} is missing from example-robot-data")
+    return path
+
+
+@pytest.fixture(scope="session")
+def ur5_robot(ur5_urdf: Path) -> RobotModel:
+    """The UR5 loaded through RobotModel.from_urdf."""
+    return RobotModel.from_urdf(ur5_urdf)
+
+
+@pytest.fixture(scope="session")
+def uvms_srdf() -> Path:
+    """The shipped UVMS SRDF (home pose)."""
+    return data_dir() / "uvms.srdf"
+
+
+@pytest.fixture(scope="session")
+def uvms_robot() -> RobotModel:
+    """The shipped BlueROV2 Heavy + Alpha 5 UVMS (heave, axis_e, axis_d, axis_c, axis_b)."""
+    return RobotModel.from_urdf(default_robot())
+
+
+@pytest.fixture(scope="session")
+def uvms_home(uvms_robot: RobotModel, uvms_srdf: Path) -> np.ndarray:
+    """The SRDF ``home`` group state of the UVMS."""
+    home = read_group_state(uvms_srdf, "home", uvms_robot)
+    assert home is not None, "uvms.srdf has no 'home' group_state"
+    return home
+
+
+@pytest.fixture(scope="session")
+def _shared_tank_scene() -> Scene:
+    """One tank scene for the whole session (never mutated)."""
+    return Scene.from_yaml(default_scene())
+
+
+@pytest.fixture
+def tank_scene(_shared_tank_scene: Scene) -> Iterator[Scene]:
+    """The shared, read-only tank scene; fails the test if it changed it."""
+    version = _shared_tank_scene.version
+    yield _shared_tank_scene
+    assert _shared_tank_scene.version == version, (
+        "a test mutated the shared tank scene; use fresh_tank_scene"
+    )
+
+
+@pytest.fixture
+def fresh_tank_scene() -> Scene:
+    """A newly loaded tank scene that the test may change."""
+    return Scene.from_yaml(default_scene())
+
+
+@pytest.fixture(scope="session")
+def uvms_context(
+    uvms_robot: RobotModel, _shared_tank_scene: Scene, uvms_home: np.ndarray, uvms_srdf: Path
+) -> PlanningContext:
+    """PlanningContext of the UVMS in the shared tank (coal backend, SRDF, reference = home)."""
+    return PlanningContext(
+        uvms_robot,
+        _shared_tank_scene,
+        collision=CollisionOptions(srdf=uvms_srdf),
+        reference=uvms_home,
+    )
+
+
+@pytest.fixture(scope="session")
+def tank_goals() -> dict[str, Any]:
+    """``tank_goals.yaml`` with ``home`` (5,), ``goals`` (10, 5) and ``pairs`` (7, 2, 5) as arrays."""
+    doc = yaml.safe_load((data_dir() / "scenes" / "tank_goals.yaml").read_text())
+    return {
+        "home": np.asarray(doc["home"], dtype=float),
+        "goals": np.asarray(doc["goals"], dtype=float),
+        "pairs": np.asarray(doc["pairs"], dtype=float),
+    }
