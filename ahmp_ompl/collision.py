@@ -23,6 +23,7 @@ All geometry is expressed in the robot's root frame: obstacles are moved there w
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from collections.abc import Sequence
@@ -240,6 +241,32 @@ class CollisionChecker:
             pin.computeCollisions(self.robot.model, self.robot.data, self._bp, self.robot.full_configuration(q), True)
         )
 
+    def segment_free(self, q0: np.ndarray, q1: np.ndarray, n: int) -> bool:
+        """True when the states ``q0 + (q1 - q0) k / n`` for k = 1..n are collision-free.
+
+        The check order is OMPL's DiscreteMotionValidator's (the end state first, then interval
+        midpoints), so colliding motions fail early; ``q0`` itself is not checked (it is known
+        valid). Configurations are built for the whole segment at once, which makes this about a
+        quarter cheaper per state than one OMPL validity callback each.
+        """
+        if self._scene_version != self.scene.version:
+            self._build_scene()
+        order = _bisection_order(int(n))
+        q0 = np.asarray(q0, dtype=float)
+        d = np.asarray(q1, dtype=float) - q0
+        t = np.asarray(order, dtype=float) / n
+        qs = q0[None, :] + t[:, None] * d[None, :]
+        if self.options.backend == "fcl" or not self.robot._simple:
+            return all(not self.in_collision(q) for q in qs)
+        fulls = np.repeat(self.robot._q_template[None, :], len(qs), axis=0)
+        fulls[:, self.robot._plan_q_idx] = qs
+        model, data, bp, collide = self.robot.model, self.robot.data, self._bp, pin.computeCollisions
+        for k in range(len(fulls)):
+            self.checks += 1
+            if collide(model, data, bp, fulls[k], True):
+                return False
+        return True
+
     def is_valid(self, q: np.ndarray) -> bool:
         """True when ``q`` is within the joint limits and collision-free."""
         return self.robot.within_limits(q) and not self.in_collision(q)
@@ -296,6 +323,24 @@ class CollisionChecker:
             if not self.check_motion(path[i], path[i + 1], resolution):
                 return i
         return None
+
+
+@functools.lru_cache(maxsize=4096)
+def _bisection_order(n: int) -> tuple[int, ...]:
+    """1..n in DiscreteMotionValidator order: n first, then midpoints of the open intervals."""
+    out = [n]
+    queue = [(1, n - 1)]
+    head = 0
+    while head < len(queue):
+        lo, hi = queue[head]
+        head += 1
+        if lo > hi:
+            continue
+        mid = (lo + hi) // 2
+        out.append(mid)
+        queue.append((lo, mid - 1))
+        queue.append((mid + 1, hi))
+    return tuple(out)
 
 
 class _FclBackend:

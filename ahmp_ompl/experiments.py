@@ -155,7 +155,8 @@ class SharedRoadmap:
     def build(cls, ctx: PlanningContext, options: RoadmapOptions) -> SharedRoadmap:
         """Grow the roadmap on ``ctx.si`` (seeded, deterministic) and time it."""
         t0 = time.perf_counter()
-        roadmap, prm = build_roadmap(ctx.si, options)
+        with ctx.batched_motion_validation():
+            roadmap, prm = build_roadmap(ctx.si, options)
         elapsed = time.perf_counter() - t0
         logger.info("shared roadmap: %d vertices, %d edges, %d components in %.2f s",
                     roadmap.n_vertices, roadmap.n_edges, roadmap.n_components, elapsed)

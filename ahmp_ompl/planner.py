@@ -38,6 +38,7 @@ roadmap export is :meth:`AHMP.export_planner_data`.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import time
@@ -361,7 +362,9 @@ class AHMP(ob.Planner):
         if self.roadmap is not None and self.roadmap.complete:
             return self.roadmap
         t0 = time.perf_counter()
-        roadmap, prm = build_roadmap(self._si, self.options.roadmap_options(), ptc=ptc, progress=progress)
+        batched = self.context.batched_motion_validation() if self.context is not None else contextlib.nullcontext()
+        with batched:
+            roadmap, prm = build_roadmap(self._si, self.options.roadmap_options(), ptc=ptc, progress=progress)
         self._install_roadmap(roadmap, prm)
         logger.info(
             "%s: roadmap of %d milestones, %d edges in %.2f s%s",

@@ -12,10 +12,11 @@ reported as ``invalid_path`` and never returned as a solution.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -141,6 +142,30 @@ def path_length(path: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
 
 
+class BatchMotionValidator(ob.MotionValidator):
+    """A motion validator that checks one straight motion per Python call.
+
+    It checks the same states as OMPL's DiscreteMotionValidator (``validSegmentCount``
+    interpolation steps, end state included, start state excluded) through
+    :meth:`CollisionChecker.segment_free`, saving the per-state crossing into Python. Only the
+    two-state ``checkMotion`` is implemented (the overload reporting the last valid state is not
+    overridable from Python), so it is installed only around roadmap construction.
+    """
+
+    def __init__(self, ctx: PlanningContext) -> None:
+        super().__init__(ctx.si)
+        self._ctx = ctx
+        self._space = ctx.space
+        self._dof = ctx.dof
+
+    def checkMotion(self, s1: ob.State, s2: ob.State, *rest: Any) -> bool:  # noqa: N802 - OMPL's name
+        dof = self._dof
+        a = np.fromiter((s1[i] for i in range(dof)), dtype=float, count=dof)
+        b = np.fromiter((s2[i] for i in range(dof)), dtype=float, count=dof)
+        n = int(self._space.validSegmentCount(s1, s2))
+        return self._ctx.checker.segment_free(a, b, max(1, n))
+
+
 class PlanningContext:
     """A robot, a scene, a collision checker and the OMPL ``SpaceInformation`` that uses them.
 
@@ -226,6 +251,23 @@ class PlanningContext:
         if missing:
             raise ConfigurationError(f"no value for planning joint(s) {', '.join(missing)}")
         return np.array([values[n] for n in self.robot.joint_names], dtype=float)
+
+    # ------------------------------------------------------------------ batched motion checks
+    @contextlib.contextmanager
+    def batched_motion_validation(self) -> Iterator[None]:
+        """Install :class:`BatchMotionValidator` on :attr:`si` for the duration of the block
+        (roadmap construction), then restore the previous motion validator.
+
+        Same states checked as OMPL's DiscreteMotionValidator, in the same order, so a roadmap
+        grown inside the block is identical to one grown outside it; only faster.
+        """
+        previous = self.si.getMotionValidator()
+        validator = BatchMotionValidator(self)
+        self.si.setMotionValidator(validator)
+        try:
+            yield
+        finally:
+            self.si.setMotionValidator(previous)
 
     # ------------------------------------------------------------------ checks
     def _set_resolution(self, step: float) -> None:
