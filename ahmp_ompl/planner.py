@@ -574,11 +574,11 @@ class AHMP(ob.Planner):
                 usable=self._primitive_valid,
             )
             if ramp is not None:
-                first = self._search(self._conn(s, False, obs, objective), [(ramp.on_vertex, 0.0)], cost, stop, g_q=None)
+                first = self._ramp(s, ramp.on_vertex, True, cost, obs, objective, stop)
                 expansions += first.expansions
                 second = None
                 if first.found:
-                    second = self._search([(ramp.off_vertex, 0.0)], self._conn(g, True, obs, objective), cost, stop, g_q=g)
+                    second = self._ramp(g, ramp.off_vertex, False, cost, obs, objective, stop)
                     expansions += second.expansions
                 if first.found and second is not None and second.found:
                     assert first.path is not None and second.path is not None
@@ -607,6 +607,23 @@ class AHMP(ob.Planner):
         path, vids = _dedupe(path, vids)
         pid = self._cache(path, vids)
         return QueryResult("exact_solution", SOURCE_SEARCH, path, self._path_cost(path, objective, obs), expansions, 0.0, pid)
+
+    def _ramp(
+        self, q: np.ndarray, vertex: int, onto: bool, cost: np.ndarray | None, obs: Observation, objective: Any,
+        stop: Callable[[], bool],
+    ) -> SearchResult:
+        """Join configuration ``q`` to highway vertex ``vertex`` (``onto``: q -> vertex, else
+        vertex -> q). For path length a valid straight motion is optimal and costs one motion
+        check instead of connecting ``q`` to its roadmap neighbours; otherwise a short A*."""
+        assert self.roadmap is not None
+        v = self.roadmap.vertices[vertex]
+        if cost is None and objective is None:
+            a, b = (q, v) if onto else (v, q)
+            if self._motion_ok(a, b):
+                return SearchResult((vertex,), self.options.w_distance * float(np.linalg.norm(b - a)), 0)
+        if onto:
+            return self._search(self._conn(q, False, obs, objective), [(vertex, 0.0)], cost, stop, g_q=None)
+        return self._search([(vertex, 0.0)], self._conn(q, True, obs, objective), cost, stop, g_q=q)
 
     def _search(
         self,
