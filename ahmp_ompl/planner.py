@@ -55,7 +55,16 @@ from ompl import geometric as og
 from .belief import BayesianNetwork, Observation, PathFeatures
 from .errors import ConfigurationError, OptionsError, PlanningError
 from .hms import HeuristicMotionSpace, Primitive
-from .roadmap import Roadmap, RoadmapOptions, SearchResult, astar, build_roadmap, connect
+from .roadmap import (
+    Roadmap,
+    RoadmapOptions,
+    SearchResult,
+    array_to_state,
+    astar,
+    build_roadmap,
+    connect,
+    state_to_array,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -932,13 +941,10 @@ class AHMP(ob.Planner):
 
     # ------------------------------------------------------------------ OMPL glue
     def _to_state(self, q: Sequence[float] | np.ndarray) -> ob.State:
-        s = self._space.allocState()
-        for i in range(self.dim):
-            s[i] = float(q[i])
-        return s
+        return array_to_state(self._space, q)
 
     def _to_array(self, state: ob.State) -> np.ndarray:
-        return np.array([state[i] for i in range(self.dim)], dtype=float)
+        return state_to_array(self._space, state)
 
     def _check_config(self, q: Sequence[float] | np.ndarray, what: str) -> np.ndarray:
         arr = np.asarray(q, dtype=float).reshape(-1)
