@@ -105,3 +105,34 @@ def test_store_of_another_joint_set_is_refused(tmp_path: Path, uvms_robot, tank_
     with pytest.raises(FingerprintMismatchError) as err:
         AHMP(ctx2.si, AHMPOptions(max_samples=200, store=store), context=ctx2)
     assert "joint_names" in str(err.value)
+
+
+def test_store_reopened_in_a_changed_scene_revalidates(tmp_path: Path, uvms_robot, tank_goals) -> None:  # type: ignore[no-untyped-def]
+    """A store saved in the tank and reopened with an obstacle added across a cached path never
+    returns that path: it is re-checked, dropped, and the query is answered around the obstacle."""
+    from ahmp_ompl.collision import CollisionChecker, CollisionOptions
+    from ahmp_ompl.resources import default_scene
+    from ahmp_ompl.scene import Obstacle, Pose, Scene
+    from ahmp_ompl.space import PlanningContext
+
+    store = tmp_path / "scene.ahmp"
+    home = np.array(tank_goals["home"])
+    goal = np.array(tank_goals["pairs"][1][1])  # home -> goals[4]: the straight motion hits the block
+    ctx = PlanningContext(uvms_robot, Scene.from_yaml(default_scene()), reference=home)
+    pl = AHMP(ctx.si, AHMPOptions(max_samples=1500, store=store), context=ctx)
+    first = pl.query(home, goal)
+    assert first.solved and first.path is not None and len(first.path) >= 3
+    pl.close()
+    mid = first.path[len(first.path) // 2]
+    changed = Scene.from_yaml(default_scene())
+    changed.add(Obstacle("intruder", "sphere", Pose(tuple(uvms_robot.link_position(mid, "m1_link"))), radius=0.04))
+    ctx2 = PlanningContext(uvms_robot, changed, reference=home)
+    fcl = CollisionChecker(uvms_robot, changed, CollisionOptions(backend="fcl"), reference=home)
+    assert fcl.in_collision(mid)
+    pl2 = AHMP(ctx2.si, AHMPOptions(max_samples=1500, store=store), context=ctx2)
+    assert pl2.roadmap is not None and len(pl2.hms) == 1
+    again = pl2.query(home, goal)
+    assert again.source != "reuse"
+    if again.path is not None:
+        assert fcl.first_invalid_segment(again.path, 0.005) is None
+    assert first.primitive_id not in pl2.hms.primitives
