@@ -57,11 +57,11 @@ from .errors import ConfigurationError, OptionsError, PlanningError
 from .hms import HeuristicMotionSpace, Primitive
 from .roadmap import (
     Roadmap,
+    RoadmapBuilder,
     RoadmapOptions,
     SearchResult,
     array_to_state,
     astar,
-    build_roadmap,
     connect,
     state_to_array,
 )
@@ -249,6 +249,7 @@ class AHMP(ob.Planner):
         self.hms = HeuristicMotionSpace(self.dim, self.options.alpha)
         self.roadmap: Roadmap | None = None
         self.prm: og.PRM | None = None
+        self._builder: RoadmapBuilder | None = None
         self.last_result: QueryResult | None = None
         self.history: list[QueryResult] = []
         self._invalidations = 0
@@ -333,6 +334,7 @@ class AHMP(ob.Planner):
         super().clear()
         self.roadmap = None
         self.prm = None
+        self._builder = None
         self.hms = HeuristicMotionSpace(self.dim, self.options.alpha)
         self.belief = BayesianNetwork(self.belief.options)
         self._edge_ok = self._vertex_ok = self._vertex_clearance = None
@@ -369,21 +371,30 @@ class AHMP(ob.Planner):
         self._invalidations += 1
 
     def ensure_roadmap(self, ptc: Callable[[], bool] | None = None, progress: Callable[[int, int], None] | None = None) -> Roadmap:
-        """Build the roadmap (OMPL PRM growth) unless it exists or was loaded from the store."""
+        """Grow the roadmap (OMPL PRM growth) unless it is complete or was loaded from the store.
+
+        Growth stopped by ``ptc`` resumes on the next call with the same PRM and sampler, so
+        repeated short solves continue the build instead of restarting it; the partial roadmap
+        answers queries meanwhile.
+        """
         if self.roadmap is not None and self.roadmap.complete:
             return self.roadmap
+        if self._builder is None:
+            self._builder = RoadmapBuilder(self._si, self.options.roadmap_options())
         t0 = time.perf_counter()
         batched = self.context.batched_motion_validation() if self.context is not None else contextlib.nullcontext()
         with batched:
-            roadmap, prm = build_roadmap(self._si, self.options.roadmap_options(), ptc=ptc, progress=progress)
-        self._install_roadmap(roadmap, prm)
+            roadmap = self._builder.grow(ptc=ptc, progress=progress)
+        self._install_roadmap(roadmap, self._builder.prm)
         logger.info(
             "%s: roadmap of %d milestones, %d edges in %.2f s%s",
             self.getName(), roadmap.n_vertices, roadmap.n_edges, time.perf_counter() - t0,
-            "" if roadmap.complete else " (stopped early)",
+            "" if roadmap.complete else " (stopped early; the next solve continues it)",
         )
-        if roadmap.complete and self._store is not None:
-            self._save_roadmap()
+        if roadmap.complete:
+            self._builder = None
+            if self._store is not None:
+                self._save_roadmap()
         return roadmap
 
     def use_roadmap(self, roadmap: Roadmap, prm: og.PRM | None = None) -> None:

@@ -723,7 +723,8 @@ def build_roadmap(
         si: space information with a validity checker (a Python callback is fine).
         options: roadmap options (default ``RoadmapOptions()``).
         ptc: optional termination condition (a callable returning True to stop, e.g. an
-            ``ob.PlannerTerminationCondition``); growth then stops early, ``complete=False``.
+            ``ob.PlannerTerminationCondition``); growth then stops early, ``complete=False``,
+            and :class:`RoadmapBuilder` can resume it.
         progress: optional ``progress(milestones, max_samples)`` callback.
 
     Returns:
@@ -733,74 +734,114 @@ def build_roadmap(
         are included (``n_vertices == prm.milestoneCount()``); with OMPL's sampler vertices come
         in PlannerData order and isolated milestones, which PlannerData omits, are missing.
     """
-    opts = options if options is not None else RoadmapOptions()
-    space = si.getStateSpace()
-    metric = SpaceMetric.from_space(space)
-    seed: int | None = opts.seed
-    sampler_ref: list[SeededValidStateSampler] = []
-    if opts.sampler == "seeded":
-        if seed is None:
-            seed = int(np.random.SeedSequence().generate_state(1, np.uint64)[0] >> np.uint64(1))
-            logger.info("roadmap seed drawn from OS entropy: %d", seed)
-        rng = np.random.default_rng(seed)
+    builder = RoadmapBuilder(si, options)
+    return builder.grow(ptc=ptc, progress=progress), builder.prm
 
-        def allocate(si_: ob.SpaceInformation) -> ob.ValidStateSampler:
-            sampler = SeededValidStateSampler(si_, rng)
-            sampler_ref.append(sampler)
-            return sampler
 
-        si.setValidStateSamplerAllocator(allocate)
-    else:
-        seed = None
-    try:
-        prm = og.PRM(si)
-        prm.setMaxNearestNeighbors(opts.k_neighbors)
-        prm.setProblemDefinition(ob.ProblemDefinition(si))
-        if not si.isSetup():
-            si.setup()
-        prm.setup()
+class RoadmapBuilder:
+    """Grows one OMPL PRM towards ``max_samples`` milestones, possibly over several calls.
+
+    :meth:`grow` stops when the roadmap is complete or the termination condition fires; a later
+    call continues the same PRM with the same seeded sampler, so a roadmap grown in several
+    chunks equals one grown in a single call (OMPL's "repeated solve() calls continue").
+    """
+
+    def __init__(self, si: ob.SpaceInformation, options: RoadmapOptions | None = None) -> None:
+        self.si = si
+        self.options = options if options is not None else RoadmapOptions()
+        self.metric = SpaceMetric.from_space(si.getStateSpace())
+        self.seed: int | None = self.options.seed
+        self._sampler_ref: list[SeededValidStateSampler] = []
+        self._rng: np.random.Generator | None = None
+        if self.options.sampler == "seeded":
+            if self.seed is None:
+                self.seed = int(np.random.SeedSequence().generate_state(1, np.uint64)[0] >> np.uint64(1))
+                logger.info("roadmap seed drawn from OS entropy: %d", self.seed)
+            self._rng = np.random.default_rng(self.seed)
+        else:
+            self.seed = None
+        self.prm = og.PRM(si)
+        self.prm.setMaxNearestNeighbors(self.options.k_neighbors)
+        self.prm.setProblemDefinition(ob.ProblemDefinition(si))
+        self.roadmap: Roadmap | None = None
+
+    @property
+    def complete(self) -> bool:
+        """True once ``max_samples`` milestones are grown."""
+        return self.roadmap is not None and self.roadmap.complete
+
+    def grow(
+        self,
+        *,
+        ptc: Callable[[], bool] | None = None,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> Roadmap:
+        """Grow until complete or ``ptc`` fires; return the roadmap exported so far."""
+        si, prm, opts = self.si, self.prm, self.options
+        sampler_ref = self._sampler_ref
+        first = not sampler_ref and opts.sampler == "seeded"
+        if first:
+            rng = self._rng
+            assert rng is not None
+
+            def allocate(si_: ob.SpaceInformation) -> ob.ValidStateSampler:
+                sampler = SeededValidStateSampler(si_, rng)
+                sampler_ref.append(sampler)
+                return sampler
+
+            si.setValidStateSamplerAllocator(allocate)
         n_target = opts.max_samples
-        step = max(1, n_target // _PROGRESS_STEPS)
-        next_report = step
         stopped_by = ""
+        try:
+            if not si.isSetup():
+                si.setup()
+            prm.setup()
+            step = max(1, n_target // _PROGRESS_STEPS)
+            next_report = step
 
-        def done() -> bool:
-            nonlocal next_report, stopped_by
-            count = prm.milestoneCount()
-            if progress is not None and count >= next_report:
-                progress(count, n_target)
-                next_report = (count // step + 1) * step
-            if count >= n_target:
-                return True
-            if ptc is not None and ptc():
+            def done() -> bool:
+                nonlocal next_report, stopped_by
+                count = prm.milestoneCount()
+                if progress is not None and count >= next_report:
+                    progress(count, n_target)
+                    next_report = (count // step + 1) * step
+                if count >= n_target:
+                    return True
+                if ptc is not None and ptc():
+                    stopped_by = "termination condition"
+                    return True
+                if sampler_ref and sampler_ref[0].consecutive_failures >= _MAX_CONSECUTIVE_SAMPLE_FAILURES:
+                    stopped_by = "sampler failures (free space nearly empty?)"
+                    return True
+                return False
+
+            if prm.milestoneCount() < n_target and not (ptc is not None and ptc()):
+                prm.growRoadmapPtc(ob.PlannerTerminationCondition(done))
+            elif ptc is not None and prm.milestoneCount() < n_target:
                 stopped_by = "termination condition"
-                return True
-            if sampler_ref and sampler_ref[0].consecutive_failures >= _MAX_CONSECUTIVE_SAMPLE_FAILURES:
-                stopped_by = "sampler failures (free space nearly empty?)"
-                return True
-            return False
-
-        prm.growRoadmapPtc(ob.PlannerTerminationCondition(done))
-    finally:
-        if opts.sampler == "seeded":
-            si.clearValidStateSamplerAllocator()
-            si.setup()
-    n_milestones = prm.milestoneCount()
-    complete = n_milestones >= n_target
-    if progress is not None:
-        progress(n_milestones, n_target)
-    if not complete:
-        logger.warning("roadmap growth stopped at %d of %d milestones (%s)",
-                       n_milestones, n_target, stopped_by)
-    milestones = None
-    if sampler_ref:
-        milestones = sampler_ref[0].accepted
-        sampler_ref[0].accepted = None  # later PRM solve() calls reuse the sampler: stop recording
-    roadmap = roadmap_from_prm(si, prm, metric, complete=complete, seed=seed,
-                                milestones=milestones)
-    logger.info("roadmap: %d milestones, %d exported vertices, %d edges, %d components (seed %s)",
-                n_milestones, roadmap.n_vertices, roadmap.n_edges, roadmap.n_components, seed)
-    return roadmap, prm
+        finally:
+            if first:
+                # PRM keeps the sampler it allocated; later growth continues its sequence
+                si.clearValidStateSamplerAllocator()
+                si.setup()
+        n_milestones = prm.milestoneCount()
+        complete = n_milestones >= n_target
+        if progress is not None:
+            progress(n_milestones, n_target)
+        if not complete:
+            logger.warning("roadmap growth stopped at %d of %d milestones (%s)",
+                           n_milestones, n_target, stopped_by)
+        milestones = None
+        if sampler_ref:
+            milestones = sampler_ref[0].accepted
+            if complete:
+                sampler_ref[0].accepted = None  # later PRM solve() calls reuse it: stop recording
+        roadmap = roadmap_from_prm(si, prm, self.metric, complete=complete, seed=self.seed,
+                                   milestones=milestones)
+        logger.info("roadmap: %d milestones, %d exported vertices, %d edges, %d components (seed %s)",
+                    n_milestones, roadmap.n_vertices, roadmap.n_edges, roadmap.n_components, self.seed)
+        self.roadmap = roadmap
+        return roadmap
 
 
 def roadmap_from_prm(

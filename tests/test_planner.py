@@ -264,3 +264,32 @@ def test_uvms_scene_change_never_returns_a_colliding_path(uvms_robot, fresh_tank
             assert ctx.path_is_valid(res.path)
         current = g if res.solved else current
     assert prim.pid not in planner.hms.primitives
+
+
+def test_interrupted_roadmap_growth_resumes_to_the_same_roadmap() -> None:
+    """Solves whose budget ends during roadmap growth continue it; the finished roadmap equals
+    one grown in a single call with the same seed."""
+    ss = make_setup()
+    planner = AHMP(ss.getSpaceInformation(), AHMPOptions(max_samples=400, seed=11))
+    ss.setPlanner(planner)
+    set_query(ss, (0.1, 0.1), (0.9, 0.1))
+    ss.setup()
+    sizes = []
+    for _ in range(50):
+        calls = [0]
+
+        def budget(c: list[int] = calls) -> bool:
+            c[0] += 1
+            return c[0] > 60
+
+        planner.solve(ob.PlannerTerminationCondition(budget))
+        assert planner.roadmap is not None
+        sizes.append(planner.roadmap.n_vertices)
+        if planner.roadmap.complete:
+            break
+    assert planner.roadmap is not None and planner.roadmap.complete
+    assert len(sizes) > 2 and sizes == sorted(sizes)
+    one_shot = AHMP(make_setup().getSpaceInformation(), AHMPOptions(max_samples=400, seed=11))
+    full = one_shot.ensure_roadmap()
+    for key, value in full.to_arrays().items():
+        np.testing.assert_array_equal(planner.roadmap.to_arrays()[key], value)
