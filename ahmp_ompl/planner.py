@@ -294,26 +294,34 @@ class AHMP(ob.Planner):
         except (ConfigurationError, OptionsError) as exc:
             logger.error("%s: %s", self.getName(), exc)
             return ob.PlannerStatus(ob.PlannerStatus.ABORT)
+        except Exception:  # never let a Python error unwind through OMPL's C++ frames
+            logger.exception("%s: planning failed", self.getName())
+            return ob.PlannerStatus(ob.PlannerStatus.CRASH)
 
     def _solve(self, ptc: ob.PlannerTerminationCondition) -> ob.PlannerStatus:
         pdef = self.getProblemDefinition()
         pis = self.getPlannerInputStates()
-        pis.restart()
-        st = pis.nextStart()
+        pis.restart()  # re-read the problem's states on every solve (they may have been replaced)
+        self._start = self._goal = None
+        st = pis.nextStart()  # OMPL's input states skip invalid starts and goals
         if st is not None:
             self._start = self._to_array(st)
         if self._start is None:
-            logger.error("%s: no start state", self.getName())
+            logger.error("%s: no valid start state", self.getName())
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
-        goal = pdef.getGoal()
-        if goal is None or not hasattr(goal, "getState"):
-            gs = pis.nextGoal(ptc) if goal is not None else None
-            if gs is None:
-                logger.error("%s: goal type not supported (needs a goal state)", self.getName())
-                return ob.PlannerStatus(ob.PlannerStatus.UNRECOGNIZED_GOAL_TYPE)
+        if pdef.getGoal() is None:
+            logger.error("%s: the problem has no goal", self.getName())
+            return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
+        # states handed out by the input-state sampler are owned by it: copy them at once
+        gs = pis.nextGoal(ptc)
+        if gs is not None:
             self._goal = self._to_array(gs)
-        else:
-            self._goal = self._to_array(goal.getState())
+        if self._goal is None:
+            if hasattr(pdef.getGoal(), "getState"):  # a GoalState whose state is invalid
+                logger.error("%s: the goal state is invalid", self.getName())
+                return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
+            logger.error("%s: goal type not supported (it must give a goal state)", self.getName())
+            return ob.PlannerStatus(ob.PlannerStatus.UNRECOGNIZED_GOAL_TYPE)
         res = self.query(self._start, self._goal, ptc=ptc, objective=self._objective(pdef))
         self.last_result = res
         if res.status == "invalid_start":

@@ -293,3 +293,16 @@ def test_interrupted_roadmap_growth_resumes_to_the_same_roadmap() -> None:
     full = one_shot.ensure_roadmap()
     for key, value in full.to_arrays().items():
         np.testing.assert_array_equal(planner.roadmap.to_arrays()[key], value)
+
+
+def test_new_query_without_clear_query_uses_the_new_states(setup_and_planner: tuple[og.SimpleSetup, AHMP]) -> None:
+    """Replacing start and goal without clearQuery plans the new query, not the old one."""
+    ss, _ = setup_and_planner
+    set_query(ss, (0.1, 0.1), (0.9, 0.1))
+    assert ss.solve(10.0) == ob.PlannerStatus.EXACT_SOLUTION
+    ss.getProblemDefinition().clearSolutionPaths()
+    set_query(ss, (0.2, 0.9), (0.8, 0.9))
+    assert ss.solve(10.0) == ob.PlannerStatus.EXACT_SOLUTION
+    path = solution_array(ss)
+    np.testing.assert_allclose(path[0], (0.2, 0.9))
+    np.testing.assert_allclose(path[-1], (0.8, 0.9))
