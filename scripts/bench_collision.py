@@ -234,6 +234,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmark and print the tables (markdown)."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="roadmaps of 1k and 5k milestones only")
+    ap.add_argument(
+        "--validator",
+        choices=("batched", "ompl"),
+        default="batched",
+        help="motion validator for the roadmap table: the batched one AHMP grows its roadmaps with "
+        "(default) or OMPL's DiscreteMotionValidator calling the Python checker per state",
+    )
     ap.add_argument("--seed", type=int, default=0, help="seed of OMPL's RNG (default 0)")
     ap.add_argument(
         "--states", type=int, default=20_000, help="pre-sampled states for isValid (default 20000)"
@@ -276,7 +283,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     }
     breakdown = _breakdown(coal_ctx, states[:5000], noop_si)
     targets = MILESTONES_QUICK if args.quick else MILESTONES_FULL
-    roadmap = _roadmap_table(coal_ctx, targets)
+    if args.validator == "batched":
+        with coal_ctx.batched_motion_validation():
+            roadmap = _roadmap_table(coal_ctx, targets)
+    else:
+        roadmap = _roadmap_table(coal_ctx, targets)
 
     cmd = (
         "python scripts/bench_collision.py"
@@ -326,6 +337,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name, us in breakdown:
         print(f"| {name} | {us:.2f} |")
     print()
+    print(f"PRM roadmap construction, coal backend, {args.validator} motion validator:")
     print("| milestones | time (s) | edges | validity checks | checks/s |")
     print("|---:|---:|---:|---:|---:|")
     for m, t, e, c in roadmap:
