@@ -82,6 +82,11 @@ _SAMPLE_BLOCK = 4096
 _MAX_CONSECUTIVE_SAMPLE_FAILURES = 100
 #: A* checks the caller's termination condition every this many expansions (~0.5 ms of search).
 _PTC_CHECK_EVERY = 1000
+#: A* switches to a precomputed heuristic table after max(_H_TABLE_MIN, n / _H_TABLE_DIV)
+#: evaluations: a multi-goal h costs ~6 us per vertex in Python (10 goal distances), the numpy
+#: table ~0.16 us per vertex, so the table pays off after about n / 35 evaluations.
+_H_TABLE_MIN = 200
+_H_TABLE_DIV = 30
 #: ``progress`` is called about this many times over a build (plus once at the end).
 _PROGRESS_STEPS = 100
 #: Relative tolerance of the admissibility check of a composite edge cost (float round-off).
@@ -1074,7 +1079,41 @@ def _make_heuristic(
         target = verts[g0]
         return lambda v: scale * dist(verts[v], target) + c0
     pairs = [(verts[g], c) for g, c in goals]
-    return lambda v: min(scale * dist(verts[v], p) + c for p, c in pairs)
+
+    def table() -> list[float]:
+        # h for every vertex at once: a long search evaluates h for a large part of the roadmap
+        best = np.full(roadmap.n_vertices, np.inf)
+        for g, c in goals:
+            best = np.minimum(best, scale * roadmap.metric.distance(roadmap.vertices, roadmap.vertices[g]) + c)
+        return list(best.tolist())
+
+    after = max(_H_TABLE_MIN, roadmap.n_vertices // _H_TABLE_DIV)
+    return _LazyHeuristic(lambda v: min(scale * dist(verts[v], p) + c for p, c in pairs), table, after)
+
+
+class _LazyHeuristic:
+    """Evaluates ``h`` per vertex for short searches; after ``after`` evaluations it computes
+    ``h`` for the whole roadmap in numpy and looks values up (the same values up to rounding:
+    the search is unchanged, only faster when it is long)."""
+
+    __slots__ = ("_fn", "_make_table", "_table", "_calls", "_after")
+
+    def __init__(self, fn: Callable[[int], float], make_table: Callable[[], list[float]], after: int) -> None:
+        self._fn = fn
+        self._make_table = make_table
+        self._table: list[float] | None = None
+        self._calls = 0
+        self._after = after
+
+    def __call__(self, v: int) -> float:
+        table = self._table
+        if table is not None:
+            return table[v]
+        self._calls += 1
+        if self._calls > self._after:
+            self._table = self._make_table()
+            return self._table[v]
+        return self._fn(v)
 
 
 def _astar_core(
