@@ -153,16 +153,17 @@ def test_uvms_default_joints_and_limits(uvms_robot: RobotModel) -> None:
 
 
 def test_joint_subset_in_the_given_order_and_held_values() -> None:
-    """A named subset is planned in the order given; the others are held at fixed_values or 0."""
+    """A named subset is planned in the order given; the others are held at fixed_values or at 0
+    clipped into their limits."""
     robot = RobotModel.from_urdf(
         default_robot(), joints=["axis_b", "axis_e"], fixed_values={"heave": 1.5}
     )
     assert robot.joint_names == ("axis_b", "axis_e")
     assert robot.dof == 2
-    assert robot.fixed_values == {"heave": 1.5, "axis_d": 0.0, "axis_c": 0.0}
+    assert robot.fixed_values == {"heave": 1.5, "axis_d": 0.0, "axis_c": 0.01}
     full_model = RobotModel.from_urdf(default_robot())
     q_sub = np.array([1.1, 2.2])
-    q_full = np.array([1.5, 2.2, 0.0, 0.0, 1.1])  # heave, e, d, c, b
+    q_full = np.array([1.5, 2.2, 0.0, 0.01, 1.1])  # heave, e, d, c (held at its lower limit), b
     np.testing.assert_allclose(
         robot.full_configuration(q_sub), full_model.full_configuration(q_full)
     )

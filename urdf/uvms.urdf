@@ -113,7 +113,10 @@
       [RDML-alpha]/[RDML-reach] e 0..6.10, d -3.49..3.49 (source comment: "true lower limit is 0.0",
         its ros2_control command range is 0..3.49), c 0..3.22, b 0..3.22.
     We use the RDML numbers (the most recent driver written against the real arm), with the
-    true lower limit 0 for d: e 0..6.1, d 0..3.49, c 0..3.22, b 0..3.22.
+    true lower limit 0 for d: e 0..6.1, d 0..3.49, c 0.01..3.22, b 0..3.22. The elbow's lower
+    limit is 0.01, as in [UVMS-sim]'s ros2_control (0.01 / 3.4): at c = 0 the forearm tube is
+    exactly tangent to the upper-arm tube (both 0.040 m, 0.040 m apart), a contact that coal and
+    fcl classify differently.
     Some in-limit configurations self-collide (e.g. q = 0: the upper arm folds through the base
     housing and the forearm lies against it; under the BlueROV2 small d also swings the upper arm up
     into the hull); that is left to the collision checker, not encoded in the limits.
@@ -199,7 +202,7 @@
     <child link="m2_1_2_link"/>
     <origin xyz="-0.04 0 -0.1453" rpy="0 0 3.141592654"/>
     <axis xyz="0 1 0"/>
-    <limit lower="0" upper="3.22" velocity="0.5236" effort="9"/>
+    <limit lower="0.01" upper="3.22" velocity="0.5236" effort="9"/>
   </joint>
 
   <!-- M2-1-3 elbow section. -->
