@@ -68,6 +68,13 @@ def _add_robot_args(p: argparse.ArgumentParser) -> None:
                    "(default: <urdf stem>.srdf next to the URDF, if present)")
     g.add_argument("--backend", choices=("coal", "fcl"), default="coal", help="collision backend (default coal)")
     g.add_argument(
+        "--padding",
+        type=float,
+        default=0.005,
+        metavar="M",
+        help="safety margin on the obstacles while planning, m (default 0.005; paths are re-checked on the exact geometry)",
+    )
+    g.add_argument(
         "--resolution",
         type=float,
         default=0.02,
@@ -219,7 +226,7 @@ def load_context(args: argparse.Namespace) -> Any:
         robot,
         scene,
         collision=CollisionOptions(backend=args.backend, srdf=srdf if srdf.is_file() else None),
-        options=SpaceOptions(motion_resolution=args.resolution),
+        options=SpaceOptions(motion_resolution=args.resolution, padding=getattr(args, "padding", 0.005)),
         reference=reference,
     )
     ctx.home = reference  # type: ignore[attr-defined]
@@ -390,14 +397,15 @@ def _trajectory_options(ctx: Any, args: argparse.Namespace) -> Any:
 
 
 def _other_backend_checker(ctx: Any) -> Any:
-    """A checker of the same robot and scene with the other collision backend (for --verify)."""
+    """A checker of the same robot and scene with the other collision backend and the exact
+    geometry (no safety padding), for --verify."""
     from dataclasses import replace
 
     from .collision import CollisionChecker
 
     other = "fcl" if ctx.checker.backend == "coal" else "coal"
     return CollisionChecker(
-        ctx.robot, ctx.scene, replace(ctx.checker.options, backend=other), reference=ctx.checker.reference
+        ctx.robot, ctx.scene, replace(ctx.checker.options, backend=other, padding=0.0), reference=ctx.checker.reference
     )
 
 
@@ -577,7 +585,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     seed_ompl(args.seed)
     ns = argparse.Namespace(
-        robot=None, scene=None, joints=None, hold=None, package_dir=[], srdf=None, backend="coal", resolution=0.02
+        robot=None, scene=None, joints=None, hold=None, package_dir=[], srdf=None, backend="coal", resolution=0.02,
+        padding=0.005,
     )
     ctx = load_context(ns)
     goals = _demo_goals(data_dir())

@@ -57,6 +57,9 @@ class CollisionOptions:
         disabled_pairs: extra link-name pairs never checked against each other.
         srdf: an SRDF file whose ``disable_collisions`` entries are honoured.
         disable_default_contacts: disable self pairs already touching at the reference pose.
+        padding: safety margin (m) added to every primitive obstacle (boxes grow by padding on
+            every face, spheres and cylinders by padding in radius and at both ends); meshes are
+            not inflated. 0 checks the exact geometry.
     """
 
     backend: Literal["coal", "fcl"] = "coal"
@@ -64,8 +67,11 @@ class CollisionOptions:
     disabled_pairs: tuple[tuple[str, str], ...] = ()
     srdf: Path | None = None
     disable_default_contacts: bool = True
+    padding: float = 0.0
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.padding) and 0.0 <= self.padding < 0.5):
+            raise OptionsError(f"collision padding must be in [0, 0.5) m, got {self.padding}")
         if self.backend not in BACKENDS:
             raise OptionsError(f"collision backend {self.backend!r} is unknown; choose one of {', '.join(BACKENDS)}")
         for pair in self.disabled_pairs:
@@ -75,16 +81,16 @@ class CollisionOptions:
             raise OptionsError(f"SRDF file not found: {self.srdf}")
 
 
-def _coal_shape(ob: Obstacle) -> coal.CollisionGeometry:
+def _coal_shape(ob: Obstacle, pad: float = 0.0) -> coal.CollisionGeometry:
     if ob.type == "box":
         assert ob.size is not None
-        return coal.Box(*ob.size)
+        return coal.Box(*(v + 2 * pad for v in ob.size))
     if ob.type == "sphere":
         assert ob.radius is not None
-        return coal.Sphere(ob.radius)
+        return coal.Sphere(ob.radius + pad)
     if ob.type == "cylinder":
         assert ob.radius is not None and ob.length is not None
-        return coal.Cylinder(ob.radius, ob.length)
+        return coal.Cylinder(ob.radius + pad, ob.length + 2 * pad)
     loader = coal.MeshLoader()
     return loader.load(str(ob.file), np.asarray(ob.scale, dtype=float))
 
@@ -180,7 +186,7 @@ class CollisionChecker:
         self._obstacles_root: list[tuple[Obstacle, np.ndarray]] = []
         for ob in self.scene:
             m = root_inv @ ob.pose.matrix()
-            obstacles.append((ob.name, _coal_shape(ob), pin.SE3(m[:3, :3], m[:3, 3])))
+            obstacles.append((ob.name, _coal_shape(ob, self.options.padding), pin.SE3(m[:3, :3], m[:3, 3])))
             self._obstacles_root.append((ob, m))
         n = self.n_robot_geoms
         objs = self.robot.collision_model.geometryObjects
@@ -358,7 +364,7 @@ class _FclBackend:
         self.robot_objs = [fcl.CollisionObject(_to_fcl(g)) for g in self.gm.geometryObjects]
         self.obst_objs = []
         for ob, m in checker._obstacles_root:
-            o = fcl.CollisionObject(_obstacle_to_fcl(ob), fcl.Transform(m[:3, :3], m[:3, 3]))
+            o = fcl.CollisionObject(_obstacle_to_fcl(ob, checker.options.padding), fcl.Transform(m[:3, :3], m[:3, 3]))
             self.obst_objs.append(o)
         n = checker.n_robot_geoms
         self.scene_pairs = [(self.robot_objs[i], self.obst_objs[j - n], i) for i, j in checker.scene_pairs]
@@ -431,16 +437,18 @@ def _to_fcl(gobj: pin.GeometryObject) -> object:
     )
 
 
-def _obstacle_to_fcl(ob: Obstacle) -> object:
+def _obstacle_to_fcl(ob: Obstacle, pad: float = 0.0) -> object:
     import fcl
 
     if ob.type == "box":
         assert ob.size is not None
-        return fcl.Box(*ob.size)
+        return fcl.Box(*(v + 2 * pad for v in ob.size))
     if ob.type == "sphere":
-        return fcl.Sphere(ob.radius)
+        assert ob.radius is not None
+        return fcl.Sphere(ob.radius + pad)
     if ob.type == "cylinder":
-        return fcl.Cylinder(ob.radius, ob.length)
+        assert ob.radius is not None and ob.length is not None
+        return fcl.Cylinder(ob.radius + pad, ob.length + 2 * pad)
     return _mesh_to_fcl(str(ob.file), np.asarray(ob.scale))
 
 

@@ -828,7 +828,7 @@ class AHMP(ob.Planner):
     def _clearance_fn(self) -> Callable[[np.ndarray], float] | None:
         if self.context is None:
             return None
-        return self.context.checker.clearance  # type: ignore[no-any-return]
+        return self.context.exact_checker.clearance  # type: ignore[no-any-return]
 
     def _path_cost(self, path: np.ndarray, objective: Any, obs: Observation | None = None) -> float:
         """Cost of a path under the search cost (length with the default weights)."""
@@ -1003,7 +1003,9 @@ class AHMP(ob.Planner):
         return Fingerprint(FORMAT_VERSION, __version__, robot_hash, names, lower, upper, resolution)
 
     def _scene_fingerprint(self) -> str | None:
-        return self.context.scene.fingerprint() if self.context is not None else None
+        if self.context is None:
+            return None
+        return f"{self.context.scene.fingerprint()}:padding={self.context.checker.options.padding:g}"
 
     def _open_store(self) -> None:
         from .store import ExperienceStore

@@ -13,6 +13,7 @@ reported as ``invalid_path`` and never returned as a solution.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import logging
 import math
 import time
@@ -90,13 +91,21 @@ class SpaceOptions:
         motion_resolution: joint-space step (rad, or m for prismatic joints, Euclidean over the
             planning joints) between validity checks along a motion. 0.02 rad moves a point
             0.4 m from the joint by 8 mm, well below the 40 mm link diameter of the UVMS arm.
+        padding: safety margin (m) on the obstacles while planning (used unless the collision
+            options set their own). Motions are checked at discrete states; a margin of 5 mm
+            keeps the robot out of the real obstacles between two checked states (without it,
+            about 1 path in 500 grazed an obstacle by 0.01-0.13 mm between samples). Returned
+            paths are re-checked against the exact geometry.
     """
 
     motion_resolution: float = 0.02
+    padding: float = 0.005
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.motion_resolution) and self.motion_resolution > 0):
             raise OptionsError(f"motion_resolution must be a positive number (rad), got {self.motion_resolution}")
+        if not (math.isfinite(self.padding) and 0.0 <= self.padding < 0.5):
+            raise OptionsError(f"padding must be in [0, 0.5) m, got {self.padding}")
 
 
 @dataclass
@@ -189,7 +198,16 @@ class PlanningContext:
         self.robot = robot
         self.scene = scene if scene is not None else Scene(name="empty")
         self.options = options or SpaceOptions()
-        self.checker = CollisionChecker(robot, self.scene, collision, reference=reference)
+        coll = collision or CollisionOptions()
+        if coll.padding == 0.0 and self.options.padding > 0.0:
+            coll = dataclasses.replace(coll, padding=self.options.padding)
+        #: the planning checker (obstacles inflated by the padding)
+        self.checker = CollisionChecker(robot, self.scene, coll, reference=reference)
+        #: the same checks on the exact geometry: dense re-checks, clearance, error messages
+        self.exact_checker = (
+            self.checker if coll.padding == 0.0
+            else CollisionChecker(robot, self.scene, dataclasses.replace(coll, padding=0.0), reference=reference)
+        )
         self.dof = robot.dof
         self.space = ob.RealVectorStateSpace(self.dof)
         bounds = ob.RealVectorBounds(self.dof)
@@ -237,7 +255,14 @@ class PlanningContext:
         """
         arr = self.robot.validate_configuration(q, what)
         if self.checker.in_collision(arr):
-            pairs = self.checker.colliding_pairs(arr)
+            if self.exact_checker is not self.checker and not self.exact_checker.in_collision(arr):
+                pairs = self.checker.colliding_pairs(arr)
+                shown = ", ".join(f"{a}–{b}" for a, b in pairs[:4]) or "an obstacle"
+                raise ConfigurationError(
+                    f"{what} configuration is within the {self.checker.options.padding:g} m safety padding "
+                    f"of an obstacle ({shown}); lower the padding to plan closer"
+                )
+            pairs = self.exact_checker.colliding_pairs(arr)
             shown = ", ".join(f"{a}–{b}" for a, b in pairs[:4]) or "a collision pair"
             raise ConfigurationError(f"{what} configuration is in collision ({shown})")
         return arr
@@ -275,12 +300,13 @@ class PlanningContext:
         self.si.setStateValidityCheckingResolution(min(1.0, step / extent))
 
     def path_is_valid(self, path: np.ndarray, resolution: float | None = None) -> bool:
-        """Dense independent re-check of a path (default: a quarter of the motion resolution)."""
+        """Dense re-check of a path against the exact geometry (default step: a quarter of the
+        motion resolution)."""
         res = resolution or self.options.motion_resolution * DENSE_RECHECK_FACTOR
         arr = np.asarray(path, dtype=float)
         if not all(self.robot.within_limits(q) for q in arr):
             return False
-        return self.checker.first_invalid_segment(arr, res) is None
+        return self.exact_checker.first_invalid_segment(arr, res) is None
 
     # ------------------------------------------------------------------ planning
     def make_planner(self, name: str) -> ob.Planner:

@@ -78,7 +78,7 @@ def fcl_checker(
 def colliding_start(uvms_context: PlanningContext, tank_goals: dict[str, Any]) -> np.ndarray:
     """A within-limits configuration touching the pipe: the first hit on tank pair 0's segment."""
     q0, q1 = tank_goals["pairs"][0]
-    return _first_colliding_point(uvms_context.checker, q0, q1)
+    return _first_colliding_point(uvms_context.exact_checker, q0, q1)
 
 
 def _assert_path_ok(
