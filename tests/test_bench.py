@@ -1,0 +1,237 @@
+"""The benchmark harness (ahmp_ompl.bench): configs, the OMPL log format, the smoke run end to end."""
+
+from __future__ import annotations
+
+import csv
+import math
+import sqlite3
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+from ompl import tools as ot
+
+from ahmp_ompl import bench
+from ahmp_ompl.cli import run
+from ahmp_ompl.errors import InputError, OptionsError
+
+#: The smoke config must finish in under 3 minutes on the 2-core CI machine (issue 5).
+SMOKE_BUDGET_S = 180.0
+
+
+def _read_csv(path: Path) -> tuple[list[str], list[dict[str, str]]]:
+    with open(path, newline="", encoding="utf-8") as fh:
+        reader = csv.DictReader(fh)
+        return list(reader.fieldnames or []), list(reader)
+
+
+def _table(db: Path, sql: str) -> list[tuple]:
+    con = sqlite3.connect(db)
+    try:
+        return con.execute(sql).fetchall()
+    finally:
+        con.close()
+
+
+def _columns(db: Path, table: str) -> set[str]:
+    return {row[1] for row in _table(db, f"PRAGMA table_info({table})")}
+
+
+# --- fast tests ---------------------------------------------------------------------------------
+def test_configs_are_frozen_and_validated():
+    """paper is the full protocol, smoke a small one; bad values are refused with the range."""
+    assert bench.PAPER.samples == (1000, 5000, 10000, 30000)
+    assert bench.PAPER.goal_counts == (1, 5, 10, 20, 50) and bench.PAPER.seeds == 5
+    assert bench.SMOKE.samples == (1000,) and bench.SMOKE.n_goals == 5
+    with pytest.raises(AttributeError):
+        bench.PAPER.seeds = 1  # type: ignore[misc]
+    for bad in ({"samples": ()}, {"samples": (5000, 1000)}, {"goal_counts": (0, 5)}, {"seeds": 0},
+                {"seeds_at": ((777, 1),)}, {"currents": (("a", 0.1), ("a", 0.2))}, {"goal_radius": (0.5, 0.3)},
+                {"tree_time_cap_s": math.inf}):
+        with pytest.raises(OptionsError):
+            replace(bench.PAPER, **bad)
+    reduced = replace(bench.PAPER, seeds_at=((30000, 3),))
+    assert reduced.seeds_for(30000) == 3 and reduced.seeds_for(1000) == 5
+    assert bench.get_config("smoke") is bench.SMOKE
+    with pytest.raises(InputError, match="paper"):
+        bench.get_config("full")
+
+
+def test_tasks_cover_the_protocols_longest_first():
+    """One Fig. 6 task per (size, seed), one Table I task, one disturbance task per level; keys and
+    OMPL seeds are unique and do not depend on the order."""
+    tasks = bench.make_tasks(bench.PAPER, 3)
+    fig6 = [t for t in tasks if t.kind == "fig6"]
+    assert len(fig6) == 4 * 5 and {t.seed for t in fig6} == {3, 4, 5, 6, 7}
+    assert [t.kind for t in tasks].count("table1") == 1
+    assert {t.level for t in tasks if t.kind == "disturbance"} == {"low", "medium", "high"}
+    assert tasks[0].samples == 30000
+    assert len({t.key for t in tasks}) == len(tasks) == len({t.ompl_seed for t in tasks})
+    assert bench.make_tasks(bench.PAPER, 3) == tasks
+
+
+def _leg(planner: str, i: int, t: float, solved: bool = True) -> bench.BenchLeg:
+    return bench.BenchLeg(planner, i, t, solved, 1.0 if solved else math.inf,
+                          expansions=2 if planner == bench.AHMP_KEY else None,
+                          iterations=10 if planner in (bench.RRT_KEY, bench.RRTC_KEY) else None)
+
+
+def test_fig6_rows_are_prefix_sums_of_one_sequence():
+    """The time for n goals is the cumulative time of the first n legs; success needs all n."""
+    cfg = replace(bench.SMOKE, goal_counts=(1, 2, 3))
+    legs = {p: [_leg(p, 0, 0.5), _leg(p, 1, 0.25, solved=p != bench.RRT_KEY), _leg(p, 2, 1.0)]
+            for p in bench.FIG6_PLANNERS}
+    run_ = bench.Fig6Run(1000, 0, 2.0, 1000, 9000, 1, "x", 0.1, 20, legs, 1000, 1010)
+    rows = bench.fig6_rows([run_], cfg)
+    assert len(rows) == len(bench.FIG6_PLANNERS) * 3
+    assert set(rows[0]) == set(bench.RESULTS_COLUMNS)
+    rrt = {r["goals"]: r for r in rows if r["planner"] == bench.RRT_KEY}
+    assert [rrt[g]["time_s"] for g in (1, 2, 3)] == [0.5, 0.75, 1.75]
+    assert [rrt[g]["success"] for g in (1, 2, 3)] == [True, False, False]
+    assert rrt[3]["legs_solved"] == 2 and rrt[3]["iterations"] == 30 and rrt[3]["path_length"] == 2.0
+    ahmp = {r["goals"]: r for r in rows if r["planner"] == bench.AHMP_KEY}
+    assert ahmp[3]["expansions"] == 6 and ahmp[3]["train_time_s"] == 0.1
+    ratio = bench.ratio_prm_ahmp(rows, 1000, 3)
+    assert ratio["ratio_of_means"] == pytest.approx(1.0)
+
+
+def test_ompl_log_format_loads_into_sqlite(tmp_path):
+    """A log written by format_ompl_log is read by OMPL's own readBenchmarkLog into the tables
+    Planner Arena uses: experiment properties as columns, run properties as columns of runs,
+    inf/nan as NULL, the status enum."""
+    props = [("time", "REAL"), ("solved", "BOOLEAN"), ("status", "ENUM"), ("graph states", "INTEGER")]
+    planners = [
+        bench.OmplLogPlanner("geometric_PRM", (("max_nearest_neighbors", "10"),),
+                             ((0.5, True, 6, 1000), (0.75, False, 4, 1001))),
+        bench.OmplLogPlanner("AHMP", (("tau", "0.5"), ("connect_k", "5")), ((0.25, True, 6, None),)),
+    ]
+    text = bench.format_ompl_log("unit", props, planners, experiment_properties=[("max_samples", "INTEGER", 1000)],
+                                 setup="line one\nline two", seed=7, time_limit_s=10.0, total_time_s=1.5,
+                                 cpuinfo="cpu: test")
+    log = tmp_path / "unit.log"
+    log.write_text(text)
+    db = tmp_path / "unit.db"
+    ot.readBenchmarkLog(str(db), [str(log)], False)
+    (name, runcount, seed, setup, samples), = _table(db, "SELECT name, runcount, seed, setup, max_samples FROM experiments")
+    assert (name, runcount, seed, samples) == ("unit", 2, "7", 1000) and "line two" in setup
+    assert {"time", "solved", "status", "graph_states"} <= _columns(db, "runs")
+    runs = _table(db, "SELECT p.name, r.time, r.solved, r.status, r.graph_states FROM runs r "
+                      "JOIN plannerConfigs p ON r.plannerid = p.id ORDER BY r.id")
+    assert runs == [("geometric_PRM", 0.5, 1, 6, 1000), ("geometric_PRM", 0.75, 0, 4, 1001), ("AHMP", 0.25, 1, 6, None)]
+    assert ("status", 6, "Exact solution") in _table(db, "SELECT * FROM enums")
+    with pytest.raises(InputError, match="BOOLEAN"):
+        bench.format_ompl_log("bad", [("time", "FLOAT")], [])
+    with pytest.raises(InputError, match="2 values"):
+        bench.format_ompl_log("bad", props, [bench.OmplLogPlanner("x", (), ((1.0, True),))])
+
+
+def test_bench_command_is_registered():
+    """`ahmp bench --help` exits 0 and an unknown config is a usage error (exit 2)."""
+    assert run(["bench", "--help"]) == 0
+    assert run(["bench", "--config", "nope"]) == 2
+
+
+# --- the smoke run (one run shared by the tests below) ----------------------------------------------
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    """`ahmp bench --config smoke --jobs 2`, run in-process through the CLI."""
+    out = tmp_path_factory.mktemp("bench") / "smoke"
+    t0 = time.perf_counter()
+    code = run(["bench", "--config", "smoke", "--out", str(out), "--jobs", "2", "--seed", "0"])
+    elapsed = time.perf_counter() - t0
+    assert code == 0
+    return out, elapsed, bench.load_result(out)
+
+
+@pytest.mark.slow
+def test_smoke_finishes_in_budget_and_writes_every_output(smoke):
+    """The smoke config finishes in under 3 minutes and writes the CSVs, logs, db, figures, summary."""
+    out, elapsed, result = smoke
+    assert elapsed < SMOKE_BUDGET_S
+    for name in ("results.csv", "legs.csv", "table1.csv", "disturbance.csv", "results.json", "benchmark.db",
+                 "fig6.png", "disturbance.png", "summary.md", bench.RESULT_PICKLE):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    assert (out / "fig6.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    summary = (out / "summary.md").read_text()
+    assert "2.56x" in summary and "0.28-0.39" in summary and "cores" in summary
+    assert len(result.fig6) == bench.SMOKE.seeds and len(result.table1) == bench.SMOKE.table_tests
+    assert [d.level for d in result.disturbance] == ["low", "medium", "high"]
+
+
+@pytest.mark.slow
+def test_smoke_results_csv_columns_and_rows(smoke):
+    """results.csv has the documented columns and one row per planner, size, seed and goal count;
+    PRM and AHMP solve every leg and every returned path passes the dense re-check."""
+    out, _, _ = smoke
+    cols, rows = _read_csv(out / "results.csv")
+    assert cols == list(bench.RESULTS_COLUMNS)
+    cfg = bench.SMOKE
+    assert len(rows) == len(bench.FIG6_PLANNERS) * len(cfg.samples) * cfg.seeds * len(cfg.goal_counts)
+    assert {r["planner"] for r in rows} == set(bench.FIG6_PLANNERS)
+    for r in rows:
+        assert float(r["time_s"]) >= 0 and float(r["roadmap_build_s"]) > 0 and r["invalid_paths"] == "0"
+        assert int(r["legs_solved"]) <= int(r["goals"])
+        if r["planner"] in (bench.PRM_KEY, bench.AHMP_KEY):
+            assert r["success"] == "True"
+    by = {(r["planner"], r["seed"], r["goals"]): float(r["time_s"]) for r in rows}
+    for (p, s, g), t in by.items():  # cumulative: more goals never take less time
+        if g == "5":
+            assert t >= by[(p, s, "1")]
+    t_cols, t_rows = _read_csv(out / "table1.csv")
+    assert t_cols == list(bench.TABLE1_COLUMNS) and len(t_rows) == 3 * cfg.table_tests
+    d_cols, d_rows = _read_csv(out / "disturbance.csv")
+    assert d_cols == list(bench.DIST_COLUMNS) and len(d_rows) == 3 * len(cfg.currents)
+    assert all(0.0 <= float(r["success_rate"]) <= 1.0 for r in d_rows)
+
+
+@pytest.mark.slow
+def test_smoke_ompl_logs_load_with_read_benchmark_log(smoke, tmp_path):
+    """The harness's OMPL logs load with ompl.tools.readBenchmarkLog: one experiment per size and
+    goal count, one run per seed and planner, times equal to results.csv's."""
+    out, _, _ = smoke
+    logs = sorted((out / "ompl_logs").glob("*.log"))
+    cfg = bench.SMOKE
+    assert len(logs) == len(cfg.samples) * len(cfg.goal_counts)
+    db = tmp_path / "fresh.db"
+    ot.readBenchmarkLog(str(db), [str(p) for p in logs], False)
+    assert _table(db, "SELECT COUNT(*) FROM experiments")[0][0] == len(logs)
+    names = {r[0] for r in _table(db, "SELECT name FROM plannerConfigs")}
+    assert names == set(bench.OMPL_LOG_NAMES.values())
+    n_runs = _table(db, "SELECT COUNT(*) FROM runs")[0][0]
+    assert n_runs == len(logs) * len(bench.FIG6_PLANNERS) * cfg.seeds
+    assert {"time", "solved", "status", "roadmap_construction_time", "legs_solved"} <= _columns(db, "runs")
+    assert {"max_samples", "goals"} <= _columns(db, "experiments")
+    _, rows = _read_csv(out / "results.csv")
+    want = sorted(round(float(r["time_s"]), 9) for r in rows)
+    got = sorted(round(t, 9) for (t,) in _table(db, "SELECT time FROM runs"))
+    assert got == want
+    # the harness's own database holds the same
+    assert _table(out / "benchmark.db", "SELECT COUNT(*) FROM runs")[0][0] == n_runs
+
+
+@pytest.mark.slow
+def test_smoke_results_do_not_depend_on_jobs(smoke):
+    """Same seeds, 1 job instead of 2: identical paths, path lengths, successes and sources
+    (timings and OMPL PRM's thread-timed roadmap growth excluded, see deterministic_view)."""
+    _, _, result2 = smoke
+    result1 = bench.run_bench(bench.SMOKE, seed=0, jobs=1)
+    v1, v2 = bench.deterministic_view(result1), bench.deterministic_view(result2)
+    assert v1["fig6"] == v2["fig6"]
+    assert v1["table1"] == v2["table1"]
+    assert v1["disturbance"] == v2["disturbance"]
+    assert all(leg.digest for run in result1.fig6 for leg in run.legs[bench.AHMP_KEY])
+
+
+@pytest.mark.slow
+def test_rewrite_regenerates_outputs_and_the_results_page(smoke):
+    """`ahmp bench --rewrite --doc` re-writes the outputs from the pickled result and writes the
+    results page with its figures next to it."""
+    out, _, _ = smoke
+    (out / "summary.md").unlink()
+    doc = out.parent / "docs" / "results.md"
+    assert run(["bench", "--config", "smoke", "--out", str(out), "--rewrite", "--doc", str(doc)]) == 0
+    assert (out / "summary.md").is_file()
+    text = doc.read_text()
+    assert "2.56x" in text and "ONE run" in text and "](results/fig6.png)" in text
+    assert (doc.parent / "results" / "fig6.png").is_file() and (doc.parent / "results" / "disturbance.png").is_file()
