@@ -690,7 +690,8 @@ def disturbance_run(cfg: BenchConfig, level: str, current: float, seed: int) -> 
     high = Observation(current_speed=current)
     calm = Observation(current_speed=opts.calm_current)
     planners = {
-        DIST_BN: ex.make_ahmp(ctx, shared, replace(base, w_uncertainty=opts.w_uncertainty, use_belief=True)),
+        DIST_BN: ex.make_ahmp(ctx, shared, replace(base, w_uncertainty=opts.w_uncertainty, use_belief=True,
+                                                    clearance_links=ex.bn_clearance_links(ctx))),
         DIST_NOBN: ex.make_ahmp(ctx, shared, replace(base, w_uncertainty=0.0, use_belief=False)),
         DIST_PRM: ex.make_ablation(ctx, shared, base),
     }

@@ -218,6 +218,7 @@ class CollisionChecker:
         self._bp = pin.BroadPhaseManager_NaiveCollisionManager(self.robot.model, self._gm, self._gd_bp)
         self._gm_dist = self._make_geom_model(obstacles, self.scene_pairs)
         self._gd_dist = self._gm_dist.createData()
+        self._dist_subsets: dict[frozenset[str], tuple[list[tuple[int, int]], pin.GeometryModel, pin.GeometryData]] = {}
         if self.options.backend == "fcl":
             self._fcl = _FclBackend(self)
         self._scene_version = self.scene.version
@@ -294,21 +295,32 @@ class CollisionChecker:
             return self._link_of(gid)
         return self._obstacle_list[gid - self.n_robot_geoms][0]
 
-    def clearance(self, q: np.ndarray) -> float:
-        """Minimum distance (m) between the robot and any obstacle at ``q`` (``inf`` if none).
+    def clearance(self, q: np.ndarray, links: Sequence[str] | None = None) -> float:
+        """Minimum distance (m) between the robot (or only its ``links``) and any obstacle at
+        ``q``; ``inf`` if there is no such pair.
 
         Zero or negative when in contact (coal reports penetration depth as a negative distance
         for primitive pairs).
         """
         self.sync()
-        if not self.scene_pairs:
+        pairs = self.scene_pairs
+        gm, gd = self._gm_dist, self._gd_dist
+        if links is not None:
+            key = frozenset(links)
+            for link in key:
+                if link not in self.robot.link_names:
+                    raise UnknownNameError("link", link, self.robot.link_names)
+            if key not in self._dist_subsets:
+                sub = [(i, j) for i, j in self.scene_pairs if self._link_of(i) in key]
+                gms = self._make_geom_model(self._obstacle_list, sub)
+                self._dist_subsets[key] = (sub, gms, gms.createData())
+            pairs, gm, gd = self._dist_subsets[key]
+        if not pairs:
             return math.inf
         if self.options.backend == "fcl":
-            return self._fcl.clearance(q)
-        idx = pin.computeDistances(
-            self.robot.model, self.robot.data, self._gm_dist, self._gd_dist, self.robot.full_configuration(q)
-        )
-        return float(self._gd_dist.distanceResults[idx].min_distance)
+            return self._fcl.clearance(q, {i for i, _ in pairs})
+        idx = pin.computeDistances(self.robot.model, self.robot.data, gm, gd, self.robot.full_configuration(q))
+        return float(gd.distanceResults[idx].min_distance)
 
     def check_motion(self, q0: np.ndarray, q1: np.ndarray, resolution: float) -> bool:
         """True when the straight joint-space segment q0 → q1, sampled every ``resolution``
@@ -393,10 +405,12 @@ class _FclBackend:
                 return True
         return False
 
-    def clearance(self, q: np.ndarray) -> float:
+    def clearance(self, q: np.ndarray, robot_geoms: set[int] | None = None) -> float:
         self._place(q)
         best = math.inf
-        for a, b, _ in self.scene_pairs:
+        for a, b, i in self.scene_pairs:
+            if robot_geoms is not None and i not in robot_geoms:
+                continue
             d = self._fcl.distance(a, b, self.dreq, self._fcl.DistanceResult())
             best = min(best, d)
         return best

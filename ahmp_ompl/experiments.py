@@ -828,6 +828,15 @@ def _execute(
     return [sim.execute(times, pos, observation, valid, opts.goal_tolerance).success for _ in range(n)]
 
 
+def bn_clearance_links(ctx: PlanningContext) -> tuple[str, ...] | None:
+    """The links whose clearance the Bayesian network sees: on the UVMS the arm below ``axis_e``
+    (the hull's fixed horizontal gap to the block cannot close under heave and arm-joint
+    disturbances), on other robots every link (None)."""
+    if "axis_e" in ctx.robot.joints and "heave" in ctx.robot.joint_names:
+        return ctx.robot.links_moved_by("axis_e")
+    return None
+
+
 def _min_clearance(ctx: PlanningContext, path: np.ndarray, step: float) -> float:
     """Smallest clearance (m) along ``path`` sampled every ``step`` in joint space."""
     best = math.inf
@@ -873,7 +882,8 @@ def disturbance_experiment(
     n_train, n_test = opts.train_legs, opts.test_legs
     points = sample_goals(ctx, n_train + n_test + 2, rng, roadmap=shared.roadmap, home=home_q,
                           min_separation=0.5)
-    bn_opts = replace(opts.ahmp, w_uncertainty=opts.w_uncertainty, use_belief=True)
+    bn_opts = replace(opts.ahmp, w_uncertainty=opts.w_uncertainty, use_belief=True,
+                      clearance_links=bn_clearance_links(ctx))
     planner = make_ahmp(ctx, shared, bn_opts)
     outcomes: list[bool] = []
     for i in range(n_train):

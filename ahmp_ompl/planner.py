@@ -108,6 +108,10 @@ class AHMPOptions:
         energy_weights: per-joint weights of the energy proxy sum_j c_j |dq_j| (default 1 each).
         velocity_limits: per-joint speeds for the execution-time estimate (default: the robot's
             URDF limits with a context, else 1 each).
+        clearance_links: links whose distance to the obstacles is the clearance feature of the
+            Bayesian network (default: every link). On the UVMS the arm's links
+            (``robot.links_moved_by("axis_e")``): the hull's fixed horizontal gap to an obstacle
+            cannot close under the disturbances the planner models (heave and arm joints).
         autosave: write the store after each change.
     """
 
@@ -131,6 +135,7 @@ class AHMPOptions:
     caution_weight: float = 2.0
     energy_weights: tuple[float, ...] | None = None
     velocity_limits: tuple[float, ...] | None = None
+    clearance_links: tuple[str, ...] | None = None
     autosave: bool = True
 
     def __post_init__(self) -> None:
@@ -282,6 +287,9 @@ class AHMP(ob.Planner):
             vl = tuple(np.where(np.isfinite(lim) & (lim > 0), lim, 1.0))
         if vl is not None and len(vl) != n:
             raise OptionsError(f"AHMPOptions.velocity_limits has {len(vl)} values for a {n}-D space")
+        if self.options.clearance_links is not None and context is not None:
+            for link in self.options.clearance_links:
+                context.robot.frame_id(link)  # UnknownNameError listing the links
         self._vel = np.asarray(vl if vl is not None else np.ones(n), dtype=float)
         if self.options.store is not None:
             self._open_store()
@@ -625,16 +633,27 @@ class AHMP(ob.Planner):
         # fallback: full A*
         res = self._search(self._conn(s, False, obs, objective), self._conn(g, True, obs, objective), cost, stop, g_q=g)
         expansions += res.expansions
-        if not res.found:
+        # under a composite cost the straight motion is a candidate too (not optimal by default)
+        direct_cost = math.inf
+        if cost is not None and objective is None and not res.stopped and self._motion_ok(s, g):
+            direct_cost = self._path_cost(np.vstack([s, g]), None, obs)
+        if not res.found and not math.isfinite(direct_cost):
             status = "timeout" if res.stopped or stop() else "no_path"
             return QueryResult(status, None, None, math.inf, expansions, 0.0)
-        assert res.path is not None and self.roadmap is not None
-        ids = list(res.path)
-        path = np.vstack([s[None, :], self.roadmap.vertices[ids], g[None, :]])
-        vids = np.array([-1] + ids + [-1], dtype=np.int64)
-        path, vids = _dedupe(path, vids)
+        path_cost = math.inf
+        if res.found:
+            assert res.path is not None and self.roadmap is not None
+            ids = list(res.path)
+            path = np.vstack([s[None, :], self.roadmap.vertices[ids], g[None, :]])
+            vids = np.array([-1] + ids + [-1], dtype=np.int64)
+            path, vids = _dedupe(path, vids)
+            path_cost = self._path_cost(path, objective, obs)
+        if direct_cost <= path_cost:
+            path, vids, source, path_cost = np.vstack([s, g]), np.array([-1, -1], dtype=np.int64), SOURCE_DIRECT, direct_cost
+        else:
+            source = SOURCE_SEARCH
         pid = self._cache(path, vids)
-        return QueryResult("exact_solution", SOURCE_SEARCH, path, self._path_cost(path, objective, obs), expansions, 0.0, pid)
+        return QueryResult("exact_solution", source, path, path_cost, expansions, 0.0, pid)
 
     def _ramp(
         self, q: np.ndarray, vertex: int, onto: bool, cost: np.ndarray | None, obs: Observation, objective: Any,
@@ -828,7 +847,11 @@ class AHMP(ob.Planner):
     def _clearance_fn(self) -> Callable[[np.ndarray], float] | None:
         if self.context is None:
             return None
-        return self.context.exact_checker.clearance  # type: ignore[no-any-return]
+        checker = self.context.exact_checker
+        links = self.options.clearance_links
+        if links is None:
+            return checker.clearance  # type: ignore[no-any-return]
+        return lambda q: float(checker.clearance(q, links))
 
     def _path_cost(self, path: np.ndarray, objective: Any, obs: Observation | None = None) -> float:
         """Cost of a path under the search cost (length with the default weights)."""

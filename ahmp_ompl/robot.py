@@ -311,6 +311,22 @@ class RobotModel:
             raise UnknownNameError("link", link, self.link_names)
         return int(self.model.getFrameId(link, pin.FrameType.BODY))
 
+    def links_moved_by(self, joint: str) -> tuple[str, ...]:
+        """Links in the subtree below ``joint`` (its child link and everything attached further
+        out), in tree order; e.g. the arm links below the UVMS's first arm joint."""
+        if joint not in self.joints:
+            raise UnknownNameError("joint", joint, self.joints)
+        by_parent: dict[str, list[str]] = {}
+        for j in self.joints.values():
+            by_parent.setdefault(j.parent, []).append(j.child)
+        out: list[str] = []
+        stack = [self.joints[joint].child]
+        while stack:
+            link = stack.pop()
+            out.append(link)
+            stack.extend(reversed(by_parent.get(link, [])))
+        return tuple(out)
+
     def default_ee_link(self) -> str:
         """The end-effector link used when none is named: ``tcp`` if present, else the last link."""
         for cand in ("tcp", "tool0", "ee_link", "end_effector"):
