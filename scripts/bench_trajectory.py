@@ -24,7 +24,7 @@ with collinear waypoints dropped):
 
 Compute time is the median over ``--repeats`` runs of ``time_parameterize`` per path (blend
 including its collision checks). ``--verify`` additionally verifies every trajectory at 1 kHz
-with the fcl backend.
+with the fcl backend on the exact geometry (no planning padding).
 
 Usage: python scripts/bench_trajectory.py [--paths 20] [--seed 0] [--grid 200] [--verify]
 """
@@ -165,7 +165,7 @@ def main() -> None:
     if args.verify:
         other_backend = "fcl" if checker.backend == "coal" else "coal"
         other = CollisionChecker(
-            robot, ctx.scene, replace(checker.options, backend=other_backend),  # type: ignore[attr-defined]
+            robot, ctx.scene, replace(checker.options, backend=other_backend, padding=0.0),  # type: ignore[attr-defined]
             reference=checker.reference,
         )
 
