@@ -1,8 +1,11 @@
 """The ``ahmp`` command.
 
-``ahmp plan`` plans a query on a robot from any URDF in a scene with an OMPL planner (or AHMP);
-``ahmp demo`` runs the UVMS demo on the shipped robot and tank. Exit codes: 0 solved, 1 not
-solved, 2 bad input (one line on stderr naming what is wrong, never a traceback).
+``ahmp plan`` plans a query or a goal sequence on a robot from any URDF in a scene with an OMPL
+planner or AHMP (optionally time-parameterized with Ruckig); ``ahmp demo`` runs the UVMS demo on
+the shipped robot and tank; ``ahmp roadmap build`` / ``ahmp inspect`` manage AHMP's experience
+store; ``ahmp bench`` runs the paper's experiments. Exit codes: 0 solved, 1 not solved (or a
+trajectory failed ``--verify``), 2 bad input (one line on stderr naming what is wrong, never a
+traceback).
 """
 
 from __future__ import annotations
@@ -239,23 +242,6 @@ def load_context(args: argparse.Namespace) -> Any:
 def _world_to_root(ctx: Any, xyz: np.ndarray) -> np.ndarray:
     m = np.linalg.inv(ctx.scene.robot_pose.matrix())
     return np.asarray(m[:3, :3] @ xyz + m[:3, 3])
-
-
-def _goal_from_args(ctx: Any, args: argparse.Namespace, start: np.ndarray) -> np.ndarray:
-    from .ik import solve_position_ik
-
-    if args.goal and args.goal_xyz:
-        raise InputError("give either --goal or --goal-xyz, not both")
-    if args.goal:
-        return np.asarray(ctx.validate(_floats(args.goal, "--goal"), "goal"))
-    if args.goal_xyz:
-        xyz = _floats(args.goal_xyz, "--goal-xyz")
-        if xyz.size != 3:
-            raise InputError(f"--goal-xyz needs 3 values (x,y,z), got {xyz.size}")
-        link = args.ee_link or ctx.robot.default_ee_link()
-        sols = solve_position_ik(ctx.checker, link, _world_to_root(ctx, xyz), reference=start, rng=args.seed)
-        return np.asarray(sols[0])
-    raise InputError("a goal is required: --goal Q1,Q2,.. or --goal-xyz X,Y,Z")
 
 
 def _emit_json(target: str | None, payload: dict[str, Any]) -> None:
