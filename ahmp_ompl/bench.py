@@ -95,6 +95,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError, OptionsError
+from .jsonutil import jsonable
 
 logger = logging.getLogger(__name__)
 
@@ -1446,18 +1447,6 @@ def write_results_doc(result: BenchResult, out_dir: str | os.PathLike[str], doc:
     return path
 
 
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, np.floating | np.integer | np.bool_):
-        return obj.item()
-    return obj
-
-
 def write_outputs(result: BenchResult, out_dir: str | os.PathLike[str]) -> dict[str, Path]:
     """Write every output file into ``out_dir`` (created) and return them by name."""
     out = Path(out_dir)
@@ -1502,7 +1491,7 @@ def write_outputs(result: BenchResult, out_dir: str | os.PathLike[str]) -> dict[
         "disturbance": [asdict(d) for d in result.disturbance],
         "ratios": {f"{s}/{g}": ratio_prm_ahmp(rows, s, g) for s in cfg.samples for g in cfg.goal_counts},
     }
-    files["results.json"].write_text(json.dumps(_jsonable(payload), indent=1), encoding="utf-8")
+    files["results.json"].write_text(json.dumps(jsonable(payload), indent=1), encoding="utf-8")
     files[RESULT_PICKLE] = out / RESULT_PICKLE
     with open(files[RESULT_PICKLE], "wb") as fh:
         pickle.dump(result, fh)
@@ -1608,7 +1597,7 @@ def cmd_bench(args: Any) -> int:
     if args.json:
         from .cli import _emit_json
 
-        _emit_json(args.json, _jsonable({"config": cfg.name, "wall_time_s": result.wall_time_s,
+        _emit_json(args.json, jsonable({"config": cfg.name, "wall_time_s": result.wall_time_s,
                                          "ratio": r, "out": str(out),
                                          "table1": table1_rows(result.table1),
                                          "disturbance": disturbance_rows(result.disturbance)}))

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError, StoreError
+from .jsonutil import jsonable
 
 
 def add_store_subcommands(sub: Any, add_robot_args: Callable[[argparse.ArgumentParser], None]) -> None:
@@ -190,7 +191,7 @@ def cmd_inspect(args: argparse.Namespace) -> int:
              if k not in ("waypoints", "vertex_ids")} | {"waypoints": len(p["waypoints"])}
             for p in prims
         ]
-    _emit_json(args.json, _jsonable(out))
+    _emit_json(args.json, jsonable(out))
     if args.json == "-":
         return 0
     fpd = summary.get("fingerprint", {})
@@ -228,20 +229,6 @@ def _bn_nodes() -> tuple[str, ...]:
     from .belief import NODES
 
     return tuple(NODES)
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, np.generic):
-        return x.item()
-    return x
 
 
 def plan_legs_ahmp(ctx: Any, start: np.ndarray, goals: list[np.ndarray], args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:

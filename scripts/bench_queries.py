@@ -41,12 +41,11 @@ import sys
 import time
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
-import numpy as np
 from ompl import util as ou
 
 from ahmp_ompl import experiments as ex
+from ahmp_ompl.jsonutil import jsonable
 from ahmp_ompl.roadmap import RoadmapOptions
 
 #: Targets of issue 3 (item 8).
@@ -62,18 +61,6 @@ def _ms(x: float) -> str:
 
 def _pct(x: float) -> str:
     return f"{100 * x:.0f}%" if math.isfinite(x) else "-"
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, np.floating | np.integer):
-        return obj.item()
-    return obj
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -206,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
             "targets": {label: ok for label, ok in checks},
             "total_time_s": total,
         }
-        args.json.write_text(json.dumps(_jsonable(out), indent=1))
+        args.json.write_text(json.dumps(jsonable(out), indent=1))
         print(f"wrote {args.json}")
     return 0
 
