@@ -81,16 +81,23 @@ class CollisionOptions:
             raise OptionsError(f"SRDF file not found: {self.srdf}")
 
 
-def _coal_shape(ob: Obstacle, pad: float = 0.0) -> coal.CollisionGeometry:
+def _padded_dims(ob: Obstacle, pad: float) -> tuple[float, ...]:
+    """Shape parameters of a primitive obstacle inflated by ``pad``: box (x, y, z) full extents,
+    sphere (r,), cylinder (r, length); the argument order of both backends' constructors."""
     if ob.type == "box":
         assert ob.size is not None
-        return coal.Box(*(v + 2 * pad for v in ob.size))
+        return tuple(v + 2 * pad for v in ob.size)
     if ob.type == "sphere":
         assert ob.radius is not None
-        return coal.Sphere(ob.radius + pad)
-    if ob.type == "cylinder":
-        assert ob.radius is not None and ob.length is not None
-        return coal.Cylinder(ob.radius + pad, ob.length + 2 * pad)
+        return (ob.radius + pad,)
+    assert ob.type == "cylinder" and ob.radius is not None and ob.length is not None
+    return (ob.radius + pad, ob.length + 2 * pad)
+
+
+def _coal_shape(ob: Obstacle, pad: float = 0.0) -> coal.CollisionGeometry:
+    ctor = {"box": coal.Box, "sphere": coal.Sphere, "cylinder": coal.Cylinder}.get(ob.type)
+    if ctor is not None:
+        return ctor(*_padded_dims(ob, pad))
     loader = coal.MeshLoader()
     return loader.load(str(ob.file), np.asarray(ob.scale, dtype=float))
 
@@ -454,15 +461,9 @@ def _to_fcl(gobj: pin.GeometryObject) -> object:
 def _obstacle_to_fcl(ob: Obstacle, pad: float = 0.0) -> object:
     import fcl
 
-    if ob.type == "box":
-        assert ob.size is not None
-        return fcl.Box(*(v + 2 * pad for v in ob.size))
-    if ob.type == "sphere":
-        assert ob.radius is not None
-        return fcl.Sphere(ob.radius + pad)
-    if ob.type == "cylinder":
-        assert ob.radius is not None and ob.length is not None
-        return fcl.Cylinder(ob.radius + pad, ob.length + 2 * pad)
+    ctor = {"box": fcl.Box, "sphere": fcl.Sphere, "cylinder": fcl.Cylinder}.get(ob.type)
+    if ctor is not None:
+        return ctor(*_padded_dims(ob, pad))
     return _mesh_to_fcl(str(ob.file), np.asarray(ob.scale))
 
 
