@@ -49,6 +49,7 @@ from ompl import base as ob
 from ompl import geometric as og
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
+from scipy.spatial.distance import cdist
 
 from ahmp_ompl.errors import ConfigurationError, InputError, OptionsError, PlanningError
 
@@ -83,10 +84,10 @@ _MAX_CONSECUTIVE_SAMPLE_FAILURES = 100
 #: A* checks the caller's termination condition every this many expansions (~0.5 ms of search).
 _PTC_CHECK_EVERY = 1000
 #: A* switches to a precomputed heuristic table after max(_H_TABLE_MIN, n / _H_TABLE_DIV)
-#: evaluations: a multi-goal h costs ~6 us per vertex in Python (10 goal distances), the numpy
-#: table ~0.16 us per vertex, so the table pays off after about n / 35 evaluations.
-_H_TABLE_MIN = 200
-_H_TABLE_DIV = 30
+#: evaluations: a multi-goal h costs 3-6 us per vertex in Python (5-10 goal distances), the
+#: table (scipy cdist) about 0.02-0.05 us per vertex, so it pays off after about n / 100.
+_H_TABLE_MIN = 100
+_H_TABLE_DIV = 100
 #: ``progress`` is called about this many times over a build (plus once at the end).
 _PROGRESS_STEPS = 100
 #: Relative tolerance of the admissibility check of a composite edge cost (float round-off).
@@ -1082,10 +1083,13 @@ def _make_heuristic(
 
     def table() -> list[float]:
         # h for every vertex at once: a long search evaluates h for a large part of the roadmap
-        best = np.full(roadmap.n_vertices, np.inf)
-        for g, c in goals:
-            best = np.minimum(best, scale * roadmap.metric.distance(roadmap.vertices, roadmap.vertices[g]) + c)
-        return list(best.tolist())
+        ids = [g for g, _ in goals]
+        costs = np.array([c for _, c in goals])
+        if roadmap.metric.euclidean:
+            d = cdist(roadmap.vertices, roadmap.vertices[ids])
+        else:
+            d = np.stack([roadmap.metric.distance(roadmap.vertices, roadmap.vertices[g]) for g in ids], axis=1)
+        return list(np.min(scale * d + costs[None, :], axis=1).tolist())
 
     after = max(_H_TABLE_MIN, roadmap.n_vertices // _H_TABLE_DIV)
     return _LazyHeuristic(lambda v: min(scale * dist(verts[v], p) + c for p, c in pairs), table, after)
