@@ -99,7 +99,8 @@ class Primitive:
 @dataclass(frozen=True)
 class OffRamp:
     """A chosen highway: primitive ``pid`` entered at waypoint ``i_on`` (vertex ``on_vertex``,
-    nearest to the start) and left at waypoint ``i_off`` (vertex ``off_vertex``, the oNode)."""
+    nearest to the start) and left at waypoint ``i_off`` (vertex ``off_vertex``, the oNode); a
+    vertex id of -1 marks an exact end configuration of the primitive, not a roadmap vertex."""
 
     pid: int
     i_on: int
@@ -258,10 +259,15 @@ class HeuristicMotionSpace:
         uncertainty: Callable[[Primitive], float],
         usable: Callable[[Primitive], bool] | None = None,
     ) -> OffRamp | None:
-        """Choose oNode near ``goal`` and the on-ramp near ``start`` (module docstring)."""
-        cands = self.near_highway(vertices, goal, tau)
-        if not cands:
-            return None
+        """Choose oNode near ``goal`` and the on-ramp near ``start`` (module docstring).
+
+        Off-ramp candidates are the highway nodes within ``tau`` of the goal and the exact end
+        configurations of the primitives (a cached goal is where a new goal near it is most
+        likely reached from; an end is not a roadmap vertex, so it is joined to the goal only by
+        a straight motion). An end configuration scores with the prior of the highway node next
+        to it on its primitive.
+        """
+        g = np.asarray(goal, float)
         total = sum(self.weights.values()) or 1.0
         u_cache: dict[int, float] = {}
 
@@ -270,33 +276,47 @@ class HeuristicMotionSpace:
                 u_cache[pid] = float(uncertainty(self.primitives[pid]))
             return u_cache[pid]
 
-        scored = []
-        for u, d in cands:
-            pids = {pid for pid, _ in self._through[u]}
-            best_u = min(unc(p) for p in pids)
+        # candidates: (score, tie-break key, [(pid, waypoint index)])
+        scored: list[tuple[float, tuple[int, int], list[tuple[int, int]]]] = []
+        for u, d in self.near_highway(vertices, g, tau):
+            through = self._through[u]
+            best_u = min(unc(p) for p, _ in through)
             score = (self.weights[u] / total) * math.exp(-lam * best_u) / (1.0 + d)
-            scored.append((score, u))
+            scored.append((score, (0, u), list(through)))
+        for prim in self.primitives.values():
+            last = len(prim.waypoints) - 1
+            for idx, nxt in ((0, 1), (last, last - 1)):
+                if prim.vertex_ids[idx] >= 0:
+                    continue  # a vertex end is already a highway candidate
+                d = float(np.linalg.norm(prim.waypoints[idx] - g))
+                if d > tau:
+                    continue
+                w = self.weights.get(int(prim.vertex_ids[nxt]), math.exp(-self.alpha * prim.length))
+                score = (w / total) * math.exp(-lam * unc(prim.pid)) / (1.0 + d)
+                scored.append((score, (1, prim.pid * 2 + (idx > 0)), [(prim.pid, idx)]))
+        if not scored:
+            return None
         scored.sort(key=lambda t: (-t[0], t[1]))
         s = np.asarray(start, float)
-        for score, u in scored:
+        for score, _, entries in scored:
             best: tuple[float, float, int, int, int] | None = None
-            for pid, i_off in self._through[u]:
+            for pid, i_off in entries:
                 prim = self.primitives[pid]
                 if usable is not None and not usable(prim):
                     continue
-                mask = prim.vertex_ids >= 0
-                idxs = np.nonzero(mask)[0]
-                dists = np.linalg.norm(prim.waypoints[idxs] - s, axis=1)
+                dists = np.linalg.norm(prim.waypoints - s, axis=1)
                 k = int(np.argmin(dists))
-                if dists[k] > tau:
+                if dists[k] > tau or k == i_off:
                     continue
-                key = (unc(pid), float(dists[k]), pid, int(idxs[k]), i_off)
+                key = (unc(pid), float(dists[k]), pid, k, i_off)
                 if best is None or key < best:
                     best = key
             if best is not None:
                 _, _, pid, i_on, i_off = best
-                prim = self.primitives[pid]
-                return OffRamp(pid, i_on, i_off, int(prim.vertex_ids[i_on]), u, score)
+                chosen = self.primitives.get(pid)
+                if chosen is None:  # dropped by ``usable`` while scanning
+                    continue
+                return OffRamp(pid, i_on, i_off, int(chosen.vertex_ids[i_on]), int(chosen.vertex_ids[i_off]), score)
         return None
 
     def segment(self, pid: int, i: int, j: int) -> tuple[np.ndarray, np.ndarray]:

@@ -610,18 +610,17 @@ class AHMP(ob.Planner):
                 usable=self._primitive_valid,
             )
             if ramp is not None:
-                first = self._ramp(s, ramp.on_vertex, True, cost, obs, objective, stop)
-                expansions += first.expansions
+                seg_q, seg_v = self.hms.segment(ramp.pid, ramp.i_on, ramp.i_off)
+                first = self._ramp(s, seg_q[0], ramp.on_vertex, True, cost, obs, objective, stop)
                 second = None
-                if first.found:
-                    second = self._ramp(g, ramp.off_vertex, False, cost, obs, objective, stop)
-                    expansions += second.expansions
-                if first.found and second is not None and second.found:
-                    assert first.path is not None and second.path is not None
-                    seg_q, seg_v = self.hms.segment(ramp.pid, ramp.i_on, ramp.i_off)
-                    ids = list(first.path) + [int(v) for v in seg_v[1:]] + list(second.path[1:])
-                    path = np.vstack([s[None, :], self.roadmap.vertices[ids], g[None, :]])
-                    vids = np.array([-1] + ids + [-1], dtype=np.int64)
+                if first is not None:
+                    expansions += first[2]
+                    second = self._ramp(g, seg_q[-1], ramp.off_vertex, False, cost, obs, objective, stop)
+                if first is not None and second is not None:
+                    expansions += second[2]
+                    # first ends at the on-ramp waypoint, second starts at the off-ramp waypoint
+                    path = np.vstack([first[0][:-1], seg_q, second[0][1:]])
+                    vids = np.concatenate([first[1][:-1], seg_v, second[1][1:]]).astype(np.int64)
                     path, vids = _dedupe(path, vids)
                     pid = self._cache(path, vids)
                     return QueryResult(
@@ -656,21 +655,37 @@ class AHMP(ob.Planner):
         return QueryResult("exact_solution", source, path, path_cost, expansions, 0.0, pid)
 
     def _ramp(
-        self, q: np.ndarray, vertex: int, onto: bool, cost: np.ndarray | None, obs: Observation, objective: Any,
-        stop: Callable[[], bool],
-    ) -> SearchResult:
-        """Join configuration ``q`` to highway vertex ``vertex`` (``onto``: q -> vertex, else
-        vertex -> q). For path length a valid straight motion is optimal and costs one motion
-        check instead of connecting ``q`` to its roadmap neighbours; otherwise a short A*."""
+        self, q: np.ndarray, w: np.ndarray, vertex: int, onto: bool, cost: np.ndarray | None, obs: Observation,
+        objective: Any, stop: Callable[[], bool],
+    ) -> tuple[np.ndarray, np.ndarray, int] | None:
+        """Join configuration ``q`` to the highway waypoint ``w`` (roadmap vertex ``vertex``, or
+        -1 for a primitive's exact end): ``onto`` q -> w, else w -> q. Returns the joining
+        waypoints (ordered along the motion, both ends included), their vertex ids and the A*
+        expansions spent, or ``None``.
+
+        For path length a valid straight motion is optimal and costs one motion check instead of
+        connecting ``q`` to its roadmap neighbours; an end configuration is joined only that way.
+        """
         assert self.roadmap is not None
-        v = self.roadmap.vertices[vertex]
-        if cost is None and objective is None:
-            a, b = (q, v) if onto else (v, q)
-            if self._motion_ok(a, b):
-                return SearchResult((vertex,), self.options.w_distance * float(np.linalg.norm(b - a)), 0)
+        a, b = (q, w) if onto else (w, q)
+        straight_first = (cost is None and objective is None) or vertex < 0
+        if straight_first and self._motion_ok(a, b):
+            ids = np.array([-1, vertex] if onto else [vertex, -1], dtype=np.int64)
+            return np.vstack([a, b]), ids, 0
+        if vertex < 0:
+            return None
         if onto:
-            return self._search(self._conn(q, False, obs, objective), [(vertex, 0.0)], cost, stop, g_q=None)
-        return self._search([(vertex, 0.0)], self._conn(q, True, obs, objective), cost, stop, g_q=q)
+            res = self._search(self._conn(q, False, obs, objective), [(vertex, 0.0)], cost, stop, g_q=None)
+        else:
+            res = self._search([(vertex, 0.0)], self._conn(q, True, obs, objective), cost, stop, g_q=q)
+        if not res.found:
+            return None
+        assert res.path is not None
+        verts = self.roadmap.vertices[list(res.path)]
+        ids = np.array(res.path, dtype=np.int64)
+        if onto:
+            return np.vstack([q[None, :], verts]), np.concatenate([[-1], ids]).astype(np.int64), res.expansions
+        return np.vstack([verts, q[None, :]]), np.concatenate([ids, [-1]]).astype(np.int64), res.expansions
 
     def _search(
         self,
