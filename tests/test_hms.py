@@ -1,0 +1,83 @@
+"""The Heuristic Motion Space: primitives, priors, exact reuse lookup, off-ramp selection."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ahmp_ompl.hms import HeuristicMotionSpace
+
+VERTICES = np.array([[0.5, 0.5], [0.3, 0.1], [0.7, 0.1], [5.0, 5.0]])
+
+
+def _hms() -> HeuristicMotionSpace:
+    hms = HeuristicMotionSpace(2, alpha=0.1)
+    hms.add(np.array([[0.0, 0.0], [0.3, 0.1], [0.5, 0.5], [0.7, 0.1], [1.0, 0.0]]),
+            np.array([-1, 1, 0, 2, -1]), length=2.0)
+    return hms
+
+
+def test_priors_are_normalised_and_grow_with_use() -> None:
+    """p(u) sums to one over the highway nodes and a reused primitive's nodes gain weight."""
+    hms = _hms()
+    other = hms.add(np.array([[0.0, 1.0], [5.0, 5.0]]), np.array([-1, 3]), length=6.0)
+    total = sum(hms.prior(u) for u in hms.highway_nodes)
+    assert total == pytest.approx(1.0)
+    before = hms.prior(3)
+    hms.reinforce(other)
+    assert hms.prior(3) > before
+    assert hms.weights[0] == pytest.approx(math.exp(-0.1 * 2.0))
+
+
+def test_exact_lookup_finds_both_directions_and_removal_forgets() -> None:
+    """find_exact matches a primitive forwards and backwards; remove drops its highway nodes."""
+    hms = _hms()
+    fwd = hms.find_exact(np.array([0.0, 0.0]), np.array([1.0, 0.0]), 1e-9)
+    rev = hms.find_exact(np.array([1.0, 0.0]), np.array([0.0, 0.0]), 1e-9)
+    assert fwd is not None and not fwd[1]
+    assert rev is not None and rev[1]
+    assert hms.find_exact(np.array([0.0, 0.1]), np.array([1.0, 0.0]), 1e-3) is None
+    hms.remove(fwd[0].pid)
+    assert len(hms) == 0 and len(hms.highway_nodes) == 0 and not hms.weights
+
+
+def test_offramp_at_a_vertex_near_the_goal() -> None:
+    """With a highway vertex within tau of the goal, it is the off-ramp."""
+    hms = _hms()
+    ramp = hms.select_offramp(VERTICES, np.array([0.02, 0.0]), np.array([0.72, 0.14]),
+                              tau=0.1, lam=1.0, uncertainty=lambda p: 0.0)
+    assert ramp is not None
+    assert ramp.off_vertex == 2 and ramp.i_off == 3
+    assert ramp.i_on == 0 and ramp.on_vertex == -1  # the exact start configuration
+
+
+def test_offramp_at_an_exact_end_when_no_vertex_is_near() -> None:
+    """A goal near a cached end configuration but far from every highway vertex leaves the
+    highway at that end (vertex id -1)."""
+    hms = _hms()
+    ramp = hms.select_offramp(VERTICES, np.array([0.02, 0.0]), np.array([1.05, 0.0]),
+                              tau=0.2, lam=1.0, uncertainty=lambda p: 0.0)
+    assert ramp is not None
+    assert (ramp.i_on, ramp.i_off, ramp.on_vertex, ramp.off_vertex) == (0, 4, -1, -1)
+    seg_q, seg_v = hms.segment(ramp.pid, ramp.i_on, ramp.i_off)
+    assert len(seg_q) == 5 and list(seg_v) == [-1, 1, 0, 2, -1]
+
+
+def test_no_offramp_when_start_or_goal_is_far() -> None:
+    """Nothing within tau of the goal, or no waypoint within tau of the start: no highway."""
+    hms = _hms()
+    assert hms.select_offramp(VERTICES, np.array([0.0, 0.0]), np.array([3.0, 3.0]),
+                              tau=0.2, lam=1.0, uncertainty=lambda p: 0.0) is None
+    assert hms.select_offramp(VERTICES, np.array([0.0, 3.0]), np.array([1.0, 0.0]),
+                              tau=0.2, lam=1.0, uncertainty=lambda p: 0.0) is None
+
+
+def test_state_round_trip() -> None:
+    """to_state / from_state keep primitives, metrics and priors."""
+    hms = _hms()
+    back = HeuristicMotionSpace.from_state(hms.to_state())
+    assert list(back.primitives) == list(hms.primitives)
+    np.testing.assert_array_equal(back.primitives[0].waypoints, hms.primitives[0].waypoints)
+    assert back.weights == hms.weights
