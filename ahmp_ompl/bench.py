@@ -1360,6 +1360,24 @@ def _fastest(table: Mapping[tuple[str, int, int], Mapping[str, float]], samples:
     return min(FIG6_PLANNERS, key=lambda p: table[(p, samples, goals)]["mean"])
 
 
+def _length_ratio_line(result: BenchResult, samples: int) -> str:
+    """A bullet comparing AHMP's path lengths with OMPL PRM's on the same Fig. 6 legs."""
+    ratios = []
+    for run in result.fig6:
+        if run.samples != samples:
+            continue
+        a, p = run.legs.get("ahmp", []), run.legs.get("ompl_prm", [])
+        for la, lp in zip(a, p, strict=False):
+            if la.solved and lp.solved and lp.length > 0:
+                ratios.append(la.length / lp.length)
+    if not ratios:
+        return "- (no legs to compare path lengths)"
+    arr = np.asarray(ratios)
+    return (f"- Path length AHMP / OMPL PRM on the same legs at {samples:,} samples: median "
+            f"{np.median(arr):.3f}, mean {arr.mean():.3f}, max {arr.max():.3f} over {arr.size} legs "
+            "(AHMP's highways trade a few percent of length for the search they skip).")
+
+
 def results_markdown(result: BenchResult, *, figures: str = "results/") -> str:
     """docs/results.md: how the run compares with the paper (numbers computed from ``result``),
     then the full summary (:func:`summary_markdown`) with image paths under ``figures``."""
@@ -1393,6 +1411,7 @@ def results_markdown(result: BenchResult, *, figures: str = "results/") -> str:
            f"- **Ratio OMPL PRM / AHMP at {s_hi:,} samples, {g_hi} goals: {_fmt(r_top['ratio_of_means'], 2)}x** "
            f"(per seed {_fmt(r_top['min_per_seed'], 2)}-{_fmt(r_top['max_per_seed'], 2)}x) vs the paper's "
            f"**{PAPER_RATIO_30K}x** ({PAPER_PRM_30K_S} s / {PAPER_AHMP_30K_S} s).",
+           _length_ratio_line(result, s_hi),
            f"- Absolute times are {PAPER_PRM_30K_S / prm_hi:.0f}x below the paper's: OMPL PRM + A* takes {_fmt(prm_hi, 3)} s for "
            f"{g_hi} goals at {s_hi:,} samples (paper {PAPER_PRM_30K_S} s) and {_fmt(prm_lo, 3)} s at {s_lo:,}; "
            f"its time hardly grows with the roadmap ({_fmt(prm_hi / prm_lo, 2)}x from {s_lo:,} to {s_hi:,}, "
