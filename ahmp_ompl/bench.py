@@ -113,7 +113,6 @@ __all__ = [
     "Fig6Run",
     "Table1Test",
     "Task",
-    "add_bench_subcommand",
     "deterministic_view",
     "disturbance_run",
     "fig6_rows",
@@ -1531,93 +1530,3 @@ def load_result(out_dir: str | os.PathLike[str]) -> BenchResult:
 
 
 # --- command line ------------------------------------------------------------------------------------------
-def add_bench_subcommand(sub: Any) -> None:
-    """Register ``ahmp bench`` on the ``ahmp`` subparsers."""
-    b = sub.add_parser(
-        "bench",
-        help="reproduce the paper's experiments against OMPL's planners (Fig. 6, Table I, disturbance)",
-        description="Runs the paper's Fig. 6 protocol (OMPL PRM + A*, AHMP, OMPL RRT and RRTConnect over "
-        "goal sequences at several roadmap sizes), Table I (trajectory differences PRM vs AHMP / RRT) and the "
-        "disturbance experiment (AHMP with and without the Bayesian network vs PRM) in a process pool, and "
-        "writes results.csv, OMPL benchmark logs (+ benchmark.db for Planner Arena), figures and summary.md.",
-    )
-    b.add_argument("--config", choices=sorted(CONFIGS), default="smoke",
-                   help="'paper' (the full protocol) or 'smoke' (a small CI run); default smoke")
-    b.add_argument("--out", metavar="DIR", default=None, help="output folder (default: bench-<config>)")
-    b.add_argument("--jobs", type=int, default=max(1, min(2, os.cpu_count() or 1)), metavar="N",
-                   help="worker processes (default: min(2, cores)); results do not depend on it")
-    b.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
-    b.add_argument("--json", metavar="OUT.json", help="also write the summary numbers as JSON ('-': stdout)")
-    b.add_argument("--doc", metavar="RESULTS.md",
-                   help="also write a results page (docs/results.md) with the figures copied next to it")
-    b.add_argument("--rewrite", action="store_true",
-                   help=f"do not run: re-write the outputs in --out from its {RESULT_PICKLE}")
-    b.set_defaults(func=cmd_bench)
-
-
-def _progress(total: int) -> tuple[EventCallback, Callable[[], None]]:
-    """A rich progress bar on stderr naming the running tasks (one line per task without a TTY)."""
-    if not sys.stderr.isatty():
-        def plain(kind: str, key: str, done: int, tot: int, running: list[str]) -> None:
-            if kind == "done":
-                print(f"[{done}/{tot}] done {key}", file=sys.stderr, flush=True)
-
-        return plain, lambda: None
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    progress = Progress(TextColumn("bench"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                        TextColumn("{task.description}"), console=Console(stderr=True), transient=True)
-    task = progress.add_task("starting", total=total)
-    progress.start()
-
-    def update(kind: str, key: str, done: int, tot: int, running: list[str]) -> None:
-        progress.update(task, completed=done, total=tot, description="running: " + ", ".join(running))
-        if kind == "done":
-            progress.console.print(f"done {key}")
-
-    return update, progress.stop
-
-
-def cmd_bench(args: Any) -> int:
-    """``ahmp bench``: run, write the outputs, print where they are and the headline numbers."""
-    cfg = get_config(args.config)
-    if args.jobs < 1:
-        raise InputError(f"--jobs must be >= 1, got {args.jobs}")
-    if args.seed < 0:
-        raise InputError(f"--seed must be >= 0, got {args.seed}")
-    out = Path(args.out) if args.out else Path(f"bench-{cfg.name}")
-    command = f"ahmp bench --config {cfg.name} --out {out} --jobs {args.jobs} --seed {args.seed}"
-    if args.rewrite:
-        result = load_result(out)
-        cfg = result.config
-    else:
-        update, stop = _progress(len(make_tasks(cfg, args.seed)))
-        try:
-            result = run_bench(cfg, seed=args.seed, jobs=args.jobs, on_event=update, command=command)
-        finally:
-            stop()
-    files = write_outputs(result, out)
-    if args.doc:
-        files[Path(args.doc).name] = write_results_doc(result, out, args.doc)
-    rows = fig6_rows(result.fig6, cfg)
-    r = ratio_prm_ahmp(rows, cfg.samples[-1], cfg.n_goals)
-    print(f"bench '{cfg.name}': {len(result.task_times)} tasks, {result.jobs} jobs, {result.wall_time_s:.1f} s wall")
-    print(f"OMPL PRM / AHMP at {cfg.samples[-1]:,} samples, {cfg.n_goals} goals: {r['ratio_of_means']:.2f}x "
-          f"(paper at 30,000: {PAPER_RATIO_30K}x)")
-    for t in result.table1:
-        a, b = t.pairs["prm_vs_ahmp"], t.pairs["prm_vs_rrt"]
-        print(f"Table I test {t.test + 1}: PRM vs AHMP {a['mean']:.3f} ± {a['std']:.3f} rad, PRM vs RRT "
-              f"{b['mean']:.3f} ± {b['std']:.3f} rad")
-    for d in result.disturbance:
-        print(f"disturbance {d.level} ({d.current_speed:g} m/s): " + ", ".join(
-            f"{DIST_TITLES[p]} {100 * d.success_rate(p):.1f}%" for p in DIST_PLANNERS))
-    print(f"wrote {', '.join(sorted(files))} to {out}/")
-    if args.json:
-        from .cli import _emit_json
-
-        _emit_json(args.json, jsonable({"config": cfg.name, "wall_time_s": result.wall_time_s,
-                                         "ratio": r, "out": str(out),
-                                         "table1": table1_rows(result.table1),
-                                         "disturbance": disturbance_rows(result.disturbance)}))
-    return 0

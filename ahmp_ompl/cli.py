@@ -179,7 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     d.set_defaults(func=cmd_demo)
     add_store_subcommands(sub, _add_robot_args)
-    from .bench import add_bench_subcommand
+    from .cli_bench import add_bench_subcommand
 
     add_bench_subcommand(sub)
     return parser
