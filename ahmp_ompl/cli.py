@@ -223,10 +223,12 @@ def load_context(args: argparse.Namespace) -> Any:
     if args.srdf and not srdf.is_file():
         raise InputError(f"SRDF file not found: {args.srdf}")
     home = None
+    clearance_links = None
     if srdf.is_file():
-        from .srdf import read_group_state
+        from .srdf import read_group_links, read_group_state
 
         home = read_group_state(srdf, "home", robot)
+        clearance_links = read_group_links(srdf, "clearance", robot)
     reference = home if home is not None else robot.home()
     ctx = PlanningContext(
         robot,
@@ -236,6 +238,7 @@ def load_context(args: argparse.Namespace) -> Any:
         reference=reference,
     )
     ctx.home = reference  # type: ignore[attr-defined]
+    ctx.clearance_links = clearance_links  # type: ignore[attr-defined]
     return ctx
 
 
@@ -515,7 +518,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
         raise InputError(f"--time must be a positive number of seconds, got {args.time}")
     if args.planner != "ahmp":
         used = [flag for flag, v in (("--store", args.store), ("--evidence", args.evidence), ("--tau", args.tau),
-                                     ("--no-hms", args.no_hms)) if v]
+                                     ("--no-hms", args.no_hms), ("--w-uncertainty", args.w_uncertainty),
+                                     ("--clearance-links", args.clearance_links)) if v is not None and v is not False]
         if used:
             raise InputError(f"{', '.join(used)} only apply to --planner ahmp")
     elif args.evidence:

@@ -69,6 +69,19 @@ def add_ahmp_plan_args(p: argparse.ArgumentParser) -> None:
         help="sensor readings for the Bayesian network: current=M/S,visibility=0..1,skerr=M",
     )
     g.add_argument("--tau", type=float, metavar="RAD", help="off-ramp radius (default from AHMPOptions)")
+    g.add_argument(
+        "--w-uncertainty",
+        type=float,
+        metavar="W",
+        help="weight of the Bayesian network's uncertainty in the search cost (default 0: path length); "
+        "> 0 makes the search avoid tight passages under the current evidence",
+    )
+    g.add_argument(
+        "--clearance-links",
+        metavar="L1,L2,..",
+        help="links whose obstacle distance is the network's clearance feature (default: the SRDF group "
+        "'clearance', else every link)",
+    )
     g.add_argument("--no-hms", action="store_true", help="plain A* on the roadmap (the ablation)")
 
 
@@ -105,6 +118,13 @@ def _options(args: argparse.Namespace, ctx: Any) -> Any:
         kwargs["k_neighbors"] = int(args.k)
     if getattr(args, "tau", None) is not None:
         kwargs["tau"] = float(args.tau)
+    if getattr(args, "w_uncertainty", None) is not None:
+        kwargs["w_uncertainty"] = float(args.w_uncertainty)
+    links_arg = getattr(args, "clearance_links", None)
+    if links_arg:
+        kwargs["clearance_links"] = tuple(lk.strip() for lk in links_arg.split(",") if lk.strip())
+    elif getattr(ctx, "clearance_links", None):
+        kwargs["clearance_links"] = tuple(ctx.clearance_links)
     return AHMPOptions(**kwargs)
 
 

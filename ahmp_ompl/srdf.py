@@ -1,4 +1,4 @@
-"""Minimal SRDF reading: named joint states (``<group_state>``).
+"""Minimal SRDF reading: named joint states (``<group_state>``) and the links of a group.
 
 Collision-pair disabling from ``<disable_collisions>`` lives in :mod:`ahmp_ompl.collision`.
 """
@@ -38,3 +38,24 @@ def read_group_state(path: Path, name: str, robot: RobotModel) -> np.ndarray | N
                 except ValueError as exc:
                     raise InputError(f"SRDF {path}: group_state {name!r} joint {jname!r}: bad value {value!r}") from exc
     return q if found else None
+
+
+def read_group_links(path: Path, name: str, robot: RobotModel) -> tuple[str, ...] | None:
+    """The ``<link>`` members of SRDF group ``name`` (``None`` if there is no such group).
+
+    Raises:
+        InputError: a listed link does not exist in the robot.
+    """
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise InputError(f"cannot read SRDF {path}: {exc}") from exc
+    for group in root.iter("group"):
+        if group.get("name") != name:
+            continue
+        links = tuple(str(el.get("name")) for el in group.iter("link") if el.get("name"))
+        unknown = [lk for lk in links if lk not in robot.link_names]
+        if unknown:
+            raise InputError(f"SRDF {path}: group {name!r} names unknown link(s) {unknown}")
+        return links
+    return None

@@ -90,3 +90,22 @@ def test_store_of_another_robot_is_refused(store: Path, capsys: pytest.CaptureFi
     assert code == 2
     err = capsys.readouterr().err
     assert "robot_hash" in err or "joint_names" in err
+
+
+def test_bn_weighted_search_from_the_cli(store: Path, tmp_path: Path, uvms_context) -> None:  # type: ignore[no-untyped-def]
+    """--w-uncertainty with high-current evidence plans a valid path; the SRDF 'clearance' group
+    is the network's clearance feature, and an unknown --clearance-links link is refused."""
+    from ahmp_ompl.srdf import read_group_links
+
+    links = read_group_links(ROOT / "urdf" / "uvms.srdf", "clearance", uvms_context.robot)
+    assert links is not None and "m1_link" in links and "vehicle_base_link" not in links
+    goals = yaml.safe_load(GOALS.read_text())
+    out = tmp_path / "bn.json"
+    code = run(["plan", "--planner", "ahmp", "--store", str(store), "--goal", ",".join(map(str, goals["goals"][5])),
+                "--evidence", "current=0.6,visibility=0.5", "--w-uncertainty", "5", "--json", str(out)])
+    assert code == 0
+    doc = json.loads(out.read_text())
+    assert doc["status"] == "exact_solution"
+    assert uvms_context.path_is_valid(np.array(doc["path"]))
+    assert run(["plan", "--planner", "ahmp", "--store", str(store), "--goal", ",".join(map(str, goals["goals"][5])),
+                "--clearance-links", "no_such_link"]) == 2
