@@ -112,9 +112,14 @@ def solve_position_ik(
         if len(solutions) >= opts.max_solutions:
             break
     if not solutions:
+        where = f"position ({x_star[0]:.3f}, {x_star[1]:.3f}, {x_star[2]:.3f}) of link {link!r}"
+        if best_err < opts.tolerance:
+            raise UnreachableGoalError(
+                f"{where} is unreachable: the arm reaches it within limits, but every solution found "
+                f"from {len(seeds)} seeds is in collision"
+            )
         raise UnreachableGoalError(
-            f"position ({x_star[0]:.3f}, {x_star[1]:.3f}, {x_star[2]:.3f}) of link {link!r} is unreachable: "
-            f"no collision-free solution within limits from {len(seeds)} seeds "
+            f"{where} is unreachable: no solution within limits from {len(seeds)} seeds "
             f"(smallest position error reached {best_err:.3f} m)"
         )
     solutions.sort(key=lambda s: float(np.linalg.norm(s - ref)))

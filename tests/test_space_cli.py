@@ -425,3 +425,10 @@ def test_ahmp_demo_runs(tmp_path: Path) -> None:
     assert doc["trajectory"]["verified"] is True
     assert [leg["source"] for leg in doc["ahmp"][1]["legs"]] == ["reuse"] * 10
     assert "leaked" not in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_ik_reachable_but_colliding_position_says_so(uvms_context: PlanningContext, tank_goals: dict[str, Any]) -> None:
+    """A position inside the pipe is reported as reachable but colliding."""
+    pipe = uvms_context.scene["pipe"]
+    with pytest.raises(UnreachableGoalError, match="every solution found .* is in collision"):
+        solve_position_ik(uvms_context.checker, "tcp", np.asarray(pipe.pose.xyz), reference=tank_goals["home"], rng=0)
