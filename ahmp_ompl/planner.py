@@ -72,6 +72,8 @@ logger = logging.getLogger(__name__)
 EDGE_FEATURE_LENGTH = 0.5
 #: Cached start/goal connections (configurations seen recently; starts are usually old goals).
 CONNECTION_CACHE_SIZE = 512
+#: Waypoints past a ramp corner tried for a straight shortcut at each end of a highway path.
+RAMP_SHORTCUT_TRIES = 3
 #: Lazy re-validation rounds before a search gives up (each round removes >= 1 invalid edge).
 MAX_LAZY_ROUNDS = 200
 
@@ -622,6 +624,8 @@ class AHMP(ob.Planner):
                     path = np.vstack([first[0][:-1], seg_q, second[0][1:]])
                     vids = np.concatenate([first[1][:-1], seg_v, second[1][1:]]).astype(np.int64)
                     path, vids = _dedupe(path, vids)
+                    if cost is None and objective is None:
+                        path, vids = self._cut_ramp_corners(path, vids)
                     pid = self._cache(path, vids)
                     return QueryResult(
                         "exact_solution", SOURCE_HIGHWAY, path, self._path_cost(path, objective, obs), expansions, 0.0, pid,
@@ -653,6 +657,21 @@ class AHMP(ob.Planner):
             source = SOURCE_SEARCH
         pid = self._cache(path, vids)
         return QueryResult("exact_solution", source, path, path_cost, expansions, 0.0, pid)
+
+    def _cut_ramp_corners(self, path: np.ndarray, vids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Shorten a highway path at both ends: join the start (goal) straight to the farthest of
+        the next few waypoints it sees, skipping the corner at the ramp (at most
+        ``RAMP_SHORTCUT_TRIES`` motion checks per end; with path length as the cost a valid
+        straight motion is never longer than the waypoints it replaces)."""
+        for _ in range(2):
+            n = len(path)
+            for j in range(min(n - 1, 1 + RAMP_SHORTCUT_TRIES), 1, -1):
+                if self._motion_ok(path[0], path[j]):
+                    path = np.vstack([path[:1], path[j:]])
+                    vids = np.concatenate([vids[:1], vids[j:]])
+                    break
+            path, vids = path[::-1], vids[::-1]  # second pass: the goal end
+        return path, vids
 
     def _ramp(
         self, q: np.ndarray, w: np.ndarray, vertex: int, onto: bool, cost: np.ndarray | None, obs: Observation,
