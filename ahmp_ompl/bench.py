@@ -1372,9 +1372,11 @@ def _length_ratio_line(result: BenchResult, samples: int) -> str:
     if not ratios:
         return "- (no legs to compare path lengths)"
     arr = np.asarray(ratios)
+    why = ("AHMP's paths are shorter where its highway paths take straight shortcuts past the ramp "
+           "corners, which a roadmap path cannot" if np.median(arr) < 1.0 else
+           "AHMP's highways trade some length for the search they skip")
     return (f"- Path length AHMP / OMPL PRM on the same legs at {samples:,} samples: median "
-            f"{np.median(arr):.3f}, mean {arr.mean():.3f}, max {arr.max():.3f} over {arr.size} legs "
-            "(AHMP's highways trade a few percent of length for the search they skip).")
+            f"{np.median(arr):.3f}, mean {arr.mean():.3f}, max {arr.max():.3f} over {arr.size} legs ({why}).")
 
 
 def results_markdown(result: BenchResult, *, figures: str = "results/") -> str:
