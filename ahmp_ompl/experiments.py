@@ -829,12 +829,12 @@ def _execute(
 
 
 def bn_clearance_links(ctx: PlanningContext) -> tuple[str, ...] | None:
-    """The links whose clearance the Bayesian network sees: on the UVMS the arm below ``axis_e``
-    (the hull's fixed horizontal gap to the block cannot close under heave and arm-joint
-    disturbances), on other robots every link (None)."""
-    if "axis_e" in ctx.robot.joints and "heave" in ctx.robot.joint_names:
-        return ctx.robot.links_moved_by("axis_e")
-    return None
+    """The links whose clearance the Bayesian network sees: the ``clearance`` group of the SRDF
+    next to the robot's URDF (the shipped UVMS lists its arm links there), else every link."""
+    from .srdf import read_group_links
+
+    srdf = ctx.robot.urdf_path.with_suffix(".srdf")
+    return read_group_links(srdf, "clearance", ctx.robot) if srdf.is_file() else None
 
 
 def _min_clearance(ctx: PlanningContext, path: np.ndarray, step: float) -> float:
