@@ -278,6 +278,7 @@ class AHMP(ob.Planner):
         self._cost: np.ndarray | None = None
         self._cost_scale = 1.0
         self._wu = self.options.w_uncertainty
+        self._clearance_memo: dict[bytes, float] = {}
         n = self.dim
         ew = self.options.energy_weights
         if ew is not None and len(ew) != n:
@@ -356,6 +357,7 @@ class AHMP(ob.Planner):
         self.hms = HeuristicMotionSpace(self.dim, self.options.alpha)
         self.belief = BayesianNetwork(self.belief.options)
         self._edge_ok = self._vertex_ok = self._vertex_clearance = None
+        self._clearance_memo.clear()
         self._conn_cache.clear()
         self._start = self._goal = None
         self._cost_key = self._cost = None
@@ -852,10 +854,22 @@ class AHMP(ob.Planner):
         if o.w_time:
             cost += o.w_time * float(np.max(delta / self._vel))
         if self._wu:
-            fn = self._clearance_fn()
-            clear = min(fn(a), fn(b)) if fn is not None else math.inf
+            clear = min(self._clearance_at(a), self._clearance_at(b))
             cost += self._wu * length * float(self._uncertainty_of_clearance(obs, np.array([clear]))[0])
         return cost
+
+    def _clearance_at(self, q: np.ndarray) -> float:
+        """Clearance of one configuration, memoized for the current world (a path's cost and its
+        connections ask for the same configurations again)."""
+        key = np.asarray(q, dtype=np.float64).tobytes()
+        hit = self._clearance_memo.get(key)
+        if hit is None:
+            fn = self._clearance_fn()
+            hit = float(fn(q)) if fn is not None else math.inf
+            if len(self._clearance_memo) >= CONNECTION_CACHE_SIZE * 16:
+                self._clearance_memo.clear()
+            self._clearance_memo[key] = hit
+        return hit
 
     def _uncertainty_of_clearance(self, obs: Observation, clearance: np.ndarray) -> np.ndarray:
         lo, hi = self.belief.options.clearance_thresholds
@@ -929,12 +943,11 @@ class AHMP(ob.Planner):
         return prim.pid
 
     def _path_clearance(self, path: np.ndarray, vids: np.ndarray) -> float:
-        fn = self._clearance_fn()
-        if fn is None:
+        if self._clearance_fn() is None:
             return math.inf
         cached = self._vertex_clearance
         vals = [
-            float(cached[v]) if cached is not None and v >= 0 else float(fn(q))
+            float(cached[v]) if cached is not None and v >= 0 else self._clearance_at(q)
             for q, v in zip(path, vids.tolist(), strict=True)
         ]
         return min(vals) if vals else math.inf
@@ -974,6 +987,7 @@ class AHMP(ob.Planner):
             self._ext_version = ext  # type: ignore[assignment]
             self._world += 1
             self._conn_cache.clear()
+            self._clearance_memo.clear()
             self._vertex_clearance = None
             self._cost_key = None
             if self.roadmap is not None:
