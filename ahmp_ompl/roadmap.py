@@ -781,8 +781,11 @@ class RoadmapBuilder:
         *,
         ptc: Callable[[], bool] | None = None,
         progress: Callable[[int, int], None] | None = None,
+        target: int | None = None,
     ) -> Roadmap:
-        """Grow until complete or ``ptc`` fires; return the roadmap exported so far."""
+        """Grow to ``target`` milestones (default ``max_samples``; more grows the roadmap past
+        it, as OMPL's PRM keeps growing while a query is unsolved) or until ``ptc`` fires;
+        return the roadmap exported so far (``complete`` once it holds ``max_samples``)."""
         si, prm, opts = self.si, self.prm, self.options
         sampler_ref = self._sampler_ref
         first = not sampler_ref and opts.sampler == "seeded"
@@ -796,7 +799,7 @@ class RoadmapBuilder:
                 return sampler
 
             si.setValidStateSamplerAllocator(allocate)
-        n_target = opts.max_samples
+        n_target = opts.max_samples if target is None else max(int(target), 1)
         stopped_by = ""
         try:
             if not si.isSetup():
@@ -831,17 +834,15 @@ class RoadmapBuilder:
                 si.clearValidStateSamplerAllocator()
                 si.setup()
         n_milestones = prm.milestoneCount()
-        complete = n_milestones >= n_target
+        complete = n_milestones >= opts.max_samples
         if progress is not None:
             progress(n_milestones, n_target)
-        if not complete:
+        if n_milestones < n_target:
             logger.warning("roadmap growth stopped at %d of %d milestones (%s)",
                            n_milestones, n_target, stopped_by)
         milestones = None
         if sampler_ref:
             milestones = sampler_ref[0].accepted
-            if complete:
-                sampler_ref[0].accepted = None  # later PRM solve() calls reuse it: stop recording
         roadmap = roadmap_from_prm(si, prm, self.metric, complete=complete, seed=self.seed,
                                    milestones=milestones)
         logger.info("roadmap: %d milestones, %d exported vertices, %d edges, %d components (seed %s)",

@@ -152,6 +152,7 @@ def test_highway_used_for_goal_near_cached_path() -> None:
     ss = make_setup()
     si = ss.getSpaceInformation()
     planner = AHMP(si, AHMPOptions(max_samples=600, seed=3, tau=0.2))
+    planner.ensure_roadmap()  # a valid straight motion is answered without a roadmap
     planner.query((0.05, 0.05), (0.95, 0.05))
     ablation = AHMP(si, AHMPOptions(use_hms=False))
     assert planner.roadmap is not None
@@ -268,9 +269,10 @@ def test_uvms_scene_change_never_returns_a_colliding_path(uvms_robot, fresh_tank
 
 def test_interrupted_roadmap_growth_resumes_to_the_same_roadmap() -> None:
     """Solves whose budget ends during roadmap growth continue it; the finished roadmap equals
-    one grown in a single call with the same seed."""
+    one grown in a single call with the same seed (the HMS is off: a cached answer would return
+    at once without growing)."""
     ss = make_setup()
-    planner = AHMP(ss.getSpaceInformation(), AHMPOptions(max_samples=400, seed=11))
+    planner = AHMP(ss.getSpaceInformation(), AHMPOptions(max_samples=400, seed=11, use_hms=False, cache_paths=False))
     ss.setPlanner(planner)
     set_query(ss, (0.1, 0.1), (0.9, 0.1))
     ss.setup()

@@ -1,0 +1,15 @@
+"""The AHMP planner: options, one query's cost model, the world its caches belong to, its store.
+
+``planner`` (the ``ob.Planner`` subclass and its phases), ``options`` (:class:`AHMPOptions`),
+``cost`` (:class:`CostModel`, one per query), ``world`` (:class:`WorldTracker`, the one world
+version, and the caches tagged with it), ``persistence`` (the planner's side of the experience
+store), ``result`` (:class:`QueryResult`).
+"""
+
+from __future__ import annotations
+
+from .options import AHMPOptions
+from .planner import AHMP, PlannerContext, make_ahmp
+from .result import QueryResult
+
+__all__ = ["AHMP", "AHMPOptions", "PlannerContext", "QueryResult", "make_ahmp"]

@@ -1,0 +1,263 @@
+"""Search costs of one AHMP query: one :class:`CostModel`, built once per query.
+
+Three kinds, chosen when the query starts and never changed during it:
+
+* ``length`` — joint-space path length times ``w_distance`` (the default). A valid straight motion
+  is then optimal (triangle inequality), which the planner uses to skip searches.
+* ``composite`` — ``w_distance`` x length + ``w_energy`` x sum_j c_j |dq_j| + ``w_time`` x
+  max_j |dq_j| / v_j + ``w_uncertainty`` x length x U(clearance): the paper's weighted cost over
+  distance, energy, execution time and the Bayesian network's uncertainty of a motion at its
+  clearance. ``w_uncertainty`` is the query's caution weight (raised when a cached motion was
+  refused as unlikely to succeed).
+* ``objective`` — an OMPL ``OptimizationObjective`` set on the problem definition.
+
+The model answers the cost of a motion, of a path, of roadmap connections, and gives the per-edge
+cost array of the roadmap's CSR (``None`` for plain length, so A* uses the stored weights) with an
+admissible heuristic scale. Clearances come from a :class:`ClearanceOracle`, whose memo is tagged
+with the world it was measured in.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from ompl import base as ob
+
+from ..belief import BayesianNetwork, Observation, PathFeatures
+from ..roadmap import Roadmap
+from .world import TaggedCache
+
+#: Representative edge length (rad) used when asking the network about one roadmap edge.
+EDGE_FEATURE_LENGTH = 0.5
+#: Clearances memoized per world (configurations asked again by a path's cost and connections).
+CLEARANCE_MEMO_SIZE = 8192
+
+CostKind = Literal["length", "composite", "objective"]
+
+
+class ClearanceOracle:
+    """Clearance of configurations to the obstacles, memoized for one world at a time.
+
+    Args:
+        fn: the exact-geometry clearance of a configuration (``None``: no scene, always ``inf``).
+    """
+
+    def __init__(self, fn: Callable[[np.ndarray], float] | None) -> None:
+        self._fn = fn
+        self._memo: TaggedCache[float] = TaggedCache(CLEARANCE_MEMO_SIZE)
+        self._vertices: tuple[tuple[int, int], np.ndarray] | None = None
+
+    @property
+    def available(self) -> bool:
+        """True when clearances are measured (a planning context with a scene)."""
+        return self._fn is not None
+
+    def at(self, q: np.ndarray, world: int) -> float:
+        """Clearance of configuration ``q`` in ``world``."""
+        if self._fn is None:
+            return math.inf
+        key = np.asarray(q, dtype=np.float64).tobytes()
+        hit = self._memo.get(key, world)
+        if hit is None:
+            hit = float(self._fn(q))
+            self._memo.put(key, world, hit)
+        return hit
+
+    def of_vertices(self, roadmap: Roadmap, world: int) -> np.ndarray:
+        """Clearance of every roadmap vertex in ``world`` (computed once per world and size)."""
+        tag = (world, roadmap.n_vertices)
+        if self._vertices is not None and self._vertices[0] == tag:
+            return self._vertices[1]
+        if self._fn is None:
+            values = np.full(roadmap.n_vertices, np.inf)
+        else:
+            values = np.array([self._fn(q) for q in roadmap.vertices])
+        self._vertices = (tag, values)
+        return values
+
+    def vertices_known(self, roadmap: Roadmap, world: int) -> np.ndarray | None:
+        """The vertex clearances if already computed for ``world`` and this roadmap."""
+        if self._vertices is not None and self._vertices[0] == (world, roadmap.n_vertices):
+            return self._vertices[1]
+        return None
+
+    def path(self, path: np.ndarray, vids: np.ndarray, roadmap: Roadmap | None, world: int) -> float:
+        """Minimum clearance over a path's waypoints (roadmap vertices from the vertex table)."""
+        if self._fn is None:
+            return math.inf
+        table = self.vertices_known(roadmap, world) if roadmap is not None else None
+        vals = [
+            float(table[v]) if table is not None and v >= 0 else self.at(q, world)
+            for q, v in zip(path, vids.tolist(), strict=True)
+        ]
+        return min(vals) if vals else math.inf
+
+    def clear(self) -> None:
+        """Forget every memoized clearance."""
+        self._memo.clear()
+        self._vertices = None
+
+
+@dataclass(frozen=True)
+class CostWeights:
+    """The composite cost's weights and per-joint scales (from :class:`AHMPOptions`)."""
+
+    w_distance: float
+    w_energy: float
+    w_time: float
+    energy: np.ndarray
+    velocity: np.ndarray
+
+
+class CostModel:
+    """The search cost of one query (see the module docstring).
+
+    Args:
+        weights: the composite weights.
+        w_uncertainty: this query's weight of the network's uncertainty.
+        objective: an OMPL objective replacing the composite cost, or ``None``.
+        belief, observation: the network and the evidence the uncertainty is asked under.
+        clearance: the clearance oracle; ``world``: the world clearances are measured in.
+        to_state: converts a configuration to an OMPL state (objective costs).
+    """
+
+    def __init__(
+        self,
+        weights: CostWeights,
+        *,
+        w_uncertainty: float,
+        objective: ob.OptimizationObjective | None,
+        belief: BayesianNetwork,
+        observation: Observation,
+        clearance: ClearanceOracle,
+        world: int,
+        to_state: Callable[[np.ndarray], ob.State],
+    ) -> None:
+        self.weights = weights
+        self.w_uncertainty = w_uncertainty
+        self.objective = objective
+        self.belief = belief
+        self.observation = observation
+        self.clearance = clearance
+        self.world = world
+        self._to_state = to_state
+        w = weights
+        self.kind: CostKind
+        if objective is not None:
+            self.kind = "objective"
+        elif self.w_uncertainty == 0 and w.w_energy == 0 and w.w_time == 0:
+            self.kind = "length"
+        else:
+            self.kind = "composite"
+        self._table: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def is_length(self) -> bool:
+        """True for the path-length cost (a valid straight motion is optimal)."""
+        return self.kind == "length"
+
+    @property
+    def heuristic_scale(self) -> float:
+        """Scale of the Euclidean A* heuristic that stays admissible (0: no heuristic)."""
+        if self.kind == "objective":
+            return 0.0
+        w = self.weights
+        if self.kind == "length":
+            return w.w_distance
+        # every term is >= its coefficient x Euclidean length
+        return w.w_distance + w.w_energy * float(w.energy.min())
+
+    def key(self, roadmap: Roadmap) -> tuple[Any, ...]:
+        """What the per-edge cost array depends on (the planner keeps the last one)."""
+        if self.kind == "objective":
+            return ("objective", id(self.objective), id(roadmap))
+        if self.kind == "length":
+            return ("length", self.weights.w_distance, id(roadmap))
+        outcomes = self.belief.num_outcomes if self.w_uncertainty else 0
+        return ("composite", self.observation, outcomes, self.world, self.w_uncertainty, id(roadmap))
+
+    # ------------------------------------------------------------------ costs
+    def _uncertainty_table(self) -> np.ndarray:
+        if self._table is None:
+            lo, hi = self.belief.options.clearance_thresholds
+            reps = np.array([lo / 2, (lo + hi) / 2, 2 * hi])
+            self._table = np.array([
+                self.belief.uncertainty(self.observation, PathFeatures(EDGE_FEATURE_LENGTH, float(c))) for c in reps
+            ])
+        return self._table
+
+    def uncertainty_at_clearance(self, clearance: np.ndarray) -> np.ndarray:
+        """The network's uncertainty of motions at these clearances (binned as the network's)."""
+        lo, hi = self.belief.options.clearance_thresholds
+        return np.asarray(self._uncertainty_table()[np.digitize(clearance, [lo, hi])])
+
+    def motion(self, a: np.ndarray, b: np.ndarray, length: float) -> float:
+        """Cost of the straight motion a -> b of joint-space length ``length``."""
+        if self.objective is not None:
+            return float(self.objective.motionCost(self._to_state(a), self._to_state(b)).value())
+        w = self.weights
+        cost = w.w_distance * length
+        if self.kind == "length":
+            return cost
+        delta = np.abs(np.asarray(b) - np.asarray(a))
+        if w.w_energy:
+            cost += w.w_energy * float(delta @ w.energy)
+        if w.w_time:
+            cost += w.w_time * float(np.max(delta / w.velocity))
+        if self.w_uncertainty:
+            clear = min(self.clearance.at(a, self.world), self.clearance.at(b, self.world))
+            cost += self.w_uncertainty * length * float(self.uncertainty_at_clearance(np.array([clear]))[0])
+        return cost
+
+    def path(self, path: np.ndarray) -> float:
+        """Cost of a path (sum of its straight motions)."""
+        lengths = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        if self.kind == "length":
+            return float(self.weights.w_distance * lengths.sum())
+        return float(sum(self.motion(a, b, float(n)) for a, b, n in zip(path[:-1], path[1:], lengths, strict=True)))
+
+    def connections(
+        self, q: np.ndarray, conns: Sequence[tuple[int, float]], roadmap: Roadmap, reverse: bool
+    ) -> list[tuple[int, float]]:
+        """Roadmap connections ``(vertex, length)`` of ``q`` with their cost under this model
+        (``reverse``: the motions run vertex -> q)."""
+        if self.kind == "length":
+            w = self.weights.w_distance
+            return list(conns) if w == 1.0 else [(v, w * c) for v, c in conns]
+        out = []
+        for v, c in conns:
+            a, b = (roadmap.vertices[v], q) if reverse else (q, roadmap.vertices[v])
+            out.append((v, self.motion(a, b, c)))
+        return out
+
+    def edge_costs(self, roadmap: Roadmap) -> np.ndarray | None:
+        """Per-edge cost aligned with the roadmap's CSR, or ``None`` for the stored lengths."""
+        w = self.weights
+        if self.kind == "length":
+            return None if w.w_distance == 1.0 else w.w_distance * np.asarray(roadmap.weights)
+        src = np.repeat(np.arange(roadmap.n_vertices), np.diff(roadmap.indptr))
+        if self.objective is not None:
+            return np.array([
+                self.objective.motionCost(self._to_state(roadmap.vertices[a]), self._to_state(roadmap.vertices[b])).value()
+                for a, b in zip(src.tolist(), roadmap.indices.tolist(), strict=True)
+            ])
+        delta = np.abs(roadmap.vertices[roadmap.indices] - roadmap.vertices[src])
+        lengths = np.asarray(roadmap.weights)
+        cost = w.w_distance * lengths
+        if w.w_energy:
+            cost = cost + w.w_energy * (delta @ w.energy)
+        if w.w_time:
+            cost = cost + w.w_time * np.max(delta / w.velocity, axis=1)
+        if self.w_uncertainty:
+            clear = self.clearance.of_vertices(roadmap, self.world)
+            edge_clear = np.minimum(clear[src], clear[roadmap.indices])
+            cost = cost + self.w_uncertainty * lengths * self.uncertainty_at_clearance(edge_clear)
+        return np.asarray(cost, dtype=float)
+
+
+__all__ = ["EDGE_FEATURE_LENGTH", "ClearanceOracle", "CostModel", "CostWeights"]

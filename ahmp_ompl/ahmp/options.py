@@ -1,0 +1,119 @@
+"""Options of the AHMP planner: one frozen, validated dataclass; every default stated once."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import OptionsError
+from ..roadmap import RoadmapOptions
+
+#: Growth cap (x max_samples) for a query given no termination condition: without a deadline a
+#: start and goal in different components of the free space would otherwise grow it forever.
+UNBOUNDED_QUERY_GROWTH = 4
+
+@dataclass(frozen=True)
+class AHMPOptions:
+    """Options of the AHMP planner (all validated).
+
+    Attributes:
+        max_samples: roadmap milestones grown by OMPL's PRM (paper: 1k / 5k / 10k / 30k).
+        k_neighbors: PRM's k (neighbours each milestone tries to join).
+        connect_k: nearest roadmap vertices tried when connecting a start or goal.
+        tau: off-ramp / on-ramp radius (joint-space distance) around goal and start. 0.5 rad
+            keeps highway detours short on the UVMS (at 0.75 and 1.5 the W2 benchmark's highway
+            paths reached 1.6x and 2.1x the roadmap optimum; below 0.35 no highway was used).
+        lam: lambda, weight of the uncertainty U_u in the off-ramp score exp(-lambda U_u).
+        alpha: prior decay per unit path length in the highway prior update.
+        success_floor: minimum P(success | E) for exact reuse of a cached primitive.
+        goal_tolerance: distance under which a primitive end counts as the query's start/goal.
+        seed: seed of the roadmap sampler (same seed, same roadmap); recorded in results.
+        store: experience store file (SQLite); ``None`` keeps everything in memory.
+        use_hms: reuse cached paths (off: plain A* on the roadmap, the ablation).
+        use_belief: let the Bayesian network gate reuse and weight the off-ramp choice.
+        cache_paths: cache every new path as a primitive.
+        w_distance, w_uncertainty, w_energy, w_time: weights of the composite cost of the
+            searches (distance, BN uncertainty x length, energy proxy, execution time); the
+            defaults make it path length. An optimization objective set on the problem
+            definition replaces them.
+        caution_weight: when a cached primitive is refused because P(success | E) is below
+            ``success_floor``, the replacement search weighs uncertainty by at least this much, so
+            it looks for a safer motion instead of finding the same one again.
+        energy_weights: per-joint weights of the energy proxy sum_j c_j |dq_j| (default 1 each).
+        velocity_limits: per-joint speeds for the execution-time estimate (default: the robot's
+            URDF limits with a context, else 1 each).
+        clearance_links: links whose distance to the obstacles is the clearance feature of the
+            Bayesian network (default: every link). On the UVMS the arm's links
+            (``robot.links_moved_by("axis_e")``): the hull's fixed horizontal gap to an obstacle
+            cannot close under the disturbances the planner models (heave and arm joints).
+        autosave: write the store after each change.
+        max_milestones: cap on the roadmap's size when it grows past ``max_samples`` because a
+            query's start and goal are not connected (``None``: no cap; growth then stops only
+            at the query's termination condition, as OMPL's PRM does). A query without a
+            termination condition grows at most to ``UNBOUNDED_QUERY_GROWTH`` x max_samples.
+    """
+
+    max_samples: int = 5000
+    k_neighbors: int = 10
+    connect_k: int = 10
+    tau: float = 0.5
+    lam: float = 2.0
+    alpha: float = 0.05
+    success_floor: float = 0.5
+    goal_tolerance: float = 1e-6
+    seed: int | None = 0
+    store: str | Path | None = None
+    use_hms: bool = True
+    use_belief: bool = True
+    cache_paths: bool = True
+    w_distance: float = 1.0
+    w_uncertainty: float = 0.0
+    w_energy: float = 0.0
+    w_time: float = 0.0
+    caution_weight: float = 2.0
+    energy_weights: tuple[float, ...] | None = None
+    velocity_limits: tuple[float, ...] | None = None
+    clearance_links: tuple[str, ...] | None = None
+    autosave: bool = True
+    max_milestones: int | None = None
+
+    def __post_init__(self) -> None:
+        for name, lo in (("max_samples", 1), ("k_neighbors", 1), ("connect_k", 1)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                raise OptionsError(f"AHMPOptions.{name} must be an int >= {lo}, got {v!r}")
+        for name in ("tau", "lam", "alpha", "goal_tolerance", "w_distance", "w_uncertainty", "w_energy", "w_time",
+                     "caution_weight"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise OptionsError(f"AHMPOptions.{name} must be a finite number >= 0, got {v!r}")
+        if self.tau <= 0:
+            raise OptionsError(f"AHMPOptions.tau must be > 0, got {self.tau}")
+        if not 0.0 <= self.success_floor <= 1.0:
+            raise OptionsError(f"AHMPOptions.success_floor must lie in [0, 1], got {self.success_floor}")
+        if self.w_distance + self.w_uncertainty + self.w_energy + self.w_time <= 0:
+            raise OptionsError("AHMPOptions: at least one cost weight must be > 0")
+        if self.seed is not None and (isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0):
+            raise OptionsError(f"AHMPOptions.seed must be None or an int >= 0, got {self.seed!r}")
+        if self.max_milestones is not None and (
+            isinstance(self.max_milestones, bool) or not isinstance(self.max_milestones, int)
+            or self.max_milestones < self.max_samples
+        ):
+            raise OptionsError(
+                f"AHMPOptions.max_milestones must be None or an int >= max_samples ({self.max_samples}), "
+                f"got {self.max_milestones!r}"
+            )
+        for name in ("energy_weights", "velocity_limits"):
+            v = getattr(self, name)
+            if v is not None and not all(math.isfinite(x) and x > 0 for x in v):
+                raise OptionsError(f"AHMPOptions.{name} must be positive numbers, got {v!r}")
+
+    def roadmap_options(self) -> RoadmapOptions:
+        """The roadmap part of these options."""
+        return RoadmapOptions(
+            max_samples=self.max_samples, k_neighbors=self.k_neighbors, seed=self.seed, connect_k=self.connect_k
+        )
+
+
+__all__ = ["UNBOUNDED_QUERY_GROWTH", "AHMPOptions"]

@@ -1,0 +1,161 @@
+"""The planner's side of the experience store: what AHMP loads, what it writes and when.
+
+:class:`PlannerStore` wraps one :class:`~ahmp_ompl.store.ExperienceStore` for one planner. It
+loads the roadmap, the Heuristic Motion Space and the Bayesian network, says whether they were
+saved for the current scene, and writes the changes a query made (the primitives it touched or
+dropped, the network after an outcome, the outcome log) in one transaction.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..belief import BayesianNetwork
+from ..hms import HeuristicMotionSpace, Primitive
+from ..roadmap import Roadmap
+from ..store import FORMAT_VERSION, ExperienceStore, Fingerprint
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Loaded:
+    """What a store held when it was opened.
+
+    Attributes:
+        roadmap: the stored roadmap, or ``None``.
+        roadmap_meta: its metadata (max_samples, seed, ...).
+        hms: the stored motion space, or ``None``.
+        belief: the stored network, or ``None``.
+        same_scene: the store was last saved for the current scene (its motions and roadmap
+            edges were validated in this world); ``False`` also when unknown.
+    """
+
+    roadmap: Roadmap | None
+    roadmap_meta: dict[str, Any]
+    hms: HeuristicMotionSpace | None
+    belief: BayesianNetwork | None
+    same_scene: bool
+
+
+class PlannerStore:
+    """One planner's experience store file.
+
+    Args:
+        path: the store file.
+        fingerprint: the planning problem's fingerprint (checked against the file's).
+        scene_fingerprint: the current scene's fingerprint (``None`` without a scene).
+    """
+
+    def __init__(self, path: str | Path, fingerprint: Fingerprint, scene_fingerprint: str | None) -> None:
+        self.path = Path(path)
+        self.scene_fingerprint = scene_fingerprint
+        self._store = ExperienceStore(self.path, fingerprint)
+        self._dirty: set[int] = set()
+        self._removed: set[int] = set()
+        self._outcomes: list[dict[str, Any]] = []
+
+    def load(self) -> Loaded:
+        """Read the roadmap, the HMS and the network."""
+        roadmap: Roadmap | None = None
+        meta: dict[str, Any] = {}
+        stored = self._store.load_roadmap()
+        if stored is not None:
+            arrays, meta = stored
+            roadmap = Roadmap.from_arrays(arrays)
+        state = self._store.load_hms()
+        hms = HeuristicMotionSpace.from_state(state) if state is not None else None
+        bn = self._store.load_belief()
+        belief = BayesianNetwork.from_dict(bn) if bn is not None else None
+        saved_scene = self._store.get_meta("scene_fingerprint")
+        same = saved_scene is None or saved_scene == self.scene_fingerprint
+        if not same:
+            logger.info("store %s was saved for another scene; its motions will be re-validated", self.path)
+        return Loaded(roadmap, dict(meta), hms, belief, same)
+
+    @property
+    def has_roadmap(self) -> bool:
+        """True when the file holds a roadmap."""
+        return self._store.has_roadmap()
+
+    # ------------------------------------------------------------------ changes of one query
+    def touched(self, prim: Primitive) -> None:
+        """``prim`` was added or its counters changed."""
+        self._dirty.add(prim.pid)
+
+    def dropped(self, pid: int) -> None:
+        """Primitive ``pid`` was removed from the HMS."""
+        self._removed.add(pid)
+        self._dirty.discard(pid)
+
+    def outcome(self, prim: Primitive, record: dict[str, Any]) -> None:
+        """An execution outcome of ``prim`` to append to the log."""
+        self._dirty.add(prim.pid)
+        self._outcomes.append(record)
+
+    # ------------------------------------------------------------------ writing
+    def save_roadmap(self, roadmap: Roadmap, meta: dict[str, Any]) -> None:
+        """Store the roadmap (and the scene it is valid for)."""
+        with self._store.transaction():
+            self._store.save_roadmap(roadmap.to_arrays(), meta)
+            self._save_scene()
+
+    def flush(self, hms: HeuristicMotionSpace, belief: BayesianNetwork, *, save_belief: bool = False) -> None:
+        """Write the primitives touched or dropped since the last flush, the pending outcomes
+        and (``save_belief``) the network, in one transaction."""
+        if not (self._dirty or self._removed or save_belief or self._outcomes):
+            return
+        with self._store.transaction():
+            self._store.save_hms(hms.to_state(), changed=set(self._dirty), removed=set(self._removed))
+            if save_belief:
+                self._store.save_belief(belief.to_dict())
+            if self._outcomes:
+                self._store.append_outcomes(self._outcomes)
+            self._save_scene()
+        self._dirty.clear()
+        self._removed.clear()
+        self._outcomes = []
+
+    def save_all(self, roadmap: Roadmap | None, meta: dict[str, Any], hms: HeuristicMotionSpace,
+                 belief: BayesianNetwork) -> None:
+        """Write everything now."""
+        with self._store.transaction():
+            if roadmap is not None and roadmap.complete and not self._store.has_roadmap():
+                self._store.save_roadmap(roadmap.to_arrays(), meta)
+            self._store.save_hms(hms.to_state())
+            self._store.save_belief(belief.to_dict())
+            if self._outcomes:
+                self._store.append_outcomes(self._outcomes)
+            self._save_scene()
+        self._dirty.clear()
+        self._removed.clear()
+        self._outcomes = []
+
+    def _save_scene(self) -> None:
+        if self.scene_fingerprint is not None:
+            self._store.set_meta("scene_fingerprint", self.scene_fingerprint)
+
+    def close(self) -> None:
+        """Close the file (call :meth:`save_all` or :meth:`flush` first)."""
+        self._store.close()
+
+
+def outcome_record(prim: Primitive, success: bool, obs: Any, tracking_error: float | None) -> dict[str, Any]:
+    """The outcome-log record of one execution of ``prim``."""
+    return {
+        "primitive_id": prim.pid,
+        "success": bool(success),
+        "current_speed": obs.current_speed,
+        "visibility": obs.visibility,
+        "station_keeping_error": obs.station_keeping_error,
+        "tracking_error": tracking_error,
+        "length": prim.length,
+        "min_clearance": prim.min_clearance if math.isfinite(prim.min_clearance) else None,
+    }
+
+
+__all__ = ["FORMAT_VERSION", "Loaded", "PlannerStore", "outcome_record"]

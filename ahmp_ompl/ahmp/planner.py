@@ -1,0 +1,971 @@
+"""AHMP: the Adaptive Heuristic Motion Planner as an OMPL planner (``ob.Planner`` subclass).
+
+Buchholz, Carlucho, Grimaldi, Koskinopoulou, Petillot, "Context-Aware Behavior Learning with
+Heuristic Motion Memory for Underwater Manipulation", IROS 2025, arXiv:2507.14099.
+
+The paper's Algorithm 1 concatenates ``A*(s -> oNode) || HMS[oNode].path || A*(oNode -> g)``, which
+does not chain (the first part already ends at oNode). We build the consistent version. Per
+query (start s, goal g, evidence E), each step a named phase of :class:`AHMP`:
+
+1. the Bayesian network takes the current evidence E (:meth:`AHMP.set_observation`);
+2. **reuse** (:meth:`AHMP._reuse`): a cached primitive joining s and g (either direction), valid
+   in the current world, whose P(success | E) clears ``success_floor``, is returned without
+   search — and without touching the roadmap, so an answer from memory returns at once;
+3. **direct** (:meth:`AHMP._direct`): under the path-length cost a valid straight motion is
+   optimal (triangle inequality);
+4. **highway** (:meth:`AHMP._highway`): the off-ramp oNode near g and the on-ramp near s on one
+   primitive (:meth:`HeuristicMotionSpace.select_offramp`), path = A*(s -> on-ramp) || cached
+   segment || A*(oNode -> g);
+5. **search** (:meth:`AHMP._search_phase`): full A* on the roadmap; while start and goal are
+   not connected the roadmap keeps growing (as OMPL's PRM does) until they are or the
+   termination condition fires — TIMEOUT only then;
+6. the new path is cached as a primitive (length, energy proxy, execution time, clearance) and
+   the highway priors are reinforced; execution outcomes (:meth:`AHMP.record_outcome`) update
+   the network's CPDs.
+
+The roadmap is grown by OMPL's ``og.PRM`` on the problem's ``SpaceInformation`` and searched with
+our A* over its exported arrays (:mod:`ahmp_ompl.roadmap`). The OMPL multi-query seam is kept:
+``clearQuery()`` forgets the start and goal and keeps the roadmap and the HMS; ``clear()``
+forgets everything held in memory.
+
+World changes: :class:`~ahmp_ompl.ahmp.world.WorldTracker` owns the world's version (the scene's
+version with a planning context; :meth:`AHMP.invalidate` on a plain OMPL problem, whose validity
+checker is otherwise taken as static, as OMPL's PRM does). Every cache is tagged with the world
+(and roadmap) it was computed for; after a change, roadmap edges and vertices are re-validated
+lazily on candidate paths and primitives before use (dropped if they fail).
+
+Binding notes (OMPL 2.0.1 nanobind wheel): start and goal states are read through
+``getPlannerInputStates()`` (``ProblemDefinition.getStartState`` hands out a wrapper that frees the
+state it does not own); overriding ``getPlannerData`` in Python crashes when C++ calls it, so the
+roadmap export is :meth:`AHMP.export_planner_data`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+from importlib.metadata import PackageNotFoundError, version
+from typing import Any, Protocol
+
+import numpy as np
+from ompl import base as ob
+from ompl import geometric as og
+
+from ..belief import BayesianNetwork, Observation, PathFeatures
+from ..errors import ConfigurationError, OptionsError, PlanningError
+from ..hms import HeuristicMotionSpace, Primitive
+from ..results import Source, Status
+from ..roadmap import (
+    Roadmap,
+    RoadmapBuilder,
+    SearchResult,
+    array_to_state,
+    astar,
+    connect,
+    state_to_array,
+)
+from ..store import FORMAT_VERSION, Fingerprint
+from .cost import ClearanceOracle, CostModel, CostWeights
+from .options import UNBOUNDED_QUERY_GROWTH, AHMPOptions
+from .persistence import PlannerStore, outcome_record
+from .result import QueryResult
+from .world import INVALID, UNKNOWN, VALID, RoadmapValidity, TaggedCache, WorldTracker
+
+logger = logging.getLogger(__name__)
+
+#: Cached start/goal connections (configurations seen recently; starts are usually old goals).
+CONNECTION_CACHE_SIZE = 512
+#: Waypoints past a ramp corner tried for a straight shortcut at each end of a highway path.
+RAMP_SHORTCUT_TRIES = 3
+#: Lazy re-validation rounds before a search gives up (each round removes >= 1 invalid edge).
+MAX_LAZY_ROUNDS = 200
+#: Growth past the roadmap while start and goal are not connected: each round adds this
+#: fraction of the current milestones (at least GROWTH_MIN_MILESTONES), then searches again.
+GROWTH_FRACTION = 0.1
+GROWTH_MIN_MILESTONES = 100
+
+
+def _package_version() -> str:
+    try:
+        return version("ahmp_ompl")
+    except PackageNotFoundError:  # a source tree on sys.path without an install
+        return "0+unknown"
+
+
+class PlannerContext(Protocol):
+    """What AHMP uses of a :class:`~ahmp_ompl.space.PlanningContext` (robot + scene)."""
+
+    robot: Any
+    scene: Any
+    checker: Any
+    exact_checker: Any
+    options: Any
+
+    def batched_motion_validation(self) -> contextlib.AbstractContextManager[None]:
+        """Faster motion checks for roadmap construction."""
+        ...
+
+
+class AHMP(ob.Planner):
+    """The AHMP planner; a drop-in OMPL planner for ``SimpleSetup`` and ``ompl.tools.Benchmark``.
+
+    Args:
+        si: the problem's space information (any real-vector space with a validity checker).
+        options: :class:`AHMPOptions` (defaults work on the UVMS).
+        context: a :class:`~ahmp_ompl.space.PlanningContext` (robot + scene) giving clearance
+            queries, scene versions, velocity limits and the store fingerprint; optional.
+        belief: a Bayesian network to start from (default: the stated priors).
+        name: planner name reported to OMPL.
+    """
+
+    def __init__(
+        self,
+        si: ob.SpaceInformation,
+        options: AHMPOptions | None = None,
+        *,
+        context: PlannerContext | None = None,
+        belief: BayesianNetwork | None = None,
+        name: str = "AHMP",
+    ) -> None:
+        super().__init__(si, name)
+        self.options = options if options is not None else AHMPOptions()
+        self.context = context
+        self._si = si
+        self._space = si.getStateSpace()
+        self.dim = int(si.getStateDimension())
+        self.belief = belief if belief is not None else BayesianNetwork()
+        self.observation = Observation()
+        self.hms = HeuristicMotionSpace(self.dim, self.options.alpha)
+        self.world = WorldTracker((lambda: int(context.scene.version)) if context is not None else None)
+        self.roadmap: Roadmap | None = None
+        self.prm: og.PRM | None = None
+        self._builder: RoadmapBuilder | None = None
+        self._validity: RoadmapValidity | None = None
+        self._connection_cache: TaggedCache[list[tuple[int, float]]] = TaggedCache(CONNECTION_CACHE_SIZE)
+        self._edge_costs: tuple[Any, np.ndarray | None] | None = None
+        self.last_result: QueryResult | None = None
+        self.history: list[QueryResult] = []
+        self._start: np.ndarray | None = None
+        self._goal: np.ndarray | None = None
+        self._weights = self._cost_weights(context)
+        self._clearance = ClearanceOracle(self._clearance_fn())
+        self._store: PlannerStore | None = None
+        if self.options.store is not None:
+            self._open_store()
+
+    def _cost_weights(self, context: PlannerContext | None) -> CostWeights:
+        n, o = self.dim, self.options
+        if o.energy_weights is not None and len(o.energy_weights) != n:
+            raise OptionsError(f"AHMPOptions.energy_weights has {len(o.energy_weights)} values for a {n}-D space")
+        vl = o.velocity_limits
+        if vl is None and context is not None:
+            lim = np.asarray(context.robot.velocity_limits, dtype=float)
+            vl = tuple(np.where(np.isfinite(lim) & (lim > 0), lim, 1.0))
+        if vl is not None and len(vl) != n:
+            raise OptionsError(f"AHMPOptions.velocity_limits has {len(vl)} values for a {n}-D space")
+        if o.clearance_links is not None and context is not None:
+            for link in o.clearance_links:
+                context.robot.frame_id(link)  # UnknownNameError listing the links
+        return CostWeights(
+            o.w_distance, o.w_energy, o.w_time,
+            np.asarray(o.energy_weights if o.energy_weights is not None else np.ones(n), dtype=float),
+            np.asarray(vl if vl is not None else np.ones(n), dtype=float),
+        )
+
+    # ================================================================== OMPL contract
+    def solve(self, ptc: ob.PlannerTerminationCondition) -> ob.PlannerStatus:
+        """Plan for the problem definition's start and goal within ``ptc``."""
+        try:
+            return self._solve(ptc)
+        except (ConfigurationError, OptionsError) as exc:
+            logger.error("%s: %s", self.getName(), exc)
+            return ob.PlannerStatus(ob.PlannerStatus.ABORT)
+        except Exception:  # never let a Python error unwind through OMPL's C++ frames
+            logger.exception("%s: planning failed", self.getName())
+            return ob.PlannerStatus(ob.PlannerStatus.CRASH)
+
+    def _solve(self, ptc: ob.PlannerTerminationCondition) -> ob.PlannerStatus:
+        pdef = self.getProblemDefinition()
+        pis = self.getPlannerInputStates()
+        pis.restart()  # re-read the problem's states on every solve (they may have been replaced)
+        self._start = self._goal = None
+        st = pis.nextStart()  # OMPL's input states skip invalid starts and goals
+        if st is not None:
+            self._start = self._to_array(st)
+        if self._start is None:
+            logger.error("%s: no valid start state", self.getName())
+            return Status.INVALID_START.to_ompl()
+        goal = pdef.getGoal()
+        if goal is None:
+            logger.error("%s: the problem has no goal", self.getName())
+            return Status.INVALID_GOAL.to_ompl()
+        # states handed out by the input-state sampler are owned by it: copy them at once.
+        # A goal state is read without waiting; only a sampled goal region may need time.
+        gs = pis.nextGoal()
+        if gs is None and hasattr(goal, "getState"):
+            logger.error("%s: the goal state is invalid", self.getName())
+            return Status.INVALID_GOAL.to_ompl()
+        if gs is None:
+            gs = pis.nextGoal(ptc)
+        if gs is None:
+            logger.error("%s: goal type not supported (it must give a goal state)", self.getName())
+            return Status.UNRECOGNIZED_GOAL_TYPE.to_ompl()
+        self._goal = self._to_array(gs)
+        res = self.query(self._start, self._goal, ptc=ptc, objective=self._objective(pdef))
+        self.last_result = res
+        if not res.solved or res.path is None:
+            return res.status.to_ompl()
+        path = og.PathGeometric(self._si)
+        for q in res.path:
+            path.append(self._to_state(q))
+        pdef.addSolutionPath(path, False, 0.0, self.getName())
+        return Status.EXACT_SOLUTION.to_ompl()
+
+    def clear(self) -> None:
+        """Forget everything held in memory: the roadmap, the HMS, the query and the learned
+        network. A store file keeps its content; it is read again at once."""
+        super().clear()
+        self.roadmap = None
+        self.prm = None
+        self._builder = None
+        self._validity = None
+        self.hms = HeuristicMotionSpace(self.dim, self.options.alpha)
+        self.belief = BayesianNetwork(self.belief.options)
+        self._clearance.clear()
+        self._connection_cache.clear()
+        self._edge_costs = None
+        self._start = self._goal = None
+        self.history.clear()
+        self.last_result = None
+        if self._store is not None:
+            self._store.close()
+            self._store = None
+        if self.options.store is not None:
+            self._open_store()
+
+    def clearQuery(self) -> None:  # noqa: N802 - OMPL's name
+        """Forget start and goal; keep the roadmap, the HMS and the network.
+
+        OMPL's base ``Planner::clearQuery`` calls ``clear()``, so it is not chained; only the
+        planner-input-state bookkeeping is reset.
+        """
+        self.getPlannerInputStates().clear()
+        self._start = self._goal = None
+
+    # ================================================================== public API
+    def set_observation(self, observation: Observation) -> None:
+        """Current sensor evidence E (current speed, visibility, station-keeping error)."""
+        self.observation = observation
+
+    def invalidate(self) -> None:
+        """Tell the planner the world changed (plain OMPL problems): cached edges, connections
+        and primitives are re-validated before use."""
+        self.world.invalidate()
+
+    def ensure_roadmap(
+        self, ptc: Callable[[], bool] | None = None, progress: Callable[[int, int], None] | None = None
+    ) -> Roadmap:
+        """Grow the roadmap (OMPL PRM growth) to ``max_samples`` unless it is complete or was
+        loaded from the store.
+
+        Growth stopped by ``ptc`` resumes on the next call with the same PRM and sampler, so
+        repeated short solves continue the build instead of restarting it; the partial roadmap
+        answers queries meanwhile.
+        """
+        if self.roadmap is not None and self.roadmap.complete:
+            return self.roadmap
+        t0 = time.perf_counter()
+        roadmap = self._grow(self.options.max_samples, ptc, progress)
+        logger.info(
+            "%s: roadmap of %d milestones, %d edges in %.2f s%s",
+            self.getName(), roadmap.n_vertices, roadmap.n_edges, time.perf_counter() - t0,
+            "" if roadmap.complete else " (stopped early; the next solve continues it)",
+        )
+        if roadmap.complete and self._store is not None:
+            self._store.save_roadmap(roadmap, self._roadmap_meta())
+        return roadmap
+
+    def use_roadmap(self, roadmap: Roadmap, prm: og.PRM | None = None) -> None:
+        """Adopt an existing roadmap valid in the current world (e.g. one shared with OMPL's PRM
+        in a benchmark, or built by another AHMP instance on the same problem); the HMS is kept."""
+        if roadmap.dim != self.dim:
+            raise OptionsError(f"roadmap has dimension {roadmap.dim}, the problem {self.dim}")
+        self._builder = None
+        self._install_roadmap(roadmap, prm, trusted_in=self.world.version)
+
+    def query(
+        self,
+        start: Sequence[float] | np.ndarray,
+        goal: Sequence[float] | np.ndarray,
+        *,
+        observation: Observation | None = None,
+        ptc: Callable[[], bool] | None = None,
+        objective: ob.OptimizationObjective | None = None,
+    ) -> QueryResult:
+        """Answer one query (the phases in the module docstring); never raises on a plain
+        'not solved' — see :attr:`QueryResult.status`. Without ``ptc`` the roadmap grows past
+        ``max_samples`` at most to ``max_milestones``."""
+        t0 = time.perf_counter()
+        obs = observation if observation is not None else self.observation
+        s = self._check_config(start, "start")
+        g = self._check_config(goal, "goal")
+        start_ok, goal_ok = self._valid(s), self._valid(g)
+        checks0 = self._checks()  # spent past the start and goal checks
+        if not start_ok:
+            res = QueryResult(status=Status.INVALID_START)
+        elif not goal_ok:
+            res = QueryResult(status=Status.INVALID_GOAL)
+        else:
+            cap = self.options.max_milestones
+            if ptc is None:
+                unbounded = UNBOUNDED_QUERY_GROWTH * self.options.max_samples
+                cap = unbounded if cap is None else min(cap, unbounded)
+            res = self._answer(s, g, obs, ptc if ptc is not None else (lambda: False), objective, cap)
+        res = replace(res, time_s=time.perf_counter() - t0, checks=self._checks() - checks0)
+        self.history.append(res)
+        self._flush()
+        logger.debug(
+            "%s query: %s via %s, %d expansions, %.2f ms",
+            self.getName(), res.status, res.source, res.expansions, res.time_s * 1e3,
+        )
+        return res
+
+    def plan_sequence(
+        self,
+        start: Sequence[float] | np.ndarray,
+        goals: Sequence[Sequence[float] | np.ndarray],
+        *,
+        observation: Observation | None = None,
+        time_limit: float | None = None,
+    ) -> list[QueryResult]:
+        """Plan s -> g1 -> g2 -> ... (each leg starts at the previous goal); stops at the first
+        leg that fails. ``time_limit`` (s) bounds each leg, roadmap construction included."""
+        out: list[QueryResult] = []
+        current = np.asarray(start, dtype=float)
+        for g in goals:
+            deadline = None if time_limit is None else time.perf_counter() + time_limit
+
+            def stop(d: float | None = deadline) -> bool:
+                return d is not None and time.perf_counter() >= d
+
+            res = self.query(current, g, observation=observation, ptc=stop)
+            out.append(res)
+            if not res.solved:
+                break
+            current = np.asarray(g, dtype=float)
+        return out
+
+    def record_outcome(
+        self,
+        primitive_id: int,
+        success: bool,
+        *,
+        observation: Observation | None = None,
+        tracking_error: float | None = None,
+    ) -> None:
+        """An execution outcome of primitive ``primitive_id`` under ``observation``: updates its
+        counters and the network's CPDs (and the store's outcome log)."""
+        prim = self.hms.primitives.get(primitive_id)
+        if prim is None:
+            raise PlanningError(f"no cached primitive with id {primitive_id}")
+        obs = observation if observation is not None else self.observation
+        self.belief.update(obs, self._features(prim), bool(success), tracking_error=tracking_error)
+        if success:
+            prim.successes += 1
+        else:
+            prim.failures += 1
+        if self._store is not None:
+            self._store.outcome(prim, outcome_record(prim, success, obs, tracking_error))
+        self._flush(belief=True)
+
+    def primitive_uncertainty(self, prim: Primitive, observation: Observation | None = None) -> float:
+        """U_i = 1 - P(success | E, features of M_i)."""
+        obs = observation if observation is not None else self.observation
+        return float(self.belief.uncertainty(obs, self._features(prim)))
+
+    def export_planner_data(self, data: ob.PlannerData) -> None:
+        """Fill an ``ob.PlannerData`` with the roadmap: vertex tag 1 marks highway nodes, 0 the
+        others; both edge directions with their lengths as ``ob.Cost``; the last query's start
+        and goal are added as start/goal vertices joined to their roadmap connections."""
+        if self.roadmap is None:
+            return
+        rm = self.roadmap
+        highway = set(self.hms.highway_nodes.tolist())
+        keep: list[ob.State] = []  # PlannerData keeps state pointers until it copies them
+
+        def state(q: np.ndarray) -> ob.State:
+            st = self._to_state(q)
+            keep.append(st)
+            return st
+
+        ids = [
+            data.addVertex(ob.PlannerDataVertex(state(rm.vertices[v]), 1 if v in highway else 0))
+            for v in range(rm.n_vertices)
+        ]
+        for v in range(rm.n_vertices):
+            for k in range(rm.indptr[v], rm.indptr[v + 1]):
+                data.addEdge(ids[v], ids[int(rm.indices[k])], ob.PlannerDataEdge(), ob.Cost(float(rm.weights[k])))
+        if self._start is not None and self._goal is not None:
+            si_ = data.addStartVertex(ob.PlannerDataVertex(state(self._start), 2))
+            gi_ = data.addGoalVertex(ob.PlannerDataVertex(state(self._goal), 3))
+            for q, idx, rev in ((self._start, si_, False), (self._goal, gi_, True)):
+                for vid, c in self._connections(q, rev, self.world.version):
+                    data.addEdge(idx, ids[vid], ob.PlannerDataEdge(), ob.Cost(c))
+                    data.addEdge(ids[vid], idx, ob.PlannerDataEdge(), ob.Cost(c))
+        data.decoupleFromPlanner()
+        keep.clear()
+
+    def save(self) -> None:
+        """Write everything to the store now (no-op without a store)."""
+        if self._store is not None:
+            self._store.save_all(self.roadmap, self._roadmap_meta(), self.hms, self.belief)
+
+    def close(self) -> None:
+        """Flush and close the store."""
+        if self._store is not None:
+            self.save()
+            self._store.close()
+            self._store = None
+
+    # ================================================================== the algorithm
+    def _answer(
+        self, s: np.ndarray, g: np.ndarray, obs: Observation, stop: Callable[[], bool], objective: Any,
+        growth_cap: int | None,
+    ) -> QueryResult:
+        world = self.world.version
+        reused, caution = self._reuse(s, g, obs, objective, world)
+        if reused is not None:
+            return reused
+        opts = self.options
+        wu = max(opts.w_uncertainty, opts.caution_weight) if caution else opts.w_uncertainty
+        cost = self._cost_model(obs, objective, wu, world)
+        direct = self._direct(s, g, cost, world)
+        if direct is not None:
+            return direct
+        if self.roadmap is None or not self.roadmap.complete:
+            self.ensure_roadmap(ptc=stop)
+        highway, expansions = self._highway(s, g, obs, cost, stop, world)
+        if highway is not None:
+            return highway
+        if expansions and stop():
+            return QueryResult(status=Status.TIMEOUT, expansions=expansions)
+        return self._search_phase(s, g, cost, stop, world, expansions, growth_cap)
+
+    def _reuse(
+        self, s: np.ndarray, g: np.ndarray, obs: Observation, objective: Any, world: int
+    ) -> tuple[QueryResult | None, bool]:
+        """Phase 2, exact reuse. Returns the answer (or ``None``) and whether a cached motion was
+        refused as unlikely to succeed (the next phases then search with caution)."""
+        opts = self.options
+        if not (opts.use_hms and len(self.hms)):
+            return None, False
+        matches = self.hms.find_exact_all(s, g, opts.goal_tolerance)
+        scored = sorted(
+            ((1.0 - self.primitive_uncertainty(p, obs) if opts.use_belief else 1.0, -p.length, p.pid, p, rev)
+             for p, rev in matches),
+            key=lambda t: (t[0], t[1], -t[2]), reverse=True,
+        )
+        for p_ok, _, _, prim, rev in scored:
+            if p_ok < opts.success_floor:
+                logger.debug("cached primitive %d not reused (P(success)=%.2f)", prim.pid, p_ok)
+                return None, True
+            if not self._primitive_valid(prim, world):
+                self._drop(prim.pid)
+                continue
+            prim.uses += 1
+            self.hms.reinforce(prim)
+            self._touched(prim)
+            path = prim.waypoints[::-1].copy() if rev else prim.waypoints.copy()
+            path[0], path[-1] = s, g
+            cost = self._cost_model(obs, objective, opts.w_uncertainty, world)
+            return QueryResult(
+                status=Status.EXACT_SOLUTION, source=Source.REUSE, path=path, cost=cost.path(path),
+                primitive_id=prim.pid, details={"p_success": p_ok},
+            ), False
+        return None, False
+
+    def _direct(self, s: np.ndarray, g: np.ndarray, cost: CostModel, world: int) -> QueryResult | None:
+        """Phase 3: under the path-length cost a valid straight motion is optimal: no search."""
+        if not cost.is_length or not self._motion_ok(s, g):
+            return None
+        return self._solved(Source.DIRECT, np.vstack([s, g]), np.array([-1, -1], dtype=np.int64), cost, world)
+
+    def _highway(
+        self, s: np.ndarray, g: np.ndarray, obs: Observation, cost: CostModel, stop: Callable[[], bool], world: int
+    ) -> tuple[QueryResult | None, int]:
+        """Phase 4: via one cached primitive, entered near s and left near g. Returns the answer
+        (or ``None``) and the A* expansions spent."""
+        opts = self.options
+        if not (opts.use_hms and len(self.hms)) or self.roadmap is None:
+            return None, 0
+        ramp = self._select_ramp(s, g, obs, world)
+        if ramp is None:
+            return None, 0
+        seg_q, seg_v = self.hms.segment(ramp.pid, ramp.i_on, ramp.i_off)
+        first = self._ramp(s, seg_q[0], ramp.on_vertex, True, cost, stop, world)
+        if first is None:
+            return None, 0
+        second = self._ramp(g, seg_q[-1], ramp.off_vertex, False, cost, stop, world)
+        if second is None:
+            return None, first[2]
+        # first ends at the on-ramp waypoint, second starts at the off-ramp waypoint
+        path = np.vstack([first[0][:-1], seg_q, second[0][1:]])
+        vids = np.concatenate([first[1][:-1], seg_v, second[1][1:]]).astype(np.int64)
+        path, vids = _dedupe(path, vids)
+        if cost.is_length:
+            path, vids = self._cut_ramp_corners(path, vids)
+        details = {"on_ramp": ramp.on_vertex, "off_ramp": ramp.off_vertex, "via_primitive": ramp.pid}
+        return self._solved(Source.HIGHWAY, path, vids, cost, world, first[2] + second[2], details), 0
+
+    def _select_ramp(self, s: np.ndarray, g: np.ndarray, obs: Observation, world: int) -> Any:
+        """The off-ramp choice over primitives valid in ``world``. The HMS is not changed while it
+        is scanned: primitives that fail re-validation are dropped after the scan."""
+        assert self.roadmap is not None
+        opts = self.options
+        verdicts: dict[int, bool] = {}
+
+        def usable(prim: Primitive) -> bool:
+            if prim.pid not in verdicts:
+                verdicts[prim.pid] = self._primitive_valid(prim, world)
+            return verdicts[prim.pid]
+
+        ramp = self.hms.select_offramp(
+            self.roadmap.vertices, s, g, tau=opts.tau, lam=opts.lam if opts.use_belief else 0.0,
+            uncertainty=lambda p: self.primitive_uncertainty(p, obs) if opts.use_belief else 0.0,
+            usable=usable,
+        )
+        for pid, ok in verdicts.items():
+            if not ok:
+                self._drop(pid)
+        return ramp
+
+    def _search_phase(
+        self, s: np.ndarray, g: np.ndarray, cost: CostModel, stop: Callable[[], bool], world: int, expansions: int,
+        growth_cap: int | None,
+    ) -> QueryResult:
+        """Phase 5: full A* on the roadmap, growing it while start and goal are not connected."""
+        grown = 0
+        while True:
+            assert self.roadmap is not None
+            res = self._search(self._conn(s, False, cost, world), self._conn(g, True, cost, world), cost, stop, world)
+            expansions += res.expansions
+            if res.found or res.stopped or stop():
+                break
+            added = self._grow_past(stop, growth_cap)
+            if added == 0:
+                break
+            grown += added
+        details = {"grown": grown} if grown else {}
+        # under a composite cost the straight motion is a candidate too (not optimal by default)
+        direct_cost = math.inf
+        if cost.kind == "composite" and not res.stopped and self._motion_ok(s, g):
+            direct_cost = cost.path(np.vstack([s, g]))
+        if not res.found and not math.isfinite(direct_cost):
+            return QueryResult(status=Status.TIMEOUT, expansions=expansions, details=details)
+        path_cost = math.inf
+        if res.found:
+            assert res.path is not None and self.roadmap is not None
+            ids = list(res.path)
+            path = np.vstack([s[None, :], self.roadmap.vertices[ids], g[None, :]])
+            vids = np.array([-1, *ids, -1], dtype=np.int64)
+            path, vids = _dedupe(path, vids)
+            path_cost = cost.path(path)
+        source = Source.SEARCH
+        if direct_cost <= path_cost:
+            path, vids, source = np.vstack([s, g]), np.array([-1, -1], dtype=np.int64), Source.DIRECT
+        return self._solved(source, path, vids, cost, world, expansions, details)
+
+    def _solved(
+        self, source: Source, path: np.ndarray, vids: np.ndarray, cost: CostModel, world: int,
+        expansions: int = 0, details: dict[str, Any] | None = None,
+    ) -> QueryResult:
+        return QueryResult(
+            status=Status.EXACT_SOLUTION, source=source, path=path, cost=cost.path(path), expansions=expansions,
+            primitive_id=self._cache(path, vids, world), details=details or {},
+        )
+
+    def _cut_ramp_corners(self, path: np.ndarray, vids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Shorten a highway path at both ends: join the start (goal) straight to the farthest of
+        the next few waypoints it sees, skipping the corner at the ramp (at most
+        ``RAMP_SHORTCUT_TRIES`` motion checks per end; with path length as the cost a valid
+        straight motion is never longer than the waypoints it replaces)."""
+        for _ in range(2):
+            n = len(path)
+            for j in range(min(n - 1, 1 + RAMP_SHORTCUT_TRIES), 1, -1):
+                if self._motion_ok(path[0], path[j]):
+                    path = np.vstack([path[:1], path[j:]])
+                    vids = np.concatenate([vids[:1], vids[j:]])
+                    break
+            path, vids = path[::-1], vids[::-1]  # second pass: the goal end
+        return path, vids
+
+    def _ramp(
+        self, q: np.ndarray, w: np.ndarray, vertex: int, onto: bool, cost: CostModel, stop: Callable[[], bool],
+        world: int,
+    ) -> tuple[np.ndarray, np.ndarray, int] | None:
+        """Join configuration ``q`` to the highway waypoint ``w`` (roadmap vertex ``vertex``, or
+        -1 for a primitive's exact end): ``onto`` q -> w, else w -> q. Returns the joining
+        waypoints (ordered along the motion, both ends included), their vertex ids and the A*
+        expansions spent, or ``None``.
+
+        For path length a valid straight motion is optimal and costs one motion check instead of
+        connecting ``q`` to its roadmap neighbours; an end configuration is joined only that way.
+        """
+        assert self.roadmap is not None
+        a, b = (q, w) if onto else (w, q)
+        if (cost.is_length or vertex < 0) and self._motion_ok(a, b):
+            ids = np.array([-1, vertex] if onto else [vertex, -1], dtype=np.int64)
+            return np.vstack([a, b]), ids, 0
+        if vertex < 0:
+            return None
+        if onto:
+            res = self._search(self._conn(q, False, cost, world), [(vertex, 0.0)], cost, stop, world)
+        else:
+            res = self._search([(vertex, 0.0)], self._conn(q, True, cost, world), cost, stop, world)
+        if not res.found:
+            return None
+        assert res.path is not None
+        verts = self.roadmap.vertices[list(res.path)]
+        ids = np.array(res.path, dtype=np.int64)
+        if onto:
+            return np.vstack([q[None, :], verts]), np.concatenate([[-1], ids]).astype(np.int64), res.expansions
+        return np.vstack([verts, q[None, :]]), np.concatenate([ids, [-1]]).astype(np.int64), res.expansions
+
+    # ------------------------------------------------------------------ search with lazy re-validation
+    def _search(
+        self, starts: list[tuple[int, float]], goals: list[tuple[int, float]], cost: CostModel,
+        stop: Callable[[], bool], world: int,
+    ) -> SearchResult:
+        """A* with lazy re-validation of edges and vertices in a world the roadmap was not grown
+        in (each round re-checks the found path's unknown parts and masks what failed)."""
+        assert self.roadmap is not None
+        validity = self._validity_for(world)
+        base = self._edge_cost_array(cost)
+        scale = cost.heuristic_scale
+        total = 0
+        for _ in range(MAX_LAZY_ROUNDS):
+            ec = base
+            if validity.has_invalid:
+                ec = np.where(validity.edge < 0, np.inf, base if base is not None else np.asarray(self.roadmap.weights))
+            res = astar(
+                self.roadmap, starts, goals, heuristic="euclidean" if scale > 0 else "zero",
+                heuristic_scale=scale, edge_cost=ec, ptc=stop,
+            )
+            total += res.expansions
+            if not res.found or validity.trusted:
+                return SearchResult(res.path, res.cost, total, res.stopped)
+            assert res.path is not None
+            if self._lazy_check(res.path, validity):
+                return SearchResult(res.path, res.cost, total, res.stopped)
+            starts = [(v, c) for v, c in starts if validity.vertex[v] != INVALID]
+            goals = [(v, c) for v, c in goals if validity.vertex[v] != INVALID]
+        return SearchResult(None, math.inf, total, False)
+
+    def _lazy_check(self, path: Sequence[int], validity: RoadmapValidity) -> bool:
+        """Validate the unknown vertices and edges of a roadmap path; mark the bad ones."""
+        assert self.roadmap is not None
+        rm = self.roadmap
+        ok = True
+        for v in path:
+            if validity.vertex[v] == UNKNOWN:
+                validity.vertex[v] = VALID if self._valid(rm.vertices[v]) else INVALID
+            if validity.vertex[v] == INVALID:
+                ok = False
+                self._invalidate_vertex(v, validity)
+        if not ok:
+            return False
+        for a, b in zip(path[:-1], path[1:], strict=True):
+            k = self._edge_index(a, b)
+            if validity.edge[k] == UNKNOWN:
+                good = self._motion_ok(rm.vertices[a], rm.vertices[b])
+                validity.edge[k] = validity.edge[self._edge_index(b, a)] = VALID if good else INVALID
+                validity.has_invalid |= not good
+            if validity.edge[k] == INVALID:
+                ok = False
+        return ok
+
+    def _invalidate_vertex(self, v: int, validity: RoadmapValidity) -> None:
+        assert self.roadmap is not None
+        rm = self.roadmap
+        for k in range(rm.indptr[v], rm.indptr[v + 1]):
+            validity.edge[k] = INVALID
+            validity.edge[self._edge_index(int(rm.indices[k]), v)] = INVALID
+        validity.has_invalid = True
+
+    def _edge_index(self, a: int, b: int) -> int:
+        assert self.roadmap is not None
+        rm = self.roadmap
+        lo, hi = int(rm.indptr[a]), int(rm.indptr[a + 1])
+        k = lo + int(np.searchsorted(rm.indices[lo:hi], b))
+        if k >= hi or rm.indices[k] != b:
+            raise PlanningError(f"roadmap has no edge {a}-{b}")
+        return k
+
+    # ------------------------------------------------------------------ costs
+    def _objective(self, pdef: ob.ProblemDefinition) -> Any:
+        if not pdef.hasOptimizationObjective():
+            return None
+        obj = pdef.getOptimizationObjective()
+        return None if type(obj).__name__ == "PathLengthOptimizationObjective" else obj
+
+    def _cost_model(self, obs: Observation, objective: Any, w_uncertainty: float, world: int) -> CostModel:
+        return CostModel(
+            self._weights, w_uncertainty=w_uncertainty, objective=objective, belief=self.belief,
+            observation=obs, clearance=self._clearance, world=world, to_state=self._to_state,
+        )
+
+    def _edge_cost_array(self, cost: CostModel) -> np.ndarray | None:
+        """The per-edge costs of ``cost`` (the last array is kept while its inputs are the same)."""
+        assert self.roadmap is not None
+        key = cost.key(self.roadmap)
+        if self._edge_costs is None or self._edge_costs[0] != key:
+            self._edge_costs = (key, cost.edge_costs(self.roadmap))
+        return self._edge_costs[1]
+
+    def _conn(self, q: np.ndarray, reverse: bool, cost: CostModel, world: int) -> list[tuple[int, float]]:
+        """Roadmap connections of ``q`` with their cost under the query's cost model."""
+        assert self.roadmap is not None
+        return cost.connections(q, self._connections(q, reverse, world), self.roadmap, reverse)
+
+    def _clearance_fn(self) -> Callable[[np.ndarray], float] | None:
+        if self.context is None:
+            return None
+        checker = self.context.exact_checker
+        links = self.options.clearance_links
+        if links is None:
+            return lambda q: float(checker.clearance(q))
+        return lambda q: float(checker.clearance(q, links))
+
+    # ------------------------------------------------------------------ HMS helpers
+    def _features(self, prim: Primitive) -> PathFeatures:
+        if math.isnan(prim.min_clearance):  # computed on first use, not when caching
+            prim.min_clearance = self._clearance.path(prim.waypoints, prim.vertex_ids, self.roadmap, self.world.version)
+            self._touched(prim)
+        return PathFeatures(prim.length, prim.min_clearance, prim.duration)
+
+    def _cache(self, path: np.ndarray, vids: np.ndarray, world: int) -> int | None:
+        """Cache a new path (valid in ``world``) as a primitive, or count a use of the same one."""
+        if not self.options.cache_paths:
+            return None
+        for prim, rev in self.hms.find_exact_all(path[0], path[-1], self.options.goal_tolerance):
+            same = prim.waypoints[::-1] if rev else prim.waypoints
+            if same.shape == path.shape and np.allclose(same, path, atol=1e-9):
+                prim.uses += 1
+                prim.world_version = world
+                self.hms.reinforce(prim)
+                self._touched(prim)
+                return prim.pid
+        delta = np.abs(np.diff(path, axis=0))
+        w = self._weights
+        prim = self.hms.add(
+            path, vids, length=float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()),
+            energy=float((delta @ w.energy).sum()),
+            duration=float(np.max(delta / w.velocity, axis=1).sum()) if len(delta) else 0.0,
+            min_clearance=math.nan, world_version=world,
+        )
+        prim.uses = 1
+        self._touched(prim)
+        return prim.pid
+
+    def _primitive_valid(self, prim: Primitive, world: int) -> bool:
+        """True when ``prim`` is valid in ``world`` (re-checked if it was validated in another).
+        Does not change the HMS: the caller drops a primitive that fails."""
+        if prim.world_version == world:
+            return True
+        wp = prim.waypoints
+        ok = all(self._valid(q) for q in wp) and all(
+            self._motion_ok(a, b) for a, b in zip(wp[:-1], wp[1:], strict=True)
+        )
+        if ok:
+            prim.world_version = world
+            prim.min_clearance = math.nan  # obstacles moved: measure again when needed
+            self._touched(prim)
+        return ok
+
+    def _drop(self, pid: int) -> None:
+        if pid in self.hms.primitives:
+            logger.info("%s: cached primitive %d collides in the changed world; dropped", self.getName(), pid)
+            self.hms.remove(pid)
+            if self._store is not None:
+                self._store.dropped(pid)
+
+    def _touched(self, prim: Primitive) -> None:
+        if self._store is not None:
+            self._store.touched(prim)
+
+    # ------------------------------------------------------------------ roadmap and its world
+    def _grow(
+        self, target: int, ptc: Callable[[], bool] | None, progress: Callable[[int, int], None] | None = None
+    ) -> Roadmap:
+        """Grow the PRM to ``target`` milestones (or until ``ptc``) and install the export."""
+        if self._builder is None:
+            self._builder = RoadmapBuilder(self._si, self.options.roadmap_options())
+        world = self.world.version
+        with self._batched():
+            roadmap = self._builder.grow(ptc=ptc, progress=progress, target=target)
+        self._install_roadmap(roadmap, self._builder.prm, trusted_in=world)
+        return roadmap
+
+    def _grow_past(self, stop: Callable[[], bool], cap: int | None) -> int:
+        """Grow the roadmap past ``max_samples`` by one round (start and goal not connected).
+        Returns the milestones added (0 when it cannot grow: a roadmap adopted or loaded without
+        its PRM, OMPL's unseeded sampler, or the cap ``cap``)."""
+        rm = self.roadmap
+        if rm is None or self._builder is None or self._builder.options.sampler != "seeded":
+            return 0
+        target = rm.n_vertices + max(GROWTH_MIN_MILESTONES, int(GROWTH_FRACTION * rm.n_vertices))
+        if cap is not None:
+            target = min(target, cap)
+        if target <= rm.n_vertices:
+            return 0
+        grown = self._grow(target, stop)
+        logger.info("%s: start and goal not connected; roadmap grown to %d milestones", self.getName(), grown.n_vertices)
+        return grown.n_vertices - rm.n_vertices
+
+    def _batched(self) -> contextlib.AbstractContextManager[None]:
+        return self.context.batched_motion_validation() if self.context is not None else contextlib.nullcontext()
+
+    def _install_roadmap(self, roadmap: Roadmap, prm: og.PRM | None, *, trusted_in: int | None) -> None:
+        """Adopt ``roadmap``; its edges are trusted when every one was checked in the current
+        world (``trusted_in``: the world its growth started in, ``None``: unknown)."""
+        now = self.world.version
+        prev = self._validity
+        trusted = trusted_in == now and (self.roadmap is None or (prev is not None and prev.trusted and prev.world == now))
+        self.roadmap = roadmap
+        self.prm = prm
+        self._validity = RoadmapValidity(roadmap.n_vertices, roadmap.indices.size, now, trusted=trusted)
+        self._edge_costs = None
+
+    def _validity_for(self, world: int) -> RoadmapValidity:
+        assert self._validity is not None
+        self._validity = self._validity.for_world(world)
+        return self._validity
+
+    def _connections(self, q: np.ndarray, reverse: bool, world: int) -> list[tuple[int, float]]:
+        """Valid straight connections of ``q`` to its nearest roadmap vertices (cached per world
+        and roadmap: real-vector motions are symmetric, so a goal's connections serve as the next
+        leg's start connections)."""
+        assert self.roadmap is not None
+        rm = self.roadmap
+        key = np.asarray(q, dtype=np.float64).tobytes()
+        tag = (world, id(rm), rm.n_vertices)
+        hit = self._connection_cache.get(key, tag)
+        if hit is not None:
+            return hit
+        conns = connect(rm, self._si, q, self.options.connect_k, reverse=reverse)
+        validity = self._validity_for(world)
+        if not validity.trusted:
+            for v, _ in conns:
+                if validity.vertex[v] == UNKNOWN:
+                    validity.vertex[v] = VALID if self._valid(rm.vertices[v]) else INVALID
+            conns = [(v, c) for v, c in conns if validity.vertex[v] == VALID]
+        self._connection_cache.put(key, tag, conns)
+        return conns
+
+    # ------------------------------------------------------------------ OMPL glue
+    def _to_state(self, q: Sequence[float] | np.ndarray) -> ob.State:
+        return array_to_state(self._space, q)
+
+    def _to_array(self, state: ob.State) -> np.ndarray:
+        return state_to_array(self._space, state)
+
+    def _check_config(self, q: Sequence[float] | np.ndarray, what: str) -> np.ndarray:
+        arr = np.asarray(q, dtype=float).reshape(-1)
+        if arr.size != self.dim or not np.all(np.isfinite(arr)):
+            raise ConfigurationError(f"{what} must be {self.dim} finite numbers, got {list(arr)}")
+        return arr
+
+    def _valid(self, q: np.ndarray) -> bool:
+        st = self._to_state(q)
+        return bool(self._si.satisfiesBounds(st) and self._si.isValid(st))
+
+    def _motion_ok(self, a: np.ndarray, b: np.ndarray) -> bool:
+        return bool(self._si.checkMotion(self._to_state(a), self._to_state(b)))
+
+    def _checks(self) -> int:
+        return int(self.context.checker.checks) if self.context is not None else 0
+
+    # ------------------------------------------------------------------ persistence
+    def fingerprint(self) -> Fingerprint:
+        """The store fingerprint of this problem (robot hash, joints, bounds, resolution)."""
+        bounds = self._space.getBounds() if hasattr(self._space, "getBounds") else None
+        lower = tuple(float(bounds.low[i]) for i in range(self.dim)) if bounds is not None else ()
+        upper = tuple(float(bounds.high[i]) for i in range(self.dim)) if bounds is not None else ()
+        if self.context is not None:
+            names = tuple(self.context.robot.joint_names)
+            robot_hash = self.context.robot.urdf_hash
+            resolution = float(self.context.options.motion_resolution)
+        else:
+            names = tuple(f"q{i}" for i in range(self.dim))
+            robot_hash = None
+            resolution = float(self._si.getStateValidityCheckingResolution())
+        return Fingerprint(FORMAT_VERSION, _package_version(), robot_hash, names, lower, upper, resolution)
+
+    def _scene_fingerprint(self) -> str | None:
+        if self.context is None:
+            return None
+        return f"{self.context.scene.fingerprint()}:padding={self.context.checker.options.padding:g}"
+
+    def _open_store(self) -> None:
+        assert self.options.store is not None
+        self._store = PlannerStore(self.options.store, self.fingerprint(), self._scene_fingerprint())
+        loaded = self._store.load()
+        world = self.world.version
+        if loaded.roadmap is not None:
+            meta = loaded.roadmap_meta
+            if meta.get("max_samples") != self.options.max_samples or meta.get("seed") != self.options.seed:
+                logger.info(
+                    "store %s holds a roadmap of %s samples (seed %s); using it instead of building %d (seed %s)",
+                    self.options.store, meta.get("max_samples"), meta.get("seed"), self.options.max_samples,
+                    self.options.seed,
+                )
+            self._builder = None
+            self._install_roadmap(loaded.roadmap, None, trusted_in=world if loaded.same_scene else None)
+        if loaded.hms is not None:
+            self.hms = loaded.hms
+        if loaded.belief is not None:
+            self.belief = loaded.belief
+        # motions saved for this scene are valid in the current world; others are re-checked
+        for prim in self.hms:
+            prim.world_version = world if loaded.same_scene else -1
+        logger.info(
+            "%s: store %s: roadmap %s, %d primitives, %d outcomes learned",
+            self.getName(), self.options.store, "loaded" if self.roadmap is not None else "absent",
+            len(self.hms), self.belief.num_outcomes,
+        )
+
+    def _roadmap_meta(self) -> dict[str, Any]:
+        rm = self.roadmap
+        return {
+            "max_samples": self.options.max_samples,
+            "k_neighbors": self.options.k_neighbors,
+            "seed": self.options.seed,
+            "n_vertices": rm.n_vertices if rm is not None else 0,
+            "n_edges": rm.n_edges if rm is not None else 0,
+        }
+
+    def _flush(self, belief: bool = False) -> None:
+        if self._store is not None and self.options.autosave:
+            self._store.flush(self.hms, self.belief, save_belief=belief)
+
+
+def _dedupe(path: np.ndarray, vids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Drop consecutive duplicate waypoints (a start equal to its first roadmap vertex...)."""
+    keep = np.ones(len(path), dtype=bool)
+    keep[1:] = np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-12
+    out_p, out_v = path[keep], vids[keep]
+    if len(out_p) == 1:  # start == goal
+        out_p, out_v = np.vstack([out_p, out_p]), np.concatenate([out_v, out_v])
+    return out_p, out_v
+
+
+def make_ahmp(context: Any, options: AHMPOptions | None = None, **kwargs: Any) -> AHMP:
+    """An AHMP planner wired to a :class:`~ahmp_ompl.space.PlanningContext`."""
+    return AHMP(context.si, options, context=context, **kwargs)
+
+
+__all__ = ["AHMP", "AHMPOptions", "PlannerContext", "QueryResult", "make_ahmp"]
