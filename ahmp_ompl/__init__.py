@@ -11,7 +11,7 @@ The public API is importable from the package root::
 
 from __future__ import annotations
 
-from .belief import BayesianNetwork, DisturbanceSimulator, Observation, PathFeatures
+from .belief import BayesianNetwork, Observation, PathFeatures
 from .collision import CollisionChecker, CollisionOptions
 from .errors import (
     AHMPError,
@@ -34,6 +34,7 @@ from .planner import AHMP, AHMPOptions, QueryResult, make_ahmp
 from .roadmap import Roadmap, RoadmapOptions, build_roadmap
 from .robot import RobotModel
 from .scene import Obstacle, Pose, Scene
+from .sim import DisturbanceSimulator
 from .space import PlanningContext, PlanResult, SpaceOptions
 from .store import ExperienceStore, Fingerprint
 from .trajectory import Trajectory, TrajectoryOptions, time_parameterize, verify_trajectory

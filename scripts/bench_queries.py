@@ -2,7 +2,7 @@
 """Benchmark AHMP's queries against OMPL's PRM on the UVMS tank, on one shared roadmap.
 
 The roadmap (``--samples`` milestones, ``--seed``) is grown ONCE by OMPL's ``og.PRM``
-(:class:`ahmp_ompl.experiments.SharedRoadmap`, build time reported). Then, for each workload
+(:class:`ahmp_ompl.bench.SharedRoadmap`, build time reported). Then, for each workload
 (each leg starts at the previous goal):
 
 * W1 repeated goals: the 10 tank goals cycled 10 times;
@@ -22,10 +22,10 @@ planners take turns leg by leg, so that changes of machine load hit them alike; 
 one untimed warm-up query per planner, the long-lived objects are frozen out of Python's garbage
 collector (``gc.freeze``).
 
-Then the value of the Bayesian network (:func:`ahmp_ompl.experiments.disturbance_experiment`):
-at ``--current`` m/s, AHMP with the BN on (trained on simulated executions) vs PRM's shortest
-paths, success rates of their Ruckig trajectories in the disturbance simulator and the length
-overhead.
+Then the value of the Bayesian network (the disturbance protocol of ``ahmp bench``,
+:func:`ahmp_ompl.bench.disturbance_run`): at ``--current`` m/s, AHMP with the BN on (trained on
+simulated executions), AHMP without it and PRM's shortest paths, success rates of their Ruckig
+trajectories in the disturbance simulator (common random numbers) and the length overhead.
 
 Usage: python scripts/bench_queries.py [--samples 30000] [--seed 0] [--quick] [--json OUT]
 """
@@ -44,7 +44,7 @@ from pathlib import Path
 
 from ompl import util as ou
 
-from ahmp_ompl import experiments as ex
+from ahmp_ompl import bench as ex
 from ahmp_ompl.jsonutil import jsonable
 from ahmp_ompl.roadmap import RoadmapOptions
 
@@ -87,10 +87,10 @@ def main(argv: list[str] | None = None) -> int:
     samples = QUICK_SAMPLES if args.quick and args.samples == 30000 else args.samples
     n_goals, w1_cycles, w2_rounds, w3_n = (5, 4, 1, 5) if args.quick else (10, 10, 3, 10)
     options = replace(ex.AHMP_BENCH_OPTIONS, tau=args.tau, connect_k=args.connect_k)
-    bn_opts = ex.DisturbanceExperimentOptions(ahmp=options)
+    trials = min(args.trials, 10) if args.quick else args.trials
+    bn_opts = ex.DisturbanceProtocolOptions(ahmp=options, trials=trials)
     if args.quick:
         bn_opts = replace(bn_opts, train_legs=6, test_legs=5)
-    trials = min(args.trials, 10) if args.quick else args.trials
 
     ctx = ex.load_uvms_problem()
     home, tank_goals = ex.load_tank_goals()
@@ -146,14 +146,15 @@ def main(argv: list[str] | None = None) -> int:
 
     bn = None
     if not args.no_bn:
-        bn = ex.disturbance_experiment(ctx, shared, args.current, trials, args.seed, home=home, options=bn_opts)
-        d = bn.to_dict()
+        bn = ex.disturbance_run(ex.Problem(ctx, shared, home, tank_goals), "high", args.current, args.seed, bn_opts)
+        d = bn.summary()
+        a, n, p = d[ex.DIST_BN], d[ex.DIST_NOBN], d[ex.DIST_PRM]
         print()
         print(f"BN at current {args.current} m/s ({d['test_legs']} test legs x {trials} executions, "
               f"{d['train_outcomes']} training outcomes recorded): success AHMP (BN on) "
-              f"{_pct(d['ahmp_success_rate'])} vs PRM shortest {_pct(d['prm_success_rate'])}; "
-              f"length overhead {100 * d['length_overhead']:+.1f}% (median ratio {d['length_ratio_median']:.3f}); "
-              f"median min clearance {d['ahmp_min_clearance_median']:.3f} vs {d['prm_min_clearance_median']:.3f} m")
+              f"{_pct(a['success_rate'])}, AHMP (BN off) {_pct(n['success_rate'])}, PRM shortest "
+              f"{_pct(p['success_rate'])}; length overhead {100 * a['length_overhead']:+.1f}%; "
+              f"median min clearance {a['min_clearance_median']:.3f} vs {p['min_clearance_median']:.3f} m")
 
     w1, w2, w3 = summaries
     costs_ok = all(s["ahmp"]["rel_cost_median"] <= TARGET_COST for s in summaries)
@@ -167,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     ]
     if bn is not None:
         checks.append(("BN on succeeds more often than PRM shortest at high current",
-                       bn.ahmp_success_rate > bn.prm_success_rate))
+                       bn.success_rate(ex.DIST_BN) > bn.success_rate(ex.DIST_PRM)))
     print()
     for label, ok in checks:
         print(f"[{'met' if ok else 'MISSED'}] {label}")
@@ -189,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
                                         for k in ("train", "ahmp", "ablation", "ompl")} for r in results},
             "workload_goals": {r.workload.name: r.workload.to_dict() for r in results},
             "invalid_paths": invalid,
-            "bn": None if bn is None else bn.to_dict(),
+            "bn": None if bn is None else bn.summary(),
             "targets": {label: ok for label, ok in checks},
             "total_time_s": total,
         }

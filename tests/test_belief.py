@@ -1,4 +1,4 @@
-"""Tests of ahmp_ompl.belief: the Bayesian network and the disturbance simulator."""
+"""Tests of ahmp_ompl.belief (the Bayesian network) and ahmp_ompl.sim (the disturbance simulator)."""
 
 from __future__ import annotations
 
@@ -21,13 +21,12 @@ from ahmp_ompl.belief import (
     TRACKING_GIVEN_DISTURBANCE,
     BayesianNetwork,
     BeliefOptions,
-    DisturbanceOptions,
-    DisturbanceSimulator,
     Observation,
     PathFeatures,
     prior_probabilities,
 )
 from ahmp_ompl.errors import InputError, OptionsError, UnknownNameError
+from ahmp_ompl.sim import DisturbanceOptions, DisturbanceSimulator, ExecutionOptions
 
 PROPERTY = settings(derandomize=True, deadline=None, max_examples=60)
 
@@ -359,3 +358,43 @@ def test_simulator_rejects_bad_trajectories():
         DisturbanceSimulator(DisturbanceOptions(heave_index=5)).execute(
             times, positions, obs, _wall_free, 0.01
         )
+
+
+def test_simulator_moved_to_sim_and_old_imports_still_work():
+    """The simulator lives in ahmp_ompl.sim; ahmp_ompl.belief and the package root re-export the
+    same objects, and an unknown name still raises AttributeError."""
+    import ahmp_ompl
+    import ahmp_ompl.belief as belief
+    from ahmp_ompl.sim import disturbance
+
+    assert DisturbanceSimulator.__module__ == "ahmp_ompl.sim.disturbance"
+    assert belief.DisturbanceSimulator is ahmp_ompl.DisturbanceSimulator is disturbance.DisturbanceSimulator
+    assert belief.DisturbanceOptions is DisturbanceOptions and belief.ExecutionOutcome is disturbance.ExecutionOutcome
+    with pytest.raises(AttributeError, match="NoSuchThing"):
+        _ = belief.NoSuchThing
+
+
+def test_common_random_numbers_pair_the_executions():
+    """Fresh simulators seeded alike give two paths the same noise: the same path succeeds in
+    exactly the same trials, a path nearer the wall never in more (paired comparison)."""
+    times, far = _path(WALL - 0.06)
+    _, near = _path(WALL - 0.02)
+    obs = Observation(current_speed=0.6)
+
+    def outcomes(positions: np.ndarray) -> list[bool]:
+        sim = DisturbanceSimulator(rng=np.random.default_rng([5, 2, 0]))
+        return [sim.execute(times, positions, obs, _wall_free, 0.05).success for _ in range(40)]
+
+    a, b, c = outcomes(far), outcomes(far), outcomes(near)
+    assert a == b
+    assert all(x or not y for x, y in zip(a, c, strict=True))  # near succeeds only where far does
+    assert sum(c) < sum(a)
+
+
+def test_execution_options_are_validated():
+    """Execution options refuse a non-positive goal tolerance or control rate."""
+    assert ExecutionOptions().control_rate_hz == 100.0
+    with pytest.raises(OptionsError, match="goal_tolerance"):
+        ExecutionOptions(goal_tolerance=0.0)
+    with pytest.raises(OptionsError, match="control_rate_hz"):
+        ExecutionOptions(control_rate_hz=float("inf"))

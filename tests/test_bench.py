@@ -15,6 +15,7 @@ from ompl import tools as ot
 from ahmp_ompl import bench
 from ahmp_ompl.cli import run
 from ahmp_ompl.errors import InputError, OptionsError
+from ahmp_ompl.results import Status
 
 #: The smoke config must finish in under 3 minutes on the 2-core CI machine (issue 5).
 SMOKE_BUDGET_S = 180.0
@@ -71,27 +72,35 @@ def test_tasks_cover_the_protocols_longest_first():
     assert bench.make_tasks(bench.PAPER, 3) == tasks
 
 
-def _leg(planner: str, i: int, t: float, solved: bool = True) -> bench.BenchLeg:
-    return bench.BenchLeg(planner, i, t, solved, 1.0 if solved else math.inf,
-                          expansions=2 if planner == bench.AHMP_KEY else None,
-                          iterations=10 if planner in (bench.RRT_KEY, bench.RRTC_KEY) else None)
+def _leg(planner: str, i: int, t: float, solved: bool = True) -> bench.Leg:
+    return bench.Leg(planner=planner, index=i, time_s=t,
+                     status=Status.EXACT_SOLUTION if solved else Status.TIMEOUT,
+                     length=1.0 if solved else math.inf,
+                     expansions=2 if planner == bench.AHMP else None,
+                     iterations=10 if planner in (bench.OMPL_RRT, bench.OMPL_RRTCONNECT) else None,
+                     milestones=1000 + i if planner == bench.OMPL_PRM else None)
 
 
 def test_fig6_rows_are_prefix_sums_of_one_sequence():
     """The time for n goals is the cumulative time of the first n legs; success needs all n."""
     cfg = replace(bench.SMOKE, goal_counts=(1, 2, 3))
-    legs = {p: [_leg(p, 0, 0.5), _leg(p, 1, 0.25, solved=p != bench.RRT_KEY), _leg(p, 2, 1.0)]
+    legs = {p: [_leg(p, 0, 0.5), _leg(p, 1, 0.25, solved=p != bench.OMPL_RRT), _leg(p, 2, 1.0)]
             for p in bench.FIG6_PLANNERS}
-    run_ = bench.Fig6Run(1000, 0, 2.0, 1000, 9000, 1, "x", 0.1, 20, legs, 1000, 1010)
+    run_ = bench.Fig6Run(samples=1000, seed=0, build_time_s=2.0, n_vertices=1000, n_edges=9000, n_components=1,
+                         goals_digest="x", train_time_s=0.1, train_legs=20, legs=legs,
+                         ompl_milestones_before=1000, ompl_milestones_after=1010)
     rows = bench.fig6_rows([run_], cfg)
     assert len(rows) == len(bench.FIG6_PLANNERS) * 3
     assert set(rows[0]) == set(bench.RESULTS_COLUMNS)
-    rrt = {r["goals"]: r for r in rows if r["planner"] == bench.RRT_KEY}
+    rrt = {r["goals"]: r for r in rows if r["planner"] == bench.OMPL_RRT}
     assert [rrt[g]["time_s"] for g in (1, 2, 3)] == [0.5, 0.75, 1.75]
     assert [rrt[g]["success"] for g in (1, 2, 3)] == [True, False, False]
     assert rrt[3]["legs_solved"] == 2 and rrt[3]["iterations"] == 30 and rrt[3]["path_length"] == 2.0
-    ahmp = {r["goals"]: r for r in rows if r["planner"] == bench.AHMP_KEY}
+    ahmp = {r["goals"]: r for r in rows if r["planner"] == bench.AHMP}
     assert ahmp[3]["expansions"] == 6 and ahmp[3]["train_time_s"] == 0.1
+    prm = {r["goals"]: r for r in rows if r["planner"] == bench.OMPL_PRM}
+    assert [prm[g]["ompl_milestones"] for g in (1, 2, 3)] == [1000, 1001, 1002]  # after the prefix's last leg
+    assert ahmp[3]["ompl_milestones"] == "" and prm[3]["train_time_s"] == ""
     ratio = bench.ratio_prm_ahmp(rows, 1000, 3)
     assert ratio["ratio_of_means"] == pytest.approx(1.0)
 
@@ -172,7 +181,7 @@ def test_smoke_results_csv_columns_and_rows(smoke):
     for r in rows:
         assert float(r["time_s"]) >= 0 and float(r["roadmap_build_s"]) > 0 and r["invalid_paths"] == "0"
         assert int(r["legs_solved"]) <= int(r["goals"])
-        if r["planner"] in (bench.PRM_KEY, bench.AHMP_KEY):
+        if r["planner"] in (bench.OMPL_PRM, bench.AHMP):
             assert r["success"] == "True"
     by = {(r["planner"], r["seed"], r["goals"]): float(r["time_s"]) for r in rows}
     for (p, s, g), t in by.items():  # cumulative: more goals never take less time
@@ -220,7 +229,7 @@ def test_smoke_results_do_not_depend_on_jobs(smoke):
     assert v1["fig6"] == v2["fig6"]
     assert v1["table1"] == v2["table1"]
     assert v1["disturbance"] == v2["disturbance"]
-    assert all(leg.digest for run in result1.fig6 for leg in run.legs[bench.AHMP_KEY])
+    assert all(leg.digest for run in result1.fig6 for leg in run.legs[bench.AHMP])
 
 
 @pytest.mark.slow

@@ -1,4 +1,5 @@
-"""Smoke tests of the experiment building blocks (ahmp_ompl.experiments) on a tiny roadmap."""
+"""Smoke tests of the benchmark building blocks (problem, workloads, planners, the disturbance
+protocol of ahmp_ompl.bench) on a tiny roadmap."""
 
 from __future__ import annotations
 
@@ -8,8 +9,9 @@ import numpy as np
 import pytest
 from ompl import util as ou
 
-from ahmp_ompl import experiments as ex
+from ahmp_ompl import bench as ex
 from ahmp_ompl.errors import OptionsError
+from ahmp_ompl.results import Source, Status
 from ahmp_ompl.roadmap import RoadmapOptions, connect
 
 #: Milestones of the test roadmap: small enough to build in about a second.
@@ -105,12 +107,16 @@ def test_tiny_w1_run_records_are_consistent(ctx, shared, tank):
             assert ctx.path_is_valid(rec.path)
             assert rec.length == pytest.approx(float(np.linalg.norm(np.diff(rec.path, axis=0), axis=1).sum()))
             prev = g
-    assert [r.source for r in res.ahmp[4:]] == ["reuse"] * 5
+    assert [r.source for r in res.ahmp[4:]] == [Source.REUSE] * 5
     assert all(r.expansions == 0 and r.checks == 0 for r in res.ahmp[4:])
     assert all(r.source in ("direct", "search") for r in res.ablation)
     rel = ex.relative_costs(res.ahmp, res.ablation)
     assert rel == pytest.approx([1.0] * 9)
-    assert res.milestones_after >= res.milestones_before  # OMPL's PRM adds its starts and goals
+    # OMPL's PRM adds each query's start and goal as permanent milestones (and may grow more)
+    counts = [res.milestones_before] + [r.milestones for r in res.ompl]
+    assert all(b >= a + 2 for a, b in zip(counts[:-1], counts[1:], strict=True))
+    assert res.milestones_after == counts[-1]
+    assert all(r.status is Status.EXACT_SOLUTION for r in res.ahmp + res.ablation + res.ompl)
     s = res.summary()
     assert s["ahmp"]["success_rate"] == 1.0 and s["ahmp"]["sources"]["reuse"] == 5
     assert s["ahmp"]["rel_cost_max"] == pytest.approx(1.0)
@@ -119,14 +125,22 @@ def test_tiny_w1_run_records_are_consistent(ctx, shared, tank):
     assert d["planner"] == "ompl_prm" and d["milestones"] >= SAMPLES and "path" not in d
 
 
-def test_tiny_disturbance_experiment(ctx, shared, tank):
-    """The BN experiment trains, tests and reports rates in [0, 1] and a finite overhead."""
-    home, _ = tank
-    opts = ex.DisturbanceExperimentOptions(train_legs=2, train_executions=2, test_legs=2)
-    res = ex.disturbance_experiment(ctx, shared, 0.6, 3, 0, home=home, options=opts)
-    d = res.to_dict()
-    assert 0.0 <= d["ahmp_success_rate"] <= 1.0 and 0.0 <= d["prm_success_rate"] <= 1.0
-    assert d["test_legs"] == 2 and d["train_outcomes"] >= 1
-    assert math.isfinite(d["length_overhead"]) and d["length_overhead"] > -1e-9  # shortest is shortest
+def test_tiny_disturbance_protocol(ctx, shared, tank):
+    """The disturbance protocol trains, tests and reports rates in [0, 1]; the BN arm's paths are
+    no shorter than PRM's shortest; and with common random numbers, running it again gives the
+    same successes for every arm."""
+    home, goals = tank
+    problem = ex.Problem(ctx, shared, home, goals)
+    opts = ex.DisturbanceProtocolOptions(train_legs=2, train_executions=2, test_legs=2, trials=3)
+    res = ex.disturbance_run(problem, "high", 0.6, 0, opts)
+    s = res.summary()
+    assert s["test_legs"] == 2 and res.train_outcomes >= 1 and res.skipped_legs == 0
+    for p in ex.DIST_PLANNERS:
+        assert 0.0 <= s[p]["success_rate"] <= 1.0 and len(res.successes[p]) == 2
+    assert math.isfinite(res.length_overhead()) and res.length_overhead() > -1e-9  # shortest is shortest
+    again = ex.disturbance_run(problem, "high", 0.6, 0, opts)
+    assert again.successes == res.successes and again.digests == res.digests
     with pytest.raises(OptionsError):
-        ex.DisturbanceExperimentOptions(w_uncertainty=0.0)
+        ex.DisturbanceProtocolOptions(w_uncertainty=0.0)
+    with pytest.raises(OptionsError):
+        ex.DisturbanceProtocolOptions(trials=0)

@@ -1,0 +1,204 @@
+"""The benchmark's problem: the shipped UVMS in the tank, one roadmap shared by every planner, and
+the AHMP options and planner factories the benchmark uses.
+
+:class:`SharedRoadmap` is grown once by OMPL's ``og.PRM``; AHMP, our A* with the HMS off (the
+ablation, which also gives the *roadmap optimum*) and OMPL's PRM all answer from it — OMPL's PRM
+from the very ``og.PRM`` object that grew it (its ``solve`` adds every start and goal as a
+permanent milestone and keeps growing the roadmap in a background thread until the query is
+solved: that is OMPL's behaviour and it is reported, not hidden).
+"""
+
+from __future__ import annotations
+
+import gc
+import logging
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import yaml
+from ompl import base as ob
+from ompl import geometric as og
+
+from ..errors import InputError, PlanningError
+from ..planner import AHMP, AHMPOptions
+from ..resources import data_dir, default_robot, default_scene
+from ..roadmap import Roadmap, RoadmapOptions, build_roadmap, connect
+from ..robot import RobotModel
+from ..scene import Scene
+from ..space import PlanningContext, SpaceOptions
+from ..srdf import read_group_links
+
+logger = logging.getLogger(__name__)
+
+__all__ = [
+    "AHMP_BENCH_OPTIONS",
+    "REACH_CONNECT_K",
+    "TANK_GOALS_FILE",
+    "Problem",
+    "SharedRoadmap",
+    "ablation_options",
+    "bn_clearance_links",
+    "build_problem",
+    "load_tank_goals",
+    "load_uvms_problem",
+    "make_ablation",
+    "make_ahmp",
+]
+
+#: Goal file shipped next to the tank scene (home + 10 goals, joint order of ``uvms.urdf``).
+TANK_GOALS_FILE = "tank_goals.yaml"
+#: Roadmap vertices tried when checking that a configuration joins the roadmap (as the planners do).
+REACH_CONNECT_K = 10
+
+#: The AHMP options of every benchmark, stated once. The one value that differs from
+#: :class:`AHMPOptions`' defaults: ``connect_k = 5`` (default 10) — connecting starts and goals to
+#: the 5 nearest roadmap vertices instead of 10 halves the validity checks, which dominate a
+#: query's time, at no cost in path length on W1-W3 (measured on the UVMS tank at 30k milestones,
+#: docs/benchmarks.md). :func:`make_ahmp` binds the roadmap-describing fields (``max_samples``,
+#: ``seed``, ``k_neighbors``) to the shared roadmap and keeps everything in memory (``store=None``).
+AHMP_BENCH_OPTIONS = AHMPOptions(connect_k=5)
+
+
+def load_tank_goals(path: str | Path | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Home configuration (d,) and the goal configurations (n, d) of the tank scene.
+
+    ``path`` defaults to the shipped ``urdf/scenes/tank_goals.yaml``.
+    """
+    file = Path(path) if path is not None else data_dir() / "scenes" / TANK_GOALS_FILE
+    with open(file, encoding="utf-8") as fh:
+        data = yaml.safe_load(fh)
+    try:
+        home = np.asarray(data["home"], dtype=float)
+        goals = np.asarray(data["goals"], dtype=float)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InputError(f"{file}: needs 'home' (a configuration) and 'goals' (a list): {exc}") from None
+    if goals.ndim != 2 or goals.shape[1] != home.size:
+        raise InputError(f"{file}: goals must be a list of {home.size}-vectors, got shape {goals.shape}")
+    return home, goals
+
+
+def load_uvms_problem(resolution: float = 0.02) -> PlanningContext:
+    """The shipped UVMS (BlueROV2 Heavy + Alpha 5) in the tank scene, home as the reference.
+
+    Args:
+        resolution: joint-space motion-check step (rad / m), see :class:`SpaceOptions`.
+    """
+    home, _ = load_tank_goals()
+    robot = RobotModel.from_urdf(default_robot())
+    scene = Scene.from_yaml(default_scene())
+    return PlanningContext(robot, scene, options=SpaceOptions(motion_resolution=resolution), reference=home)
+
+
+class SharedRoadmap:
+    """A roadmap grown once by OMPL's PRM and shared by every planner of an experiment.
+
+    Attributes:
+        roadmap: the exported :class:`Roadmap` (fixed: AHMP and the ablation search these arrays).
+        prm: the ``og.PRM`` that grew it; OMPL's queries run on it and grow it further.
+        build_time_s: wall time of growth + export.
+        options: the roadmap options (``max_samples``, ``seed``...).
+        initial_milestones: OMPL PRM's milestone count right after growth.
+    """
+
+    def __init__(self, roadmap: Roadmap, prm: og.PRM, build_time_s: float, options: RoadmapOptions) -> None:
+        self.roadmap = roadmap
+        self.prm = prm
+        self.build_time_s = float(build_time_s)
+        self.options = options
+        self.initial_milestones = int(prm.milestoneCount())
+        self._setup: og.SimpleSetup | None = None
+        self._setup_si: ob.SpaceInformation | None = None
+
+    @classmethod
+    def build(cls, ctx: PlanningContext, options: RoadmapOptions) -> SharedRoadmap:
+        """Grow the roadmap on ``ctx.si`` (seeded, deterministic) and time it."""
+        t0 = time.perf_counter()
+        with ctx.batched_motion_validation():
+            roadmap, prm = build_roadmap(ctx.si, options)
+        elapsed = time.perf_counter() - t0
+        logger.info("shared roadmap: %d vertices, %d edges, %d components in %.2f s",
+                    roadmap.n_vertices, roadmap.n_edges, roadmap.n_components, elapsed)
+        return cls(roadmap, prm, elapsed, options)
+
+    @property
+    def milestones(self) -> int:
+        """Current milestone count of the OMPL PRM (grows with its queries)."""
+        return int(self.prm.milestoneCount())
+
+    def simple_setup(self, ctx: PlanningContext) -> og.SimpleSetup:
+        """The ``og.SimpleSetup`` with this PRM as its planner (created once per context)."""
+        if self._setup is None or self._setup_si is not ctx.si:
+            ss = og.SimpleSetup(ctx.si)
+            ss.setPlanner(self.prm)
+            self._setup, self._setup_si = ss, ctx.si
+        return self._setup
+
+    def component_of(self, ctx: PlanningContext, q: np.ndarray, *, reverse: bool = False,
+                     k: int = REACH_CONNECT_K) -> int | None:
+        """Component label of the roadmap part ``q`` joins (straight valid motions to some of its
+        ``k`` nearest vertices, towards ``q`` with ``reverse``), ``None`` if it joins none."""
+        conns = connect(self.roadmap, ctx.si, np.asarray(q, dtype=float), k, reverse=reverse)
+        return int(self.roadmap.component[conns[0][0]]) if conns else None
+
+    def home_component(self, ctx: PlanningContext, home: np.ndarray, k: int = REACH_CONNECT_K) -> int:
+        """Component label of the roadmap part ``home`` connects to (PlanningError if none)."""
+        comp = self.component_of(ctx, home, k=k)
+        if comp is None:
+            raise PlanningError(f"home {np.round(home, 3).tolist()} does not connect to the roadmap")
+        return comp
+
+
+@dataclass(frozen=True)
+class Problem:
+    """What every protocol task starts from: the planning context, the shared roadmap, the
+    home configuration (d,) and the tank goals (n, d)."""
+
+    ctx: PlanningContext
+    shared: SharedRoadmap
+    home: np.ndarray
+    tank: np.ndarray
+
+
+def build_problem(options: RoadmapOptions) -> Problem:
+    """The UVMS tank problem with a freshly grown shared roadmap. The roadmap's search lists live
+    for the whole task: they are frozen out of Python's cyclic garbage collector, whose full
+    passes over them would otherwise land in random timed queries."""
+    ctx = load_uvms_problem()
+    home, tank = load_tank_goals()
+    shared = SharedRoadmap.build(ctx, options)
+    gc.collect()
+    gc.freeze()
+    return Problem(ctx, shared, home, tank)
+
+
+def make_ahmp(ctx: PlanningContext, shared: SharedRoadmap, options: AHMPOptions | None = None) -> AHMP:
+    """A fresh AHMP planner (empty HMS, prior network) on the shared roadmap, with ``options``
+    (default :data:`AHMP_BENCH_OPTIONS`) bound to that roadmap (see there)."""
+    opts = options if options is not None else AHMP_BENCH_OPTIONS
+    opts = replace(opts, max_samples=shared.options.max_samples, seed=shared.options.seed,
+                   k_neighbors=shared.options.k_neighbors, store=None)
+    planner = AHMP(ctx.si, opts, context=ctx)
+    planner.use_roadmap(shared.roadmap, shared.prm)
+    return planner
+
+
+def ablation_options(options: AHMPOptions | None = None) -> AHMPOptions:
+    """The ablation of ``options``: HMS off, nothing cached, plain path length (the roadmap
+    optimum: A* with start and goal connected exactly as AHMP connects them)."""
+    opts = options if options is not None else AHMP_BENCH_OPTIONS
+    return replace(opts, use_hms=False, cache_paths=False, w_distance=1.0, w_uncertainty=0.0,
+                   w_energy=0.0, w_time=0.0)
+
+
+def make_ablation(ctx: PlanningContext, shared: SharedRoadmap, options: AHMPOptions | None = None) -> AHMP:
+    """Our A* with the HMS off on the shared roadmap (see :func:`ablation_options`)."""
+    return make_ahmp(ctx, shared, ablation_options(options))
+
+
+def bn_clearance_links(ctx: PlanningContext) -> tuple[str, ...] | None:
+    """The links whose clearance the Bayesian network sees: the ``clearance`` group of the SRDF
+    next to the robot's URDF (the shipped UVMS lists its arm links there), else every link."""
+    srdf = ctx.robot.urdf_path.with_suffix(".srdf")
+    return read_group_links(srdf, "clearance", ctx.robot) if srdf.is_file() else None

@@ -1,0 +1,262 @@
+"""Running a benchmark: its tasks (one per Fig. 6 size and seed, one Table I, one per current
+level), a process pool of fresh ``spawn`` processes (one task each, OMPL's RNG seeded from the task
+key before any OMPL object exists, so results do not depend on ``--jobs``), and the collected
+:class:`BenchResult` with its machine-independent :func:`deterministic_view`."""
+
+from __future__ import annotations
+
+import atexit
+import contextlib
+import hashlib
+import logging
+import multiprocessing as mp
+import os
+import platform
+import socket
+import sys
+import time
+import zlib
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ompl import util as ou
+
+from ..errors import InputError, OptionsError
+from ..resources import data_dir
+from ..space import seed_ompl
+from .config import BenchConfig, pos_int
+from .protocols import DisturbanceRun, Fig6Run, Table1Test, disturbance_task, fig6_run, table1_run
+from .records import OMPL_PRM
+
+logger = logging.getLogger(__name__)
+
+__all__ = [
+    "BenchResult",
+    "EventCallback",
+    "Task",
+    "deterministic_view",
+    "make_tasks",
+    "run_bench",
+    "run_task",
+]
+
+#: Seconds between progress polls of the pool.
+POLL_S = 0.25
+
+
+@dataclass(frozen=True)
+class Task:
+    """One independent unit of work for the pool (a fresh process each).
+
+    Attributes:
+        kind: ``fig6``, ``table1`` or ``disturbance``.
+        seed: roadmap / goal seed.
+        samples: roadmap size.
+        level: current level name (disturbance).
+        current: current speed, m/s (disturbance).
+    """
+
+    kind: str
+    seed: int
+    samples: int
+    level: str = ""
+    current: float = 0.0
+
+    @property
+    def key(self) -> str:
+        """Stable name of the task (also the seed of OMPL's RNG in its process)."""
+        if self.kind == "disturbance":
+            return f"disturbance/{self.level}/samples={self.samples}/seed={self.seed}"
+        return f"{self.kind}/samples={self.samples}/seed={self.seed}"
+
+    @property
+    def ompl_seed(self) -> int:
+        """Seed of OMPL's global RNG in the task's process (derived from :attr:`key`)."""
+        return zlib.crc32(self.key.encode()) & 0x7FFFFFFF
+
+    @property
+    def weight(self) -> float:
+        """Rough relative cost (milestones to grow), for longest-first scheduling."""
+        return float(self.samples)
+
+
+def make_tasks(cfg: BenchConfig, seed: int) -> list[Task]:
+    """The tasks of a configuration, longest first (so two workers finish together)."""
+    tasks = [Task("fig6", seed + r, s) for s in cfg.samples for r in range(cfg.seeds_for(s))]
+    tasks.append(Task("table1", seed, cfg.table_samples))
+    tasks.extend(Task("disturbance", seed, cfg.disturbance_samples, lv, float(c)) for lv, c in cfg.currents)
+    return sorted(tasks, key=lambda t: -t.weight)
+
+
+_EVENTS: Any = None
+
+
+def _silence_stderr_at_exit() -> None:
+    """Point fd 2 at /dev/null just before interpreter teardown: nanobind's 'leaked instance'
+    lines about OMPL objects (harmless) are printed after atexit handlers run."""
+    with contextlib.suppress(OSError):
+        sys.stderr.flush()
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, 2)
+
+
+def _init_worker(events: Any, log_level: int) -> None:
+    global _EVENTS
+    _EVENTS = events
+    logging.basicConfig(level=log_level, format="%(levelname)s %(name)s [worker]: %(message)s")
+    atexit.register(_silence_stderr_at_exit)
+
+
+def run_task(task: Task, cfg: BenchConfig) -> Any:
+    """Run one task in this process (the pool calls it in a fresh process; OMPL's RNG must not
+    have drawn yet for the tree planners' paths to be reproducible)."""
+    seed_ompl(task.ompl_seed)
+    ou.setLogLevel(ou.LOG_ERROR)
+    if _EVENTS is not None:
+        _EVENTS.put(("start", task.key, os.getpid()))
+    if task.kind == "fig6":
+        return fig6_run(cfg, task.samples, task.seed)
+    if task.kind == "table1":
+        return table1_run(cfg, task.seed)
+    if task.kind == "disturbance":
+        return disturbance_task(cfg, task.level, task.current, task.seed)
+    raise InputError(f"unknown task kind {task.kind!r}; kinds: fig6, table1, disturbance")
+
+
+@dataclass
+class BenchResult:
+    """Everything one ``ahmp bench`` run measured."""
+
+    config: BenchConfig
+    seed: int
+    jobs: int
+    fig6: list[Fig6Run] = field(default_factory=list)
+    table1: list[Table1Test] = field(default_factory=list)
+    disturbance: list[DisturbanceRun] = field(default_factory=list)
+    wall_time_s: float = 0.0
+    machine: dict[str, Any] = field(default_factory=dict)
+    command: str = ""
+    task_times: dict[str, float] = field(default_factory=dict)
+
+
+def _source_digest() -> str:
+    """SHA-1 over the package's Python sources and the shipped robot and scene files: which code a
+    run measured (the working tree may differ from any commit)."""
+    h = hashlib.sha1()
+    root = Path(__file__).resolve().parent.parent  # the ahmp_ompl package
+    files = [(p.relative_to(root).as_posix(), p) for p in sorted(root.rglob("*.py"))]
+    files += [(p.name, p) for p in sorted(p for p in data_dir().rglob("*") if p.is_file())]
+    for name, p in files:
+        h.update(name.encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def _machine_info() -> dict[str, Any]:
+    info: dict[str, Any] = {"cpus": os.cpu_count(), "hostname": socket.gethostname(),
+                            "python": platform.python_version(), "platform": platform.platform()}
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                info["cpu"] = line.split(":", 1)[1].strip()
+                break
+    with contextlib.suppress(OSError):
+        info["load_start"] = [round(x, 2) for x in os.getloadavg()]
+    info["source_sha1"] = _source_digest()
+    import importlib.metadata as md
+
+    for pkg in ("ompl", "pin", "coal", "ruckig", "numpy"):
+        with contextlib.suppress(md.PackageNotFoundError):
+            info[pkg] = md.version(pkg)
+    return info
+
+
+#: ``on_event(kind, key, done, total, running)``: ``kind`` is ``start`` or ``done``.
+EventCallback = Callable[[str, str, int, int, list[str]], None]
+
+
+def run_bench(cfg: BenchConfig, *, seed: int = 0, jobs: int = 1, on_event: EventCallback | None = None,
+              command: str = "") -> BenchResult:
+    """Run every task of ``cfg`` in a process pool of ``jobs`` workers (``spawn``, one task per
+    process, also for ``jobs=1``, so the results do not depend on ``jobs``)."""
+    pos_int("jobs", jobs)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise OptionsError(f"seed must be an int >= 0, got {seed!r}")
+    t0 = time.perf_counter()
+    tasks = make_tasks(cfg, seed)
+    result = BenchResult(cfg, seed, jobs, machine=_machine_info(), command=command)
+    mpctx = mp.get_context("spawn")
+    events = mpctx.Queue()
+    running: dict[str, int] = {}
+    done = 0
+    outputs: dict[Task, Any] = {}
+
+    def drain() -> None:
+        while True:
+            try:
+                kind, key, pid = events.get_nowait()
+            except Exception:  # queue.Empty
+                return
+            if kind == "start":
+                running[key] = pid
+                if on_event is not None:
+                    on_event("start", key, done, len(tasks), sorted(running))
+
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=mpctx, max_tasks_per_child=1,
+                             initializer=_init_worker,
+                             initargs=(events, logging.getLogger().getEffectiveLevel())) as pool:
+        futures: dict[Future[Any], Task] = {pool.submit(run_task, t, cfg): t for t in tasks}
+        pending = set(futures)
+        while pending:
+            finished, pending = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
+            drain()
+            for fut in finished:
+                task = futures[fut]
+                outputs[task] = fut.result()  # a worker's exception propagates here
+                running.pop(task.key, None)
+                done += 1
+                if on_event is not None:
+                    on_event("done", task.key, done, len(tasks), sorted(running))
+    for task in sorted(outputs, key=lambda t: (t.kind, t.samples, t.seed, t.level)):
+        out = outputs[task]
+        if task.kind == "fig6":
+            result.fig6.append(out)
+            result.task_times[task.key] = out.task_time_s
+        elif task.kind == "table1":
+            result.table1.extend(out)
+            result.task_times[task.key] = sum(t.task_time_s for t in out)
+        else:
+            result.disturbance.append(out)
+            result.task_times[task.key] = out.task_time_s
+    order = {lv: i for i, (lv, _) in enumerate(cfg.currents)}
+    result.disturbance.sort(key=lambda d: order[d.level])
+    result.wall_time_s = time.perf_counter() - t0
+    with contextlib.suppress(OSError):
+        result.machine["load_end"] = [round(x, 2) for x in os.getloadavg()]
+    return result
+
+
+def deterministic_view(result: BenchResult) -> dict[str, Any]:
+    """Everything in ``result`` that must not depend on ``--jobs``: no timings, and none of OMPL
+    PRM's timing-dependent output (its background growth races its solution check)."""
+    fig6 = []
+    for run in sorted(result.fig6, key=lambda r: (r.samples, r.seed)):
+        legs: dict[str, list[Any]] = {}
+        for p, ls in run.legs.items():
+            if p == OMPL_PRM:
+                legs[p] = [leg.solved for leg in ls]
+            else:
+                legs[p] = [(leg.solved, round(leg.length, 9), leg.digest, leg.source, leg.expansions,
+                            leg.iterations, leg.valid) for leg in ls]
+        fig6.append({"samples": run.samples, "seed": run.seed, "vertices": run.n_vertices,
+                     "edges": run.n_edges, "components": run.n_components, "goals": run.goals_digest,
+                     "train_legs": run.train_legs, "legs": legs})
+    table1 = [{"test": t.test, "legs": t.legs,
+               "digests": {k: v for k, v in t.digests.items() if k != "prm"}} for t in result.table1]
+    dist = [{"level": d.level, "successes": d.successes, "lengths": {k: [round(x, 9) for x in v]
+             for k, v in d.lengths.items()}, "digests": d.digests, "sources": d.sources,
+             "train_outcomes": d.train_outcomes, "skipped": d.skipped_legs} for d in result.disturbance]
+    return {"fig6": fig6, "table1": table1, "disturbance": dist}

@@ -1,0 +1,173 @@
+"""The tables computed from a benchmark's results: the rows of results.csv (Fig. 6), legs.csv,
+table1.csv and disturbance.csv, the Fig. 6 means over seeds and the PRM / AHMP ratio."""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import PAPER_TABLE1_AHMP, PAPER_TABLE1_RRT, BenchConfig
+from .protocols import DIST_PLANNERS, FIG6_PLANNERS, DisturbanceRun, Fig6Run, Table1Test
+from .records import AHMP as AHMP_KEY
+from .records import OMPL_PRM, OMPL_RRT, OMPL_RRTCONNECT
+
+__all__ = [
+    "DIST_COLUMNS",
+    "LEGS_COLUMNS",
+    "PLANNER_TITLES",
+    "RESULTS_COLUMNS",
+    "TABLE1_COLUMNS",
+    "disturbance_rows",
+    "fig6_rows",
+    "fig6_table",
+    "leg_rows",
+    "mean_std",
+    "ratio_prm_ahmp",
+    "table1_rows",
+    "write_csv",
+]
+
+#: Display names of the Fig. 6 planners.
+PLANNER_TITLES = {OMPL_PRM: "OMPL PRM + A*", AHMP_KEY: "AHMP", OMPL_RRT: "OMPL RRT", OMPL_RRTCONNECT: "OMPL RRTConnect"}
+#: Columns of results.csv (Fig. 6; one row per planner, max_samples, seed and goal count).
+RESULTS_COLUMNS = (
+    "protocol", "planner", "max_samples", "seed", "goals", "time_s", "legs_solved", "success",
+    "path_length", "expansions", "iterations", "roadmap_build_s", "roadmap_vertices", "roadmap_edges",
+    "train_time_s", "ompl_milestones", "invalid_paths",
+)
+#: Columns of legs.csv (every Fig. 6 leg).
+LEGS_COLUMNS = ("planner", "max_samples", "seed", "leg", "time_s", "solved", "length", "source",
+                "expansions", "iterations", "milestones", "capped", "path_digest")
+TABLE1_COLUMNS = ("test", "pair", "legs", "error_mean_rad", "error_std_rad", "heave_error_mean_m",
+                  "paper_low_rad", "paper_high_rad")
+DIST_COLUMNS = ("level", "current_speed", "planner", "legs", "trials", "success_rate", "path_length_mean",
+                "min_clearance_median", "train_outcomes", "sources")
+
+
+def fig6_rows(runs: Sequence[Fig6Run], cfg: BenchConfig) -> list[dict[str, Any]]:
+    """results.csv rows: per run, planner and goal count, the cumulative time of the first
+    ``goals`` legs and what those legs achieved."""
+    rows: list[dict[str, Any]] = []
+    for run in sorted(runs, key=lambda r: (r.samples, r.seed)):
+        for planner in FIG6_PLANNERS:
+            legs = run.legs[planner]
+            for n in cfg.goal_counts:
+                pre = legs[:n]
+                solved = [leg for leg in pre if leg.solved]
+                exp = [leg.expansions for leg in pre if leg.expansions is not None]
+                its = [leg.iterations for leg in pre if leg.iterations is not None]
+                rows.append({
+                    "protocol": "fig6",
+                    "planner": planner,
+                    "max_samples": run.samples,
+                    "seed": run.seed,
+                    "goals": n,
+                    "time_s": float(sum(leg.time_s for leg in pre)),
+                    "legs_solved": len(solved),
+                    "success": len(solved) == len(pre),
+                    "path_length": float(sum(leg.length for leg in solved)),
+                    "expansions": int(sum(exp)) if exp else "",
+                    "iterations": int(sum(its)) if its else "",
+                    "roadmap_build_s": run.build_time_s,
+                    "roadmap_vertices": run.n_vertices,
+                    "roadmap_edges": run.n_edges,
+                    "train_time_s": run.train_time_s if planner == AHMP_KEY else "",
+                    "ompl_milestones": pre[-1].milestones if planner == OMPL_PRM and pre else "",
+                    "invalid_paths": sum(not leg.valid for leg in pre),
+                })
+    return rows
+
+
+def mean_std(values: Iterable[float]) -> tuple[float, float]:
+    """Mean and sample standard deviation (0 for one value, nan for none)."""
+    v = np.asarray(list(values), dtype=float)
+    if v.size == 0:
+        return math.nan, math.nan
+    return float(v.mean()), float(v.std(ddof=1)) if v.size > 1 else 0.0
+
+
+def fig6_table(rows: Sequence[Mapping[str, Any]]) -> dict[tuple[str, int, int], dict[str, float]]:
+    """Per (planner, max_samples, goals): mean / std of the total time over seeds, success."""
+    groups: dict[tuple[str, int, int], list[Mapping[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r["planner"], r["max_samples"], r["goals"]), []).append(r)
+    out = {}
+    for key, rs in groups.items():
+        m, s = mean_std(r["time_s"] for r in rs)
+        out[key] = {"mean": m, "std": s, "runs": float(len(rs)),
+                    "success": sum(r["legs_solved"] for r in rs) / sum(r["goals"] for r in rs)}
+    return out
+
+
+def ratio_prm_ahmp(rows: Sequence[Mapping[str, Any]], samples: int, goals: int) -> dict[str, float]:
+    """OMPL PRM / AHMP total-time ratio at one (samples, goals): of the means and per-seed median."""
+    by = {(r["planner"], r["seed"]): r["time_s"] for r in rows if r["max_samples"] == samples and r["goals"] == goals}
+    seeds = sorted({s for (_, s) in by})
+    per = [by[(OMPL_PRM, s)] / by[(AHMP_KEY, s)] for s in seeds if (OMPL_PRM, s) in by and by.get((AHMP_KEY, s), 0) > 0]
+    prm = [by[(OMPL_PRM, s)] for s in seeds if (OMPL_PRM, s) in by]
+    ahmp = [by[(AHMP_KEY, s)] for s in seeds if (AHMP_KEY, s) in by]
+    mean_ratio = float(np.mean(prm) / np.mean(ahmp)) if prm and ahmp and np.mean(ahmp) > 0 else math.nan
+    return {"ratio_of_means": mean_ratio, "median_per_seed": float(np.median(per)) if per else math.nan,
+            "min_per_seed": float(np.min(per)) if per else math.nan,
+            "max_per_seed": float(np.max(per)) if per else math.nan,
+            "prm_mean_s": float(np.mean(prm)) if prm else math.nan,
+            "ahmp_mean_s": float(np.mean(ahmp)) if ahmp else math.nan}
+
+
+def table1_rows(tests: Sequence[Table1Test]) -> list[dict[str, Any]]:
+    """table1.csv rows (one per test and pair), with the paper's range next to them."""
+    rows = []
+    for t in tests:
+        for pair, v in t.pairs.items():
+            lo, hi = PAPER_TABLE1_AHMP if pair == "prm_vs_ahmp" else PAPER_TABLE1_RRT
+            rows.append({"test": t.test + 1, "pair": pair, "legs": int(v["legs"]), "error_mean_rad": v["mean"],
+                         "error_std_rad": v["std"], "heave_error_mean_m": v["heave_mean"],
+                         "paper_low_rad": lo, "paper_high_rad": hi})
+    return rows
+
+
+def disturbance_rows(runs: Sequence[DisturbanceRun]) -> list[dict[str, Any]]:
+    """disturbance.csv rows (one per level and planner)."""
+    rows = []
+    for d in runs:
+        for p in DIST_PLANNERS:
+            src: dict[str, int] = {}
+            for s in d.sources[p]:
+                src[s or "none"] = src.get(s or "none", 0) + 1
+            rows.append({"level": d.level, "current_speed": d.current_speed, "planner": p,
+                         "legs": len(d.successes[p]), "trials": d.trials, "success_rate": d.success_rate(p),
+                         "path_length_mean": float(np.mean(d.lengths[p])) if d.lengths[p] else math.nan,
+                         "min_clearance_median": float(np.median(d.clearances[p])) if d.clearances[p] else math.nan,
+                         "train_outcomes": d.train_outcomes,
+                         "sources": " ".join(f"{k}={v}" for k, v in sorted(src.items()))})
+    return rows
+
+
+def leg_rows(runs: Sequence[Fig6Run]) -> list[dict[str, Any]]:
+    """legs.csv rows."""
+    rows = []
+    for run in sorted(runs, key=lambda r: (r.samples, r.seed)):
+        for p in FIG6_PLANNERS:
+            for leg in run.legs[p]:
+                rows.append({"planner": p, "max_samples": run.samples, "seed": run.seed, "leg": leg.index,
+                             "time_s": leg.time_s, "solved": leg.solved,
+                             "length": leg.length if math.isfinite(leg.length) else "",
+                             "source": leg.source or "", "expansions": "" if leg.expansions is None else leg.expansions,
+                             "iterations": "" if leg.iterations is None else leg.iterations,
+                             "milestones": "" if leg.milestones is None else leg.milestones,
+                             "capped": leg.capped, "path_digest": leg.digest})
+    return rows
+
+
+def write_csv(path: Path, columns: Sequence[str], rows: Sequence[Mapping[str, Any]]) -> None:
+    """Write ``rows`` under the header ``columns`` (missing values empty)."""
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(columns))
+        w.writeheader()
+        for r in rows:
+            w.writerow({c: r.get(c, "") for c in columns})
