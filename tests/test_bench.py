@@ -9,13 +9,18 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
+from ompl import base as ob
 from ompl import tools as ot
 
 from ahmp_ompl import bench
+from ahmp_ompl.bench import records
 from ahmp_ompl.cli import run
 from ahmp_ompl.errors import InputError, OptionsError
-from ahmp_ompl.results import Status
+from ahmp_ompl.planner import QueryResult
+from ahmp_ompl.results import Source, Status
+from ahmp_ompl.space import PlanResult
 
 #: The smoke config must finish in under 3 minutes on the 2-core CI machine (issue 5).
 SMOKE_BUDGET_S = 180.0
@@ -79,6 +84,31 @@ def _leg(planner: str, i: int, t: float, solved: bool = True) -> bench.Leg:
                      expansions=2 if planner == bench.AHMP else None,
                      iterations=10 if planner in (bench.OMPL_RRT, bench.OMPL_RRTCONNECT) else None,
                      milestones=1000 + i if planner == bench.OMPL_PRM else None)
+
+
+def test_leg_records_share_one_status_vocabulary():
+    """AHMP's QueryResult, an OMPL status + path and the façade's PlanResult all become a Leg with
+    Status values: the planner's legacy ``no_path`` reads as timeout, an approximate OMPL answer
+    is not solved and keeps no path, an exact one keeps its path, length and digest."""
+    path = np.array([[0.0, 0.0], [3.0, 4.0]])
+    hit = records.leg_from_query("ahmp", 2, QueryResult("exact_solution", "reuse", path, 5.0, 0, 0.0, 7), 0.1)
+    assert hit.solved and hit.status is Status.EXACT_SOLUTION and hit.source is Source.REUSE
+    assert hit.length == 5.0 and hit.primitive_id == 7 and hit.digest == bench.path_digest(path)
+    miss = records.leg_from_query("ahmp", 0, QueryResult("no_path", None, None, math.inf, 12, 0.0), 0.1)
+    assert miss.status is Status.TIMEOUT and not miss.solved and math.isinf(miss.length) and miss.digest == ""
+    approx = records.leg_from_ompl("ompl_rrt", 0, ob.PlannerStatus(ob.PlannerStatus.APPROXIMATE_SOLUTION),
+                                         path, 0.2, iterations=9)
+    assert approx.status is Status.APPROXIMATE_SOLUTION and approx.path is None and not approx.solved
+    exact = records.leg_from_ompl("ompl_prm", 0, ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION),
+                                        path, 0.2, milestones=1002)
+    assert exact.solved and exact.length == exact.cost == 5.0 and exact.milestones == 1002
+    facade = records.leg_from_plan_result(PlanResult("exact_solution", "RRTConnect", ["a", "b"], path, 0.3),
+                                                planner="ompl_rrtconnect")
+    assert facade.solved and facade.time_s == 0.3 and facade.digest == exact.digest
+    assert records.status_of("no_solution") is Status.TIMEOUT
+    assert records.status_of("bogus") is Status.UNKNOWN
+    d = miss.to_dict()
+    assert d["status"] == "timeout" and d["length"] is None and d["solved"] is False and "path" not in d
 
 
 def test_fig6_rows_are_prefix_sums_of_one_sequence():

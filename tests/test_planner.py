@@ -182,8 +182,17 @@ def test_benchmark_runs_next_to_prm(tmp_path: pytest.TempPathFactory) -> None:
     bench.saveResultsToFile(str(log))
     text = log.read_text()
     assert "AHMP" in text and "PRM" in text
-    block = text.split("AHMP", 1)[1]
-    assert "solved BOOLEAN" in block
+    block = text.split("\ngeometric_AHMP\n", 1)[1].split("\n.\n", 1)[0]  # AHMP's planner block
+    lines = block.splitlines()
+    n_props = next(int(ln.split()[0]) for ln in lines if ln.endswith("properties for each run"))
+    at = next(i for i, ln in enumerate(lines) if ln.endswith("properties for each run"))
+    props = [ln.rsplit(" ", 1)[0] for ln in lines[at + 1 : at + 1 + n_props]]
+    runs = [ln.split("; ") for ln in lines[at + 2 + n_props :] if ln.strip()]
+    assert len(runs) == 2
+    enum = next(ln for ln in text.splitlines() if ln.startswith("status|")).split("|")[1:]
+    for run in runs:  # every run logged as an exact solution
+        assert run[props.index("solved")] == "1"
+        assert enum[int(run[props.index("status")])] == "Exact solution"
 
 
 def test_optimization_objective_is_honoured() -> None:

@@ -394,8 +394,7 @@ def test_astar_edge_cost_and_admissibility_check(rm2: Roadmap) -> None:
     cost = rm2.weights * 2.0 + extra
     mc = rm2.csr_matrix(cost)
     s, t = 0, rm2.n_vertices - 1
-    if rm2.component[s] != rm2.component[t]:
-        pytest.skip("picked vertices are disconnected")
+    assert rm2.component[s] == rm2.component[t]  # the seeded roadmap joins its first and last vertex
     res = astar_vertices(rm2, s, t, edge_cost=cost, heuristic_scale=2.0)
     assert math.isclose(res.cost, dijkstra(mc, indices=s)[t], rel_tol=1e-9)
     with pytest.raises(InputError):

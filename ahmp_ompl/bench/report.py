@@ -145,21 +145,12 @@ def _fmt(x: float, digits: int = 3) -> str:
     return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{digits}f}"
 
 
-def summary_markdown(result: BenchResult, *, figures: str = "", title: str | None = None) -> str:
-    """summary.md: the definitions, the Fig. 6 table and ratios, Table I and the disturbance table,
-    each next to the paper's numbers. ``figures`` prefixes the image paths (e.g. ``results/``)."""
+def _fig6_section(result: BenchResult, figures: str) -> list[str]:
+    """summary.md's Fig. 6 part: the table, the ratio, roadmap construction, re-checks."""
     cfg = result.config
     rows = fig6_rows(result.fig6, cfg)
     table = fig6_table(rows)
-    m = result.machine
-    out = [title or f"# ahmp bench --config {cfg.name}", ""]
-    out += [f"Command: `{result.command or f'ahmp bench --config {cfg.name} --seed {result.seed} --jobs {result.jobs}'}`",
-            "",
-            f"Machine: {m.get('cpus')} cores ({m.get('cpu', 'unknown CPU')}), host {m.get('hostname')}; "
-            f"Python {m.get('python')}, OMPL {m.get('ompl')}, pinocchio {m.get('pin')}, coal {m.get('coal')}, "
-            f"ruckig {m.get('ruckig')}; source digest {m.get('source_sha1')} (ahmp_ompl/*.py + urdf/). Load average (1/5/15 min) at start {m.get('load_start')}, at end "
-            f"{m.get('load_end')}. {result.jobs} worker process(es); wall time {result.wall_time_s:.0f} s. "
-            "All numbers are from this one run.", ""]
+    out: list[str] = []
     red = ", ".join(f"{n} seeds at {s:,}" for s, n in cfg.seeds_at)
     out += ["## Fig. 6: total planning time of a goal sequence", "",
             f"Roadmap sizes {', '.join(f'{s:,}' for s in cfg.samples)}; {cfg.seeds} seeded runs per size"
@@ -206,6 +197,12 @@ def summary_markdown(result: BenchResult, *, figures: str = "", title: str | Non
     out += ["", f"Returned paths failing the dense re-check (a quarter of the 0.02 rad motion resolution) "
             f"among the {n_legs} legs: {sum(invalid.values())} ({per}). Tree-planner legs stopped by the "
             f"wall-time cap ({cfg.tree_time_cap_s:g} s): {capped}.", ""]
+    return out
+
+def _table1_section(result: BenchResult, figures: str) -> list[str]:
+    """summary.md's Table I part."""
+    cfg = result.config
+    out: list[str] = []
     out += ["## Table I: PRM's trajectories vs AHMP's and RRT's", "",
             f"{len(result.table1)} tests of {cfg.table_goals} consecutive goals on a {cfg.table_samples:,}-milestone "
             f"roadmap; Ruckig trajectories resampled at {cfg.table_points} points of normalized time; mean ± std "
@@ -222,6 +219,12 @@ def summary_markdown(result: BenchResult, *, figures: str = "", title: str | Non
         out.append("| range over tests | " + " | ".join(
             f"{_fmt(float(np.nanmin(v)), 2)}-{_fmt(float(np.nanmax(v)), 2)}" for v in means.values()) + " | |")
     out.append(f"| paper | {PAPER_TABLE1_AHMP[0]}-{PAPER_TABLE1_AHMP[1]} | {PAPER_TABLE1_RRT[0]}-{PAPER_TABLE1_RRT[1]} | | |")
+    return out
+
+def _disturbance_section(result: BenchResult, figures: str) -> list[str]:
+    """summary.md's disturbance part."""
+    cfg = result.config
+    out: list[str] = []
     out += ["", "## Disturbance experiment", "",
             f"{cfg.disturbance_samples:,}-milestone roadmap; {cfg.disturbance_train_legs} training legs x "
             f"{cfg.disturbance_train_executions} executions (half calm, half at the level's current); "
@@ -236,6 +239,24 @@ def summary_markdown(result: BenchResult, *, figures: str = "", title: str | Non
         cells = [f"{100 * d.success_rate(p):.1f}% / {np.mean(d.lengths[p]) if d.lengths[p] else math.nan:.3f}"
                  for p in DIST_PLANNERS]
         out.append(f"| {d.level} | {d.current_speed:g} | " + " | ".join(cells) + " |")
+    return out
+
+def summary_markdown(result: BenchResult, *, figures: str = "", title: str | None = None) -> str:
+    """summary.md: the definitions, the Fig. 6 table and ratios, Table I and the disturbance table,
+    each next to the paper's numbers. ``figures`` prefixes the image paths (e.g. ``results/``)."""
+    cfg = result.config
+    m = result.machine
+    out = [title or f"# ahmp bench --config {cfg.name}", ""]
+    out += [f"Command: `{result.command or f'ahmp bench --config {cfg.name} --seed {result.seed} --jobs {result.jobs}'}`",
+            "",
+            f"Machine: {m.get('cpus')} cores ({m.get('cpu', 'unknown CPU')}), host {m.get('hostname')}; "
+            f"Python {m.get('python')}, OMPL {m.get('ompl')}, pinocchio {m.get('pin')}, coal {m.get('coal')}, "
+            f"ruckig {m.get('ruckig')}; source digest {m.get('source_sha1')} (ahmp_ompl/**/*.py + urdf/). Load average (1/5/15 min) at start {m.get('load_start')}, at end "
+            f"{m.get('load_end')}. {result.jobs} worker process(es); wall time {result.wall_time_s:.0f} s. "
+            "All numbers are from this one run.", ""]
+    out += _fig6_section(result, figures)
+    out += _table1_section(result, figures)
+    out += _disturbance_section(result, figures)
     out += ["", "Files: results.csv (Fig. 6 rows), legs.csv, table1.csv, disturbance.csv, results.json, "
             "ompl_logs/*.log (OMPL benchmark logs), benchmark.db (the logs loaded by "
             "ompl.tools.readBenchmarkLog; `plannerarena benchmark.db`), fig6.png, disturbance.png.", ""]
@@ -318,7 +339,7 @@ def results_markdown(result: BenchResult, *, figures: str = "results/") -> str:
            f"Reductions: {reductions}. Timings are from this single run on a shared machine "
            f"(load average at start {result.machine.get('load_start')}, at end {result.machine.get('load_end')}); "
            "the paths, successes and errors do not depend on the load or on --jobs. Source digest "
-           f"{result.machine.get('source_sha1')} (SHA-1 of ahmp_ompl/*.py and the shipped urdf/ at the run).", "",
+           f"{result.machine.get('source_sha1')} (SHA-1 of ahmp_ompl/**/*.py and the shipped urdf/ at the run).", "",
            "Reproduce: `ahmp bench --config paper --out bench-paper --jobs 2` (or "
            "`python scripts/reproduce_paper.py --out bench-paper --jobs 2`), then "
            "`ahmp bench --config paper --out bench-paper --rewrite --doc docs/results.md`.", "",
