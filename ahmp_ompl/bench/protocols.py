@@ -1,14 +1,41 @@
 """The paper's three experiments, each run in one process: Fig. 6 timing, Table I path errors and
 the disturbance experiment (Buchholz et al., IROS 2025, arXiv:2507.14099, Sec. IV).
 
-**Fig. 6** (:func:`fig6_run`, per ``(max_samples, seed)``): the W2 goal sequence
-(:func:`~ahmp_ompl.bench.workloads.workload_w2`) answered by OMPL's RRT and RRTConnect (iteration
-budget ``max_samples`` per leg), AHMP after its HMS training phase, and OMPL's PRM on the shared
-roadmap; every returned path is re-checked densely.
+**Fig. 6 protocol** (:func:`fig6_run`, one task per ``(max_samples, seed)``): OMPL's ``og.PRM``
+grows a roadmap of ``max_samples`` milestones (seeded, deterministic; its construction time is
+reported separately). The goal sequence is the paper's "virtual goal" protocol (``W2`` of
+:mod:`ahmp_ompl.bench.workloads`): the HMS is trained on the 10 tank goals cycled ``train_cycles``
+times (untimed, reported as training time), then ``max(goal_counts)`` new goals are drawn
+0.3-0.5 rad (joint space) from the trained ones, visited in the same order; every leg starts at
+the previous goal, the first at the last training goal. ONE sequence of ``max(goal_counts)`` goals
+is planned per ``(max_samples, seed, planner)``, and the total time for ``n`` goals is the
+cumulative time of its first ``n`` legs (prefix sums at 1, 5, 10, 20, 50). Planners:
 
-**Table I** (:func:`table1_run`): per test, new goals near the tank goals; the Ruckig trajectories
-of PRM's paths against AHMP's and RRT's (raw and shortcut), resampled in normalized time: mean and
-std of the absolute arm-joint error (rad), heave (m) separately.
+* ``ompl_prm``: OMPL's PRM answering from the ``og.PRM`` that grew the roadmap (``clearQuery`` +
+  ``solve`` per leg; OMPL's A* on its graph; it adds start and goal as milestones and grows the
+  roadmap in a background thread until the query is solved);
+* ``ahmp``: AHMP on the same roadmap after its HMS training phase
+  (:data:`~ahmp_ompl.bench.problem.AHMP_BENCH_OPTIONS`);
+* ``ompl_rrt`` / ``ompl_rrtconnect``: OMPL's RRT and RRTConnect with a **matching iteration
+  budget**: per leg at most ``max_samples`` iterations, i.e. as many samples as the PRM drew for
+  its roadmap. Both planners evaluate their termination condition once per iteration, so the
+  budget is enforced by a termination condition that counts its own calls; a planner that has not
+  solved the leg when the budget is spent fails the leg (its time still counts). A wall-time cap
+  per leg (``tree_time_cap_s``) is a safety net only; hitting it is recorded.
+
+All paths are the planners' own (not simplified) and every returned path is re-checked densely
+(:meth:`~ahmp_ompl.space.PlanningContext.path_is_valid`); failures are counted. Before the timed
+sequences, one untimed warm-up query (:func:`~ahmp_ompl.bench.planners.warm_up`) builds the lazy
+search structures. Timed blocks run one planner after another within the task.
+
+**Table I protocol** (:func:`table1_run`): one roadmap of ``table_samples``; ``table_tests`` tests of
+``table_goals`` consecutive goals (new goals near the tank goals, a fresh AHMP trained on the tank
+goals per test); the paths of OMPL's PRM, AHMP and OMPL's RRT (same iteration budget) are
+time-parameterized with Ruckig (:func:`~ahmp_ompl.trajectory.time_parameterize`, default limits),
+resampled at ``table_points`` points of normalized time ``s = t / T`` in [0, 1], and compared:
+mean and standard deviation of the absolute joint error |q_PRM(s) - q_X(s)| over the revolute
+(arm) joints, all samples and all legs of the test, in rad; the heave error (m) separately. RRT is
+reported raw and shortcut (OMPL's ``PathSimplifier.simplifyMax``).
 
 **Disturbance** (:func:`disturbance_run`, per current level): AHMP with the Bayesian network, AHMP
 without it and PRM's shortest roadmap path are trained on the same legs, then plan the same test

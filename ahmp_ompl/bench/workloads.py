@@ -59,6 +59,40 @@ def _radius_range(radius: float | tuple[float, float] | None) -> tuple[float, fl
     return lo, hi
 
 
+@dataclass(frozen=True)
+class _GoalRules:
+    """The constraints :func:`sample_goals` puts on a drawn configuration (see there)."""
+
+    avoid: np.ndarray | None
+    min_dist: float
+    min_separation: float
+    detour_from: np.ndarray | None
+    roadmap: Roadmap | None
+    home_component: int | None
+
+    def accepts(self, ctx: PlanningContext, q: np.ndarray, chosen: list[np.ndarray]) -> bool:
+        """Whether ``q`` may follow the goals ``chosen`` so far."""
+        if not ctx.robot.within_limits(q):
+            return False
+        if self.avoid is not None and len(self.avoid) and \
+                float(np.min(np.linalg.norm(self.avoid - q, axis=1))) < self.min_dist:
+            return False
+        if chosen and self.min_separation > 0 and \
+                float(np.min(np.linalg.norm(np.array(chosen) - q, axis=1))) < self.min_separation:
+            return False
+        if ctx.checker.in_collision(q):
+            return False
+        if self.detour_from is not None:
+            prev = chosen[-1] if chosen else self.detour_from
+            if ctx.si.checkMotion(ctx.state(prev), ctx.state(q)):
+                return False
+        if self.roadmap is not None:
+            conns = connect(self.roadmap, ctx.si, q, REACH_CONNECT_K, reverse=True)
+            if not conns or int(self.roadmap.component[conns[0][0]]) != self.home_component:
+                return False
+        return True
+
+
 def sample_goals(
     ctx: PlanningContext,
     n: int,
@@ -115,6 +149,8 @@ def sample_goals(
         if not conns:
             raise PlanningError("sample_goals: home does not connect to the roadmap")
         home_comp = int(roadmap.component[conns[0][0]])
+    rules = _GoalRules(avoid, min_dist, min_separation,
+                       None if detour_from is None else np.asarray(detour_from, dtype=float), roadmap, home_comp)
     out: list[np.ndarray] = []
     attempts = 0
     budget = MAX_ATTEMPTS_PER_GOAL * max(n, 1)
@@ -132,23 +168,8 @@ def sample_goals(
             q = c + gen.uniform(lo_r, hi_r) * u
         else:
             q = gen.uniform(lower, upper)
-        if not robot.within_limits(q):
-            continue
-        if avoid is not None and len(avoid) and float(np.min(np.linalg.norm(avoid - q, axis=1))) < min_dist:
-            continue
-        if out and min_separation > 0 and float(np.min(np.linalg.norm(np.array(out) - q, axis=1))) < min_separation:
-            continue
-        if ctx.checker.in_collision(q):
-            continue
-        if detour_from is not None:
-            prev = out[-1] if out else np.asarray(detour_from, dtype=float)
-            if ctx.si.checkMotion(ctx.state(prev), ctx.state(q)):
-                continue
-        if roadmap is not None:
-            conns = connect(roadmap, ctx.si, q, REACH_CONNECT_K, reverse=True)
-            if not conns or int(roadmap.component[conns[0][0]]) != home_comp:
-                continue
-        out.append(q)
+        if rules.accepts(ctx, q, out):
+            out.append(q)
     logger.debug("sample_goals: %d goals in %d draws", n, attempts)
     return np.array(out, dtype=float).reshape(n, dof)
 
@@ -324,7 +345,7 @@ def summarize_legs(records: Sequence[Leg], reference: Sequence[Leg] | None = Non
     return out
 
 
-@dataclass
+@dataclass(frozen=True, kw_only=True)
 class WorkloadResult:
     """Records of one workload: AHMP (training and scored legs), the ablation and OMPL's PRM on
     the scored legs, and OMPL PRM's milestone counts before and after."""
@@ -398,7 +419,8 @@ def run_workload(
         ]
         for k in range(len(turns)):  # rotate who goes first: the first one meets cold CPU caches
             turns[(i + k) % len(turns)]()
-    res = WorkloadResult(workload, train, ahmp, ablation, ompl, before, shared.milestones)
+    res = WorkloadResult(workload=workload, train=train, ahmp=ahmp, ablation=ablation, ompl=ompl,
+                         milestones_before=before, milestones_after=shared.milestones)
     logger.info("%s: AHMP median %.2f ms, OMPL PRM median %.2f ms", workload.name,
                 1e3 * statistics.median(r.time_s for r in ahmp), 1e3 * statistics.median(r.time_s for r in ompl))
     return res
