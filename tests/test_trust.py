@@ -128,14 +128,16 @@ def test_invalid_goal_state_is_reported_at_once() -> None:
     planner = AHMP(ss.getSpaceInformation(), AHMPOptions(max_samples=100, seed=0))
     ss.setPlanner(planner)
     set_query(ss, (0.1, 0.1), (0.5, 0.3))  # inside the wall
-    calls = [0]
+    end = time.perf_counter() + 5.0
+    fired = [False]
 
-    def counting() -> bool:
-        calls[0] += 1
-        return False  # never terminates by itself
+    def budget() -> bool:
+        fired[0] = fired[0] or time.perf_counter() >= end
+        return fired[0]
 
-    status = ss.solve(ob.PlannerTerminationCondition(counting))
+    status = ss.solve(ob.PlannerTerminationCondition(budget))
     assert status == ob.PlannerStatus.INVALID_GOAL
+    assert not fired[0], "INVALID_GOAL came only after the budget ran out"
 
 
 def test_answer_from_memory_returns_without_growing() -> None:
