@@ -30,11 +30,12 @@ from .errors import (
 )
 from .hms import HeuristicMotionSpace, Primitive
 from .ik import IKOptions, solve_position_ik
+from .ompl_planners import PlanResult, plan_with_ompl
 from .planner import AHMP, AHMPOptions, QueryResult, make_ahmp
 from .roadmap import Roadmap, RoadmapOptions, build_roadmap
 from .robot import RobotModel
 from .scene import Obstacle, Pose, Scene
-from .space import PlanningContext, PlanResult, SpaceOptions
+from .space import PlanningContext, Problem, SpaceOptions, load_problem
 from .store import ExperienceStore, Fingerprint
 from .trajectory import Trajectory, TrajectoryOptions, time_parameterize, verify_trajectory
 
@@ -73,6 +74,9 @@ __all__ = [
     "PlanResult",
     "PlanningContext",
     "PlanningError",
+    "Problem",
+    "load_problem",
+    "plan_with_ompl",
     "Pose",
     "RobotModel",
     "RobotModelError",

@@ -43,12 +43,13 @@ from ompl import geometric as og
 
 from .belief import DisturbanceOptions, DisturbanceSimulator, Observation
 from .errors import InputError, OptionsError, PlanningError
+from .ompl_planners import status_name
 from .planner import AHMP, AHMPOptions, QueryResult
 from .resources import data_dir, default_robot, default_scene
 from .roadmap import Roadmap, RoadmapOptions, astar, build_roadmap, connect
 from .robot import RobotModel
 from .scene import Scene
-from .space import PlanningContext, SpaceOptions, path_length, status_name
+from .space import PlanningContext, SpaceOptions, path_length
 from .trajectory import TrajectoryOptions, time_parameterize
 
 logger = logging.getLogger(__name__)

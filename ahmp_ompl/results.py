@@ -7,12 +7,12 @@ the JSON and CSV files keep their snake-case strings.
 
 from __future__ import annotations
 
-from enum import Enum
+from enum import StrEnum
 
 from ompl import base as ob
 
 
-class Status(str, Enum):
+class Status(StrEnum):
     """Outcome of one planning query: OMPL's ``PlannerStatus`` values in snake case, plus
     ``invalid_path`` for a path that a planner returned but that failed the dense re-check on
     the exact geometry (it is never handed out as a solution)."""
@@ -48,7 +48,7 @@ class Status(str, Enum):
         return ob.PlannerStatus(_TO_OMPL[self])
 
 
-class Source(str, Enum):
+class Source(StrEnum):
     """Where a solved leg's path came from."""
 
     #: exact reuse of a cached primitive, no search

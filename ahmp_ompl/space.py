@@ -1,13 +1,14 @@
-"""OMPL set-up for a robot in a scene: state space, validity checking, planning with OMPL planners.
+"""The planning set-up of a robot in a scene: files in, an OMPL ``SpaceInformation`` out.
+
+:func:`load_problem` is the one place that turns a URDF, a scene file and an SRDF into a
+:class:`Problem` (the CLI and the README example both use it; planning with OMPL's planners is
+:mod:`ahmp_ompl.ompl_planners`, with AHMP :mod:`ahmp_ompl.planner`).
 
 :class:`PlanningContext` ties a :class:`RobotModel`, a :class:`Scene` and a
 :class:`CollisionChecker` to one ``ob.SpaceInformation`` (a ``RealVectorStateSpace`` bounded by the
 planning joints' limits; continuous joints get [-pi, pi]). Motion checks run at a fixed joint-space
-step (``motion_resolution``, converted to OMPL's fraction of the space's maximum extent).
-
-Every path returned by :meth:`PlanningContext.plan` is re-checked densely (at a quarter of the
-motion resolution, with the same checker) before it is returned; a path that fails that check is
-reported as ``invalid_path`` and never returned as a solution.
+step (``motion_resolution``, converted to OMPL's fraction of the space's maximum extent);
+:meth:`PlanningContext.path_is_valid` re-checks returned paths densely on the exact geometry.
 """
 
 from __future__ import annotations
@@ -16,10 +17,11 @@ import contextlib
 import dataclasses
 import logging
 import math
-import time
-from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field
-from typing import Any
+import os
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
 from ompl import base as ob
@@ -27,46 +29,25 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from .collision import CollisionChecker, CollisionOptions
-from .errors import ConfigurationError, OptionsError, UnknownNameError
+from .errors import (
+    ConfigurationError,
+    InputError,
+    OptionsError,
+    RobotModelError,
+    SceneError,
+    UnknownNameError,
+)
+from .resources import default_robot, default_scene
 from .robot import RobotModel
 from .scene import Scene
+from .srdf import read_group_links, read_group_state
 
 logger = logging.getLogger(__name__)
-
-#: OMPL planners selectable by name (the AHMP planner registers itself as "ahmp" in the CLI).
-OMPL_PLANNERS: dict[str, Callable[[ob.SpaceInformation], ob.Planner]] = {
-    "rrt": og.RRT,
-    "rrtconnect": og.RRTConnect,
-    "prm": og.PRM,
-    "prmstar": og.PRMstar,
-}
 
 #: Factor between the planning motion resolution and the dense re-check of returned paths: a
 #: quarter, i.e. 0.005 rad for the default 0.02. At half (0.01) about 5 % of the simplified tank
 #: paths passed the re-check yet penetrated the block by 0.01-0.13 mm at 0.005 (both backends).
 DENSE_RECHECK_FACTOR = 0.25
-
-#: Re-plans (each at half the previous motion resolution) after a path fails the dense re-check.
-MAX_REPLANS = 3
-
-_STATUS_NAMES = {
-    ob.PlannerStatus.EXACT_SOLUTION: "exact_solution",
-    ob.PlannerStatus.APPROXIMATE_SOLUTION: "approximate_solution",
-    ob.PlannerStatus.TIMEOUT: "timeout",
-    ob.PlannerStatus.INVALID_START: "invalid_start",
-    ob.PlannerStatus.INVALID_GOAL: "invalid_goal",
-    ob.PlannerStatus.UNRECOGNIZED_GOAL_TYPE: "unrecognized_goal_type",
-    ob.PlannerStatus.CRASH: "crash",
-    ob.PlannerStatus.ABORT: "abort",
-    ob.PlannerStatus.INFEASIBLE: "infeasible",
-    ob.PlannerStatus.UNKNOWN: "unknown",
-}
-
-
-def status_name(status: ob.PlannerStatus) -> str:
-    """Snake-case name of an OMPL planner status (``exact_solution``, ``timeout``, ...)."""
-    return _STATUS_NAMES.get(status.getStatus(), str(status).lower().replace(" ", "_"))
-
 
 _seeded: list[int] = []
 
@@ -106,43 +87,6 @@ class SpaceOptions:
             raise OptionsError(f"motion_resolution must be a positive number (rad), got {self.motion_resolution}")
         if not (math.isfinite(self.padding) and 0.0 <= self.padding < 0.5):
             raise OptionsError(f"padding must be in [0, 0.5) m, got {self.padding}")
-
-
-@dataclass
-class PlanResult:
-    """Outcome of one planning query."""
-
-    status: str
-    planner: str
-    joint_names: list[str]
-    path: np.ndarray | None
-    planning_time_s: float
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def solved(self) -> bool:
-        """True for an exact solution with a path."""
-        return self.status == "exact_solution" and self.path is not None
-
-    @property
-    def path_length(self) -> float | None:
-        """Joint-space Euclidean length of the path, ``None`` when there is none."""
-        if self.path is None:
-            return None
-        return path_length(self.path)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary (the ``ahmp plan --json`` contract)."""
-        out: dict[str, Any] = {
-            "status": self.status,
-            "planner": self.planner,
-            "joint_names": list(self.joint_names),
-            "path": None if self.path is None else self.path.tolist(),
-            "planning_time_s": self.planning_time_s,
-            "path_length": self.path_length,
-        }
-        out.update(self.extra)
-        return out
 
 
 def path_length(path: np.ndarray) -> float:
@@ -299,6 +243,11 @@ class PlanningContext:
         extent = self.space.getMaximumExtent()
         self.si.setStateValidityCheckingResolution(min(1.0, step / extent))
 
+    def set_motion_resolution(self, step: float | None) -> None:
+        """Check motions at joint-space step ``step`` (rad); ``None`` restores
+        ``options.motion_resolution`` (a re-plan after a graze halves the step for a while)."""
+        self._set_resolution(self.options.motion_resolution if step is None else step)
+
     def path_is_valid(self, path: np.ndarray, resolution: float | None = None) -> bool:
         """Dense re-check of a path against the exact geometry (default step: a quarter of the
         motion resolution)."""
@@ -308,80 +257,110 @@ class PlanningContext:
             return False
         return self.exact_checker.first_invalid_segment(arr, res) is None
 
-    # ------------------------------------------------------------------ planning
-    def make_planner(self, name: str) -> ob.Planner:
-        """An OMPL planner by name (see :data:`OMPL_PLANNERS`)."""
-        key = name.lower()
-        if key not in OMPL_PLANNERS:
-            raise UnknownNameError("planner", name, OMPL_PLANNERS)
-        return OMPL_PLANNERS[key](self.si)
 
-    def plan(
-        self,
-        start: np.ndarray,
-        goal: np.ndarray,
-        *,
-        planner: str | ob.Planner = "rrtconnect",
-        time_limit: float = 5.0,
-        simplify: bool = True,
-    ) -> PlanResult:
-        """Plan from ``start`` to ``goal`` with an OMPL planner (or any ``ob.Planner``).
+# ---------------------------------------------------------------------------- files -> set-up
+#: Bytes read from an input file to tell a text file (URDF, SRDF, YAML) from a binary one.
+TEXT_PROBE_BYTES = 1 << 20
 
-        Start and goal are validated first (:class:`ConfigurationError` on bad input). The
-        returned path is simplified (OMPL's shortcutting) when ``simplify`` and re-checked densely;
-        if only the simplified path fails that check, the planner's unsimplified path is returned.
-        """
-        if not (math.isfinite(time_limit) and time_limit > 0):
-            raise OptionsError(f"time limit must be a positive number of seconds, got {time_limit}")
-        q0 = self.validate(start, "start")
-        q1 = self.validate(goal, "goal")
-        pl = self.make_planner(planner) if isinstance(planner, str) else planner
-        ss = og.SimpleSetup(self.si)
-        ss.setPlanner(pl)
-        ss.setStartAndGoalStates(self.state(q0), self.state(q1))
-        t0 = time.perf_counter()
-        resolution = self.options.motion_resolution
-        path = None
-        name = "timeout"
-        try:
-            for attempt in range(MAX_REPLANS + 1):
-                remaining = time_limit - (time.perf_counter() - t0)
-                if remaining <= 0:
-                    break
-                status = ss.solve(remaining)
-                name = status_name(status)
-                path = None
-                if name not in ("exact_solution", "approximate_solution") or not ss.haveSolutionPath():
-                    break
-                raw = None
-                if simplify and name == "exact_solution":
-                    raw = self.path_array(ss.getSolutionPath())
-                    left = time_limit - (time.perf_counter() - t0)
-                    ss.simplifySolution(min(1.0, max(0.05, left)))
-                path = self.path_array(ss.getSolutionPath())
-                if self.path_is_valid(path):
-                    break
-                # shortcutting pulls the path tight against obstacles, so a graze the planning
-                # resolution missed is most often in the simplified path: fall back to the raw one
-                if raw is not None and self.path_is_valid(raw):
-                    logger.info(
-                        "%s simplified path fails the dense re-check; returning the unsimplified path",
-                        pl.getName(),
-                    )
-                    path = raw
-                    break
-                # a thin obstacle slipped between two motion-check samples: halve the step, re-plan
-                logger.warning(
-                    "%s path fails the dense re-check at resolution %.4f; re-planning at %.4f (attempt %d)",
-                    pl.getName(), resolution, resolution / 2, attempt + 1,
-                )
-                name, path = "invalid_path", None
-                resolution /= 2
-                self._set_resolution(resolution)
-                pl.clear()
-                ss.getProblemDefinition().clearSolutionPaths()
-        finally:
-            self._set_resolution(self.options.motion_resolution)
-        elapsed = time.perf_counter() - t0
-        logger.info("%s: %s in %.3f s", pl.getName(), name, elapsed)
-        return PlanResult(name, pl.getName(), list(self.robot.joint_names), path, elapsed)
+
+@dataclass(frozen=True)
+class Problem:
+    """A planning set-up built from files by :func:`load_problem`.
+
+    Attributes:
+        context: the robot, scene, collision checker and OMPL space.
+        home: the SRDF ``home`` group state, else the robot's rest configuration (planning joints).
+        clearance_links: links of the SRDF group ``clearance`` (the Bayesian network's clearance
+            feature), ``None`` without one.
+        srdf: the SRDF used (disabled collision pairs, ``home``), ``None`` without one.
+    """
+
+    context: PlanningContext
+    home: np.ndarray
+    clearance_links: tuple[str, ...] | None
+    srdf: Path | None
+
+
+def check_text_file(path: str | os.PathLike[str], what: str, error: type[InputError] = InputError) -> Path:
+    """``path`` as a readable UTF-8 text file, else ``error`` naming the file and what is wrong."""
+    p = Path(path).expanduser()
+    if not p.exists():
+        raise error(f"{what} file not found: {path}")
+    if not p.is_file():
+        raise error(f"{what} {path} is not a file")
+    try:
+        with p.open("rb") as fh:
+            head = fh.read(TEXT_PROBE_BYTES)
+    except OSError as exc:
+        raise error(f"cannot read {what} file {path}: {exc.strerror or exc}") from exc
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        if len(head) < TEXT_PROBE_BYTES or exc.start < len(head) - 4:  # not a character cut by the probe
+            raise error(f"{what} file {path} is not a text file (not UTF-8 at byte {exc.start})") from None
+    if b"\0" in head:
+        raise error(f"{what} file {path} is not a text file (it contains NUL bytes)")
+    return p
+
+
+def load_problem(
+    urdf: str | os.PathLike[str] | None = None,
+    scene: str | os.PathLike[str] | Scene | None = None,
+    srdf: str | os.PathLike[str] | None = None,
+    *,
+    joints: Sequence[str] | None = None,
+    hold: Mapping[str, float] | None = None,
+    package_dirs: Sequence[str] | None = None,
+    backend: Literal["coal", "fcl"] = "coal",
+    resolution: float = SpaceOptions.motion_resolution,
+    padding: float | None = None,
+) -> Problem:
+    """Robot + scene + SRDF files into a :class:`Problem` (the set-up ``ahmp plan`` uses).
+
+    Args:
+        urdf: the robot; ``None``: the shipped BlueROV2 Heavy + Alpha 5 UVMS.
+        scene: a scene YAML file or a :class:`Scene`; ``None``: the shipped test tank with the
+            default robot, an empty scene with any other.
+        srdf: disabled collision pairs, the ``home`` group state and the ``clearance`` group;
+            ``None``: ``<urdf stem>.srdf`` next to the URDF when it exists.
+        joints: planning joints (default: every movable joint).
+        hold: values at which non-planning joints are held.
+        package_dirs: folders in which ``package://`` URIs are resolved.
+        backend: collision backend, ``"coal"`` or ``"fcl"``.
+        resolution: joint-space step between validity checks along motions, rad.
+        padding: safety margin on the obstacles, m; ``None``: the default of :class:`SpaceOptions`.
+
+    Raises:
+        RobotModelError, SceneError, InputError: a file is missing, not a text file or malformed
+            (the message names the file).
+    """
+    robot_path = check_text_file(urdf, "URDF", RobotModelError) if urdf is not None else default_robot()
+    robot = RobotModel.from_urdf(robot_path, joints=joints, fixed_values=hold, package_dirs=package_dirs)
+    if isinstance(scene, Scene):
+        world = scene
+    elif scene is not None:
+        world = Scene.from_yaml(check_text_file(scene, "scene", SceneError))
+    else:
+        world = Scene.from_yaml(default_scene()) if urdf is None else Scene(name="empty")
+    srdf_path = check_text_file(srdf, "SRDF") if srdf is not None else robot_path.with_suffix(".srdf")
+    home = clearance = None
+    if srdf_path.is_file():
+        home = read_group_state(srdf_path, "home", robot)
+        clearance = read_group_links(srdf_path, "clearance", robot)
+    reference = home if home is not None else robot.home()
+    space = SpaceOptions(motion_resolution=resolution) if padding is None else (
+        SpaceOptions(motion_resolution=resolution, padding=padding)
+    )
+    ctx = PlanningContext(
+        robot,
+        world,
+        collision=CollisionOptions(backend=backend, srdf=srdf_path if srdf_path.is_file() else None),
+        options=space,
+        reference=reference,
+    )
+    return Problem(
+        context=ctx,
+        home=np.asarray(reference, dtype=float),
+        clearance_links=tuple(clearance) if clearance else None,
+        srdf=srdf_path if srdf_path.is_file() else None,
+    )

@@ -37,15 +37,16 @@ import logging
 import statistics
 import time
 from dataclasses import replace
+from typing import Literal
 
 import numpy as np
 import yaml
 from ompl import util as ou
 
-from ahmp_ompl.cli import load_context
 from ahmp_ompl.collision import CollisionChecker
+from ahmp_ompl.ompl_planners import plan_with_ompl
 from ahmp_ompl.resources import data_dir
-from ahmp_ompl.space import seed_ompl
+from ahmp_ompl.space import PlanningContext, load_problem, seed_ompl
 from ahmp_ompl.trajectory import TrajectoryOptions, time_parameterize, verify_trajectory
 
 #: Planning time limit per path (s): RRTConnect solves these queries in milliseconds.
@@ -54,19 +55,17 @@ PLAN_TIME_S = 2.0
 STRAIGHT_CHECK_RESOLUTION = 0.01
 
 
-def _context() -> object:
-    ns = argparse.Namespace(
-        robot=None, scene=None, joints=None, hold=None, package_dir=[], srdf=None,
-        backend="coal", resolution=0.02,
-    )
-    return load_context(ns)
+def _context() -> PlanningContext:
+    """The shipped UVMS in the tank, set up as ``ahmp plan`` does."""
+    return load_problem().context
 
 
-def _pairs(ctx: object, confs: list[np.ndarray], rng: np.random.Generator) -> list[tuple[int, int]]:
+def _pairs(ctx: PlanningContext, confs: list[np.ndarray], rng: np.random.Generator) -> list[tuple[int, int]]:
     """All pairs, blocked straight segments first, each group shuffled; random direction."""
-    blocked, free = [], []
+    blocked: list[tuple[int, int]] = []
+    free: list[tuple[int, int]] = []
     for i, j in itertools.combinations(range(len(confs)), 2):
-        ok = ctx.checker.check_motion(confs[i], confs[j], STRAIGHT_CHECK_RESOLUTION)  # type: ignore[attr-defined]
+        ok = ctx.checker.check_motion(confs[i], confs[j], STRAIGHT_CHECK_RESOLUTION)
         (free if ok else blocked).append((i, j) if rng.random() < 0.5 else (j, i))
     order_b = rng.permutation(len(blocked))
     order_f = rng.permutation(len(free))
@@ -143,8 +142,8 @@ def main() -> None:
     ou.setLogLevel(ou.LOG_NONE)
     seed_ompl(args.seed)
     ctx = _context()
-    robot = ctx.robot  # type: ignore[attr-defined]
-    checker = ctx.checker  # type: ignore[attr-defined]
+    robot = ctx.robot
+    checker = ctx.checker
     doc = yaml.safe_load((data_dir() / "scenes" / "tank_goals.yaml").read_text())
     confs = [np.asarray(doc["home"], dtype=float)] + [np.asarray(g, dtype=float) for g in doc["goals"]]
     rng = np.random.default_rng(args.seed)
@@ -163,10 +162,10 @@ def main() -> None:
 
     other = None
     if args.verify:
-        other_backend = "fcl" if checker.backend == "coal" else "coal"
+        other_backend: Literal["coal", "fcl"] = "fcl" if checker.backend == "coal" else "coal"
+        exact = ctx.exact_checker  # the planning checker's options without the obstacle padding
         other = CollisionChecker(
-            robot, ctx.scene, replace(checker.options, backend=other_backend, padding=0.0),  # type: ignore[attr-defined]
-            reference=checker.reference,
+            robot, ctx.scene, replace(exact.options, backend=other_backend), reference=exact.reference,
         )
 
     rows: list[dict[str, float]] = []
@@ -175,11 +174,11 @@ def main() -> None:
     n_bad_verify = 0
     while len(rows) < args.paths:
         i, j = next(pairs)
-        res = ctx.plan(confs[i], confs[j], planner="rrtconnect", time_limit=PLAN_TIME_S)  # type: ignore[attr-defined]
-        if not res.solved:
+        res = plan_with_ompl(ctx, confs[i], confs[j], planner="rrtconnect", time_limit=PLAN_TIME_S)
+        path = res.path
+        if not res.solved or path is None:
             unsolved += 1
             continue
-        path = res.path
         ex, t_ex = _timed(
             lambda p=path: time_parameterize(p, names, vmax, exact_opts, position_limits=plimits),
             args.repeats,

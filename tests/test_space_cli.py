@@ -19,9 +19,10 @@ from ahmp_ompl.cli import build_parser, run
 from ahmp_ompl.collision import CollisionChecker, CollisionOptions
 from ahmp_ompl.errors import ConfigurationError, UnknownNameError, UnreachableGoalError
 from ahmp_ompl.ik import solve_position_ik
+from ahmp_ompl.ompl_planners import PlanResult, make_ompl_planner, plan_with_ompl
 from ahmp_ompl.robot import RobotModel
 from ahmp_ompl.scene import Scene
-from ahmp_ompl.space import PlanningContext, PlanResult
+from ahmp_ompl.space import PlanningContext
 
 #: Time limit (s) per planning query; the tank pairs solve in tens of ms (PRM* uses it all).
 PLAN_TIME = 2.0
@@ -102,7 +103,7 @@ def _assert_path_ok(
     assert res.path_length >= np.linalg.norm(goal - start) - 1e-9
 
 
-# ---------------------------------------------------------------------------- PlanningContext
+# ---------------------------------------------------------------------------- plan_with_ompl
 @pytest.mark.parametrize("planner", ["rrt", "rrtconnect", "prm", "prmstar"])
 def test_plan_solves_a_colliding_pair(
     uvms_context: PlanningContext,
@@ -113,7 +114,7 @@ def test_plan_solves_a_colliding_pair(
     """Each OMPL planner solves home -> goals[4] around the block; the path passes an fcl re-check."""
     start, goal = tank_goals["pairs"][PLANNER_PAIR]
     assert not uvms_context.checker.check_motion(start, goal, 0.01)  # the straight line is blocked
-    res = uvms_context.plan(start, goal, planner=planner, time_limit=PLAN_TIME)
+    res = plan_with_ompl(uvms_context, start, goal, planner=planner, time_limit=PLAN_TIME)
     assert res.status == "exact_solution"
     assert res.planner.lower() == planner
     assert res.joint_names == list(uvms_context.robot.joint_names)
@@ -130,9 +131,9 @@ def test_plan_rejects_start_in_collision(
 ) -> None:
     """A start touching the pipe is a ConfigurationError naming the colliding obstacle."""
     with pytest.raises(ConfigurationError, match=r"start configuration is in collision.*pipe"):
-        uvms_context.plan(colliding_start, tank_goals["goals"][0], time_limit=PLAN_TIME)
+        plan_with_ompl(uvms_context, colliding_start, tank_goals["goals"][0], time_limit=PLAN_TIME)
     with pytest.raises(ConfigurationError, match=r"goal configuration is in collision"):
-        uvms_context.plan(tank_goals["home"], colliding_start, time_limit=PLAN_TIME)
+        plan_with_ompl(uvms_context, tank_goals["home"], colliding_start, time_limit=PLAN_TIME)
 
 
 def test_plan_rejects_start_outside_limits(
@@ -142,15 +143,15 @@ def test_plan_rejects_start_outside_limits(
     start = tank_goals["home"].copy()
     start[0] = uvms_context.robot.upper[0] + 0.1
     with pytest.raises(ConfigurationError, match=r"start.*'heave'.*outside its limits"):
-        uvms_context.plan(start, tank_goals["goals"][0], time_limit=PLAN_TIME)
+        plan_with_ompl(uvms_context, start, tank_goals["goals"][0], time_limit=PLAN_TIME)
     with pytest.raises(ConfigurationError, match="4 values"):
-        uvms_context.plan(start[:4], tank_goals["goals"][0], time_limit=PLAN_TIME)
+        plan_with_ompl(uvms_context, start[:4], tank_goals["goals"][0], time_limit=PLAN_TIME)
 
 
 def test_unknown_planner_lists_the_planners(uvms_context: PlanningContext) -> None:
     """An unknown planner name lists the available ones."""
     with pytest.raises(UnknownNameError, match="rrtconnect"):
-        uvms_context.make_planner("bitstar")
+        make_ompl_planner(uvms_context.si, "bitstar")
 
 
 # ---------------------------------------------------------------------------- IK

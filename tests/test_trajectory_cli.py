@@ -7,7 +7,6 @@ result (limits, endpoints, stops, file shapes), which hold for any path the plan
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
@@ -18,10 +17,12 @@ import numpy as np
 import pytest
 import ruckig
 
-from ahmp_ompl import cli
+from ahmp_ompl.cli import plan as cli_plan
 from ahmp_ompl.cli import run
+from ahmp_ompl.cli import trajectory as cli_trajectory
 from ahmp_ompl.errors import TrajectoryError
-from ahmp_ompl.space import PlanResult
+from ahmp_ompl.ompl_planners import PlanResult
+from ahmp_ompl.space import load_problem
 from ahmp_ompl.trajectory import (
     TrajectoryOptions,
     _peak_speeds,
@@ -158,10 +159,7 @@ def test_uvms_position_goal_sequence(tmp_path, tank_goals, uvms_robot, capsys):
     """Repeated --goal-xyz: each goal solved by IK, a verified trajectory through both."""
     g = tank_goals["goals"]
     link = uvms_robot.default_ee_link()
-    ctx_pose = cli.load_context(
-        argparse.Namespace(robot=None, scene=None, joints=None, hold=None, package_dir=[], srdf=None,
-                           backend="coal", resolution=0.02)
-    ).scene.robot_pose.matrix()
+    ctx_pose = load_problem().context.scene.robot_pose.matrix()
     xyz = [ctx_pose[:3, :3] @ uvms_robot.link_position(q, link) + ctx_pose[:3, 3] for q in (g[3], g[6])]
     code, out = _run_json(
         ["--goal-xyz", _csv_arg(xyz[0]), "--goal-xyz", _csv_arg(xyz[1]), "--trajectory",
@@ -184,7 +182,7 @@ def test_failed_verification_exits_1(tmp_path, tank_goals, monkeypatch, capsys):
         def in_collision(self, q: np.ndarray) -> bool:
             return True
 
-    monkeypatch.setattr(cli, "_other_backend_checker", lambda ctx: AlwaysColliding())
+    monkeypatch.setattr(cli_trajectory, "other_backend_checker", lambda ctx: AlwaysColliding())
     code, out = _run_json(
         ["--goal", _csv_arg(tank_goals["goals"][0]), "--trajectory", str(tmp_path / "t.json"), "--verify"],
         tmp_path / "out.json",
@@ -273,45 +271,48 @@ def test_goal_and_goal_xyz_cannot_mix(tank_goals, capsys):
 
 
 # --------------------------------------------------------------------------- legs (no planner)
-class _FakeContext:
-    """Returns scripted PlanResults, one per ctx.plan call."""
+class _ScriptedPlanner:
+    """Stands in for plan_with_ompl: returns scripted PlanResults, one per call."""
 
     def __init__(self, statuses: list[str]) -> None:
         self.statuses = list(statuses)
         self.calls: list[tuple[np.ndarray, np.ndarray]] = []
 
-    def plan(self, start: np.ndarray, goal: np.ndarray, *, planner: str, time_limit: float, simplify: bool) -> PlanResult:
+    def __call__(self, ctx: object, start: np.ndarray, goal: np.ndarray, *, planner: str, time_limit: float,
+                 simplify: bool) -> PlanResult:
         self.calls.append((np.asarray(start), np.asarray(goal)))
         status = self.statuses[len(self.calls) - 1]
         path = np.array([start, (start + goal) / 2, goal]) if status != "timeout" else None
         return PlanResult(status, "RRTConnect", ["a", "b"], path, 0.25)
 
 
-def _plan_args() -> argparse.Namespace:
-    return argparse.Namespace(planner="rrtconnect", time=1.0, no_simplify=False)
+def _legs(monkeypatch: pytest.MonkeyPatch, statuses: list[str], start: np.ndarray,
+          goals: list[np.ndarray]) -> tuple[list[PlanResult], _ScriptedPlanner]:
+    scripted = _ScriptedPlanner(statuses)
+    monkeypatch.setattr(cli_plan, "plan_with_ompl", scripted)
+    legs = cli_plan.plan_legs_ompl(object(), start, goals, planner="rrtconnect", time_limit=1.0)  # type: ignore[arg-type]
+    return legs, scripted
 
 
-def test_plan_legs_chain_and_stop_at_first_unsolved_leg():
+def test_plan_legs_chain_and_stop_at_first_unsolved_leg(monkeypatch):
     """Each leg starts at the previous goal; planning stops after the first unsolved leg."""
     start = np.zeros(2)
     goals = [np.array([1.0, 0.0]), np.array([1.0, 1.0]), np.array([0.0, 1.0])]
-    ctx = _FakeContext(["exact_solution", "timeout", "exact_solution"])
-    legs = cli._plan_legs(ctx, start, goals, _plan_args())
-    assert len(legs) == 2 and len(ctx.calls) == 2
-    assert np.array_equal(ctx.calls[1][0], goals[0]) and np.array_equal(ctx.calls[1][1], goals[1])
-    res = cli._sequence_result(legs, len(goals))
+    legs, scripted = _legs(monkeypatch, ["exact_solution", "timeout", "exact_solution"], start, goals)
+    assert len(legs) == 2 and len(scripted.calls) == 2
+    assert np.array_equal(scripted.calls[1][0], goals[0]) and np.array_equal(scripted.calls[1][1], goals[1])
+    res = cli_plan.sequence_result(legs, len(goals))
     assert res.status == "timeout" and not (res.solved and len(legs) == len(goals))
     assert res.path is not None and len(res.path) == 3  # the solved prefix
     assert res.planning_time_s == pytest.approx(0.5)
 
-    ctx = _FakeContext(["exact_solution"] * 3)
-    legs = cli._plan_legs(ctx, start, goals, _plan_args())
-    res = cli._sequence_result(legs, len(goals))
+    legs, _ = _legs(monkeypatch, ["exact_solution"] * 3, start, goals)
+    res = cli_plan.sequence_result(legs, len(goals))
     assert res.status == "exact_solution" and len(res.path) == 7  # 3 + 2 + 2, junctions once
     assert res.planning_time_s == pytest.approx(0.75)
-    ctx = _FakeContext(["exact_solution", "approximate_solution", "exact_solution"])
-    res = cli._sequence_result(cli._plan_legs(ctx, start, goals, _plan_args()), len(goals))
-    assert res.status == "approximate_solution" and len(ctx.calls) == 2
+    legs, scripted = _legs(monkeypatch, ["exact_solution", "approximate_solution", "exact_solution"], start, goals)
+    res = cli_plan.sequence_result(legs, len(goals))
+    assert res.status == "approximate_solution" and len(scripted.calls) == 2
 
 
 # --------------------------------------------------------------------------- library helpers

@@ -1,7 +1,5 @@
-"""The AHMP parts of the ``ahmp`` command: ``roadmap build``, ``inspect`` and ``plan --planner ahmp``.
-
-Kept apart from :mod:`ahmp_ompl.cli` (which owns the argument parser and the OMPL planners) so the
-experience-store handling reads in one place.
+"""The AHMP parts of the ``ahmp`` command: ``roadmap build``, ``inspect`` and ``plan --planner ahmp``
+(the experience-store handling in one place; :mod:`ahmp_ompl.cli.main` owns the parser).
 """
 
 from __future__ import annotations
@@ -16,11 +14,45 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError, StoreError
-from .jsonutil import jsonable
+from ..belief import NODES, PARENTS, STATES, BayesianNetwork, Observation
+from ..errors import InputError, StoreError
+from ..jsonutil import jsonable
+from ..ompl_planners import PlanResult
+from ..planner import AHMP, AHMPOptions
+from ..results import Status
+from ..space import Problem
+from ..store import ExperienceStore
+from .common import (
+    JSON_SUFFIXES,
+    ROBOT_PATHS,
+    PathArg,
+    PathKind,
+    add_robot_args,
+    atomic_write,
+    emit_json,
+    names,
+    problem_from_args,
+)
+
+#: The path arguments of ``roadmap build``.
+ROADMAP_BUILD_PATHS = (
+    *ROBOT_PATHS,
+    PathArg("store", "--store", PathKind.STORE, "store"),
+    PathArg("export_ompl", "--export-ompl", PathKind.OUTPUT_FILE),
+    PathArg("json", "--json", PathKind.OUTPUT_FILE, suffixes=JSON_SUFFIXES, stdout_ok=True),
+)
+#: The path arguments of ``inspect``.
+INSPECT_PATHS = (
+    PathArg("store", "--store", PathKind.FILE_INPUT, "store"),
+    PathArg("json", "--json", PathKind.OUTPUT_FILE, suffixes=JSON_SUFFIXES, stdout_ok=True),
+)
+#: The path arguments of ``plan`` that only ``--planner ahmp`` uses.
+AHMP_PLAN_PATHS = (PathArg("store", "--store", PathKind.STORE, "store"),)
+#: Statuses of an AHMP query reported as they are (a search without a path reads ``timeout``).
+AHMP_REPORTED = (Status.EXACT_SOLUTION, Status.TIMEOUT, Status.INVALID_START, Status.INVALID_GOAL)
 
 
-def add_store_subcommands(sub: Any, add_robot_args: Callable[[argparse.ArgumentParser], None]) -> None:
+def add_store_subcommands(sub: Any) -> None:
     """Register ``roadmap build`` and ``inspect`` on the ``ahmp`` sub-parser set."""
     r = sub.add_parser(
         "roadmap",
@@ -44,7 +76,7 @@ def add_store_subcommands(sub: Any, add_robot_args: Callable[[argparse.ArgumentP
     b.add_argument("--force", action="store_true", help="replace a roadmap already in the store")
     b.add_argument("--export-ompl", metavar="FILE", help="also write the roadmap as an OMPL PlannerDataStorage file")
     b.add_argument("--json", metavar="OUT.json", help="write a summary as JSON ('-' for stdout)")
-    b.set_defaults(func=cmd_roadmap_build)
+    b.set_defaults(func=cmd_roadmap_build, paths=ROADMAP_BUILD_PATHS)
 
     i = sub.add_parser(
         "inspect",
@@ -55,7 +87,7 @@ def add_store_subcommands(sub: Any, add_robot_args: Callable[[argparse.ArgumentP
     i.add_argument("--store", required=True, metavar="FILE", help="experience store file")
     i.add_argument("--json", metavar="OUT.json", help="write the summary as JSON ('-' for stdout)")
     i.add_argument("--cpds", action="store_true", help="print every CPD of the Bayesian network")
-    i.set_defaults(func=cmd_inspect)
+    i.set_defaults(func=cmd_inspect, paths=INSPECT_PATHS)
 
 
 def add_ahmp_plan_args(p: argparse.ArgumentParser) -> None:
@@ -105,9 +137,9 @@ def _progress_bar(total: int, label: str) -> tuple[Callable[[int, int], None], C
     return update, progress.stop
 
 
-def _options(args: argparse.Namespace, ctx: Any) -> Any:
-    from .planner import AHMPOptions
-
+def ahmp_options(args: argparse.Namespace, problem: Problem) -> AHMPOptions:
+    """AHMP's options from the command line (clearance links: ``--clearance-links``, else the
+    problem's SRDF group)."""
     kwargs: dict[str, Any] = {
         "max_samples": int(getattr(args, "samples", 5000)),
         "seed": int(args.seed),
@@ -120,33 +152,26 @@ def _options(args: argparse.Namespace, ctx: Any) -> Any:
         kwargs["tau"] = float(args.tau)
     if getattr(args, "w_uncertainty", None) is not None:
         kwargs["w_uncertainty"] = float(args.w_uncertainty)
-    links_arg = getattr(args, "clearance_links", None)
-    if links_arg:
-        kwargs["clearance_links"] = tuple(lk.strip() for lk in links_arg.split(",") if lk.strip())
-    elif getattr(ctx, "clearance_links", None):
-        kwargs["clearance_links"] = tuple(ctx.clearance_links)
+    links = names(getattr(args, "clearance_links", None)) or problem.clearance_links
+    if links:
+        kwargs["clearance_links"] = links
     return AHMPOptions(**kwargs)
 
 
-def make_planner(ctx: Any, args: argparse.Namespace) -> Any:
-    """An AHMP planner on the context, opened on ``--store`` if given."""
-    from .planner import AHMP
-
-    if args.store:
-        parent = Path(args.store).expanduser().resolve().parent
-        if not parent.is_dir():
-            raise InputError(f"folder of the store does not exist: {parent}")
-    return AHMP(ctx.si, _options(args, ctx), context=ctx)
+def make_planner(problem: Problem, args: argparse.Namespace) -> AHMP:
+    """An AHMP planner on the problem's context, opened on ``--store`` if given (the path was
+    checked before any work)."""
+    ctx = problem.context
+    return AHMP(ctx.si, ahmp_options(args, problem), context=ctx)
 
 
 def cmd_roadmap_build(args: argparse.Namespace) -> int:
     """``ahmp roadmap build``."""
-    from .cli import _emit_json, load_context
-
     if args.samples < 1:
         raise InputError(f"--samples must be >= 1, got {args.samples}")
-    ctx = load_context(args)
-    planner = make_planner(ctx, args)
+    problem = problem_from_args(args)
+    ctx = problem.context
+    planner = make_planner(problem, args)
     if planner.roadmap is not None and not args.force:
         rm = planner.roadmap
         print(f"{args.store} already holds a roadmap of {rm.n_vertices} milestones ({rm.n_edges} edges); "
@@ -163,7 +188,7 @@ def cmd_roadmap_build(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - t0
     planner.save()
     if args.export_ompl:
-        rm.export_planner_data_storage(ctx.si, args.export_ompl)
+        atomic_write(args.export_ompl, lambda p: rm.export_planner_data_storage(ctx.si, p))
     summary = {
         "store": str(args.store),
         "milestones": rm.n_vertices,
@@ -173,7 +198,7 @@ def cmd_roadmap_build(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "joint_names": list(ctx.robot.joint_names),
     }
-    _emit_json(args.json, summary)
+    emit_json(args.json, summary)
     if args.json != "-":
         print(f"roadmap of {rm.n_vertices} milestones, {rm.n_edges} edges, {rm.n_components} component(s) "
               f"built in {elapsed:.1f} s and saved to {args.store}")
@@ -183,10 +208,6 @@ def cmd_roadmap_build(args: argparse.Namespace) -> int:
 
 def cmd_inspect(args: argparse.Namespace) -> int:
     """``ahmp inspect``."""
-    from .belief import BayesianNetwork
-    from .cli import _emit_json
-    from .store import ExperienceStore
-
     path = Path(args.store)
     if not path.is_file():
         raise InputError(f"store file not found: {args.store}")
@@ -211,7 +232,7 @@ def cmd_inspect(args: argparse.Namespace) -> int:
              if k not in ("waypoints", "vertex_ids")} | {"waypoints": len(p["waypoints"])}
             for p in prims
         ]
-    _emit_json(args.json, jsonable(out))
+    emit_json(args.json, jsonable(out))
     if args.json == "-":
         return 0
     fpd = summary.get("fingerprint", {})
@@ -231,8 +252,6 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 
 def _success_table(bn: Any) -> str:
     """P(Success = yes | TrackingError, Clearance, Length) as a small text table."""
-    from .belief import PARENTS, STATES
-
     cpd = np.asarray(bn.cpd("Success"))
     parents = PARENTS["Success"]
     yes = STATES["Success"].index("success")
@@ -246,70 +265,55 @@ def _success_table(bn: Any) -> str:
 
 
 def _bn_nodes() -> tuple[str, ...]:
-    from .belief import NODES
-
     return tuple(NODES)
 
 
-def plan_legs_ahmp(ctx: Any, start: np.ndarray, goals: list[np.ndarray], args: argparse.Namespace) -> tuple[list[Any], dict[str, Any]]:
-    """Plan the goal sequence with AHMP; returns the legs as ``PlanResult`` objects and extras."""
-    from .belief import Observation
-    from .space import PlanResult
-
-    planner = make_planner(ctx, args)
-    if args.evidence:
-        planner.set_observation(Observation.parse(args.evidence))
-    if planner.roadmap is None:
-        update, done = _progress_bar(planner.options.max_samples, "growing roadmap")
-        try:
-            planner.ensure_roadmap(progress=update)
-        finally:
-            done()
-    legs = []
-    current = start
-    for g in goals:
-        deadline = time.perf_counter() + args.time
-        res = planner.query(current, g, ptc=lambda d=deadline: time.perf_counter() >= d)
-        path = res.path
-        status = res.status if res.status in ("exact_solution", "timeout", "invalid_start", "invalid_goal") else "no_solution"
-        if path is not None and not ctx.path_is_valid(path):
-            status, path = "invalid_path", None
-        leg = PlanResult(status, "AHMP", list(ctx.robot.joint_names), path, res.time_s,
-                         extra={"source": res.source, "expansions": res.expansions, "primitive_id": res.primitive_id})
-        legs.append(leg)
-        if not leg.solved:
-            break
-        current = g
-    extras = {
-        "store": args.store,
-        "roadmap_milestones": planner.roadmap.n_vertices if planner.roadmap is not None else 0,
-        "primitives": len(planner.hms),
-        "evidence": args.evidence,
-    }
-    planner.close()
+def plan_legs_ahmp(
+    problem: Problem, start: np.ndarray, goals: list[np.ndarray], args: argparse.Namespace
+) -> tuple[list[PlanResult], dict[str, Any]]:
+    """Plan the goal sequence with AHMP, each leg with the full ``--time`` budget; returns the
+    legs (stopping after the first unsolved one) and the run's extras for the JSON."""
+    ctx = problem.context
+    planner = make_planner(problem, args)
+    try:
+        if args.evidence:
+            planner.set_observation(Observation.parse(args.evidence))
+        if planner.roadmap is None:
+            update, done = _progress_bar(planner.options.max_samples, "growing roadmap")
+            try:
+                planner.ensure_roadmap(progress=update)
+            finally:
+                done()
+        legs = []
+        current = start
+        for g in goals:
+            leg = _ahmp_leg(planner, ctx, current, g, args.time)
+            legs.append(leg)
+            if not leg.solved:
+                break
+            current = g
+        extras = {
+            "store": args.store,
+            "roadmap_milestones": planner.roadmap.n_vertices if planner.roadmap is not None else 0,
+            "primitives": len(planner.hms),
+            "evidence": args.evidence,
+        }
+    finally:
+        planner.close()
     return legs, extras
 
 
-def load_goals_file(path: str, dof: int) -> list[np.ndarray]:
-    """Goals from a YAML/JSON file: a list of configurations, or a mapping with a ``goals`` list."""
-    import yaml
-
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"goals file not found: {path}")
-    try:
-        doc = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as exc:
-        raise InputError(f"{path}: not valid YAML/JSON: {exc}") from exc
-    goals = doc.get("goals") if isinstance(doc, dict) else doc
-    if not isinstance(goals, list) or not goals:
-        raise InputError(f"{path}: expected a non-empty list of goals (or a mapping with 'goals')")
-    out = []
-    for i, g in enumerate(goals):
-        if not isinstance(g, list) or len(g) != dof or not all(isinstance(v, int | float) for v in g):
-            raise InputError(f"{path}: goal #{i} must be a list of {dof} numbers, got {g!r}")
-        out.append(np.asarray(g, dtype=float))
-    return out
+def _ahmp_leg(planner: AHMP, ctx: Any, start: np.ndarray, goal: np.ndarray, time_limit: float) -> PlanResult:
+    """One AHMP query as a :class:`PlanResult`, its path re-checked densely. A search that finds
+    no path reads ``timeout``, as :meth:`AHMP.solve` reports it to OMPL."""
+    deadline = time.perf_counter() + time_limit
+    res = planner.query(start, goal, ptc=lambda: time.perf_counter() >= deadline)
+    path = res.path
+    status = Status(res.status) if res.status in AHMP_REPORTED else Status.TIMEOUT
+    if path is not None and not ctx.path_is_valid(path):
+        status, path = Status.INVALID_PATH, None
+    return PlanResult(status, "AHMP", list(ctx.robot.joint_names), path, res.time_s,
+                      extra={"source": res.source, "expansions": res.expansions, "primitive_id": res.primitive_id})
 
 
-__all__ = ["add_ahmp_plan_args", "add_store_subcommands", "load_goals_file", "plan_legs_ahmp"]
+__all__ = ["add_ahmp_plan_args", "add_store_subcommands", "ahmp_options", "make_planner", "plan_legs_ahmp"]

@@ -1,20 +1,23 @@
-"""``ahmp bench``: the command-line side of :mod:`ahmp_ompl.bench` (argument parsing, progress,
-printing the headline numbers)."""
+"""``ahmp bench``: the command-line side of :mod:`ahmp_ompl.bench` (arguments and their paths checked
+before the run, progress, printing the headline numbers)."""
 
 from __future__ import annotations
 
+import argparse
 import os
+import pickle
 import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from .bench import (
+from ..bench import (
     CONFIGS,
     DIST_PLANNERS,
     DIST_TITLES,
     PAPER_RATIO_30K,
     RESULT_PICKLE,
+    BenchResult,
     EventCallback,
     disturbance_rows,
     fig6_rows,
@@ -27,8 +30,25 @@ from .bench import (
     write_outputs,
     write_results_doc,
 )
-from .errors import InputError
-from .jsonutil import jsonable
+from ..errors import InputError
+from ..jsonutil import jsonable
+from .common import (
+    JSON_SUFFIXES,
+    MARKDOWN_SUFFIXES,
+    PathArg,
+    PathKind,
+    atomic_write,
+    check_path,
+    emit_json,
+)
+
+#: The path arguments of ``bench`` (``--out`` is checked once its default is known).
+BENCH_PATHS = (
+    PathArg("json", "--json", PathKind.OUTPUT_FILE, suffixes=JSON_SUFFIXES, stdout_ok=True),
+    PathArg("doc", "--doc", PathKind.OUTPUT_FILE, suffixes=MARKDOWN_SUFFIXES),
+)
+#: ``--out`` as a folder to write into.
+OUT_DIR = PathArg("out", "--out", PathKind.OUTPUT_DIR)
 
 
 def add_bench_subcommand(sub: Any) -> None:
@@ -52,7 +72,7 @@ def add_bench_subcommand(sub: Any) -> None:
                    help="also write a results page (docs/results.md) with the figures copied next to it")
     b.add_argument("--rewrite", action="store_true",
                    help=f"do not run: re-write the outputs in --out from its {RESULT_PICKLE}")
-    b.set_defaults(func=cmd_bench)
+    b.set_defaults(func=cmd_bench, paths=BENCH_PATHS)
 
 
 def _progress(total: int) -> tuple[EventCallback, Callable[[], None]]:
@@ -79,7 +99,20 @@ def _progress(total: int) -> tuple[EventCallback, Callable[[], None]]:
     return update, progress.stop
 
 
-def cmd_bench(args: Any) -> int:
+def _load_saved(out: Path) -> BenchResult:
+    """The result pickled in ``out`` by an earlier run, or :class:`InputError` naming the file."""
+    try:
+        return load_result(out)
+    except (pickle.UnpicklingError, EOFError, AttributeError, ImportError, IndexError, TypeError, ValueError) as exc:
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(f"{out / RESULT_PICKLE} is not a readable bench result ({type(exc).__name__}); "
+                         "re-run 'ahmp bench' without --rewrite") from exc
+    except OSError as exc:
+        raise InputError(f"cannot read {out / RESULT_PICKLE}: {exc.strerror or exc}") from exc
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
     """``ahmp bench``: run, write the outputs, print where they are and the headline numbers."""
     cfg = get_config(args.config)
     if args.jobs < 1:
@@ -87,9 +120,10 @@ def cmd_bench(args: Any) -> int:
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0, got {args.seed}")
     out = Path(args.out) if args.out else Path(f"bench-{cfg.name}")
+    check_path(out, OUT_DIR)
     command = f"ahmp bench --config {cfg.name} --out {out} --jobs {args.jobs} --seed {args.seed}"
     if args.rewrite:
-        result = load_result(out)
+        result = _load_saved(out)
         cfg = result.config
     else:
         update, stop = _progress(len(make_tasks(cfg, args.seed)))
@@ -99,7 +133,7 @@ def cmd_bench(args: Any) -> int:
             stop()
     files = write_outputs(result, out)
     if args.doc:
-        files[Path(args.doc).name] = write_results_doc(result, out, args.doc)
+        files[Path(args.doc).name] = atomic_write(args.doc, lambda p: write_results_doc(result, out, p))
     rows = fig6_rows(result.fig6, cfg)
     r = ratio_prm_ahmp(rows, cfg.samples[-1], cfg.n_goals)
     print(f"bench '{cfg.name}': {len(result.task_times)} tasks, {result.jobs} jobs, {result.wall_time_s:.1f} s wall")
@@ -114,9 +148,7 @@ def cmd_bench(args: Any) -> int:
             f"{DIST_TITLES[p]} {100 * d.success_rate(p):.1f}%" for p in DIST_PLANNERS))
     print(f"wrote {', '.join(sorted(files))} to {out}/")
     if args.json:
-        from .cli import _emit_json
-
-        _emit_json(args.json, jsonable({"config": cfg.name, "wall_time_s": result.wall_time_s,
+        emit_json(args.json, jsonable({"config": cfg.name, "wall_time_s": result.wall_time_s,
                                          "ratio": r, "out": str(out),
                                          "table1": table1_rows(result.table1),
                                          "disturbance": disturbance_rows(result.disturbance)}))

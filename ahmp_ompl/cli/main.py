@@ -1,0 +1,401 @@
+"""The ``ahmp`` command: the parser, ``ahmp plan``, ``ahmp demo`` and the entry points.
+
+``ahmp plan`` plans a query or a goal sequence on a robot from any URDF in a scene with an OMPL
+planner or AHMP (optionally time-parameterized with Ruckig); ``ahmp demo`` runs the UVMS demo on
+the shipped robot and tank; ``ahmp roadmap build`` / ``ahmp inspect`` manage AHMP's experience
+store (:mod:`.ahmp`); ``ahmp bench`` runs the paper's experiments (:mod:`.bench`). Every path
+argument is checked before any work. Exit codes: 0 solved, 1 not solved (or a trajectory failed
+``--verify``), 2 bad input (one line on stderr naming what is wrong, never a traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import os
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from ompl import util as ou
+
+from ..errors import AHMPError, InputError, StoreError
+from ..ompl_planners import PlanResult
+from ..planner import AHMP, AHMPOptions
+from ..resources import data_dir
+from ..space import Problem, load_problem, seed_ompl
+from ..trajectory import TrajectoryOptions
+from .ahmp import AHMP_PLAN_PATHS, add_ahmp_plan_args, add_store_subcommands
+from .bench import add_bench_subcommand
+from .common import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERRUPTED,
+    EXIT_NOT_SOLVED,
+    EXIT_SOLVED,
+    JSON_SUFFIXES,
+    ROBOT_PATHS,
+    Parser,
+    PathArg,
+    PathKind,
+    add_robot_args,
+    check_paths,
+    emit_json,
+    floats,
+    one_line,
+    problem_from_args,
+    quiet_third_party_logs,
+    remove_new_outputs,
+)
+from .plan import goals_from_args, plan_legs, plan_legs_ompl, sequence_result
+from .trajectory import TRAJECTORY_PATHS, TrajectoryRequest, request_from_args, write_trajectory
+
+logger = logging.getLogger("ahmp_ompl.cli")
+
+#: ``--json`` of a command: a JSON file, or ``-`` for standard output.
+JSON_OUT = PathArg("json", "--json", PathKind.OUTPUT_FILE, suffixes=JSON_SUFFIXES, stdout_ok=True)
+#: The path arguments of ``plan``.
+PLAN_PATHS = (
+    *ROBOT_PATHS,
+    PathArg("goals", "--goals", PathKind.TEXT_INPUT, "goals"),
+    *AHMP_PLAN_PATHS,
+    JSON_OUT,
+    *TRAJECTORY_PATHS,
+)
+#: The path arguments of ``demo``.
+DEMO_PATHS = (JSON_OUT, *TRAJECTORY_PATHS[:1], TRAJECTORY_PATHS[2])
+#: Options of ``plan`` that only apply to ``--planner ahmp`` (flag, attribute).
+AHMP_ONLY = (("--store", "store"), ("--evidence", "evidence"), ("--tau", "tau"), ("--no-hms", "no_hms"),
+             ("--w-uncertainty", "w_uncertainty"), ("--clearance-links", "clearance_links"))
+#: Sampling rate (Hz) of the demo's trajectory.
+DEMO_RATE_HZ = 100.0
+
+
+# ---------------------------------------------------------------------------- parser
+def _add_plan_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "plan",
+        help="plan a motion for a robot in a scene",
+        description="Plan from a start configuration to one goal, or through a sequence of goals "
+        "(repeat --goal or --goal-xyz; each leg starts at the previous goal and gets the full --time), "
+        "given as joint values or end-effector positions solved by IK; optionally time-parameterize "
+        "the path with Ruckig (--trajectory). Exit 0 solved, 1 not solved or verification failed, "
+        "2 bad input.",
+    )
+    add_robot_args(p)
+    q = p.add_argument_group("query")
+    q.add_argument("--start", metavar="Q1,Q2,..", help="start joint values (default: the robot's home)")
+    q.add_argument(
+        "--goal",
+        action="append",
+        metavar="Q1,Q2,..",
+        help="goal joint values, in planning-joint order (repeat for a goal sequence)",
+    )
+    q.add_argument(
+        "--goal-xyz",
+        action="append",
+        metavar="X,Y,Z",
+        help="goal end-effector position in the world frame, m (repeat for a goal sequence)",
+    )
+    q.add_argument("--ee-link", metavar="LINK", help="end-effector link for --goal-xyz (default: tcp or the last link)")
+    q.add_argument("--goals", metavar="FILE", help="YAML/JSON file with a goal sequence (a list of joint configurations, "
+                   "or a mapping with a 'goals' list); combines with --goal")
+    s = p.add_argument_group("planner")
+    s.add_argument(
+        "--planner",
+        default="rrtconnect",
+        choices=("rrt", "rrtconnect", "prm", "prmstar", "ahmp"),
+        help="OMPL planner, or ahmp (the AHMP planner with its experience store; default rrtconnect)",
+    )
+    s.add_argument("--time", type=float, default=5.0, metavar="SECONDS", help="planning time limit (default 5)")
+    s.add_argument("--seed", type=int, default=0, help="seed of OMPL's RNG and of IK (default 0)")
+    s.add_argument("--no-simplify", action="store_true", help="return the planner's raw path")
+    o = p.add_argument_group("output")
+    o.add_argument("--json", metavar="OUT.json", help="write the result as JSON ('-' for stdout)")
+    t = p.add_argument_group(
+        "trajectory",
+        "Ruckig time parameterization of the path (velocity limits from the URDF); through a goal "
+        "sequence the trajectory stops at each goal",
+    )
+    t.add_argument(
+        "--trajectory",
+        metavar="OUT.json",
+        help="write the trajectory as JSON shaped like ROS trajectory_msgs/JointTrajectory",
+    )
+    t.add_argument(
+        "--mode",
+        choices=("exact", "blend"),
+        help="exact: stop at every waypoint, stay on the path (default); blend: pass through "
+        "waypoints where the collision-checked result allows it",
+    )
+    t.add_argument("--rate", type=float, metavar="HZ", help="sampling rate of the exported points (default 100)")
+    t.add_argument("--plot", metavar="OUT.png", help="plot positions and velocities per joint over time")
+    t.add_argument("--csv", metavar="OUT.csv", help="write the sampled trajectory as CSV")
+    t.add_argument(
+        "--verify",
+        action="store_true",
+        help="verify at 1 kHz (limits, endpoints, stops, collisions with the other backend); exit 1 on failure",
+    )
+    t.add_argument("--accel", metavar="A|A1,A2,..", help="acceleration limit(s), rad/s^2 or m/s^2 (default 1)")
+    t.add_argument("--jerk", metavar="J|J1,J2,..", help="jerk limit(s), rad/s^3 or m/s^3 (default 5)")
+    add_ahmp_plan_args(p)
+    p.set_defaults(func=cmd_plan, paths=PLAN_PATHS)
+
+
+def _add_demo_parser(sub: Any) -> None:
+    d = sub.add_parser(
+        "demo",
+        help="run the UVMS demo: plan through the shipped goals in the test tank",
+        description="Plans the UVMS (BlueROV2 Heavy + Alpha 5) from home through the shipped goals in the "
+        "test tank with OMPL's RRTConnect and with AHMP (twice: by search, then from its motion memory), "
+        "time-parameterizes AHMP's plan with Ruckig, verifies it at 1 kHz and prints a summary.",
+    )
+    d.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    d.add_argument("--time", type=float, default=2.0, metavar="SECONDS", help="time limit per goal (default 2)")
+    d.add_argument("--samples", type=int, default=3000, metavar="N", help="AHMP roadmap milestones (default 3000)")
+    d.add_argument("--trajectory", metavar="OUT.json", help="write AHMP's trajectory (JointTrajectory JSON)")
+    d.add_argument("--plot", metavar="OUT.png", help="plot AHMP's joint trajectory")
+    d.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
+    d.set_defaults(func=cmd_demo, paths=DEMO_PATHS)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``ahmp`` (exposed for documentation and tests)."""
+    parser = Parser(
+        prog="ahmp",
+        description="AHMP motion planning for underwater vehicle-manipulator systems on OMPL.",
+    )
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv: debug)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    sub.required = True
+    # ---- subcommand modules register here: each adds its parser(s) with set_defaults(func=...,
+    # paths=...) (the path arguments checked before the command runs). `ahmp robot` goes here.
+    _add_plan_parser(sub)
+    _add_demo_parser(sub)
+    add_store_subcommands(sub)
+    add_bench_subcommand(sub)
+    return parser
+
+
+# ---------------------------------------------------------------------------- ahmp plan
+def _check_plan_flags(args: argparse.Namespace) -> None:
+    """Flags that need no robot: checked first."""
+    if not (math.isfinite(args.time) and args.time > 0):
+        raise InputError(f"--time must be a positive number of seconds, got {args.time}")
+    if args.planner != "ahmp":
+        used = [flag for flag, dest in AHMP_ONLY if getattr(args, dest) not in (None, False)]
+        if used:
+            raise InputError(f"{', '.join(used)} only apply to --planner ahmp")
+    elif args.evidence:
+        from ..belief import Observation
+
+        Observation.parse(args.evidence)  # bad readings: exit 2 before any work
+
+
+def _plan_json(
+    res: PlanResult, legs: Sequence[PlanResult], start: np.ndarray, goals: Sequence[np.ndarray],
+    extras: dict[str, Any] | None,
+) -> dict[str, Any]:
+    """The ``ahmp plan --json`` document."""
+    out = res.to_dict()
+    out["start"] = start.tolist()
+    out["goal"] = goals[-1].tolist()
+    if len(goals) > 1 or extras is not None:
+        out["goals"] = [g.tolist() for g in goals]
+        out["legs"] = [leg.to_dict() for leg in legs]
+    if extras is not None:
+        out["ahmp"] = extras
+        if len(legs) == 1:
+            out.update(dict(legs[0].extra))
+    return out
+
+
+def _print_plan(res: PlanResult, n_goals: int, n_legs: int) -> None:
+    through = f" through {n_goals} goals ({n_legs} legs planned)" if n_goals > 1 else ""
+    if res.path is not None:
+        print(
+            f"{res.status}: {res.planner} found a path{through} of {len(res.path)} waypoints, length "
+            f"{res.path_length:.3f}, in {res.planning_time_s:.3f} s"
+        )
+    else:
+        print(f"{res.status}: {res.planner} found no path{through} in {res.planning_time_s:.3f} s")
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    """``ahmp plan``: every input checked, then plan, then the outputs."""
+    _check_plan_flags(args)
+    seed_ompl(args.seed)
+    problem = problem_from_args(args)
+    ctx = problem.context
+    start = ctx.validate(floats(args.start, "--start"), "start") if args.start else ctx.validate(problem.home, "start (home)")
+    with quiet_third_party_logs(args.verbose == 0):
+        goals = goals_from_args(problem, args, start)
+    request = request_from_args(ctx.robot, args)  # bad trajectory flags or URDF velocity limits: exit 2 now
+    legs, extras = plan_legs(problem, start, goals, args)
+    res = sequence_result(legs, len(goals))
+    solved = res.solved and len(legs) == len(goals)
+    out = _plan_json(res, legs, start, goals, extras)
+    if args.json != "-":
+        _print_plan(res, len(goals), len(legs))
+    verified = None
+    if request is not None and solved:
+        summary = write_trajectory(ctx, [leg.path for leg in legs if leg.path is not None], request)
+        out["trajectory"] = summary
+        verified = summary["verified"]
+    elif request is not None:
+        out["trajectory"] = None
+        print("ahmp: no trajectory: the plan is not solved", file=sys.stderr)
+    emit_json(args.json, out)
+    return EXIT_SOLVED if solved and verified is not False else EXIT_NOT_SOLVED
+
+
+# ---------------------------------------------------------------------------- ahmp demo
+def _demo_goals(folder: Path) -> list[np.ndarray]:
+    doc = yaml.safe_load((folder / "scenes" / "tank_goals.yaml").read_text())
+    return [np.asarray(g, dtype=float) for g in doc["goals"]]
+
+
+def _demo_rrtconnect(problem: Problem, goals: Sequence[np.ndarray], time_limit: float) -> list[PlanResult]:
+    """OMPL RRTConnect leg by leg (a failed leg is skipped, the next starts where the last ended)."""
+    legs: list[PlanResult] = []
+    current = problem.home
+    for g in goals:
+        res = plan_legs_ompl(problem.context, current, [g], planner="rrtconnect", time_limit=time_limit)[0]
+        legs.append(res)
+        if res.solved:
+            current = g
+    return legs
+
+
+def _demo_ahmp_pass(planner: AHMP, problem: Problem, goals: Sequence[np.ndarray], time_limit: float,
+                    name: str) -> tuple[dict[str, Any], list[np.ndarray]]:
+    """One AHMP pass through the goals: its JSON part and its legs' paths."""
+    ctx = problem.context
+    legs = planner.plan_sequence(problem.home, list(goals), time_limit=time_limit)
+    ok = all(leg.solved for leg in legs) and len(legs) == len(goals)
+    if ok and not all(leg.path is not None and ctx.path_is_valid(leg.path) for leg in legs):
+        raise AHMPError("an AHMP path failed the independent re-check")  # never expected
+    sources: dict[str, int] = {}
+    for leg in legs:
+        sources[str(leg.source)] = sources.get(str(leg.source), 0) + 1
+    total = sum(leg.time_s for leg in legs)
+    print(f"  AHMP {name}: {sum(leg.solved for leg in legs)}/{len(goals)} goals, total planning "
+          f"{total * 1e3:.1f} ms, {sum(leg.expansions for leg in legs)} A* expansions, sources "
+          + ", ".join(f"{k} {v}" for k, v in sorted(sources.items())))
+    part = {"legs": [leg.to_dict() for leg in legs], "ok": ok, "time_s": total}
+    return part, [leg.path for leg in legs if leg.path is not None]
+
+
+def run_demo(
+    *, seed: int = 0, time_limit: float = 2.0, samples: int = 3000, trajectory: str | None = None,
+    plot: str | None = None, json_out: str | None = None,
+) -> int:
+    """The UVMS in the tank: home through the shipped goals with OMPL's RRTConnect, then with
+    AHMP (roadmap grown by OMPL's PRM, first pass by search, second pass from the Heuristic
+    Motion Space), and AHMP's sequence time-parameterized with Ruckig, verified at 1 kHz with the
+    other collision backend. Returns the exit code."""
+    seed_ompl(seed)
+    with quiet_third_party_logs():
+        problem = load_problem()
+    ctx = problem.context
+    goals = _demo_goals(data_dir())
+    ctx.validate(problem.home, "home")
+    t_all = time.perf_counter()
+    print(f"UVMS demo: {ctx.robot.urdf_path.name} in scene {ctx.scene.name!r} ({len(ctx.scene)} obstacles), "
+          f"joints {', '.join(ctx.robot.joint_names)}; {len(goals)} goals from home")
+    report: dict[str, Any] = {"joint_names": list(ctx.robot.joint_names)}
+    rrt_legs = _demo_rrtconnect(problem, goals, time_limit)
+    rrt_ok = sum(r.solved for r in rrt_legs)
+    print(f"  OMPL RRTConnect: {rrt_ok}/{len(goals)} goals, total planning "
+          f"{sum(r.planning_time_s for r in rrt_legs) * 1e3:.0f} ms, path length "
+          f"{sum(r.path_length or 0.0 for r in rrt_legs):.2f}")
+    report["rrtconnect"] = [r.to_dict() for r in rrt_legs]
+
+    planner = AHMP(ctx.si, AHMPOptions(max_samples=samples, seed=seed), context=ctx)
+    t0 = time.perf_counter()
+    rm = planner.ensure_roadmap()
+    print(f"  AHMP roadmap: {rm.n_vertices} milestones, {rm.n_edges} edges grown by OMPL's PRM in "
+          f"{time.perf_counter() - t0:.1f} s")
+    passes = []
+    for name in ("first pass", "second pass"):
+        part, last_paths = _demo_ahmp_pass(planner, problem, goals, time_limit, name)
+        passes.append(part)
+    report["ahmp"] = passes
+    ok = bool(passes[-1]["ok"])
+    if ok:
+        request = TrajectoryRequest(TrajectoryOptions(mode="blend", control_rate_hz=DEMO_RATE_HZ),
+                                    trajectory=trajectory, plot=plot, verify=True, label="ahmp (blend)")
+        report["trajectory"] = write_trajectory(ctx, last_paths, request)
+        ok = bool(report["trajectory"]["verified"])
+    print(f"done in {time.perf_counter() - t_all:.1f} s; every path re-checked collision-free")
+    emit_json(json_out, report)
+    return EXIT_SOLVED if ok and rrt_ok == len(goals) else EXIT_NOT_SOLVED
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """``ahmp demo``."""
+    if not (math.isfinite(args.time) and args.time > 0):
+        raise InputError(f"--time must be a positive number of seconds, got {args.time}")
+    if args.samples < 1:
+        raise InputError(f"--samples must be >= 1, got {args.samples}")
+    return run_demo(seed=args.seed, time_limit=args.time, samples=args.samples, trajectory=args.trajectory,
+                    plot=args.plot, json_out=args.json)
+
+
+# ---------------------------------------------------------------------------- entry points
+def _configure_logging(verbose: int) -> None:
+    level = logging.WARNING if verbose == 0 else logging.INFO if verbose == 1 else logging.DEBUG
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    ou.setLogLevel(ou.LOG_ERROR if verbose == 0 else ou.LOG_INFO if verbose == 1 else ou.LOG_DEBUG)
+
+
+def _dispatch(args: argparse.Namespace) -> int:
+    """Check every path argument, run the command; a failed command's new outputs are removed."""
+    fresh = check_paths(args, getattr(args, "paths", ()))
+    try:
+        return int(args.func(args))
+    except BaseException:
+        remove_new_outputs(fresh)
+        raise
+
+
+def run(argv: Sequence[str] | None = None) -> int:
+    """Run the command line in-process and return the exit code (used by tests)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help or a usage error
+        return int(exc.code or 0)
+    _configure_logging(args.verbose)
+    try:
+        return _dispatch(args)
+    except (InputError, StoreError) as exc:
+        print(f"ahmp: error: {one_line(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except AHMPError as exc:
+        print(f"ahmp: {type(exc).__name__}: {one_line(exc)}", file=sys.stderr)
+        return EXIT_NOT_SOLVED
+    except KeyboardInterrupt:
+        print("ahmp: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as exc:  # a bug: one line for users, the traceback with -vv
+        logger.debug("internal error", exc_info=True)
+        print(f"ahmp: internal error: {type(exc).__name__}: {one_line(exc)} (run with -vv for the traceback)",
+              file=sys.stderr)
+        return EXIT_NOT_SOLVED
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Console entry point. Exits without interpreter finalization so that nanobind's
+    'leaked instance' diagnostics (harmless, from OMPL's bindings) never reach users."""
+    code = run(argv)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
+__all__ = ["EXIT_BAD_INPUT", "EXIT_NOT_SOLVED", "EXIT_SOLVED", "build_parser", "main", "run", "run_demo"]
