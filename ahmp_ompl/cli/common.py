@@ -182,14 +182,14 @@ def check_path(path: Path, spec: PathArg) -> None:
             if not os.access(path, os.W_OK | os.X_OK):
                 raise InputError(f"{spec.flag} {path}: folder is not writable")
         else:
-            _writable_folder(path.absolute().parent, spec.flag, path)
+            _writable_folder(path.parent, spec.flag, path)
     else:  # OUTPUT_FILE or STORE
         if path.is_dir():
             raise InputError(f"{spec.flag} {path} is a folder, not a file")
         _check_suffix(path, spec)
         if kind is PathKind.STORE and path.exists():
             _readable_file(path, spec)
-        _writable_folder(path.absolute().parent, spec.flag, path)
+        _writable_folder(path.parent, spec.flag, path)
 
 
 def check_paths(args: argparse.Namespace, specs: Iterable[PathArg]) -> list[Path]:

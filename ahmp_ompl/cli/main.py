@@ -353,7 +353,7 @@ def _configure_logging(verbose: int) -> None:
     ou.setLogLevel(ou.LOG_ERROR if verbose == 0 else ou.LOG_INFO if verbose == 1 else ou.LOG_DEBUG)
 
 
-def _dispatch(args: argparse.Namespace) -> int:
+def dispatch(args: argparse.Namespace) -> int:
     """Check every path argument, run the command; a failed command's new outputs are removed."""
     fresh = check_paths(args, getattr(args, "paths", ()))
     try:
@@ -372,7 +372,7 @@ def run(argv: Sequence[str] | None = None) -> int:
         return int(exc.code or 0)
     _configure_logging(args.verbose)
     try:
-        return _dispatch(args)
+        return dispatch(args)
     except (InputError, StoreError) as exc:
         print(f"ahmp: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
