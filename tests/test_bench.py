@@ -230,6 +230,7 @@ def test_rewrite_regenerates_outputs_and_the_results_page(smoke):
     out, _, _ = smoke
     (out / "summary.md").unlink()
     doc = out.parent / "docs" / "results.md"
+    doc.parent.mkdir()  # an output file's folder must exist (the CLI refuses to invent it)
     assert run(["bench", "--config", "smoke", "--out", str(out), "--rewrite", "--doc", str(doc)]) == 0
     assert (out / "summary.md").is_file()
     text = doc.read_text()

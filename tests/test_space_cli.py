@@ -17,12 +17,18 @@ import pytest
 
 from ahmp_ompl.cli import build_parser, run
 from ahmp_ompl.collision import CollisionChecker, CollisionOptions
-from ahmp_ompl.errors import ConfigurationError, UnknownNameError, UnreachableGoalError
+from ahmp_ompl.errors import (
+    ConfigurationError,
+    InputError,
+    SceneError,
+    UnknownNameError,
+    UnreachableGoalError,
+)
 from ahmp_ompl.ik import solve_position_ik
 from ahmp_ompl.ompl_planners import PlanResult, make_ompl_planner, plan_with_ompl
 from ahmp_ompl.robot import RobotModel
 from ahmp_ompl.scene import Scene
-from ahmp_ompl.space import PlanningContext
+from ahmp_ompl.space import PlanningContext, load_problem
 
 #: Time limit (s) per planning query; the tank pairs solve in tens of ms (PRM* uses it all).
 PLAN_TIME = 2.0
@@ -152,6 +158,42 @@ def test_unknown_planner_lists_the_planners(uvms_context: PlanningContext) -> No
     """An unknown planner name lists the available ones."""
     with pytest.raises(UnknownNameError, match="rrtconnect"):
         make_ompl_planner(uvms_context.si, "bitstar")
+
+
+# ---------------------------------------------------------------------------- load_problem
+def test_load_problem_defaults_are_the_shipped_uvms_in_the_tank(
+    uvms_context: PlanningContext, uvms_home: np.ndarray, uvms_srdf: Path
+) -> None:
+    """load_problem() sets up the UVMS, its SRDF (home, clearance group) and the tank as the fixtures do."""
+    problem = load_problem()
+    ctx = problem.context
+    assert ctx.robot.joint_names == uvms_context.robot.joint_names
+    assert ctx.scene.name == uvms_context.scene.name and len(ctx.scene) == len(uvms_context.scene)
+    assert problem.srdf == uvms_srdf and ctx.checker.options.srdf == uvms_srdf
+    np.testing.assert_array_equal(problem.home, uvms_home)
+    np.testing.assert_array_equal(ctx.checker.reference, uvms_home)
+    assert problem.clearance_links is not None and "m1_link" in problem.clearance_links
+    assert ctx.options.motion_resolution == uvms_context.options.motion_resolution
+    assert ctx.checker.options.padding == uvms_context.checker.options.padding
+
+
+def test_load_problem_of_another_robot_has_no_scene_and_no_srdf(ur5_urdf: Path) -> None:
+    """Another URDF without a scene argument plans in an empty scene; with no SRDF, home is the rest pose."""
+    problem = load_problem(ur5_urdf, backend="fcl", resolution=0.05)
+    ctx = problem.context
+    assert len(ctx.scene) == 0 and problem.srdf is None and problem.clearance_links is None
+    assert ctx.checker.backend == "fcl" and ctx.options.motion_resolution == 0.05
+    np.testing.assert_array_equal(problem.home, ctx.robot.home())
+
+
+def test_load_problem_names_a_missing_or_binary_file(tmp_path: Path) -> None:
+    """A missing SRDF or a binary scene file is an InputError naming the file."""
+    with pytest.raises(InputError, match="SRDF file not found: .*nope.srdf"):
+        load_problem(srdf=tmp_path / "nope.srdf")
+    binary = tmp_path / "scene.yaml"
+    binary.write_bytes(b"\xff\xfe\x00obstacles")
+    with pytest.raises(SceneError, match="scene.yaml is not a text file"):
+        load_problem(scene=binary)
 
 
 # ---------------------------------------------------------------------------- IK

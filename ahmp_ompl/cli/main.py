@@ -52,7 +52,13 @@ from .common import (
     remove_new_outputs,
 )
 from .plan import goals_from_args, plan_legs, plan_legs_ompl, sequence_result
-from .trajectory import TRAJECTORY_PATHS, TrajectoryRequest, request_from_args, write_trajectory
+from .trajectory import (
+    TRAJECTORY_PATHS,
+    TrajectoryRequest,
+    add_trajectory_args,
+    request_from_args,
+    write_trajectory,
+)
 
 logger = logging.getLogger("ahmp_ompl.cli")
 
@@ -116,32 +122,7 @@ def _add_plan_parser(sub: Any) -> None:
     s.add_argument("--no-simplify", action="store_true", help="return the planner's raw path")
     o = p.add_argument_group("output")
     o.add_argument("--json", metavar="OUT.json", help="write the result as JSON ('-' for stdout)")
-    t = p.add_argument_group(
-        "trajectory",
-        "Ruckig time parameterization of the path (velocity limits from the URDF); through a goal "
-        "sequence the trajectory stops at each goal",
-    )
-    t.add_argument(
-        "--trajectory",
-        metavar="OUT.json",
-        help="write the trajectory as JSON shaped like ROS trajectory_msgs/JointTrajectory",
-    )
-    t.add_argument(
-        "--mode",
-        choices=("exact", "blend"),
-        help="exact: stop at every waypoint, stay on the path (default); blend: pass through "
-        "waypoints where the collision-checked result allows it",
-    )
-    t.add_argument("--rate", type=float, metavar="HZ", help="sampling rate of the exported points (default 100)")
-    t.add_argument("--plot", metavar="OUT.png", help="plot positions and velocities per joint over time")
-    t.add_argument("--csv", metavar="OUT.csv", help="write the sampled trajectory as CSV")
-    t.add_argument(
-        "--verify",
-        action="store_true",
-        help="verify at 1 kHz (limits, endpoints, stops, collisions with the other backend); exit 1 on failure",
-    )
-    t.add_argument("--accel", metavar="A|A1,A2,..", help="acceleration limit(s), rad/s^2 or m/s^2 (default 1)")
-    t.add_argument("--jerk", metavar="J|J1,J2,..", help="jerk limit(s), rad/s^3 or m/s^3 (default 5)")
+    add_trajectory_args(p)
     add_ahmp_plan_args(p)
     p.set_defaults(func=cmd_plan, paths=PLAN_PATHS)
 

@@ -81,6 +81,36 @@ class TrajectoryRequest:
         return sys.stderr if self.report_to_stderr else sys.stdout
 
 
+def add_trajectory_args(p: argparse.ArgumentParser) -> None:
+    """The trajectory flags of ``ahmp plan`` (``--trajectory``, ``--mode``, ``--verify``...)."""
+    t = p.add_argument_group(
+        "trajectory",
+        "Ruckig time parameterization of the path (velocity limits from the URDF); through a goal "
+        "sequence the trajectory stops at each goal",
+    )
+    t.add_argument(
+        "--trajectory",
+        metavar="OUT.json",
+        help="write the trajectory as JSON shaped like ROS trajectory_msgs/JointTrajectory",
+    )
+    t.add_argument(
+        "--mode",
+        choices=("exact", "blend"),
+        help="exact: stop at every waypoint, stay on the path (default); blend: pass through "
+        "waypoints where the collision-checked result allows it",
+    )
+    t.add_argument("--rate", type=float, metavar="HZ", help="sampling rate of the exported points (default 100)")
+    t.add_argument("--plot", metavar="OUT.png", help="plot positions and velocities per joint over time")
+    t.add_argument("--csv", metavar="OUT.csv", help="write the sampled trajectory as CSV")
+    t.add_argument(
+        "--verify",
+        action="store_true",
+        help="verify at 1 kHz (limits, endpoints, stops, collisions with the other backend); exit 1 on failure",
+    )
+    t.add_argument("--accel", metavar="A|A1,A2,..", help="acceleration limit(s), rad/s^2 or m/s^2 (default 1)")
+    t.add_argument("--jerk", metavar="J|J1,J2,..", help="jerk limit(s), rad/s^3 or m/s^3 (default 5)")
+
+
 def check_velocity_limits(robot: RobotModel) -> None:
     """Raise :class:`LimitsError` naming the first planning joint without a positive velocity limit."""
     vlim = np.asarray(robot.velocity_limits, dtype=float)
@@ -265,6 +295,7 @@ __all__ = [
     "TRAJECTORY_PATHS",
     "VERIFY_RATE_HZ",
     "TrajectoryRequest",
+    "add_trajectory_args",
     "check_velocity_limits",
     "other_backend_checker",
     "request_from_args",
