@@ -112,6 +112,8 @@ class PathKind(enum.Enum):
     TEXT_INPUT = "text input"
     #: an existing, readable file of any content (an experience store to read)
     FILE_INPUT = "file input"
+    #: an existing, readable folder (where package:// URIs are resolved)
+    INPUT_DIR = "input folder"
     #: a file to write, in an existing folder (replaced if it exists)
     OUTPUT_FILE = "output file"
     #: a folder to write into (created if absent, in an existing folder)
@@ -175,6 +177,11 @@ def check_path(path: Path, spec: PathArg) -> None:
         check_text_file(path, spec.what)
     elif kind is PathKind.FILE_INPUT:
         _readable_file(path, spec)
+    elif kind is PathKind.INPUT_DIR:
+        if not path.is_dir():
+            raise InputError(f"{spec.flag} {path}: " + ("not a folder" if path.exists() else "folder not found"))
+        if not os.access(path, os.R_OK | os.X_OK):
+            raise InputError(f"{spec.flag} {path}: folder is not readable")
     elif kind is PathKind.OUTPUT_DIR:
         if path.exists():
             if not path.is_dir():
@@ -192,18 +199,27 @@ def check_path(path: Path, spec: PathArg) -> None:
         _writable_folder(path.parent, spec.flag, path)
 
 
+def _path_values(args: argparse.Namespace, specs: Iterable[PathArg]) -> Iterator[tuple[PathArg, str]]:
+    """(spec, value) for every given path argument (repeated ones value by value)."""
+    for spec in specs:
+        value = getattr(args, spec.dest, None)
+        for item in value if isinstance(value, list) else [value]:
+            if item is not None:
+                yield spec, str(item)
+
+
 def check_paths(args: argparse.Namespace, specs: Iterable[PathArg]) -> list[Path]:
     """Check every path argument in ``specs`` before any work; return the outputs that do not
     exist yet (to remove if the command fails). Two outputs naming one file are refused."""
     fresh: list[Path] = []
     outputs: dict[Path, str] = {}
-    for spec in specs:
-        value = getattr(args, spec.dest, None)
-        if value is None or value in spec.keywords or (spec.stdout_ok and value == STDOUT):
+    inputs = (PathKind.TEXT_INPUT, PathKind.FILE_INPUT, PathKind.INPUT_DIR)
+    for spec, value in _path_values(args, specs):
+        if value in spec.keywords or (spec.stdout_ok and value == STDOUT):
             continue
         path = Path(value).expanduser()
         check_path(path, spec)
-        if spec.kind in (PathKind.TEXT_INPUT, PathKind.FILE_INPUT):
+        if spec.kind in inputs:
             continue
         key = path.resolve()
         if key in outputs:
@@ -289,6 +305,7 @@ ROBOT_PATHS = (
     PathArg("robot", "--robot", PathKind.TEXT_INPUT, "URDF"),
     PathArg("scene", "--scene", PathKind.TEXT_INPUT, "scene", keywords=("none",)),
     PathArg("srdf", "--srdf", PathKind.TEXT_INPUT, "SRDF"),
+    PathArg("package_dir", "--package-dir", PathKind.INPUT_DIR, "package"),
 )
 
 
