@@ -196,6 +196,8 @@ def check_path(path: Path, spec: PathArg) -> None:
         _check_suffix(path, spec)
         if kind is PathKind.STORE and path.exists():
             _readable_file(path, spec)
+            if not os.access(path, os.W_OK):
+                raise InputError(f"{spec.flag} {path} is not writable")
         _writable_folder(path.parent, spec.flag, path)
 
 
