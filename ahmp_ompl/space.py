@@ -287,7 +287,8 @@ def check_text_file(path: str | os.PathLike[str], what: str, error: type[InputEr
     if not p.exists():
         raise error(f"{what} file not found: {path}")
     if not p.is_file():
-        raise error(f"{what} {path} is not a file")
+        kind = "a folder" if p.is_dir() else "not a regular file"
+        raise error(f"{what} file {path} is {kind}")
     try:
         with p.open("rb") as fh:
             head = fh.read(TEXT_PROBE_BYTES)

@@ -41,7 +41,7 @@ CASES: dict[str, tuple[list[str], str]] = {
     "package dir is a file": (["plan", "--package-dir", "in/plain.txt", "--goal", GOAL], "not a folder"),
     "package dir missing": (["plan", "--package-dir", "in", "--package-dir", "nowhere", "--goal", GOAL],
                             "--package-dir nowhere: folder not found"),
-    "scene is a folder": (["plan", "--scene", "in", "--goal", GOAL], "scene in is not a file"),
+    "scene is a folder": (["plan", "--scene", "in", "--goal", GOAL], "scene file in is a folder"),
     "missing goals file": (["plan", "--goals", "nope.yaml"], "goals file not found: nope.yaml"),
     "plot extension": (["plan", "--goal", GOAL, "--trajectory", "t.json", "--plot", "out.png1"],
                        "extension '.png1' is not supported"),

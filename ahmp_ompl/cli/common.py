@@ -156,8 +156,8 @@ def _writable_folder(folder: Path, flag: str, path: Path) -> None:
 
 def _check_suffix(path: Path, spec: PathArg) -> None:
     if spec.suffixes and path.suffix.lower() not in spec.suffixes:
-        got = f"extension {path.suffix!r}" if path.suffix else "no extension"
-        raise InputError(f"{spec.flag} {path}: {got} is not supported (use {', '.join(spec.suffixes)})")
+        got = f"extension {path.suffix!r} is not supported" if path.suffix else "no extension"
+        raise InputError(f"{spec.flag} {path}: {got} (use {', '.join(spec.suffixes)})")
 
 
 def _readable_file(path: Path, spec: PathArg) -> None:
