@@ -5,6 +5,7 @@ line on stderr and leaves no file behind; files are written atomically; third-pa
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import subprocess
 import sys
@@ -138,6 +139,19 @@ def test_bad_input_as_a_program_prints_only_our_line(tmp_path: Path, argv: list[
     assert len(lines) == 1 and lines[0].startswith("ahmp: error: ") and phrase in lines[0], proc.stderr
     assert proc.stdout == ""
     assert _tree(tmp_path) == before
+
+
+def test_yourdfpy_records_are_silenced_while_the_urdf_is_parsed(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """In-process too, a truncated URDF logs nothing from yourdfpy; the one error line remains."""
+    urdf = tmp_path / "truncated.urdf"
+    urdf.write_text(TRUNCATED_URDF)
+    caplog.set_level(logging.DEBUG)
+    assert run(["plan", "--robot", str(urdf), "--goal", "0"]) == 2
+    assert [r for r in caplog.records if r.name.startswith("yourdfpy")] == []
+    assert "truncated.urdf" in capfd.readouterr().err
+    assert logging.getLogger("yourdfpy").level == logging.NOTSET  # restored after parsing
 
 
 def test_atomic_write_leaves_nothing_when_the_writer_fails(tmp_path: Path) -> None:
