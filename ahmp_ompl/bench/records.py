@@ -1,6 +1,6 @@
 """The one record of a planned leg, for every planner the benchmark runs, and the conversions
 that build it (from the AHMP planner's :class:`~ahmp_ompl.planner.QueryResult`, from an OMPL
-``PlannerStatus`` + path, and from the OMPL façade's :class:`~ahmp_ompl.space.PlanResult`).
+``PlannerStatus`` + path, and from the OMPL façade's :class:`~ahmp_ompl.ompl_planners.PlanResult`).
 
 Outcomes use the vocabulary of :mod:`ahmp_ompl.results`: a leg's :class:`~ahmp_ompl.results.Status`
 and, for AHMP, its :class:`~ahmp_ompl.results.Source`. The planner today reports ``no_path`` when
@@ -19,9 +19,10 @@ from typing import Any
 import numpy as np
 from ompl import base as ob
 
+from ..ompl_planners import PlanResult
 from ..planner import QueryResult
 from ..results import Source, Status
-from ..space import PlanResult, path_length
+from ..space import path_length
 
 __all__ = [
     "ASTAR",
