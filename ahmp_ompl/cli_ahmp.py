@@ -147,11 +147,13 @@ def cmd_roadmap_build(args: argparse.Namespace) -> int:
         raise InputError(f"--samples must be >= 1, got {args.samples}")
     ctx = load_context(args)
     planner = make_planner(ctx, args)
-    if planner.roadmap is not None and not args.force:
+    if planner.roadmap is not None and planner.roadmap.complete and not args.force:
         rm = planner.roadmap
         print(f"{args.store} already holds a roadmap of {rm.n_vertices} milestones ({rm.n_edges} edges); "
               "use --force to rebuild")
         return 0
+    if planner.roadmap is not None and not planner.roadmap.complete:
+        print(f"{args.store} holds a partial roadmap of {planner.roadmap.n_vertices} milestones; continuing it")
     if args.force:
         planner.roadmap = None
     update, done = _progress_bar(args.samples, "growing roadmap")
@@ -169,20 +171,23 @@ def cmd_roadmap_build(args: argparse.Namespace) -> int:
         "milestones": rm.n_vertices,
         "edges": rm.n_edges,
         "components": rm.n_components,
+        "complete": rm.complete,
         "build_time_s": elapsed,
         "seed": args.seed,
         "joint_names": list(ctx.robot.joint_names),
     }
     _emit_json(args.json, summary)
     if args.json != "-":
+        done_text = "" if rm.complete else f" (partial: {rm.n_vertices} of {args.samples}; run again to continue)"
         print(f"roadmap of {rm.n_vertices} milestones, {rm.n_edges} edges, {rm.n_components} component(s) "
-              f"built in {elapsed:.1f} s and saved to {args.store}")
+              f"built in {elapsed:.1f} s and saved to {args.store}{done_text}")
     planner.close()
     return 0
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:
-    """``ahmp inspect``."""
+    """``ahmp inspect``: the store's content after a full integrity check (a damaged store
+    raises :class:`StoreDamagedError`, exit 2 with one line naming the file and the damage)."""
     from .belief import BayesianNetwork
     from .cli import _emit_json
     from .store import ExperienceStore
@@ -195,10 +200,12 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     except StoreError as exc:
         raise InputError(str(exc)) from exc
     with ExperienceStore(path, fp, create=False) as store:
+        checked = store.check()
         summary = store.summary()
         belief_data = store.load_belief()
         hms = store.load_hms()
     out: dict[str, Any] = dict(summary)
+    out["check"] = checked
     bn = BayesianNetwork.from_dict(belief_data) if belief_data else BayesianNetwork()
     out["belief"] = {
         "learned_outcomes": bn.num_outcomes,
@@ -217,7 +224,10 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     fpd = summary.get("fingerprint", {})
     print(f"store {path} ({summary.get('size_bytes', 0) / 1e6:.2f} MB)")
     print(f"  robot hash {str(fpd.get('robot_hash'))[:12]}..., joints {', '.join(fpd.get('joint_names', []))}")
-    print(f"  roadmap: {summary.get('roadmap_vertices')} milestones, {summary.get('roadmap_edges')} edges")
+    partial = "" if summary.get("roadmap_complete") in (True, None) else (
+        f" (partial {summary.get('roadmap_vertices')} of {summary.get('roadmap_max_samples')})")
+    print(f"  roadmap: {summary.get('roadmap_vertices')} milestones, {summary.get('roadmap_edges')} edges{partial}")
+    print(f"  integrity: ok ({checked['integrity']}, {checked['total_s'] * 1e3:.0f} ms)")
     print(f"  heuristic motion space: {summary.get('n_primitives')} primitives, "
           f"{summary.get('n_highway_nodes')} highway nodes")
     print(f"  Bayesian network: {bn.num_outcomes} outcomes learned; {summary.get('n_outcomes')} in the log")

@@ -67,6 +67,11 @@ class StoreError(AHMPError):
     """The experience store cannot be read or written."""
 
 
+class StoreDamagedError(StoreError):
+    """The store file is damaged (corrupt SQLite pages, a checksum or array check failed, a
+    table is missing); the message names the file, the damage and how to rebuild it."""
+
+
 class FingerprintMismatchError(StoreError):
     """The store was made for another robot, joint set, scene family or format version."""
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -156,16 +156,25 @@ class HeuristicMotionSpace:
         duration: float = 0.0,
         min_clearance: float = math.inf,
         world_version: int = 0,
+        pid: int | None = None,
     ) -> Primitive:
-        """Cache a validated path as a new primitive and reinforce its highway nodes."""
+        """Cache a validated path as a new primitive and reinforce its highway nodes.
+
+        ``pid``: an id assigned outside (the experience store's, so that processes sharing a
+        store never hand out one id twice); ``None`` takes the next id of this HMS's counter.
+        """
         wp = np.array(waypoints, dtype=np.float64).reshape(-1, self.dim)
         vid = np.array(vertex_ids, dtype=np.int64).reshape(-1)
         if len(wp) < 2 or len(wp) != len(vid):
             raise ValueError("a primitive needs >= 2 waypoints and one vertex id per waypoint")
+        if pid is None:
+            pid = self._next_pid
+        elif pid in self.primitives:
+            raise ValueError(f"primitive id {pid} is already in use")
         prim = Primitive(
-            self._next_pid, wp, vid, float(length), float(energy), float(duration), float(min_clearance), world_version
+            int(pid), wp, vid, float(length), float(energy), float(duration), float(min_clearance), world_version
         )
-        self._next_pid += 1
+        self._next_pid = max(self._next_pid, prim.pid + 1)
         self._insert(prim)
         self.reinforce(prim)
         return prim
@@ -354,23 +363,63 @@ class HeuristicMotionSpace:
         try:
             hms = cls(int(state["dim"]), float(state["alpha"]))
             for rec in state["primitives"]:
-                prim = Primitive(
-                    int(rec["pid"]),
-                    np.asarray(rec["waypoints"], dtype=np.float64).reshape(-1, hms.dim),
-                    np.asarray(rec["vertex_ids"], dtype=np.int64).reshape(-1),
-                    float(rec["length"]),
-                    float(rec["energy"]),
-                    float(rec["duration"]),
-                    float(rec["min_clearance"]),
-                    int(rec["world_version"]),
-                    int(rec["uses"]),
-                    int(rec["successes"]),
-                    int(rec["failures"]),
-                    float(rec["created"]),
-                )
-                hms._insert(prim)
+                hms._insert(hms._record_to_primitive(rec))
             hms.weights = {int(k): float(v) for k, v in state["weights"].items()}
-            hms._next_pid = int(state["next_pid"])
+            top = max([int(state["next_pid"]), *(p + 1 for p in hms.primitives)])
+            hms._next_pid = top
         except (KeyError, TypeError, ValueError) as exc:
             raise StoreError(f"the stored heuristic motion space is malformed: {exc}") from exc
         return hms
+
+    def _record_to_primitive(self, rec: Mapping[str, Any]) -> Primitive:
+        return Primitive(
+            int(rec["pid"]),
+            np.asarray(rec["waypoints"], dtype=np.float64).reshape(-1, self.dim),
+            np.asarray(rec["vertex_ids"], dtype=np.int64).reshape(-1),
+            float(rec["length"]),
+            float(rec["energy"]),
+            float(rec["duration"]),
+            float(rec["min_clearance"]),
+            int(rec["world_version"]),
+            int(rec["uses"]),
+            int(rec["successes"]),
+            int(rec["failures"]),
+            float(rec["created"]),
+        )
+
+    def merge(
+        self,
+        new: Iterable[Mapping[str, Any]] = (),
+        *,
+        counters: Mapping[int, tuple[int, int, int]] | None = None,
+        weights: Mapping[int, float] | None = None,
+        removed: Iterable[int] = (),
+        world_version: int = 0,
+    ) -> int:
+        """Take in what other processes added (an :class:`~ahmp_ompl.store.HMSPull`'s fields):
+        new primitives (records of :meth:`to_state`, kept at ``world_version``), counter and
+        weight *increments* of known ones, and ids they removed. Local changes not yet saved
+        are kept (increments add to them). Returns the number of primitives added.
+        """
+        try:
+            added = 0
+            for pid in removed:
+                if pid in self.primitives:
+                    self.remove(pid)
+            for rec in new:
+                prim = self._record_to_primitive(rec)
+                if prim.pid in self.primitives:
+                    continue
+                prim.world_version = world_version
+                self._insert(prim)
+                self._next_pid = max(self._next_pid, prim.pid + 1)
+                added += 1
+            for pid, (du, ds, df) in (counters or {}).items():
+                p = self.primitives.get(int(pid))
+                if p is not None:
+                    p.uses, p.successes, p.failures = p.uses + du, p.successes + ds, p.failures + df
+            for u, dw in (weights or {}).items():
+                self.weights[int(u)] = self.weights.get(int(u), 0.0) + float(dw)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise StoreError(f"primitives from the store are malformed: {exc}") from exc
+        return added

@@ -53,7 +53,7 @@ from ompl import base as ob
 from ompl import geometric as og
 
 from .belief import BayesianNetwork, Observation, PathFeatures
-from .errors import ConfigurationError, OptionsError, PlanningError
+from .errors import ConfigurationError, InputError, OptionsError, PlanningError, StoreDamagedError
 from .hms import HeuristicMotionSpace, Primitive
 from .roadmap import (
     Roadmap,
@@ -411,10 +411,10 @@ class AHMP(ob.Planner):
             self.getName(), roadmap.n_vertices, roadmap.n_edges, time.perf_counter() - t0,
             "" if roadmap.complete else " (stopped early; the next solve continues it)",
         )
+        if self._store is not None:
+            self._save_roadmap()  # a partial roadmap too: the next process resumes it
         if roadmap.complete:
             self._builder = None
-            if self._store is not None:
-                self._save_roadmap()
         return roadmap
 
     def use_roadmap(self, roadmap: Roadmap, prm: og.PRM | None = None) -> None:
@@ -560,7 +560,8 @@ class AHMP(ob.Planner):
         if self._store is None:
             return
         with self._store.transaction():
-            if self.roadmap is not None and self.roadmap.complete and not self._store.has_roadmap():
+            stored = self._store.roadmap_meta()
+            if self.roadmap is not None and (stored is None or not stored.get("complete", True)):
                 self._save_roadmap()
             self._store.save_hms(self.hms.to_state())
             self._store.save_belief(self.belief.to_dict())
@@ -934,10 +935,20 @@ class AHMP(ob.Planner):
         length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
         energy = float((delta @ self._energy_w).sum())
         duration = float(np.max(delta / self._vel, axis=1).sum()) if len(delta) else 0.0
+        created = time.time()
+        pid = None
+        if self._store is not None:  # the id comes from the store: unique across processes
+            record = {
+                "waypoints": path, "vertex_ids": vids, "length": length, "energy": energy,
+                "duration": duration, "min_clearance": math.nan, "world_version": self._world,
+                "uses": 1, "successes": 0, "failures": 0, "created": created,
+            }
+            pid = self._store.add_primitive(record, self.dim, self.options.alpha)
         prim = self.hms.add(
             path, vids, length=length, energy=energy, duration=duration,
-            min_clearance=math.nan, world_version=self._world,
+            min_clearance=math.nan, world_version=self._world, pid=pid,
         )
+        prim.created = created
         prim.uses = 1
         self._dirty.add(prim.pid)
         return prim.pid
@@ -1086,13 +1097,27 @@ class AHMP(ob.Planner):
         loaded = self._store.load_roadmap()
         if loaded is not None:
             arrays, meta = loaded
-            rm = Roadmap.from_arrays(arrays)
+            try:
+                rm = Roadmap.from_arrays(arrays)
+            except InputError as exc:
+                raise StoreDamagedError(
+                    f"experience store {self.options.store} is damaged: {exc}; delete it and "
+                    f"rebuild it with `ahmp roadmap build --store {self.options.store}`"
+                ) from exc
             if meta.get("max_samples") != self.options.max_samples or meta.get("seed") != self.options.seed:
                 logger.info(
                     "store %s holds a roadmap of %s samples (seed %s); using it instead of building %d (seed %s)",
                     self.options.store, meta.get("max_samples"), meta.get("seed"), self.options.max_samples, self.options.seed,
                 )
             self._install_roadmap(rm, None)
+            resume = meta.get("resume")
+            if not rm.complete and resume is not None:
+                try:
+                    self._builder = RoadmapBuilder.resume(self._si, self.options.roadmap_options(), rm, resume)
+                    logger.info("store %s: partial roadmap of %d of %s milestones; the next solve resumes it",
+                                self.options.store, rm.n_vertices, meta.get("max_samples"))
+                except (OptionsError, InputError) as exc:
+                    logger.info("store %s: partial roadmap not resumed (%s); a new one is grown", self.options.store, exc)
         state = self._store.load_hms()
         if state is not None:
             self.hms = HeuristicMotionSpace.from_state(state)
@@ -1118,12 +1143,15 @@ class AHMP(ob.Planner):
 
     def _save_roadmap(self) -> None:
         assert self._store is not None and self.roadmap is not None
+        partial = not self.roadmap.complete and self._builder is not None
         meta = {
             "max_samples": self.options.max_samples,
             "k_neighbors": self.options.k_neighbors,
             "seed": self.options.seed,
             "n_vertices": self.roadmap.n_vertices,
             "n_edges": self.roadmap.n_edges,
+            "complete": bool(self.roadmap.complete),
+            "resume": self._builder.resume_state() if partial and self._builder is not None else None,
         }
         self._store.save_roadmap(self.roadmap.to_arrays(), meta)
         self._save_world_meta()
@@ -1137,18 +1165,32 @@ class AHMP(ob.Planner):
     def _flush(self, belief: bool = False) -> None:
         if self._store is None or not self.options.autosave:
             return
-        if not (self._dirty or self._removed or belief or self._pending_outcomes):
+        if self._dirty or self._removed or belief or self._pending_outcomes:
+            with self._store.transaction():
+                self._store.save_hms(self.hms.to_state(), changed=set(self._dirty), removed=set(self._removed))
+                if belief:
+                    self._store.save_belief(self.belief.to_dict())
+                if self._pending_outcomes:
+                    self._store.append_outcomes(self._pending_outcomes)
+                self._save_world_meta()
+            self._dirty.clear()
+            self._removed.clear()
+            self._pending_outcomes = []
+        self._pull_store()
+
+    def _pull_store(self) -> None:
+        """Take in what other processes committed (nothing to save is pending here, so the
+        stored network replaces ours as is); costs one PRAGMA when nothing changed."""
+        assert self._store is not None
+        pull = self._store.pull_hms()
+        if pull is None:
             return
-        with self._store.transaction():
-            self._store.save_hms(self.hms.to_state(), changed=set(self._dirty), removed=set(self._removed))
-            if belief:
-                self._store.save_belief(self.belief.to_dict())
-            if self._pending_outcomes:
-                self._store.append_outcomes(self._pending_outcomes)
-            self._save_world_meta()
-        self._dirty.clear()
-        self._removed.clear()
-        self._pending_outcomes = []
+        added = self.hms.merge(pull.new, counters=pull.counters, weights=pull.weights, removed=pull.removed)
+        belief = self._store.load_belief()
+        if belief is not None:
+            self.belief = BayesianNetwork.from_dict(belief)
+        if pull:
+            logger.debug("%s: store %s: %d primitives from other processes", self.getName(), self.options.store, added)
 
     def close(self) -> None:
         """Flush and close the store."""

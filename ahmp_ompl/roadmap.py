@@ -664,17 +664,52 @@ class SeededValidStateSampler(ob.ValidStateSampler):
         self._rng = rng
         self._buffer: list[list[float]] = []
         self._pos = 0
+        self._block_state: dict[str, Any] | None = None
+        self._replay: list[list[float]] = []
+        self._replayed = 0
         #: ``sample`` calls, and consecutive ones that failed (read by build_roadmap).
         self.calls = 0
         self.consecutive_failures = 0
         #: accepted states in order (PRM makes each a milestone); None stops recording.
         self.accepted: list[list[float]] | None = []
 
+    def resume_state(self) -> dict[str, Any]:
+        """Where the draw sequence stands (JSON-able): the generator state before the current
+        block of uniform draws, the position in that block and the failure streak."""
+        return {
+            "block_state": self._block_state,
+            "pos": self._pos,
+            "rng_state": self._rng.bit_generator.state,
+            "consecutive_failures": self.consecutive_failures,
+        }
+
+    def restore(self, state: Mapping[str, Any], replay: list[list[float]]) -> None:
+        """Continue the draw sequence of :meth:`resume_state`; the first ``sample`` calls hand
+        out ``replay`` (the milestones grown before, valid already) without drawing."""
+        try:
+            if state["block_state"] is not None:
+                self._rng.bit_generator.state = dict(state["block_state"])
+                self._draw_block()
+                self._pos = int(state["pos"])
+            if self._rng.bit_generator.state != state["rng_state"]:
+                self._rng.bit_generator.state = dict(state["rng_state"])
+                if state["block_state"] is not None:
+                    raise ValueError("the generator state does not follow from its block state")
+            self.consecutive_failures = int(state["consecutive_failures"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(f"cannot resume the roadmap sampler: malformed state ({exc})") from exc
+        self._replay = replay
+        self._replayed = 0
+
+    def _draw_block(self) -> None:
+        self._block_state = dict(self._rng.bit_generator.state)
+        u = self._rng.random((_SAMPLE_BLOCK, self._low.size))
+        self._buffer = (self._low + (self._high - self._low) * u).tolist()
+        self._pos = 0
+
     def _next_uniform(self) -> list[float]:
         if self._pos >= len(self._buffer):
-            u = self._rng.random((_SAMPLE_BLOCK, self._low.size))
-            self._buffer = (self._low + (self._high - self._low) * u).tolist()
-            self._pos = 0
+            self._draw_block()
         row = self._buffer[self._pos]
         self._pos += 1
         return row
@@ -683,6 +718,13 @@ class SeededValidStateSampler(ob.ValidStateSampler):
         """Fill ``state`` with a uniform valid state; False after ``getNrAttempts()`` failures."""
         self.calls += 1
         leaves, is_valid = self._leaves, self._si.isValid
+        if self._replayed < len(self._replay):
+            row = self._replay[self._replayed]
+            self._replayed += 1
+            _write(leaves, state, row)
+            if self.accepted is not None:
+                self.accepted.append(row)
+            return True
         for _ in range(self.getNrAttempts()):
             row = self._next_uniform()
             _write(leaves, state, row)
@@ -744,12 +786,47 @@ def build_roadmap(
     return builder.grow(ptc=ptc, progress=progress), builder.prm
 
 
+class _ReplayMotionValidator(ob.MotionValidator):
+    """Answers the motion checks between replayed milestones from their stored edges.
+
+    PRM's ``addMilestone`` checks the motions to the k nearest earlier milestones; for a pair of
+    milestones that were both grown before, the answer is whether the stored roadmap has the
+    edge. Any other motion goes to the ``fallback`` validator (the one installed before).
+    """
+
+    def __init__(self, si: ob.SpaceInformation, roadmap: Roadmap, fallback: Any) -> None:
+        super().__init__(si)
+        self._leaves = _leaves_cached(si.getStateSpace())
+        self._index = {tuple(row): i for i, row in enumerate(roadmap.vertices.tolist())}
+        src = np.repeat(np.arange(roadmap.n_vertices), np.diff(roadmap.indptr))
+        self._edges = set(zip(src.tolist(), roadmap.indices.tolist(), strict=True))
+        self._fallback = fallback
+        self.replayed_checks = 0
+
+    def checkMotion(self, s1: ob.State, s2: ob.State, *rest: Any) -> bool:  # noqa: N802 - OMPL's name
+        a = self._index.get(tuple(_read(self._leaves, s1)))
+        b = self._index.get(tuple(_read(self._leaves, s2)))
+        if a is None or b is None:
+            return bool(self._fallback.checkMotion(s1, s2))
+        self.replayed_checks += 1
+        return (a, b) in self._edges
+
+
 class RoadmapBuilder:
     """Grows one OMPL PRM towards ``max_samples`` milestones, possibly over several calls.
 
     :meth:`grow` stops when the roadmap is complete or the termination condition fires; a later
     call continues the same PRM with the same seeded sampler, so a roadmap grown in several
     chunks equals one grown in a single call (OMPL's "repeated solve() calls continue").
+
+    Across processes: :meth:`resume_state` (JSON-able) and the partial roadmap let
+    :meth:`resume` continue in a new process. The Python bindings expose neither
+    ``PRM(PlannerData)`` nor ``addMilestone``, so the new PRM's graph is rebuilt by *replay*:
+    the seeded sampler hands PRM the stored milestones in order (no validity checks) while a
+    motion validator answers the checks between them from the stored edges (no collision
+    checks); PRM's k-nearest connection rule then reproduces the stored graph exactly, and the
+    sampler continues its draw sequence where it stopped. The result equals one uninterrupted
+    build with the same seed.
     """
 
     def __init__(self, si: ob.SpaceInformation, options: RoadmapOptions | None = None) -> None:
@@ -770,6 +847,51 @@ class RoadmapBuilder:
         self.prm.setMaxNearestNeighbors(self.options.k_neighbors)
         self.prm.setProblemDefinition(ob.ProblemDefinition(si))
         self.roadmap: Roadmap | None = None
+        self._resume_from: tuple[Roadmap, Mapping[str, Any]] | None = None
+
+    @classmethod
+    def resume(
+        cls, si: ob.SpaceInformation, options: RoadmapOptions, roadmap: Roadmap,
+        state: Mapping[str, Any],
+    ) -> RoadmapBuilder:
+        """A builder whose next :meth:`grow` continues ``roadmap`` (a partial roadmap with
+        seeded-sampler vertex order) from ``state`` (:meth:`resume_state` of the builder that
+        grew it, possibly in another process).
+
+        Raises:
+            OptionsError: ``options`` do not use the seeded sampler, or their seed or
+                ``k_neighbors`` differ from those recorded in ``state`` (the result would not be
+                the roadmap of one build).
+        """
+        if options.sampler != "seeded":
+            raise OptionsError("only a roadmap of the seeded sampler can be resumed")
+        recorded = (state.get("seed"), state.get("k_neighbors"))
+        if recorded != (options.seed, options.k_neighbors):
+            raise OptionsError(
+                f"the partial roadmap was grown with seed {recorded[0]}, k {recorded[1]}; these "
+                f"options have seed {options.seed}, k {options.k_neighbors}"
+            )
+        if int(state.get("milestones", -1)) != roadmap.n_vertices:
+            raise OptionsError(f"resume state records {state.get('milestones')} milestones; the "
+                               f"roadmap has {roadmap.n_vertices}")
+        builder = cls(si, options)
+        builder._resume_from = (roadmap, state)
+        builder.roadmap = roadmap
+        return builder
+
+    def resume_state(self) -> dict[str, Any] | None:
+        """JSON-able state from which :meth:`resume` continues this build in another process
+        (``None`` unless the seeded sampler has run)."""
+        if self._resume_from is not None:  # not grown since resuming: hand the state on
+            return dict(self._resume_from[1])
+        if not self._sampler_ref:
+            return None
+        return {
+            **self._sampler_ref[0].resume_state(),
+            "seed": self.seed,
+            "k_neighbors": self.options.k_neighbors,
+            "milestones": int(self.prm.milestoneCount()),
+        }
 
     @property
     def complete(self) -> bool:
@@ -786,16 +908,25 @@ class RoadmapBuilder:
         si, prm, opts = self.si, self.prm, self.options
         sampler_ref = self._sampler_ref
         first = not sampler_ref and opts.sampler == "seeded"
+        resume, self._resume_from = self._resume_from, None
+        n_replay = 0
+        previous_mv = None
         if first:
             rng = self._rng
             assert rng is not None
 
             def allocate(si_: ob.SpaceInformation) -> ob.ValidStateSampler:
                 sampler = SeededValidStateSampler(si_, rng)
+                if resume is not None:
+                    sampler.restore(resume[1], resume[0].vertices.tolist())
                 sampler_ref.append(sampler)
                 return sampler
 
             si.setValidStateSamplerAllocator(allocate)
+            if resume is not None:
+                n_replay = resume[0].n_vertices
+                previous_mv = si.getMotionValidator()
+                si.setMotionValidator(_ReplayMotionValidator(si, resume[0], previous_mv))
         n_target = opts.max_samples
         stopped_by = ""
         try:
@@ -806,11 +937,16 @@ class RoadmapBuilder:
             next_report = step
 
             def done() -> bool:
-                nonlocal next_report, stopped_by
+                nonlocal next_report, stopped_by, previous_mv
                 count = prm.milestoneCount()
                 if progress is not None and count >= next_report:
                     progress(count, n_target)
                     next_report = (count // step + 1) * step
+                if previous_mv is not None:
+                    if count < n_replay:
+                        return False  # replay is cheap and must finish: ptc waits for it
+                    si.setMotionValidator(previous_mv)
+                    previous_mv = None
                 if count >= n_target:
                     return True
                 if ptc is not None and ptc():
@@ -821,11 +957,13 @@ class RoadmapBuilder:
                     return True
                 return False
 
-            if prm.milestoneCount() < n_target and not (ptc is not None and ptc()):
+            if n_replay or (prm.milestoneCount() < n_target and not (ptc is not None and ptc())):
                 prm.growRoadmapPtc(ob.PlannerTerminationCondition(done))
             elif ptc is not None and prm.milestoneCount() < n_target:
                 stopped_by = "termination condition"
         finally:
+            if previous_mv is not None:
+                si.setMotionValidator(previous_mv)
             if first:
                 # PRM keeps the sampler it allocated; later growth continues its sequence
                 si.clearValidStateSamplerAllocator()
@@ -834,6 +972,9 @@ class RoadmapBuilder:
         complete = n_milestones >= n_target
         if progress is not None:
             progress(n_milestones, n_target)
+        if n_replay:
+            logger.info("roadmap: replayed %d stored milestones, then grew to %d", n_replay,
+                        n_milestones)
         if not complete:
             logger.warning("roadmap growth stopped at %d of %d milestones (%s)",
                            n_milestones, n_target, stopped_by)

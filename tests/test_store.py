@@ -145,6 +145,7 @@ def digest(path: str) -> str:
 def _crash_child(path: str, n_prims: int) -> None:
     """Open the store, write a big HMS and a roadmap inside one transaction, die before COMMIT."""
     store = ExperienceStore(path, make_fingerprint())
+    store.load_hms()
     with store.transaction():
         store.save_hms(make_state(n_prims, n_wp=1000, seed=99))
         store.save_roadmap({"vertices": np.ones((10, DIM))}, {"crashed": True})
@@ -187,9 +188,10 @@ def test_roadmap_round_trip_keeps_dtype_shape_values(store: ExperienceStore) -> 
     rng = np.random.default_rng(1)
     arrays: dict[str, np.ndarray] = {
         "vertices": rng.standard_normal((50, DIM)),
-        "indptr": np.arange(51, dtype=np.int64),
+        "indptr": np.arange(0, 101, 2, dtype=np.int64),
         "indices": rng.integers(0, 50, 100).astype(np.int32),
-        "weights": np.array([0.5, np.inf, np.nan], dtype=np.float32),
+        "weights": rng.random(100).astype(np.float32),
+        "special": np.array([0.5, np.inf, np.nan], dtype=np.float32),
         "empty": np.zeros((0, DIM)),
         "format_version": np.array(2),
         "complete": np.array(True),
@@ -249,30 +251,40 @@ def test_hms_empty_state_round_trip(store: ExperienceStore) -> None:
 
 
 def test_hms_incremental_changed_and_removed(store: ExperienceStore) -> None:
-    """changed/removed upsert and delete only those pids; header and weights are rewritten."""
+    """changed/removed: counters grow by the change, scalars are replaced, new pids inserted,
+    removed pids deleted with the priors of vertices no stored primitive passes; weights add."""
     state = make_state(5)
     store.save_hms(state)
     rng = np.random.default_rng(7)
-    prims = {p["pid"]: p for p in state["primitives"]}
-    prims[1] = make_primitive(1, 8, rng, uses=40)          # changed
+    prims = {p["pid"]: dict(p) for p in state["primitives"]}
+    prims[1].update(uses=40, min_clearance=0.5)            # changed
     prims[5] = make_primitive(5, 3, rng)                   # added
     del prims[2]                                           # removed explicitly
     del prims[3]                                           # gone from state, listed as changed
-    prims[0] = make_primitive(0, 2, rng)                   # edited but not listed: store keeps old
-    new = {"dim": DIM, "alpha": 0.07, "next_pid": 6, "weights": {1: 2.0, 9: 0.5},
+    prims[0] = dict(prims[0], uses=99)                     # edited but not listed: store keeps old
+    u1 = int(prims[1]["vertex_ids"][1])
+    weights = {v: w for v, w in state["weights"].items()}
+    weights[u1] += 1.0
+    new = {"dim": DIM, "alpha": 0.07, "next_pid": 6, "weights": weights,
            "primitives": list(prims.values())}
     store.save_hms(new, changed=[1, 5, 3], removed=[2])
     orig = {p["pid"]: p for p in state["primitives"]}
-    want = dict(new, primitives=[orig[0], orig[4], prims[1], prims[5]])
+    kept = {int(v) for pid in (0, 1, 4) for v in orig[pid]["vertex_ids"] if v >= 0}
+    want_w = {v: w for v, w in state["weights"].items() if v in kept}
+    want_w[u1] += 1.0
+    want = {"dim": DIM, "alpha": 0.05, "next_pid": 6, "weights": want_w,
+            "primitives": [orig[0], orig[4], prims[1], prims[5]]}
     assert_hms_equal(store.load_hms(), want)
 
 
-def test_hms_full_rewrite_drops_missing_primitives(store: ExperienceStore) -> None:
-    """changed=None rewrites the whole primitive table."""
+def test_hms_save_never_deletes_unnamed_primitives(store: ExperienceStore) -> None:
+    """changed=None writes the state's primitives but deletes none it does not name."""
     store.save_hms(make_state(5))
-    small = make_state(2, seed=3)
+    small = make_state(5)
+    small["primitives"] = small["primitives"][:2]
     store.save_hms(small)
-    assert_hms_equal(store.load_hms(), small)
+    got = store.load_hms()
+    assert got is not None and [p["pid"] for p in got["primitives"]] == [0, 1, 2, 3, 4]
 
 
 def test_hms_malformed_state_raises_and_keeps_previous(store: ExperienceStore) -> None:
@@ -309,15 +321,32 @@ def test_real_hms_and_belief_round_trip(store: ExperienceStore) -> None:
     assert BayesianNetwork.from_dict(loaded).to_dict() == bn.to_dict()
 
 
-def test_belief_round_trip_nested_json(store: ExperienceStore) -> None:
-    """Belief JSON keeps nested lists and floats (inf too); a second save replaces it."""
-    data = {"counts": {"A": [[0.5, 1.25], [3.0, math.inf]]}, "n": 3, "tags": ["x"],
-            "np": np.float64(0.1), "arr": np.arange(3)}
-    store.save_belief(data)
-    assert store.load_belief() == {"counts": {"A": [[0.5, 1.25], [3.0, math.inf]]}, "n": 3,
-                                   "tags": ["x"], "np": 0.1, "arr": [0, 1, 2]}
-    store.save_belief({"n": 4})
-    assert store.load_belief() == {"n": 4}
+def test_belief_must_be_a_network_and_learned_counts_round_trip(store: ExperienceStore) -> None:
+    """save_belief refuses a dict that is not a network; a learned network comes back."""
+    with pytest.raises(StoreError, match="BayesianNetwork"):
+        store.save_belief({"counts": {"A": [[0.5, 1.25]]}, "n": 3})
+    assert store.load_belief() is None
+    bn = _learned_network(5)
+    store.save_belief(bn.to_dict())
+    back = BayesianNetwork.from_dict(store.load_belief() or {})
+    assert back.num_outcomes == 5
+    for node in bn.to_dict()["counts"]:
+        np.testing.assert_allclose(back.counts(node), bn.counts(node), rtol=1e-12)
+
+
+def test_belief_increments_of_two_connections_add_up(store: ExperienceStore,
+                                                     store_path: Path) -> None:
+    """Two connections that each learn outcomes from the same start store the sum of both."""
+    with ExperienceStore(store_path, make_fingerprint()) as other:
+        a, b = _learned_network(3, seed=1), _learned_network(4, seed=2)
+        store.save_belief(a.to_dict())
+        other.save_belief(b.to_dict())
+        got = BayesianNetwork.from_dict(other.load_belief() or {})
+    prior = BayesianNetwork()
+    assert got.num_outcomes == 7
+    for node in prior.to_dict()["counts"]:
+        np.testing.assert_allclose(
+            got.counts(node), a.counts(node) + b.counts(node) - prior.counts(node), rtol=1e-12)
 
 
 def test_meta_round_trip_and_overwrite(store: ExperienceStore) -> None:
@@ -359,13 +388,26 @@ def test_outcome_reserved_key_raises(store: ExperienceStore) -> None:
 # --------------------------------------------------------------------------------------------
 
 
+def _learned_network(n: int, seed: int = 0) -> BayesianNetwork:
+    """A network updated with ``n`` random outcomes."""
+    from ahmp_ompl.belief import Observation, PathFeatures
+
+    rng = np.random.default_rng(seed)
+    bn = BayesianNetwork()
+    for _ in range(n):
+        bn.update(Observation(current_speed=float(rng.uniform(0, 1))),
+                  PathFeatures(float(rng.uniform(0.1, 3)), float(rng.uniform(0, 0.3))),
+                  bool(rng.integers(2)))
+    return bn
+
+
 def _fill(store: ExperienceStore) -> dict[str, Any]:
     state = make_state(6)
     state["primitives"][0]["min_clearance"] = math.inf
     store.save_hms(state)
-    store.save_roadmap({"vertices": np.arange(30.0).reshape(10, DIM),
+    store.save_roadmap({"vertices": np.arange(30_000.0).reshape(10_000, DIM),  # > every vertex id
                         "indices": np.arange(8, dtype=np.int64)}, {"seed": 1})
-    store.save_belief({"counts": [[1.0, 2.0]]})
+    store.save_belief(_learned_network(2).to_dict())
     store.set_meta("scene", "s1")
     store.append_outcomes([{"status": "success"}])
     return state
@@ -398,9 +440,9 @@ def test_crash_mid_transaction_leaves_previous_state(store: ExperienceStore,
     child.start()
     child.join(timeout=120)
     assert child.exitcode == 1
-    journal = store_path.with_name(store_path.name + "-journal")
-    assert journal.exists() and journal.stat().st_size > 0   # a hot journal was left behind
-    assert store_path.stat().st_size > size_before          # and uncommitted pages were written
+    journal = store_path.with_name(store_path.name + "-wal")
+    assert journal.exists() and journal.stat().st_size > 0   # uncommitted frames were written
+    assert store_path.stat().st_size == size_before         # to the log, not to the file
     assert ExperienceStore.read_fingerprint(store_path) == make_fingerprint()
     assert digest(str(store_path)) == before
     with ExperienceStore(store_path, make_fingerprint()) as again:
@@ -416,7 +458,7 @@ def test_transaction_rolls_back_on_exception(store: ExperienceStore) -> None:
     with pytest.raises(RuntimeError), store.transaction():
         store.set_meta("k", 2)
         with store.transaction():
-            store.save_belief({"x": 1})
+            store.save_belief(BayesianNetwork().to_dict())
             store.append_outcomes([{"s": 1}])
         raise RuntimeError("boom")
     assert store.get_meta("k") == 1
@@ -440,7 +482,8 @@ def test_nested_transaction_commits_at_outermost(store: ExperienceStore,
 # --------------------------------------------------------------------------------------------
 
 MISMATCH_CASES = [
-    ("format_version", 2, "format_version: store has 1, this problem has 2"),
+    ("format_version", FORMAT_VERSION + 1,
+     f"format_version: store has {FORMAT_VERSION}, this problem has {FORMAT_VERSION + 1}"),
     ("robot_hash", None, f"robot_hash: store has {'ab' * 32!r}, this problem has None"),
     ("joint_names", ("j1", "j2", "jX"),
      "joint_names: store has ['j1', 'j2', 'j3'], this problem has ['j1', 'j2', 'jX']"),
@@ -541,9 +584,9 @@ def test_non_sqlite_file_raises_store_error(tmp_path: Path) -> None:
     path = tmp_path / "notes.txt"
     content = b"this is not a database\n" * 200
     path.write_bytes(content)
-    with pytest.raises(StoreError, match="not an SQLite database"):
+    with pytest.raises(StoreError, match="not SQLite"):
         ExperienceStore(path, make_fingerprint())
-    with pytest.raises(StoreError, match="not an SQLite database"):
+    with pytest.raises(StoreError, match="not SQLite"):
         ExperienceStore.read_fingerprint(path)
     assert path.read_bytes() == content
 
@@ -618,7 +661,7 @@ def test_summary_counts(store: ExperienceStore, store_path: Path) -> None:
     assert s1["path"] == str(store_path)
     assert s1["size_bytes"] == store_path.stat().st_size
     assert s1["fingerprint"] == make_fingerprint().to_dict()
-    assert (s1["roadmap_vertices"], s1["roadmap_edges"]) == (10, 4)   # indices: both directions
+    assert (s1["roadmap_vertices"], s1["roadmap_edges"]) == (10_000, 4)   # indices: both ways
     assert s1["n_primitives"] == 6
     assert s1["n_highway_nodes"] == len(state["weights"])
     assert s1["n_outcomes"] == 1
