@@ -1242,6 +1242,7 @@ def _is_corruption(exc: sqlite3.Error) -> bool:
     text = str(exc)
     return isinstance(exc, sqlite3.DatabaseError) and (
         "not a database" in text or "malformed" in text or "corrupt" in text
+        or "Could not decode" in text  # a TEXT value where a BLOB belongs
     )
 
 
@@ -1250,7 +1251,7 @@ def _damage_error(path: Path, action: str, exc: sqlite3.Error) -> StoreError:
     text = str(exc)
     if _is_corruption(exc):
         return StoreDamagedError(
-            f"experience store {path} is damaged or not SQLite at all (SQLite: {text}, "
+            f"experience store {path} is damaged or not SQLite at all (SQLite: {' '.join(text.split())}, "
             f"while trying to {action}); " + REBUILD_ADVICE.format(path=path)
         )
     return StoreError(f"experience store {path}: could not {action}: {text}")

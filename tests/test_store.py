@@ -20,7 +20,7 @@ import pytest
 
 from ahmp_ompl import __version__
 from ahmp_ompl.belief import BayesianNetwork
-from ahmp_ompl.errors import FingerprintMismatchError, StoreError
+from ahmp_ompl.errors import FingerprintMismatchError, StoreDamagedError, StoreError
 from ahmp_ompl.hms import HeuristicMotionSpace
 from ahmp_ompl.store import FORMAT_VERSION, ExperienceStore, Fingerprint
 
@@ -671,3 +671,184 @@ def test_summary_counts(store: ExperienceStore, store_path: Path) -> None:
     store.save_roadmap({"vertices": np.zeros((3, DIM))}, {"n_vertices": 11, "n_edges": 22})
     assert (store.summary()["roadmap_vertices"], store.summary()["roadmap_edges"]) == (11, 22)
     json.dumps(store.summary())
+
+
+# --------------------------------------------------------------------------------------------
+# Damage detection
+# --------------------------------------------------------------------------------------------
+
+#: Roadmap of the damage tests: vertices and PRM neighbours per vertex (edges both ways).
+DAMAGE_N, DAMAGE_DEG = 400, 6
+
+
+def _sound_store(path: Path) -> None:
+    """A closed store with a CSR roadmap, primitives on it, a learned network and outcomes."""
+    import scipy.sparse as sp
+
+    rng = np.random.default_rng(11)
+    n = DAMAGE_N
+    a = np.repeat(np.arange(n), DAMAGE_DEG // 2)
+    b = (a + rng.integers(1, n, a.size)) % n
+    m = sp.csr_matrix((np.ones(2 * a.size), (np.concatenate([a, b]), np.concatenate([b, a]))),
+                      shape=(n, n))
+    m.sort_indices()
+    vertices = rng.uniform(-1.0, 1.0, (n, DIM))
+    with ExperienceStore(path, make_fingerprint()) as store:
+        store.save_roadmap({"vertices": vertices, "indptr": m.indptr.astype(np.int64),
+                            "indices": m.indices.astype(np.int64),
+                            "weights": rng.uniform(0.1, 1.0, m.nnz)},
+                           {"n_vertices": n, "complete": True})
+        state = make_state(8)
+        for p in state["primitives"]:
+            p["vertex_ids"] = np.where(p["vertex_ids"] >= 0, p["vertex_ids"] % n, -1)
+        state["weights"] = {int(v) % n: 0.5 for p in state["primitives"]
+                            for v in p["vertex_ids"] if v >= 0}
+        store.save_hms(state)
+        store.save_belief(_learned_network(4).to_dict())
+        store.append_outcomes([{"status": "success"}] * 3)
+    assert not path.with_name(path.name + "-wal").exists()
+
+
+def _rewrite_array(path: Path, name: str, change: Any) -> None:
+    """Replace roadmap array ``name`` by ``change(array)`` with a matching dtype, shape and CRC
+    (damage a checksum cannot see: a buggy writer, not a bit flip)."""
+    import contextlib
+    import io
+    import zlib
+
+    with contextlib.closing(sqlite3.connect(path)) as conn, conn:
+        (data,) = conn.execute("SELECT data FROM roadmap_array WHERE name = ?", (name,)).fetchone()
+        a = change(np.load(io.BytesIO(data)))
+        buf = io.BytesIO()
+        np.save(buf, a)
+        blob = buf.getvalue()
+        conn.execute("UPDATE roadmap_array SET data = ?, crc = ?, dtype = ?, shape = ? WHERE name = ?",
+                     (blob, zlib.crc32(blob), a.dtype.str, json.dumps(list(a.shape)), name))
+
+
+def _sql(path: Path, statement: str) -> None:
+    import contextlib
+
+    with contextlib.closing(sqlite3.connect(path)) as conn, conn:
+        conn.execute(statement)
+
+
+def _poke(path: Path, offset: int, data: bytes) -> None:
+    with path.open("r+b") as f:
+        f.seek(offset)
+        f.write(data)
+
+
+def _set(a: np.ndarray, index: tuple[int, ...], value: Any) -> np.ndarray:
+    a = a.copy()
+    a[index] = value
+    return a
+
+
+DAMAGE = {
+    "truncated file": (lambda p: os.truncate(p, p.stat().st_size // 2), "damaged"),
+    "random bytes in the middle": (
+        lambda p: _poke(p, p.stat().st_size // 2, np.random.default_rng(1).bytes(512)), "damaged"),
+    "garbage header": (lambda p: _poke(p, 0, np.random.default_rng(2).bytes(100)), "not SQLite"),
+    "wrong application id": (lambda p: _sql(p, "PRAGMA application_id = 7"), "application_id"),
+    "a table dropped": (lambda p: _sql(p, "DROP TABLE hms_weight"), "['hms_weight'] are missing"),
+    "corrupted npy blob": (
+        lambda p: _sql(p, "UPDATE roadmap_array SET data = CAST(substr(data, 1, 80) || "
+                          "zeroblob(64) AS BLOB) WHERE name = 'indices'"), "checksum"),
+    "out-of-range roadmap index": (
+        lambda p: _rewrite_array(p, "indices", lambda a: _set(a, (3,), DAMAGE_N)),
+        f"outside the {DAMAGE_N} vertices"),
+    "NaN vertex": (lambda p: _rewrite_array(p, "vertices", lambda a: _set(a, (5, 1), np.nan)),
+                   "vertex 5 is not finite"),
+    "wrong dtype": (lambda p: _rewrite_array(p, "indices", lambda a: a.astype(np.float64)),
+                    "expected an integer type"),
+    "not SQLite at all": (lambda p: p.write_text("roadmap: none\n" * 300), "not SQLite"),
+}
+
+
+@pytest.mark.parametrize("kind", list(DAMAGE), ids=list(DAMAGE))
+def test_inspect_names_the_store_and_the_damage(
+    kind: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """ahmp inspect on a damaged store exits 2 with one line naming the file and the damage."""
+    from ahmp_ompl.cli import run
+
+    path = tmp_path / "damaged.ahmp"
+    _sound_store(path)
+    assert run(["inspect", "--store", str(path)]) == 0
+    capsys.readouterr()
+    damage, expected = DAMAGE[kind]
+    damage(path)
+    assert run(["inspect", "--store", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert str(path) in err and expected in err, err
+
+
+def test_check_passes_on_a_sound_store_and_reports_what_it_read(tmp_path: Path) -> None:
+    """check() on an undamaged store returns the counts it verified."""
+    path = tmp_path / "sound.ahmp"
+    _sound_store(path)
+    with ExperienceStore(path, make_fingerprint()) as store:
+        report = store.check()
+    assert (report["roadmap_vertices"], report["primitives"], report["belief"]) == (DAMAGE_N, 8, True)
+    assert report["integrity"] == "integrity_check" and report["total_s"] >= report["sqlite_s"] >= 0.0
+
+
+def test_damaged_primitive_fails_load_with_store_damaged_error(tmp_path: Path) -> None:
+    """A flipped byte in a primitive's waypoints fails load_hms naming the primitive."""
+    path = tmp_path / "prim.ahmp"
+    _sound_store(path)
+    _sql(path, "UPDATE hms_primitive SET waypoints = CAST(substr(waypoints, 1, 200) || x'00' || "
+               "substr(waypoints, 202) AS BLOB) WHERE pid = 3")
+    with ExperienceStore(path, make_fingerprint()) as store, \
+            pytest.raises(StoreDamagedError, match="primitive 3 fails its checksum"):
+        store.load_hms()
+
+
+def test_old_format_is_refused_with_rebuild_advice(tmp_path: Path) -> None:
+    """A store of format version 1 is refused, naming both versions and `ahmp roadmap build`."""
+    path = tmp_path / "old.ahmp"
+    ExperienceStore(path, make_fingerprint()).close()
+    _sql(path, "PRAGMA user_version = 1")
+    with pytest.raises(FingerprintMismatchError, match="store has 1, this problem has 2.*ahmp roadmap build"):
+        ExperienceStore(path, make_fingerprint())
+
+
+def test_primitive_ids_come_from_sqlite_and_are_never_reused(store: ExperienceStore,
+                                                            store_path: Path) -> None:
+    """add_primitive on two connections hands out distinct ids; a deleted id is not reused."""
+    rec = make_primitive(0, 4, np.random.default_rng(0))
+    with ExperienceStore(store_path, make_fingerprint()) as other:
+        ids = [store.add_primitive(rec, DIM, 0.05), other.add_primitive(rec, DIM, 0.05),
+               store.add_primitive(rec, DIM, 0.05)]
+    assert len(set(ids)) == 3
+    state = store.load_hms()
+    assert state is not None
+    store.save_hms(state, changed=[], removed=[max(ids)])
+    assert store.add_primitive(rec, DIM, 0.05) == max(ids) + 1
+
+
+def test_counter_and_weight_increments_of_two_connections_add_up(store: ExperienceStore,
+                                                                store_path: Path) -> None:
+    """Two connections that each add uses and prior weight to one primitive store the sums;
+    pull_hms hands each the other's increments."""
+    rec = make_primitive(0, 4, np.random.default_rng(0), uses=1, successes=0, failures=0)
+    pid = store.add_primitive(rec, DIM, 0.05)
+    u = int(rec["vertex_ids"][1])
+    with ExperienceStore(store_path, make_fingerprint()) as other:
+        mine, theirs = store.load_hms(), other.load_hms()
+        assert mine is not None and theirs is not None
+        for state, uses, w in ((mine, 3, 0.25), (theirs, 5, 0.5)):
+            state["primitives"][0]["uses"] = uses
+            state["weights"][u] = state["weights"].get(u, 0.0) + w
+        store.save_hms(mine, changed=[pid])
+        other.save_hms(theirs, changed=[pid])
+        pull = store.pull_hms()
+        assert pull is not None and pull.counters == {pid: (4, 0, 0)}
+        assert pull.weights == {u: pytest.approx(0.5)}
+        assert store.pull_hms() is None   # nothing new since
+    final = store.load_hms()
+    assert final is not None
+    assert final["primitives"][0]["uses"] == 1 + 2 + 4
+    assert final["weights"][u] == pytest.approx(0.75)
