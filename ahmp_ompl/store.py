@@ -704,6 +704,11 @@ class ExperienceStore:
         partial one of more milestones (``meta["n_vertices"]``): another process got further,
         and its roadmap is kept (returns False, logs why). ``force`` replaces in any case.
         Returns whether the roadmap was written.
+
+        When the new ``vertices`` do not begin with the stored ones (another roadmap, not the
+        same one grown further), the primitives keep their waypoints but lose their roadmap
+        vertex ids (all set to -1) and the highway priors are dropped: they referred to the old
+        vertices. Replace a roadmap only while no planner process uses the store.
         """
         rows = []
         for name, array in arrays.items():
@@ -716,6 +721,8 @@ class ExperienceStore:
         with self._write("save the roadmap") as conn:
             if not force and not self._roadmap_improves(conn, meta):
                 return False
+            if not self._extends_stored_vertices(conn, arrays.get("vertices")):
+                self._detach_primitives(conn)
             conn.execute("DELETE FROM roadmap_array")
             conn.executemany(
                 "INSERT INTO roadmap_array(name, dtype, shape, crc, data) VALUES (?, ?, ?, ?, ?)",
@@ -740,6 +747,30 @@ class ExperienceStore:
                         self.path, old.get("n_vertices"), meta.get("n_vertices"))
             return False
         return True
+
+    def _extends_stored_vertices(self, conn: sqlite3.Connection, vertices: Any) -> bool:
+        row = conn.execute(
+            "SELECT crc, data FROM roadmap_array WHERE name = 'vertices'").fetchone()
+        if row is None:
+            return True
+        old = self._array(row[1], row[0], "roadmap array 'vertices'")
+        new = None if vertices is None else np.asarray(vertices)
+        return (new is not None and new.ndim == old.ndim and len(new) >= len(old)
+                and np.array_equal(new[: len(old)], old))
+
+    def _detach_primitives(self, conn: sqlite3.Connection) -> None:
+        rows = conn.execute("SELECT pid, waypoints, vertex_ids FROM hms_primitive").fetchall()
+        for pid, wblob, vblob in rows:
+            vid = self._array(vblob, None, f"vertex ids of primitive {pid}")
+            detached = _npy(np.full(vid.shape, -1, dtype=np.int64), f"vertex ids of {pid}")
+            conn.execute("UPDATE hms_primitive SET vertex_ids = ?, crc = ? WHERE pid = ?",
+                         (detached, zlib.crc32(detached, zlib.crc32(wblob)), pid))
+        conn.execute("DELETE FROM hms_node")
+        conn.execute("DELETE FROM hms_weight")
+        if rows:
+            logger.warning("%s: the roadmap is replaced by another one; %d primitives keep their "
+                           "waypoints but no longer name roadmap vertices", self.path, len(rows))
+        self._after_commit(self._seen_weights.clear)
 
     def load_roadmap(self) -> tuple[dict[str, np.ndarray], dict[str, Any]] | None:
         """The saved roadmap arrays and metadata, or ``None`` when no roadmap was saved.

@@ -81,3 +81,34 @@ def test_state_round_trip() -> None:
     assert list(back.primitives) == list(hms.primitives)
     np.testing.assert_array_equal(back.primitives[0].waypoints, hms.primitives[0].waypoints)
     assert back.weights == hms.weights
+
+
+def test_external_pid_is_used_and_the_local_counter_moves_past_it() -> None:
+    """add(pid=...) keeps the given id (the store's); later local ids never collide with it."""
+    hms = _hms()
+    prim = hms.add(np.array([[0.0, 1.0], [5.0, 5.0]]), np.array([-1, 3]), length=6.0, pid=41)
+    assert prim.pid == 41
+    assert hms.add(np.array([[1.0, 1.0], [5.0, 5.0]]), np.array([-1, 3]), length=6.0).pid == 42
+    with pytest.raises(ValueError, match="41 is already in use"):
+        hms.add(np.array([[2.0, 1.0], [5.0, 5.0]]), np.array([-1, 3]), length=6.0, pid=41)
+
+
+def test_merge_adds_others_primitives_and_increments_to_local_changes() -> None:
+    """merge inserts new primitives at the given world version, adds counter and weight
+    increments on top of unsaved local changes, and drops removed ids."""
+    hms = _hms()
+    mine = hms.primitives[0]
+    mine.uses = 5                                   # a local change not yet saved
+    other = {k: v for k, v in _hms().to_state()["primitives"][0].items()}
+    other.update(pid=9, waypoints=np.array([[0.0, 1.0], [5.0, 5.0]]), vertex_ids=np.array([-1, 3]),
+                 world_version=4, uses=2)
+    w0 = hms.weights[0]
+    added = hms.merge([other], counters={0: (3, 1, 0)}, weights={0: 0.5, 3: 0.25}, world_version=0)
+    assert added == 1 and sorted(hms.primitives) == [0, 9]
+    assert hms.primitives[9].world_version == 0 and hms.primitives[9].uses == 2
+    assert (mine.uses, mine.successes) == (8, 1)
+    assert hms.weights[0] == pytest.approx(w0 + 0.5) and hms.weights[3] == pytest.approx(0.25)
+    assert 3 in hms.highway_nodes.tolist()
+    assert hms.merge([other]) == 0                  # a known id is not added twice
+    hms.merge(removed=[9])
+    assert sorted(hms.primitives) == [0] and 3 not in hms.highway_nodes.tolist()

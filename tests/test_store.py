@@ -852,3 +852,25 @@ def test_counter_and_weight_increments_of_two_connections_add_up(store: Experien
     assert final is not None
     assert final["primitives"][0]["uses"] == 1 + 2 + 4
     assert final["weights"][u] == pytest.approx(0.75)
+
+
+def test_another_roadmap_detaches_primitives_a_longer_one_keeps_them(tmp_path: Path) -> None:
+    """Replacing the roadmap by another one sets primitive vertex ids to -1 and drops priors;
+    the same roadmap grown further (a resumed build) keeps both."""
+    path = tmp_path / "replace.ahmp"
+    _sound_store(path)
+    with ExperienceStore(path, make_fingerprint()) as store:
+        arrays, _ = store.load_roadmap() or ({}, {})
+        before = store.load_hms()
+        assert before is not None and before["weights"]
+        grown = np.vstack([arrays["vertices"], np.zeros((5, DIM))])
+        store.save_roadmap({"vertices": grown}, {"n_vertices": len(grown)})
+        kept = store.load_hms()
+        assert kept is not None and kept["weights"] == before["weights"]
+        store.save_roadmap({"vertices": np.ones((50, DIM))}, {"n_vertices": 50}, force=True)
+        after = store.load_hms()
+        store.check()
+    assert after is not None and after["weights"] == {}
+    assert all(np.all(p["vertex_ids"] == -1) for p in after["primitives"])
+    for old, new in zip(before["primitives"], after["primitives"], strict=True):
+        assert np.array_equal(old["waypoints"], new["waypoints"])
