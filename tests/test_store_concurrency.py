@@ -171,6 +171,7 @@ _WRITER = textwrap.dedent(
     store.load_belief()
     rng = np.random.default_rng({seed})
     n = 3000
+    vertices = np.random.default_rng(0).standard_normal((n, 3))  # one roadmap, rewritten
     print("ready", flush=True)
     for it in range(10_000):
         with store.transaction():
@@ -183,7 +184,7 @@ _WRITER = textwrap.dedent(
             store.append_outcomes([{{"it": it}}])
         deg = 6
         store.save_roadmap({{
-            "vertices": rng.standard_normal((n, 3)),
+            "vertices": vertices,
             "indptr": np.arange(0, deg * n + 1, deg, dtype=np.int64),
             "indices": rng.integers(0, n, deg * n).astype(np.int64),
             "weights": rng.random(deg * n),
@@ -305,3 +306,30 @@ def test_partial_roadmap_is_stored_and_resumed_by_a_new_process(
     want = full.to_arrays()
     for name in ("vertices", "indptr", "indices", "weights", "component", "complete"):
         assert np.array_equal(arrays[name], want[name]), name
+
+
+def test_a_planner_takes_in_what_another_planner_stored(tmp_path: Path) -> None:
+    """Two planners on one store: after its next query B holds A's primitive, answers A's query
+    by reuse with A's id, and the store counts both uses."""
+    from test_roadmap import make_si
+
+    from ahmp_ompl.planner import AHMP, AHMPOptions
+
+    path = tmp_path / "two.ahmp"
+    options = AHMPOptions(max_samples=300, seed=5, store=path)
+    a = AHMP(make_si(2), options)  # type: ignore[operator]
+    a.ensure_roadmap()
+    b = AHMP(make_si(2), options)  # type: ignore[operator]
+    assert b.roadmap is not None and b.roadmap.complete
+    first = a.query([0.1, 0.2], [0.9, 0.2])       # across the wall: a searched path
+    assert first.solved and first.primitive_id is not None and first.source == "search"
+    other = b.query([0.1, 0.8], [0.9, 0.8])
+    assert other.solved and other.primitive_id != first.primitive_id
+    assert first.primitive_id in b.hms.primitives
+    again = b.query([0.1, 0.2], [0.9, 0.2])
+    assert (again.source, again.primitive_id) == ("reuse", first.primitive_id)
+    a.close()
+    b.close()
+    prims = {p["pid"]: p for p in _primitives(path)}
+    assert sorted(prims) == sorted({first.primitive_id, other.primitive_id})
+    assert prims[first.primitive_id]["uses"] == 2
