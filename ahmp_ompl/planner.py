@@ -1143,7 +1143,7 @@ class AHMP(ob.Planner):
 
     def _save_roadmap(self) -> None:
         assert self._store is not None and self.roadmap is not None
-        partial = not self.roadmap.complete and self._builder is not None
+        builder = self._builder
         meta = {
             "max_samples": self.options.max_samples,
             "k_neighbors": self.options.k_neighbors,
@@ -1151,7 +1151,7 @@ class AHMP(ob.Planner):
             "n_vertices": self.roadmap.n_vertices,
             "n_edges": self.roadmap.n_edges,
             "complete": bool(self.roadmap.complete),
-            "resume": self._builder.resume_state() if partial and self._builder is not None else None,
+            "resume": builder.resume_state() if builder is not None and not self.roadmap.complete else None,
         }
         self._store.save_roadmap(self.roadmap.to_arrays(), meta)
         self._save_world_meta()

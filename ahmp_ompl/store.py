@@ -96,6 +96,8 @@ APPLICATION_ID = 0x41484D50
 BUSY_TIMEOUT_S = 30.0
 
 #: ``PRAGMA synchronous`` level; NORMAL is crash safe with WAL (see the module docstring).
+#: Measured on the development VM's disk: a small commit takes 0.37 ms with NORMAL, 3.2 ms with
+#: FULL (one fsync), against 0.3 ms for a cache hit inside the planner.
 SYNCHRONOUS = "NORMAL"
 
 #: Absolute tolerance on the planning-space bounds in :meth:`Fingerprint.mismatch` (radians or
