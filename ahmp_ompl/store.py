@@ -110,6 +110,11 @@ RESOLUTION_RTOL = 1e-9
 #: Keys that :meth:`ExperienceStore.outcomes` adds to every record (so a record may not hold them).
 OUTCOME_RESERVED_KEYS = ("id", "timestamp")
 
+#: Relative size below which a highway-weight increment is float round-off (``a + (b - a)``
+#: after taking in another process's increments), not a reinforcement: the smallest real gain,
+#: exp(-alpha * length), is above 1e-6 for any path the planner caches. Not written.
+WEIGHT_NOISE_RTOL = 1e-12
+
 #: Advice appended to every damage message.
 REBUILD_ADVICE = "delete it (or move it away) and rebuild it with `ahmp roadmap build --store {path}`"
 
@@ -885,7 +890,8 @@ class ExperienceStore:
             delete = removed_ids | {p for p in changed_ids if p not in prims}
         rows = {int(rec["pid"]): _primitive_row(rec, dim) for rec in upsert}
         seen_w = self._seen_weights
-        dw = {v: w - seen_w.get(v, 0.0) for v, w in weights.items() if w != seen_w.get(v, 0.0)}
+        dw = {v: w - seen_w.get(v, 0.0) for v, w in weights.items()
+              if abs(w - seen_w.get(v, 0.0)) > WEIGHT_NOISE_RTOL * max(1.0, abs(w))}
         forgotten = [v for v in seen_w if v not in weights]
         with self._write("save the HMS") as conn:
             self._put_header(conn, dim, alpha)
