@@ -1,9 +1,12 @@
 """The planner's side of the experience store: what AHMP loads, what it writes and when.
 
 :class:`PlannerStore` wraps one :class:`~ahmp_ompl.store.ExperienceStore` for one planner. It
-loads the roadmap, the Heuristic Motion Space and the Bayesian network, says whether they were
-saved for the current scene, and writes the changes a query made (the primitives it touched or
-dropped, the network after an outcome, the outcome log) in one transaction.
+loads the roadmap (partial ones with the state to resume their growth), the Heuristic Motion
+Space and the Bayesian network, says whether they were saved for the current scene, and writes
+the changes a query made (the primitives it touched or dropped, the network after an outcome,
+the outcome log) in one transaction. New primitives get their ids from SQLite at once, so
+several processes planning with one store never hand out the same id; after each flush the
+planner takes in what other processes committed (:meth:`PlannerStore.pull`).
 """
 
 from __future__ import annotations
@@ -15,11 +18,16 @@ from pathlib import Path
 from typing import Any
 
 from ..belief import BayesianNetwork
+from ..errors import InputError, StoreDamagedError
 from ..hms import HeuristicMotionSpace, Primitive
 from ..roadmap import Roadmap
 from ..store import FORMAT_VERSION, ExperienceStore, Fingerprint
 
 logger = logging.getLogger(__name__)
+
+#: World tag of a primitive that was never validated in this process (loaded for another scene,
+#: or added by another process): it is re-checked before its first use.
+NEVER_VALIDATED = -1
 
 
 @dataclass(frozen=True)
@@ -66,7 +74,13 @@ class PlannerStore:
         stored = self._store.load_roadmap()
         if stored is not None:
             arrays, meta = stored
-            roadmap = Roadmap.from_arrays(arrays)
+            try:
+                roadmap = Roadmap.from_arrays(arrays)
+            except InputError as exc:
+                raise StoreDamagedError(
+                    f"experience store {self.path} is damaged: {exc}; delete it and rebuild it with "
+                    f"`ahmp roadmap build --store {self.path}`"
+                ) from exc
         state = self._store.load_hms()
         hms = HeuristicMotionSpace.from_state(state) if state is not None else None
         bn = self._store.load_belief()
@@ -99,10 +113,33 @@ class PlannerStore:
 
     # ------------------------------------------------------------------ writing
     def save_roadmap(self, roadmap: Roadmap, meta: dict[str, Any]) -> None:
-        """Store the roadmap (and the scene it is valid for)."""
+        """Store the roadmap, complete or partial (and the scene it is valid for)."""
         with self._store.transaction():
             self._store.save_roadmap(roadmap.to_arrays(), meta)
             self._save_scene()
+
+    def roadmap_stored_complete(self) -> bool:
+        """True when the file holds a complete roadmap."""
+        meta = self._store.roadmap_meta()
+        return meta is not None and bool(meta.get("complete", True))
+
+    def add_primitive(self, record: dict[str, Any], dim: int, alpha: float) -> int:
+        """Insert a new primitive now and return the id SQLite gave it."""
+        return self._store.add_primitive(record, dim, alpha)
+
+    def pull(self, hms: HeuristicMotionSpace, belief: BayesianNetwork) -> BayesianNetwork:
+        """Take what other processes committed into ``hms`` (their new primitives are kept as
+        never validated in this process's world) and return the network to use (the stored one
+        when another process changed it). Costs one PRAGMA when nothing changed."""
+        pull = self._store.pull_hms()
+        if pull is None:
+            return belief
+        added = hms.merge(pull.new, counters=pull.counters, weights=pull.weights, removed=pull.removed,
+                          world_version=NEVER_VALIDATED)
+        if added:
+            logger.debug("store %s: %d primitives from other processes", self.path, added)
+        stored = self._store.load_belief()
+        return BayesianNetwork.from_dict(stored) if stored is not None else belief
 
     def flush(self, hms: HeuristicMotionSpace, belief: BayesianNetwork, *, save_belief: bool = False) -> None:
         """Write the primitives touched or dropped since the last flush, the pending outcomes
@@ -124,7 +161,7 @@ class PlannerStore:
                  belief: BayesianNetwork) -> None:
         """Write everything now."""
         with self._store.transaction():
-            if roadmap is not None and roadmap.complete and not self._store.has_roadmap():
+            if roadmap is not None and not self.roadmap_stored_complete():
                 self._store.save_roadmap(roadmap.to_arrays(), meta)
             self._store.save_hms(hms.to_state())
             self._store.save_belief(belief.to_dict())
@@ -158,4 +195,4 @@ def outcome_record(prim: Primitive, success: bool, obs: Any, tracking_error: flo
     }
 
 
-__all__ = ["FORMAT_VERSION", "Loaded", "PlannerStore", "outcome_record"]
+__all__ = ["FORMAT_VERSION", "NEVER_VALIDATED", "Loaded", "PlannerStore", "outcome_record"]

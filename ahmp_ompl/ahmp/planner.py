@@ -56,7 +56,7 @@ from ompl import base as ob
 from ompl import geometric as og
 
 from ..belief import BayesianNetwork, Observation, PathFeatures
-from ..errors import ConfigurationError, OptionsError, PlanningError
+from ..errors import ConfigurationError, InputError, OptionsError, PlanningError
 from ..hms import HeuristicMotionSpace, Primitive
 from ..results import Source, Status
 from ..roadmap import (
@@ -71,7 +71,7 @@ from ..roadmap import (
 from ..store import FORMAT_VERSION, Fingerprint
 from .cost import ClearanceOracle, CostModel, CostWeights
 from .options import UNBOUNDED_QUERY_GROWTH, AHMPOptions
-from .persistence import PlannerStore, outcome_record
+from .persistence import NEVER_VALIDATED, PlannerStore, outcome_record
 from .result import QueryResult
 from .world import INVALID, UNKNOWN, VALID, RoadmapValidity, TaggedCache, WorldTracker
 
@@ -285,7 +285,7 @@ class AHMP(ob.Planner):
             self.getName(), roadmap.n_vertices, roadmap.n_edges, time.perf_counter() - t0,
             "" if roadmap.complete else " (stopped early; the next solve continues it)",
         )
-        if roadmap.complete and self._store is not None:
+        if self._store is not None:  # a partial roadmap too: the next process resumes it
             self._store.save_roadmap(roadmap, self._roadmap_meta())
         return roadmap
 
@@ -761,12 +761,21 @@ class AHMP(ob.Planner):
                 return prim.pid
         delta = np.abs(np.diff(path, axis=0))
         w = self._weights
-        prim = self.hms.add(
-            path, vids, length=float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()),
-            energy=float((delta @ w.energy).sum()),
-            duration=float(np.max(delta / w.velocity, axis=1).sum()) if len(delta) else 0.0,
-            min_clearance=math.nan, world_version=world,
-        )
+        metrics = {
+            "length": float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()),
+            "energy": float((delta @ w.energy).sum()),
+            "duration": float(np.max(delta / w.velocity, axis=1).sum()) if len(delta) else 0.0,
+        }
+        created = time.time()
+        pid = None
+        if self._store is not None:  # the id comes from the store: unique across processes
+            pid = self._store.add_primitive(
+                {"waypoints": path, "vertex_ids": vids, **metrics, "min_clearance": math.nan, "world_version": world,
+                 "uses": 1, "successes": 0, "failures": 0, "created": created},
+                self.dim, self.options.alpha,
+            )
+        prim = self.hms.add(path, vids, **metrics, min_clearance=math.nan, world_version=world, pid=pid)
+        prim.created = created
         prim.uses = 1
         self._touched(prim)
         return prim.pid
@@ -824,6 +833,8 @@ class AHMP(ob.Planner):
             return 0
         grown = self._grow(target, stop)
         logger.info("%s: start and goal not connected; roadmap grown to %d milestones", self.getName(), grown.n_vertices)
+        if self._store is not None:  # primitives on the new vertices must find them in the store
+            self._store.save_roadmap(grown, self._roadmap_meta())
         return grown.n_vertices - rm.n_vertices
 
     def _batched(self) -> contextlib.AbstractContextManager[None]:
@@ -923,7 +934,7 @@ class AHMP(ob.Planner):
                     self.options.store, meta.get("max_samples"), meta.get("seed"), self.options.max_samples,
                     self.options.seed,
                 )
-            self._builder = None
+            self._builder = self._resume_builder(loaded.roadmap, meta)
             self._install_roadmap(loaded.roadmap, None, trusted_in=world if loaded.same_scene else None)
         if loaded.hms is not None:
             self.hms = loaded.hms
@@ -931,26 +942,46 @@ class AHMP(ob.Planner):
             self.belief = loaded.belief
         # motions saved for this scene are valid in the current world; others are re-checked
         for prim in self.hms:
-            prim.world_version = world if loaded.same_scene else -1
+            prim.world_version = world if loaded.same_scene else NEVER_VALIDATED
         logger.info(
             "%s: store %s: roadmap %s, %d primitives, %d outcomes learned",
             self.getName(), self.options.store, "loaded" if self.roadmap is not None else "absent",
             len(self.hms), self.belief.num_outcomes,
         )
 
+    def _resume_builder(self, roadmap: Roadmap, meta: dict[str, Any]) -> RoadmapBuilder | None:
+        """A builder that continues the stored roadmap's growth (a partial one towards
+        ``max_samples``, a complete one past it when a query needs more), or ``None``."""
+        resume = meta.get("resume")
+        if resume is None:
+            return None
+        try:
+            builder = RoadmapBuilder.resume(self._si, self.options.roadmap_options(), roadmap, resume)
+        except (OptionsError, InputError) as exc:
+            logger.info("store %s: roadmap growth cannot be resumed (%s)", self.options.store, exc)
+            return None
+        if not roadmap.complete:
+            logger.info("store %s: partial roadmap of %d of %s milestones; the next solve resumes it",
+                        self.options.store, roadmap.n_vertices, meta.get("max_samples"))
+        return builder
+
     def _roadmap_meta(self) -> dict[str, Any]:
         rm = self.roadmap
+        builder = self._builder
         return {
             "max_samples": self.options.max_samples,
             "k_neighbors": self.options.k_neighbors,
             "seed": self.options.seed,
             "n_vertices": rm.n_vertices if rm is not None else 0,
             "n_edges": rm.n_edges if rm is not None else 0,
+            "complete": bool(rm is not None and rm.complete),
+            "resume": builder.resume_state() if builder is not None else None,
         }
 
     def _flush(self, belief: bool = False) -> None:
         if self._store is not None and self.options.autosave:
             self._store.flush(self.hms, self.belief, save_belief=belief)
+            self.belief = self._store.pull(self.hms, self.belief)
 
 
 def _dedupe(path: np.ndarray, vids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
