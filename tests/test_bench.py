@@ -18,9 +18,9 @@ from ahmp_ompl import bench
 from ahmp_ompl.bench import records
 from ahmp_ompl.cli import run
 from ahmp_ompl.errors import InputError, OptionsError
+from ahmp_ompl.ompl_planners import PlanResult
 from ahmp_ompl.planner import QueryResult
 from ahmp_ompl.results import Source, Status
-from ahmp_ompl.space import PlanResult
 
 #: The smoke config must finish in under 3 minutes on the 2-core CI machine (issue 5).
 SMOKE_BUDGET_S = 180.0

@@ -82,8 +82,8 @@ def test_contract_solve_clear_twice_zero_time_triple_clear(setup_and_planner: tu
     assert ss.solve(10.0) == ob.PlannerStatus.EXACT_SOLUTION  # continues: roadmap kept
     planner.clear()
     ss.getProblemDefinition().clearSolutionPaths()
-    status = ss.solve(0.0)  # zero budget: no roadmap can be grown
-    assert status in (ob.PlannerStatus.TIMEOUT, ob.PlannerStatus.EXACT_SOLUTION)
+    status = ss.solve(0.0)  # zero budget, nothing in memory, the straight motion is blocked
+    assert status == ob.PlannerStatus.TIMEOUT
     planner.clear()
     planner.clear()
     planner.clear()
@@ -228,15 +228,21 @@ def test_export_planner_data_marks_highways(setup_and_planner: tuple[og.SimpleSe
 
 
 @pytest.mark.parametrize(
-    "kwargs",
-    [{"max_samples": 0}, {"tau": 0.0}, {"success_floor": 1.5}, {"lam": -1.0}, {"seed": -3},
-     {"w_distance": 0.0}, {"energy_weights": (1.0, -1.0)}],
+    ("kwargs", "named"),
+    [({"max_samples": 0}, "AHMPOptions.max_samples must be an int >= 1"),
+     ({"tau": 0.0}, "AHMPOptions.tau must be > 0"),
+     ({"success_floor": 1.5}, "AHMPOptions.success_floor must lie in [0, 1]"),
+     ({"lam": -1.0}, "AHMPOptions.lam must be a finite number >= 0"),
+     ({"seed": -3}, "AHMPOptions.seed must be None or an int >= 0"),
+     ({"w_distance": 0.0}, "at least one cost weight must be > 0"),
+     ({"energy_weights": (1.0, -1.0)}, "AHMPOptions.energy_weights must be positive numbers"),
+     ({"max_samples": 100, "max_milestones": 50}, "AHMPOptions.max_milestones must be None or an int >= max_samples")],
 )
-def test_options_are_validated(kwargs: dict[str, object]) -> None:
-    """Invalid AHMPOptions raise OptionsError naming the field."""
+def test_options_are_validated(kwargs: dict[str, object], named: str) -> None:
+    """Invalid AHMPOptions raise OptionsError naming the field and the allowed range."""
     with pytest.raises(OptionsError) as err:
         AHMPOptions(**kwargs)  # type: ignore[arg-type]
-    assert next(iter(kwargs)) in str(err.value) or "weight" in str(err.value)
+    assert named in str(err.value)
 
 
 # --------------------------------------------------------------------------- UVMS, scene changes
