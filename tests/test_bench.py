@@ -88,13 +88,16 @@ def _leg(planner: str, i: int, t: float, solved: bool = True) -> bench.Leg:
 
 def test_leg_records_share_one_status_vocabulary():
     """AHMP's QueryResult, an OMPL status + path and the façade's PlanResult all become a Leg with
-    Status values: the planner's legacy ``no_path`` reads as timeout, an approximate OMPL answer
+    Status values: an unsolved AHMP query is a timeout, an approximate OMPL answer
     is not solved and keeps no path, an exact one keeps its path, length and digest."""
     path = np.array([[0.0, 0.0], [3.0, 4.0]])
-    hit = records.leg_from_query("ahmp", 2, QueryResult("exact_solution", "reuse", path, 5.0, 0, 0.0, 7), 0.1)
+    hit = records.leg_from_query(
+        "ahmp", 2, QueryResult(status=Status.EXACT_SOLUTION, source=Source.REUSE, path=path, cost=5.0, primitive_id=7),
+        0.1,
+    )
     assert hit.solved and hit.status is Status.EXACT_SOLUTION and hit.source is Source.REUSE
     assert hit.length == 5.0 and hit.primitive_id == 7 and hit.digest == bench.path_digest(path)
-    miss = records.leg_from_query("ahmp", 0, QueryResult("no_path", None, None, math.inf, 12, 0.0), 0.1)
+    miss = records.leg_from_query("ahmp", 0, QueryResult(status=Status.TIMEOUT, expansions=12), 0.1)
     assert miss.status is Status.TIMEOUT and not miss.solved and math.isinf(miss.length) and miss.digest == ""
     approx = records.leg_from_ompl("ompl_rrt", 0, ob.PlannerStatus(ob.PlannerStatus.APPROXIMATE_SOLUTION),
                                          path, 0.2, iterations=9)
@@ -105,7 +108,7 @@ def test_leg_records_share_one_status_vocabulary():
     facade = records.leg_from_plan_result(PlanResult("exact_solution", "RRTConnect", ["a", "b"], path, 0.3),
                                                 planner="ompl_rrtconnect")
     assert facade.solved and facade.time_s == 0.3 and facade.digest == exact.digest
-    assert records.status_of("no_solution") is Status.TIMEOUT
+    assert records.status_of("timeout") is Status.TIMEOUT
     assert records.status_of("bogus") is Status.UNKNOWN
     d = miss.to_dict()
     assert d["status"] == "timeout" and d["length"] is None and d["solved"] is False and "path" not in d

@@ -23,11 +23,9 @@ from ompl import geometric as og
 
 from ..errors import InputError, PlanningError
 from ..planner import AHMP, AHMPOptions
-from ..resources import data_dir, default_robot, default_scene
+from ..resources import data_dir
 from ..roadmap import Roadmap, RoadmapOptions, build_roadmap, connect
-from ..robot import RobotModel
-from ..scene import Scene
-from ..space import PlanningContext, SpaceOptions
+from ..space import PlanningContext, SpaceOptions, load_problem
 from ..srdf import read_group_links
 
 logger = logging.getLogger(__name__)
@@ -79,16 +77,14 @@ def load_tank_goals(path: str | Path | None = None) -> tuple[np.ndarray, np.ndar
     return home, goals
 
 
-def load_uvms_problem(resolution: float = 0.02) -> PlanningContext:
-    """The shipped UVMS (BlueROV2 Heavy + Alpha 5) in the tank scene, home as the reference.
+def load_uvms_problem(resolution: float = SpaceOptions.motion_resolution) -> PlanningContext:
+    """The shipped UVMS (BlueROV2 Heavy + Alpha 5) in the tank scene, set up exactly as ``ahmp
+    plan`` sets it up (:func:`~ahmp_ompl.space.load_problem`: the SRDF's collision matrix and home).
 
     Args:
         resolution: joint-space motion-check step (rad / m), see :class:`SpaceOptions`.
     """
-    home, _ = load_tank_goals()
-    robot = RobotModel.from_urdf(default_robot())
-    scene = Scene.from_yaml(default_scene())
-    return PlanningContext(robot, scene, options=SpaceOptions(motion_resolution=resolution), reference=home)
+    return load_problem(resolution=resolution).context
 
 
 class SharedRoadmap:

@@ -3,10 +3,7 @@ that build it (from the AHMP planner's :class:`~ahmp_ompl.planner.QueryResult`, 
 ``PlannerStatus`` + path, and from the OMPL façade's :class:`~ahmp_ompl.ompl_planners.PlanResult`).
 
 Outcomes use the vocabulary of :mod:`ahmp_ompl.results`: a leg's :class:`~ahmp_ompl.results.Status`
-and, for AHMP, its :class:`~ahmp_ompl.results.Source`. The planner today reports ``no_path`` when
-the roadmap does not connect start and goal; that is not a :class:`Status` value and is read as
-``timeout`` (not solved within the termination condition), which is what the planner will report
-once it keeps growing the roadmap until its termination condition, as OMPL's PRM does.
+and, for AHMP, its :class:`~ahmp_ompl.results.Source`.
 """
 
 from __future__ import annotations
@@ -47,20 +44,12 @@ AHMP, ASTAR, OMPL_PRM, OMPL_RRT, OMPL_RRTCONNECT = "ahmp", "astar", "ompl_prm", 
 
 #: Decimals kept when hashing a path for the determinism comparison (float64 round-off is 1e-16).
 DIGEST_DECIMALS = 10
-#: Status strings that are not :class:`Status` values, and the status they mean. ``no_path``: the
-#: AHMP planner's "roadmap does not connect start and goal" (not solved in time); ``no_solution``:
-#: the CLI's old name for it.
-_LEGACY_STATUS = {"no_path": Status.TIMEOUT, "no_solution": Status.TIMEOUT}
 
 
 def status_of(raw: str | Status) -> Status:
-    """The :class:`Status` of a status string (legacy ``no_path`` / ``no_solution`` read as
-    ``timeout``; anything unknown as ``unknown``)."""
+    """The :class:`Status` of a status string (anything unknown as ``unknown``)."""
     if isinstance(raw, Status):
         return raw
-    legacy = _LEGACY_STATUS.get(raw)
-    if legacy is not None:
-        return legacy
     try:
         return Status(raw)
     except ValueError:

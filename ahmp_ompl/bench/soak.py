@@ -150,8 +150,7 @@ def run_soak(options: SoakOptions, *, progress: Callable[[int, int], None] | Non
         goal = _next_goal(ctx, rng, known)
         if goal is None:
             continue
-        deadline = time.perf_counter() + options.time_limit
-        res = planner.query(start, goal, ptc=lambda d=deadline: time.perf_counter() >= d)
+        res = planner.query(start, goal, ptc=_deadline(options.time_limit))
         report.queries += 1
         _judge(report, res, start, goal, ctx, judge, scene.version)
         if res.solved:
@@ -161,6 +160,11 @@ def run_soak(options: SoakOptions, *, progress: Callable[[int, int], None] | Non
             progress(n + 1, options.queries)
     report.seconds = time.perf_counter() - t0
     return report
+
+
+def _deadline(seconds: float) -> Callable[[], bool]:
+    end = time.perf_counter() + seconds
+    return lambda: time.perf_counter() >= end
 
 
 def _judge(report: SoakReport, res: Any, start: np.ndarray, goal: np.ndarray, ctx: Any, judge: _Judge,
@@ -228,8 +232,8 @@ def _change_scene(planner: AHMP, ctx: Any, rng: np.random.Generator, added: list
             added.remove(name)
             return 1
         old = scene[name]
-        shifted = tuple(float(v) for v in np.asarray(old.pose.xyz) + rng.normal(0.0, 0.05, 3))
-        scene.move(name, Pose(shifted, old.pose.rpy))
+        x, y, z = (float(v) for v in np.asarray(old.pose.xyz) + rng.normal(0.0, 0.05, 3))
+        scene.move(name, Pose((x, y, z), old.pose.rpy))
         if not ctx.checker.is_valid(start):
             scene.move(name, old.pose)
         return 1
@@ -245,7 +249,8 @@ def _change_scene(planner: AHMP, ctx: Any, rng: np.random.Generator, added: list
     p = scene.robot_pose.matrix() @ np.append(ctx.robot.link_position(q, link), 1.0)
     name = f"soak_{scene.version}_{len(added)}"
     radius = float(rng.uniform(*SPHERE_RADIUS_M))
-    scene.add(Obstacle(name, "sphere", Pose(tuple(float(v) for v in p[:3]), (0.0, 0.0, 0.0)), radius=radius))
+    centre = (float(p[0]), float(p[1]), float(p[2]))
+    scene.add(Obstacle(name, "sphere", Pose(centre, (0.0, 0.0, 0.0)), radius=radius))
     if not ctx.checker.is_valid(start):  # never trap the robot where it stands
         scene.remove(name)
         return 1
