@@ -182,6 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .cli_bench import add_bench_subcommand
 
     add_bench_subcommand(sub)
+    from .cli_robot import add_robot_subcommand
+
+    add_robot_subcommand(sub)
     return parser
 
 
@@ -233,8 +236,10 @@ def load_context(args: argparse.Namespace) -> Any:
     ctx = PlanningContext(
         robot,
         scene,
-        collision=CollisionOptions(backend=args.backend, srdf=srdf if srdf.is_file() else None),
-        options=SpaceOptions(motion_resolution=args.resolution, padding=getattr(args, "padding", 0.005)),
+        collision=CollisionOptions(
+            backend=args.backend, srdf=srdf if srdf.is_file() else None, padding=getattr(args, "padding", 0.005)
+        ),
+        options=SpaceOptions(motion_resolution=args.resolution),
         reference=reference,
     )
     ctx.home = reference  # type: ignore[attr-defined]
@@ -389,16 +394,12 @@ def _trajectory_options(ctx: Any, args: argparse.Namespace) -> Any:
 
 
 def _other_backend_checker(ctx: Any) -> Any:
-    """A checker of the same robot and scene with the other collision backend and the exact
-    geometry (no safety padding), for --verify."""
-    from dataclasses import replace
-
+    """A checker of the same robot and scene with the other collision backend, the exact
+    geometry (no safety margins) and every non-adjacent self pair enabled, for --verify."""
     from .collision import CollisionChecker
 
     other = "fcl" if ctx.checker.backend == "coal" else "coal"
-    return CollisionChecker(
-        ctx.robot, ctx.scene, replace(ctx.checker.options, backend=other, padding=0.0), reference=ctx.checker.reference
-    )
+    return CollisionChecker(ctx.robot, ctx.scene, ctx.checker.options.verifier(other), reference=ctx.checker.reference)
 
 
 def _trajectory_outputs(ctx: Any, path: np.ndarray | Sequence[np.ndarray], args: argparse.Namespace) -> dict[str, Any]:

@@ -1,4 +1,5 @@
-"""Collision checking of a robot against a scene and itself, with two backends.
+"""Collision checking of a robot against a scene and itself, with two backends, and certified
+motion checks.
 
 * ``coal`` (default): pinocchio's GeometryModel with the scene's obstacles added to the universe
   joint; one ``pin.computeCollisions(..., stop_at_first_collision=True)`` call per configuration
@@ -12,10 +13,39 @@
   loop over the active pairs. Slower; kept as an independent second opinion (the trajectory
   verifier re-checks with the other backend).
 
-Self-collision pairs exclude geometries on the same joint body and on adjacent joints (parent and
-child in the kinematic tree), an optional SRDF ``disable_collisions`` list and explicitly disabled
-link pairs. Pairs already in contact at the reference configuration (the robot's rest pose) are
-disabled too, as MoveIt's setup assistant does for its "default" pairs, with a log line each.
+Self-collision pairs follow :mod:`ahmp_ompl.selfcollision` (MoveIt Setup Assistant's matrix):
+adjacent links, pairs colliding in every sampled configuration (computed when no SRDF is given),
+SRDF ``disable_collisions`` entries and user pairs are disabled; nothing else.
+``CollisionOptions(self_pairs="all_non_adjacent")`` checks every non-adjacent pair (verifiers).
+
+Margins (one owner: :class:`CollisionOptions`). ``padding`` keeps every accepted state at least
+that far from the obstacles (primitive obstacles are inflated by it, box faces and cylinder
+ends included, a superset of the true margin; mesh obstacles get a coal security margin or, with
+fcl, a distance test); ``self_padding`` keeps every checked self pair that far apart (coal's
+``CollisionRequest.security_margin`` on the self pairs; fcl: a distance test). Both 0 checks the
+exact geometry (:meth:`CollisionOptions.exact`).
+
+Certified motion checks. A straight joint-space motion is checked at states ``s`` apart
+(Euclidean joint step). Let L bound the speed of any point of the collision geometry per unit
+joint speed. Per 1-DOF joint j with motion subspace (v_j, w_j) in its own frame, the speed of a
+point p rigidly attached below j is ``|v_j + w_j x p| <= |v_j| + |w_j| d_j(p)``, where d_j(p) is
+p's distance from j's axis. For a geometry g below j, over all configurations,
+
+    d_j(g) <= perp_j(t_1) + sum_{i>=2} |t_i| + sum(prismatic travel) + |c_g| + rho_g
+
+with t_1 the fixed offset of the next joint on the chain (its distance from j's axis never
+changes), t_i the later joint offsets, the largest travel of prismatic joints on the chain,
+c_g the centre of g's bounding sphere in its joint frame and rho_g its radius (for g on j
+itself: ``perp_j(c_g) + rho_g``). So ``r_jg = |v_j| + |w_j| d_j(g)`` (prismatic: 1; mimic
+followers count ``|multiplier|`` times for their master). The point speed is at most
+``sum_k r_kg |dq_k| <= |dq| sqrt(sum_k r_kg^2)`` (Cauchy-Schwarz), so ``L_g = ||r_g||``. For a
+self pair (g, h) the joints above both move them together; only the others change their
+distance: ``L_gh = ||r_g^excl + r_h^excl||``. Any state between two checked states is within
+``s/2`` of one of them along the motion, so every point is within ``L s / 2`` of where it was
+in an accepted state, which had exact distance >= margin: ``L s / 2 <= margin`` certifies the
+step. :attr:`CollisionChecker.certified_step` is ``min(2 padding / L_obs, 2 self_padding /
+max L_gh)`` (times :data:`CERTIFIED_STEP_SAFETY`); obstacles are assumed anywhere, so it does not
+change with the scene. With a zero margin there is no certified step (``None``).
 
 All geometry is expressed in the robot's root frame: obstacles are moved there with the scene's
 ``robot_pose``. A checker polls :attr:`Scene.version` and rebuilds its obstacles when it changed.
@@ -27,7 +57,7 @@ import functools
 import logging
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -38,47 +68,97 @@ import pinocchio as pin
 from .errors import OptionsError, UnknownNameError
 from .robot import RobotModel
 from .scene import Obstacle, Scene
+from .selfcollision import (
+    DEFAULT_MATRIX_SAMPLES,
+    CollisionMatrix,
+    adjacent_link_pairs,
+    compute_collision_matrix,
+    joints_adjacent,
+)
 
 logger = logging.getLogger(__name__)
 
 BACKENDS = ("coal", "fcl")
 
-#: Distance (m) below which two shapes count as touching when pairs are auto-disabled.
-CONTACT_EPS = 1e-6
+#: Self-pair selections: the collision matrix (adjacent, always, SRDF and user pairs disabled) or
+#: every non-adjacent pair (the verifier's choice).
+SELF_PAIR_MODES = ("matrix", "all_non_adjacent")
+
+#: Default obstacle margin (m): keeps the robot out of the real obstacles between checked states
+#: at a certified step of about 8 mm of joint motion on the UVMS (see the module docstring).
+DEFAULT_PADDING = 0.005
+
+#: Default self margin (m). The UVMS's closest checked pair that can come together (base housing
+#: vs shoulder housing) never gets closer than 7 mm, and its home and shipped goals keep >= 7.6 mm,
+#: so 5 mm costs no useful configuration and certifies a 14 mm step for the self pairs.
+DEFAULT_SELF_PADDING = 0.005
+
+#: Factor (< 1) on the certified step: leaves room for floating-point rounding of OMPL's segment
+#: count and of the narrow phase (the margins are tested to ~1e-9 m).
+CERTIFIED_STEP_SAFETY = 0.999
 
 
 @dataclass(frozen=True)
 class CollisionOptions:
-    """Options of a :class:`CollisionChecker`.
+    """Options of a :class:`CollisionChecker`; the one owner of the safety margins.
 
     Attributes:
         backend: ``"coal"`` (pinocchio+coal, default) or ``"fcl"`` (python-fcl).
         self_collision: check non-adjacent robot link pairs against each other.
         disabled_pairs: extra link-name pairs never checked against each other.
-        srdf: an SRDF file whose ``disable_collisions`` entries are honoured.
-        disable_default_contacts: disable self pairs already touching at the reference pose.
-        padding: safety margin (m) added to every primitive obstacle (boxes grow by padding on
-            every face, spheres and cylinders by padding in radius and at both ends); meshes are
-            not inflated. 0 checks the exact geometry.
+        srdf: an SRDF file whose ``disable_collisions`` entries are honoured; without one, the
+            collision matrix is computed (:mod:`ahmp_ompl.selfcollision`).
+        padding: obstacle margin (m): every accepted state is at least this far from every
+            obstacle. 0 checks the exact geometry.
+        self_padding: self margin (m): every accepted state keeps every checked self pair at
+            least this far apart. 0 checks the exact geometry.
+        self_pairs: ``"matrix"`` (default) or ``"all_non_adjacent"`` (every pair of links that
+            are neither joined by a joint nor one body; ignores the SRDF, user pairs and the
+            matrix's "always" pairs).
+        matrix_samples: random configurations of the collision matrix's "always" test.
     """
 
     backend: Literal["coal", "fcl"] = "coal"
     self_collision: bool = True
     disabled_pairs: tuple[tuple[str, str], ...] = ()
     srdf: Path | None = None
-    disable_default_contacts: bool = True
-    padding: float = 0.0
+    padding: float = DEFAULT_PADDING
+    self_padding: float = DEFAULT_SELF_PADDING
+    self_pairs: Literal["matrix", "all_non_adjacent"] = "matrix"
+    matrix_samples: int = DEFAULT_MATRIX_SAMPLES
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.padding) and 0.0 <= self.padding < 0.5):
-            raise OptionsError(f"collision padding must be in [0, 0.5) m, got {self.padding}")
+        for name in ("padding", "self_padding"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and 0.0 <= value < 0.5):
+                raise OptionsError(f"collision {name} must be in [0, 0.5) m, got {value}")
         if self.backend not in BACKENDS:
             raise OptionsError(f"collision backend {self.backend!r} is unknown; choose one of {', '.join(BACKENDS)}")
+        if self.self_pairs not in SELF_PAIR_MODES:
+            raise OptionsError(
+                f"self_pairs {self.self_pairs!r} is unknown; choose one of {', '.join(SELF_PAIR_MODES)}"
+            )
+        if not (isinstance(self.matrix_samples, int) and self.matrix_samples >= 1):
+            raise OptionsError(f"matrix_samples must be an integer >= 1, got {self.matrix_samples!r}")
         for pair in self.disabled_pairs:
             if len(pair) != 2:
                 raise OptionsError(f"disabled pair {pair!r} must name exactly two links")
         if self.srdf is not None and not Path(self.srdf).is_file():
             raise OptionsError(f"SRDF file not found: {self.srdf}")
+
+    @property
+    def padded(self) -> bool:
+        """True when either margin is positive."""
+        return self.padding > 0.0 or self.self_padding > 0.0
+
+    def exact(self) -> CollisionOptions:
+        """The same options on the exact geometry (both margins 0)."""
+        return replace(self, padding=0.0, self_padding=0.0)
+
+    def verifier(self, backend: Literal["coal", "fcl"] | None = None) -> CollisionOptions:
+        """Exact geometry with every non-adjacent self pair enabled (optionally another backend):
+        the independent re-check of ``--verify`` and of the certified-motion benchmark."""
+        return replace(self.exact(), self_pairs="all_non_adjacent", backend=backend or self.backend)
 
 
 def _padded_dims(ob: Obstacle, pad: float) -> tuple[float, ...]:
@@ -108,9 +188,10 @@ class CollisionChecker:
     Args:
         robot: the robot model.
         scene: the obstacles (world frame); ``None`` means no obstacles.
-        options: backend and pair filtering; defaults to :class:`CollisionOptions()`.
-        reference: configuration at which touching self pairs are auto-disabled (default
-            :meth:`RobotModel.home`).
+        options: backend, pair filtering and margins; defaults to :class:`CollisionOptions()`.
+        reference: a collision-free configuration at which fixed robot geometry is checked
+            against the obstacles once (default :meth:`RobotModel.home`). It does not filter
+            self pairs.
     """
 
     def __init__(
@@ -126,6 +207,8 @@ class CollisionChecker:
         self.reference = robot.home() if reference is None else np.asarray(reference, dtype=float)
         self.checks = 0
         self._build_self_pairs()
+        self._bounds = MotionBounds(robot)
+        self.certified_step = self._certified_step()
         self._build_scene()
 
     @property
@@ -139,43 +222,62 @@ class CollisionChecker:
         return str(self.robot.model.frames[gm.geometryObjects[gid].parentFrame].name)
 
     def _build_self_pairs(self) -> None:
-        model, gm = self.robot.model, self.robot.collision_model
+        opts = self.options
+        gm = self.robot.collision_model
         self.n_robot_geoms = len(gm.geometryObjects)
-        disabled = {frozenset(p) for p in self.options.disabled_pairs}
-        for a, b in self.options.disabled_pairs:
+        for a, b in opts.disabled_pairs:
             for link in (a, b):
                 if link not in self.robot.link_names:
                     raise UnknownNameError("link", link, self.robot.link_names)
-        if self.options.srdf is not None:
-            disabled |= _read_srdf_disabled(Path(self.options.srdf))
+        #: the disabled pairs and why (``None`` for ``self_pairs="all_non_adjacent"``)
+        self.matrix: CollisionMatrix | None = None
+        if opts.self_pairs == "all_non_adjacent":
+            disabled = {frozenset(p) for p in adjacent_link_pairs(self.robot)}
+        elif opts.srdf is not None:  # the SRDF is the robot's shipped matrix: no sampling
+            self.matrix = compute_collision_matrix(
+                self.robot, samples=0, srdf=Path(opts.srdf), disabled_pairs=opts.disabled_pairs
+            )
+            disabled = set(self.matrix.pairs())
+        else:
+            self.matrix = _auto_matrix(self.robot, opts)
+            disabled = set(self.matrix.pairs())
         pairs: list[tuple[int, int]] = []
-        if self.options.self_collision:
+        if opts.self_collision:
             objs = gm.geometryObjects
             for i in range(len(objs)):
                 for j in range(i + 1, len(objs)):
-                    ji, jj = objs[i].parentJoint, objs[j].parentJoint
-                    if ji == jj or model.parents[ji] == jj or model.parents[jj] == ji:
+                    if joints_adjacent(self.robot, objs[i].parentJoint, objs[j].parentJoint):
                         continue
                     if frozenset((self._link_of(i), self._link_of(j))) in disabled:
                         continue
                     pairs.append((i, j))
         self.self_pairs = pairs
-        if pairs and self.options.disable_default_contacts:
-            gm2 = self._make_geom_model([], pairs)
-            gd2 = gm2.createData()
-            q = self.robot.full_configuration(self.reference)
-            pin.computeCollisions(self.robot.model, self.robot.data, gm2, gd2, q, False)
-            keep = []
-            for k, (i, j) in enumerate(pairs):
-                if gd2.collisionResults[k].isCollision():
-                    logger.info(
-                        "disabling self-collision pair (%s, %s): in contact at the reference pose",
-                        self._link_of(i),
-                        self._link_of(j),
-                    )
-                else:
-                    keep.append((i, j))
-            self.self_pairs = keep
+
+    def _certified_step(self) -> float | None:
+        """The certified motion step (see the module docstring), ``None`` when a margin that is
+        needed is zero; ``inf`` when nothing can move."""
+        opts = self.options
+        steps = [math.inf]
+        l_obs = self._bounds.obstacle_bound()
+        if l_obs > 0.0:
+            steps.append(2.0 * opts.padding / l_obs)
+        l_self = max((self._bounds.pair_bound(i, j) for i, j in self.self_pairs), default=0.0)
+        if l_self > 0.0:
+            steps.append(2.0 * opts.self_padding / l_self)
+        step = min(steps)
+        if step == 0.0:
+            return None
+        return step * CERTIFIED_STEP_SAFETY if math.isfinite(step) else step
+
+    @property
+    def obstacle_speed_bound(self) -> float:
+        """L (m per unit joint motion): no geometry point moves faster relative to the world."""
+        return self._bounds.obstacle_bound()
+
+    @property
+    def self_speed_bound(self) -> float:
+        """The largest relative bound L_gh over the checked self pairs (m per unit joint motion)."""
+        return max((self._bounds.pair_bound(i, j) for i, j in self.self_pairs), default=0.0)
 
     def _make_geom_model(
         self, obstacles: Sequence[tuple[str, coal.CollisionGeometry, pin.SE3]], pairs: Sequence[tuple[int, int]]
@@ -222,6 +324,11 @@ class CollisionChecker:
         # fastest manager for a few tens of objects; the DynamicAABBTreeArray manager was seen to
         # disagree with the pair-list result, so it is not used.
         self._gd_bp = self._gm.createData()
+        self._margins = self._pair_margins()
+        for gd in (self._gd, self._gd_bp):
+            for k, margin in enumerate(self._margins):
+                if margin > 0.0:
+                    gd.collisionRequests[k].security_margin = margin
         self._bp = pin.BroadPhaseManager_NaiveCollisionManager(self.robot.model, self._gm, self._gd_bp)
         self._gm_dist = self._make_geom_model(obstacles, self.scene_pairs)
         self._gd_dist = self._gm_dist.createData()
@@ -237,6 +344,17 @@ class CollisionChecker:
             self.scene.name,
             self.scene.version,
         )
+
+    def _pair_margins(self) -> list[float]:
+        """Security margin (m) of every pair of :attr:`_gm`: the obstacle padding for mesh
+        obstacles (primitive obstacles are inflated instead), the self padding for self pairs."""
+        n = self.n_robot_geoms
+        out = []
+        for _i, j in self.scene_pairs:
+            ob = self._obstacles_root[j - n][0]
+            out.append(self.options.padding if ob.type == "mesh" else 0.0)
+        out += [self.options.self_padding] * len(self.self_pairs)
+        return out
 
     def sync(self) -> None:
         """Rebuild the obstacle geometry if the scene changed since the last check."""
@@ -256,7 +374,8 @@ class CollisionChecker:
         )
 
     def segment_free(self, q0: np.ndarray, q1: np.ndarray, n: int) -> bool:
-        """True when the states ``q0 + (q1 - q0) k / n`` for k = 1..n are collision-free.
+        """True when the states ``q0 + (q1 - q0) k / n`` for k = 1..n are collision-free; ``n``
+        is raised to :meth:`certified_count` when it is smaller.
 
         The check order is OMPL's DiscreteMotionValidator's (the end state first, then interval
         midpoints), so colliding motions fail early; ``q0`` itself is not checked (it is known
@@ -265,9 +384,10 @@ class CollisionChecker:
         """
         if self._scene_version != self.scene.version:
             self._build_scene()
-        order = _bisection_order(int(n))
         q0 = np.asarray(q0, dtype=float)
         d = np.asarray(q1, dtype=float) - q0
+        n = max(int(n), self.certified_count(float(np.linalg.norm(d))))
+        order = _bisection_order(n)
         t = np.asarray(order, dtype=float) / n
         qs = q0[None, :] + t[:, None] * d[None, :]
         if self.options.backend == "fcl" or not self.robot._simple:
@@ -329,11 +449,21 @@ class CollisionChecker:
         idx = pin.computeDistances(self.robot.model, self.robot.data, gm, gd, self.robot.full_configuration(q))
         return float(gd.distanceResults[idx].min_distance)
 
+    def certified_count(self, distance: float) -> int:
+        """Number of equal steps a motion of joint-space length ``distance`` needs so that each
+        is at most :attr:`certified_step` (1 when there is no certified step)."""
+        step = self.certified_step
+        if step is None or not math.isfinite(step) or distance <= 0.0:
+            return 1
+        return max(1, math.ceil(distance / step - 1e-9))
+
     def check_motion(self, q0: np.ndarray, q1: np.ndarray, resolution: float) -> bool:
         """True when the straight joint-space segment q0 → q1, sampled every ``resolution``
-        (joint-space Euclidean step) including both ends, is collision-free."""
+        (joint-space Euclidean step; never coarser than :attr:`certified_step`) including both
+        ends, is collision-free."""
         q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
-        n = max(1, math.ceil(float(np.linalg.norm(q1 - q0)) / resolution))
+        dist = float(np.linalg.norm(q1 - q0))
+        n = max(1, math.ceil(dist / resolution), self.certified_count(dist))
         return all(not self.in_collision(q0 + (q1 - q0) * (k / n)) for k in range(n + 1))
 
     def first_invalid_segment(self, path: np.ndarray, resolution: float) -> int | None:
@@ -388,6 +518,10 @@ class _FclBackend:
         n = checker.n_robot_geoms
         self.scene_pairs = [(self.robot_objs[i], self.obst_objs[j - n], i) for i, j in checker.scene_pairs]
         self.self_pairs = [(self.robot_objs[i], self.robot_objs[j], i) for i, j in checker.self_pairs]
+        # margins that inflation does not give: mesh obstacles and self pairs (distance tests)
+        margins = checker._margins
+        self.scene_margins = margins[: len(self.scene_pairs)]
+        self.self_margin = checker.options.self_padding
         self.req = fcl.CollisionRequest()
         self.dreq = fcl.DistanceRequest()
         self.moving = sorted({i for i, _ in checker.scene_pairs} | {k for p in checker.self_pairs for k in p})
@@ -401,14 +535,20 @@ class _FclBackend:
             m = self.gd.oMg[i]
             self.robot_objs[i].setTransform(fcl.Transform(m.rotation, m.translation))
 
+    def _closer_than(self, a: object, b: object, margin: float) -> bool:
+        fcl = self._fcl
+        if fcl.collide(a, b, self.req, fcl.CollisionResult()):
+            return True
+        return margin > 0.0 and fcl.distance(a, b, self.dreq, fcl.DistanceResult()) < margin
+
     def in_collision(self, q: np.ndarray) -> bool:
         self._place(q)
-        collide = self._fcl.collide
-        for a, b, _ in self.scene_pairs:
-            if collide(a, b, self.req, self._fcl.CollisionResult()):
+        closer = self._closer_than
+        for (a, b, _), margin in zip(self.scene_pairs, self.scene_margins, strict=True):
+            if closer(a, b, margin):
                 return True
         for a, b, _ in self.self_pairs:
-            if collide(a, b, self.req, self._fcl.CollisionResult()):
+            if closer(a, b, self.self_margin):
                 return True
         return False
 
@@ -467,17 +607,140 @@ def _obstacle_to_fcl(ob: Obstacle, pad: float = 0.0) -> object:
     return _mesh_to_fcl(str(ob.file), np.asarray(ob.scale))
 
 
-def _read_srdf_disabled(path: Path) -> set[frozenset[str]]:
-    """Link pairs of an SRDF's ``<disable_collisions link1=.. link2=..>`` entries."""
-    import xml.etree.ElementTree as ET
+def _auto_matrix(robot: RobotModel, options: CollisionOptions) -> CollisionMatrix:
+    """The computed collision matrix of a robot loaded without an SRDF, logged once per matrix."""
+    from . import selfcollision
 
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise OptionsError(f"SRDF {path} is not valid XML: {exc}") from exc
-    out = set()
-    for el in root.iter("disable_collisions"):
-        a, b = el.get("link1"), el.get("link2")
-        if a and b:
-            out.add(frozenset((a, b)))
+    before = len(selfcollision._CACHE)
+    matrix = compute_collision_matrix(
+        robot, samples=options.matrix_samples, seed=0, disabled_pairs=options.disabled_pairs
+    )
+    if len(selfcollision._CACHE) > before:
+        counts = {r: len(matrix.by_reason(r)) for r in ("adjacent", "always", "user")}
+        logger.info(
+            "%s has no SRDF: self-collision matrix computed from %d samples, %d pairs disabled "
+            "(%d adjacent, %d always in collision, %d user); 'ahmp robot srdf' writes it for shipping",
+            robot.urdf_path.name, matrix.samples, len(matrix.disabled),
+            counts["adjacent"], counts["always"], counts["user"],
+        )
+    return matrix
+
+
+class MotionBounds:
+    """Kinematic bounds on how fast collision geometry moves per unit joint speed (the module
+    docstring derives them).
+
+    ``radius[g][j]`` bounds the speed (m/s per rad/s, or per m/s) of any point of robot geometry
+    ``g`` due to pinocchio joint ``j`` alone, over all configurations; ``coef[j]`` maps joint j to
+    its planning coordinate and multiplier (planning joints 1, mimic followers ``|multiplier|``;
+    held joints have none).
+    """
+
+    def __init__(self, robot: RobotModel) -> None:
+        model, gm = robot.model, robot.collision_model
+        self.dof = robot.dof
+        self._parents = [int(p) for p in model.parents]
+        self.coef: dict[int, tuple[int, float]] = {}
+        for k, name in enumerate(robot.joint_names):
+            self.coef[int(model.getJointId(name))] = (k, 1.0)
+        for (idx_q, _nq), midx, mult, _off, _ in robot._mimics:
+            if midx is not None:
+                self.coef[robot._joint_id_from_q(idx_q)] = (midx, abs(mult))
+        motion = _joint_motions(model)
+        travel = _prismatic_travel(robot, motion)
+        self.radius: list[dict[int, float]] = []
+        self._geom_joint = [int(g.parentJoint) for g in gm.geometryObjects]
+        for g in gm.geometryObjects:
+            geo = g.geometry
+            geo.computeLocalAABB()
+            centre = np.asarray(g.placement.act(np.asarray(geo.aabb_center, dtype=float)), dtype=float)
+            rho = float(geo.aabb_radius)
+            chain = self.ancestors(int(g.parentJoint))  # g's joint first, root last
+            radii: dict[int, float] = {}
+            for pos, j in enumerate(chain):
+                if j == 0 or j not in self.coef:
+                    continue
+                v, w = motion[j]
+                below = chain[:pos][::-1]  # joints after j, outward
+                if below:
+                    first = np.asarray(model.jointPlacements[below[0]].translation, dtype=float)
+                    d = _perp(first, w) + sum(
+                        float(np.linalg.norm(model.jointPlacements[b].translation)) for b in below[1:]
+                    )
+                    d += float(np.linalg.norm(centre)) + rho + sum(travel.get(b, 0.0) for b in below)
+                else:
+                    d = _perp(centre, w) + rho
+                radii[j] = float(np.linalg.norm(v)) + float(np.linalg.norm(w)) * d
+            self.radius.append(radii)
+
+    def ancestors(self, j: int) -> list[int]:
+        """Joint ``j`` and its ancestors up to the universe (0), innermost first."""
+        out = [j]
+        while j != 0:
+            j = self._parents[j]
+            out.append(j)
+        return out
+
+    def vector(self, g: int, exclude: frozenset[int] = frozenset()) -> np.ndarray:
+        """Per planning coordinate bound r_g (length dof), without the joints in ``exclude``."""
+        out = np.zeros(self.dof)
+        for j, r in self.radius[g].items():
+            if j not in exclude:
+                k, mult = self.coef[j]
+                out[k] += mult * r
+        return out
+
+    def geometry_bound(self, g: int) -> float:
+        """L_g: speed bound of geometry ``g`` relative to the world per unit joint speed."""
+        return float(np.linalg.norm(self.vector(g)))
+
+    def obstacle_bound(self) -> float:
+        """L_obs = max over robot geometries of L_g."""
+        return max((self.geometry_bound(g) for g in range(len(self.radius))), default=0.0)
+
+    def pair_bound(self, g: int, h: int) -> float:
+        """L_gh: bound on the rate of change of the distance between geometries g and h."""
+        gm_j = self._joint_of(g), self._joint_of(h)
+        common = frozenset(self.ancestors(gm_j[0])) & frozenset(self.ancestors(gm_j[1]))
+        return float(np.linalg.norm(self.vector(g, common) + self.vector(h, common)))
+
+    def _joint_of(self, g: int) -> int:
+        return self._geom_joint[g]
+
+
+def _perp(p: np.ndarray, axis: np.ndarray) -> float:
+    """Distance of point ``p`` from the line through the origin along ``axis`` (|p| if axis is 0)."""
+    n = float(np.linalg.norm(axis))
+    if n == 0.0:
+        return float(np.linalg.norm(p))
+    a = axis / n
+    return float(np.linalg.norm(p - np.dot(p, a) * a))
+
+
+def _joint_motions(model: pin.Model) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """(linear, angular) motion subspace of every 1-DOF joint in its own frame (the LOCAL joint
+    Jacobian column of its velocity; constant for revolute, prismatic and continuous joints)."""
+    data = model.createData()
+    q = pin.neutral(model)
+    pin.computeJointJacobians(model, data, q)
+    out = {}
+    for j in range(1, model.njoints):
+        if model.nvs[j] != 1:
+            continue
+        jac = pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL)
+        col = np.array(jac[:, model.idx_vs[j]], dtype=float)
+        out[j] = (col[:3], col[3:])
+    return out
+
+
+def _prismatic_travel(robot: RobotModel, motion: dict[int, tuple[np.ndarray, np.ndarray]]) -> dict[int, float]:
+    """Largest displacement (m) of every prismatic joint from its zero, over its limits."""
+    model = robot.model
+    out: dict[int, float] = {}
+    for j, (v, w) in motion.items():
+        if float(np.linalg.norm(v)) > 0.0 and float(np.linalg.norm(w)) == 0.0:
+            lo = float(model.lowerPositionLimit[model.idx_qs[j]])
+            hi = float(model.upperPositionLimit[model.idx_qs[j]])
+            bound = max(abs(lo), abs(hi))
+            out[j] = bound if math.isfinite(bound) else 1e3
     return out

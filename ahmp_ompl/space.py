@@ -3,7 +3,9 @@
 :class:`PlanningContext` ties a :class:`RobotModel`, a :class:`Scene` and a
 :class:`CollisionChecker` to one ``ob.SpaceInformation`` (a ``RealVectorStateSpace`` bounded by the
 planning joints' limits; continuous joints get [-pi, pi]). Motion checks run at a fixed joint-space
-step (``motion_resolution``, converted to OMPL's fraction of the space's maximum extent).
+step (:attr:`PlanningContext.motion_step`: the smaller of ``motion_resolution`` and the planning
+checker's certified step, converted to OMPL's fraction of the space's maximum extent), used by
+OMPL's DiscreteMotionValidator and by :class:`BatchMotionValidator` alike.
 
 Every path returned by :meth:`PlanningContext.plan` is re-checked densely (at a quarter of the
 motion resolution, with the same checker) before it is returned; a path that fails that check is
@@ -13,7 +15,6 @@ reported as ``invalid_path`` and never returned as a solution.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import logging
 import math
 import time
@@ -88,24 +89,19 @@ class SpaceOptions:
     """Options of the planning space.
 
     Attributes:
-        motion_resolution: joint-space step (rad, or m for prismatic joints, Euclidean over the
-            planning joints) between validity checks along a motion. 0.02 rad moves a point
-            0.4 m from the joint by 8 mm, well below the 40 mm link diameter of the UVMS arm.
-        padding: safety margin (m) on the obstacles while planning (used unless the collision
-            options set their own). Motions are checked at discrete states; a margin of 5 mm
-            keeps the robot out of the real obstacles between two checked states (without it,
-            about 1 path in 500 grazed an obstacle by 0.01-0.13 mm between samples). Returned
-            paths are re-checked against the exact geometry.
+        motion_resolution: largest joint-space step (rad, or m for prismatic joints, Euclidean
+            over the planning joints) between validity checks along a motion. The step used is
+            the smaller of this and the planning checker's certified step (see
+            :mod:`ahmp_ompl.collision`; about 0.0085 on the UVMS with the default 5 mm margins),
+            so motions that pass cannot collide between checked states. The safety margins
+            themselves belong to :class:`CollisionOptions` (``padding``, ``self_padding``).
     """
 
     motion_resolution: float = 0.02
-    padding: float = 0.005
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.motion_resolution) and self.motion_resolution > 0):
             raise OptionsError(f"motion_resolution must be a positive number (rad), got {self.motion_resolution}")
-        if not (math.isfinite(self.padding) and 0.0 <= self.padding < 0.5):
-            raise OptionsError(f"padding must be in [0, 0.5) m, got {self.padding}")
 
 
 @dataclass
@@ -183,7 +179,7 @@ class PlanningContext:
         scene: obstacles; ``None`` for none.
         collision: collision-checker options (backend, pair filters).
         options: space options (motion resolution).
-        reference: rest configuration for the checker's default-contact pair filter.
+        reference: a collision-free rest configuration (see :class:`CollisionChecker`).
     """
 
     def __init__(
@@ -199,15 +195,14 @@ class PlanningContext:
         self.scene = scene if scene is not None else Scene(name="empty")
         self.options = options or SpaceOptions()
         coll = collision or CollisionOptions()
-        if coll.padding == 0.0 and self.options.padding > 0.0:
-            coll = dataclasses.replace(coll, padding=self.options.padding)
-        #: the planning checker (obstacles inflated by the padding)
+        #: the planning checker (obstacle and self margins of ``coll``)
         self.checker = CollisionChecker(robot, self.scene, coll, reference=reference)
         #: the same checks on the exact geometry: dense re-checks, clearance, error messages
         self.exact_checker = (
-            self.checker if coll.padding == 0.0
-            else CollisionChecker(robot, self.scene, dataclasses.replace(coll, padding=0.0), reference=reference)
+            CollisionChecker(robot, self.scene, coll.exact(), reference=reference) if coll.padded else self.checker
         )
+        #: the joint-space step between checked states of every motion check (rad or m)
+        self.motion_step = self._motion_step()
         self.dof = robot.dof
         self.space = ob.RealVectorStateSpace(self.dof)
         bounds = ob.RealVectorBounds(self.dof)
@@ -228,7 +223,7 @@ class PlanningContext:
 
         self._valid_fn = valid  # keep a reference: OMPL holds only the C++ side
         self.si.setStateValidityChecker(valid)
-        self._set_resolution(self.options.motion_resolution)
+        self._set_resolution(self.motion_step)
         self.si.setup()
 
     # ------------------------------------------------------------------ states
@@ -259,8 +254,9 @@ class PlanningContext:
                 pairs = self.checker.colliding_pairs(arr)
                 shown = ", ".join(f"{a}–{b}" for a, b in pairs[:4]) or "an obstacle"
                 raise ConfigurationError(
-                    f"{what} configuration is within the {self.checker.options.padding:g} m safety padding "
-                    f"of an obstacle ({shown}); lower the padding to plan closer"
+                    f"{what} configuration is within the safety margins (obstacles "
+                    f"{self.checker.options.padding:g} m, self {self.checker.options.self_padding:g} m) "
+                    f"({shown}); lower the padding to plan closer"
                 )
             pairs = self.exact_checker.colliding_pairs(arr)
             shown = ", ".join(f"{a}–{b}" for a, b in pairs[:4]) or "a collision pair"
@@ -295,7 +291,29 @@ class PlanningContext:
             self.si.setMotionValidator(previous)
 
     # ------------------------------------------------------------------ checks
+    def _motion_step(self) -> float:
+        """min(motion_resolution, certified step), logged once per context."""
+        user = self.options.motion_resolution
+        cert = self.checker.certified_step
+        if cert is None:
+            logger.warning(
+                "a collision margin is 0: motions are checked every %.4g without a certificate "
+                "(states between checks may collide)", user,
+            )
+            return user
+        step = min(user, cert)
+        logger.info(
+            "motion step %.4g (certified %.4g: obstacle margin %.3g m / L %.3g, self margin %.3g m / L %.3g; "
+            "motion_resolution %.4g)",
+            step, cert, self.checker.options.padding, self.checker.obstacle_speed_bound,
+            self.checker.options.self_padding, self.checker.self_speed_bound, user,
+        )
+        return step
+
     def _set_resolution(self, step: float) -> None:
+        """Set OMPL's validity-checking resolution to ``step`` (joint-space), never coarser than
+        the certified step."""
+        step = min(step, self.motion_step)
         extent = self.space.getMaximumExtent()
         self.si.setStateValidityCheckingResolution(min(1.0, step / extent))
 

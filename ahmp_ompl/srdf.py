@@ -1,6 +1,6 @@
 """Minimal SRDF reading: named joint states (``<group_state>``) and the links of a group.
 
-Collision-pair disabling from ``<disable_collisions>`` lives in :mod:`ahmp_ompl.collision`.
+The ``<disable_collisions>`` entries are read here and applied by :mod:`ahmp_ompl.selfcollision`.
 """
 
 from __future__ import annotations
@@ -59,3 +59,24 @@ def read_group_links(path: Path, name: str, robot: RobotModel) -> tuple[str, ...
             raise InputError(f"SRDF {path}: group {name!r} names unknown link(s) {unknown}")
         return links
     return None
+
+
+def read_disabled_collisions(path: Path) -> tuple[tuple[str, str, str], ...]:
+    """The ``<disable_collisions link1=.. link2=.. reason=..>`` entries of an SRDF, in file order
+    (``reason`` is ``""`` when the entry has none).
+
+    Raises:
+        InputError: the file cannot be read or is not valid XML.
+    """
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise InputError(f"SRDF {path} is not valid XML: {exc}") from exc
+    except OSError as exc:
+        raise InputError(f"cannot read SRDF {path}: {exc}") from exc
+    out = []
+    for el in root.iter("disable_collisions"):
+        a, b = el.get("link1"), el.get("link2")
+        if a and b:
+            out.append((a, b, el.get("reason") or ""))
+    return tuple(out)

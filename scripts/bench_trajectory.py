@@ -165,7 +165,7 @@ def main() -> None:
     if args.verify:
         other_backend = "fcl" if checker.backend == "coal" else "coal"
         other = CollisionChecker(
-            robot, ctx.scene, replace(checker.options, backend=other_backend, padding=0.0),  # type: ignore[attr-defined]
+            robot, ctx.scene, checker.options.verifier(other_backend),  # type: ignore[attr-defined]
             reference=checker.reference,
         )
 

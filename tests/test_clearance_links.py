@@ -23,8 +23,8 @@ def test_clearance_of_a_link_subset_is_the_min_over_those_links(uvms_robot, _sha
     """Subset clearance is >= the full clearance, equals it for all links, and the two backends
     agree on it."""
     arm = uvms_robot.links_moved_by("axis_e")
-    coal_c = CollisionChecker(uvms_robot, _shared_tank_scene, reference=uvms_home)
-    fcl_c = CollisionChecker(uvms_robot, _shared_tank_scene, CollisionOptions(backend="fcl"), reference=uvms_home)
+    coal_c = CollisionChecker(uvms_robot, _shared_tank_scene, CollisionOptions().exact(), reference=uvms_home)
+    fcl_c = CollisionChecker(uvms_robot, _shared_tank_scene, CollisionOptions(backend="fcl").exact(), reference=uvms_home)
     rng = np.random.default_rng(3)
     for _ in range(40):
         q = rng.uniform(uvms_robot.lower, uvms_robot.upper)
@@ -42,9 +42,9 @@ def test_padding_inflates_obstacles(uvms_robot, _shared_tank_scene, uvms_home) -
     """A padded checker reports a clearance smaller by the padding (up to sqrt(3) of it where
     the nearest feature is a box corner), in both backends."""
     for backend in ("coal", "fcl"):
-        exact = CollisionChecker(uvms_robot, _shared_tank_scene, CollisionOptions(backend=backend), reference=uvms_home)
+        exact = CollisionChecker(uvms_robot, _shared_tank_scene, CollisionOptions(backend=backend).exact(), reference=uvms_home)
         padded = CollisionChecker(
-            uvms_robot, _shared_tank_scene, CollisionOptions(backend=backend, padding=0.01), reference=uvms_home
+            uvms_robot, _shared_tank_scene, CollisionOptions(backend=backend, padding=0.01, self_padding=0.0), reference=uvms_home
         )
         c0, c1 = exact.clearance(uvms_home), padded.clearance(uvms_home)
         assert 0.01 - 1e-4 <= c0 - c1 <= 0.01 * np.sqrt(3) + 1e-4

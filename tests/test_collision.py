@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ahmp_ompl.collision import CollisionChecker, CollisionOptions
-from ahmp_ompl.errors import OptionsError, UnknownNameError
+from ahmp_ompl.errors import InputError, OptionsError, UnknownNameError
 from ahmp_ompl.robot import RobotModel
 from ahmp_ompl.scene import Obstacle, Pose, Scene
 
@@ -262,7 +262,7 @@ def test_self_pairs_exclude_adjacent_links(
 ) -> None:
     """No self-collision pair joins two links connected by a URDF joint or on one rigid body."""
     robot: RobotModel = request.getfixturevalue(robot_fixture)
-    checker = CollisionChecker(robot, None, CollisionOptions(disable_default_contacts=False))
+    checker = CollisionChecker(robot, None, CollisionOptions(self_pairs="all_non_adjacent"))
     gm, model = robot.collision_model, robot.model
     assert checker.self_pairs, "the robot has non-adjacent link pairs to check"
     adjacent = _urdf_adjacent(robot)
@@ -327,7 +327,7 @@ def test_pair_filter_option_errors(tmp_path: Path, uvms_robot: RobotModel) -> No
         CollisionOptions(srdf=tmp_path / "none.srdf")
     broken = tmp_path / "broken.srdf"
     broken.write_text("<robot><disable_collisions")
-    with pytest.raises(OptionsError, match="not valid XML"):
+    with pytest.raises(InputError, match="not valid XML"):
         CollisionChecker(uvms_robot, None, CollisionOptions(srdf=broken))
     with pytest.raises(OptionsError, match="coal, fcl"):
         CollisionOptions(backend="bullet")  # type: ignore[arg-type]

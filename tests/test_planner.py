@@ -252,7 +252,7 @@ def test_uvms_scene_change_never_returns_a_colliding_path(uvms_robot, fresh_tank
     mid = prim.waypoints[len(prim.waypoints) // 2]
     tcp = ctx.robot.link_position(mid, "m1_link")
     ctx.scene.add(Obstacle("intruder", "sphere", Pose(tuple(tcp)), radius=0.05))
-    fcl_checker = CollisionChecker(ctx.robot, ctx.scene, CollisionOptions(backend="fcl"), reference=home)
+    fcl_checker = CollisionChecker(ctx.robot, ctx.scene, CollisionOptions(backend="fcl").exact(), reference=home)
     assert fcl_checker.in_collision(mid)
     current = home
     for g in goals:

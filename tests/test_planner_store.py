@@ -127,7 +127,7 @@ def test_store_reopened_in_a_changed_scene_revalidates(tmp_path: Path, uvms_robo
     changed = Scene.from_yaml(default_scene())
     changed.add(Obstacle("intruder", "sphere", Pose(tuple(uvms_robot.link_position(mid, "m1_link"))), radius=0.04))
     ctx2 = PlanningContext(uvms_robot, changed, reference=home)
-    fcl = CollisionChecker(uvms_robot, changed, CollisionOptions(backend="fcl"), reference=home)
+    fcl = CollisionChecker(uvms_robot, changed, CollisionOptions(backend="fcl").exact(), reference=home)
     assert fcl.in_collision(mid)
     pl2 = AHMP(ctx2.si, AHMPOptions(max_samples=1500, store=store), context=ctx2)
     assert pl2.roadmap is not None and len(pl2.hms) == 1

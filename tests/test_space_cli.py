@@ -65,11 +65,12 @@ def _first_colliding_point(
 def fcl_checker(
     uvms_robot: RobotModel, _shared_tank_scene: Scene, uvms_home: np.ndarray, uvms_srdf: Path
 ) -> CollisionChecker:
-    """An independent python-fcl checker of the UVMS in the tank (same pair filter as planning)."""
+    """An independent python-fcl checker of the UVMS in the tank (same pair filter as planning,
+    exact geometry)."""
     return CollisionChecker(
         uvms_robot,
         _shared_tank_scene,
-        CollisionOptions(backend="fcl", srdf=uvms_srdf),
+        CollisionOptions(backend="fcl", srdf=uvms_srdf).exact(),
         reference=uvms_home,
     )
 
