@@ -547,10 +547,7 @@ class _FclBackend:
         for (a, b, _), margin in zip(self.scene_pairs, self.scene_margins, strict=True):
             if closer(a, b, margin):
                 return True
-        for a, b, _ in self.self_pairs:
-            if closer(a, b, self.self_margin):
-                return True
-        return False
+        return any(closer(a, b, self.self_margin) for a, b, _ in self.self_pairs)
 
     def clearance(self, q: np.ndarray, robot_geoms: set[int] | None = None) -> float:
         self._place(q)
