@@ -724,8 +724,8 @@ def _joint_motions(model: pin.Model) -> dict[int, tuple[np.ndarray, np.ndarray]]
     for j in range(1, model.njoints):
         if model.nvs[j] != 1:
             continue
-        jac = pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL)
-        col = np.array(jac[:, model.idx_vs[j]], dtype=float)
+        jac = np.asarray(pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL), dtype=float)
+        col = jac.reshape(6, model.nv)[:, model.idx_vs[j]]  # a 1-DOF model's Jacobian comes back 1-D
         out[j] = (col[:3], col[3:])
     return out
 

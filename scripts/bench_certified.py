@@ -68,6 +68,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--motions", type=int, default=10_000, help="accepted motions to re-check (default 10000)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--progress", type=int, default=1000, help="print a partial table every N accepted motions")
     args = ap.parse_args()
     cert = _context(0.005, 0.005)
     prev = _context(0.005, 0.0)
@@ -81,7 +82,7 @@ def main() -> None:
     t0 = time.perf_counter()
     accepted = 0
     while accepted < args.motions:
-        share, kind, scale = MIX[int(rng.choice(len(MIX), p=shares))]
+        _share, kind, scale = MIX[int(rng.choice(len(MIX), p=shares))]
         a, b = _motion(cert, rng, kind, scale)
         s = stats[kind]
         s["tried"] += 1
@@ -98,10 +99,19 @@ def main() -> None:
             s["cert_bad"] += ok_c and not free
             s["prev_bad"] += ok_p and not free
         accepted += ok_c
-    elapsed = time.perf_counter() - t0
-    print(f"UVMS in the tank, seed {args.seed}: {accepted} motions accepted by the certified checker, "
-          f"re-checked by python-fcl (exact geometry, all non-adjacent pairs) every {step:.5f} "
-          f"(<= {RECHECK_DISPLACEMENT * 1000:g} mm, L = {big_l:.3f}); {elapsed:.0f} s")
+        if ok_c and accepted % args.progress == 0 and accepted < args.motions:
+            _table(stats, cert, prev, step, big_l, accepted, args.seed, time.perf_counter() - t0, partial=True)
+    _table(stats, cert, prev, step, big_l, accepted, args.seed, time.perf_counter() - t0, partial=False)
+
+
+def _table(
+    stats: dict[str, dict[str, int]], cert: PlanningContext, prev: PlanningContext, step: float, big_l: float,
+    accepted: int, seed: int, elapsed: float, *, partial: bool,
+) -> None:
+    """Print the results table (``partial``: a progress snapshot)."""
+    print(("[partial] " if partial else "") + f"UVMS in the tank, seed {seed}: {accepted} motions accepted by the "
+          f"certified checker, re-checked by python-fcl (exact geometry, all non-adjacent pairs) every "
+          f"{step:.5f} (<= {RECHECK_DISPLACEMENT * 1000:g} mm, L = {big_l:.3f}); {elapsed:.0f} s")
     print(f"certified step {cert.motion_step:.5f} (L_obs {cert.checker.obstacle_speed_bound:.3f}, "
           f"L_self {cert.checker.self_speed_bound:.3f}); previous step {prev.motion_step:.5f}")
     head = ("motions", "tried", "accepted cert/prev", "collide cert/prev", "checks/motion cert/prev", "ratio")
@@ -110,8 +120,7 @@ def main() -> None:
     for name, s in [*stats.items(), ("all", tot)]:
         cc, pc = s["cert_checks"] / max(1, s["tried"]), s["prev_checks"] / max(1, s["tried"])
         print(f"{name} | {s['tried']} | {s['cert_ok']}/{s['prev_ok']} | {s['cert_bad']}/{s['prev_bad']} | "
-              f"{cc:.1f}/{pc:.1f} | {cc / max(pc, 1e-9):.2f}")
-
+              f"{cc:.1f}/{pc:.1f} | {cc / max(pc, 1e-9):.2f}", flush=True)
 
 if __name__ == "__main__":
     main()

@@ -212,3 +212,19 @@ def test_accepted_motions_are_free_on_exact_geometry(cli_context: PlanningContex
             n = max(1, math.ceil(float(np.linalg.norm(b - a)) / step))
             assert verifier.segment_free(a, b, n), (a.tolist(), b.tolist())
     assert accepted > 50
+
+
+def test_speed_bound_of_a_one_link_arm(tmp_path: Path) -> None:
+    """A 0.4 m box arm on one revolute joint: L lies between its far corner's radius and the
+    bound's bounding-sphere slack."""
+    urdf = tmp_path / "one.urdf"
+    urdf.write_text(
+        '<robot name="one"><link name="base"/><link name="arm"><collision><origin xyz="0.2 0 0"/>'
+        '<geometry><box size="0.4 0.05 0.05"/></geometry></collision></link>'
+        '<joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>'
+        '<limit lower="-1" upper="1" velocity="1" effort="1"/></joint></robot>'
+    )
+    checker = CollisionChecker(RobotModel.from_urdf(urdf), None)
+    corner = math.hypot(0.4, 0.025)  # the far corners' distance from the axis
+    assert corner <= checker.obstacle_speed_bound <= 0.41
+    assert checker.certified_step == pytest.approx(2 * 0.005 / checker.obstacle_speed_bound, rel=2e-3)
