@@ -74,6 +74,7 @@ from .selfcollision import (
     adjacent_link_pairs,
     compute_collision_matrix,
     joints_adjacent,
+    robot_matrix_without_srdf,
 )
 
 logger = logging.getLogger(__name__)
@@ -239,7 +240,9 @@ class CollisionChecker:
             )
             disabled = set(self.matrix.pairs())
         else:
-            self.matrix = _auto_matrix(self.robot, opts)
+            self.matrix = robot_matrix_without_srdf(
+                self.robot, samples=opts.matrix_samples, disabled_pairs=opts.disabled_pairs
+            )
             disabled = set(self.matrix.pairs())
         pairs: list[tuple[int, int]] = []
         if opts.self_collision:
@@ -602,25 +605,6 @@ def _obstacle_to_fcl(ob: Obstacle, pad: float = 0.0) -> object:
     if ctor is not None:
         return ctor(*_padded_dims(ob, pad))
     return _mesh_to_fcl(str(ob.file), np.asarray(ob.scale))
-
-
-def _auto_matrix(robot: RobotModel, options: CollisionOptions) -> CollisionMatrix:
-    """The computed collision matrix of a robot loaded without an SRDF, logged once per matrix."""
-    from . import selfcollision
-
-    before = len(selfcollision._CACHE)
-    matrix = compute_collision_matrix(
-        robot, samples=options.matrix_samples, seed=0, disabled_pairs=options.disabled_pairs
-    )
-    if len(selfcollision._CACHE) > before:
-        counts = {r: len(matrix.by_reason(r)) for r in ("adjacent", "always", "user")}
-        logger.info(
-            "%s has no SRDF: self-collision matrix computed from %d samples, %d pairs disabled "
-            "(%d adjacent, %d always in collision, %d user); 'ahmp robot srdf' writes it for shipping",
-            robot.urdf_path.name, matrix.samples, len(matrix.disabled),
-            counts["adjacent"], counts["always"], counts["user"],
-        )
-    return matrix
 
 
 class MotionBounds:

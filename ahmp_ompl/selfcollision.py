@@ -256,3 +256,22 @@ def compute_collision_matrix(
     matrix = CollisionMatrix(disabled, samples, seed)
     _CACHE[key] = matrix
     return matrix
+
+
+def robot_matrix_without_srdf(
+    robot: RobotModel, *, samples: int = DEFAULT_MATRIX_SAMPLES, disabled_pairs: Iterable[tuple[str, str]] = ()
+) -> CollisionMatrix:
+    """The matrix of a robot loaded without an SRDF (seed 0), with one info line the first time it
+    is computed in the process (how many pairs, and how to ship them)."""
+    key = _cache_key(robot, samples, 0, None, frozenset(frozenset(p) for p in disabled_pairs))
+    fresh = key not in _CACHE
+    matrix = compute_collision_matrix(robot, samples=samples, seed=0, disabled_pairs=disabled_pairs)
+    if fresh:
+        counts = {r: len(matrix.by_reason(r)) for r in ("adjacent", "always", "user")}
+        logger.info(
+            "%s has no SRDF: self-collision matrix computed from %d samples, %d pairs disabled "
+            "(%d adjacent, %d always in collision, %d user); 'ahmp robot srdf' writes it for shipping",
+            robot.urdf_path.name, matrix.samples, len(matrix.disabled),
+            counts["adjacent"], counts["always"], counts["user"],
+        )
+    return matrix

@@ -124,7 +124,7 @@ def test_context_without_srdf_rejects_what_the_old_filter_accepted(
 ) -> None:
     """A context built without an SRDF (README example) accepts no configuration that collides
     with every non-adjacent pair enabled, and says once that it computed the matrix."""
-    with caplog.at_level(logging.INFO, logger="ahmp_ompl.collision"):
+    with caplog.at_level(logging.INFO, logger="ahmp_ompl.selfcollision"):
         opts = CollisionOptions(matrix_samples=1234)  # a fresh cache key: the line is logged
         ctx = PlanningContext(uvms_robot, None, collision=opts)
         PlanningContext(uvms_robot, None, collision=opts)
