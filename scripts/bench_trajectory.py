@@ -163,9 +163,8 @@ def main() -> None:
     other = None
     if args.verify:
         other_backend: Literal["coal", "fcl"] = "fcl" if checker.backend == "coal" else "coal"
-        exact = ctx.exact_checker  # the planning checker's options without the obstacle padding
         other = CollisionChecker(
-            robot, ctx.scene, replace(exact.options, backend=other_backend), reference=exact.reference,
+            robot, ctx.scene, checker.options.verifier(other_backend), reference=checker.reference,
         )
 
     rows: list[dict[str, float]] = []

@@ -13,7 +13,7 @@ import math
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, Literal, TextIO
 
 import numpy as np
@@ -172,11 +172,10 @@ def request_from_args(robot: RobotModel, args: argparse.Namespace) -> Trajectory
 
 
 def other_backend_checker(ctx: PlanningContext) -> CollisionChecker:
-    """A checker of the same robot and scene with the other collision backend on the exact
-    geometry (the options of the context's exact checker), for ``--verify``."""
-    exact = ctx.exact_checker
-    other: Literal["coal", "fcl"] = "fcl" if exact.backend == "coal" else "coal"
-    return CollisionChecker(ctx.robot, ctx.scene, replace(exact.options, backend=other), reference=exact.reference)
+    """A checker of the same robot and scene with the other collision backend, the exact geometry
+    (no safety margins) and every non-adjacent self pair enabled, for ``--verify``."""
+    other: Literal["coal", "fcl"] = "fcl" if ctx.checker.backend == "coal" else "coal"
+    return CollisionChecker(ctx.robot, ctx.scene, ctx.checker.options.verifier(other), reference=ctx.checker.reference)
 
 
 def _parameterize(ctx: PlanningContext, legs: Sequence[np.ndarray], opts: TrajectoryOptions) -> list[Trajectory]:
