@@ -711,17 +711,3 @@ class BayesianNetwork:
 
 def _bif_row(values: np.ndarray) -> str:
     return ", ".join(f"{float(x):.12g}" for x in values)
-
-
-#: Names that moved to :mod:`ahmp_ompl.sim.disturbance`, still importable from here for now.
-_MOVED_TO_SIM = ("DisturbanceOptions", "DisturbanceSimulator", "ExecutionOutcome")
-
-
-def __getattr__(name: str) -> Any:
-    """Lazy re-export of the disturbance simulator (moved to :mod:`ahmp_ompl.sim`; importing it
-    eagerly here would be circular, since the simulator takes an :class:`Observation`)."""
-    if name in _MOVED_TO_SIM:
-        from .sim import disturbance
-
-        return getattr(disturbance, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -15,7 +15,7 @@ import json
 import logging
 import sys
 
-from ahmp_ompl.bench.soak import SoakOptions, run_soak
+from ahmp_ompl.bench.soak import SoakOptions, SoakReport, run_soak
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -30,9 +30,11 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     step = max(1, args.queries // 20)
 
-    def progress(done: int, total: int) -> None:
+    def progress(done: int, total: int, rep: SoakReport) -> None:
         if done % step == 0 or done == total:
-            print(f"  {done}/{total} queries", file=sys.stderr, flush=True)
+            print(f"  {done}/{total}: solved {rep.solved}, timeouts {rep.timeouts}, invalid {rep.invalid}, "
+                  f"crashes {rep.crashes}, wrong statuses {rep.wrong_status}, {rep.seconds:.0f} s",
+                  file=sys.stderr, flush=True)
 
     opts = SoakOptions(queries=args.queries, seed=args.seed, max_samples=args.samples, time_limit=args.time,
                        recheck_mm=args.recheck_mm)

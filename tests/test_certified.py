@@ -15,7 +15,7 @@ import pytest
 from ahmp_ompl.collision import CollisionChecker, CollisionOptions
 from ahmp_ompl.robot import RobotModel
 from ahmp_ompl.scene import Scene
-from ahmp_ompl.space import PlanningContext, SpaceOptions, load_problem
+from ahmp_ompl.space import PlanningContext, Problem, SpaceOptions, load_problem
 
 #: The measured graze (issue 8): from the SRDF home, accepted at the 0.02 rad step while the hull
 #: and the upper arm overlap by 0.014 mm for t in [0.683, 0.688].
@@ -28,15 +28,16 @@ RECHECK_DISPLACEMENT = 0.001
 FD_STEP = 1e-4
 
 
-def _cli_context() -> PlanningContext:
+@pytest.fixture(scope="module")
+def cli_problem() -> Problem:
     """The UVMS in the tank, loaded as `ahmp plan` does (SRDF, default margins)."""
-    return load_problem().context
+    return load_problem()
 
 
 @pytest.fixture(scope="module")
-def cli_context() -> PlanningContext:
+def cli_context(cli_problem: Problem) -> PlanningContext:
     """The CLI's planning context of the UVMS in the tank."""
-    return _cli_context()
+    return cli_problem.context
 
 
 def _kinova(erd_dir: Path) -> RobotModel:
@@ -113,11 +114,11 @@ def test_speed_bound_holds_on_kinova(erd_dir: Path) -> None:
     assert worst_obs > 0.2
 
 
-def test_graze_motion_is_rejected(cli_context: PlanningContext) -> None:
+def test_graze_motion_is_rejected(cli_problem: Problem) -> None:
     """The measured hull/upper-arm graze from home is rejected by OMPL's checkMotion and by
     segment_free even when asked for a single step."""
-    ctx = cli_context
-    home, goal = ctx.validate(ctx.home, "home"), np.array(GRAZE_GOAL)  # type: ignore[attr-defined]
+    ctx = cli_problem.context
+    home, goal = ctx.validate(cli_problem.home, "home"), np.array(GRAZE_GOAL)
     assert not ctx.si.checkMotion(ctx.state(home), ctx.state(goal))
     assert not ctx.checker.segment_free(home, goal, 1)
     assert not ctx.checker.check_motion(home, goal, 0.02)
@@ -186,14 +187,14 @@ def test_self_margin_rejects_near_contact_in_both_backends(uvms_robot: RobotMode
     assert found > 0
 
 
-def test_accepted_motions_are_free_on_exact_geometry(cli_context: PlanningContext) -> None:
+def test_accepted_motions_are_free_on_exact_geometry(cli_problem: Problem) -> None:
     """Short seeded motions accepted by OMPL's checkMotion never collide on the exact geometry
     with every non-adjacent pair enabled, checked at <= 1 mm of point displacement."""
-    ctx = cli_context
+    ctx = cli_problem.context
     verifier = CollisionChecker(ctx.robot, ctx.scene, ctx.checker.options.verifier())
     step = RECHECK_DISPLACEMENT / max(ctx.checker.obstacle_speed_bound, ctx.checker.self_speed_bound)
     rng = np.random.default_rng(11)
-    motions = [(ctx.validate(ctx.home, "home"), np.array(GRAZE_GOAL))]  # type: ignore[attr-defined]
+    motions = [(ctx.validate(cli_problem.home, "home"), np.array(GRAZE_GOAL))]
     while len(motions) < 150:
         a = rng.uniform(ctx.robot.lower, ctx.robot.upper)
         b = np.clip(a + rng.normal(size=ctx.dof) * 0.15, ctx.robot.lower, ctx.robot.upper)

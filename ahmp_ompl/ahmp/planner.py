@@ -104,6 +104,7 @@ class PlannerContext(Protocol):
     checker: Any
     exact_checker: Any
     options: Any
+    motion_step: float
 
     def batched_motion_validation(self) -> contextlib.AbstractContextManager[None]:
         """Faster motion checks for roadmap construction."""
@@ -909,7 +910,7 @@ class AHMP(ob.Planner):
         if self.context is not None:
             names = tuple(self.context.robot.joint_names)
             robot_hash = self.context.robot.urdf_hash
-            resolution = float(self.context.options.motion_resolution)
+            resolution = float(self.context.motion_step)  # the certified step the edges were checked at
         else:
             names = tuple(f"q{i}" for i in range(self.dim))
             robot_hash = None
@@ -919,7 +920,8 @@ class AHMP(ob.Planner):
     def _scene_fingerprint(self) -> str | None:
         if self.context is None:
             return None
-        return f"{self.context.scene.fingerprint()}:padding={self.context.checker.options.padding:g}"
+        opts = self.context.checker.options
+        return f"{self.context.scene.fingerprint()}:padding={opts.padding:g}:self_padding={opts.self_padding:g}"
 
     def _open_store(self) -> None:
         assert self.options.store is not None

@@ -3,8 +3,9 @@
 One run plans a long seeded sequence of queries on the UVMS in the tank with one AHMP planner
 (its roadmap, HMS and network kept throughout, as in use) while the world changes under it:
 
-* **repeated goals** (answered from memory when the world allows), **new goals** (random valid
-  configurations), and goals **near cached ones**;
+* **repeated goals** (answered from memory when the world allows), goals **near known ones**
+  (the shipped tank goals and earlier goals), and **new goals** (random valid configurations,
+  some in pockets of free space the roadmap cannot reach: those end in ``timeout``);
 * **obstacles dropped on cached paths**: a sphere where one of the arm's links is, part way along
   a primitive the planner holds; obstacles **removed** again and **moved**.
 
@@ -32,11 +33,12 @@ from ..errors import OptionsError
 from ..results import Status
 from ..scene import Obstacle, Pose
 from ..space import Problem, load_problem
+from .problem import load_tank_goals
 
 logger = logging.getLogger(__name__)
 
 #: Query mix (fractions of queries): repeat a known goal, a goal near a known one, a new goal.
-P_REPEAT, P_NEAR = 0.35, 0.2
+P_REPEAT, P_NEAR = 0.4, 0.35
 #: Chance that a scene change happens before a query, and the mix of changes.
 P_SCENE_CHANGE = 0.12
 P_DROP_ON_PATH, P_REMOVE = 0.6, 0.25  # the rest: move an added obstacle
@@ -58,14 +60,14 @@ class SoakOptions:
         queries: number of queries.
         seed: seed of everything random (goals, scene changes, the roadmap).
         max_samples: roadmap milestones.
-        time_limit: budget of each query (s).
+        time_limit: budget of each query (s); growth past the roadmap stops there.
         recheck_mm: largest motion of any robot point between two states the judge checks (mm).
     """
 
     queries: int = 300
     seed: int = 0
     max_samples: int = 1000
-    time_limit: float = 2.0
+    time_limit: float = 1.0
     recheck_mm: float = 1.0
 
     def __post_init__(self) -> None:
@@ -130,7 +132,7 @@ def recheck_step(checker: CollisionChecker, recheck_mm: float) -> float:
     return recheck_mm * 1e-3 / bound if bound > 0 else math.inf
 
 
-def run_soak(options: SoakOptions, *, progress: Callable[[int, int], None] | None = None) -> SoakReport:
+def run_soak(options: SoakOptions, *, progress: Callable[[int, int, SoakReport], None] | None = None) -> SoakReport:
     """Run one soak (see the module docstring) and return what it saw."""
     t0 = time.perf_counter()
     problem = load_problem()
@@ -141,7 +143,7 @@ def run_soak(options: SoakOptions, *, progress: Callable[[int, int], None] | Non
     planner = AHMP(ctx.si, AHMPOptions(max_samples=options.max_samples, seed=options.seed), context=ctx)
     planner.ensure_roadmap()
     start = np.asarray(problem.home, dtype=float)
-    known: list[np.ndarray] = []
+    known: list[np.ndarray] = [np.asarray(g, dtype=float) for g in load_tank_goals()[1]]
     added: list[str] = []
     report = SoakReport()
     for n in range(options.queries):
@@ -154,10 +156,12 @@ def run_soak(options: SoakOptions, *, progress: Callable[[int, int], None] | Non
         report.queries += 1
         _judge(report, res, start, goal, ctx, judge, scene.version)
         if res.solved:
-            known.append(goal)
+            if not any(np.array_equal(goal, k) for k in known):
+                known.append(goal)
             start = goal
         if progress is not None:
-            progress(n + 1, options.queries)
+            report.seconds = time.perf_counter() - t0
+            progress(n + 1, options.queries, report)
     report.seconds = time.perf_counter() - t0
     return report
 

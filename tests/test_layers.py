@@ -1,0 +1,74 @@
+"""The package's layers: no module imports one above it (so there is no import cycle across
+layers), and every module opens with a docstring saying its job."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "ahmp_ompl"
+
+#: Layers, bottom first; a module may import its own layer and the ones below. A package is one
+#: layer (its modules may import each other).
+LAYERS: tuple[tuple[str, ...], ...] = (
+    ("errors", "results", "jsonutil"),
+    ("resources",),
+    ("robot", "scene"),
+    ("srdf",),
+    ("selfcollision",),
+    ("collision",),
+    ("space", "ik"),
+    ("ompl_planners",),
+    ("roadmap", "search"),
+    ("hms", "belief"),
+    ("store",),
+    ("trajectory",),
+    ("sim",),
+    ("ahmp", "planner"),
+    ("bench",),
+    ("cli",),
+    ("__init__",),
+)
+RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}
+
+
+def _unit(path: Path) -> str:
+    rel = path.relative_to(PACKAGE)
+    return rel.parts[0] if len(rel.parts) > 1 else rel.stem
+
+
+def _imported_units(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    depth = len(path.relative_to(PACKAGE).parts)  # 1 for top-level modules, 2 inside a package
+    out: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.level > 0:
+            if node.level == depth:  # relative to the package root
+                if node.module:
+                    out.add(node.module.split(".")[0])
+                else:
+                    out.update(a.name.split(".")[0] for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("ahmp_ompl."):
+            out.add(node.module.split(".")[1])
+    return out
+
+
+MODULES = sorted(p for p in PACKAGE.rglob("*.py") if "_data" not in p.parts)
+
+
+@pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_no_module_imports_a_layer_above_it(path: Path) -> None:
+    """Each module imports only its own layer and the layers below (the list above)."""
+    unit = _unit(path)
+    assert unit in RANK, f"{unit} has no layer in tests/test_layers.py; add it"
+    above = sorted(u for u in _imported_units(path) if u in RANK and RANK[u] > RANK[unit])
+    assert not above, f"{path.relative_to(PACKAGE)} imports {above}, above its layer"
+
+
+@pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_every_module_says_its_job(path: Path) -> None:
+    """Each module opens with a docstring."""
+    doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8")))
+    assert doc and len(doc.split()) >= 3, f"{path.relative_to(PACKAGE)} has no module docstring"
