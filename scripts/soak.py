@@ -27,8 +27,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--recheck-mm", type=float, default=1.0)
     p.add_argument("--json", help="write the report here")
     args = p.parse_args(argv)
-    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    step = max(1, args.queries // 20)
+    logging.basicConfig(level=logging.ERROR, format="%(levelname)s %(name)s: %(message)s")
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LOG_ERROR)  # PRM's "setup called multiple times" while the roadmap grows
+    step = max(1, min(100, args.queries // 20))
 
     def progress(done: int, total: int, rep: SoakReport) -> None:
         if done % step == 0 or done == total:

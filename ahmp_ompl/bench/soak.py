@@ -108,21 +108,40 @@ class SoakReport:
 
 
 class _Judge:
-    """The independent re-check: python-fcl, exact geometry, every non-adjacent self pair."""
+    """The independent re-check: python-fcl, exact geometry, every non-adjacent self pair.
+
+    Each segment is sampled so that no point of the robot moves more than ``recheck_mm`` between
+    checked states: relative to the world by at most ``max_g sum_k r_gk |dq_k|`` (the per-joint
+    speed bounds of :class:`~ahmp_ompl.collision.MotionBounds`) and relative to another link by
+    at most ``L_self |dq|``. Verdicts are memoized per segment and world (roadmap edges recur).
+    """
 
     def __init__(self, problem: Problem, recheck_mm: float) -> None:
         ctx = problem.context
         self.robot = ctx.robot
         self.checker = CollisionChecker(ctx.robot, ctx.scene, ctx.checker.options.verifier("fcl"))
-        self.step = recheck_step(self.checker, recheck_mm)
-        self._memo: dict[tuple[bytes, int], bool] = {}
+        self.delta = recheck_mm * 1e-3
+        bounds = self.checker._bounds
+        self.per_joint = np.array([bounds.vector(g) for g in range(self.checker.n_robot_geoms)])
+        self.self_bound = float(self.checker.self_speed_bound)
+        self._memo: dict[tuple[bytes, bytes, int], bool] = {}
+
+    def states(self, a: np.ndarray, b: np.ndarray) -> int:
+        """States checked on the segment a -> b (end included)."""
+        d = np.abs(np.asarray(b) - np.asarray(a))
+        move = max(float((self.per_joint @ d).max(initial=0.0)), self.self_bound * float(np.linalg.norm(d)))
+        return max(1, math.ceil(move / self.delta))
 
     def path_ok(self, path: np.ndarray, version: int) -> bool:
-        key = (np.ascontiguousarray(path).tobytes(), version)
-        if key not in self._memo:
-            limits = all(self.robot.within_limits(q) for q in path)
-            self._memo[key] = limits and self.checker.first_invalid_segment(path, self.step) is None
-        return self._memo[key]
+        if not all(self.robot.within_limits(q) for q in path) or self.checker.in_collision(path[0]):
+            return False
+        for a, b in zip(path[:-1], path[1:], strict=True):
+            key = (a.tobytes(), b.tobytes(), version)
+            if key not in self._memo:
+                self._memo[key] = self.checker.segment_free(a, b, self.states(a, b))
+            if not self._memo[key]:
+                return False
+        return True
 
 
 def recheck_step(checker: CollisionChecker, recheck_mm: float) -> float:
@@ -178,7 +197,7 @@ def _judge(report: SoakReport, res: Any, start: np.ndarray, goal: np.ndarray, ct
     if status is Status.EXACT_SOLUTION:
         report.solved += 1
         report.sources[str(res.source)] = report.sources.get(str(res.source), 0) + 1
-        path = np.asarray(res.path)
+        path = np.ascontiguousarray(res.path, dtype=float)
         ends = np.allclose(path[0], start, atol=1e-9) and np.allclose(path[-1], goal, atol=1e-9)
         report.rechecked += 1
         if not (ends and judge.path_ok(path, version)):
