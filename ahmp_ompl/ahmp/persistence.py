@@ -14,13 +14,16 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
+from ompl import base as ob
+
 from ..belief import BayesianNetwork
-from ..errors import InputError, StoreDamagedError
+from ..errors import InputError, OptionsError, StoreDamagedError
 from ..hms import HeuristicMotionSpace, Primitive
-from ..roadmap import Roadmap
+from ..roadmap import Roadmap, RoadmapBuilder, RoadmapOptions
 from ..store import FORMAT_VERSION, ExperienceStore, Fingerprint
 
 logger = logging.getLogger(__name__)
@@ -181,6 +184,59 @@ class PlannerStore:
         self._store.close()
 
 
+def _package_version() -> str:
+    try:
+        return version("ahmp_ompl")
+    except PackageNotFoundError:  # a source tree on sys.path without an install
+        return "0+unknown"
+
+
+def problem_fingerprint(si: ob.SpaceInformation, context: Any | None) -> Fingerprint:
+    """The store fingerprint of a planning problem: robot hash, planning joints, bounds and the
+    motion-check step its roadmap edges are validated at (the certified step with a context)."""
+    space = si.getStateSpace()
+    dim = int(si.getStateDimension())
+    bounds = space.getBounds() if hasattr(space, "getBounds") else None
+    lower = tuple(float(bounds.low[i]) for i in range(dim)) if bounds is not None else ()
+    upper = tuple(float(bounds.high[i]) for i in range(dim)) if bounds is not None else ()
+    if context is not None:
+        names = tuple(context.robot.joint_names)
+        robot_hash = context.robot.urdf_hash
+        resolution = float(context.motion_step)
+    else:
+        names = tuple(f"q{i}" for i in range(dim))
+        robot_hash = None
+        resolution = float(si.getStateValidityCheckingResolution())
+    return Fingerprint(FORMAT_VERSION, _package_version(), robot_hash, names, lower, upper, resolution)
+
+
+def scene_fingerprint(context: Any | None) -> str | None:
+    """What the stored motions were validated against: the scene and both safety margins."""
+    if context is None:
+        return None
+    opts = context.checker.options
+    return f"{context.scene.fingerprint()}:padding={opts.padding:g}:self_padding={opts.self_padding:g}"
+
+
+def resume_builder(
+    si: ob.SpaceInformation, options: RoadmapOptions, roadmap: Roadmap, meta: dict[str, Any], store: Path
+) -> RoadmapBuilder | None:
+    """A builder that continues a stored roadmap's growth (a partial one towards
+    ``max_samples``, a complete one past it when a query needs more), or ``None``."""
+    resume = meta.get("resume")
+    if resume is None:
+        return None
+    try:
+        builder = RoadmapBuilder.resume(si, options, roadmap, resume)
+    except (OptionsError, InputError) as exc:
+        logger.info("store %s: roadmap growth cannot be resumed (%s)", store, exc)
+        return None
+    if not roadmap.complete:
+        logger.info("store %s: partial roadmap of %d of %s milestones; the next solve resumes it",
+                    store, roadmap.n_vertices, meta.get("max_samples"))
+    return builder
+
+
 def outcome_record(prim: Primitive, success: bool, obs: Any, tracking_error: float | None) -> dict[str, Any]:
     """The outcome-log record of one execution of ``prim``."""
     return {
@@ -195,4 +251,7 @@ def outcome_record(prim: Primitive, success: bool, obs: Any, tracking_error: flo
     }
 
 
-__all__ = ["FORMAT_VERSION", "NEVER_VALIDATED", "Loaded", "PlannerStore", "outcome_record"]
+__all__ = [
+    "FORMAT_VERSION", "NEVER_VALIDATED", "Loaded", "PlannerStore", "outcome_record", "problem_fingerprint",
+    "resume_builder", "scene_fingerprint",
+]

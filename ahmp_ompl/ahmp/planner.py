@@ -48,7 +48,6 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
-from importlib.metadata import PackageNotFoundError, version
 from typing import Any, Protocol
 
 import numpy as np
@@ -56,7 +55,7 @@ from ompl import base as ob
 from ompl import geometric as og
 
 from ..belief import BayesianNetwork, Observation, PathFeatures
-from ..errors import ConfigurationError, InputError, OptionsError, PlanningError
+from ..errors import ConfigurationError, OptionsError, PlanningError
 from ..hms import HeuristicMotionSpace, Primitive
 from ..results import Source, Status
 from ..roadmap import (
@@ -64,14 +63,21 @@ from ..roadmap import (
     RoadmapBuilder,
     SearchResult,
     array_to_state,
-    astar,
     connect,
     state_to_array,
 )
-from ..store import FORMAT_VERSION, Fingerprint
+from ..store import Fingerprint
 from .cost import ClearanceOracle, CostModel, CostWeights
+from .lazy import lazy_astar
 from .options import UNBOUNDED_QUERY_GROWTH, AHMPOptions
-from .persistence import NEVER_VALIDATED, PlannerStore, outcome_record
+from .persistence import (
+    NEVER_VALIDATED,
+    PlannerStore,
+    outcome_record,
+    problem_fingerprint,
+    resume_builder,
+    scene_fingerprint,
+)
 from .result import QueryResult
 from .world import INVALID, UNKNOWN, VALID, RoadmapValidity, TaggedCache, WorldTracker
 
@@ -81,19 +87,10 @@ logger = logging.getLogger(__name__)
 CONNECTION_CACHE_SIZE = 512
 #: Waypoints past a ramp corner tried for a straight shortcut at each end of a highway path.
 RAMP_SHORTCUT_TRIES = 3
-#: Lazy re-validation rounds before a search gives up (each round removes >= 1 invalid edge).
-MAX_LAZY_ROUNDS = 200
 #: Growth past the roadmap while start and goal are not connected: each round adds this
 #: fraction of the current milestones (at least GROWTH_MIN_MILESTONES), then searches again.
 GROWTH_FRACTION = 0.1
 GROWTH_MIN_MILESTONES = 100
-
-
-def _package_version() -> str:
-    try:
-        return version("ahmp_ompl")
-    except PackageNotFoundError:  # a source tree on sys.path without an install
-        return "0+unknown"
 
 
 class PlannerContext(Protocol):
@@ -636,75 +633,17 @@ class AHMP(ob.Planner):
             return np.vstack([q[None, :], verts]), np.concatenate([[-1], ids]).astype(np.int64), res.expansions
         return np.vstack([verts, q[None, :]]), np.concatenate([ids, [-1]]).astype(np.int64), res.expansions
 
-    # ------------------------------------------------------------------ search with lazy re-validation
+    # ------------------------------------------------------------------ search
     def _search(
         self, starts: list[tuple[int, float]], goals: list[tuple[int, float]], cost: CostModel,
         stop: Callable[[], bool], world: int,
     ) -> SearchResult:
-        """A* with lazy re-validation of edges and vertices in a world the roadmap was not grown
-        in (each round re-checks the found path's unknown parts and masks what failed)."""
+        """A* under ``cost`` with lazy re-validation in a world the roadmap was not grown in."""
         assert self.roadmap is not None
-        validity = self._validity_for(world)
-        base = self._edge_cost_array(cost)
-        scale = cost.heuristic_scale
-        total = 0
-        for _ in range(MAX_LAZY_ROUNDS):
-            ec = base
-            if validity.has_invalid:
-                ec = np.where(validity.edge < 0, np.inf, base if base is not None else np.asarray(self.roadmap.weights))
-            res = astar(
-                self.roadmap, starts, goals, heuristic="euclidean" if scale > 0 else "zero",
-                heuristic_scale=scale, edge_cost=ec, ptc=stop,
-            )
-            total += res.expansions
-            if not res.found or validity.trusted:
-                return SearchResult(res.path, res.cost, total, res.stopped)
-            assert res.path is not None
-            if self._lazy_check(res.path, validity):
-                return SearchResult(res.path, res.cost, total, res.stopped)
-            starts = [(v, c) for v, c in starts if validity.vertex[v] != INVALID]
-            goals = [(v, c) for v, c in goals if validity.vertex[v] != INVALID]
-        return SearchResult(None, math.inf, total, False)
-
-    def _lazy_check(self, path: Sequence[int], validity: RoadmapValidity) -> bool:
-        """Validate the unknown vertices and edges of a roadmap path; mark the bad ones."""
-        assert self.roadmap is not None
-        rm = self.roadmap
-        ok = True
-        for v in path:
-            if validity.vertex[v] == UNKNOWN:
-                validity.vertex[v] = VALID if self._valid(rm.vertices[v]) else INVALID
-            if validity.vertex[v] == INVALID:
-                ok = False
-                self._invalidate_vertex(v, validity)
-        if not ok:
-            return False
-        for a, b in zip(path[:-1], path[1:], strict=True):
-            k = self._edge_index(a, b)
-            if validity.edge[k] == UNKNOWN:
-                good = self._motion_ok(rm.vertices[a], rm.vertices[b])
-                validity.edge[k] = validity.edge[self._edge_index(b, a)] = VALID if good else INVALID
-                validity.has_invalid |= not good
-            if validity.edge[k] == INVALID:
-                ok = False
-        return ok
-
-    def _invalidate_vertex(self, v: int, validity: RoadmapValidity) -> None:
-        assert self.roadmap is not None
-        rm = self.roadmap
-        for k in range(rm.indptr[v], rm.indptr[v + 1]):
-            validity.edge[k] = INVALID
-            validity.edge[self._edge_index(int(rm.indices[k]), v)] = INVALID
-        validity.has_invalid = True
-
-    def _edge_index(self, a: int, b: int) -> int:
-        assert self.roadmap is not None
-        rm = self.roadmap
-        lo, hi = int(rm.indptr[a]), int(rm.indptr[a + 1])
-        k = lo + int(np.searchsorted(rm.indices[lo:hi], b))
-        if k >= hi or rm.indices[k] != b:
-            raise PlanningError(f"roadmap has no edge {a}-{b}")
-        return k
+        return lazy_astar(
+            self.roadmap, self._validity_for(world), starts, goals, edge_cost=self._edge_cost_array(cost),
+            heuristic_scale=cost.heuristic_scale, stop=stop, state_valid=self._valid, motion_valid=self._motion_ok,
+        )
 
     # ------------------------------------------------------------------ costs
     def _objective(self, pdef: ob.ProblemDefinition) -> Any:
@@ -903,29 +842,12 @@ class AHMP(ob.Planner):
 
     # ------------------------------------------------------------------ persistence
     def fingerprint(self) -> Fingerprint:
-        """The store fingerprint of this problem (robot hash, joints, bounds, resolution)."""
-        bounds = self._space.getBounds() if hasattr(self._space, "getBounds") else None
-        lower = tuple(float(bounds.low[i]) for i in range(self.dim)) if bounds is not None else ()
-        upper = tuple(float(bounds.high[i]) for i in range(self.dim)) if bounds is not None else ()
-        if self.context is not None:
-            names = tuple(self.context.robot.joint_names)
-            robot_hash = self.context.robot.urdf_hash
-            resolution = float(self.context.motion_step)  # the certified step the edges were checked at
-        else:
-            names = tuple(f"q{i}" for i in range(self.dim))
-            robot_hash = None
-            resolution = float(self._si.getStateValidityCheckingResolution())
-        return Fingerprint(FORMAT_VERSION, _package_version(), robot_hash, names, lower, upper, resolution)
-
-    def _scene_fingerprint(self) -> str | None:
-        if self.context is None:
-            return None
-        opts = self.context.checker.options
-        return f"{self.context.scene.fingerprint()}:padding={opts.padding:g}:self_padding={opts.self_padding:g}"
+        """The store fingerprint of this problem (robot hash, joints, bounds, check step)."""
+        return problem_fingerprint(self._si, self.context)
 
     def _open_store(self) -> None:
         assert self.options.store is not None
-        self._store = PlannerStore(self.options.store, self.fingerprint(), self._scene_fingerprint())
+        self._store = PlannerStore(self.options.store, self.fingerprint(), scene_fingerprint(self.context))
         loaded = self._store.load()
         world = self.world.version
         if loaded.roadmap is not None:
@@ -936,7 +858,7 @@ class AHMP(ob.Planner):
                     self.options.store, meta.get("max_samples"), meta.get("seed"), self.options.max_samples,
                     self.options.seed,
                 )
-            self._builder = self._resume_builder(loaded.roadmap, meta)
+            self._builder = resume_builder(self._si, self.options.roadmap_options(), loaded.roadmap, meta, self._store.path)
             self._install_roadmap(loaded.roadmap, None, trusted_in=world if loaded.same_scene else None)
         if loaded.hms is not None:
             self.hms = loaded.hms
@@ -950,22 +872,6 @@ class AHMP(ob.Planner):
             self.getName(), self.options.store, "loaded" if self.roadmap is not None else "absent",
             len(self.hms), self.belief.num_outcomes,
         )
-
-    def _resume_builder(self, roadmap: Roadmap, meta: dict[str, Any]) -> RoadmapBuilder | None:
-        """A builder that continues the stored roadmap's growth (a partial one towards
-        ``max_samples``, a complete one past it when a query needs more), or ``None``."""
-        resume = meta.get("resume")
-        if resume is None:
-            return None
-        try:
-            builder = RoadmapBuilder.resume(self._si, self.options.roadmap_options(), roadmap, resume)
-        except (OptionsError, InputError) as exc:
-            logger.info("store %s: roadmap growth cannot be resumed (%s)", self.options.store, exc)
-            return None
-        if not roadmap.complete:
-            logger.info("store %s: partial roadmap of %d of %s milestones; the next solve resumes it",
-                        self.options.store, roadmap.n_vertices, meta.get("max_samples"))
-        return builder
 
     def _roadmap_meta(self) -> dict[str, Any]:
         rm = self.roadmap

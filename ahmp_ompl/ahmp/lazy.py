@@ -1,0 +1,102 @@
+"""A* on a roadmap whose edges may be stale: lazy re-validation, as LazyPRM does.
+
+In the world a roadmap was grown in, its edges are valid and A* runs once. In any other world its
+flags (:class:`~ahmp_ompl.ahmp.world.RoadmapValidity`) start unknown; each round searches, checks
+the unknown vertices and edges of the path found, masks what failed and searches again, so only
+the edges on candidate paths are ever re-checked.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from ..errors import PlanningError
+from ..roadmap import Roadmap, SearchResult, astar
+from .world import INVALID, UNKNOWN, VALID, RoadmapValidity
+
+#: Re-validation rounds before a search gives up (each round masks at least one invalid edge or
+#: vertex; 200 covers a scene change that blocks every edge near a long path).
+MAX_LAZY_ROUNDS = 200
+
+
+def lazy_astar(
+    roadmap: Roadmap,
+    validity: RoadmapValidity,
+    starts: list[tuple[int, float]],
+    goals: list[tuple[int, float]],
+    *,
+    edge_cost: np.ndarray | None,
+    heuristic_scale: float,
+    stop: Callable[[], bool],
+    state_valid: Callable[[np.ndarray], bool],
+    motion_valid: Callable[[np.ndarray, np.ndarray], bool],
+) -> SearchResult:
+    """A* from the virtual start over ``starts`` to the virtual goal over ``goals`` (``(vertex,
+    cost)`` connections), on ``edge_cost`` (``None``: the roadmap's lengths), re-validating the
+    found path's unknown parts with ``state_valid`` / ``motion_valid`` until it is valid."""
+    total = 0
+    for _ in range(MAX_LAZY_ROUNDS):
+        ec = edge_cost
+        if validity.has_invalid:
+            base = edge_cost if edge_cost is not None else np.asarray(roadmap.weights)
+            ec = np.where(validity.edge < 0, np.inf, base)
+        res = astar(
+            roadmap, starts, goals, heuristic="euclidean" if heuristic_scale > 0 else "zero",
+            heuristic_scale=heuristic_scale, edge_cost=ec, ptc=stop,
+        )
+        total += res.expansions
+        if not res.found or validity.trusted:
+            return SearchResult(res.path, res.cost, total, res.stopped)
+        assert res.path is not None
+        if _check_path(roadmap, validity, res.path, state_valid, motion_valid):
+            return SearchResult(res.path, res.cost, total, res.stopped)
+        starts = [(v, c) for v, c in starts if validity.vertex[v] != INVALID]
+        goals = [(v, c) for v, c in goals if validity.vertex[v] != INVALID]
+    return SearchResult(None, math.inf, total, False)
+
+
+def _check_path(
+    roadmap: Roadmap, validity: RoadmapValidity, path: Sequence[int],
+    state_valid: Callable[[np.ndarray], bool], motion_valid: Callable[[np.ndarray, np.ndarray], bool],
+) -> bool:
+    """Validate the unknown vertices and edges of a roadmap path; mark the bad ones."""
+    ok = True
+    for v in path:
+        if validity.vertex[v] == UNKNOWN:
+            validity.vertex[v] = VALID if state_valid(roadmap.vertices[v]) else INVALID
+        if validity.vertex[v] == INVALID:
+            ok = False
+            _invalidate_vertex(roadmap, validity, v)
+    if not ok:
+        return False
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        k = edge_index(roadmap, a, b)
+        if validity.edge[k] == UNKNOWN:
+            good = motion_valid(roadmap.vertices[a], roadmap.vertices[b])
+            validity.edge[k] = validity.edge[edge_index(roadmap, b, a)] = VALID if good else INVALID
+            validity.has_invalid |= not good
+        if validity.edge[k] == INVALID:
+            ok = False
+    return ok
+
+
+def _invalidate_vertex(roadmap: Roadmap, validity: RoadmapValidity, v: int) -> None:
+    for k in range(roadmap.indptr[v], roadmap.indptr[v + 1]):
+        validity.edge[k] = INVALID
+        validity.edge[edge_index(roadmap, int(roadmap.indices[k]), v)] = INVALID
+    validity.has_invalid = True
+
+
+def edge_index(roadmap: Roadmap, a: int, b: int) -> int:
+    """Index of edge a -> b in the roadmap's CSR arrays."""
+    lo, hi = int(roadmap.indptr[a]), int(roadmap.indptr[a + 1])
+    k = lo + int(np.searchsorted(roadmap.indices[lo:hi], b))
+    if k >= hi or roadmap.indices[k] != b:
+        raise PlanningError(f"roadmap has no edge {a}-{b}")
+    return k
+
+
+__all__ = ["MAX_LAZY_ROUNDS", "edge_index", "lazy_astar"]
