@@ -52,6 +52,7 @@ from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
 from ahmp_ompl.errors import ConfigurationError, InputError, OptionsError, PlanningError
+from ahmp_ompl.search import CsrGraph, astar_csr
 
 __all__ = [
     "ROADMAP_FORMAT_VERSION",
@@ -63,6 +64,7 @@ __all__ = [
     "array_to_path",
     "array_to_state",
     "astar",
+    "astar_reference",
     "astar_vertices",
     "build_roadmap",
     "connect",
@@ -429,7 +431,8 @@ class Roadmap:
         self.seed = seed
         self._kdtree: cKDTree | None = None
         self._lists: _SearchLists | None = None
-        self._cost_cache: tuple[np.ndarray, list[float], float] | None = None
+        self._cost_cache: tuple[np.ndarray, list[float] | None, float] | None = None
+        self._graph: CsrGraph | None = None
 
     # basic sizes
     @property
@@ -597,26 +600,57 @@ class Roadmap:
             )
         return self._lists
 
-    def _edge_cost_list(self, edge_cost: np.ndarray, scale: float) -> list[float]:
+    def _csr_graph(self) -> CsrGraph:
+        if self._graph is None:
+            real, lo, hi, lw = [], [], [], []
+            off = 0
+            for kind, size, w in zip(self.metric.kinds, self.metric.sizes, self.metric.weights, strict=True):
+                real.append(1 if kind == _REAL else 0)
+                lo.append(off)
+                hi.append(off + size)
+                lw.append(w)
+                off += size
+            degree = np.diff(self.indptr)
+            self._graph = CsrGraph(
+                self.indptr, self.indices, self.vertices, np.array(real, dtype=np.uint8),
+                np.array(lo, dtype=np.int64), np.array(hi, dtype=np.int64), np.array(lw, dtype=np.float64),
+                int(degree.max()) if degree.size else 0,
+            )
+        return self._graph
+
+    def _edge_cost_checked(self, edge_cost: np.ndarray, scale: float) -> np.ndarray:
+        """The validated per-edge cost array (cached while the same values come again)."""
         ec = np.asarray(edge_cost, dtype=np.float64)
         if ec.shape != self.weights.shape:
             raise InputError(f"edge_cost has shape {ec.shape}; expected {self.weights.shape} "
                              "(aligned with Roadmap.indices)")
         cache = self._cost_cache
-        if cache is None or not np.array_equal(cache[0], ec):
+        if cache is None or not (cache[0] is ec or np.array_equal(cache[0], ec)):
             if np.any(np.isnan(ec)) or np.any(ec < 0.0):
                 raise InputError("edge_cost must be >= 0 and not NaN (inf removes an edge)")
             positive = self.weights > 0.0
             ratio = float(np.min(ec[positive] / self.weights[positive])) if positive.any() else math.inf
-            cache = (ec.copy(), ec.tolist(), ratio)
+            kept = ec.copy()
+            kept.setflags(write=False)
+            cache = (kept, None, ratio)
             self._cost_cache = cache
         if scale > cache[2] * (1.0 + _ADMISSIBLE_RTOL):
             raise InputError(
                 "edge_cost must be >= heuristic_scale * weights for the heuristic to stay "
                 f"admissible; heuristic_scale={scale} but min(edge_cost / weights) = {cache[2]:.6g}"
             )
-        return cache[1]
+        return cache[0]
 
+    def _edge_cost_list(self, edge_cost: np.ndarray, scale: float) -> list[float]:
+        """:meth:`_edge_cost_checked` as a Python list (for the reference search), cached."""
+        self._edge_cost_checked(edge_cost, scale)
+        cache = self._cost_cache
+        assert cache is not None
+        if cache[1] is None:
+            cache = (cache[0], cache[0].tolist(), cache[2])
+            self._cost_cache = cache
+        assert cache[1] is not None
+        return cache[1]
 
 @dataclass
 class _SearchLists:
@@ -1152,6 +1186,67 @@ def astar(
             edge. The Python-list copy is cached while the same values are passed again.
         ptc: a callable returning True to stop; checked every 1000 expansions.
 
+    The search is compiled (:mod:`ahmp_ompl.search`, numba); a callable ``heuristic`` runs in
+    the pure-Python :func:`astar_reference`, which gives the same costs.
+
+    Returns:
+        A :class:`SearchResult`; ``path`` None and ``cost`` inf if the goal is unreachable.
+    """
+    if not (math.isfinite(heuristic_scale) and heuristic_scale >= 0.0):
+        raise InputError(f"heuristic_scale must be finite and >= 0, got {heuristic_scale}")
+    n = roadmap.n_vertices
+    starts = _check_ids_costs(start_ids_costs, n, "start")
+    goals = _check_ids_costs(goal_ids_costs, n, "goal")
+    if not starts or not goals:
+        return SearchResult(None, math.inf, 0)
+    if callable(heuristic):
+        return astar_reference(roadmap, starts, goals, heuristic=heuristic, goal_q=goal_q,
+                               heuristic_scale=heuristic_scale, edge_cost=edge_cost, ptc=ptc)
+    comp = roadmap.component
+    goal_comps = {int(comp[g]) for g, _ in goals}
+    if not any(int(comp[s]) in goal_comps for s, _ in starts):
+        return SearchResult(None, math.inf, 0)
+    weights = roadmap.weights if edge_cost is None else roadmap._edge_cost_checked(edge_cost, heuristic_scale)
+    targets, offsets = _heuristic_targets(roadmap, heuristic, goals, goal_q, heuristic_scale)
+    out = astar_csr(roadmap._csr_graph(), weights, starts, goals, targets, offsets, heuristic_scale, ptc)
+    return SearchResult(out.path, out.cost, out.expansions, out.stopped)
+
+
+def astar_reference(
+    roadmap: Roadmap,
+    start_ids_costs: Sequence[tuple[int, float]],
+    goal_ids_costs: Sequence[tuple[int, float]],
+    *,
+    heuristic: HeuristicSpec = "euclidean",
+    goal_q: Any = None,
+    heuristic_scale: float = 1.0,
+    edge_cost: np.ndarray | None = None,
+    ptc: Callable[[], bool] | None = None,
+) -> SearchResult:
+    """The pure-Python A* (heapq), the reference implementation of :func:`astar` for tests.
+
+    The virtual start joins each ``(vertex id, cost)`` of ``start_ids_costs``; each goal vertex
+    joins the virtual goal with its cost (e.g. the output of :func:`connect`). The heuristic is
+    built on ``d``, the roadmap's metric (Euclidean for a real-vector space), with
+    ``s = heuristic_scale``, for ``"euclidean"``:
+
+    * ``h(v) = min_g [s d(v, g) + c_g]`` over the goal vertices ``g`` with connection costs
+      ``c_g`` (default; exact at the goal vertices), or
+    * ``h(v) = s d(v, goal_q)`` if ``goal_q`` (the goal configuration) is given: cheaper per
+      vertex, admissible when every goal connection cost is ``>= s d(g, goal_q)``;
+
+    ``"zero"`` gives Dijkstra; a callable ``h(vertex_id)`` is used as is (caller's duty to keep it
+    consistent). Both metric heuristics are consistent because ``d`` obeys the triangle inequality
+    and each edge costs at least ``heuristic_scale * d`` of its endpoints, so with the closed set
+    the first path to the virtual goal is optimal.
+
+    Args:
+        edge_cost: optional per-edge cost (2 m,) aligned with ``roadmap.indices`` for composite
+            costs (distance + uncertainty + energy...). It must be ``>= heuristic_scale * weights``
+            (checked, InputError otherwise) to keep the heuristic admissible; ``inf`` removes an
+            edge. The Python-list copy is cached while the same values are passed again.
+        ptc: a callable returning True to stop; checked every 1000 expansions.
+
     Returns:
         A :class:`SearchResult`; ``path`` None and ``cost`` inf if the goal is unreachable.
     """
@@ -1192,6 +1287,29 @@ def _check_ids_costs(items: Sequence[tuple[int, float]], n: int, what: str) -> l
         if c < best.get(v, math.inf):
             best[v] = c
     return sorted(best.items())
+
+
+def _heuristic_targets(
+    roadmap: Roadmap,
+    heuristic: HeuristicSpec,
+    goals: list[tuple[int, float]],
+    goal_q: Any,
+    scale: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Targets (K, d) and offsets (K,) of the compiled search's ``min_k [s d(v, t_k) + o_k]``;
+    the same heuristic as :func:`_make_heuristic` (K = 0: Dijkstra)."""
+    if heuristic == "zero" or scale == 0.0:
+        return np.zeros((0, roadmap.dim)), np.zeros(0)
+    if heuristic != "euclidean":
+        raise InputError(f"unknown heuristic {heuristic!r}; available: 'euclidean', 'zero', "
+                         "or a callable h(vertex_id)")
+    if goal_q is not None:
+        gq = np.asarray(goal_q, dtype=np.float64)
+        if gq.shape != (roadmap.dim,):
+            raise ConfigurationError(f"goal_q has shape {gq.shape}; expected ({roadmap.dim},)")
+        return gq[None, :].copy(), np.zeros(1)
+    ids = [g for g, _ in goals]
+    return roadmap.vertices[ids], np.array([c for _, c in goals], dtype=np.float64)
 
 
 def _make_heuristic(

@@ -63,6 +63,10 @@ def _pct(x: float) -> str:
     return f"{100 * x:.0f}%" if math.isfinite(x) else "-"
 
 
+def _ratio(r: dict[str, float], key: str) -> str:
+    return f"{r[key]:.2f}x [{r[key + '_lo']:.2f}, {r[key + '_hi']:.2f}]"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--samples", type=int, default=30000, help="roadmap milestones (default 30000)")
@@ -101,9 +105,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"roadmap: {rm.n_vertices} milestones, {rm.n_edges} edges, {rm.n_components} components, "
           f"built once in {shared.build_time_s:.1f} s (OMPL PRM growth + export, seed {args.seed})")
     ex.warm_up(ctx, shared, home, tank_goals[2])
-    # The roadmap's search lists (~600k Python numbers) live for the whole run: freeze them out of
-    # the cyclic garbage collector, whose full passes over them (~25 ms each at 30k milestones)
-    # would otherwise land in random timed queries, as a long-running planner process would do.
+    # The long-lived objects (roadmap, planners, OMPL wrappers) live for the whole run: freeze them
+    # out of the cyclic garbage collector, whose full passes over them would otherwise land in
+    # random timed queries, as a long-running planner process would do.
     gc.collect()
     gc.freeze()
 
@@ -139,6 +143,15 @@ def main(argv: list[str] | None = None) -> int:
               f"| {_pct(a['success_rate'])} / {_pct(b['success_rate'])} / {_pct(o['success_rate'])} "
               f"| {srcs} | {a.get('median_expansions', 0):.0f} / {b.get('median_expansions', 0):.0f} |")
     print()
+    print("Time ratios (> 1: AHMP faster), same legs, 90% paired-bootstrap interval in brackets:")
+    print()
+    print("| workload | OMPL PRM / AHMP mean | median | p95 | ablation / AHMP mean | median | p95 |")
+    print("|---|---|---|---|---|---|---|")
+    for s in summaries:
+        o, b = s["vs_ompl_prm"], s["vs_ablation"]
+        print(f"| {s['workload']} | {_ratio(o, 'mean')} | {_ratio(o, 'median')} | {o['p95']:.2f}x "
+              f"| {_ratio(b, 'mean')} | {_ratio(b, 'median')} | {b['p95']:.2f}x |")
+    print()
     for s in summaries:
         print(f"{s['workload']}: {s['description']}; OMPL PRM milestones {s['ompl_milestones_before']} -> "
               f"{s['ompl_milestones_after']}; mean-time ratio PRM / AHMP {s['speedup_mean']:.1f}x")
@@ -162,6 +175,8 @@ def main(argv: list[str] | None = None) -> int:
         ("W1 AHMP >= 20x faster than OMPL PRM (median)", w1["speedup_median"] >= TARGET_W1),
         ("W2 AHMP >= 3x faster than OMPL PRM (median)", w2["speedup_median"] >= TARGET_W2),
         ("W3 AHMP no slower than 1.5x OMPL PRM (median ratio >= 0.67)", w3["speedup_median"] >= TARGET_W3),
+        ("AHMP at least as fast as OMPL PRM on every workload (mean, median and p95)",
+         all(min(s["vs_ompl_prm"][k] for k in ("mean", "median", "p95")) >= 1.0 for s in summaries)),
         ("AHMP path cost <= 1.10x roadmap optimum (median, each workload)", costs_ok),
         ("same success rate AHMP / OMPL PRM", all(s["ahmp"]["success_rate"] >= s["ompl_prm"]["success_rate"]
                                                   for s in summaries)),

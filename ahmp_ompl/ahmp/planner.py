@@ -59,6 +59,7 @@ from ..belief import BayesianNetwork, Observation, PathFeatures
 from ..errors import ConfigurationError, InputError, OptionsError, PlanningError
 from ..hms import HeuristicMotionSpace, Primitive
 from ..results import Source, Status
+from .. import search
 from ..roadmap import (
     Roadmap,
     RoadmapBuilder,
@@ -850,6 +851,7 @@ class AHMP(ob.Planner):
         self.prm = prm
         self._validity = RoadmapValidity(roadmap.n_vertices, roadmap.indices.size, now, trusted=trusted)
         self._edge_costs = None
+        search.warm()  # the compiled A* is ready before any query (once per process)
 
     def _validity_for(self, world: int) -> RoadmapValidity:
         assert self._validity is not None

@@ -57,7 +57,9 @@ def ompl_prm_leg(shared: SharedRoadmap, ctx: PlanningContext, index: int, start:
                  time_limit: float = OMPL_QUERY_TIME_LIMIT_S) -> Leg:
     """One OMPL PRM query on the shared ``og.PRM``: OMPL's multi-query sequence
     ``pdef.clearSolutionPaths(); prm.clearQuery(); ss.setStartAndGoalStates(s, g);
-    ss.solve(time_limit)``, all inside the timed interval; the path is OMPL's roadmap path (not
+    ss.solve(ob.timedPlannerTerminationCondition(time_limit))``, all inside the timed interval
+    (``ss.solve(seconds)`` would add about 0.9 ms per call: the termination condition is built
+    without that per-call overhead, as a C++ user's ``solve(ptc)`` is); the path is OMPL's roadmap path (not
     simplified). OMPL's ``solve`` adds start and goal as permanent milestones and grows the roadmap
     until the query is solved; the milestone count after the query is recorded."""
     ss = shared.simple_setup(ctx)
@@ -67,7 +69,7 @@ def ompl_prm_leg(shared: SharedRoadmap, ctx: PlanningContext, index: int, start:
     ss.getProblemDefinition().clearSolutionPaths()
     prm.clearQuery()
     ss.setStartAndGoalStates(s_state, g_state)
-    status = ss.solve(time_limit)
+    status = ss.solve(ob.timedPlannerTerminationCondition(time_limit))
     wall = time.perf_counter() - t0
     path = ctx.path_array(ss.getSolutionPath()) if ss.haveExactSolutionPath() else None
     return leg_from_ompl(OMPL_PRM, index, status, path, wall, milestones=int(prm.milestoneCount()))
@@ -103,10 +105,10 @@ def run_ompl_prm_sequence(
 
 def warm_up(ctx: PlanningContext, shared: SharedRoadmap, start: np.ndarray, goal: np.ndarray) -> None:
     """One untimed query of each planner, so that no timed query pays a one-off cost: the
-    roadmap's k-d tree and A* lists (built lazily, ~0.5 s at 30k milestones) and OMPL's
+    roadmap's k-d tree and compiled search (numba's kernels loaded, ~0.5 s) and OMPL's
     ``SimpleSetup.setup``. The OMPL query adds its start and goal milestones, as any query does."""
     shared.roadmap.nearest(np.asarray(start, dtype=float), 1)
-    astar(shared.roadmap, [(0, 0.0)], [(0, 0.0)])  # start == goal: builds the search lists only
+    astar(shared.roadmap, [(0, 0.0)], [(0, 0.0)])  # start == goal: loads the compiled search only
     make_ablation(ctx, shared).query(start, goal)
     run_ompl_prm_sequence(shared, ctx, start, np.asarray(goal, dtype=float)[None, :])
 

@@ -345,6 +345,44 @@ def summarize_legs(records: Sequence[Leg], reference: Sequence[Leg] | None = Non
     return out
 
 
+#: Bootstrap resamples of the legs behind the spread of a time ratio, and the interval reported.
+RATIO_BOOTSTRAP_RESAMPLES = 2000
+RATIO_INTERVAL = (5.0, 95.0)
+#: Seed of the bootstrap (fixed: the same records give the same interval).
+RATIO_BOOTSTRAP_SEED = 0
+
+
+def time_ratios(numerator: Sequence[Leg], denominator: Sequence[Leg]) -> dict[str, float]:
+    """Ratios of the mean, median and p95 query times ``numerator / denominator`` (e.g. OMPL PRM
+    over AHMP: > 1 means AHMP is faster) on the same legs, with the spread of the mean and median
+    ratios: a 90 % interval from a paired bootstrap over the legs (each resample draws legs with
+    replacement and keeps both planners' times of a drawn leg together)."""
+    if len(numerator) != len(denominator):
+        raise InputError(f"{len(numerator)} vs {len(denominator)} legs: ratios need the same legs")
+    a = np.array([r.time_s for r in numerator], dtype=float)
+    b = np.array([r.time_s for r in denominator], dtype=float)
+    if a.size == 0:
+        return {k: math.nan for k in ("mean", "median", "p95", "mean_lo", "mean_hi", "median_lo", "median_hi")}
+
+    def ratio(x: float, y: float) -> float:
+        return x / y if y > 0 else math.inf
+
+    rng = np.random.default_rng(RATIO_BOOTSTRAP_SEED)
+    idx = rng.integers(0, a.size, size=(RATIO_BOOTSTRAP_RESAMPLES, a.size))
+    means = a[idx].mean(axis=1) / b[idx].mean(axis=1)
+    medians = np.median(a[idx], axis=1) / np.median(b[idx], axis=1)
+    lo, hi = RATIO_INTERVAL
+    return {
+        "mean": ratio(float(a.mean()), float(b.mean())),
+        "median": ratio(float(np.median(a)), float(np.median(b))),
+        "p95": ratio(float(np.percentile(a, 95)), float(np.percentile(b, 95))),
+        "mean_lo": float(np.percentile(means, lo)),
+        "mean_hi": float(np.percentile(means, hi)),
+        "median_lo": float(np.percentile(medians, lo)),
+        "median_hi": float(np.percentile(medians, hi)),
+    }
+
+
 @dataclass(frozen=True, kw_only=True)
 class WorkloadResult:
     """Records of one workload: AHMP (training and scored legs), the ablation and OMPL's PRM on
@@ -359,7 +397,8 @@ class WorkloadResult:
     milestones_after: int
 
     def summary(self) -> dict[str, Any]:
-        """Per-planner summaries and the OMPL PRM / AHMP time ratios."""
+        """Per-planner summaries and the time ratios OMPL PRM / AHMP and ablation / AHMP (> 1:
+        AHMP faster): of the means, medians and p95, with bootstrap intervals."""
         s_a = summarize_legs(self.ahmp, self.ablation)
         s_b = summarize_legs(self.ablation, self.ablation)
         s_o = summarize_legs(self.ompl, self.ablation)
@@ -378,6 +417,8 @@ class WorkloadResult:
             "speedup_median": ratio(s_o["median_s"], s_a["median_s"]),
             "speedup_p95": ratio(s_o["p95_s"], s_a["p95_s"]),
             "speedup_mean": ratio(s_o["mean_s"], s_a["mean_s"]),
+            "vs_ompl_prm": time_ratios(self.ompl, self.ahmp),
+            "vs_ablation": time_ratios(self.ablation, self.ahmp),
             "ompl_milestones_before": self.milestones_before,
             "ompl_milestones_after": self.milestones_after,
         }
