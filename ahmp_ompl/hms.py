@@ -28,12 +28,14 @@ import math
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .errors import StoreError
+
+if TYPE_CHECKING:  # imported where the highway index is built (scipy.spatial: ~0.5 s of import time)
+    from scipy.spatial import cKDTree
 
 logger = logging.getLogger(__name__)
 
@@ -243,6 +245,8 @@ class HeuristicMotionSpace:
     def _index(self, vertices: np.ndarray) -> tuple[cKDTree | None, np.ndarray]:
         if self._tree is None and self._through:
             ids = self.highway_nodes
+            from scipy.spatial import cKDTree  # noqa: PLC0415 - deferred: ~0.5 s of import time
+
             self._tree = cKDTree(vertices[ids])
             self._tree_ids = ids
         return self._tree, self._tree_ids

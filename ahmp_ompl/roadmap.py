@@ -41,18 +41,18 @@ import math
 import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-import scipy.sparse as sp
 from ompl import base as ob
 from ompl import geometric as og
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
-from scipy.spatial.distance import cdist
 
 from ahmp_ompl.errors import ConfigurationError, InputError, OptionsError, PlanningError
 from ahmp_ompl.search import CsrGraph, astar_csr
+
+if TYPE_CHECKING:  # scipy is imported where it is used: ~0.3-0.9 s that a query from memory does not need
+    import scipy.sparse as sp
+    from scipy.spatial import cKDTree
 
 __all__ = [
     "ROADMAP_FORMAT_VERSION",
@@ -462,6 +462,8 @@ class Roadmap:
 
     def csr_matrix(self, data: np.ndarray | None = None) -> sp.csr_matrix:
         """The roadmap as a scipy CSR matrix (``data`` defaults to ``weights``)."""
+        import scipy.sparse as sp  # noqa: PLC0415 - deferred (import time)
+
         n = self.n_vertices
         values = self.weights if data is None else np.asarray(data, dtype=np.float64)
         return sp.csr_matrix((values, self.indices, self.indptr), shape=(n, n))
@@ -496,6 +498,8 @@ class Roadmap:
             return np.zeros(0, dtype=np.int64), np.zeros(0)
         if distance is None and self.metric.euclidean:
             if self._kdtree is None:
+                from scipy.spatial import cKDTree  # noqa: PLC0415 - deferred (import time)
+
                 self._kdtree = cKDTree(self.vertices)
             dist, idx = self._kdtree.query(qa, k=k)
             return np.atleast_1d(idx).astype(np.int64), np.atleast_1d(dist).astype(np.float64)
@@ -554,8 +558,7 @@ class Roadmap:
             complete=bool(np.asarray(arrays.get("complete", True))),
             seed=None if seed < 0 else seed,
         )
-        m = rm.csr_matrix()
-        if (m != m.T).nnz:
+        if not _symmetric(rm.n_vertices, rm.indptr, rm.indices, rm.weights):
             raise InputError("roadmap arrays are not symmetric (each edge must be stored both ways)")
         return rm
 
@@ -663,9 +666,30 @@ class _SearchLists:
     component: list[int]
 
 
+def _symmetric(n: int, indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray) -> bool:
+    """True if every stored edge (a, b, w) is also stored as (b, a, w).
+
+    In numpy, not scipy.sparse (whose import alone costs a store-opening process 0.2 s): with
+    rows sorted by neighbour id (as the roadmap stores them), a stable sort of the entries by
+    neighbour id lists the transpose in CSR order (radix sort on 16-bit ids: ~30 ms at 30k
+    milestones), and the graph is symmetric iff that equals the original entry by entry."""
+    src = np.repeat(np.arange(n, dtype=np.int64), np.diff(indptr))
+    if indices.size > 1 and not np.all((src[1:] > src[:-1]) | (indices[1:] > indices[:-1])):
+        fwd, rev = src * n + indices, indices * n + src  # unsorted rows: sort both ways
+        of, orv = np.argsort(fwd, kind="stable"), np.argsort(rev, kind="stable")
+        return bool(np.array_equal(fwd[of], rev[orv]) and np.array_equal(weights[of], weights[orv]))
+    key = indices.astype(np.uint16 if n <= 1 << 16 else np.uint32)
+    order = np.argsort(key, kind="stable")
+    return bool(np.array_equal(indices[order], src) and np.array_equal(src[order], indices)
+                and np.array_equal(weights[order], weights))
+
+
 def _components(n: int, indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray) -> np.ndarray:
     if n == 0:
         return np.zeros(0, dtype=np.int64)
+    import scipy.sparse as sp  # noqa: PLC0415 - deferred (import time)
+    from scipy.sparse.csgraph import connected_components  # noqa: PLC0415
+
     graph = sp.csr_matrix((np.ones_like(weights), indices, indptr), shape=(n, n))
     _, labels = connected_components(graph, directed=False)
     return labels.astype(np.int64)
@@ -1079,6 +1103,8 @@ def roadmap_from_prm(
     if a.size:
         a, b = np.unique(np.stack([a, b]), axis=1)
     w = metric.distance(vertices[a], vertices[b]) if a.size else np.zeros(0)
+    import scipy.sparse as sp  # noqa: PLC0415 - deferred (import time)
+
     m = sp.csr_matrix(
         (np.concatenate([w, w]), (np.concatenate([a, b]), np.concatenate([b, a]))), shape=(n, n)
     )
@@ -1346,6 +1372,8 @@ def _make_heuristic(
         ids = [g for g, _ in goals]
         costs = np.array([c for _, c in goals])
         if roadmap.metric.euclidean:
+            from scipy.spatial.distance import cdist  # noqa: PLC0415 - deferred (import time)
+
             d = cdist(roadmap.vertices, roadmap.vertices[ids])
         else:
             d = np.stack([roadmap.metric.distance(roadmap.vertices, roadmap.vertices[g]) for g in ids], axis=1)

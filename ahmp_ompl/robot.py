@@ -1,8 +1,11 @@
 """Robot model from any URDF: planning joints, limits, forward kinematics and Jacobians.
 
-The URDF is parsed twice, on purpose: `yourdfpy` validates it and gives the joint table (types,
-limits, velocity limits, mimic relations) exactly as written, and pinocchio builds the kinematic
-model used for forward kinematics, Jacobians and collision geometry.
+The URDF is parsed twice, on purpose: the standard library's XML parser reads and validates the
+joint table (types, limits, velocity limits, mimic relations) exactly as written, and pinocchio
+builds the kinematic model used for forward kinematics, Jacobians and collision geometry. (The
+joint table was read with `yourdfpy` before; its import pulls trimesh and scipy.spatial, about
+0.5-1 s of every start-up, for a table the XML gives directly. The tests check that both readers
+agree on the shipped URDFs.)
 
 Planning joints are all movable 1-DOF joints (revolute, continuous, prismatic) that are not mimic
 joints, in URDF tree order, unless the caller names a subset; every other joint is held at a fixed
@@ -19,6 +22,7 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -369,49 +373,101 @@ class RobotModel:
         raise RobotModelError(f"no joint at q index {idx_q}")
 
 
-def _read_joint_table(path: Path, package_dirs: Sequence[str]) -> list[JointInfo]:
-    """Parse and validate the URDF with yourdfpy; return its joints in tree order."""
-    import yourdfpy
+@dataclass(frozen=True)
+class _Limit:
+    lower: float | None
+    upper: float | None
+    velocity: float | None
 
-    urdf_dir = path.parent
-    missing: list[str] = []
 
-    def handler(fname: str) -> str:
-        resolved = _resolve_uri(fname, urdf_dir, package_dirs)
-        if resolved is None:
-            missing.append(fname)
-            return fname
-        return str(resolved)
+@dataclass(frozen=True)
+class _Mimic:
+    joint: str
+    multiplier: float | None
+    offset: float | None
+
+
+@dataclass(frozen=True)
+class _Joint:
+    name: str
+    type: str
+    parent: str
+    child: str
+    limit: _Limit | None
+    mimic: _Mimic | None
+
+
+def _attr_float(elem: Any, key: str, where: str) -> float | None:
+    raw = elem.get(key)
+    if raw is None:
+        return None
+    try:
+        return float(raw)
+    except ValueError:
+        raise RobotModelError(f"{where}: attribute {key}={raw!r} is not a number") from None
+
+
+def _parse_urdf_xml(path: Path) -> tuple[list[str], list[str], list[_Joint]]:
+    """Link names, collision mesh file names and joints of a URDF, as written."""
+    import xml.etree.ElementTree as ET  # noqa: PLC0415 - stdlib, only at load
 
     try:
-        urdf = yourdfpy.URDF.load(
-            str(path),
-            build_scene_graph=False,
-            load_meshes=False,
-            load_collision_meshes=False,
-            filename_handler=handler,
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, UnicodeDecodeError) as exc:
+        raise RobotModelError(f"cannot parse URDF {path}: {exc}") from None
+    if root.tag != "robot":
+        raise RobotModelError(f"cannot parse URDF {path}: the root element is <{root.tag}>, not <robot>")
+    links: list[str] = []
+    meshes: list[str] = []
+    for link in root.findall("link"):
+        name = link.get("name")
+        if not name:
+            raise RobotModelError(f"cannot parse URDF {path}: a <link> has no name")
+        links.append(name)
+        for mesh in link.findall("collision/geometry/mesh"):
+            if mesh.get("filename"):
+                meshes.append(str(mesh.get("filename")))
+    joints: list[_Joint] = []
+    for j in root.findall("joint"):
+        name, jtype = j.get("name"), j.get("type")
+        parent, child = j.find("parent"), j.find("child")
+        if not name or not jtype or parent is None or child is None or not parent.get("link") or not child.get("link"):
+            raise RobotModelError(f"cannot parse URDF {path}: joint {name!r} needs a name, a type, "
+                                  "a parent link and a child link")
+        where = f"URDF {path.name}, joint {name!r}"
+        lim = j.find("limit")
+        limit = None if lim is None else _Limit(
+            _attr_float(lim, "lower", where), _attr_float(lim, "upper", where), _attr_float(lim, "velocity", where)
         )
-    except Exception as exc:
-        raise RobotModelError(f"cannot parse URDF {path}: {exc}") from exc
-    robot = urdf.robot
-    if not robot.links:
+        mim = j.find("mimic")
+        mimic = None
+        if mim is not None:
+            if not mim.get("joint"):
+                raise RobotModelError(f"{where}: <mimic> names no joint")
+            mimic = _Mimic(str(mim.get("joint")), _attr_float(mim, "multiplier", where),
+                           _attr_float(mim, "offset", where))
+        joints.append(_Joint(name, jtype, str(parent.get("link")), str(child.get("link")), limit, mimic))
+    return links, meshes, joints
+
+
+def _read_joint_table(path: Path, package_dirs: Sequence[str]) -> list[JointInfo]:
+    """Parse and validate the URDF; return its joints in tree order."""
+    urdf_dir = path.parent
+    links, meshes, joints = _parse_urdf_xml(path)
+    if not links:
         raise RobotModelError(f"URDF {path} defines no links")
-    for link in robot.links:
-        for c in link.collisions:
-            mesh = getattr(c.geometry, "mesh", None)
-            if mesh is not None:
-                handler(mesh.filename)
+    missing = [m for m in meshes if _resolve_uri(m, urdf_dir, package_dirs) is None]
     if missing:
         raise RobotModelError(
             f"URDF {path.name} references mesh files that cannot be found: {sorted(set(missing))[:5]}; "
             "pass the folder that contains the package with --package-dir"
         )
-    children = {j.child for j in robot.joints}
-    roots = [lk.name for lk in robot.links if lk.name not in children]
+    children = {j.child for j in joints}
+    roots = [lk for lk in links if lk not in children]
     if len(roots) != 1:
         raise RobotModelError(f"URDF {path.name} must have exactly one root link, found {roots}")
     by_parent: dict[str, list[object]] = {}
-    for j in robot.joints:
+    for j in joints:
         by_parent.setdefault(j.parent, []).append(j)
     # depth-first, URDF order among siblings: the order of pinocchio's parser
     ordered = _depth_first(roots[0], by_parent)

@@ -28,9 +28,11 @@ queries (3,000-4,000 expansions) of the benchmarks.
 
 Compile time: the kernels are compiled with ``cache=True`` (numba's on-disk cache next to this
 file, or numba's user cache directory if that is read-only). :func:`warm` imports numba, loads
-(or compiles, ~2-4 s once per installation) the kernels and runs them on a two-vertex graph;
-:class:`~ahmp_ompl.ahmp.AHMP` calls it when a roadmap is installed, so no timed query pays it.
-numba itself is imported only then (about 0.3-0.5 s), not by ``import ahmp_ompl``.
+(or compiles, ~2-4 s once per installation) the kernels and runs them on a two-vertex graph.
+:class:`~ahmp_ompl.ahmp.AHMP` starts it in a background thread when a roadmap is installed
+(:func:`warm_in_background`), so that neither a timed query nor an answer from memory waits for
+it; a search that comes before it is done waits for it. numba itself (about 0.3-0.5 s of import)
+is imported only then, not by ``import ahmp_ompl``.
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ __all__ = [
     "SearchOutcome",
     "astar_csr",
     "warm",
+    "warm_in_background",
     "warm_seconds",
 ]
 
@@ -67,8 +70,10 @@ _EXHAUSTED, _FOUND, _CHUNK_DONE, _HEAP_FULL = 0, 1, 2, 3
 _NO_CHUNK = 1 << 62
 
 _lock = threading.Lock()
+_thread_lock = threading.Lock()
 _kernel: Callable[..., int] | None = None
 _warm_seconds: float | None = None
+_thread: threading.Thread | None = None
 
 
 @dataclass(frozen=True)
@@ -115,37 +120,56 @@ def _build_kernel() -> Callable[..., int]:
 
 
 def _get_kernel() -> Callable[..., int]:
-    global _kernel
-    if _kernel is None:
-        with _lock:
-            if _kernel is None:
-                warm()
-    assert _kernel is not None
-    return _kernel
+    kernel = _kernel
+    if kernel is None:
+        warm()  # waits for a background warm-up that is still running
+        kernel = _kernel
+    assert kernel is not None
+    return kernel
 
 
 def warm() -> float:
     """Import numba and load (or compile) the kernels, then run them once on a tiny graph.
 
-    Idempotent; returns the seconds the first call took (0.0 afterwards is not returned: the
-    first call's time is kept, see :func:`warm_seconds`)."""
+    Idempotent and thread-safe (a second caller waits for the first); returns the seconds the
+    first call took (also :func:`warm_seconds`)."""
     global _kernel, _warm_seconds
-    if _warm_seconds is not None and _kernel is not None:
-        return _warm_seconds
-    t0 = time.perf_counter()
-    kernel = _build_kernel()
-    _kernel = kernel
-    tiny = CsrGraph(
-        np.array([0, 1, 2], dtype=np.int64), np.array([1, 0], dtype=np.int64),
-        np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([1], dtype=np.uint8), np.array([0], dtype=np.int64),
-        np.array([2], dtype=np.int64), np.array([1.0]), 1,
-    )
-    weights = np.array([1.0, 1.0])
-    astar_csr(tiny, weights, [(0, 0.0)], [(1, 0.0)], tiny.vertices[[1]], np.zeros(1), 1.0, None)
-    astar_csr(tiny, weights, [(0, 0.0)], [(1, 0.0)], np.zeros((0, 2)), np.zeros(0), 0.0, None)
-    _warm_seconds = time.perf_counter() - t0
+    with _lock:
+        if _kernel is not None and _warm_seconds is not None:
+            return _warm_seconds
+        t0 = time.perf_counter()
+        kernel = _build_kernel()
+        tiny = CsrGraph(
+            np.array([0, 1, 2], dtype=np.int64), np.array([1, 0], dtype=np.int64),
+            np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([1], dtype=np.uint8), np.array([0], dtype=np.int64),
+            np.array([2], dtype=np.int64), np.array([1.0]), 1,
+        )
+        weights = np.array([1.0, 1.0])
+        for scale, targets in ((1.0, tiny.vertices[[1]]), (0.0, np.zeros((0, 2)))):
+            _run(kernel, tiny, weights, [(0, 0.0)], [(1, 0.0)], targets, np.zeros(len(targets)), scale, None)
+        _kernel = kernel
+        _warm_seconds = time.perf_counter() - t0
     logger.debug("compiled A* ready in %.3f s", _warm_seconds)
     return _warm_seconds
+
+
+def warm_in_background() -> None:
+    """Start :func:`warm` in a daemon thread (once per process) and return at once: a program
+    that opens a store and answers from memory does not wait for numba; the first search waits
+    for the thread if it is still running."""
+    global _thread
+    with _thread_lock:
+        if _kernel is not None or _thread is not None:
+            return
+        _thread = threading.Thread(target=_warm_logged, name="ahmp-search-warm", daemon=True)
+        _thread.start()
+
+
+def _warm_logged() -> None:
+    try:
+        warm()
+    except Exception:  # the first search calls warm() again and raises there
+        logger.exception("loading the compiled A* failed")
 
 
 def warm_seconds() -> float | None:
@@ -173,7 +197,20 @@ def astar_csr(
             K = 0 for Dijkstra.
         ptc: returns True to stop; called every :data:`PTC_CHECK_EVERY` expansions.
     """
-    kernel = _get_kernel()
+    return _run(_get_kernel(), graph, weights, starts, goals, targets, offsets, scale, ptc)
+
+
+def _run(
+    kernel: Callable[..., int],
+    graph: CsrGraph,
+    weights: np.ndarray,
+    starts: list[tuple[int, float]],
+    goals: list[tuple[int, float]],
+    targets: np.ndarray,
+    offsets: np.ndarray,
+    scale: float,
+    ptc: Callable[[], bool] | None,
+) -> SearchOutcome:
     n = graph.n
     inf = math.inf
     g = np.full(n + 1, inf)
@@ -189,7 +226,7 @@ def astar_csr(
     hv = np.empty(cap, dtype=np.int64)
     tg = np.ascontiguousarray(targets, dtype=np.float64)
     off = np.ascontiguousarray(offsets, dtype=np.float64)
-    from . import _search_kernels  # noqa: PLC0415 - loaded by _get_kernel above
+    from . import _search_kernels  # noqa: PLC0415 - loaded with the kernel
 
     start_h = _search_kernels.heuristic
     entries = []

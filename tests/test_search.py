@@ -148,3 +148,23 @@ def test_import_does_not_load_numba() -> None:
     code = "import sys, ahmp_ompl, ahmp_ompl.roadmap; print('numba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_from_arrays_rejects_asymmetric_edges_and_weights() -> None:
+    """Roadmap.from_arrays accepts its own output and refuses an edge stored one way only or
+    with two different weights."""
+    from ahmp_ompl.errors import InputError
+
+    rm = random_roadmap(2, n=200)
+    arrays = rm.to_arrays()
+    assert Roadmap.from_arrays(arrays).n_edges == rm.n_edges
+    bad_w = dict(arrays, weights=arrays["weights"].copy())
+    bad_w["weights"][0] += 1e-3
+    with pytest.raises(InputError, match="symmetric"):
+        Roadmap.from_arrays(bad_w)
+    bad_e = dict(arrays, indices=arrays["indices"].copy())
+    row0 = bad_e["indices"][: arrays["indptr"][1]]
+    free = next(v for v in range(1, rm.n_vertices) if v not in set(row0.tolist()) and v > row0.max())
+    bad_e["indices"][arrays["indptr"][1] - 1] = free  # still sorted, now one-way
+    with pytest.raises(InputError, match="symmetric"):
+        Roadmap.from_arrays(bad_e)

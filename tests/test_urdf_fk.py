@@ -225,3 +225,45 @@ def test_uvms_home_is_self_collision_free():
     data, gdata = model.createData(), pin.GeometryData(geom)
     home = np.array([1.2, 3.1, 0.7, 0.4, 2.1])
     assert not pin.computeCollisions(model, data, geom, gdata, home, False)
+
+
+def _yourdfpy_table(path: Path) -> list[tuple[object, ...]]:
+    urdf = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False)
+    out = []
+    for j in urdf.robot.joints:
+        lim = j.limit
+        mim = j.mimic
+        out.append((j.name, j.type, j.parent, j.child,
+                    None if lim is None else (lim.lower, lim.upper, lim.velocity),
+                    None if mim is None else (mim.joint, mim.multiplier, mim.offset)))
+    return out
+
+
+#: A small URDF with a continuous joint, a mimic joint and a prismatic joint without limits.
+MIMIC_URDF = """<?xml version="1.0"?>
+<robot name="m">
+  <link name="base"/><link name="a"/><link name="b"/><link name="c"/>
+  <joint name="spin" type="continuous"><parent link="base"/><child link="a"/><limit effort="1" velocity="2"/></joint>
+  <joint name="follow" type="revolute"><parent link="a"/><child link="b"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/><mimic joint="spin" multiplier="-2" offset="0.5"/></joint>
+  <joint name="slide" type="prismatic"><parent link="b"/><child link="c"/></joint>
+</robot>
+"""
+
+
+@pytest.mark.parametrize("which", ["alpha5", "uvms", "mimic"])
+def test_stdlib_reader_agrees_with_yourdfpy(which, tmp_path):
+    """The standard-library URDF reader gives the joints yourdfpy gives (names, types, links,
+    limits, mimic relations), on the shipped URDFs and on one with continuous, mimic and
+    unlimited prismatic joints."""
+    from ahmp_ompl.robot import _parse_urdf_xml
+
+    path = {"alpha5": ALPHA5, "uvms": UVMS}.get(which)
+    if path is None:
+        path = tmp_path / "mimic.urdf"
+        path.write_text(MIMIC_URDF)
+    _, _, joints = _parse_urdf_xml(path)
+    ours = [(j.name, j.type, j.parent, j.child,
+             None if j.limit is None else (j.limit.lower, j.limit.upper, j.limit.velocity),
+             None if j.mimic is None else (j.mimic.joint, j.mimic.multiplier, j.mimic.offset)) for j in joints]
+    assert ours == _yourdfpy_table(path)

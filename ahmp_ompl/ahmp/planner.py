@@ -851,7 +851,7 @@ class AHMP(ob.Planner):
         self.prm = prm
         self._validity = RoadmapValidity(roadmap.n_vertices, roadmap.indices.size, now, trusted=trusted)
         self._edge_costs = None
-        search.warm()  # the compiled A* is ready before any query (once per process)
+        search.warm_in_background()  # the compiled A* loads while the planner answers from memory
 
     def _validity_for(self, world: int) -> RoadmapValidity:
         assert self._validity is not None

@@ -1,0 +1,180 @@
+#!/usr/bin/env python
+"""Cold start: import time, and a new process opening a 30k-milestone store and answering its
+first query from memory.
+
+Preparation (untimed, once): the store ``--store`` gets a ``--samples`` roadmap of the shipped UVMS
+tank problem (grown by AHMP if absent, ~35-60 s at 30k) and one cached path home -> goal 0.
+
+Then ``--runs`` fresh Python processes each measure, in order:
+
+* ``import ahmp_ompl`` (the package root; its public names are imported on first use);
+* the imports a query needs (``from ahmp_ompl import AHMP, AHMPOptions, load_problem``: numpy,
+  OMPL, pinocchio, coal);
+* ``load_problem()``: the URDF, SRDF, scene and collision model;
+* opening the store: ``AHMP(..., AHMPOptions(store=...))`` reads the roadmap, the HMS and the
+  network, and loads the compiled search (numba's cached kernels; their share is reported);
+* the first query, home -> goal 0, answered from memory (``planner.query``);
+* the same query through OMPL: ``SimpleSetup.solve(ob.timedPlannerTerminationCondition(1.0))``;
+* a second query, goal 0 -> a goal whose straight motion collides (a search): it waits for the
+  compiled search if its background load is not done yet.
+
+Also the wall time of ``ahmp plan --planner ahmp --store ... --goal ...`` (the whole command).
+
+Usage: python scripts/bench_cold_start.py [--store FILE] [--samples 30000] [--runs 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+#: Budget of the ss.solve query (s): generous, a cached answer takes under a millisecond.
+SOLVE_BUDGET_S = 1.0
+#: Targets: the package import, and a first query from memory past the import.
+TARGET_IMPORT_S = 0.3
+TARGET_FIRST_ANSWER_S = 0.5
+
+CHILD = r"""
+import json, sys, time
+t0 = time.perf_counter()
+import ahmp_ompl
+t1 = time.perf_counter()
+from ahmp_ompl import AHMP, AHMPOptions, load_problem
+from ompl import base as ob, geometric as og
+t2 = time.perf_counter()
+problem = load_problem()
+ctx = problem.context
+from ahmp_ompl.bench import load_tank_goals
+home, goals = load_tank_goals()
+t3 = time.perf_counter()
+planner = AHMP(ctx.si, AHMPOptions(store=sys.argv[1], max_samples=int(sys.argv[2]), connect_k=5), context=ctx)
+t4 = time.perf_counter()
+res = planner.query(home, goals[0])
+t5 = time.perf_counter()
+ss = og.SimpleSetup(ctx.si)
+ss.setPlanner(planner)
+ss.setStartAndGoalStates(ctx.state(home), ctx.state(goals[0]))
+ss.setup()
+t6 = time.perf_counter()
+status = ss.solve(ob.timedPlannerTerminationCondition(float(sys.argv[3])))
+t7 = time.perf_counter()
+new = planner.query(goals[0], goals[int(sys.argv[4])])
+t8 = time.perf_counter()
+from ahmp_ompl import search
+print(json.dumps({
+    "import": t1 - t0, "query_imports": t2 - t1, "load_problem": t3 - t2, "open_store": t4 - t3,
+    "first_query": t5 - t4, "first_source": res.source.value if res.source else None,
+    "solve_setup": t6 - t5, "ss_solve": t7 - t6, "ss_solve_from_memory": planner.last_result.source.value,
+    "new_query": t8 - t7, "new_source": new.source.value if new.source else None,
+    "new_expansions": new.expansions, "search_warm": search.warm_seconds(),
+    "roadmap": planner.roadmap.n_vertices, "numba_loaded": "numba" in sys.modules,
+}))
+sys.stdout.flush()
+import os
+os._exit(0)  # skip nanobind's leak report at interpreter exit
+"""
+
+
+def prepare(store: Path, samples: int) -> int:
+    """Grow the roadmap into the store (if absent) and cache the path home -> goal 0; return a
+    goal whose straight motion from goal 0 collides (its query needs a search)."""
+    from ahmp_ompl import AHMP, AHMPOptions, load_problem  # noqa: PLC0415 - the parent only
+    from ahmp_ompl.bench import load_tank_goals  # noqa: PLC0415
+
+    ctx = load_problem().context
+    home, goals = load_tank_goals()
+    t0 = time.perf_counter()
+    planner = AHMP(ctx.si, AHMPOptions(store=store, max_samples=samples, connect_k=5), context=ctx)
+    res = planner.query(home, goals[0])
+    far = next(k for k in range(1, len(goals))
+               if not ctx.si.checkMotion(ctx.state(goals[0]), ctx.state(goals[k])))
+    print(f"store {store}: roadmap {planner.roadmap.n_vertices if planner.roadmap else 0} milestones, "
+          f"{len(planner.hms)} cached paths (prepared in {time.perf_counter() - t0:.1f} s; "
+          f"query source {res.source.value if res.source else None})")
+    planner.close()  # checkpoints the store's write-ahead log into the file the runs copy
+    return far
+
+
+def child(store: Path, samples: int, far: int) -> dict[str, object]:
+    """One fresh process on a copy of the prepared store (so every run finds the same content),
+    its timings."""
+    with tempfile.TemporaryDirectory() as tmp:
+        copy = Path(tmp) / store.name
+        shutil.copyfile(store, copy)
+        out = subprocess.run([sys.executable, "-c", CHILD, str(copy), str(samples), str(SOLVE_BUDGET_S), str(far)],
+                             capture_output=True, text=True, check=True)
+    return dict(json.loads(out.stdout.strip().splitlines()[-1]))
+
+
+def cli_wall(store: Path) -> float:
+    """Wall time of one ``ahmp plan --planner ahmp --store`` command (home -> goal 0, cached;
+    on a copy of the store)."""
+    from ahmp_ompl.bench import load_tank_goals  # noqa: PLC0415
+
+    home, goals = load_tank_goals()
+    q = ",".join(f"{x:.17g}" for x in goals[0])
+    start = ",".join(f"{x:.17g}" for x in home)
+    with tempfile.TemporaryDirectory() as tmp:
+        copy = Path(tmp) / store.name
+        shutil.copyfile(store, copy)
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "ahmp_ompl.cli", "plan", "--planner", "ahmp", "--store", str(copy),
+                        "--start", start, "--goal", q], capture_output=True, text=True, check=True)
+        return time.perf_counter() - t0
+
+
+def _stats(values: list[float]) -> str:
+    return f"{1e3 * statistics.median(values):.0f} ms (min {1e3 * min(values):.0f}, max {1e3 * max(values):.0f})"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--store", type=Path, default=Path(tempfile.gettempdir()) / "ahmp_cold_start_30k.ahmp",
+                    help="store file (prepared if it has no roadmap)")
+    ap.add_argument("--samples", type=int, default=30000, help="roadmap milestones (default 30000)")
+    ap.add_argument("--runs", type=int, default=5, help="fresh processes measured (default 5)")
+    ap.add_argument("--no-cli", action="store_true", help="skip the 'ahmp plan' wall time")
+    args = ap.parse_args(argv)
+    os.environ.setdefault("PYTHONWARNINGS", "ignore")
+    far = prepare(args.store, args.samples)
+    runs = [child(args.store, args.samples, far) for _ in range(args.runs)]
+    keys = ("import", "query_imports", "load_problem", "open_store", "first_query", "ss_solve", "new_query")
+    print()
+    print(f"{args.runs} fresh processes, store of {runs[0]['roadmap']} milestones; median (min, max):")
+    print()
+    print("| step | time |")
+    print("|---|---|")
+    for k in keys:
+        print(f"| {k} | {_stats([float(r[k]) for r in runs])} |")  # type: ignore[arg-type]
+    past = [sum(float(r[k]) for k in ("query_imports", "load_problem", "open_store", "first_query"))  # type: ignore[arg-type]
+            for r in runs]
+    warm = [float(r["search_warm"]) for r in runs if r["search_warm"] is not None]  # type: ignore[arg-type]
+    print(f"| first answer past the import (imports + problem + store + query) | {_stats(past)} |")
+    if warm:
+        print(f"| compiled search's load, in a background thread from open_store on (numba import + cached kernels) "
+              f"| {_stats(warm)} |")
+    print()
+    print(f"first query source {runs[0]['first_source']}, through ss.solve: {runs[0]['ss_solve_from_memory']}; "
+          f"new goal: {runs[0]['new_source']} ({runs[0]['new_expansions']} expansions)")
+    if not args.no_cli:
+        walls = [cli_wall(args.store) for _ in range(args.runs)]
+        print(f"ahmp plan --planner ahmp --store (whole command, cached leg): {_stats(walls)}")
+    imp = statistics.median(float(r["import"]) for r in runs)  # type: ignore[arg-type]
+    first = statistics.median(past)
+    print()
+    print(f"[{'met' if imp <= TARGET_IMPORT_S else 'MISSED'}] import ahmp_ompl <= {TARGET_IMPORT_S} s ({imp:.3f} s)")
+    print(f"[{'met' if first <= TARGET_FIRST_ANSWER_S else 'MISSED'}] first answer from memory <= "
+          f"{TARGET_FIRST_ANSWER_S} s past the import ({first:.3f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
