@@ -49,6 +49,7 @@ from .ompl_log import (
 from .planners import (
     OMPL_QUERY_TIME_LIMIT_S,
     TreePlanner,
+    interleaved_legs,
     run_ahmp_sequence,
     run_ompl_prm_sequence,
     warm_up,
@@ -109,6 +110,7 @@ from .tables import (
     fig6_rows,
     leg_rows,
     ratio_prm_ahmp,
+    ratio_to_ahmp,
     table1_rows,
 )
 from .workloads import (
@@ -118,12 +120,15 @@ from .workloads import (
     run_workload,
     sample_goals,
     summarize_legs,
+    time_ratios,
     workload_w1,
     workload_w2,
     workload_w3,
 )
 
 __all__ = [
+    "interleaved_legs",
+    "time_ratios",
     "AHMP",
     "AHMP_BENCH_OPTIONS",
     "ASTAR",
@@ -190,6 +195,7 @@ __all__ = [
     "make_tasks",
     "path_digest",
     "ratio_prm_ahmp",
+    "ratio_to_ahmp",
     "relative_costs",
     "results_markdown",
     "run_ahmp_sequence",

@@ -19,7 +19,7 @@ from ompl import tools as ot
 from ..errors import InputError
 from .protocols import FIG6_PLANNERS, bench_ahmp_options
 from .records import AHMP as AHMP_KEY
-from .records import OMPL_PRM, OMPL_RRT, OMPL_RRTCONNECT
+from .records import ASTAR, OMPL_PRM, OMPL_RRT, OMPL_RRTCONNECT
 from .runner import BenchResult
 from .tables import fig6_rows
 
@@ -33,7 +33,8 @@ __all__ = [
 ]
 
 #: Planner names in the OMPL logs (``ompl::tools::Benchmark`` writes ``geometric_<name>``).
-OMPL_LOG_NAMES = {OMPL_PRM: "geometric_PRM", AHMP_KEY: "AHMP", OMPL_RRT: "geometric_RRT", OMPL_RRTCONNECT: "geometric_RRTConnect"}
+OMPL_LOG_NAMES = {OMPL_PRM: "geometric_PRM", AHMP_KEY: "AHMP", ASTAR: "AHMP_HMS_off", OMPL_RRT: "geometric_RRT",
+                  OMPL_RRTCONNECT: "geometric_RRTConnect"}
 #: OMPL's status enum line as ``ompl::tools::Benchmark`` writes it (value 6 = exact solution).
 OMPL_STATUS_ENUM = ("status|Unknown status|Invalid start|Invalid goal|Unrecognized goal type|Timeout|"
                     "Approximate solution|Exact solution|Crash|Unknown status|Unknown status")
@@ -155,8 +156,8 @@ def fig6_logs(result: BenchResult) -> dict[str, str]:
                     runs.append((
                         r["time_s"], r["success"], OMPL_STATUS_EXACT if r["success"] else OMPL_STATUS_TIMEOUT,
                         r["legs_solved"], r["path_length"],
-                        r["roadmap_vertices"] if p in (OMPL_PRM, AHMP_KEY) else None,
-                        r["roadmap_build_s"] if p in (OMPL_PRM, AHMP_KEY) else None,
+                        r["roadmap_vertices"] if p in (OMPL_PRM, AHMP_KEY, ASTAR) else None,
+                        r["roadmap_build_s"] if p in (OMPL_PRM, AHMP_KEY, ASTAR) else None,
                         r["train_time_s"] if p == AHMP_KEY else None,
                         r["expansions"] if r["expansions"] != "" else None,
                         r["iterations"] if r["iterations"] != "" else None,
@@ -170,6 +171,8 @@ def fig6_logs(result: BenchResult) -> dict[str, str]:
                     o = bench_ahmp_options(cfg)
                     settings += [("tau", repr(o.tau)), ("connect_k", str(o.connect_k)), ("lam", repr(o.lam)),
                                  ("alpha", repr(o.alpha)), ("train_cycles", str(cfg.train_cycles))]
+                elif p == ASTAR:
+                    settings += [("use_hms", "0"), ("connect_k", str(bench_ahmp_options(cfg).connect_k))]
                 else:
                     settings += [("iteration_budget", str(samples)), ("time_cap", repr(cfg.tree_time_cap_s))]
                 blocks.append(OmplLogPlanner(OMPL_LOG_NAMES[p], tuple(settings), tuple(runs)))

@@ -26,6 +26,7 @@ __all__ = [
     "OMPL_QUERY_TIME_LIMIT_S",
     "TreePlanner",
     "ahmp_leg",
+    "interleaved_legs",
     "legs_of",
     "ompl_prm_leg",
     "run_ahmp_sequence",
@@ -101,6 +102,39 @@ def run_ompl_prm_sequence(
     if not (math.isfinite(time_limit) and time_limit > 0):
         raise OptionsError(f"time_limit must be a positive number of seconds, got {time_limit}")
     return [ompl_prm_leg(shared, ctx, i, s, g, time_limit) for i, (s, g) in enumerate(legs_of(start, goals))]
+
+
+def interleaved_legs(
+    planner: AHMP,
+    ablation: AHMP,
+    shared: SharedRoadmap,
+    ctx: PlanningContext,
+    start: np.ndarray | Sequence[float],
+    goals: np.ndarray | Sequence[Sequence[float]],
+    *,
+    time_limit: float = OMPL_QUERY_TIME_LIMIT_S,
+    observation: Observation | None = None,
+) -> tuple[list[Leg], list[Leg], list[Leg]]:
+    """AHMP, its ablation and OMPL's PRM answer the same legs taking turns leg by leg (all three
+    answer leg i, then leg i+1), so that a change of machine load affects them alike; who goes
+    first rotates from leg to leg: the first query after another planner's (OMPL's solve grows its
+    roadmap in a thread) meets cold CPU caches and measurably pays for it (up to ~2x on a long
+    search). Each planner keeps its own state across its legs exactly as in a sequential run.
+    Returns the (AHMP, ablation, OMPL PRM) legs."""
+    if not (math.isfinite(time_limit) and time_limit > 0):
+        raise OptionsError(f"time_limit must be a positive number of seconds, got {time_limit}")
+    ahmp: list[Leg] = []
+    abl: list[Leg] = []
+    prm: list[Leg] = []
+    for i, (s, g) in enumerate(legs_of(start, goals)):
+        turns = [
+            lambda i=i, s=s, g=g: ahmp.append(ahmp_leg(planner, AHMP_LABEL, i, s, g, observation)),
+            lambda i=i, s=s, g=g: abl.append(ahmp_leg(ablation, ASTAR, i, s, g, observation)),
+            lambda i=i, s=s, g=g: prm.append(ompl_prm_leg(shared, ctx, i, s, g, time_limit)),
+        ]
+        for k in range(len(turns)):
+            turns[(i + k) % len(turns)]()
+    return ahmp, abl, prm
 
 
 def warm_up(ctx: PlanningContext, shared: SharedRoadmap, start: np.ndarray, goal: np.ndarray) -> None:

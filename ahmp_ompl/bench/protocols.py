@@ -15,7 +15,10 @@ cumulative time of its first ``n`` legs (prefix sums at 1, 5, 10, 20, 50). Plann
   ``solve`` per leg; OMPL's A* on its graph; it adds start and goal as milestones and grows the
   roadmap in a background thread until the query is solved);
 * ``ahmp``: AHMP on the same roadmap after its HMS training phase
-  (:data:`~ahmp_ompl.bench.problem.AHMP_BENCH_OPTIONS`);
+  (:data:`~ahmp_ompl.bench.problem.AHMP_BENCH_OPTIONS`); the training legs are timed and
+  reported as their own row, not added to the sequence's time;
+* ``astar``: AHMP's ablation (the HMS off: our A* on the same roadmap, same connections), no
+  training;
 * ``ompl_rrt`` / ``ompl_rrtconnect``: OMPL's RRT and RRTConnect with a **matching iteration
   budget**: per leg at most ``max_samples`` iterations, i.e. as many samples as the PRM drew for
   its roadmap. Both planners evaluate their termination condition once per iteration, so the
@@ -26,7 +29,11 @@ cumulative time of its first ``n`` legs (prefix sums at 1, 5, 10, 20, 50). Plann
 All paths are the planners' own (not simplified) and every returned path is re-checked densely
 (:meth:`~ahmp_ompl.space.PlanningContext.path_is_valid`); failures are counted. Before the timed
 sequences, one untimed warm-up query (:func:`~ahmp_ompl.bench.planners.warm_up`) builds the lazy
-search structures. Timed blocks run one planner after another within the task.
+search structures. AHMP, its ablation and OMPL's PRM take turns leg by leg, who goes first rotating
+(:func:`~ahmp_ompl.bench.planners.interleaved_legs`), so that machine load hits them alike; the
+tree planners run first, before OMPL's PRM grows its roadmap in a thread, so that their random
+streams follow only deterministic OMPL work. OMPL's planners get
+``ob.timedPlannerTerminationCondition`` (``solve(seconds)`` adds about 0.9 ms per call).
 
 **Table I protocol** (:func:`table1_run`): one roadmap of ``table_samples``; ``table_tests`` tests of
 ``table_goals`` consecutive goals (new goals near the tank goals, a fresh AHMP trained on the tank
@@ -70,7 +77,14 @@ from ..sim import (
 )
 from ..trajectory import time_parameterize
 from .config import BenchConfig, pos_int
-from .planners import TreePlanner, legs_of, run_ahmp_sequence, run_ompl_prm_sequence, warm_up
+from .planners import (
+    TreePlanner,
+    interleaved_legs,
+    legs_of,
+    run_ahmp_sequence,
+    run_ompl_prm_sequence,
+    warm_up,
+)
 from .problem import (
     AHMP_BENCH_OPTIONS,
     Problem,
@@ -80,7 +94,7 @@ from .problem import (
     make_ahmp,
 )
 from .records import AHMP as AHMP_KEY
-from .records import OMPL_PRM, OMPL_RRT, OMPL_RRTCONNECT, Leg, Source, path_digest
+from .records import ASTAR, OMPL_PRM, OMPL_RRT, OMPL_RRTCONNECT, Leg, Source, path_digest
 from .workloads import sample_goals, workload_w2
 
 logger = logging.getLogger(__name__)
@@ -103,8 +117,8 @@ __all__ = [
     "table1_run",
 ]
 
-#: The Fig. 6 planners, in plotting order.
-FIG6_PLANNERS = (OMPL_PRM, AHMP_KEY, OMPL_RRT, OMPL_RRTCONNECT)
+#: The Fig. 6 planners, in plotting order (``astar``: AHMP's ablation, the HMS off).
+FIG6_PLANNERS = (OMPL_PRM, AHMP_KEY, ASTAR, OMPL_RRT, OMPL_RRTCONNECT)
 #: The disturbance experiment's arms.
 DIST_BN, DIST_NOBN, DIST_PRM = "ahmp_bn", "ahmp_no_bn", "prm"
 DIST_PLANNERS = (DIST_BN, DIST_NOBN, DIST_PRM)
@@ -170,10 +184,12 @@ def fig6_run(cfg: BenchConfig, samples: int, seed: int) -> Fig6Run:
         legs[kind] = [tree.leg(i, s, g).without_path() for i, (s, g) in enumerate(legs_of(start, goals))]
     warm_up(ctx, shared, home, tank[2])
     planner = make_ahmp(ctx, shared, bench_ahmp_options(cfg))
+    ablation = make_ablation(ctx, shared, bench_ahmp_options(cfg))
     train = run_ahmp_sequence(planner, work.start, work.train_goals)
-    legs[AHMP_KEY] = _checked(problem, run_ahmp_sequence(planner, start, goals))
     before = shared.milestones
-    legs[OMPL_PRM] = _checked(problem, run_ompl_prm_sequence(shared, ctx, start, goals, cfg.ompl_query_time_limit_s))
+    ahmp, abl, prm = interleaved_legs(planner, ablation, shared, ctx, start, goals,
+                                      time_limit=cfg.ompl_query_time_limit_s)
+    legs[AHMP_KEY], legs[ASTAR], legs[OMPL_PRM] = (_checked(problem, x) for x in (ahmp, abl, prm))
     rm = shared.roadmap
     return Fig6Run(samples=samples, seed=seed, build_time_s=shared.build_time_s, n_vertices=rm.n_vertices,
                    n_edges=rm.n_edges, n_components=rm.n_components, goals_digest=path_digest(goals),

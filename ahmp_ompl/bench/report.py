@@ -39,7 +39,7 @@ from .protocols import (
     DisturbanceRun,
 )
 from .records import AHMP as AHMP_KEY
-from .records import OMPL_PRM, OMPL_RRT, OMPL_RRTCONNECT
+from .records import ASTAR, OMPL_PRM, OMPL_RRT, OMPL_RRTCONNECT
 from .runner import BenchResult
 from .tables import (
     DIST_COLUMNS,
@@ -53,6 +53,7 @@ from .tables import (
     leg_rows,
     mean_std,
     ratio_prm_ahmp,
+    ratio_to_ahmp,
     table1_rows,
     write_csv,
 )
@@ -83,8 +84,8 @@ def plot_fig6(rows: Sequence[Mapping[str, Any]], cfg: BenchConfig, path: Path) -
 
     table = fig6_table(rows)
     colours = plt.get_cmap("viridis")(np.linspace(0.0, 0.85, len(cfg.samples)))
-    markers = {OMPL_PRM: "o", AHMP_KEY: "s", OMPL_RRT: "^", OMPL_RRTCONNECT: "v"}
-    styles: dict[str, Any] = {OMPL_PRM: "-", AHMP_KEY: "--", OMPL_RRT: ":", OMPL_RRTCONNECT: "-."}
+    markers = {OMPL_PRM: "o", AHMP_KEY: "s", ASTAR: "D", OMPL_RRT: "^", OMPL_RRTCONNECT: "v"}
+    styles: dict[str, Any] = {OMPL_PRM: "-", AHMP_KEY: "--", ASTAR: (0, (1, 1)), OMPL_RRT: ":", OMPL_RRTCONNECT: "-."}
     fig, ax = plt.subplots(figsize=(8, 5.5))
     for ci, s in enumerate(cfg.samples):
         for p in FIG6_PLANNERS:
@@ -156,13 +157,16 @@ def _fig6_section(result: BenchResult, figures: str) -> list[str]:
             f"Roadmap sizes {', '.join(f'{s:,}' for s in cfg.samples)}; {cfg.seeds} seeded runs per size"
             + (f" (reduced: {red})" if red else "") + f"; goal counts {', '.join(map(str, cfg.goal_counts))} "
             f"(prefixes of one {cfg.n_goals}-goal sequence per size, seed and planner; start = previous goal). "
-            f"AHMP is trained first on the 10 tank goals x {cfg.train_cycles} (untimed); the test goals lie "
+            f"AHMP is trained first on the 10 tank goals x {cfg.train_cycles} (its own row); the test goals lie "
             f"{cfg.goal_radius[0]}-{cfg.goal_radius[1]} rad from them. RRT / RRTConnect: at most max_samples "
-            "iterations per leg (an unsolved leg fails; its time counts). Mean ± std over seeds, seconds; "
-            "roadmap construction is not included (table below).", "",
+            "iterations per leg (an unsolved leg fails; its time counts). AHMP, its ablation (HMS off) and "
+            "OMPL PRM take turns leg by leg (who goes first rotates); OMPL's planners are given "
+            "`ob.timedPlannerTerminationCondition` (`solve(seconds)` adds about 0.9 ms per call). Mean ± std "
+            "over seeds, seconds; roadmap construction is not included (table below).", "",
             f"![Fig. 6]({figures}fig6.png)", ""]
-    head = "| max_samples | goals | " + " | ".join(PLANNER_TITLES[p] for p in FIG6_PLANNERS) + " | PRM / AHMP |"
-    out += [head, "|" + "---|" * (3 + len(FIG6_PLANNERS))]
+    head = ("| max_samples | goals | " + " | ".join(PLANNER_TITLES[p] for p in FIG6_PLANNERS)
+            + " | PRM / AHMP (means, medians) | HMS off / AHMP (means, medians) |")
+    out += [head, "|" + "---|" * (4 + len(FIG6_PLANNERS))]
     for s in cfg.samples:
         for g in cfg.goal_counts:
             cells = []
@@ -170,16 +174,29 @@ def _fig6_section(result: BenchResult, figures: str) -> list[str]:
                 v = table[(p, s, g)]
                 fail = "" if v["success"] == 1.0 else f" ({100 * v['success']:.0f}% solved)"
                 cells.append(f"{_fmt(v['mean'], 4)} ± {_fmt(v['std'], 4)}{fail}")
-            r = ratio_prm_ahmp(rows, s, g)
-            out.append(f"| {s:,} | {g} | " + " | ".join(cells) + f" | {_fmt(r['ratio_of_means'], 2)}x |")
+            r = ratio_to_ahmp(rows, s, g, OMPL_PRM)
+            a = ratio_to_ahmp(rows, s, g, ASTAR)
+            out.append(f"| {s:,} | {g} | " + " | ".join(cells)
+                       + f" | {_fmt(r['ratio_of_means'], 2)}x, {_fmt(r['ratio_of_medians'], 2)}x"
+                       + f" | {_fmt(a['ratio_of_means'], 2)}x, {_fmt(a['ratio_of_medians'], 2)}x |")
+        runs = [x for x in result.fig6 if x.samples == s]
+        tm, ts = mean_std(x.train_time_s for x in runs)
+        legs = runs[0].train_legs if runs else 0
+        cells = [f"{tm:.4f} ± {ts:.4f}" if p == AHMP_KEY else "-" for p in FIG6_PLANNERS]
+        out.append(f"| {s:,} | AHMP training ({legs} legs, not in the totals above) | " + " | ".join(cells) + " | | |")
     out.append("")
     s_top, g_top = cfg.samples[-1], cfg.n_goals
-    r = ratio_prm_ahmp(rows, s_top, g_top)
+    r = ratio_to_ahmp(rows, s_top, g_top, OMPL_PRM)
+    a = ratio_to_ahmp(rows, s_top, g_top, ASTAR)
+    rt = ratio_to_ahmp(rows, s_top, g_top, OMPL_PRM, with_training=True)
     out += [f"**Ratio OMPL PRM / AHMP at {s_top:,} samples, {g_top} goals: {_fmt(r['ratio_of_means'], 2)}x** "
-            f"(ratio of the means; per seed median {_fmt(r['median_per_seed'], 2)}x, range "
-            f"{_fmt(r['min_per_seed'], 2)}-{_fmt(r['max_per_seed'], 2)}x; PRM {_fmt(r['prm_mean_s'], 4)} s, AHMP "
-            f"{_fmt(r['ahmp_mean_s'], 4)} s). Paper at 30,000 samples: {PAPER_RATIO_30K}x (PRM {PAPER_PRM_30K_S} s, "
-            f"AHMP {PAPER_AHMP_30K_S} s; PRM {PAPER_PRM_5K_S} s at 5,000).", ""]
+            f"(ratio of the means over seeds; of the medians {_fmt(r['ratio_of_medians'], 2)}x; per seed median "
+            f"{_fmt(r['median_per_seed'], 2)}x, range {_fmt(r['min_per_seed'], 2)}-{_fmt(r['max_per_seed'], 2)}x; "
+            f"PRM {_fmt(r['other_mean_s'], 4)} s, AHMP {_fmt(r['ahmp_mean_s'], 4)} s). With AHMP's training legs "
+            f"counted: {_fmt(rt['ratio_of_means'], 2)}x (means), {_fmt(rt['ratio_of_medians'], 2)}x (medians). "
+            f"AHMP's ablation (HMS off) / AHMP: {_fmt(a['ratio_of_means'], 2)}x (means), "
+            f"{_fmt(a['ratio_of_medians'], 2)}x (medians). Paper at 30,000 samples: {PAPER_RATIO_30K}x (PRM "
+            f"{PAPER_PRM_30K_S} s, AHMP {PAPER_AHMP_30K_S} s; PRM {PAPER_PRM_5K_S} s at 5,000).", ""]
     out += ["Roadmap construction (OMPL PRM growth + export, seconds, mean ± std over seeds) and AHMP's "
             "training phase:", "", "| max_samples | build s | vertices | edges | AHMP training s | OMPL PRM milestones after the sequence |",
             "|---|---|---|---|---|---|"]
@@ -352,7 +369,7 @@ def results_markdown(result: BenchResult, *, figures: str = "results/") -> str:
            f"{g_hi} goals at {s_hi:,} samples (paper {PAPER_PRM_30K_S} s) and {_fmt(prm_lo, 3)} s at {s_lo:,}; "
            f"its time hardly grows with the roadmap ({_fmt(prm_hi / prm_lo, 2)}x from {s_lo:,} to {s_hi:,}, "
            f"paper {PAPER_PRM_30K_S / PAPER_PRM_5K_S:.0f}x from 5,000 to 30,000): OMPL's A* is C++, and a "
-           "query's time goes mostly to validity checks (docs/benchmarks.md). AHMP's pure-Python A* "
+           "query's time goes mostly to validity checks (docs/benchmarks.md). AHMP's (compiled) A* "
            f"grows with the roadmap ({_fmt(a_lo, 3)} s to {_fmt(a_hi, 3)} s for {g_hi} goals).",
            f"- At {s_lo:,} samples and {cfg.goal_counts[0]} goal the paper has plain PRM + A* slightly faster; "
            f"here AHMP is {_fmt(r_small['ratio_of_means'], 1)}x faster (AHMP's first legs, by source: "

@@ -14,7 +14,7 @@ import numpy as np
 from .config import PAPER_TABLE1_AHMP, PAPER_TABLE1_RRT, BenchConfig
 from .protocols import DIST_PLANNERS, FIG6_PLANNERS, DisturbanceRun, Fig6Run, Table1Test
 from .records import AHMP as AHMP_KEY
-from .records import OMPL_PRM, OMPL_RRT, OMPL_RRTCONNECT
+from .records import ASTAR, OMPL_PRM, OMPL_RRT, OMPL_RRTCONNECT
 
 __all__ = [
     "DIST_COLUMNS",
@@ -28,12 +28,14 @@ __all__ = [
     "leg_rows",
     "mean_std",
     "ratio_prm_ahmp",
+    "ratio_to_ahmp",
     "table1_rows",
     "write_csv",
 ]
 
 #: Display names of the Fig. 6 planners.
-PLANNER_TITLES = {OMPL_PRM: "OMPL PRM + A*", AHMP_KEY: "AHMP", OMPL_RRT: "OMPL RRT", OMPL_RRTCONNECT: "OMPL RRTConnect"}
+PLANNER_TITLES = {OMPL_PRM: "OMPL PRM + A*", AHMP_KEY: "AHMP", ASTAR: "AHMP, HMS off (A*)", OMPL_RRT: "OMPL RRT",
+                  OMPL_RRTCONNECT: "OMPL RRTConnect"}
 #: Columns of results.csv (Fig. 6; one row per planner, max_samples, seed and goal count).
 RESULTS_COLUMNS = (
     "protocol", "planner", "max_samples", "seed", "goals", "time_s", "legs_solved", "success",
@@ -104,19 +106,41 @@ def fig6_table(rows: Sequence[Mapping[str, Any]]) -> dict[tuple[str, int, int], 
     return out
 
 
-def ratio_prm_ahmp(rows: Sequence[Mapping[str, Any]], samples: int, goals: int) -> dict[str, float]:
-    """OMPL PRM / AHMP total-time ratio at one (samples, goals): of the means and per-seed median."""
-    by = {(r["planner"], r["seed"]): r["time_s"] for r in rows if r["max_samples"] == samples and r["goals"] == goals}
+def ratio_to_ahmp(rows: Sequence[Mapping[str, Any]], samples: int, goals: int, other: str = OMPL_PRM,
+                  *, with_training: bool = False) -> dict[str, float]:
+    """``other`` / AHMP total-time ratio at one (samples, goals) over the seeds (> 1: AHMP faster):
+    the ratio of the means, the ratio of the medians, and the median / range of the per-seed
+    ratios. ``with_training`` adds AHMP's training time to its totals."""
+    by = {(r["planner"], r["seed"]): r for r in rows if r["max_samples"] == samples and r["goals"] == goals}
     seeds = sorted({s for (_, s) in by})
-    per = [by[(OMPL_PRM, s)] / by[(AHMP_KEY, s)] for s in seeds if (OMPL_PRM, s) in by and by.get((AHMP_KEY, s), 0) > 0]
-    prm = [by[(OMPL_PRM, s)] for s in seeds if (OMPL_PRM, s) in by]
-    ahmp = [by[(AHMP_KEY, s)] for s in seeds if (AHMP_KEY, s) in by]
-    mean_ratio = float(np.mean(prm) / np.mean(ahmp)) if prm and ahmp and np.mean(ahmp) > 0 else math.nan
-    return {"ratio_of_means": mean_ratio, "median_per_seed": float(np.median(per)) if per else math.nan,
+
+    def ahmp_time(s: int) -> float:
+        r = by[(AHMP_KEY, s)]
+        extra = r["train_time_s"] if with_training and r["train_time_s"] != "" else 0.0
+        return float(r["time_s"]) + float(extra)
+
+    both = [s for s in seeds if (other, s) in by and (AHMP_KEY, s) in by]
+    num = [float(by[(other, s)]["time_s"]) for s in both]
+    den = [ahmp_time(s) for s in both]
+    per = [n / d for n, d in zip(num, den, strict=True) if d > 0]
+
+    def ratio(a: list[float], b: list[float], f: Any) -> float:
+        return float(f(a) / f(b)) if a and b and f(b) > 0 else math.nan
+
+    return {"ratio_of_means": ratio(num, den, np.mean), "ratio_of_medians": ratio(num, den, np.median),
+            "median_per_seed": float(np.median(per)) if per else math.nan,
             "min_per_seed": float(np.min(per)) if per else math.nan,
             "max_per_seed": float(np.max(per)) if per else math.nan,
-            "prm_mean_s": float(np.mean(prm)) if prm else math.nan,
-            "ahmp_mean_s": float(np.mean(ahmp)) if ahmp else math.nan}
+            "other_mean_s": float(np.mean(num)) if num else math.nan,
+            "ahmp_mean_s": float(np.mean(den)) if den else math.nan}
+
+
+def ratio_prm_ahmp(rows: Sequence[Mapping[str, Any]], samples: int, goals: int) -> dict[str, float]:
+    """OMPL PRM / AHMP total-time ratio at one (samples, goals) (:func:`ratio_to_ahmp`), with
+    ``prm_mean_s``."""
+    r = ratio_to_ahmp(rows, samples, goals, OMPL_PRM)
+    r["prm_mean_s"] = r["other_mean_s"]
+    return r
 
 
 def table1_rows(tests: Sequence[Table1Test]) -> list[dict[str, Any]]:

@@ -25,10 +25,9 @@ from ..errors import InputError, OptionsError, PlanningError
 from ..planner import AHMP, AHMPOptions
 from ..roadmap import Roadmap, connect
 from ..space import PlanningContext
-from .planners import OMPL_QUERY_TIME_LIMIT_S, ahmp_leg, legs_of, ompl_prm_leg, run_ahmp_sequence
+from .planners import OMPL_QUERY_TIME_LIMIT_S, interleaved_legs, run_ahmp_sequence
 from .problem import REACH_CONNECT_K, SharedRoadmap, make_ablation, make_ahmp
-from .records import AHMP as AHMP_LABEL
-from .records import ASTAR, Leg
+from .records import Leg
 
 logger = logging.getLogger(__name__)
 
@@ -436,11 +435,8 @@ def run_workload(
     """Run a workload: a fresh AHMP planner trains on ``train_goals`` and answers ``goals``; a
     fresh ablation and OMPL's PRM (the shared ``og.PRM``) answer the same scored legs.
 
-    The three planners take turns leg by leg (all three answer leg i, then leg i+1), so that a
-    change of machine load during the run affects them alike, and who goes first rotates from leg
-    to leg: the first query after another planner's (OMPL's solve grows its roadmap in a thread)
-    meets cold CPU caches and measurably pays for it (up to ~2x on a 4,000-expansion A*). Each
-    planner keeps its own state across its legs exactly as in a sequential run.
+    The three planners take turns leg by leg, who goes first rotating
+    (:func:`~ahmp_ompl.bench.planners.interleaved_legs`).
     """
     if not (math.isfinite(ompl_time_limit) and ompl_time_limit > 0):
         raise OptionsError(f"ompl_time_limit must be a positive number of seconds, got {ompl_time_limit}")
@@ -448,18 +444,8 @@ def run_workload(
     ablation_planner = make_ablation(ctx, shared, options)
     train = run_ahmp_sequence(planner, workload.start, workload.train_goals, observation)
     before = shared.milestones
-    ahmp: list[Leg] = []
-    ablation: list[Leg] = []
-    ompl: list[Leg] = []
-    for i, (s, g) in enumerate(legs_of(workload.test_start, workload.goals)):
-        turns = [
-            lambda i=i, s=s, g=g: ahmp.append(ahmp_leg(planner, AHMP_LABEL, i, s, g, observation)),
-            lambda i=i, s=s, g=g: ablation.append(
-                ahmp_leg(ablation_planner, ASTAR, i, s, g, observation)),
-            lambda i=i, s=s, g=g: ompl.append(ompl_prm_leg(shared, ctx, i, s, g, ompl_time_limit)),
-        ]
-        for k in range(len(turns)):  # rotate who goes first: the first one meets cold CPU caches
-            turns[(i + k) % len(turns)]()
+    ahmp, ablation, ompl = interleaved_legs(planner, ablation_planner, shared, ctx, workload.test_start,
+                                            workload.goals, time_limit=ompl_time_limit, observation=observation)
     res = WorkloadResult(workload=workload, train=train, ahmp=ahmp, ablation=ablation, ompl=ompl,
                          milestones_before=before, milestones_after=shared.milestones)
     logger.info("%s: AHMP median %.2f ms, OMPL PRM median %.2f ms", workload.name,
