@@ -10,8 +10,10 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import tools as ot
 
+from ahmp_ompl.ahmp import BenchmarkGraphRecorder
 from ahmp_ompl.errors import OptionsError
 from ahmp_ompl.planner import AHMP, AHMPOptions
+from ahmp_ompl.roadmap import Roadmap, RoadmapBuilder
 from ahmp_ompl.scene import Obstacle, Pose
 
 WALL_X = (0.45, 0.55)
@@ -194,6 +196,83 @@ def test_benchmark_runs_next_to_prm(tmp_path: pytest.TempPathFactory) -> None:
     for run in runs:  # every run logged as an exact solution
         assert run[props.index("solved")] == "1"
         assert enum[int(run[props.index("status")])] == "Exact solution"
+
+
+def _run_benchmark(ss: og.SimpleSetup, planners: list[ob.Planner], log: str, runs: int = 3) -> BenchmarkGraphRecorder:
+    bench = ot.Benchmark(ss, "graph")
+    for p in planners:
+        bench.addPlanner(p)
+    recorder = BenchmarkGraphRecorder()
+    bench.setPostRunEvent(recorder)
+    req = ot.Request()
+    req.maxTime = 5.0
+    req.runCount = runs
+    req.displayProgress = False
+    req.saveConsoleOutput = False
+    bench.benchmark(req)
+    bench.saveResultsToFile(log)
+    recorder.patch_log(log)
+    return recorder
+
+
+def _logged_graph(log: str, block_name: str) -> list[tuple[int, int]]:
+    text = open(log, encoding="utf-8").read()
+    block = text.split(f"\n{block_name}\n", 1)[1].split("\n.\n", 1)[0]
+    lines = block.splitlines()
+    at = next(i for i, ln in enumerate(lines) if ln.endswith("properties for each run"))
+    n_props = int(lines[at].split()[0])
+    props = lines[at + 1 : at + 1 + n_props]
+    n_runs = int(lines[at + 1 + n_props].split()[0])
+    rows = [ln.split("; ") for ln in lines[at + 2 + n_props : at + 2 + n_props + n_runs]]
+    s, m = props.index("graph states INTEGER"), props.index("graph motions INTEGER")
+    return [(int(r[s]), int(r[m])) for r in rows]
+
+
+def test_benchmark_with_store_reloads_the_roadmap_and_logs_its_size(
+    tmp_path: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """In ompl.tools.Benchmark (which clears the planner before every run) an AHMP with a store
+    reloads its stored roadmap instead of regrowing it, and the patched log gives its size as
+    graph states / motions (PRM's own values untouched)."""
+    ss = make_setup()
+    set_query(ss, (0.1, 0.1), (0.9, 0.1))
+    si = ss.getSpaceInformation()
+    store = str(tmp_path / "bench.ahmp")  # type: ignore[operator]
+    builder = AHMP(si, AHMPOptions(max_samples=300, store=store))
+    rm = builder.ensure_roadmap()
+    builder.close()
+    monkeypatch.setattr(RoadmapBuilder, "grow", lambda *a, **k: pytest.fail("the roadmap was regrown"))
+    planner = AHMP(si, AHMPOptions(max_samples=300, store=store))
+    log = str(tmp_path / "graph.log")  # type: ignore[operator]
+    recorder = _run_benchmark(ss, [planner], log)
+    assert recorder.sizes["AHMP"] == [(rm.n_vertices, rm.indices.size)] * 3
+    assert _logged_graph(log, "geometric_AHMP") == [(rm.n_vertices, int(rm.indices.size))] * 3
+    planner.close()
+
+
+def test_benchmark_keeps_a_prebuilt_roadmap_across_clear(tmp_path: pytest.TempPathFactory) -> None:
+    """AHMPOptions.roadmap survives Benchmark's clear() between runs: the same roadmap object
+    answers every run, next to OMPL's PRM, whose graph columns stay OMPL's."""
+    ss = make_setup()
+    set_query(ss, (0.1, 0.1), (0.9, 0.1))
+    si = ss.getSpaceInformation()
+    rm = AHMP(si, AHMPOptions(max_samples=300)).ensure_roadmap()
+    planner = AHMP(si, AHMPOptions(roadmap=rm))
+    log = str(tmp_path / "graph.log")  # type: ignore[operator]
+    recorder = _run_benchmark(ss, [planner, og.PRM(si)], log, runs=2)
+    assert planner.roadmap is rm
+    assert _logged_graph(log, "geometric_AHMP") == [(rm.n_vertices, int(rm.indices.size))] * 2
+    assert set(recorder.sizes) == {"AHMP"}
+    assert all(states > 0 for states, _ in _logged_graph(log, "geometric_PRM"))
+
+
+def test_prebuilt_roadmap_option_is_validated() -> None:
+    """AHMPOptions.roadmap must be a Roadmap and cannot be combined with a store."""
+    with pytest.raises(OptionsError, match="Roadmap"):
+        AHMPOptions(roadmap="roadmap.npz")  # type: ignore[arg-type]
+    rm = Roadmap(np.zeros((1, 2)), np.array([0, 0]), np.zeros(0, dtype=np.int64), np.zeros(0))
+    with pytest.raises(OptionsError, match="not both"):
+        AHMPOptions(roadmap=rm, store="x.ahmp")
 
 
 def test_optimization_objective_is_honoured() -> None:

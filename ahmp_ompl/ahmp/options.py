@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import OptionsError
-from ..roadmap import RoadmapOptions
+from ..roadmap import Roadmap, RoadmapOptions
 
 #: Growth cap (x max_samples) for a query given no termination condition: without a deadline a
 #: start and goal in different components of the free space would otherwise grow it forever.
@@ -48,6 +48,13 @@ class AHMPOptions:
             (``robot.links_moved_by("axis_e")``): the hull's fixed horizontal gap to an obstacle
             cannot close under the disturbances the planner models (heave and arm joints).
         autosave: write the store after each change.
+        roadmap: a prebuilt roadmap of this problem (grown once and shared, or read with
+            :meth:`~ahmp_ompl.roadmap.Roadmap.from_arrays`), adopted at construction and again
+            after every ``clear()``: ``clear()`` forgets the HMS, the network and the query, not
+            this roadmap, so ``ompl.tools.Benchmark`` (which clears the planner before each run)
+            times queries on it instead of regrowing one per run. Its edges are taken as valid in
+            the world the planner starts in (as :meth:`AHMP.use_roadmap`); it is searched as it is
+            (not grown to ``max_samples``). Not together with ``store`` (a store brings its own).
         max_milestones: cap on the roadmap's size when it grows past ``max_samples`` because a
             query's start and goal are not connected (``None``: no cap; growth then stops only
             at the query's termination condition, as OMPL's PRM does). A query without a
@@ -77,6 +84,7 @@ class AHMPOptions:
     clearance_links: tuple[str, ...] | None = None
     autosave: bool = True
     max_milestones: int | None = None
+    roadmap: Roadmap | None = None
 
     def __post_init__(self) -> None:
         for name, lo in (("max_samples", 1), ("k_neighbors", 1), ("connect_k", 1)):
@@ -104,6 +112,11 @@ class AHMPOptions:
                 f"AHMPOptions.max_milestones must be None or an int >= max_samples ({self.max_samples}), "
                 f"got {self.max_milestones!r}"
             )
+        if self.roadmap is not None and not isinstance(self.roadmap, Roadmap):
+            raise OptionsError(f"AHMPOptions.roadmap must be None or a Roadmap, got {type(self.roadmap).__name__}")
+        if self.roadmap is not None and self.store is not None:
+            raise OptionsError("AHMPOptions: give either roadmap (prebuilt, in memory) or store (which holds "
+                               "its own roadmap), not both")
         for name in ("energy_weights", "velocity_limits"):
             v = getattr(self, name)
             if v is not None and not all(math.isfinite(x) and x > 0 for x in v):

@@ -157,6 +157,8 @@ class AHMP(ob.Planner):
         self._store: PlannerStore | None = None
         if self.options.store is not None:
             self._open_store()
+        elif self.options.roadmap is not None:
+            self.use_roadmap(self.options.roadmap)
 
     def _cost_weights(self, context: PlannerContext | None) -> CostWeights:
         n, o = self.dim, self.options
@@ -228,7 +230,8 @@ class AHMP(ob.Planner):
 
     def clear(self) -> None:
         """Forget everything held in memory: the roadmap, the HMS, the query and the learned
-        network. A store file keeps its content; it is read again at once."""
+        network. A store file keeps its content; it is read again at once (its roadmap reloaded,
+        not regrown). A prebuilt ``AHMPOptions.roadmap`` is adopted again."""
         super().clear()
         self.roadmap = None
         self.prm = None
@@ -247,6 +250,8 @@ class AHMP(ob.Planner):
             self._store = None
         if self.options.store is not None:
             self._open_store()
+        elif self.options.roadmap is not None:
+            self.use_roadmap(self.options.roadmap)
 
     def clearQuery(self) -> None:  # noqa: N802 - OMPL's name
         """Forget start and goal; keep the roadmap, the HMS and the network.
@@ -277,7 +282,7 @@ class AHMP(ob.Planner):
         repeated short solves continue the build instead of restarting it; the partial roadmap
         answers queries meanwhile.
         """
-        if self.roadmap is not None and self.roadmap.complete:
+        if self.roadmap is not None and (self.roadmap.complete or self.roadmap is self.options.roadmap):
             return self.roadmap
         t0 = time.perf_counter()
         roadmap = self._grow(self.options.max_samples, ptc, progress)
