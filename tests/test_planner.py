@@ -216,7 +216,8 @@ def _run_benchmark(ss: og.SimpleSetup, planners: list[ob.Planner], log: str, run
 
 
 def _logged_graph(log: str, block_name: str) -> list[tuple[int, int]]:
-    text = open(log, encoding="utf-8").read()
+    with open(log, encoding="utf-8") as fh:
+        text = fh.read()
     block = text.split(f"\n{block_name}\n", 1)[1].split("\n.\n", 1)[0]
     lines = block.splitlines()
     at = next(i for i, ln in enumerate(lines) if ln.endswith("properties for each run"))

@@ -55,11 +55,11 @@ import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 
+from .. import search
 from ..belief import BayesianNetwork, Observation, PathFeatures
 from ..errors import ConfigurationError, InputError, OptionsError, PlanningError
 from ..hms import HeuristicMotionSpace, Primitive
 from ..results import Source, Status
-from .. import search
 from ..roadmap import (
     Roadmap,
     RoadmapBuilder,
