@@ -257,7 +257,11 @@ class HeuristicMotionSpace:
         if tree is None:
             return []
         hits = tree.query_ball_point(np.asarray(q, float), r=radius)
-        out = [(int(ids[h]), float(np.linalg.norm(vertices[ids[h]] - q))) for h in hits]
+        if not hits:
+            return []
+        near = ids[np.asarray(hits, dtype=np.int64)]
+        dist = np.linalg.norm(vertices[near] - np.asarray(q, float), axis=1)  # one call, not one per hit
+        out = [(int(u), float(d)) for u, d in zip(near, dist, strict=True)]
         out.sort(key=lambda t: (t[1], t[0]))
         return out
 
@@ -301,7 +305,7 @@ class HeuristicMotionSpace:
             for idx, nxt in ((0, 1), (last, last - 1)):
                 if prim.vertex_ids[idx] >= 0:
                     continue  # a vertex end is already a highway candidate
-                d = float(np.linalg.norm(prim.waypoints[idx] - g))
+                d = math.dist(prim.waypoints[idx], g)  # ~1 us; np.linalg.norm of one row is ~4 us
                 if d > tau:
                     continue
                 w = self.weights.get(int(prim.vertex_ids[nxt]), math.exp(-self.alpha * prim.length))

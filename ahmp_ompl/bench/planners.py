@@ -5,6 +5,7 @@ iteration budget; goal sequences (leg i starts at goal i-1) and the untimed warm
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Sequence
@@ -36,6 +37,8 @@ __all__ = [
 
 #: Budget (s) of one OMPL PRM query: generous, a connected query on a grown roadmap takes ms.
 OMPL_QUERY_TIME_LIMIT_S = 10.0
+#: Orders of the three interleaved planners, one per leg in turn (see :func:`interleaved_legs`).
+_TURN_ORDERS = tuple(itertools.permutations(range(3)))
 
 
 def legs_of(start: np.ndarray | Sequence[float], goals: np.ndarray | Sequence[Sequence[float]]
@@ -116,11 +119,13 @@ def interleaved_legs(
     observation: Observation | None = None,
 ) -> tuple[list[Leg], list[Leg], list[Leg]]:
     """AHMP, its ablation and OMPL's PRM answer the same legs taking turns leg by leg (all three
-    answer leg i, then leg i+1), so that a change of machine load affects them alike; who goes
-    first rotates from leg to leg: the first query after another planner's (OMPL's solve grows its
-    roadmap in a thread) meets cold CPU caches and measurably pays for it (up to ~2x on a long
-    search). Each planner keeps its own state across its legs exactly as in a sequential run.
-    Returns the (AHMP, ablation, OMPL PRM) legs."""
+    answer leg i, then leg i+1), so that a change of machine load affects them alike. The order
+    runs through the six permutations of the three planners, leg after leg: the query right after
+    another planner's (OMPL's solve grows its roadmap in a thread) meets cold CPU caches and
+    measurably pays for it (up to ~2x on a long search), and over six legs each planner follows
+    each other one equally often (a cyclic rotation of three would put AHMP after OMPL's PRM on
+    two legs in three). Each planner keeps its own state across its legs exactly as in a
+    sequential run. Returns the (AHMP, ablation, OMPL PRM) legs."""
     if not (math.isfinite(time_limit) and time_limit > 0):
         raise OptionsError(f"time_limit must be a positive number of seconds, got {time_limit}")
     ahmp: list[Leg] = []
@@ -132,8 +137,8 @@ def interleaved_legs(
             lambda i=i, s=s, g=g: abl.append(ahmp_leg(ablation, ASTAR, i, s, g, observation)),
             lambda i=i, s=s, g=g: prm.append(ompl_prm_leg(shared, ctx, i, s, g, time_limit)),
         ]
-        for k in range(len(turns)):
-            turns[(i + k) % len(turns)]()
+        for k in _TURN_ORDERS[i % len(_TURN_ORDERS)]:
+            turns[k]()
     return ahmp, abl, prm
 
 

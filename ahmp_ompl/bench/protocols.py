@@ -29,8 +29,8 @@ cumulative time of its first ``n`` legs (prefix sums at 1, 5, 10, 20, 50). Plann
 All paths are the planners' own (not simplified) and every returned path is re-checked densely
 (:meth:`~ahmp_ompl.space.PlanningContext.path_is_valid`); failures are counted. Before the timed
 sequences, one untimed warm-up query (:func:`~ahmp_ompl.bench.planners.warm_up`) builds the lazy
-search structures. AHMP, its ablation and OMPL's PRM take turns leg by leg, who goes first rotating
-(:func:`~ahmp_ompl.bench.planners.interleaved_legs`), so that machine load hits them alike; the
+search structures. AHMP, its ablation and OMPL's PRM take turns leg by leg, their order running
+through the six permutations (:func:`~ahmp_ompl.bench.planners.interleaved_legs`), so that machine load hits them alike; the
 tree planners run first, before OMPL's PRM grows its roadmap in a thread, so that their random
 streams follow only deterministic OMPL work. OMPL's planners get
 ``ob.timedPlannerTerminationCondition`` (``solve(seconds)`` adds about 0.9 ms per call).

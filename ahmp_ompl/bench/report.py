@@ -160,7 +160,7 @@ def _fig6_section(result: BenchResult, figures: str) -> list[str]:
             f"AHMP is trained first on the 10 tank goals x {cfg.train_cycles} (its own row); the test goals lie "
             f"{cfg.goal_radius[0]}-{cfg.goal_radius[1]} rad from them. RRT / RRTConnect: at most max_samples "
             "iterations per leg (an unsolved leg fails; its time counts). AHMP, its ablation (HMS off) and "
-            "OMPL PRM take turns leg by leg (who goes first rotates); OMPL's planners are given "
+            "OMPL PRM take turns leg by leg (the order runs through the six permutations); OMPL's planners are given "
             "`ob.timedPlannerTerminationCondition` (`solve(seconds)` adds about 0.9 ms per call). Mean ± std "
             "over seeds, seconds; roadmap construction is not included (table below).", "",
             f"![Fig. 6]({figures}fig6.png)", ""]

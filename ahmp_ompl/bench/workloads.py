@@ -435,7 +435,7 @@ def run_workload(
     """Run a workload: a fresh AHMP planner trains on ``train_goals`` and answers ``goals``; a
     fresh ablation and OMPL's PRM (the shared ``og.PRM``) answer the same scored legs.
 
-    The three planners take turns leg by leg, who goes first rotating
+    The three planners take turns leg by leg, their order running through the six permutations
     (:func:`~ahmp_ompl.bench.planners.interleaved_legs`).
     """
     if not (math.isfinite(ompl_time_limit) and ompl_time_limit > 0):
