@@ -39,6 +39,7 @@ import heapq
 import logging
 import math
 import os
+import threading
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
@@ -430,6 +431,7 @@ class Roadmap:
         self.complete = bool(complete)
         self.seed = seed
         self._kdtree: cKDTree | None = None
+        self._prepare_lock = threading.Lock()
         self._lists: _SearchLists | None = None
         self._cost_cache: tuple[np.ndarray, list[float] | None, float] | None = None
         self._graph: CsrGraph | None = None
@@ -497,11 +499,7 @@ class Roadmap:
         if k == 0:
             return np.zeros(0, dtype=np.int64), np.zeros(0)
         if distance is None and self.metric.euclidean:
-            if self._kdtree is None:
-                from scipy.spatial import cKDTree  # noqa: PLC0415 - deferred (import time)
-
-                self._kdtree = cKDTree(self.vertices)
-            dist, idx = self._kdtree.query(qa, k=k)
+            dist, idx = self._tree().query(qa, k=k)
             return np.atleast_1d(idx).astype(np.int64), np.atleast_1d(dist).astype(np.float64)
         dfun = distance if distance is not None else self.metric.distance
         dall = np.asarray(dfun(qa, self.vertices), dtype=np.float64)
@@ -510,6 +508,35 @@ class Roadmap:
         part = np.argpartition(dall, k - 1)[:k] if k < self.n_vertices else np.arange(k)
         order = part[np.lexsort((part, dall[part]))]
         return order.astype(np.int64), dall[order]
+
+    def _tree(self) -> cKDTree:
+        tree = self._kdtree
+        if tree is None:
+            with self._prepare_lock:  # one build, also when a background thread prepares it
+                if self._kdtree is None:
+                    from scipy.spatial import cKDTree  # noqa: PLC0415 - deferred (import time)
+
+                    self._kdtree = cKDTree(self.vertices)
+                tree = self._kdtree
+        return tree
+
+    def __getstate__(self) -> dict[str, Any]:
+        # the lock cannot be pickled; the derived structures are rebuilt on demand
+        state = dict(self.__dict__)
+        state.update(_kdtree=None, _lists=None, _cost_cache=None, _graph=None, _prepare_lock=None)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._prepare_lock = threading.Lock()
+
+    def prepare(self) -> None:
+        """Build now what the first query would otherwise build: the k-d tree of the vertices
+        (Euclidean metric; with the scipy import, ~0.1-0.5 s at 30k milestones) and the compiled
+        search's graph. Thread-safe: a query that needs them meanwhile waits for them."""
+        if self.metric.euclidean and self.n_vertices:
+            self._tree()
+        self._csr_graph()
 
     # persistence
     def to_arrays(self) -> dict[str, np.ndarray]:

@@ -29,9 +29,10 @@ queries (3,000-4,000 expansions) of the benchmarks.
 Compile time: the kernels are compiled with ``cache=True`` (numba's on-disk cache next to this
 file, or numba's user cache directory if that is read-only). :func:`warm` imports numba, loads
 (or compiles, ~2-4 s once per installation) the kernels and runs them on a two-vertex graph.
-:class:`~ahmp_ompl.ahmp.AHMP` starts it in a background thread when a roadmap is installed
-(:func:`warm_in_background`), so that neither a timed query nor an answer from memory waits for
-it; a search that comes before it is done waits for it. numba itself (about 0.3-0.5 s of import)
+:class:`~ahmp_ompl.ahmp.AHMP` starts it in a background thread when a roadmap is installed, so
+that an answer from memory does not wait for it, and waits for it in ``setup()`` and ``clear()``
+(OMPL's untimed steps), so that no timed solve pays for it; a search that comes before it is done
+waits for it. numba itself (about 0.3-0.5 s of import)
 is imported only then, not by ``import ahmp_ompl``.
 """
 
@@ -52,7 +53,6 @@ __all__ = [
     "SearchOutcome",
     "astar_csr",
     "warm",
-    "warm_in_background",
     "warm_seconds",
 ]
 
@@ -69,10 +69,8 @@ _EXHAUSTED, _FOUND, _CHUNK_DONE, _HEAP_FULL = 0, 1, 2, 3
 _NO_CHUNK = 1 << 62
 
 _lock = threading.Lock()
-_thread_lock = threading.Lock()
 _kernel: Callable[..., int] | None = None
 _warm_seconds: float | None = None
-_thread: threading.Thread | None = None
 
 
 @dataclass(frozen=True)
@@ -150,25 +148,6 @@ def warm() -> float:
         _warm_seconds = time.perf_counter() - t0
     logger.debug("compiled A* ready in %.3f s", _warm_seconds)
     return _warm_seconds
-
-
-def warm_in_background() -> None:
-    """Start :func:`warm` in a daemon thread (once per process) and return at once: a program
-    that opens a store and answers from memory does not wait for numba; the first search waits
-    for the thread if it is still running."""
-    global _thread
-    with _thread_lock:
-        if _kernel is not None or _thread is not None:
-            return
-        _thread = threading.Thread(target=_warm_logged, name="ahmp-search-warm", daemon=True)
-        _thread.start()
-
-
-def _warm_logged() -> None:
-    try:
-        warm()
-    except Exception:  # the first search calls warm() again and raises there
-        logger.exception("loading the compiled A* failed")
 
 
 def warm_seconds() -> float | None:

@@ -67,7 +67,8 @@ def _patch_block(lines: list[str], name: str, sizes: list[tuple[int, int]], file
     heads = [i for i, ln in enumerate(lines) if ln == name or ln.endswith("_" + name)]
     if len(heads) != 1:
         raise InputError(f"{file}: expected one planner block named {name!r}, found {len(heads)}")
-    i = next(k for k in range(heads[0], len(lines)) if lines[k].endswith(_RUN_PROPERTIES_SUFFIX))
+    i = next(k for k in range(heads[0], len(lines))
+             if lines[k].endswith(_RUN_PROPERTIES_SUFFIX) and "progress" not in lines[k])
     n_props = int(lines[i].split()[0])
     props = lines[i + 1 : i + 1 + n_props]
     runs_at = i + 1 + n_props
