@@ -158,7 +158,8 @@ def _solve_and_recheck(
         remaining = deadline - time.perf_counter()
         if remaining <= 0:
             break
-        status = status_name(ss.solve(remaining))
+        # a termination condition object: ss.solve(seconds) costs about 0.9 ms more per call
+        status = status_name(ss.solve(ob.timedPlannerTerminationCondition(remaining)))
         path = None
         if status not in (Status.EXACT_SOLUTION, Status.APPROXIMATE_SOLUTION) or not ss.haveSolutionPath():
             break

@@ -16,7 +16,10 @@ Then ``--runs`` fresh Python processes each measure, in order:
 * the first query, home -> goal 0, answered from memory (``planner.query``);
 * the same query through OMPL: ``SimpleSetup.solve(ob.timedPlannerTerminationCondition(1.0))``;
 * a second query, goal 0 -> a goal whose straight motion collides (a search): it waits for the
-  compiled search if its background load is not done yet.
+  compiled search if its background load is not done yet;
+* then, warm, the cached answer home -> goal 0 three ways (median of 25 calls each):
+  ``planner.query``, ``ss.solve(ob.timedPlannerTerminationCondition(1.0))`` and
+  ``ss.solve(1.0)``.
 
 Also the wall time of ``ahmp plan --planner ahmp --store ... --goal ...`` (the whole command).
 
@@ -68,6 +71,16 @@ status = ss.solve(ob.timedPlannerTerminationCondition(float(sys.argv[3])))
 t7 = time.perf_counter()
 new = planner.query(goals[0], goals[int(sys.argv[4])])
 t8 = time.perf_counter()
+# steady state, the cached answer home -> goal 0 three ways (medians of 25 calls each)
+def med(f):
+    out = []
+    for _ in range(25):
+        ss.getProblemDefinition().clearSolutionPaths()
+        t = time.perf_counter(); f(); out.append(time.perf_counter() - t)
+    return sorted(out)[len(out) // 2]
+warm_query = med(lambda: planner.query(home, goals[0]))
+warm_ptc = med(lambda: ss.solve(ob.timedPlannerTerminationCondition(float(sys.argv[3]))))
+warm_seconds = med(lambda: ss.solve(float(sys.argv[3])))
 from ahmp_ompl import search
 print(json.dumps({
     "import": t1 - t0, "query_imports": t2 - t1, "load_problem": t3 - t2, "open_store": t4 - t3,
@@ -76,6 +89,7 @@ print(json.dumps({
     "new_query": t8 - t7, "new_source": new.source.value if new.source else None,
     "new_expansions": new.expansions, "search_warm": search.warm_seconds(),
     "roadmap": planner.roadmap.n_vertices, "numba_loaded": "numba" in sys.modules,
+    "warm_query": warm_query, "warm_solve_ptc": warm_ptc, "warm_solve_seconds": warm_seconds,
 }))
 sys.stdout.flush()
 import os
@@ -146,7 +160,8 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("PYTHONWARNINGS", "ignore")
     far = prepare(args.store, args.samples)
     runs = [child(args.store, args.samples, far) for _ in range(args.runs)]
-    keys = ("import", "query_imports", "load_problem", "open_store", "first_query", "ss_solve", "new_query")
+    keys = ("import", "query_imports", "load_problem", "open_store", "first_query", "ss_solve", "new_query",
+            "warm_query", "warm_solve_ptc", "warm_solve_seconds")
     print()
     print(f"{args.runs} fresh processes, store of {runs[0]['roadmap']} milestones; median (min, max):")
     print()
