@@ -641,10 +641,11 @@ class Roadmap:
                 lw.append(w)
                 off += size
             degree = np.diff(self.indptr)
+            # read-only like the other arrays: numba compiles one specialization per array type
             self._graph = CsrGraph(
-                self.indptr, self.indices, self.vertices, np.array(real, dtype=np.uint8),
-                np.array(lo, dtype=np.int64), np.array(hi, dtype=np.int64), np.array(lw, dtype=np.float64),
-                int(degree.max()) if degree.size else 0,
+                self.indptr, self.indices, self.vertices, _ro(np.array(real, dtype=np.uint8)),
+                _ro(np.array(lo, dtype=np.int64)), _ro(np.array(hi, dtype=np.int64)),
+                _ro(np.array(lw, dtype=np.float64)), int(degree.max()) if degree.size else 0,
             )
         return self._graph
 

@@ -136,18 +136,26 @@ def warm() -> float:
             return _warm_seconds
         t0 = time.perf_counter()
         kernel = _build_kernel()
-        tiny = CsrGraph(
+        # numba compiles one specialization per argument type, and a read-only array is another
+        # type: warm the ones searches use (the roadmap's arrays are read-only; a per-edge cost
+        # array may be either), or the first real search would load or compile one.
+        tiny = CsrGraph(*(_read_only(a) for a in (
             np.array([0, 1, 2], dtype=np.int64), np.array([1, 0], dtype=np.int64),
             np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([1], dtype=np.uint8), np.array([0], dtype=np.int64),
-            np.array([2], dtype=np.int64), np.array([1.0]), 1,
-        )
-        weights = np.array([1.0, 1.0])
-        for scale, targets in ((1.0, tiny.vertices[[1]]), (0.0, np.zeros((0, 2)))):
-            _run(kernel, tiny, weights, [(0, 0.0)], [(1, 0.0)], targets, np.zeros(len(targets)), scale, None)
+            np.array([2], dtype=np.int64), np.array([1.0]),
+        )), 1)
+        for weights in (np.array([1.0, 1.0]), _read_only(np.array([1.0, 1.0]))):
+            for scale, targets in ((1.0, np.array([[1.0, 0.0]])), (0.0, np.zeros((0, 2)))):
+                _run(kernel, tiny, weights, [(0, 0.0)], [(1, 0.0)], targets, np.zeros(len(targets)), scale, None)
         _kernel = kernel
         _warm_seconds = time.perf_counter() - t0
     logger.debug("compiled A* ready in %.3f s", _warm_seconds)
     return _warm_seconds
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
 
 
 def warm_seconds() -> float | None:

@@ -168,3 +168,20 @@ def test_from_arrays_rejects_asymmetric_edges_and_weights() -> None:
     bad_e["indices"][arrays["indptr"][1] - 1] = free  # still sorted, now one-way
     with pytest.raises(InputError, match="symmetric"):
         Roadmap.from_arrays(bad_e)
+
+
+def test_warm_covers_the_types_searches_use() -> None:
+    """After warm(), searches on a roadmap (read-only arrays), with a writable per-edge cost
+    array, with Dijkstra and with a goal configuration compile nothing new: the JIT (or the
+    on-disk cache load) never lands in a query."""
+    from ahmp_ompl import _search_kernels
+
+    search.warm()
+    before = (len(_search_kernels.kernel.signatures), len(_search_kernels.heuristic.signatures))
+    rm = random_roadmap(5)
+    astar(rm, [(0, 0.0)], [(9, 0.0), (17, 0.1)])
+    astar(rm, [(0, 0.0)], [(9, 0.0)], edge_cost=np.array(rm.weights) * 2.0, heuristic_scale=2.0)
+    astar(rm, [(0, 0.0)], [(9, 0.0)], heuristic="zero")
+    astar(rm, [(0, 0.0)], [(9, 0.0)], goal_q=rm.vertices[9])
+    after = (len(_search_kernels.kernel.signatures), len(_search_kernels.heuristic.signatures))
+    assert after == before
