@@ -21,19 +21,21 @@ where no two paths tie. The kernel runs in chunks of :data:`PTC_CHECK_EVERY` exp
 returns to Python between them, where the termination condition is checked; the open list grows
 there when it is full.
 
-Why numba and not ``scipy.sparse.csgraph``: csgraph has Dijkstra (no A*, no early exit at a
-target, no virtual nodes with connection costs): a full Dijkstra of the 30k-milestone UVMS
-roadmap (291k edges) takes about 15 ms, against 0.1-0.5 ms for this kernel on the longest
-queries (3,000-4,000 expansions) of the benchmarks.
+Why numba and not ``scipy.sparse.csgraph``: csgraph has Dijkstra (no A*, no heuristic, no early
+exit at a target, no virtual nodes with connection costs). On the 30k-milestone UVMS roadmap
+(291k edges), 20 random vertex pairs (median 211 expansions), on a loaded 2-core machine: csgraph
+Dijkstra from the start vertex 52 ms median (25 ms with ``limit`` set to the optimal cost, which a
+query does not know), this kernel 0.9 ms, the pure-Python reference 12 ms; about 0.9 us per
+expansion at the minimum.
 
 Compile time: the kernels are compiled with ``cache=True`` (numba's on-disk cache next to this
 file, or numba's user cache directory if that is read-only). :func:`warm` imports numba, loads
-(or compiles, ~2-4 s once per installation) the kernels and runs them on a two-vertex graph.
-:class:`~ahmp_ompl.ahmp.AHMP` starts it in a background thread when a roadmap is installed, so
-that an answer from memory does not wait for it, and waits for it in ``setup()`` and ``clear()``
-(OMPL's untimed steps), so that no timed solve pays for it; a search that comes before it is done
-waits for it. numba itself (about 0.3-0.5 s of import)
-is imported only then, not by ``import ahmp_ompl``.
+(or compiles: about 3.7 s once per installation) the kernels and runs them on a two-vertex graph
+with the argument types real searches use (about 0.8-1.0 s from the cache, 0.4-0.6 s of it
+numba's import). :class:`~ahmp_ompl.ahmp.AHMP` starts it in a background thread when a roadmap
+is installed, so that an answer from memory does not wait for it, and waits for it in ``setup()``
+and ``clear()`` (OMPL's untimed steps), so that no timed solve pays for it; a search that comes
+before it is done waits for it. numba is imported only then, not by ``import ahmp_ompl``.
 """
 
 from __future__ import annotations

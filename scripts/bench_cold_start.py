@@ -146,7 +146,9 @@ def cli_wall(store: Path) -> float:
 
 
 def _stats(values: list[float]) -> str:
-    return f"{1e3 * statistics.median(values):.0f} ms (min {1e3 * min(values):.0f}, max {1e3 * max(values):.0f})"
+    med = statistics.median(values)
+    d = 2 if med < 0.01 else 0
+    return f"{1e3 * med:.{d}f} ms (min {1e3 * min(values):.{d}f}, max {1e3 * max(values):.{d}f})"
 
 
 def main(argv: list[str] | None = None) -> int:
