@@ -338,7 +338,9 @@ def results_markdown(result: BenchResult, *, figures: str = "results/") -> str:
     rows = fig6_rows(result.fig6, cfg)
     table = fig6_table(rows)
     s_lo, s_hi, g_hi = cfg.samples[0], cfg.samples[-1], cfg.n_goals
-    r_top = ratio_prm_ahmp(rows, s_hi, g_hi)
+    r_top = ratio_to_ahmp(rows, s_hi, g_hi, OMPL_PRM)
+    r_train = ratio_to_ahmp(rows, s_hi, g_hi, OMPL_PRM, with_training=True)
+    r_abl = ratio_to_ahmp(rows, s_hi, g_hi, ASTAR)
     r_small = ratio_prm_ahmp(rows, s_lo, cfg.goal_counts[0])
     prm_lo, prm_hi = table[(OMPL_PRM, s_lo, g_hi)]["mean"], table[(OMPL_PRM, s_hi, g_hi)]["mean"]
     a_lo, a_hi = table[(AHMP_KEY, s_lo, g_hi)]["mean"], table[(AHMP_KEY, s_hi, g_hi)]["mean"]
@@ -362,8 +364,11 @@ def results_markdown(result: BenchResult, *, figures: str = "results/") -> str:
            "`ahmp bench --config paper --out bench-paper --rewrite --doc docs/results.md`.", "",
            "## Against the paper", "",
            f"- **Ratio OMPL PRM / AHMP at {s_hi:,} samples, {g_hi} goals: {_fmt(r_top['ratio_of_means'], 2)}x** "
-           f"(per seed {_fmt(r_top['min_per_seed'], 2)}-{_fmt(r_top['max_per_seed'], 2)}x) vs the paper's "
-           f"**{PAPER_RATIO_30K}x** ({PAPER_PRM_30K_S} s / {PAPER_AHMP_30K_S} s).",
+           f"(ratio of the means over seeds; of the medians {_fmt(r_top['ratio_of_medians'], 2)}x; per seed "
+           f"{_fmt(r_top['min_per_seed'], 2)}-{_fmt(r_top['max_per_seed'], 2)}x; with AHMP's training legs counted "
+           f"{_fmt(r_train['ratio_of_means'], 2)}x) vs the paper's "
+           f"**{PAPER_RATIO_30K}x** ({PAPER_PRM_30K_S} s / {PAPER_AHMP_30K_S} s). AHMP's ablation (HMS off) / AHMP: "
+           f"{_fmt(r_abl['ratio_of_means'], 2)}x (means), {_fmt(r_abl['ratio_of_medians'], 2)}x (medians).",
            _length_ratio_line(result, s_hi),
            f"- Absolute times are {PAPER_PRM_30K_S / prm_hi:.0f}x below the paper's: OMPL PRM + A* takes {_fmt(prm_hi, 3)} s for "
            f"{g_hi} goals at {s_hi:,} samples (paper {PAPER_PRM_30K_S} s) and {_fmt(prm_lo, 3)} s at {s_lo:,}; "
