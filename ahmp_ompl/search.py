@@ -141,11 +141,12 @@ def warm() -> float:
         # numba compiles one specialization per argument type, and a read-only array is another
         # type: warm the ones searches use (the roadmap's arrays are read-only; a per-edge cost
         # array may be either), or the first real search would load or compile one.
-        tiny = CsrGraph(*(_read_only(a) for a in (
-            np.array([0, 1, 2], dtype=np.int64), np.array([1, 0], dtype=np.int64),
-            np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([1], dtype=np.uint8), np.array([0], dtype=np.int64),
-            np.array([2], dtype=np.int64), np.array([1.0]),
-        )), 1)
+        ro = _read_only
+        tiny = CsrGraph(
+            ro(np.array([0, 1, 2], dtype=np.int64)), ro(np.array([1, 0], dtype=np.int64)),
+            ro(np.array([[0.0, 0.0], [1.0, 0.0]])), ro(np.array([1], dtype=np.uint8)),
+            ro(np.array([0], dtype=np.int64)), ro(np.array([2], dtype=np.int64)), ro(np.array([1.0])), 1,
+        )
         for weights in (np.array([1.0, 1.0]), _read_only(np.array([1.0, 1.0]))):
             for scale, targets in ((1.0, np.array([[1.0, 0.0]])), (0.0, np.zeros((0, 2)))):
                 _run(kernel, tiny, weights, [(0, 0.0)], [(1, 0.0)], targets, np.zeros(len(targets)), scale, None)
