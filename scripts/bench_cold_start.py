@@ -55,8 +55,9 @@ from ompl import base as ob, geometric as og
 t2 = time.perf_counter()
 problem = load_problem()
 ctx = problem.context
-from ahmp_ompl.bench import load_tank_goals
-home, goals = load_tank_goals()
+import numpy as np
+tank = json.loads(sys.argv[5])  # the goals come from the parent: no bench import in the timings
+home, goals = np.array(tank["home"]), np.array(tank["goals"])
 t3 = time.perf_counter()
 planner = AHMP(ctx.si, AHMPOptions(store=sys.argv[1], max_samples=int(sys.argv[2]), connect_k=5), context=ctx)
 t4 = time.perf_counter()
@@ -117,14 +118,21 @@ def prepare(store: Path, samples: int) -> int:
     return far
 
 
+def _tank_json() -> str:
+    from ahmp_ompl.bench import load_tank_goals  # noqa: PLC0415 - the parent only
+
+    home, goals = load_tank_goals()
+    return json.dumps({"home": home.tolist(), "goals": goals.tolist()})
+
+
 def child(store: Path, samples: int, far: int) -> dict[str, object]:
     """One fresh process on a copy of the prepared store (so every run finds the same content),
     its timings."""
     with tempfile.TemporaryDirectory() as tmp:
         copy = Path(tmp) / store.name
         shutil.copyfile(store, copy)
-        out = subprocess.run([sys.executable, "-c", CHILD, str(copy), str(samples), str(SOLVE_BUDGET_S), str(far)],
-                             capture_output=True, text=True, check=True)
+        out = subprocess.run([sys.executable, "-c", CHILD, str(copy), str(samples), str(SOLVE_BUDGET_S), str(far),
+                              _tank_json()], capture_output=True, text=True, check=True)
     return dict(json.loads(out.stdout.strip().splitlines()[-1]))
 
 
