@@ -28,12 +28,14 @@ import math
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .errors import StoreError
+
+if TYPE_CHECKING:  # imported where the highway index is built (scipy.spatial: ~0.5 s of import time)
+    from scipy.spatial import cKDTree
 
 logger = logging.getLogger(__name__)
 
@@ -243,6 +245,8 @@ class HeuristicMotionSpace:
     def _index(self, vertices: np.ndarray) -> tuple[cKDTree | None, np.ndarray]:
         if self._tree is None and self._through:
             ids = self.highway_nodes
+            from scipy.spatial import cKDTree  # noqa: PLC0415 - deferred: ~0.5 s of import time
+
             self._tree = cKDTree(vertices[ids])
             self._tree_ids = ids
         return self._tree, self._tree_ids
@@ -253,7 +257,11 @@ class HeuristicMotionSpace:
         if tree is None:
             return []
         hits = tree.query_ball_point(np.asarray(q, float), r=radius)
-        out = [(int(ids[h]), float(np.linalg.norm(vertices[ids[h]] - q))) for h in hits]
+        if not hits:
+            return []
+        near = ids[np.asarray(hits, dtype=np.int64)]
+        dist = np.linalg.norm(vertices[near] - np.asarray(q, float), axis=1)  # one call, not one per hit
+        out = [(int(u), float(d)) for u, d in zip(near, dist, strict=True)]
         out.sort(key=lambda t: (t[1], t[0]))
         return out
 
@@ -297,7 +305,7 @@ class HeuristicMotionSpace:
             for idx, nxt in ((0, 1), (last, last - 1)):
                 if prim.vertex_ids[idx] >= 0:
                     continue  # a vertex end is already a highway candidate
-                d = float(np.linalg.norm(prim.waypoints[idx] - g))
+                d = math.dist(prim.waypoints[idx], g)  # ~1 us; np.linalg.norm of one row is ~4 us
                 if d > tau:
                     continue
                 w = self.weights.get(int(prim.vertex_ids[nxt]), math.exp(-self.alpha * prim.length))

@@ -21,7 +21,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("collision",),
     ("space", "ik"),
     ("ompl_planners",),
-    ("roadmap", "search"),
+    ("_search_kernels", "search", "roadmap"),
     ("hms", "belief"),
     ("store",),
     ("trajectory",),

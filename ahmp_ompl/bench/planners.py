@@ -5,6 +5,7 @@ iteration budget; goal sequences (leg i starts at goal i-1) and the untimed warm
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Sequence
@@ -26,6 +27,7 @@ __all__ = [
     "OMPL_QUERY_TIME_LIMIT_S",
     "TreePlanner",
     "ahmp_leg",
+    "interleaved_legs",
     "legs_of",
     "ompl_prm_leg",
     "run_ahmp_sequence",
@@ -35,6 +37,8 @@ __all__ = [
 
 #: Budget (s) of one OMPL PRM query: generous, a connected query on a grown roadmap takes ms.
 OMPL_QUERY_TIME_LIMIT_S = 10.0
+#: Orders of the three interleaved planners, one per leg in turn (see :func:`interleaved_legs`).
+_TURN_ORDERS = tuple(itertools.permutations(range(3)))
 
 
 def legs_of(start: np.ndarray | Sequence[float], goals: np.ndarray | Sequence[Sequence[float]]
@@ -57,7 +61,9 @@ def ompl_prm_leg(shared: SharedRoadmap, ctx: PlanningContext, index: int, start:
                  time_limit: float = OMPL_QUERY_TIME_LIMIT_S) -> Leg:
     """One OMPL PRM query on the shared ``og.PRM``: OMPL's multi-query sequence
     ``pdef.clearSolutionPaths(); prm.clearQuery(); ss.setStartAndGoalStates(s, g);
-    ss.solve(time_limit)``, all inside the timed interval; the path is OMPL's roadmap path (not
+    ss.solve(ob.timedPlannerTerminationCondition(time_limit))``, all inside the timed interval
+    (``ss.solve(seconds)`` would add about 0.9 ms per call: the termination condition is built
+    without that per-call overhead, as a C++ user's ``solve(ptc)`` is); the path is OMPL's roadmap path (not
     simplified). OMPL's ``solve`` adds start and goal as permanent milestones and grows the roadmap
     until the query is solved; the milestone count after the query is recorded."""
     ss = shared.simple_setup(ctx)
@@ -67,7 +73,7 @@ def ompl_prm_leg(shared: SharedRoadmap, ctx: PlanningContext, index: int, start:
     ss.getProblemDefinition().clearSolutionPaths()
     prm.clearQuery()
     ss.setStartAndGoalStates(s_state, g_state)
-    status = ss.solve(time_limit)
+    status = ss.solve(ob.timedPlannerTerminationCondition(time_limit))
     wall = time.perf_counter() - t0
     path = ctx.path_array(ss.getSolutionPath()) if ss.haveExactSolutionPath() else None
     return leg_from_ompl(OMPL_PRM, index, status, path, wall, milestones=int(prm.milestoneCount()))
@@ -101,12 +107,47 @@ def run_ompl_prm_sequence(
     return [ompl_prm_leg(shared, ctx, i, s, g, time_limit) for i, (s, g) in enumerate(legs_of(start, goals))]
 
 
+def interleaved_legs(
+    planner: AHMP,
+    ablation: AHMP,
+    shared: SharedRoadmap,
+    ctx: PlanningContext,
+    start: np.ndarray | Sequence[float],
+    goals: np.ndarray | Sequence[Sequence[float]],
+    *,
+    time_limit: float = OMPL_QUERY_TIME_LIMIT_S,
+    observation: Observation | None = None,
+) -> tuple[list[Leg], list[Leg], list[Leg]]:
+    """AHMP, its ablation and OMPL's PRM answer the same legs taking turns leg by leg (all three
+    answer leg i, then leg i+1), so that a change of machine load affects them alike. The order
+    runs through the six permutations of the three planners, leg after leg: the query right after
+    another planner's (OMPL's solve grows its roadmap in a thread) meets cold CPU caches and
+    measurably pays for it (up to ~2x on a long search), and over six legs each planner follows
+    each other one equally often (a cyclic rotation of three would put AHMP after OMPL's PRM on
+    two legs in three). Each planner keeps its own state across its legs exactly as in a
+    sequential run. Returns the (AHMP, ablation, OMPL PRM) legs."""
+    if not (math.isfinite(time_limit) and time_limit > 0):
+        raise OptionsError(f"time_limit must be a positive number of seconds, got {time_limit}")
+    ahmp: list[Leg] = []
+    abl: list[Leg] = []
+    prm: list[Leg] = []
+    for i, (s, g) in enumerate(legs_of(start, goals)):
+        turns = [
+            lambda i=i, s=s, g=g: ahmp.append(ahmp_leg(planner, AHMP_LABEL, i, s, g, observation)),
+            lambda i=i, s=s, g=g: abl.append(ahmp_leg(ablation, ASTAR, i, s, g, observation)),
+            lambda i=i, s=s, g=g: prm.append(ompl_prm_leg(shared, ctx, i, s, g, time_limit)),
+        ]
+        for k in _TURN_ORDERS[i % len(_TURN_ORDERS)]:
+            turns[k]()
+    return ahmp, abl, prm
+
+
 def warm_up(ctx: PlanningContext, shared: SharedRoadmap, start: np.ndarray, goal: np.ndarray) -> None:
     """One untimed query of each planner, so that no timed query pays a one-off cost: the
-    roadmap's k-d tree and A* lists (built lazily, ~0.5 s at 30k milestones) and OMPL's
+    roadmap's k-d tree and compiled search (numba's kernels loaded, ~0.5 s) and OMPL's
     ``SimpleSetup.setup``. The OMPL query adds its start and goal milestones, as any query does."""
     shared.roadmap.nearest(np.asarray(start, dtype=float), 1)
-    astar(shared.roadmap, [(0, 0.0)], [(0, 0.0)])  # start == goal: builds the search lists only
+    astar(shared.roadmap, [(0, 0.0)], [(0, 0.0)])  # start == goal: loads the compiled search only
     make_ablation(ctx, shared).query(start, goal)
     run_ompl_prm_sequence(shared, ctx, start, np.asarray(goal, dtype=float)[None, :])
 

@@ -25,10 +25,9 @@ from ..errors import InputError, OptionsError, PlanningError
 from ..planner import AHMP, AHMPOptions
 from ..roadmap import Roadmap, connect
 from ..space import PlanningContext
-from .planners import OMPL_QUERY_TIME_LIMIT_S, ahmp_leg, legs_of, ompl_prm_leg, run_ahmp_sequence
+from .planners import OMPL_QUERY_TIME_LIMIT_S, interleaved_legs, run_ahmp_sequence
 from .problem import REACH_CONNECT_K, SharedRoadmap, make_ablation, make_ahmp
-from .records import AHMP as AHMP_LABEL
-from .records import ASTAR, Leg
+from .records import Leg
 
 logger = logging.getLogger(__name__)
 
@@ -345,6 +344,44 @@ def summarize_legs(records: Sequence[Leg], reference: Sequence[Leg] | None = Non
     return out
 
 
+#: Bootstrap resamples of the legs behind the spread of a time ratio, and the interval reported.
+RATIO_BOOTSTRAP_RESAMPLES = 2000
+RATIO_INTERVAL = (5.0, 95.0)
+#: Seed of the bootstrap (fixed: the same records give the same interval).
+RATIO_BOOTSTRAP_SEED = 0
+
+
+def time_ratios(numerator: Sequence[Leg], denominator: Sequence[Leg]) -> dict[str, float]:
+    """Ratios of the mean, median and p95 query times ``numerator / denominator`` (e.g. OMPL PRM
+    over AHMP: > 1 means AHMP is faster) on the same legs, with the spread of the mean and median
+    ratios: a 90 % interval from a paired bootstrap over the legs (each resample draws legs with
+    replacement and keeps both planners' times of a drawn leg together)."""
+    if len(numerator) != len(denominator):
+        raise InputError(f"{len(numerator)} vs {len(denominator)} legs: ratios need the same legs")
+    a = np.array([r.time_s for r in numerator], dtype=float)
+    b = np.array([r.time_s for r in denominator], dtype=float)
+    if a.size == 0:
+        return {k: math.nan for k in ("mean", "median", "p95", "mean_lo", "mean_hi", "median_lo", "median_hi")}
+
+    def ratio(x: float, y: float) -> float:
+        return x / y if y > 0 else math.inf
+
+    rng = np.random.default_rng(RATIO_BOOTSTRAP_SEED)
+    idx = rng.integers(0, a.size, size=(RATIO_BOOTSTRAP_RESAMPLES, a.size))
+    means = a[idx].mean(axis=1) / b[idx].mean(axis=1)
+    medians = np.median(a[idx], axis=1) / np.median(b[idx], axis=1)
+    lo, hi = RATIO_INTERVAL
+    return {
+        "mean": ratio(float(a.mean()), float(b.mean())),
+        "median": ratio(float(np.median(a)), float(np.median(b))),
+        "p95": ratio(float(np.percentile(a, 95)), float(np.percentile(b, 95))),
+        "mean_lo": float(np.percentile(means, lo)),
+        "mean_hi": float(np.percentile(means, hi)),
+        "median_lo": float(np.percentile(medians, lo)),
+        "median_hi": float(np.percentile(medians, hi)),
+    }
+
+
 @dataclass(frozen=True, kw_only=True)
 class WorkloadResult:
     """Records of one workload: AHMP (training and scored legs), the ablation and OMPL's PRM on
@@ -359,7 +396,8 @@ class WorkloadResult:
     milestones_after: int
 
     def summary(self) -> dict[str, Any]:
-        """Per-planner summaries and the OMPL PRM / AHMP time ratios."""
+        """Per-planner summaries and the time ratios OMPL PRM / AHMP and ablation / AHMP (> 1:
+        AHMP faster): of the means, medians and p95, with bootstrap intervals."""
         s_a = summarize_legs(self.ahmp, self.ablation)
         s_b = summarize_legs(self.ablation, self.ablation)
         s_o = summarize_legs(self.ompl, self.ablation)
@@ -378,6 +416,8 @@ class WorkloadResult:
             "speedup_median": ratio(s_o["median_s"], s_a["median_s"]),
             "speedup_p95": ratio(s_o["p95_s"], s_a["p95_s"]),
             "speedup_mean": ratio(s_o["mean_s"], s_a["mean_s"]),
+            "vs_ompl_prm": time_ratios(self.ompl, self.ahmp),
+            "vs_ablation": time_ratios(self.ablation, self.ahmp),
             "ompl_milestones_before": self.milestones_before,
             "ompl_milestones_after": self.milestones_after,
         }
@@ -395,11 +435,8 @@ def run_workload(
     """Run a workload: a fresh AHMP planner trains on ``train_goals`` and answers ``goals``; a
     fresh ablation and OMPL's PRM (the shared ``og.PRM``) answer the same scored legs.
 
-    The three planners take turns leg by leg (all three answer leg i, then leg i+1), so that a
-    change of machine load during the run affects them alike, and who goes first rotates from leg
-    to leg: the first query after another planner's (OMPL's solve grows its roadmap in a thread)
-    meets cold CPU caches and measurably pays for it (up to ~2x on a 4,000-expansion A*). Each
-    planner keeps its own state across its legs exactly as in a sequential run.
+    The three planners take turns leg by leg, their order running through the six permutations
+    (:func:`~ahmp_ompl.bench.planners.interleaved_legs`).
     """
     if not (math.isfinite(ompl_time_limit) and ompl_time_limit > 0):
         raise OptionsError(f"ompl_time_limit must be a positive number of seconds, got {ompl_time_limit}")
@@ -407,18 +444,8 @@ def run_workload(
     ablation_planner = make_ablation(ctx, shared, options)
     train = run_ahmp_sequence(planner, workload.start, workload.train_goals, observation)
     before = shared.milestones
-    ahmp: list[Leg] = []
-    ablation: list[Leg] = []
-    ompl: list[Leg] = []
-    for i, (s, g) in enumerate(legs_of(workload.test_start, workload.goals)):
-        turns = [
-            lambda i=i, s=s, g=g: ahmp.append(ahmp_leg(planner, AHMP_LABEL, i, s, g, observation)),
-            lambda i=i, s=s, g=g: ablation.append(
-                ahmp_leg(ablation_planner, ASTAR, i, s, g, observation)),
-            lambda i=i, s=s, g=g: ompl.append(ompl_prm_leg(shared, ctx, i, s, g, ompl_time_limit)),
-        ]
-        for k in range(len(turns)):  # rotate who goes first: the first one meets cold CPU caches
-            turns[(i + k) % len(turns)]()
+    ahmp, ablation, ompl = interleaved_legs(planner, ablation_planner, shared, ctx, workload.test_start,
+                                            workload.goals, time_limit=ompl_time_limit, observation=observation)
     res = WorkloadResult(workload=workload, train=train, ahmp=ahmp, ablation=ablation, ompl=ompl,
                          milestones_before=before, milestones_after=shared.milestones)
     logger.info("%s: AHMP median %.2f ms, OMPL PRM median %.2f ms", workload.name,
