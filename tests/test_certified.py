@@ -228,3 +228,32 @@ def test_speed_bound_of_a_one_link_arm(tmp_path: Path) -> None:
     corner = math.hypot(0.4, 0.025)  # the far corners' distance from the axis
     assert corner <= checker.obstacle_speed_bound <= 0.41
     assert checker.certified_step == pytest.approx(2 * 0.005 / checker.obstacle_speed_bound, rel=2e-3)
+
+
+def test_mesh_obstacles_get_the_margin(tmp_path: Path, erd_dir: Path) -> None:
+    """A mesh obstacle (not inflatable) 3 mm from the arm is rejected by both padded backends
+    and accepted on the exact geometry."""
+    from ahmp_ompl.scene import Obstacle, Pose
+
+    stl = erd_dir / "ur_description" / "meshes" / "ur5" / "collision" / "base.stl"
+    if not stl.is_file():
+        pytest.skip(f"{stl} is missing from example-robot-data")
+    urdf = tmp_path / "one.urdf"
+    urdf.write_text(
+        '<robot name="one"><link name="base"/><link name="arm"><collision><origin xyz="0.2 0 0"/>'
+        '<geometry><box size="0.4 0.05 0.05"/></geometry></collision></link>'
+        '<joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>'
+        '<limit lower="-1" upper="1" velocity="1" effort="1"/></joint></robot>'
+    )
+    robot = RobotModel.from_urdf(urdf)
+    q = np.zeros(1)
+    y = 0.5
+    for _ in range(4):  # slide the mesh along y until it is 3 mm from the arm
+        scene = Scene(name="mesh")
+        scene.add(Obstacle("rock", "mesh", Pose((0.2, y, 0.0)), file=stl))
+        gap = CollisionChecker(robot, scene, CollisionOptions().exact()).clearance(q)
+        y -= gap - 0.003
+    assert 0.001 < gap < 0.005
+    assert not CollisionChecker(robot, scene, CollisionOptions().exact()).in_collision(q)
+    for backend in ("coal", "fcl"):
+        assert CollisionChecker(robot, scene, CollisionOptions(backend=backend)).in_collision(q), backend
