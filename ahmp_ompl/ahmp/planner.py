@@ -779,7 +779,7 @@ class AHMP(ob.Planner):
         world = self.world.version
         with self._batched():
             roadmap = self._builder.grow(ptc=ptc, progress=progress, target=target)
-        self._install_roadmap(roadmap, self._builder.prm, trusted_in=world)
+        self._install_roadmap(roadmap, self._builder.prm, trusted_in=world, grown=True)
         return roadmap
 
     def _grow_past(self, stop: Callable[[], bool], cap: int | None) -> int:
@@ -803,12 +803,16 @@ class AHMP(ob.Planner):
     def _batched(self) -> contextlib.AbstractContextManager[None]:
         return self.context.batched_motion_validation() if self.context is not None else contextlib.nullcontext()
 
-    def _install_roadmap(self, roadmap: Roadmap, prm: og.PRM | None, *, trusted_in: int | None) -> None:
+    def _install_roadmap(
+        self, roadmap: Roadmap, prm: og.PRM | None, *, trusted_in: int | None, grown: bool = False
+    ) -> None:
         """Adopt ``roadmap``; its edges are trusted when every one was checked in the current
-        world (``trusted_in``: the world its growth started in, ``None``: unknown)."""
+        world (``trusted_in``: the world it was checked in, ``None``: unknown). A ``grown``
+        roadmap extends the current one, whose older edges must have been trusted too."""
         now = self.world.version
         prev = self._validity
-        trusted = trusted_in == now and (self.roadmap is None or (prev is not None and prev.trusted and prev.world == now))
+        older_ok = not grown or self.roadmap is None or (prev is not None and prev.trusted and prev.world == now)
+        trusted = trusted_in == now and older_ok
         self.roadmap = roadmap
         self.prm = prm
         self._validity = RoadmapValidity(roadmap.n_vertices, roadmap.indices.size, now, trusted=trusted)
