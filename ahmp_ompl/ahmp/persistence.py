@@ -147,27 +147,27 @@ class PlannerStore:
     def flush(self, hms: HeuristicMotionSpace, belief: BayesianNetwork, *, save_belief: bool = False) -> None:
         """Write the primitives touched or dropped since the last flush, the pending outcomes
         and (``save_belief``) the network, in one transaction."""
-        if not (self._dirty or self._removed or save_belief or self._outcomes):
-            return
-        with self._store.transaction():
-            self._store.save_hms(hms.to_state(), changed=set(self._dirty), removed=set(self._removed))
-            if save_belief:
-                self._store.save_belief(belief.to_dict())
-            if self._outcomes:
-                self._store.append_outcomes(self._outcomes)
-            self._save_scene()
-        self._dirty.clear()
-        self._removed.clear()
-        self._outcomes = []
+        if self._dirty or self._removed or save_belief or self._outcomes:
+            self._write(hms, belief, changed=set(self._dirty), save_belief=save_belief)
 
     def save_all(self, roadmap: Roadmap | None, meta: dict[str, Any], hms: HeuristicMotionSpace,
                  belief: BayesianNetwork) -> None:
-        """Write everything now."""
+        """Write everything now (the roadmap too unless the file holds a complete one)."""
+        stored = self.roadmap_stored_complete()
+        self._write(hms, belief, changed=None, save_belief=True, roadmap=None if stored else roadmap, meta=meta)
+
+    def _write(
+        self, hms: HeuristicMotionSpace, belief: BayesianNetwork, *, changed: set[int] | None, save_belief: bool,
+        roadmap: Roadmap | None = None, meta: dict[str, Any] | None = None,
+    ) -> None:
+        """One transaction: the roadmap (if given), the primitives (``changed``; ``None``: all),
+        the dropped ones, the network (``save_belief``), the pending outcomes and the scene."""
         with self._store.transaction():
-            if roadmap is not None and not self.roadmap_stored_complete():
-                self._store.save_roadmap(roadmap.to_arrays(), meta)
-            self._store.save_hms(hms.to_state())
-            self._store.save_belief(belief.to_dict())
+            if roadmap is not None:
+                self._store.save_roadmap(roadmap.to_arrays(), meta or {})
+            self._store.save_hms(hms.to_state(), changed=changed, removed=set(self._removed))
+            if save_belief:
+                self._store.save_belief(belief.to_dict())
             if self._outcomes:
                 self._store.append_outcomes(self._outcomes)
             self._save_scene()
