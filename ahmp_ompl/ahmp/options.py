@@ -61,7 +61,7 @@ class AHMPOptions:
             termination condition grows at most to ``UNBOUNDED_QUERY_GROWTH`` x max_samples.
     """
 
-    max_samples: int = 5000
+    max_samples: int = RoadmapOptions.max_samples
     k_neighbors: int = 10
     connect_k: int = 10
     tau: float = 0.5

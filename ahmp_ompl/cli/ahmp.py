@@ -34,6 +34,9 @@ from .common import (
     problem_from_args,
 )
 
+#: Roadmap milestones when the command builds one: the planner's own default, stated there once.
+DEFAULT_SAMPLES = AHMPOptions.max_samples
+
 #: The path arguments of ``roadmap build``.
 ROADMAP_BUILD_PATHS = (
     *ROBOT_PATHS,
@@ -69,7 +72,8 @@ def add_store_subcommands(sub: Any) -> None:
         "fingerprint) in --store. Exit 0 on success, 2 on bad input.",
     )
     add_robot_args(b)
-    b.add_argument("--samples", type=int, default=5000, metavar="N", help="milestones (default 5000)")
+    b.add_argument("--samples", type=int, default=DEFAULT_SAMPLES, metavar="N",
+                   help=f"milestones (default {DEFAULT_SAMPLES})")
     b.add_argument("--k", type=int, default=10, metavar="K", help="PRM neighbours per milestone (default 10)")
     b.add_argument("--store", required=True, metavar="FILE", help="experience store file (SQLite; created if absent)")
     b.add_argument("--seed", type=int, default=0, help="seed of the roadmap sampler (default 0)")
@@ -94,7 +98,8 @@ def add_ahmp_plan_args(p: argparse.ArgumentParser) -> None:
     """Options of ``ahmp plan`` that only apply to ``--planner ahmp``."""
     g = p.add_argument_group("AHMP (with --planner ahmp)")
     g.add_argument("--store", metavar="FILE", help="experience store (roadmap, HMS, network); built if absent")
-    g.add_argument("--samples", type=int, default=5000, metavar="N", help="roadmap milestones when building (default 5000)")
+    g.add_argument("--samples", type=int, default=DEFAULT_SAMPLES, metavar="N",
+                   help=f"roadmap milestones when building (default {DEFAULT_SAMPLES})")
     g.add_argument(
         "--evidence",
         metavar="K=V,..",
@@ -141,7 +146,7 @@ def ahmp_options(args: argparse.Namespace, problem: Problem) -> AHMPOptions:
     """AHMP's options from the command line (clearance links: ``--clearance-links``, else the
     problem's SRDF group)."""
     kwargs: dict[str, Any] = {
-        "max_samples": int(getattr(args, "samples", 5000)),
+        "max_samples": int(getattr(args, "samples", DEFAULT_SAMPLES)),
         "seed": int(args.seed),
         "store": args.store,
         "use_hms": not getattr(args, "no_hms", False),

@@ -25,6 +25,7 @@ from typing import Any, NoReturn
 import numpy as np
 from ompl import util as ou
 
+from ..collision import DEFAULT_PADDING
 from ..errors import InputError
 from ..scene import Scene
 from ..space import Problem, check_text_file, load_problem
@@ -338,7 +339,8 @@ def add_robot_args(p: argparse.ArgumentParser) -> None:
         type=float,
         default=None,
         metavar="M",
-        help="safety margin on the obstacles while planning, m (default 0.005; paths are re-checked on the exact geometry)",
+        help=f"safety margin on the obstacles while planning, m (default {DEFAULT_PADDING:g}; paths are re-checked "
+        "on the exact geometry)",
     )
     g.add_argument(
         "--resolution",
