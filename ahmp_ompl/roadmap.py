@@ -49,6 +49,20 @@ from ompl import base as ob
 from ompl import geometric as og
 
 from ahmp_ompl.errors import ConfigurationError, InputError, OptionsError, PlanningError
+from ahmp_ompl.ompl_state import (
+    REAL,
+    SO2,
+    TWO_PI,
+    SpaceMetric,
+    array_to_path,
+    array_to_state,
+    as_config,
+    leaves_of,
+    path_to_array,
+    read_state,
+    state_to_array,
+    write_state,
+)
 from ahmp_ompl.search import CsrGraph, astar_csr
 
 if TYPE_CHECKING:  # scipy is imported where it is used: ~0.3-0.9 s that a query from memory does not need
@@ -95,234 +109,6 @@ _H_TABLE_DIV = 100
 _PROGRESS_STEPS = 100
 #: Relative tolerance of the admissibility check of a composite edge cost (float round-off).
 _ADMISSIBLE_RTOL = 1e-9
-#: Subspace kinds of :class:`SpaceMetric`.
-_REAL = "real"
-_SO2 = "so2"
-_TWO_PI = 2.0 * math.pi
-
-
-# --- state conversion --------------------------------------------------------------------------
-@dataclass(frozen=True)
-class _Leaf:
-    """One real-vector or SO(2) subspace of a (possibly compound) state space."""
-
-    kind: str  # _REAL or _SO2
-    path: tuple[int, ...]  # subspace indices from the root state down to this leaf
-    offset: int  # first coordinate in the flattened array
-    size: int  # number of coordinates
-    weight: float  # product of the compound weights along ``path``
-    low: tuple[float, ...]
-    high: tuple[float, ...]
-
-
-def _leaves(space: ob.StateSpace) -> tuple[_Leaf, ...]:
-    """Flatten ``space`` into its real-vector / SO(2) leaves, in OMPL's subspace order."""
-    out: list[_Leaf] = []
-
-    def visit(s: ob.StateSpace, path: tuple[int, ...], weight: float) -> None:
-        offset = sum(leaf.size for leaf in out)
-        if isinstance(s, ob.RealVectorStateSpace):
-            b = s.getBounds()
-            low, high = tuple(float(x) for x in b.low), tuple(float(x) for x in b.high)
-            out.append(_Leaf(_REAL, path, offset, s.getDimension(), weight, low, high))
-        elif isinstance(s, ob.SO2StateSpace):
-            out.append(_Leaf(_SO2, path, offset, 1, weight, (-math.pi,), (math.pi,)))
-        elif type(s) is ob.CompoundStateSpace:
-            for k in range(s.getSubspaceCount()):
-                visit(s.getSubspace(k), (*path, k), weight * float(s.getSubspaceWeight(k)))
-        else:
-            raise InputError(
-                f"state space {s.getName()!r} of type {type(s).__name__} is not supported; "
-                "supported: RealVectorStateSpace, SO2StateSpace, and CompoundStateSpace of those"
-            )
-
-    visit(space, (), 1.0)
-    return tuple(out)
-
-
-_LEAF_CACHE: dict[int, tuple[Any, tuple[_Leaf, ...]]] = {}
-
-
-def _leaves_cached(space: ob.StateSpace) -> tuple[_Leaf, ...]:
-    """:func:`_leaves` memoized per space object (keeps a reference, so ids are not reused)."""
-    hit = _LEAF_CACHE.get(id(space))
-    if hit is not None and hit[0] is space:
-        return hit[1]
-    leaves = _leaves(space)
-    _LEAF_CACHE[id(space)] = (space, leaves)
-    return leaves
-
-
-def _substate(state: Any, path: tuple[int, ...]) -> Any:
-    for k in path:
-        state = state[k]
-    return state
-
-
-def _read(leaves: tuple[_Leaf, ...], state: Any) -> list[float]:
-    if len(leaves) == 1 and leaves[0].kind == _REAL and not leaves[0].path:
-        return [state[i] for i in range(leaves[0].size)]
-    out: list[float] = []
-    for leaf in leaves:
-        sub = _substate(state, leaf.path)
-        if leaf.kind == _REAL:
-            out.extend(sub[i] for i in range(leaf.size))
-        else:
-            out.append(sub.value)
-    return out
-
-
-def _write(leaves: tuple[_Leaf, ...], state: Any, values: Sequence[float]) -> None:
-    if len(leaves) == 1 and leaves[0].kind == _REAL and not leaves[0].path:
-        for i, x in enumerate(values):
-            state[i] = x
-        return
-    for leaf in leaves:
-        sub = _substate(state, leaf.path)
-        if leaf.kind == _REAL:
-            for i in range(leaf.size):
-                sub[i] = values[leaf.offset + i]
-        else:
-            sub.value = values[leaf.offset]
-
-
-def _as_config(leaves: tuple[_Leaf, ...], arr: Any, what: str = "configuration") -> np.ndarray:
-    d = sum(leaf.size for leaf in leaves)
-    q = np.asarray(arr, dtype=np.float64)
-    if q.shape != (d,):
-        raise ConfigurationError(f"{what} has shape {q.shape}; expected ({d},)")
-    if not np.all(np.isfinite(q)):
-        raise ConfigurationError(f"{what} is not finite: {q.tolist()}")
-    return q
-
-
-def state_to_array(space: ob.StateSpace, state: ob.State) -> np.ndarray:
-    """Coordinates of ``state`` as a (d,) float64 array, in the flattened order of ``space``.
-
-    SO(2) angles are read as stored (radians, OMPL keeps them in [-pi, pi)).
-    """
-    return np.array(_read(_leaves_cached(space), state), dtype=np.float64)
-
-
-def array_to_state(space: ob.StateSpace, arr: Any) -> ob.State:
-    """A new state of ``space`` holding the (d,) coordinates ``arr`` (every coordinate is set).
-
-    Raises ConfigurationError if ``arr`` has the wrong size or is not finite.
-    """
-    leaves = _leaves_cached(space)
-    q = _as_config(leaves, arr)
-    state = space.allocState()
-    _write(leaves, state, q.tolist())
-    return state
-
-
-def path_to_array(space: ob.StateSpace, path: og.PathGeometric) -> np.ndarray:
-    """Waypoints of an OMPL geometric path as an (m, d) float64 array."""
-    leaves = _leaves_cached(space)
-    rows = [_read(leaves, path.getState(i)) for i in range(path.getStateCount())]
-    d = sum(leaf.size for leaf in leaves)
-    return np.array(rows, dtype=np.float64).reshape(len(rows), d)
-
-
-def array_to_path(si: ob.SpaceInformation, waypoints: Any) -> og.PathGeometric:
-    """An OMPL geometric path through the (m, d) ``waypoints`` (states are copied into the path)."""
-    space = si.getStateSpace()
-    path = og.PathGeometric(si)
-    for row in np.asarray(waypoints, dtype=np.float64):
-        path.append(array_to_state(space, row))
-    return path
-
-
-# --- metric ------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class SpaceMetric:
-    """OMPL's distance of a real-vector / SO(2) / compound space, on flattened coordinates.
-
-    ``d(a, b) = sum_i w_i d_i(a_i, b_i)`` over the leaves: ``d_i`` is the L2 norm for a real-vector
-    leaf and the wrapped angle difference ``min(|da|, 2 pi - |da|)`` for an SO(2) leaf; ``w_i`` the
-    product of the compound weights. It is a metric (triangle inequality), so the A* heuristic built
-    on it is consistent. ``euclidean`` is True when it is the plain Euclidean norm.
-    """
-
-    kinds: tuple[str, ...]
-    sizes: tuple[int, ...]
-    weights: tuple[float, ...]
-
-    def __post_init__(self) -> None:
-        if not (len(self.kinds) == len(self.sizes) == len(self.weights)) or not self.kinds:
-            raise InputError("SpaceMetric needs one kind, size and weight per leaf (at least one)")
-        for k, s, w in zip(self.kinds, self.sizes, self.weights, strict=True):
-            if k not in (_REAL, _SO2):
-                raise InputError(f"unknown metric leaf kind {k!r}; available: {_REAL}, {_SO2}")
-            if s < 1 or (k == _SO2 and s != 1):
-                raise InputError(f"metric leaf {k!r} has invalid size {s}")
-            if not (math.isfinite(w) and w >= 0.0):
-                raise InputError(f"metric leaf weight {w} must be finite and >= 0")
-
-    @classmethod
-    def euclid(cls, dim: int) -> SpaceMetric:
-        """The Euclidean metric of R^dim."""
-        return cls((_REAL,), (int(dim),), (1.0,))
-
-    @classmethod
-    def from_space(cls, space: ob.StateSpace) -> SpaceMetric:
-        """The metric OMPL's ``space.distance`` computes."""
-        leaves = _leaves(space)
-        return cls(
-            tuple(leaf.kind for leaf in leaves),
-            tuple(leaf.size for leaf in leaves),
-            tuple(leaf.weight for leaf in leaves),
-        )
-
-    @property
-    def dim(self) -> int:
-        """Number of flattened coordinates."""
-        return sum(self.sizes)
-
-    @property
-    def euclidean(self) -> bool:
-        """True if this is the Euclidean norm (one real-vector leaf of weight 1)."""
-        return self.kinds == (_REAL,) and self.weights == (1.0,)
-
-    def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Distances between rows of ``a`` and ``b`` (broadcast over the leading axes)."""
-        a = np.asarray(a, dtype=np.float64)
-        b = np.asarray(b, dtype=np.float64)
-        if self.euclidean:
-            return np.asarray(np.linalg.norm(a - b, axis=-1))
-        total: np.ndarray = np.zeros(np.broadcast_shapes(a.shape[:-1], b.shape[:-1]))
-        off = 0
-        for kind, size, w in zip(self.kinds, self.sizes, self.weights, strict=True):
-            diff = a[..., off : off + size] - b[..., off : off + size]
-            if kind == _REAL:
-                total = total + w * np.linalg.norm(diff, axis=-1)
-            else:
-                ad = np.abs(diff[..., 0]) % _TWO_PI
-                total = total + w * np.minimum(ad, _TWO_PI - ad)
-            off += size
-        return total
-
-    def scalar(self) -> Callable[[Sequence[float], Sequence[float]], float]:
-        """A fast pure-Python ``d(a, b)`` on sequences (used by A* per vertex)."""
-        if self.euclidean:
-            return math.dist
-        spans = []
-        off = 0
-        for kind, size, w in zip(self.kinds, self.sizes, self.weights, strict=True):
-            spans.append((kind == _REAL, off, off + size, w))
-            off += size
-
-        def dist(a: Sequence[float], b: Sequence[float]) -> float:
-            total = 0.0
-            for real, lo, hi, w in spans:
-                if real:
-                    total += w * math.dist(a[lo:hi], b[lo:hi])
-                else:
-                    ad = abs(a[lo] - b[lo]) % _TWO_PI
-                    total += w * min(ad, _TWO_PI - ad)
-            return total
-
-        return dist
 
 
 # --- options -----------------------------------------------------------------------------------
@@ -597,7 +383,7 @@ class Roadmap:
         roadmap's space. Raises PlanningError if OMPL reports a failed write.
         """
         space = si.getStateSpace()
-        leaves = _leaves_cached(space)
+        leaves = leaves_of(space)
         if sum(leaf.size for leaf in leaves) != self.dim:
             raise InputError(f"space has {sum(lf.size for lf in leaves)} coordinates; "
                              f"the roadmap has {self.dim}")
@@ -605,7 +391,7 @@ class Roadmap:
         states = []  # PlannerDataVertex keeps a pointer: the states must outlive the store call
         for row, tag in zip(self.vertices.tolist(), self.component.tolist(), strict=True):
             st = space.allocState()
-            _write(leaves, st, row)
+            write_state(leaves, st, row)
             states.append(st)
             pd.addVertex(ob.PlannerDataVertex(st, int(tag)))
         edge = ob.PlannerDataEdge()
@@ -635,7 +421,7 @@ class Roadmap:
             real, lo, hi, lw = [], [], [], []
             off = 0
             for kind, size, w in zip(self.metric.kinds, self.metric.sizes, self.metric.weights, strict=True):
-                real.append(1 if kind == _REAL else 0)
+                real.append(1 if kind == REAL else 0)
                 lo.append(off)
                 hi.append(off + size)
                 lw.append(w)
@@ -737,7 +523,7 @@ class SeededValidStateSampler(ob.ValidStateSampler):
         super().__init__(si)
         self.setName("seeded_uniform")
         self._si = si
-        self._leaves = _leaves_cached(si.getStateSpace())
+        self._leaves = leaves_of(si.getStateSpace())
         self._low = np.concatenate([np.asarray(lf.low, dtype=np.float64) for lf in self._leaves])
         self._high = np.concatenate([np.asarray(lf.high, dtype=np.float64) for lf in self._leaves])
         if not (np.all(np.isfinite(self._low)) and np.all(np.isfinite(self._high))
@@ -745,7 +531,7 @@ class SeededValidStateSampler(ob.ValidStateSampler):
             raise InputError(f"state space bounds must be finite with low <= high; "
                              f"low={self._low.tolist()}, high={self._high.tolist()}")
         self._so2 = np.concatenate([
-            np.full(lf.size, lf.kind == _SO2, dtype=bool) for lf in self._leaves
+            np.full(lf.size, lf.kind == SO2, dtype=bool) for lf in self._leaves
         ])
         self._rng = rng
         self._buffer: list[list[float]] = []
@@ -807,13 +593,13 @@ class SeededValidStateSampler(ob.ValidStateSampler):
         if self._replayed < len(self._replay):
             row = self._replay[self._replayed]
             self._replayed += 1
-            _write(leaves, state, row)
+            write_state(leaves, state, row)
             if self.accepted is not None:
                 self.accepted.append(row)
             return True
         for _ in range(self.getNrAttempts()):
             row = self._next_uniform()
-            _write(leaves, state, row)
+            write_state(leaves, state, row)
             if is_valid(state):
                 self.consecutive_failures = 0
                 if self.accepted is not None:
@@ -824,13 +610,13 @@ class SeededValidStateSampler(ob.ValidStateSampler):
 
     def sampleNear(self, state: ob.State, near: ob.State, distance: float) -> bool:  # noqa: N802
         """Fill ``state`` with a valid state within ``distance`` (per coordinate) of ``near``."""
-        centre = np.asarray(_read(self._leaves, near), dtype=np.float64)
+        centre = np.asarray(read_state(self._leaves, near), dtype=np.float64)
         low = np.where(self._so2, centre - distance, np.maximum(self._low, centre - distance))
         high = np.where(self._so2, centre + distance, np.minimum(self._high, centre + distance))
         for _ in range(self.getNrAttempts()):
             x = low + (high - low) * self._rng.random(low.size)
-            x = np.where(self._so2, (x + math.pi) % _TWO_PI - math.pi, x)
-            _write(self._leaves, state, x.tolist())
+            x = np.where(self._so2, (x + math.pi) % TWO_PI - math.pi, x)
+            write_state(self._leaves, state, x.tolist())
             if self._si.isValid(state):
                 return True
         return False
@@ -882,7 +668,7 @@ class _ReplayMotionValidator(ob.MotionValidator):
 
     def __init__(self, si: ob.SpaceInformation, roadmap: Roadmap, fallback: Any) -> None:
         super().__init__(si)
-        self._leaves = _leaves_cached(si.getStateSpace())
+        self._leaves = leaves_of(si.getStateSpace())
         self._index = {tuple(row): i for i, row in enumerate(roadmap.vertices.tolist())}
         src = np.repeat(np.arange(roadmap.n_vertices), np.diff(roadmap.indptr))
         self._edges = set(zip(src.tolist(), roadmap.indices.tolist(), strict=True))
@@ -890,8 +676,8 @@ class _ReplayMotionValidator(ob.MotionValidator):
         self.replayed_checks = 0
 
     def checkMotion(self, s1: ob.State, s2: ob.State, *rest: Any) -> bool:  # noqa: N802 - OMPL's name
-        a = self._index.get(tuple(_read(self._leaves, s1)))
-        b = self._index.get(tuple(_read(self._leaves, s2)))
+        a = self._index.get(tuple(read_state(self._leaves, s1)))
+        b = self._index.get(tuple(read_state(self._leaves, s2)))
         if a is None or b is None:
             return bool(self._fallback.checkMotion(s1, s2))
         self.replayed_checks += 1
@@ -1097,13 +883,13 @@ def roadmap_from_prm(
     a milestone). When given, vertex ids follow milestone order and the isolated milestones, which
     PlannerData omits, are included; otherwise vertices are in PlannerData order.
     """
-    leaves = _leaves_cached(si.getStateSpace())
+    leaves = leaves_of(si.getStateSpace())
     if metric is None:
         metric = SpaceMetric.from_space(si.getStateSpace())
     pd = ob.PlannerData(si)
     prm.getPlannerData(pd)
     n_pd = pd.numVertices()
-    rows = [_read(leaves, pd.getVertex(i).getState()) for i in range(n_pd)]
+    rows = [read_state(leaves, pd.getVertex(i).getState()) for i in range(n_pd)]
     src: list[int] = []
     dst: list[int] = []
     for i in range(n_pd):
@@ -1157,12 +943,12 @@ def connect(
     invalid start or goal). Raises ConfigurationError if ``q`` has the wrong size or is not finite.
     """
     space = si.getStateSpace()
-    leaves = _leaves_cached(space)
-    qa = _as_config(leaves, q)
+    leaves = leaves_of(space)
+    qa = as_config(leaves, q)
     if roadmap.n_vertices == 0:
         return []
     sq = space.allocState()
-    _write(leaves, sq, qa.tolist())
+    write_state(leaves, sq, qa.tolist())
     if not (si.satisfiesBounds(sq) and si.isValid(sq)):
         logger.debug("connect: configuration %s is invalid or out of bounds", qa.tolist())
         return []
@@ -1171,7 +957,7 @@ def connect(
     out: list[tuple[int, float]] = []
     vertices = roadmap.vertices
     for vid in ids.tolist():
-        _write(leaves, sv, vertices[vid].tolist())
+        write_state(leaves, sv, vertices[vid].tolist())
         ok = si.checkMotion(sv, sq) if reverse else si.checkMotion(sq, sv)
         if ok:
             out.append((int(vid), float(si.distance(sq, sv))))

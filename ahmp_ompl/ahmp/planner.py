@@ -59,15 +59,9 @@ from .. import search
 from ..belief import BayesianNetwork, Observation, PathFeatures
 from ..errors import ConfigurationError, OptionsError, PlanningError
 from ..hms import HeuristicMotionSpace, Primitive
+from ..ompl_state import array_to_state, state_to_array
 from ..results import Source, Status
-from ..roadmap import (
-    Roadmap,
-    RoadmapBuilder,
-    SearchResult,
-    array_to_state,
-    connect,
-    state_to_array,
-)
+from ..roadmap import Roadmap, RoadmapBuilder, SearchResult, connect
 from ..store import Fingerprint
 from .cost import ClearanceOracle, CostModel, CostWeights
 from .lazy import lazy_astar

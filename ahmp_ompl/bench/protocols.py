@@ -66,8 +66,9 @@ from ompl import geometric as og
 
 from ..belief import Observation
 from ..errors import OptionsError
+from ..ompl_state import array_to_path
 from ..planner import AHMP, AHMPOptions
-from ..roadmap import RoadmapOptions, array_to_path
+from ..roadmap import RoadmapOptions
 from ..sim import (
     DisturbanceOptions,
     DisturbanceSimulator,
