@@ -7,7 +7,7 @@ Three kinds, chosen when the query starts and never changed during it:
 * ``composite`` — ``w_distance`` x length + ``w_energy`` x sum_j c_j |dq_j| + ``w_time`` x
   max_j |dq_j| / v_j + ``w_uncertainty`` x length x U(clearance): the paper's weighted cost over
   distance, energy, execution time and the Bayesian network's uncertainty of a motion at its
-  clearance. ``w_uncertainty`` is the query's caution weight (raised when a cached motion was
+  clearance (the minimum along the motion, sampled between its ends). ``w_uncertainty`` is the query's caution weight (raised when a cached motion was
   refused as unlikely to succeed).
 * ``objective`` — an OMPL ``OptimizationObjective`` set on the problem definition.
 
@@ -35,6 +35,14 @@ from .world import TaggedCache
 EDGE_FEATURE_LENGTH = 0.5
 #: Clearances memoized per world (configurations asked again by a path's cost and connections).
 CLEARANCE_MEMO_SIZE = 8192
+#: Largest joint-space step (rad / m) between clearance samples along a motion: a straight motion
+#: between two clear configurations can pass close to an obstacle in between (a gap between two
+#: structures), so a motion's clearance is its minimum over samples this far apart. At 0.1 a
+#: point 0.4 m from its joint moves 4 cm between samples.
+MOTION_CLEARANCE_STEP = 0.1
+#: Largest step between the clearance samples of a roadmap edge (coarser: every edge of the
+#: roadmap is sampled once per world; 0.25 puts about three interior samples on a median edge).
+EDGE_CLEARANCE_STEP = 0.25
 
 CostKind = Literal["length", "composite", "objective"]
 
@@ -50,6 +58,7 @@ class ClearanceOracle:
         self._fn = fn
         self._memo: TaggedCache[float] = TaggedCache(CLEARANCE_MEMO_SIZE)
         self._vertices: tuple[tuple[int, int], np.ndarray] | None = None
+        self._edges: tuple[tuple[int, int], np.ndarray] | None = None
 
     @property
     def available(self) -> bool:
@@ -79,27 +88,57 @@ class ClearanceOracle:
         self._vertices = (tag, values)
         return values
 
-    def vertices_known(self, roadmap: Roadmap, world: int) -> np.ndarray | None:
-        """The vertex clearances if already computed for ``world`` and this roadmap."""
-        if self._vertices is not None and self._vertices[0] == (world, roadmap.n_vertices):
-            return self._vertices[1]
-        return None
-
-    def path(self, path: np.ndarray, vids: np.ndarray, roadmap: Roadmap | None, world: int) -> float:
-        """Minimum clearance over a path's waypoints (roadmap vertices from the vertex table)."""
+    def motion(self, a: np.ndarray, b: np.ndarray, world: int, step: float = MOTION_CLEARANCE_STEP) -> float:
+        """Minimum clearance along the straight motion a -> b: both ends and interior samples at
+        most ``step`` apart (joint space)."""
         if self._fn is None:
             return math.inf
-        table = self.vertices_known(roadmap, world) if roadmap is not None else None
-        vals = [
-            float(table[v]) if table is not None and v >= 0 else self.at(q, world)
-            for q, v in zip(path, vids.tolist(), strict=True)
-        ]
-        return min(vals) if vals else math.inf
+        a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / step))
+        ends = min(self.at(a, world), self.at(b, world))
+        inner = [float(self._fn(a + (b - a) * (k / n))) for k in range(1, n)]
+        return min([ends, *inner])
+
+    def of_edges(self, roadmap: Roadmap, world: int) -> np.ndarray:
+        """Clearance along every roadmap edge, aligned with the CSR (both directions of an edge
+        alike): the endpoints' and interior samples at most ``EDGE_CLEARANCE_STEP`` apart.
+        Computed once per world and roadmap size."""
+        tag = (world, roadmap.n_vertices)
+        if self._edges is not None and self._edges[0] == tag:
+            return self._edges[1]
+        vert = self.of_vertices(roadmap, world)
+        src = np.repeat(np.arange(roadmap.n_vertices), np.diff(roadmap.indptr))
+        dst = np.asarray(roadmap.indices)
+        values = np.minimum(vert[src], vert[dst])
+        if self._fn is not None:
+            verts = roadmap.vertices
+            lengths = np.asarray(roadmap.weights, dtype=float)
+            inner: dict[tuple[int, int], float] = {}
+            for e in range(len(src)):
+                a, b = int(src[e]), int(dst[e])
+                key = (a, b) if a < b else (b, a)
+                if key not in inner:
+                    n = max(1, math.ceil(lengths[e] / EDGE_CLEARANCE_STEP))
+                    qa, qb = verts[key[0]], verts[key[1]]
+                    inner[key] = min((float(self._fn(qa + (qb - qa) * (k / n))) for k in range(1, n)),
+                                     default=math.inf)
+                values[e] = min(values[e], inner[key])
+        self._edges = (tag, values)
+        return values
+
+    def path(self, path: np.ndarray, vids: np.ndarray, roadmap: Roadmap | None, world: int) -> float:
+        """Minimum clearance along a path: over its motions (:meth:`motion`), not only its waypoints."""
+        if self._fn is None:
+            return math.inf
+        if len(path) == 1:
+            return self.at(path[0], world)
+        return min(self.motion(a, b, world) for a, b in zip(path[:-1], path[1:], strict=True))
 
     def clear(self) -> None:
         """Forget every memoized clearance."""
         self._memo.clear()
         self._vertices = None
+        self._edges = None
 
 
 @dataclass(frozen=True)
@@ -210,7 +249,7 @@ class CostModel:
         if w.w_time:
             cost += w.w_time * float(np.max(delta / w.velocity))
         if self.w_uncertainty:
-            clear = min(self.clearance.at(a, self.world), self.clearance.at(b, self.world))
+            clear = self.clearance.motion(a, b, self.world)
             cost += self.w_uncertainty * length * float(self.uncertainty_at_clearance(np.array([clear]))[0])
         return cost
 
@@ -254,8 +293,7 @@ class CostModel:
         if w.w_time:
             cost = cost + w.w_time * np.max(delta / w.velocity, axis=1)
         if self.w_uncertainty:
-            clear = self.clearance.of_vertices(roadmap, self.world)
-            edge_clear = np.minimum(clear[src], clear[roadmap.indices])
+            edge_clear = self.clearance.of_edges(roadmap, self.world)
             cost = cost + self.w_uncertainty * lengths * self.uncertainty_at_clearance(edge_clear)
         return np.asarray(cost, dtype=float)
 
