@@ -155,27 +155,30 @@ DISTURBANCE_WEIGHT_SKERR: Final = 0.3
 #: Weight of the visibility state (reversed: poor visibility degrades visual station keeping).
 DISTURBANCE_WEIGHT_VISIBILITY: Final = 0.2
 #: Spread (in disturbance-state units) of the discretised Gaussian P(Disturbance | parents):
-#: calm water gives about [0.73, 0.26, 0.01], the worst evidence the mirror image.
-DISTURBANCE_SPREAD: Final = 0.7
+#: calm water gives about [0.88, 0.12, 0.00], the worst evidence the mirror image.
+DISTURBANCE_SPREAD: Final = 0.5
 
 #: P(TrackingError | Disturbance); rows are disturbance low/medium/high, columns tracking error
 #: small/medium/large. Each row is stochastically larger than the one above.
 TRACKING_GIVEN_DISTURBANCE: Final[tuple[tuple[float, float, float], ...]] = (
-    (0.70, 0.25, 0.05),
-    (0.25, 0.50, 0.25),
-    (0.05, 0.25, 0.70),
+    (0.85, 0.13, 0.02),
+    (0.15, 0.70, 0.15),
+    (0.02, 0.13, 0.85),
 )
 
-#: Success logit with small tracking error, wide clearance and a short path (P ≈ 0.95).
-SUCCESS_LOGIT_BASE: Final = 3.0
-#: Logit lost per tracking-error state.
+#: Success logit with small tracking error, wide clearance and a short path (P ≈ 0.99): a
+#: station-keeping vehicle in calm water rarely fails a collision-free motion.
+SUCCESS_LOGIT_BASE: Final = 4.5
+#: Logit lost per tracking-error state (large errors also miss the goal).
 SUCCESS_LOGIT_TRACKING: Final = 0.8
-#: Logit lost per clearance state below "wide".
-SUCCESS_LOGIT_CLEARANCE: Final = 0.5
-#: Logit lost per (tracking-error state x clearance state below wide): error hurts in tight spaces.
-SUCCESS_LOGIT_INTERACTION: Final = 0.5
+#: Logit lost per clearance state below "wide" on its own: small, because a tight path only
+#: fails when the robot is pushed into the obstacle (the interaction term).
+SUCCESS_LOGIT_CLEARANCE: Final = 0.1
+#: Logit lost per (tracking-error state x clearance state below wide): error hurts in tight
+#: spaces; with a large error a tight path fails about 4 times in 5, a wide one 1 in 20.
+SUCCESS_LOGIT_INTERACTION: Final = 1.0
 #: Logit lost per length state: a longer motion is exposed to the disturbance for longer.
-SUCCESS_LOGIT_LENGTH: Final = 0.4
+SUCCESS_LOGIT_LENGTH: Final = 0.3
 
 
 def prior_probabilities() -> dict[str, np.ndarray]:
@@ -367,7 +370,9 @@ class BeliefOptions:
         current_thresholds: m/s, CurrentSpeed low / medium / high.
         visibility_thresholds: in (0, 1), Visibility poor / moderate / good.
         skerr_thresholds: m, StationKeepingError low / medium / high.
-        clearance_thresholds: m, Clearance tight / moderate / wide.
+        clearance_thresholds: m, Clearance tight / moderate / wide. 0.05 / 0.10 m: about half
+            and one times the per-axis station-keeping error of a BlueROV2 Heavy in a 0.6 m/s
+            current (:mod:`ahmp_ompl.sim.disturbance`), where a displaced vehicle starts to touch.
         length_thresholds: joint-space length, Length short / medium / long.
         tracking_error_thresholds: measured tracking error (same units as clearance), TrackingError
             small / medium / large; used only when an update is given a measurement.
@@ -378,7 +383,7 @@ class BeliefOptions:
     current_thresholds: tuple[float, float] = (0.15, 0.35)
     visibility_thresholds: tuple[float, float] = (0.3, 0.7)
     skerr_thresholds: tuple[float, float] = (0.05, 0.15)
-    clearance_thresholds: tuple[float, float] = (0.03, 0.08)
+    clearance_thresholds: tuple[float, float] = (0.05, 0.10)
     length_thresholds: tuple[float, float] = (1.5, 4.0)
     tracking_error_thresholds: tuple[float, float] = (0.03, 0.08)
     prior_strength: float = 10.0
