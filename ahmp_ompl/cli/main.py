@@ -52,6 +52,7 @@ from .common import (
     remove_new_outputs,
 )
 from .plan import goals_from_args, plan_legs, plan_legs_ompl, sequence_result
+from .robot import add_robot_subcommand
 from .trajectory import (
     TRAJECTORY_PATHS,
     TrajectoryRequest,
@@ -154,11 +155,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
     # ---- subcommand modules register here: each adds its parser(s) with set_defaults(func=...,
-    # paths=...) (the path arguments checked before the command runs). `ahmp robot` goes here.
+    # paths=...) (the path arguments checked before the command runs).
     _add_plan_parser(sub)
     _add_demo_parser(sub)
     add_store_subcommands(sub)
     add_bench_subcommand(sub)
+    add_robot_subcommand(sub)
     return parser
 
 
