@@ -338,6 +338,7 @@ class CollisionChecker:
         self._dist_subsets: dict[frozenset[str], tuple[list[tuple[int, int]], pin.GeometryModel, pin.GeometryData]] = {}
         if self.options.backend == "fcl":
             self._fcl = _FclBackend(self)
+        self._displaced: _DisplacedModel | None = None  # built on the first displaced check
         self._scene_version = self.scene.version
         logger.debug(
             "%s checker: %d scene pairs, %d self pairs, scene %r v%d",
@@ -375,6 +376,29 @@ class CollisionChecker:
         return bool(
             pin.computeCollisions(self.robot.model, self.robot.data, self._bp, self.robot.full_configuration(q), True)
         )
+
+    def in_collision_displaced(self, q: np.ndarray, base: np.ndarray) -> bool:
+        """True when planning configuration ``q`` collides with the scene or itself while the
+        robot's root frame is displaced by the rigid transform ``base`` (4x4, expressed in the
+        undisplaced root frame): the whole robot, floating base included, moved by ``base``.
+
+        This is how the disturbance simulator checks a vehicle that the current pushes off its
+        planned pose in x, y, z and yaw although only heave and the arm are planned. The same
+        pairs and margins as :meth:`in_collision`; self pairs do not see a rigid motion. Root-fixed
+        robot geometry is not checked against the scene (as in every query: it never moves).
+        coal: the obstacles are placed by ``base^-1`` in a separate geometry model (the planning
+        model is untouched); fcl: the robot's objects are placed by ``base``.
+        """
+        self.sync()
+        m = np.asarray(base, dtype=float)
+        if m.shape != (4, 4) or not np.all(np.isfinite(m)):
+            raise OptionsError(f"base must be a finite 4x4 homogeneous transform, got shape {m.shape}")
+        self.checks += 1
+        if self.options.backend == "fcl":
+            return self._fcl.in_collision(q, m)
+        if self._displaced is None:
+            self._displaced = _DisplacedModel(self)
+        return self._displaced.in_collision(q, m)
 
     def segment_free(self, q0: np.ndarray, q1: np.ndarray, n: int) -> bool:
         """True when the states ``q0 + (q1 - q0) k / n`` for k = 1..n are collision-free; ``n``
@@ -529,13 +553,14 @@ class _FclBackend:
         self.dreq = fcl.DistanceRequest()
         self.moving = sorted({i for i, _ in checker.scene_pairs} | {k for p in checker.self_pairs for k in p})
 
-    def _place(self, q: np.ndarray) -> None:
+    def _place(self, q: np.ndarray, base: np.ndarray | None = None) -> None:
         pin.updateGeometryPlacements(
             self.model, self.data, self.gm, self.gd, self.c.robot.full_configuration(q)
         )
         fcl = self._fcl
+        lift = None if base is None else pin.SE3(base[:3, :3], base[:3, 3])
         for i in self.moving:
-            m = self.gd.oMg[i]
+            m = self.gd.oMg[i] if lift is None else lift * self.gd.oMg[i]
             self.robot_objs[i].setTransform(fcl.Transform(m.rotation, m.translation))
 
     def _closer_than(self, a: object, b: object, margin: float) -> bool:
@@ -544,8 +569,8 @@ class _FclBackend:
             return True
         return margin > 0.0 and fcl.distance(a, b, self.dreq, fcl.DistanceResult()) < margin
 
-    def in_collision(self, q: np.ndarray) -> bool:
-        self._place(q)
+    def in_collision(self, q: np.ndarray, base: np.ndarray | None = None) -> bool:
+        self._place(q, base)
         closer = self._closer_than
         for (a, b, _), margin in zip(self.scene_pairs, self.scene_margins, strict=True):
             if closer(a, b, margin):
@@ -561,6 +586,32 @@ class _FclBackend:
             d = self._fcl.distance(a, b, self.dreq, self._fcl.DistanceResult())
             best = min(best, d)
         return best
+
+
+class _DisplacedModel:
+    """The coal side of :meth:`CollisionChecker.in_collision_displaced`: a copy of the checker's
+    collision model (same pairs, same margins, its own broad phase) whose obstacles are moved by
+    the inverse of the base displacement before each check. Displacing the robot by ``T`` is
+    displacing the world by ``T^-1``; the obstacles are fewer than the robot's geometries."""
+
+    def __init__(self, checker: CollisionChecker) -> None:
+        self.c = checker
+        self.gm = checker._make_geom_model(checker._obstacle_list, checker.scene_pairs + checker.self_pairs)
+        self.gd = self.gm.createData()
+        for k, margin in enumerate(checker._margins):
+            if margin > 0.0:
+                self.gd.collisionRequests[k].security_margin = margin
+        n = checker.n_robot_geoms
+        self.obstacles = [self.gm.geometryObjects[n + k] for k in range(len(checker._obstacle_list))]
+        self.placements = [o.placement.copy() for o in self.obstacles]
+        self.bp = pin.BroadPhaseManager_NaiveCollisionManager(checker.robot.model, self.gm, self.gd)
+
+    def in_collision(self, q: np.ndarray, base: np.ndarray) -> bool:
+        inv = pin.SE3(base[:3, :3], base[:3, 3]).inverse()
+        for obj, placement in zip(self.obstacles, self.placements, strict=True):
+            obj.placement = inv * placement
+        robot = self.c.robot
+        return bool(pin.computeCollisions(robot.model, robot.data, self.bp, robot.full_configuration(q), True))
 
 
 def _mesh_to_fcl(path: str, scale: np.ndarray) -> object:
