@@ -384,7 +384,7 @@ def _train(problem: Problem, planner: AHMP, points: np.ndarray, seed: int, high:
             res = planner.query(s, g, observation=obs)
             if not res.solved or res.primitive_id is None or res.path is None:
                 continue
-            ok = execute_path(problem.ctx, sim, res.path, obs, 1, opts.execution)[0]
+            ok = execute_path(problem.ctx, sim, res.path, obs, 1, opts.execution)[0].success
             planner.record_outcome(res.primitive_id, ok, observation=obs)
             recorded += 1
     planner.set_observation(high)
@@ -421,7 +421,7 @@ def disturbance_run(problem: Problem, level: str, current: float, seed: int,
         for p, r in answers.items():
             assert r.path is not None
             sim = DisturbanceSimulator(opts.disturbance, rng=np.random.default_rng([seed, 2, i]))
-            cols["succ"][p].append(sum(execute_path(ctx, sim, r.path, high, opts.trials, opts.execution)))
+            cols["succ"][p].append(sum(o.success for o in execute_path(ctx, sim, r.path, high, opts.trials, opts.execution)))
             cols["len"][p].append(float(r.length))
             cols["clear"][p].append(float(path_min_clearance(ctx, r.path, step)))
             cols["src"][p].append(None if r.source is None else Source(r.source))

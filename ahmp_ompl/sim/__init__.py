@@ -1,15 +1,36 @@
-"""Simulated execution: the disturbance simulator and the helpers that run a planned path in it."""
+"""Simulated execution: the disturbance simulator (a floating base pushed around by the current,
+plus arm tracking error) and the helpers that run a planned path in it."""
 
 from __future__ import annotations
 
-from .disturbance import DisturbanceOptions, DisturbanceSimulator, ExecutionOutcome
-from .execution import ExecutionOptions, execute_path, path_min_clearance
+from .disturbance import (
+    BASE_AXES,
+    DisturbanceOptions,
+    DisturbanceSimulator,
+    ExecutionOutcome,
+    RobotUnderTest,
+    base_transform,
+)
+from .execution import (
+    GOAL_TOLERANCE_M,
+    ExecutionOptions,
+    execute_path,
+    path_min_clearance,
+    robot_under_test,
+    sample_path,
+)
 
 __all__ = [
+    "BASE_AXES",
+    "GOAL_TOLERANCE_M",
     "DisturbanceOptions",
     "DisturbanceSimulator",
     "ExecutionOptions",
     "ExecutionOutcome",
+    "RobotUnderTest",
+    "base_transform",
     "execute_path",
     "path_min_clearance",
+    "robot_under_test",
+    "sample_path",
 ]
