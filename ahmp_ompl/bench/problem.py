@@ -21,6 +21,7 @@ import yaml
 from ompl import base as ob
 from ompl import geometric as og
 
+from ..belief import BayesianNetwork
 from ..errors import InputError, PlanningError
 from ..planner import AHMP, AHMPOptions
 from ..resources import data_dir
@@ -157,11 +158,12 @@ class Problem:
     tank: np.ndarray
 
 
-def build_problem(options: RoadmapOptions) -> Problem:
-    """The UVMS tank problem with a freshly grown shared roadmap. The roadmap's search lists live
+def build_problem(options: RoadmapOptions, scene: str | Path | None = None) -> Problem:
+    """The UVMS problem (default: in the tank; ``scene``: another scene file, with the tank goals
+    as ``tank`` all the same) with a freshly grown shared roadmap. The roadmap's search lists live
     for the whole task: they are frozen out of Python's cyclic garbage collector, whose full
     passes over them would otherwise land in random timed queries."""
-    ctx = load_uvms_problem()
+    ctx = load_uvms_problem() if scene is None else load_problem(scene=scene).context
     home, tank = load_tank_goals()
     shared = SharedRoadmap.build(ctx, options)
     gc.collect()
@@ -169,13 +171,14 @@ def build_problem(options: RoadmapOptions) -> Problem:
     return Problem(ctx, shared, home, tank)
 
 
-def make_ahmp(ctx: PlanningContext, shared: SharedRoadmap, options: AHMPOptions | None = None) -> AHMP:
-    """A fresh AHMP planner (empty HMS, prior network) on the shared roadmap, with ``options``
-    (default :data:`AHMP_BENCH_OPTIONS`) bound to that roadmap (see there)."""
+def make_ahmp(ctx: PlanningContext, shared: SharedRoadmap, options: AHMPOptions | None = None,
+              belief: BayesianNetwork | None = None) -> AHMP:
+    """A fresh AHMP planner (empty HMS; ``belief``, default the prior network) on the shared
+    roadmap, with ``options`` (default :data:`AHMP_BENCH_OPTIONS`) bound to that roadmap (see there)."""
     opts = options if options is not None else AHMP_BENCH_OPTIONS
     opts = replace(opts, max_samples=shared.options.max_samples, seed=shared.options.seed,
                    k_neighbors=shared.options.k_neighbors, store=None)
-    planner = AHMP(ctx.si, opts, context=ctx)
+    planner = AHMP(ctx.si, opts, context=ctx, belief=belief)
     planner.use_roadmap(shared.roadmap, shared.prm)
     return planner
 

@@ -30,6 +30,8 @@ from ..bench import (
     write_outputs,
     write_results_doc,
 )
+from ..bench.bn import BN_CONFIGS, BN_PLANNERS, get_bn_config, run_bn, summarize
+from ..bench.bn_report import write_bn_outputs
 from ..errors import InputError
 from ..jsonutil import jsonable
 from .common import (
@@ -61,8 +63,10 @@ def add_bench_subcommand(sub: Any) -> None:
         "disturbance experiment (AHMP with and without the Bayesian network vs PRM) in a process pool, and "
         "writes results.csv, OMPL benchmark logs (+ benchmark.db for Planner Arena), figures and summary.md.",
     )
-    b.add_argument("--config", choices=sorted(CONFIGS), default="smoke",
-                   help="'paper' (the full protocol) or 'smoke' (a small CI run); default smoke")
+    b.add_argument("--config", choices=sorted(CONFIGS) + sorted(BN_CONFIGS), default="smoke",
+                   help="'paper' (the full protocol), 'smoke' (a small CI run), 'bn' (does the Bayesian network "
+                   "change outcomes: the gap scene at three currents, bn_legs.csv + bn_summary.json) or "
+                   "'bn-smoke' (a small bn run); default smoke")
     b.add_argument("--out", metavar="DIR", default=None, help="output folder (default: bench-<config>)")
     b.add_argument("--jobs", type=int, default=max(1, min(2, os.cpu_count() or 1)), metavar="N",
                    help="worker processes (default: min(2, cores)); results do not depend on it")
@@ -112,13 +116,43 @@ def _load_saved(out: Path) -> BenchResult:
         raise InputError(f"cannot read {out / RESULT_PICKLE}: {exc.strerror or exc}") from exc
 
 
+def cmd_bench_bn(args: argparse.Namespace) -> int:
+    """``ahmp bench --config bn|bn-smoke``: the Bayesian-network experiment (:mod:`ahmp_ompl.bench.bn`)."""
+    cfg = get_bn_config(args.config)
+    if args.rewrite or args.doc:
+        raise InputError(f"--rewrite and --doc apply to the paper/smoke configs, not {cfg.name!r} "
+                         "(it writes bn_summary.md for the results page)")
+    out = Path(args.out) if args.out else Path(f"bench-{cfg.name}")
+    check_path(out, OUT_DIR)
+    command = f"ahmp bench --config {cfg.name} --out {out} --jobs {args.jobs} --seed {args.seed}"
+
+    def done(name: str, n: int, total: int) -> None:
+        print(f"[{n}/{total}] done {name}", file=sys.stderr, flush=True)
+
+    result = run_bn(cfg, seed=args.seed, jobs=args.jobs, command=command, on_done=done)
+    files = write_bn_outputs(result, out)
+    summary = summarize(result)
+    print(f"bench '{cfg.name}': {result.wall_time_s:.1f} s wall, {args.jobs} jobs")
+    for lv, e in summary["levels"].items():
+        pair = e["paired"]["ahmp_bn-prm_shortest"]
+        rates = ", ".join(f"{p} {100 * e['planners'][p]['success_rate']:.1f}%" for p in BN_PLANNERS)
+        print(f"{lv} ({e['current_mps']:g} m/s): {rates}; ahmp_bn - prm_shortest {pair['success_diff_pp']:+.1f} pp "
+              f"[{pair['ci_low_pp']:+.1f}, {pair['ci_high_pp']:+.1f}], length x{pair['length_ratio_mean']:.3f}")
+    print(f"wrote {', '.join(sorted(files))} to {out}/")
+    if args.json:
+        emit_json(args.json, jsonable(summary))
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """``ahmp bench``: run, write the outputs, print where they are and the headline numbers."""
-    cfg = get_config(args.config)
     if args.jobs < 1:
         raise InputError(f"--jobs must be >= 1, got {args.jobs}")
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0, got {args.seed}")
+    if args.config in BN_CONFIGS:
+        return cmd_bench_bn(args)
+    cfg = get_config(args.config)
     out = Path(args.out) if args.out else Path(f"bench-{cfg.name}")
     check_path(out, OUT_DIR)
     command = f"ahmp bench --config {cfg.name} --out {out} --jobs {args.jobs} --seed {args.seed}"
