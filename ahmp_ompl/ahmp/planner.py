@@ -459,34 +459,41 @@ class AHMP(ob.Planner):
         self, s: np.ndarray, g: np.ndarray, obs: Observation, objective: Any, world: int
     ) -> tuple[QueryResult | None, bool]:
         """Phase 2, exact reuse. Returns the answer (or ``None``) and whether a cached motion was
-        refused as unlikely to succeed (the next phases then search with caution)."""
+        refused as unlikely to succeed (the next phases then search with caution).
+
+        Cached motions whose P(success | E) clears the floor are candidates; the one with the
+        lowest cost under this query's cost model is reused (path length by default; with
+        ``w_uncertainty`` the network's uncertainty under E counts too, so a learned safe detour
+        is reused in a strong current and the short motion again in calm water). When every
+        cached motion is refused, the searches that follow weigh uncertainty with caution."""
         opts = self.options
         if not (opts.use_hms and len(self.hms)):
             return None, False
         matches = self.hms.find_exact_all(s, g, opts.goal_tolerance)
-        scored = sorted(
-            ((1.0 - self.primitive_uncertainty(p, obs) if opts.use_belief else 1.0, -p.length, p.pid, p, rev)
-             for p, rev in matches),
-            key=lambda t: (t[0], t[1], -t[2]), reverse=True,
-        )
-        for p_ok, _, _, prim, rev in scored:
+        if not matches:
+            return None, False
+        cost = self._cost_model(obs, objective, opts.w_uncertainty, world)
+        candidates = []
+        for prim, rev in matches:
+            p_ok = 1.0 - self.primitive_uncertainty(prim, obs) if opts.use_belief else 1.0
             if p_ok < opts.success_floor:
                 logger.debug("cached primitive %d not reused (P(success)=%.2f)", prim.pid, p_ok)
-                return None, True
+                continue
+            path = prim.waypoints[::-1].copy() if rev else prim.waypoints.copy()
+            path[0], path[-1] = s, g
+            candidates.append((cost.path(path), prim.pid, p_ok, prim, path))
+        for path_cost, _, p_ok, prim, path in sorted(candidates, key=lambda t: (t[0], t[1])):
             if not self._primitive_valid(prim, world):
                 self._drop(prim.pid)
                 continue
             prim.uses += 1
             self.hms.reinforce(prim)
             self._touched(prim)
-            path = prim.waypoints[::-1].copy() if rev else prim.waypoints.copy()
-            path[0], path[-1] = s, g
-            cost = self._cost_model(obs, objective, opts.w_uncertainty, world)
             return QueryResult(
-                status=Status.EXACT_SOLUTION, source=Source.REUSE, path=path, cost=cost.path(path),
+                status=Status.EXACT_SOLUTION, source=Source.REUSE, path=path, cost=path_cost,
                 primitive_id=prim.pid, details={"p_success": p_ok},
             ), False
-        return None, False
+        return None, not candidates
 
     def _direct(self, s: np.ndarray, g: np.ndarray, cost: CostModel, world: int) -> QueryResult | None:
         """Phase 3: under the path-length cost a valid straight motion is optimal: no search."""
