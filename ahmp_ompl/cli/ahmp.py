@@ -16,6 +16,7 @@ import numpy as np
 
 from ..belief import NODES, PARENTS, STATES, BayesianNetwork, Observation
 from ..errors import InputError, StoreError
+from ..evidence import evidence_from_log, read_outcomes
 from ..jsonutil import jsonable
 from ..ompl_planners import PlanResult
 from ..planner import AHMP, AHMPOptions
@@ -47,7 +48,17 @@ INSPECT_PATHS = (
     PathArg("json", "--json", PathKind.OUTPUT_FILE, suffixes=JSON_SUFFIXES, stdout_ok=True),
 )
 #: The path arguments of ``plan`` that only ``--planner ahmp`` uses.
-AHMP_PLAN_PATHS = (PathArg("store", "--store", PathKind.STORE, "store"),)
+AHMP_PLAN_PATHS = (
+    PathArg("store", "--store", PathKind.STORE, "store"),
+    PathArg("evidence_file", "--evidence-file", PathKind.TEXT_INPUT, "evidence log"),
+)
+#: The path arguments of ``record``.
+RECORD_PATHS = (
+    *ROBOT_PATHS,
+    PathArg("store", "--store", PathKind.FILE_INPUT, "store"),
+    PathArg("outcomes", "--outcomes", PathKind.TEXT_INPUT, "outcomes"),
+    PathArg("json", "--json", PathKind.OUTPUT_FILE, suffixes=JSON_SUFFIXES, stdout_ok=True),
+)
 #: Statuses of an AHMP query reported as they are (a search without a path reads ``timeout``).
 AHMP_REPORTED = (Status.EXACT_SOLUTION, Status.TIMEOUT, Status.INVALID_START, Status.INVALID_GOAL)
 
@@ -89,6 +100,21 @@ def add_store_subcommands(sub: Any) -> None:
     i.add_argument("--cpds", action="store_true", help="print every CPD of the Bayesian network")
     i.set_defaults(func=cmd_inspect, paths=INSPECT_PATHS)
 
+    rec = sub.add_parser(
+        "record",
+        help="teach a store's Bayesian network the outcomes of real executions",
+        description="Read execution outcomes (CSV or JSON rows: primitive, success, current, visibility, skerr, "
+        "optional tracking_error) of primitives cached in --store (the primitive_id 'ahmp plan --json' "
+        "reports) and learn each in the store's Bayesian network and outcome log. The robot and scene "
+        "arguments must match the store's. Every row is checked before anything is recorded. "
+        "Exit 0 recorded, 2 bad input.",
+    )
+    add_robot_args(rec)
+    rec.add_argument("--store", required=True, metavar="FILE", help="experience store file (must exist)")
+    rec.add_argument("--outcomes", required=True, metavar="FILE", help="outcomes file (.csv or .json)")
+    rec.add_argument("--json", metavar="OUT.json", help="write a summary as JSON ('-' for stdout)")
+    rec.set_defaults(func=cmd_record, paths=RECORD_PATHS, seed=0)
+
 
 def add_ahmp_plan_args(p: argparse.ArgumentParser) -> None:
     """Options of ``ahmp plan`` that only apply to ``--planner ahmp``."""
@@ -100,6 +126,14 @@ def add_ahmp_plan_args(p: argparse.ArgumentParser) -> None:
         metavar="K=V,..",
         help="sensor readings for the Bayesian network: current=M/S,visibility=0..1,skerr=M",
     )
+    g.add_argument(
+        "--evidence-file",
+        metavar="LOG",
+        help="sensor log (CSV with a header, or JSON) of current, visibility, skerr (and time) readings: the "
+        "latest reading is the evidence, or the mean over --evidence-window seconds",
+    )
+    g.add_argument("--evidence-window", type=float, metavar="SECONDS",
+                   help="with --evidence-file: average the readings of the last SECONDS (needs a time column)")
     g.add_argument("--tau", type=float, metavar="RAD", help="off-ramp radius (default from AHMPOptions)")
     g.add_argument(
         "--w-uncertainty",
@@ -274,6 +308,52 @@ def _success_table(bn: Any) -> str:
     return "\n".join(lines)
 
 
+def cmd_record(args: argparse.Namespace) -> int:
+    """``ahmp record``: check every outcome row, then learn them in the store's network."""
+    outcomes = read_outcomes(args.outcomes)
+    problem = problem_from_args(args)
+    planner = make_planner(problem, args)
+    try:
+        missing = sorted({o.primitive for o in outcomes} - set(planner.hms.primitives))
+        if missing:
+            known = sorted(planner.hms.primitives)
+            shown = ", ".join(map(str, known[:20])) + (" ..." if len(known) > 20 else "")
+            raise InputError(f"{args.outcomes}: primitives {missing} are not in {args.store} "
+                             f"(it holds {len(known)}: {shown or 'none'})")
+        before = planner.belief.num_outcomes
+        touched: dict[int, list[float]] = {}
+        for o in outcomes:
+            prim = planner.hms.primitives[o.primitive]
+            p0 = 1.0 - planner.primitive_uncertainty(prim, o.observation)
+            planner.record_outcome(o.primitive, o.success, observation=o.observation, tracking_error=o.tracking_error)
+            touched.setdefault(o.primitive, [p0, p0])[1] = 1.0 - planner.primitive_uncertainty(prim, o.observation)
+        summary = {
+            "store": str(args.store), "recorded": len(outcomes), "successes": sum(o.success for o in outcomes),
+            "learned_outcomes_before": before, "learned_outcomes": planner.belief.num_outcomes,
+            "primitives": {str(pid): {"p_success_before": a, "p_success_after": b} for pid, (a, b) in touched.items()},
+        }
+    finally:
+        planner.close()
+    emit_json(args.json, summary)
+    if args.json != "-":
+        print(f"recorded {len(outcomes)} outcomes ({summary['successes']} successes) of {len(touched)} primitive(s) "
+              f"in {args.store}; the network has learned {summary['learned_outcomes']} outcomes")
+        for pid, (a, b) in touched.items():
+            print(f"  primitive {pid}: P(success) under its last evidence {a:.3f} -> {b:.3f}")
+    return 0
+
+
+def evidence_from_args(args: argparse.Namespace) -> Observation | None:
+    """The evidence of ``ahmp plan``: ``--evidence`` or ``--evidence-file`` (with its window), or ``None``."""
+    if args.evidence and args.evidence_file:
+        raise InputError("give either --evidence or --evidence-file, not both")
+    if args.evidence_window is not None and not args.evidence_file:
+        raise InputError("--evidence-window needs --evidence-file")
+    if args.evidence_file:
+        return evidence_from_log(args.evidence_file, args.evidence_window)
+    return Observation.parse(args.evidence) if args.evidence else None
+
+
 def _bn_nodes() -> tuple[str, ...]:
     return tuple(NODES)
 
@@ -284,10 +364,11 @@ def plan_legs_ahmp(
     """Plan the goal sequence with AHMP, each leg with the full ``--time`` budget; returns the
     legs (stopping after the first unsolved one) and the run's extras for the JSON."""
     ctx = problem.context
+    evidence = evidence_from_args(args)
     planner = make_planner(problem, args)
     try:
-        if args.evidence:
-            planner.set_observation(Observation.parse(args.evidence))
+        if evidence is not None:
+            planner.set_observation(evidence)
         if planner.roadmap is None:
             update, done = _progress_bar(planner.options.max_samples, "growing roadmap")
             try:
@@ -306,7 +387,10 @@ def plan_legs_ahmp(
             "store": args.store,
             "roadmap_milestones": planner.roadmap.n_vertices if planner.roadmap is not None else 0,
             "primitives": len(planner.hms),
-            "evidence": args.evidence,
+            "evidence": None if evidence is None else {
+                "current_speed": evidence.current_speed, "visibility": evidence.visibility,
+                "station_keeping_error": evidence.station_keeping_error,
+                "from": args.evidence_file or "--evidence"},
         }
     finally:
         planner.close()
@@ -326,4 +410,5 @@ def _ahmp_leg(planner: AHMP, ctx: Any, start: np.ndarray, goal: np.ndarray, time
                       extra={"source": res.source, "expansions": res.expansions, "primitive_id": res.primitive_id})
 
 
-__all__ = ["add_ahmp_plan_args", "add_store_subcommands", "ahmp_options", "make_planner", "plan_legs_ahmp"]
+__all__ = ["add_ahmp_plan_args", "add_store_subcommands", "ahmp_options", "cmd_record", "evidence_from_args",
+           "make_planner", "plan_legs_ahmp"]

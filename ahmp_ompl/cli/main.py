@@ -30,7 +30,7 @@ from ..planner import AHMP, AHMPOptions
 from ..resources import data_dir
 from ..space import Problem, load_problem, seed_ompl
 from ..trajectory import TrajectoryOptions
-from .ahmp import AHMP_PLAN_PATHS, add_ahmp_plan_args, add_store_subcommands
+from .ahmp import AHMP_PLAN_PATHS, add_ahmp_plan_args, add_store_subcommands, evidence_from_args
 from .bench import add_bench_subcommand
 from .common import (
     EXIT_BAD_INPUT,
@@ -76,7 +76,8 @@ PLAN_PATHS = (
 #: The path arguments of ``demo``.
 DEMO_PATHS = (JSON_OUT, *TRAJECTORY_PATHS[:1], TRAJECTORY_PATHS[2])
 #: Options of ``plan`` that only apply to ``--planner ahmp`` (flag, attribute).
-AHMP_ONLY = (("--store", "store"), ("--evidence", "evidence"), ("--tau", "tau"), ("--no-hms", "no_hms"),
+AHMP_ONLY = (("--store", "store"), ("--evidence", "evidence"), ("--evidence-file", "evidence_file"),
+             ("--evidence-window", "evidence_window"), ("--tau", "tau"), ("--no-hms", "no_hms"),
              ("--w-uncertainty", "w_uncertainty"), ("--clearance-links", "clearance_links"))
 #: Sampling rate (Hz) of the demo's trajectory.
 DEMO_RATE_HZ = 100.0
@@ -173,10 +174,8 @@ def _check_plan_flags(args: argparse.Namespace) -> None:
         used = [flag for flag, dest in AHMP_ONLY if getattr(args, dest) not in (None, False)]
         if used:
             raise InputError(f"{', '.join(used)} only apply to --planner ahmp")
-    elif args.evidence:
-        from ..belief import Observation
-
-        Observation.parse(args.evidence)  # bad readings: exit 2 before any work
+    else:
+        evidence_from_args(args)  # bad readings or a bad log: exit 2 before any work
 
 
 def _plan_json(
