@@ -1,4 +1,4 @@
-"""Tests of ahmp_ompl.belief (the Bayesian network) and ahmp_ompl.sim (the disturbance simulator)."""
+"""Tests of ahmp_ompl.belief (the Bayesian network); the disturbance simulator is tested in test_sim.py."""
 
 from __future__ import annotations
 
@@ -26,7 +26,6 @@ from ahmp_ompl.belief import (
     prior_probabilities,
 )
 from ahmp_ompl.errors import InputError, OptionsError, UnknownNameError
-from ahmp_ompl.sim import DisturbanceOptions, DisturbanceSimulator, ExecutionOptions
 
 PROPERTY = settings(derandomize=True, deadline=None, max_examples=60)
 
@@ -251,7 +250,7 @@ def test_observation_parse_and_validation():
 
 
 def test_options_validation():
-    """Options reject non-increasing or non-positive thresholds and bad simulator settings."""
+    """Options reject non-increasing or non-positive thresholds and a non-positive prior strength."""
     with pytest.raises(OptionsError, match="strictly increasing"):
         BeliefOptions(current_thresholds=(0.35, 0.15))
     with pytest.raises(OptionsError, match="positive"):
@@ -262,139 +261,3 @@ def test_options_validation():
         BeliefOptions(prior_strength=0.0)
     with pytest.raises(OptionsError, match="valid keys"):
         BeliefOptions.from_dict({"current": [0.1, 0.2]})
-    with pytest.raises(OptionsError, match="collision_stride"):
-        DisturbanceOptions(collision_stride=0)
-    with pytest.raises(OptionsError, match="settle_factor"):
-        DisturbanceOptions(settle_factor=2.0)
-
-
-# -- the simulator --------------------------------------------------------------------------
-
-WALL = 1.0  # synthetic obstacle: x[0] >= WALL is in collision
-
-
-def _wall_free(x: np.ndarray) -> bool:
-    return bool(x[0] < WALL)
-
-
-def _path(heave: float, num: int = 101, dof: int = 3) -> tuple[np.ndarray, np.ndarray]:
-    """A 2 s straight motion of the arm DOFs at a constant heave coordinate."""
-    times = np.linspace(0.0, 2.0, num)
-    positions = np.zeros((num, dof))
-    positions[:, 0] = heave
-    positions[:, 1:] = np.linspace(0.0, 1.0, num)[:, None]
-    return times, positions
-
-
-def _success_rate(heave: float, current: float, runs: int, tolerance: float) -> float:
-    sim = DisturbanceSimulator(rng=1234)
-    times, positions = _path(heave)
-    obs = Observation(current_speed=current)
-    wins = sum(
-        sim.execute(times, positions, obs, _wall_free, tolerance).success for _ in range(runs)
-    )
-    return wins / runs
-
-
-def test_simulator_is_deterministic_for_a_seed():
-    """Two simulators with the same seed give identical outcomes."""
-    times, positions = _path(0.95)
-    obs = Observation(current_speed=0.4, visibility=0.5, station_keeping_error=0.02)
-    a, b = DisturbanceSimulator(rng=7), DisturbanceSimulator(rng=np.random.default_rng(7))
-    for _ in range(5):
-        assert a.execute(times, positions, obs, _wall_free, 0.01) == b.execute(
-            times, positions, obs, _wall_free, 0.01
-        )
-
-
-def test_free_path_succeeds_more_at_low_current():
-    """Far from obstacles, failures come only from the settled error, and grow with the current."""
-    low = _success_rate(heave=0.0, current=0.05, runs=150, tolerance=0.006)
-    high = _success_rate(heave=0.0, current=0.6, runs=150, tolerance=0.006)
-    assert low > 0.9
-    assert low > high + 0.2
-
-
-def test_tight_clearance_fails_more_at_high_current():
-    """A path 3 cm from the wall in the heave DOF collides far more often under strong current."""
-    low = _success_rate(heave=WALL - 0.03, current=0.05, runs=150, tolerance=0.05)
-    high = _success_rate(heave=WALL - 0.03, current=0.6, runs=150, tolerance=0.05)
-    assert low > 0.8
-    assert high < low - 0.4
-
-
-def test_collision_outcome_fields():
-    """A colliding execution reports the collision time and is not a success."""
-    times, positions = _path(WALL - 0.001)
-    sim = DisturbanceSimulator(DisturbanceOptions(collision_stride=1), rng=3)
-    out = sim.execute(times, positions, Observation(current_speed=1.0), _wall_free, 0.05)
-    assert out.collided and not out.success
-    assert out.first_collision_time is not None and 0.0 < out.first_collision_time <= 2.0
-    assert out.max_tracking_error > 0.0
-
-
-def test_heave_dof_gets_the_largest_error():
-    """The stationary std is largest on the heave DOF and grows with the current."""
-    opts = DisturbanceOptions()
-    calm = opts.stationary_sigma(Observation(current_speed=0.1), 4)
-    strong = opts.stationary_sigma(Observation(current_speed=0.6), 4)
-    assert np.argmax(strong) == 0 and np.all(strong > calm)
-    flat = DisturbanceOptions(heave_index=None).stationary_sigma(Observation(0.6), 4)
-    np.testing.assert_allclose(flat, flat[0])
-
-
-def test_simulator_rejects_bad_trajectories():
-    """Malformed trajectories raise InputError naming the problem."""
-    sim = DisturbanceSimulator(rng=0)
-    times, positions = _path(0.0)
-    obs = Observation()
-    with pytest.raises(InputError, match="strictly increasing"):
-        sim.execute(times[::-1], positions, obs, _wall_free, 0.01)
-    with pytest.raises(InputError, match="shape"):
-        sim.execute(times, positions[:-1], obs, _wall_free, 0.01)
-    with pytest.raises(InputError, match="goal_tolerance"):
-        sim.execute(times, positions, obs, _wall_free, 0.0)
-    with pytest.raises(InputError, match="heave_index 5"):
-        DisturbanceSimulator(DisturbanceOptions(heave_index=5)).execute(
-            times, positions, obs, _wall_free, 0.01
-        )
-
-
-def test_simulator_moved_to_sim_and_old_imports_still_work():
-    """The simulator lives in ahmp_ompl.sim; ahmp_ompl.belief and the package root re-export the
-    same objects, and an unknown name still raises AttributeError."""
-    import ahmp_ompl
-    import ahmp_ompl.belief as belief
-    from ahmp_ompl.sim import disturbance
-
-    assert DisturbanceSimulator.__module__ == "ahmp_ompl.sim.disturbance"
-    assert belief.DisturbanceSimulator is ahmp_ompl.DisturbanceSimulator is disturbance.DisturbanceSimulator
-    assert belief.DisturbanceOptions is DisturbanceOptions and belief.ExecutionOutcome is disturbance.ExecutionOutcome
-    with pytest.raises(AttributeError, match="NoSuchThing"):
-        _ = belief.NoSuchThing
-
-
-def test_common_random_numbers_pair_the_executions():
-    """Fresh simulators seeded alike give two paths the same noise: the same path succeeds in
-    exactly the same trials, a path nearer the wall never in more (paired comparison)."""
-    times, far = _path(WALL - 0.06)
-    _, near = _path(WALL - 0.02)
-    obs = Observation(current_speed=0.6)
-
-    def outcomes(positions: np.ndarray) -> list[bool]:
-        sim = DisturbanceSimulator(rng=np.random.default_rng([5, 2, 0]))
-        return [sim.execute(times, positions, obs, _wall_free, 0.05).success for _ in range(40)]
-
-    a, b, c = outcomes(far), outcomes(far), outcomes(near)
-    assert a == b
-    assert all(x or not y for x, y in zip(a, c, strict=True))  # near succeeds only where far does
-    assert sum(c) < sum(a)
-
-
-def test_execution_options_are_validated():
-    """Execution options refuse a non-positive goal tolerance or control rate."""
-    assert ExecutionOptions().control_rate_hz == 100.0
-    with pytest.raises(OptionsError, match="goal_tolerance"):
-        ExecutionOptions(goal_tolerance=0.0)
-    with pytest.raises(OptionsError, match="control_rate_hz"):
-        ExecutionOptions(control_rate_hz=float("inf"))

@@ -1,0 +1,105 @@
+"""The Bayesian network must change outcomes (issue 10): on the gap scene's trade-off legs, with a
+fixed seed and common random numbers, AHMP with the network succeeds clearly more often than the
+roadmap's shortest path in a strong current, and costs little length in calm water. These tests
+fail if the network stops reaching the search cost, stops seeing the clearance along motions, or
+the simulator stops pushing the vehicle sideways."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from ahmp_ompl.belief import BayesianNetwork, Observation, PathFeatures
+from ahmp_ompl.bench.bn import GAP_SCENE_FILE, load_gap_goals, paired_stats, split_legs
+from ahmp_ompl.bench.problem import AHMP_BENCH_OPTIONS, build_problem, make_ablation, make_ahmp
+from ahmp_ompl.resources import data_dir
+from ahmp_ompl.roadmap import RoadmapOptions
+from ahmp_ompl.sim import DisturbanceSimulator, ExecutionOptions, execute_path, path_min_clearance
+
+SAMPLES = 2000  # a small roadmap: seconds to grow, still with detours around the gap
+LEGS = 8
+EXECUTIONS = 20
+W_UNCERTAINTY = 5.0
+HIGH, LOW = Observation(current_speed=0.6), Observation(current_speed=0.1)
+
+
+@pytest.fixture(scope="module")
+def setup():
+    """The gap problem, its first trade-off legs and the two planners (the network at its priors)."""
+    problem = build_problem(RoadmapOptions(max_samples=SAMPLES, seed=0, connect_k=AHMP_BENCH_OPTIONS.connect_k),
+                            scene=data_dir() / "scenes" / GAP_SCENE_FILE)
+    tasks = load_gap_goals()
+    _, legs = split_legs(tasks.legs(), 0, 40, seed=0)
+    ends = [(tasks.port[i], tasks.starboard[j]) if fwd else (tasks.starboard[j], tasks.port[i]) for i, j, fwd in legs]
+    return problem, ends
+
+
+def _run(problem, planner, ends, obs: Observation, key: int) -> tuple[list[int], list[float], list[float]]:
+    """Successes (of EXECUTIONS, common random numbers per leg), lengths and clearances of the
+    first LEGS solved legs."""
+    succ, lengths, clear = [], [], []
+    for i, (s, g) in enumerate(ends):
+        res = planner.query(s, g, observation=obs)
+        assert res.solved and res.path is not None
+        streams = [np.random.default_rng([key, i, k]) for k in range(EXECUTIONS)]
+        outs = execute_path(problem.ctx, DisturbanceSimulator(), res.path, obs, EXECUTIONS, ExecutionOptions(),
+                            streams=streams)
+        succ.append(sum(o.success for o in outs))
+        lengths.append(float(res.length))
+        clear.append(path_min_clearance(problem.ctx, res.path, 0.05))
+        if len(succ) == LEGS:
+            break
+    return succ, lengths, clear
+
+
+def _bn_planner(problem):
+    opts = replace(AHMP_BENCH_OPTIONS, w_uncertainty=W_UNCERTAINTY, use_belief=True, clearance_links=None)
+    return make_ahmp(problem.ctx, problem.shared, opts, belief=BayesianNetwork())
+
+
+def test_network_beats_the_shortest_path_in_a_strong_current(setup):
+    """At 0.6 m/s, paired over the same legs and disturbances, AHMP with the network succeeds at
+    least 20 pp more often than PRM's shortest path, through paths with more clearance."""
+    problem, ends = setup
+    bn = _run(problem, _bn_planner(problem), ends, HIGH, 1)
+    prm = _run(problem, make_ablation(problem.ctx, problem.shared), ends, HIGH, 1)
+    diff = (np.sum(bn[0]) - np.sum(prm[0])) / (LEGS * EXECUTIONS)
+    assert diff >= 0.20, f"network gain {100 * diff:.1f} pp"
+    assert np.mean(bn[2]) > np.mean(prm[2]) + 0.03
+    stats = paired_stats(np.array(bn[0]) / EXECUTIONS, np.array(prm[0]) / EXECUTIONS)
+    assert stats["ci_low"] > 0.0
+
+
+def test_network_costs_little_length_in_calm_water(setup):
+    """At 0.1 m/s the network's paths are at most 10 % longer in total than the shortest paths and
+    do not succeed less often on the same disturbances."""
+    problem, ends = setup
+    bn = _run(problem, _bn_planner(problem), ends, LOW, 2)
+    prm = _run(problem, make_ablation(problem.ctx, problem.shared), ends, LOW, 2)
+    assert sum(bn[1]) <= 1.10 * sum(prm[1])
+    assert sum(bn[0]) >= sum(prm[0])
+
+
+def test_without_the_network_ahmp_takes_the_shortest_paths(setup):
+    """The control: AHMP with the network off plans PRM's shortest paths, so the gain above is the
+    network's."""
+    problem, ends = setup
+    off = make_ahmp(problem.ctx, problem.shared, replace(AHMP_BENCH_OPTIONS, w_uncertainty=0.0, use_belief=False))
+    prm = make_ablation(problem.ctx, problem.shared)
+    for s, g in ends[:LEGS]:
+        a, b = off.query(s, g, observation=HIGH), prm.query(s, g, observation=HIGH)
+        assert a.length == pytest.approx(b.length, rel=1e-9)
+
+
+def test_learned_failures_in_tight_passages_lower_their_p_success():
+    """Outcomes like the simulator's (tight motions fail at 0.6 m/s, wide ones succeed) teach the
+    network to separate them further than its priors do."""
+    net = BayesianNetwork()
+    tight, wide = PathFeatures(3.0, 0.02), PathFeatures(3.5, 0.15)
+    gap0 = net.p_success(HIGH, wide) - net.p_success(HIGH, tight)
+    for k in range(60):
+        net.update(HIGH, tight, k % 5 == 0)
+        net.update(HIGH, wide, k % 10 != 0)
+    assert net.p_success(HIGH, wide) - net.p_success(HIGH, tight) > gap0 + 0.1
