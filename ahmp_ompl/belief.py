@@ -74,6 +74,7 @@ __all__ = [
     "STATES",
     "STATION_KEEPING_ERROR",
     "SUCCESS",
+    "SUCCESS_PRIORS",
     "TRACKING_ERROR",
     "VISIBILITY",
     "BayesianNetwork",
@@ -349,6 +350,9 @@ class PathFeatures:
             object.__setattr__(self, "duration", duration)
 
 
+#: Accepted values of :attr:`BeliefOptions.success_prior`.
+SUCCESS_PRIORS: Final = ("stated", "uniform")
+
 _THRESHOLD_FIELDS: Final = (
     "current_thresholds",
     "visibility_thresholds",
@@ -378,6 +382,10 @@ class BeliefOptions:
             small / medium / large; used only when an update is given a measurement.
         prior_strength: Dirichlet pseudo-counts per CPD row (> 0): how many outcomes it takes for
             data to outweigh the stated priors.
+        success_prior: ``"stated"`` (the logistic prior of the module docstring) or
+            ``"uniform"``: P(Success | TrackingError, Clearance, Length) = 1/2 in every row, a
+            network that knows how the sensors drive the disturbance but nothing about what the
+            disturbance does to a motion until outcomes teach it (the learning-curve baseline).
     """
 
     current_thresholds: tuple[float, float] = (0.15, 0.35)
@@ -387,6 +395,7 @@ class BeliefOptions:
     length_thresholds: tuple[float, float] = (1.5, 4.0)
     tracking_error_thresholds: tuple[float, float] = (0.03, 0.08)
     prior_strength: float = 10.0
+    success_prior: str = "stated"
 
     def __post_init__(self) -> None:
         for name in _THRESHOLD_FIELDS:
@@ -403,6 +412,8 @@ class BeliefOptions:
             raise OptionsError(
                 f"visibility_thresholds must lie in (0, 1), got {self.visibility_thresholds!r}"
             )
+        if self.success_prior not in SUCCESS_PRIORS:
+            raise OptionsError(f"success_prior {self.success_prior!r} is unknown; choose one of {', '.join(SUCCESS_PRIORS)}")
         strength = _real("prior_strength", self.prior_strength, OptionsError)
         if not (math.isfinite(strength) and strength > 0.0):
             raise OptionsError(f"prior_strength must be finite and > 0, got {strength!r}")
@@ -412,6 +423,7 @@ class BeliefOptions:
         """Return a JSON-serialisable dict (lists for the pairs)."""
         out: dict[str, Any] = {name: list(getattr(self, name)) for name in _THRESHOLD_FIELDS}
         out["prior_strength"] = self.prior_strength
+        out["success_prior"] = self.success_prior
         return out
 
     @classmethod
@@ -450,9 +462,10 @@ class BayesianNetwork:
         """Create a network at the stated priors (``options`` default: ``BeliefOptions()``)."""
         self._options = options if options is not None else BeliefOptions()
         strength = self._options.prior_strength
-        self._counts: dict[str, np.ndarray] = {
-            name: strength * prior for name, prior in prior_probabilities().items()
-        }
+        priors = prior_probabilities()
+        if self._options.success_prior == "uniform":
+            priors[SUCCESS] = np.full_like(priors[SUCCESS], 0.5)
+        self._counts: dict[str, np.ndarray] = {name: strength * prior for name, prior in priors.items()}
         self._num_outcomes = 0
         self._refresh()
 

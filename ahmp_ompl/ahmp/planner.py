@@ -529,13 +529,17 @@ class AHMP(ob.Planner):
         return self._solved(Source.HIGHWAY, path, vids, cost, world, first[2] + second[2], details), 0
 
     def _select_ramp(self, s: np.ndarray, g: np.ndarray, obs: Observation, world: int) -> Any:
-        """The off-ramp choice over primitives valid in ``world``. The HMS is not changed while it
-        is scanned: primitives that fail re-validation are dropped after the scan."""
+        """The off-ramp choice over primitives valid in ``world`` and, with the network on, likely
+        enough to succeed under ``obs`` (the success floor of exact reuse: a motion refused for
+        reuse is not repeated as a highway either). The HMS is not changed while it is scanned:
+        primitives that fail re-validation are dropped after the scan."""
         assert self.roadmap is not None
         opts = self.options
         verdicts: dict[int, bool] = {}
 
         def usable(prim: Primitive) -> bool:
+            if opts.use_belief and 1.0 - self.primitive_uncertainty(prim, obs) < opts.success_floor:
+                return False
             if prim.pid not in verdicts:
                 verdicts[prim.pid] = self._primitive_valid(prim, world)
             return verdicts[prim.pid]

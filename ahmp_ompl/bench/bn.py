@@ -19,11 +19,11 @@ often than planners that ignore the evidence, without paying for it in calm wate
 or passes within 0.05 m of a structure (the tasks with a trade-off; on the others every planner
 takes the same clear straight motion), each in both directions.
 
-**Training.** One network is trained per task, identically in every task (same seed): an
-explorer pair of AHMP planners sharing it — one on path length, one cautious — plans
-``train_legs`` legs between the goal set's poses and executes each path ``train_executions``
-times at the current levels in turn, every outcome recorded. So the network sees tight and wide
-paths at every current. The network is then frozen for the test (test outcomes are not learned:
+**Training.** The training outcomes come from a fixed exploration policy, identically in every
+task (same seed): two AHMP planners with networks at the stated priors that are never updated —
+one on path length, one cautious — take ``train_legs`` legs in turn and execute each path
+``train_executions`` times at the current levels in turn. So the network sees tight and wide
+paths at every current, and networks with other priors learn from the same outcomes. The network is then frozen for the test (test outcomes are not learned:
 the legs stay exchangeable, which the paired statistics need).
 
 **Test.** Per level, ``test_legs`` legs (none a training leg, the same legs at every level); each planner's path of a leg is executed ``executions`` times with
@@ -35,7 +35,12 @@ CI (``BOOTSTRAP_RESAMPLES`` resamples of legs) and a two-sided sign-flip permuta
 
 **Learning curve.** Success of ``ahmp_bn`` at the high level against the number of outcomes the
 network has learned (snapshots of one training run at ``learning_points``), on ``learning_legs``
-legs, with ``prm_shortest`` on the same legs as the reference.
+legs, with ``prm_shortest`` on the same legs as the reference; once from the stated priors and
+once from a Success CPD that starts uniform (the network knows how the sensors drive the
+disturbance, not what the disturbance does to a motion near a structure).
+
+Test, learning and adaptation legs are the first candidates (after the training legs) whose ends
+join one component of the task's roadmap; the unsolvable ones are skipped, the same at every level.
 
 **Adaptation.** One trained ``ahmp_bn`` plans the same ``adaptation_legs`` legs in three phases,
 calm -> rough -> calm (the low and high levels), keeping its HMS; per phase the mean clearance and
@@ -57,7 +62,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from ..belief import BayesianNetwork, Observation
+from ..ahmp.cost import MOTION_CLEARANCE_STEP
+from ..belief import SUCCESS_PRIORS, BayesianNetwork, BeliefOptions, Observation, PathFeatures
 from ..errors import InputError, OptionsError
 from ..planner import AHMP, AHMPOptions
 from ..resources import data_dir
@@ -281,45 +287,86 @@ def _setup(cfg: BnConfig, seed: int) -> _Setup:
     problem = build_problem(RoadmapOptions(max_samples=cfg.samples, seed=seed, connect_k=AHMP_BENCH_OPTIONS.connect_k),
                             scene=data_dir() / "scenes" / GAP_SCENE_FILE)
     tasks = load_gap_goals()
-    train, test = split_legs(tasks.legs(), cfg.train_legs,
-                             max(cfg.test_legs, cfg.learning_legs, cfg.adaptation_legs), seed)
-    return _Setup(problem, tasks.home, tasks.port, tasks.starboard, train, test)
+    legs = tasks.legs()
+    train, rest = split_legs(legs, cfg.train_legs, len(legs) - cfg.train_legs, seed)
+    need = max(cfg.test_legs, cfg.learning_legs, cfg.adaptation_legs)
+    st = _Setup(problem, tasks.home, tasks.port, tasks.starboard, train, [])
+    st.test = _solvable(st, rest, need)
+    return st
 
 
-def _train(st: _Setup, cfg: BnConfig, seed: int, on_outcome: Callable[[BayesianNetwork], None] | None = None
-           ) -> BayesianNetwork:
-    """Train a network (module docstring); ``on_outcome`` sees it after every recorded outcome."""
+def _solvable(st: _Setup, legs: Sequence[tuple[int, int, bool]], n: int) -> list[tuple[int, int, bool]]:
+    """The first ``n`` of ``legs`` whose ends join one roadmap component (the roadmap's shortest
+    path exists; every planner searches the same roadmap), in order."""
+    probe = make_ablation(st.problem.ctx, st.problem.shared, st.base)
+    out = []
+    for leg in legs:
+        if probe.query(*st.ends(leg)).solved:
+            out.append(leg)
+            if len(out) == n:
+                break
+    if len(out) < n:
+        logger.warning("bn: only %d of the %d requested test legs are solvable on this roadmap", len(out), n)
+    skipped = legs.index(out[-1]) + 1 - len(out) if out else len(legs)
+    logger.info("bn: %d test legs, %d candidates skipped as unsolvable on the roadmap", len(out), skipped)
+    return out
+
+
+Sample = tuple[Observation, PathFeatures, bool]
+
+
+def _training_data(st: _Setup, cfg: BnConfig, seed: int) -> list[Sample]:
+    """The training outcomes (module docstring), from a fixed exploration policy: two AHMP
+    planners with networks at the stated priors that are never updated — one on path length, one
+    cautious — take the training legs in turn; each path is executed at the levels' currents in
+    turn. So every network trained here (whatever its priors) learns from the same data."""
     ctx, shared = st.problem.ctx, st.problem.shared
-    net = BayesianNetwork()
-    if on_outcome is not None:
-        on_outcome(net)
-    explorers = [make_ahmp(ctx, shared, st.bn_options(0.0), belief=net),
-                 make_ahmp(ctx, shared, st.bn_options(EXPLORER_CAUTION), belief=net)]
+    explorers = [make_ahmp(ctx, shared, st.bn_options(0.0), belief=BayesianNetwork()),
+                 make_ahmp(ctx, shared, st.bn_options(EXPLORER_CAUTION), belief=BayesianNetwork())]
     sim = DisturbanceSimulator(st.disturbance, rng=np.random.default_rng([seed, 3]))
     currents = [c for _, c in cfg.levels]
+    data: list[Sample] = []
     n = unsolved = 0
     # legs in turn (again from the first if some were unsolved) until the outcomes are recorded
-    while net.num_outcomes < cfg.train_outcomes and unsolved < len(st.train):
+    while len(data) < cfg.train_outcomes and unsolved < len(st.train):
         leg = st.train[n % len(st.train)]
         s, g = st.ends(leg)
         planner = explorers[n % 2]
         for k in range(cfg.train_executions):
             obs = Observation(current_speed=currents[(n + k) % len(currents)])
             res = planner.query(s, g, observation=obs)
-            if not res.solved or res.path is None or res.primitive_id is None:
+            if not res.solved or res.path is None:
                 logger.info("bn training leg %s unsolved on this roadmap", leg)
                 unsolved += 1
                 break
             ok = execute_path(ctx, sim, res.path, obs, 1, st.execution)[0].success
-            planner.record_outcome(res.primitive_id, ok, observation=obs)
-            if on_outcome is not None:
-                on_outcome(net)
-            if net.num_outcomes >= cfg.train_outcomes:
+            features = PathFeatures(float(res.length), path_min_clearance(ctx, res.path, MOTION_CLEARANCE_STEP))
+            data.append((obs, features, ok))
+            if len(data) >= cfg.train_outcomes:
                 break
         n += 1
-    if net.num_outcomes < cfg.train_outcomes:
-        logger.warning("bn training: only %d of %d outcomes (legs unsolved)", net.num_outcomes, cfg.train_outcomes)
+    if len(data) < cfg.train_outcomes:
+        logger.warning("bn training: only %d of %d outcomes (legs unsolved)", len(data), cfg.train_outcomes)
+    return data
+
+
+def _learn(data: Sequence[Sample], options: BeliefOptions | None = None,
+           on_outcome: Callable[[BayesianNetwork], None] | None = None) -> BayesianNetwork:
+    """A network (``options``) that learned ``data`` in order; ``on_outcome`` sees it at the
+    start and after every outcome."""
+    net = BayesianNetwork(options)
+    if on_outcome is not None:
+        on_outcome(net)
+    for obs, features, ok in data:
+        net.update(obs, features, ok)
+        if on_outcome is not None:
+            on_outcome(net)
     return net
+
+
+def _train(st: _Setup, cfg: BnConfig, seed: int) -> BayesianNetwork:
+    """The trained network of the test (stated priors, every training outcome)."""
+    return _learn(_training_data(st, cfg, seed))
 
 
 def _copy(net: BayesianNetwork) -> BayesianNetwork:
@@ -385,16 +432,10 @@ def level_task(cfg: BnConfig, seed: int, level: int) -> list[dict[str, Any]]:
 
 
 def learning_task(cfg: BnConfig, seed: int) -> list[dict[str, Any]]:
-    """The learning curve at the rough level: success of ``ahmp_bn`` per number of outcomes learned."""
+    """The learning curve at the rough level: success of ``ahmp_bn`` per number of outcomes
+    learned, for the stated priors and for a network whose Success CPD starts uniform
+    (:attr:`~ahmp_ompl.belief.BeliefOptions.success_prior`)."""
     st = _setup(cfg, seed)
-    snaps: dict[int, BayesianNetwork] = {}
-    wanted = set(cfg.learning_points)
-
-    def snap(net: BayesianNetwork) -> None:
-        if net.num_outcomes in wanted and net.num_outcomes not in snaps:
-            snaps[net.num_outcomes] = _copy(net)
-
-    _train(st, cfg, seed, on_outcome=snap)
     level = len(cfg.levels) - 1
     obs = Observation(current_speed=cfg.levels[level][1])
     legs = st.test[: cfg.learning_legs]
@@ -402,23 +443,33 @@ def learning_task(cfg: BnConfig, seed: int) -> list[dict[str, Any]]:
     ref = make_ablation(ctx, shared, st.base)
     ref_rows = [_leg_row(st, ref, PRM_SHORTEST, i, leg, obs, cfg.learning_executions, (seed, 4, i))
                 for i, leg in enumerate(legs)]
-    ref_rate = sum(r["successes"] for r in ref_rows) / (len(legs) * cfg.learning_executions)
+    base = [r["successes"] / cfg.learning_executions for r in ref_rows]
     out = []
-    for n in cfg.learning_points:
-        if n not in snaps:
-            logger.warning("learning curve: training recorded fewer than %d outcomes", n)
-            continue
-        planner = make_ahmp(ctx, shared, st.bn_options(cfg.w_uncertainty), belief=snaps[n])
-        rows = [_leg_row(st, planner, AHMP_BN, i, leg, obs, cfg.learning_executions, (seed, 4, i))
-                for i, leg in enumerate(legs)]
-        succ = [r["successes"] / cfg.learning_executions for r in rows]
-        base = [r["successes"] / cfg.learning_executions for r in ref_rows]
-        stats = paired_stats(succ, base, seed)
-        out.append({"outcomes": n, "success_rate": float(np.mean(succ)), "prm_shortest_success_rate": ref_rate,
-                    "diff_pp": 100 * stats["mean"], "ci_low_pp": 100 * stats["ci_low"],
-                    "ci_high_pp": 100 * stats["ci_high"], "p_value": stats["p_value"],
-                    "length_mean": float(np.nanmean([r["length"] for r in rows])),
-                    "clearance_mean": float(np.nanmean([r["min_clearance"] for r in rows]))})
+    data = _training_data(st, cfg, seed)
+    wanted = set(cfg.learning_points)
+    for prior in SUCCESS_PRIORS:
+        snaps: dict[int, BayesianNetwork] = {}
+
+        def snap(net: BayesianNetwork, snaps: dict[int, BayesianNetwork] = snaps) -> None:
+            if net.num_outcomes in wanted and net.num_outcomes not in snaps:
+                snaps[net.num_outcomes] = _copy(net)
+
+        _learn(data, BeliefOptions(success_prior=prior), on_outcome=snap)
+        for n in cfg.learning_points:
+            if n not in snaps:
+                logger.warning("learning curve: training recorded fewer than %d outcomes", n)
+                continue
+            planner = make_ahmp(ctx, shared, st.bn_options(cfg.w_uncertainty), belief=snaps[n])
+            rows = [_leg_row(st, planner, AHMP_BN, i, leg, obs, cfg.learning_executions, (seed, 4, i))
+                    for i, leg in enumerate(legs)]
+            succ = [r["successes"] / cfg.learning_executions for r in rows]
+            stats = paired_stats(succ, base, seed)
+            out.append({"success_prior": prior, "outcomes": n, "success_rate": float(np.mean(succ)),
+                        "prm_shortest_success_rate": float(np.mean(base)),
+                        "diff_pp": 100 * stats["mean"], "ci_low_pp": 100 * stats["ci_low"],
+                        "ci_high_pp": 100 * stats["ci_high"], "p_value": stats["p_value"],
+                        "length_mean": float(np.nanmean([r["length"] for r in rows])),
+                        "clearance_mean": float(np.nanmean([r["min_clearance"] for r in rows]))})
     return out
 
 
@@ -520,9 +571,10 @@ def summarize(result: BnResult) -> dict[str, Any]:
     for phase in dict.fromkeys(r["phase"] for r in result.adaptation):
         rows = [r for r in result.adaptation if r["phase"] == phase]
         dig = {r["leg"]: r["digest"] for r in rows}
+        solved = [r for r in rows if r["solved"]]
         phases[phase] = {
-            "level": rows[0]["level"], "current_mps": rows[0]["current_mps"],
-            "success_rate": float(np.mean([r["successes"] / r["executions"] for r in rows])),
+            "level": rows[0]["level"], "current_mps": rows[0]["current_mps"], "legs": len(rows),
+            "success_rate": float(np.mean([r["successes"] / r["executions"] for r in solved])) if solved else math.nan,
             "length_mean": float(np.nanmean([r["length"] for r in rows])),
             "min_clearance_mean": float(np.nanmean([r["min_clearance"] for r in rows])),
             "sources": {s: sum(r["source"] == s for r in rows) for s in sorted({r["source"] for r in rows})},

@@ -20,7 +20,7 @@ __all__ = ["BN_LEG_COLUMNS", "bn_markdown", "plot_bn_learning", "plot_bn_success
 BN_LEG_COLUMNS = ("level", "current_mps", "planner", "leg", "port", "starboard", "direction", "executions",
                   "successes", "collisions", "solved", "length", "min_clearance", "source", "p_success", "digest")
 #: Columns of ``bn_learning.csv``.
-BN_LEARNING_COLUMNS = ("outcomes", "success_rate", "prm_shortest_success_rate", "diff_pp", "ci_low_pp",
+BN_LEARNING_COLUMNS = ("success_prior", "outcomes", "success_rate", "prm_shortest_success_rate", "diff_pp", "ci_low_pp",
                        "ci_high_pp", "p_value", "length_mean", "clearance_mean")
 #: Columns of ``bn_adaptation.csv``.
 BN_ADAPTATION_COLUMNS = ("phase", "level", "current_mps", "leg", "executions", "successes", "length",
@@ -60,18 +60,20 @@ def plot_bn_learning(summary: Mapping[str, Any], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = summary["learning_curve"]
+    curve = summary["learning_curve"]
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
-    xs = [r["outcomes"] for r in rows]
-    ax.plot(xs, [100 * r["success_rate"] for r in rows], marker="o", label=TITLES[AHMP_BN])
-    ax.errorbar(xs, [100 * r["prm_shortest_success_rate"] + r["diff_pp"] for r in rows],
-                yerr=[[r["diff_pp"] - r["ci_low_pp"] for r in rows], [r["ci_high_pp"] - r["diff_pp"] for r in rows]],
-                fmt="none", ecolor="C0", alpha=0.5, capsize=3, label="95 % CI of the paired difference")
-    if rows:
-        ax.axhline(100 * rows[0]["prm_shortest_success_rate"], color="C3", ls="--", label=TITLES[PRM_SHORTEST])
+    labels = {"stated": "AHMP with BN, stated priors", "uniform": "AHMP with BN, Success CPD starting uniform"}
+    for k, prior in enumerate(dict.fromkeys(r["success_prior"] for r in curve)):
+        rows = [r for r in curve if r["success_prior"] == prior]
+        xs = [r["outcomes"] for r in rows]
+        ax.errorbar(xs, [100 * r["success_rate"] for r in rows],
+                    yerr=[[r["diff_pp"] - r["ci_low_pp"] for r in rows], [r["ci_high_pp"] - r["diff_pp"] for r in rows]],
+                    marker="os"[k % 2], capsize=3, color=f"C{k}", label=labels.get(prior, prior))
+    if curve:
+        ax.axhline(100 * curve[0]["prm_shortest_success_rate"], color="C3", ls="--", label=TITLES[PRM_SHORTEST])
     ax.set_xlabel("execution outcomes learned by the network")
     ax.set_ylabel("execution success at the rough level (%)")
-    ax.set_title("Learning curve (0 = stated priors only)")
+    ax.set_title("Learning curve (bars: 95 % CI of the paired difference to PRM)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -108,19 +110,19 @@ def bn_markdown(summary: Mapping[str, Any], figures: str = "") -> str:
                        f"| {p} | {_pct(s['success_rate'])} | {s['length_mean']:.3f} | {s['min_clearance_mean']:.3f} m "
                        f"| {diff} | {ratio} |")
     out += ["", f"![learning curve]({figures}bn_learning.png)", "",
-            "| outcomes learned | ahmp_bn success (rough level) | prm_shortest | paired difference | mean length "
-            "| mean min clearance |", "|---|---|---|---|---|---|"]
+            "| Success prior | outcomes learned | ahmp_bn success (rough level) | prm_shortest | paired difference "
+            "| mean length | mean min clearance |", "|---|---|---|---|---|---|---|"]
     for r in summary["learning_curve"]:
-        out.append(f"| {r['outcomes']} | {_pct(r['success_rate'])} | {_pct(r['prm_shortest_success_rate'])} "
+        out.append(f"| {r['success_prior']} | {r['outcomes']} | {_pct(r['success_rate'])} | {_pct(r['prm_shortest_success_rate'])} "
                    f"| {r['diff_pp']:+.1f} pp [{r['ci_low_pp']:+.1f}, {r['ci_high_pp']:+.1f}], p = {r['p_value']:.4f} "
                    f"| {r['length_mean']:.3f} | {r['clearance_mean']:.3f} m |")
     ad = summary["adaptation"]
-    out += ["", "| adaptation phase | current | success | mean length | mean min clearance | sources "
-            "| legs whose path changed from the phase before |", "|---|---|---|---|---|---|---|"]
+    out += ["", "| adaptation phase | current | legs | success | mean length | mean min clearance | sources "
+            "| legs whose path changed from the phase before |", "|---|---|---|---|---|---|---|---|"]
     for ph, e in ad["phases"].items():
         changed = "-" if e["legs_changed_from_previous_phase"] is None else str(e["legs_changed_from_previous_phase"])
         srcs = ", ".join(f"{k} {v}" for k, v in e["sources"].items())
-        out.append(f"| {ph} | {e['current_mps']:g} m/s | {_pct(e['success_rate'])} | {e['length_mean']:.3f} "
+        out.append(f"| {ph} | {e['current_mps']:g} m/s | {e['legs']} | {_pct(e['success_rate'])} | {e['length_mean']:.3f} "
                    f"| {e['min_clearance_mean']:.3f} m | {srcs} | {changed} |")
     out += ["", f"Legs planned in calm-2 exactly as in calm-1: {ad['legs_calm2_same_as_calm1']}.", ""]
     return "\n".join(out)
