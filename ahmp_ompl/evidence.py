@@ -31,7 +31,7 @@ import numpy as np
 from .belief import Observation
 from .errors import InputError
 
-__all__ = ["READING_KEYS", "Outcome", "describe", "evidence_from_log", "read_outcomes", "read_readings"]
+__all__ = ["READING_KEYS", "Outcome", "evidence_from_log", "read_outcomes", "read_readings"]
 
 #: Accepted column names of a reading and the :class:`Observation` field each sets.
 READING_KEYS: Mapping[str, str] = {
@@ -187,9 +187,3 @@ def read_outcomes(path: str | Path) -> list[Outcome]:
             raise InputError(f"{where}: {exc}") from None
         out.append(Outcome(int(pid), _bool(r["success"], f"{where}, success"), obs, te))
     return out
-
-
-def describe(observation: Observation) -> str:
-    """``current=.. m/s, visibility=.., skerr=.. m`` for messages."""
-    o = observation
-    return f"current={o.current_speed:g} m/s, visibility={o.visibility:g}, skerr={o.station_keeping_error:g} m"
