@@ -23,7 +23,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("space", "ik"),
     ("ompl_planners",),
     ("_search_kernels", "search", "roadmap"),
-    ("hms", "belief"),
+    ("hms", "belief", "evidence"),
     ("store",),
     ("trajectory",),
     ("sim",),
