@@ -163,13 +163,13 @@ def test_options_and_inputs_are_validated():
         sim.execute(times, q[:, :2], Observation(), _robot(), 0.1)
 
 
-def test_simulator_moved_to_sim_and_old_imports_still_work():
-    """The simulator lives in ahmp_ompl.sim; ahmp_ompl.belief and the package root re-export it."""
+def test_simulator_lives_in_sim_and_the_package_root():
+    """The simulator lives in ahmp_ompl.sim (above the network: it takes an Observation); the
+    package root re-exports it, the network module does not (no import cycle)."""
     import ahmp_ompl
     import ahmp_ompl.belief as belief
     from ahmp_ompl.sim import disturbance
 
     assert DisturbanceSimulator.__module__ == "ahmp_ompl.sim.disturbance"
-    assert belief.DisturbanceSimulator is ahmp_ompl.DisturbanceSimulator is disturbance.DisturbanceSimulator
-    with pytest.raises(AttributeError, match="NoSuchThing"):
-        _ = belief.NoSuchThing
+    assert ahmp_ompl.DisturbanceSimulator is disturbance.DisturbanceSimulator
+    assert not hasattr(belief, "DisturbanceSimulator")
