@@ -1063,33 +1063,8 @@ def astar_reference(
     edge_cost: np.ndarray | None = None,
     ptc: Callable[[], bool] | None = None,
 ) -> SearchResult:
-    """The pure-Python A* (heapq), the reference implementation of :func:`astar` for tests.
-
-    The virtual start joins each ``(vertex id, cost)`` of ``start_ids_costs``; each goal vertex
-    joins the virtual goal with its cost (e.g. the output of :func:`connect`). The heuristic is
-    built on ``d``, the roadmap's metric (Euclidean for a real-vector space), with
-    ``s = heuristic_scale``, for ``"euclidean"``:
-
-    * ``h(v) = min_g [s d(v, g) + c_g]`` over the goal vertices ``g`` with connection costs
-      ``c_g`` (default; exact at the goal vertices), or
-    * ``h(v) = s d(v, goal_q)`` if ``goal_q`` (the goal configuration) is given: cheaper per
-      vertex, admissible when every goal connection cost is ``>= s d(g, goal_q)``;
-
-    ``"zero"`` gives Dijkstra; a callable ``h(vertex_id)`` is used as is (caller's duty to keep it
-    consistent). Both metric heuristics are consistent because ``d`` obeys the triangle inequality
-    and each edge costs at least ``heuristic_scale * d`` of its endpoints, so with the closed set
-    the first path to the virtual goal is optimal.
-
-    Args:
-        edge_cost: optional per-edge cost (2 m,) aligned with ``roadmap.indices`` for composite
-            costs (distance + uncertainty + energy...). It must be ``>= heuristic_scale * weights``
-            (checked, InputError otherwise) to keep the heuristic admissible; ``inf`` removes an
-            edge. The Python-list copy is cached while the same values are passed again.
-        ptc: a callable returning True to stop; checked every 1000 expansions.
-
-    Returns:
-        A :class:`SearchResult`; ``path`` None and ``cost`` inf if the goal is unreachable.
-    """
+    """The pure-Python A* (heapq), the reference implementation of :func:`astar` for tests and
+    for callable heuristics: the same arguments, heuristics and results (see :func:`astar`)."""
     if not (math.isfinite(heuristic_scale) and heuristic_scale >= 0.0):
         raise InputError(f"heuristic_scale must be finite and >= 0, got {heuristic_scale}")
     n = roadmap.n_vertices
