@@ -1032,11 +1032,7 @@ def astar(
     Returns:
         A :class:`SearchResult`; ``path`` None and ``cost`` inf if the goal is unreachable.
     """
-    if not (math.isfinite(heuristic_scale) and heuristic_scale >= 0.0):
-        raise InputError(f"heuristic_scale must be finite and >= 0, got {heuristic_scale}")
-    n = roadmap.n_vertices
-    starts = _check_ids_costs(start_ids_costs, n, "start")
-    goals = _check_ids_costs(goal_ids_costs, n, "goal")
+    starts, goals = _checked_query(roadmap, start_ids_costs, goal_ids_costs, heuristic_scale)
     if not starts or not goals:
         return SearchResult(None, math.inf, 0)
     if callable(heuristic):
@@ -1065,11 +1061,8 @@ def astar_reference(
 ) -> SearchResult:
     """The pure-Python A* (heapq), the reference implementation of :func:`astar` for tests and
     for callable heuristics: the same arguments, heuristics and results (see :func:`astar`)."""
-    if not (math.isfinite(heuristic_scale) and heuristic_scale >= 0.0):
-        raise InputError(f"heuristic_scale must be finite and >= 0, got {heuristic_scale}")
+    starts, goals = _checked_query(roadmap, start_ids_costs, goal_ids_costs, heuristic_scale)
     n = roadmap.n_vertices
-    starts = _check_ids_costs(start_ids_costs, n, "start")
-    goals = _check_ids_costs(goal_ids_costs, n, "goal")
     if not starts or not goals:
         return SearchResult(None, math.inf, 0)
     lists = roadmap._search_lists()
@@ -1088,6 +1081,19 @@ def astar_reference(
 def astar_vertices(roadmap: Roadmap, src_id: int, dst_id: int, **kwargs: Any) -> SearchResult:
     """A* between two roadmap vertices (keyword arguments as :func:`astar`)."""
     return astar(roadmap, [(src_id, 0.0)], [(dst_id, 0.0)], **kwargs)
+
+
+def _checked_query(
+    roadmap: Roadmap,
+    start_ids_costs: Sequence[tuple[int, float]],
+    goal_ids_costs: Sequence[tuple[int, float]],
+    heuristic_scale: float,
+) -> tuple[list[tuple[int, float]], list[tuple[int, float]]]:
+    """The validated start and goal connections of an A* query (InputError on bad input)."""
+    if not (math.isfinite(heuristic_scale) and heuristic_scale >= 0.0):
+        raise InputError(f"heuristic_scale must be finite and >= 0, got {heuristic_scale}")
+    n = roadmap.n_vertices
+    return _check_ids_costs(start_ids_costs, n, "start"), _check_ids_costs(goal_ids_costs, n, "goal")
 
 
 def _check_ids_costs(items: Sequence[tuple[int, float]], n: int, what: str) -> list[tuple[int, float]]:
