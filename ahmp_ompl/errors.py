@@ -82,3 +82,8 @@ class TrajectoryError(AHMPError):
 
 class LimitsError(TrajectoryError, InputError):
     """Invalid kinematic limits (zero, negative, NaN or missing) were given."""
+
+
+class ViewerError(AHMPError):
+    """The 3D viewer cannot run: viser is not installed, no headless browser was found for a
+    screenshot, or the page did not load or render in time; the message says what to install or try."""

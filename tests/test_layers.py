@@ -29,6 +29,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("sim",),
     ("ahmp", "planner"),
     ("bench",),
+    ("viewer",),
     ("cli",),
     ("__init__",),
 )

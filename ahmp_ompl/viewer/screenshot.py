@@ -1,0 +1,156 @@
+"""A headless screenshot of a :class:`~.server.Viewer`: headless Chromium opens the page on the
+loopback address, the viewer waits until it is connected (the page has loaded and taken the scene
+over its WebSocket), asks that browser to render the scene from the initial camera, and writes
+the image. Nothing leaves the machine: the browser is started with networking features off and
+only ever talks to 127.0.0.1.
+
+The browser is found as ``$AHMP_CHROMIUM`` or the first of :data:`BROWSERS` on ``PATH``
+(Debian: ``apt-get install chromium``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import shutil
+import subprocess
+import tempfile
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError, ViewerError
+from .server import Viewer
+
+logger = logging.getLogger(__name__)
+
+#: Environment variable naming the browser executable.
+BROWSER_ENV = "AHMP_CHROMIUM"
+#: Browser executables tried in order on PATH.
+BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable", "chrome")
+#: Flags of the headless browser: no sandbox (root in containers), software WebGL, and every
+#: background network feature off (updates, sync, QUIC, first-run pings).
+CHROMIUM_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",  # software WebGL without the deprecation fallback
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-default-apps",
+    "--mute-audio",
+)
+#: Seconds to wait for the page to connect (Chromium's cold start under load is a few seconds).
+CONNECT_TIMEOUT_S = 60.0
+#: Seconds to wait for the rendered frame.
+RENDER_TIMEOUT_S = 60.0
+#: Seconds between the page connecting and the render request (textures such as the
+#: environment map load asynchronously; geometry messages are ordered before the request).
+SETTLE_S = 1.0
+#: A screenshot whose pixel standard deviation is below this (0..255) counts as blank.
+BLANK_STD = 2.0
+
+
+@dataclass(frozen=True)
+class ScreenshotOptions:
+    """Size of the image (pixels) and the waits (s)."""
+
+    width: int = 1280
+    height: int = 800
+    connect_timeout_s: float = CONNECT_TIMEOUT_S
+    render_timeout_s: float = RENDER_TIMEOUT_S
+
+    def __post_init__(self) -> None:
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and 16 <= v <= 4096):
+                raise InputError(f"screenshot {name} must be 16..4096 pixels, got {v!r}")
+        for name in ("connect_timeout_s", "render_timeout_s"):
+            if not getattr(self, name) > 0:
+                raise InputError(f"screenshot {name} must be > 0 s, got {getattr(self, name)!r}")
+
+
+def find_browser() -> str | None:
+    """The headless browser's executable, or ``None`` when there is none."""
+    env = os.environ.get(BROWSER_ENV)
+    if env:
+        return env if shutil.which(env) else None
+    for name in BROWSERS:
+        found = shutil.which(name)
+        if found:
+            return found
+    return None
+
+
+def is_blank(image: np.ndarray) -> bool:
+    """Whether an RGB image is one flat colour (nothing was rendered)."""
+    return float(np.asarray(image, dtype=float).std()) < BLANK_STD
+
+
+@contextlib.contextmanager
+def headless_browser(url: str, width: int, height: int) -> Iterator[subprocess.Popen[bytes]]:
+    """Headless Chromium showing ``url`` (a loopback address) for the duration of the block."""
+    if not url.startswith(("http://127.0.0.1:", "http://localhost:", "http://[::1]:")):
+        raise ViewerError(f"headless screenshots only open loopback addresses, not {url}")
+    exe = find_browser()
+    if exe is None:
+        raise ViewerError(f"no headless browser for --screenshot: install Chromium (Debian: apt-get install "
+                          f"chromium) or set {BROWSER_ENV} to its executable")
+    with tempfile.TemporaryDirectory(prefix="ahmp-chromium-") as profile:
+        cmd = [exe, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", f"--window-size={width},{height}", url]
+        logger.info("starting %s", " ".join(cmd))
+        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            yield proc
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=10)
+
+
+def capture(viewer: Viewer, options: ScreenshotOptions) -> np.ndarray:
+    """Open the viewer's page in headless Chromium and return the rendered scene (H, W, 3).
+
+    Raises:
+        ViewerError: no browser, the page did not connect, or the frame did not come in time.
+    """
+    quiet = logging.getLogger("websockets")
+    level = quiet.level
+    quiet.setLevel(logging.CRITICAL)  # the browser's exit drops its socket: not an error here
+    try:
+        with headless_browser(viewer.url, options.width, options.height) as proc:
+            client = viewer.wait_for_client(options.connect_timeout_s)
+            if client is None:
+                code = proc.poll()
+                state = f"exited with code {code}" if code is not None else "is running"
+                raise ViewerError(f"the browser did not open {viewer.url} within {options.connect_timeout_s:g} s "
+                                  f"(it {state})")
+            time.sleep(SETTLE_S)
+            try:
+                return viewer.render(client, options.width, options.height, options.render_timeout_s)
+            except Exception as exc:  # viser raises TimeoutError / RuntimeError on a lost client
+                raise ViewerError(f"the browser did not render the scene: {type(exc).__name__}: {exc}") from exc
+    finally:
+        quiet.setLevel(level)
+
+
+def write_png(image: np.ndarray, path: str | os.PathLike[str]) -> Path:
+    """Write an RGB image as PNG."""
+    from PIL import Image
+
+    out = Path(path)
+    Image.fromarray(np.asarray(image, dtype=np.uint8), mode="RGB").save(out, format="PNG")
+    return out
+
+
+__all__ = ["BROWSERS", "ScreenshotOptions", "capture", "find_browser", "headless_browser", "is_blank", "write_png"]
