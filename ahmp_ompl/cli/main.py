@@ -60,6 +60,7 @@ from .trajectory import (
     request_from_args,
     write_trajectory,
 )
+from .view import add_view_subcommand
 
 logger = logging.getLogger("ahmp_ompl.cli")
 
@@ -162,6 +163,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_store_subcommands(sub)
     add_bench_subcommand(sub)
     add_robot_subcommand(sub)
+    add_view_subcommand(sub)
     return parser
 
 
