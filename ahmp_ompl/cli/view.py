@@ -10,8 +10,9 @@ exits (0 written, 1 the browser failed or the image was blank, 2 bad input).
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
-import time
+import threading
 from typing import Any
 
 from ..belief import Observation
@@ -84,13 +85,22 @@ def _screenshot(viewer: Any, out: str) -> int:
 
 
 def _serve(viewer: Any) -> int:
+    """Serve until Ctrl-C or SIGTERM (a service manager's stop), then close the server."""
+    stop = threading.Event()
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
     print(f"ahmp view: serving {len(viewer.graph.nodes)} nodes ({', '.join(viewer.graph.layers)}) on "
           f"{viewer.url} ; Ctrl-C to stop", flush=True)
     try:
-        while True:
-            time.sleep(SERVE_POLL_S)
+        while not stop.wait(SERVE_POLL_S):
+            pass
     except KeyboardInterrupt:
-        print("ahmp view: stopped", file=sys.stderr)
+        pass
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+    print("ahmp view: stopped", file=sys.stderr)
     return EXIT_SOLVED
 
 

@@ -35,12 +35,15 @@ FRAME_PERIOD_S = 1.0 / 30.0
 #: Direction from the robot's centre to the initial camera: in front of the vehicle (+x, where
 #: the arm works), to starboard and above; distance: this many robot sizes, at least the minimum (m).
 CAMERA_DIRECTION = np.array([0.75, -0.6, 0.35])
-CAMERA_DISTANCE_SIZES = 2.2
+CAMERA_DISTANCE_SIZES = 1.8
 CAMERA_MIN_DISTANCE_M = 1.6
 #: Light intensities (three.js units): ambient, key (from above), fill (from the side).
 AMBIENT_INTENSITY = 0.9
 KEY_INTENSITY = 1.6
 FILL_INTENSITY = 0.6
+#: Ground grid drawn when the scene is empty (m): extent and cell size.
+GRID_SIZE_M = 4.0
+GRID_CELL_M = 0.25
 #: Highway colouring -> the line set that shows it.
 HIGHWAY_COLOURINGS = {"prior": "/highways/prior", "uncertainty": "/highways/uncertainty"}
 #: Capsule mesh resolution (segments around the axis).
@@ -111,6 +114,8 @@ class Viewer:
             raise InputError(f"viewer cannot listen on {options.host}:{options.port}: {exc.strerror or exc}") from exc
         self.server.scene.set_up_direction("+z")
         self._add_lights()
+        if not graph.layer("scene"):
+            self.server.scene.add_grid("/grid", width=GRID_SIZE_M, height=GRID_SIZE_M, cell_size=GRID_CELL_M)
         self.handles: dict[str, Any] = {}
         for node in graph.nodes.values():
             self.handles[node.name] = self._add(node)
