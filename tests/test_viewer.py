@@ -278,3 +278,18 @@ def test_blank_images_are_detected() -> None:
     assert is_blank(img)
     img[10:20, 10:30] = (90, 130, 200)
     assert not is_blank(img)
+
+
+def test_a_port_in_use_is_refused_before_any_work(capsys: pytest.CaptureFixture[str]) -> None:
+    """``--port`` naming a port another process listens on is exit 2 naming the port (viser
+    alone would silently move to the next one), and an address of another machine is refused."""
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        sock.listen()
+        taken = sock.getsockname()[1]
+        assert run(["view", "--scene", "none", "--port", str(taken)]) == 2
+        assert f"port {taken} is in use" in capsys.readouterr().err
+    assert run(["view", "--scene", "none", "--host", "192.0.2.1"]) == 2  # TEST-NET-1: never local
+    assert "192.0.2.1" in capsys.readouterr().err

@@ -107,12 +107,13 @@ def _serve(viewer: Any) -> int:
 def cmd_view(args: argparse.Namespace) -> int:
     """``ahmp view``: every input checked, the scene graph built, then serve or screenshot."""
     from ..viewer import Viewer, ViewerOptions, build_scene_graph, read_store
-    from ..viewer.server import DEFAULT_PORT
+    from ..viewer.server import DEFAULT_PORT, check_bindable
 
     if args.edges < 0:
         raise InputError(f"--edges must be >= 0, got {args.edges}")
     port = args.port if args.port is not None else (0 if args.screenshot else DEFAULT_PORT)
     options = ViewerOptions(host=args.host, port=port)
+    check_bindable(options.host, options.port)  # before the robot is loaded: a taken port fails at once
     observation = Observation.parse(args.evidence) if args.evidence else Observation()
     problem = problem_from_args(args)
     robot, scene = problem.context.robot, problem.context.scene

@@ -49,8 +49,9 @@ CHROMIUM_FLAGS = (
 )
 #: Seconds to wait for the page to connect (Chromium's cold start under load is a few seconds).
 CONNECT_TIMEOUT_S = 60.0
-#: Seconds to wait for the rendered frame.
-RENDER_TIMEOUT_S = 60.0
+#: Seconds to wait for one rendered frame, and how many frames to ask for before giving up.
+RENDER_TIMEOUT_S = 40.0
+RENDER_ATTEMPTS = 3
 #: Seconds between the page connecting and the render request (textures such as the
 #: environment map load asynchronously; geometry messages are ordered before the request).
 SETTLE_S = 1.0
@@ -135,13 +136,44 @@ def capture(viewer: Viewer, options: ScreenshotOptions) -> np.ndarray:
                 state = f"exited with code {code}" if code is not None else "is running"
                 raise ViewerError(f"the browser did not open {viewer.url} within {options.connect_timeout_s:g} s "
                                   f"(it {state})")
+            _wait_for_camera(client, options.connect_timeout_s)
             time.sleep(SETTLE_S)
-            try:
-                return viewer.render(client, options.width, options.height, options.render_timeout_s)
-            except Exception as exc:  # viser raises TimeoutError / RuntimeError on a lost client
-                raise ViewerError(f"the browser did not render the scene: {type(exc).__name__}: {exc}") from exc
+            return _render(viewer, client, options)
     finally:
         quiet.setLevel(level)
+
+
+def _wait_for_camera(client: object, timeout_s: float) -> None:
+    """Wait until the page's 3D canvas reports its camera (it is mounted and rendering)."""
+    deadline = time.monotonic() + timeout_s
+    camera = getattr(client, "camera", None)
+    while camera is not None and time.monotonic() < deadline:
+        if float(getattr(camera, "update_timestamp", 1.0)) != 0.0:
+            return
+        time.sleep(0.05)
+    logger.info("the page's camera did not report within %.0f s; rendering anyway", timeout_s)
+
+
+def _render(viewer: Viewer, client: object, options: ScreenshotOptions) -> np.ndarray:
+    """Ask the browser for a frame, up to :data:`RENDER_ATTEMPTS` times (a request sent while
+    the canvas is still starting can go unanswered, and a first frame can come before the
+    scene); the last error or a blank frame is reported."""
+    image: np.ndarray | None = None
+    error = ""
+    for attempt in range(1, RENDER_ATTEMPTS + 1):
+        try:
+            image = viewer.render(client, options.width, options.height, options.render_timeout_s)
+        except Exception as exc:  # viser raises TimeoutError / RuntimeError on a lost client
+            error = f"{type(exc).__name__}: {exc}"
+            logger.info("render attempt %d of %d failed: %s", attempt, RENDER_ATTEMPTS, error)
+            continue
+        if not is_blank(image):
+            return image
+        logger.info("render attempt %d of %d gave a blank frame", attempt, RENDER_ATTEMPTS)
+        time.sleep(SETTLE_S)
+    if image is not None:
+        return image  # blank: the caller reports it
+    raise ViewerError(f"the browser did not render the scene in {RENDER_ATTEMPTS} attempts: {error}")
 
 
 def write_png(image: np.ndarray, path: str | os.PathLike[str]) -> Path:

@@ -10,8 +10,10 @@ scene). Requires the ``viewer`` extra (``pip install 'ahmp_ompl[viewer]'``).
 from __future__ import annotations
 
 import contextlib
+import errno
 import io
 import logging
+import socket
 import threading
 import time
 from collections.abc import Iterator
@@ -20,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, ViewerError
 from ..robot import RobotModel
 from .nodes import Lines, Node, Points, RobotPoser, SceneGraph, Solid
 
@@ -54,7 +56,7 @@ def _viser() -> Any:
     try:
         import viser
     except ImportError:
-        raise InputError("the viewer needs viser: pip install 'ahmp_ompl[viewer]'") from None
+        raise ViewerError("the viewer needs viser: pip install 'ahmp_ompl[viewer]'") from None
     return viser
 
 
@@ -72,6 +74,24 @@ def _wxyz(pose: np.ndarray) -> np.ndarray:
     from viser import transforms as vtf
 
     return np.asarray(vtf.SO3.from_matrix(np.asarray(pose[:3, :3])).wxyz)
+
+
+def check_bindable(host: str, port: int) -> None:
+    """Raise :class:`InputError` unless ``host:port`` can be listened on now. (viser itself
+    retries the next port when one fails, forever when the address is not this machine's.)"""
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except socket.gaierror as exc:
+        raise InputError(f"viewer host {host!r} is not an address of this machine: {exc.strerror}") from None
+    family, kind, proto, _, addr = infos[0]
+    with socket.socket(family, kind, proto) as sock:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            sock.bind(addr)
+        except OSError as exc:
+            what = f"port {port} is in use (choose another --port, or 0 for any free one)" \
+                if exc.errno == errno.EADDRINUSE else f"cannot listen on {host}:{port}: {exc.strerror or exc}"
+            raise InputError(f"viewer: {what}") from None
 
 
 @dataclass(frozen=True)
@@ -105,6 +125,7 @@ class Viewer:
 
     def __init__(self, graph: SceneGraph, robot: RobotModel, base: np.ndarray, options: ViewerOptions) -> None:
         viser = _viser()
+        check_bindable(options.host, options.port)
         self.graph = graph
         self._poser = RobotPoser(robot, base)
         try:
@@ -112,20 +133,25 @@ class Viewer:
                 self.server = viser.ViserServer(host=options.host, port=options.port, verbose=False)
         except OSError as exc:
             raise InputError(f"viewer cannot listen on {options.host}:{options.port}: {exc.strerror or exc}") from exc
-        self.server.scene.set_up_direction("+z")
-        self._add_lights()
-        if not graph.layer("scene"):
-            self.server.scene.add_grid("/grid", width=GRID_SIZE_M, height=GRID_SIZE_M, cell_size=GRID_CELL_M)
-        self.handles: dict[str, Any] = {}
-        for node in graph.nodes.values():
-            self.handles[node.name] = self._add(node)
-        self._place_camera()
-        self._stop = threading.Event()
-        self._player: threading.Thread | None = None
-        self._time_slider: Any = None
-        self._highway_mode = "prior"
-        self._layer_on: dict[str, bool] = {}
-        self._add_gui()
+        try:
+            self.server.scene.set_up_direction("+z")
+            self._add_lights()
+            if not graph.layer("scene"):
+                self.server.scene.add_grid("/grid", width=GRID_SIZE_M, height=GRID_SIZE_M, cell_size=GRID_CELL_M)
+            self.handles: dict[str, Any] = {}
+            for node in graph.nodes.values():
+                self.handles[node.name] = self._add(node)
+            self._place_camera()
+            self._stop = threading.Event()
+            self._player: threading.Thread | None = None
+            self._time_slider: Any = None
+            self._highway_mode = "prior"
+            self._layer_on: dict[str, bool] = {}
+            self._add_gui()
+        except BaseException:
+            with contextlib.suppress(Exception), _quiet_stdout():
+                self.server.stop()
+            raise
 
     # ------------------------------------------------------------------ properties
     @property
