@@ -139,6 +139,7 @@ def test_store_gives_roadmap_edges_and_highways(small_store: dict[str, Any], uvm
     edges = g.nodes["/roadmap/edges"]
     assert isinstance(edges, Lines) and edges.segments.shape == (50, 2, 3)
     assert g.info["roadmap_edges"] == len(content.edges) and g.info["roadmap_edges_drawn"] == 50
+    assert f"50 of {len(content.edges):,} roadmap edges" in g.summary()
     ee = ee_positions(uvms_robot, content.vertices, np.eye(4), "tcp")
     for seg in edges.segments[:5]:  # each end is some milestone's tcp position
         for end in seg:

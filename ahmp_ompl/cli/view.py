@@ -80,7 +80,7 @@ def _screenshot(viewer: Any, out: str) -> int:
     if is_blank(image):
         raise ViewerError("the headless browser rendered a blank image")
     atomic_write(out, lambda tmp: write_png(image, tmp))
-    print(f"screenshot {opts.width}x{opts.height} of {len(viewer.graph.nodes)} nodes written to {out}")
+    print(f"ahmp view: {viewer.graph.summary()}\nscreenshot {opts.width}x{opts.height} written to {out}")
     return EXIT_SOLVED
 
 
@@ -90,8 +90,7 @@ def _serve(viewer: Any) -> int:
     previous = None
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    print(f"ahmp view: serving {len(viewer.graph.nodes)} nodes ({', '.join(viewer.graph.layers)}) on "
-          f"{viewer.url} ; Ctrl-C to stop", flush=True)
+    print(f"ahmp view: {viewer.graph.summary()}\nserving on {viewer.url} (Ctrl-C to stop)", flush=True)
     try:
         while not stop.wait(SERVE_POLL_S):
             pass

@@ -120,6 +120,21 @@ class SceneGraph:
     configurations: np.ndarray | None = None
     info: dict[str, Any] = field(default_factory=dict)
 
+    def summary(self) -> str:
+        """What the view shows, in words (for the GUI and the command line)."""
+        i = self.info
+        parts = [f"{i.get('robot_geometries', 0)} robot geometries", f"{i.get('obstacles', 0)} obstacles"]
+        if i.get("obstacles_skipped"):
+            parts.append(f"skipped {', '.join(i['obstacles_skipped'])}")
+        if "roadmap_edges" in i:
+            parts.append(f"{i['roadmap_edges_drawn']:,} of {i['roadmap_edges']:,} roadmap edges "
+                         f"({i['roadmap_milestones']:,} milestones)")
+        if "primitives" in i:
+            parts.append(f"{i['primitives']} highways ({i['highway_nodes']} nodes)")
+        if "trajectory_points" in i:
+            parts.append(f"trajectory {i['trajectory_duration_s']:.1f} s ({i['trajectory_points']:,} points)")
+        return ", ".join(parts)
+
     def add(self, node: Node) -> None:
         """Add a node; its name must be new."""
         if node.name in self.nodes:

@@ -222,8 +222,7 @@ class Viewer:
     # ------------------------------------------------------------------ GUI
     def _add_gui(self) -> None:
         gui = self.server.gui
-        gui.add_markdown("**AHMP viewer** — " + ", ".join(
-            f"{k} {v}" for k, v in self.graph.info.items() if isinstance(v, int)))
+        gui.add_markdown(f"**AHMP viewer**: {self.graph.summary()}")
         with gui.add_folder("Layers"):
             for layer in self.graph.layers:
                 box = gui.add_checkbox(layer, initial_value=True)
