@@ -110,19 +110,45 @@ class _CellObstacle:
     pose: Pose = field(default_factory=Pose)
 
 
+@dataclass(frozen=True)
+class _Occupancy:
+    """The shape of an occupancy map: world-frame cell centres and a resolution."""
+
+    cells: np.ndarray
+    resolution: float = 0.02
+
+    def centers(self) -> np.ndarray:
+        return self.cells
+
+
+@dataclass(frozen=True)
+class _MapObstacle:
+    """An octree obstacle that carries an occupancy map (cells in the world frame)."""
+
+    name: str
+    occupancy: _Occupancy
+    type: str = "octree"
+    pose: Pose = field(default_factory=Pose)
+
+
 def test_obstacles_dispatch_on_type_and_unknown_types_are_skipped(
         uvms_robot: RobotModel, uvms_home: np.ndarray, caplog: pytest.LogCaptureFixture) -> None:
-    """An octree obstacle is drawn as its cells (points of the cell size, placed by its pose);
+    """An octree obstacle is drawn as its cells (points of the cell size; from an occupancy map in
+    the world frame, or from points placed by its pose);
     an obstacle type without a drawer is skipped with a warning, not an error."""
     scene = Scene(name="cells")
     cells = np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0]])
     scene.add(_CellObstacle("map", "octree", cells, pose=Pose(xyz=(1.0, 0.0, 0.0))))  # type: ignore[arg-type]
     scene.add(_CellObstacle("terrain", "heightfield", cells))  # type: ignore[arg-type]
+    scene.add(_MapObstacle("sonar", _Occupancy(cells + 2.0)))  # type: ignore[arg-type]
     with caplog.at_level(logging.WARNING, logger="ahmp_ompl.viewer"):
         g = build_scene_graph(uvms_robot, scene, uvms_home)
     node = g.nodes["/scene/map"]
     assert isinstance(node, Points) and node.size == 0.05
     np.testing.assert_allclose(node.points, cells + [1.0, 0.0, 0.0])
+    sonar = g.nodes["/scene/sonar"]
+    assert isinstance(sonar, Points) and sonar.size == 0.02
+    np.testing.assert_allclose(sonar.points, cells + 2.0)
     assert "/scene/terrain" not in g.nodes and g.info["obstacles_skipped"] == ["terrain"]
     assert any("terrain" in r.getMessage() and "heightfield" in r.getMessage() for r in caplog.records)
 

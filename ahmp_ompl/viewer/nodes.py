@@ -42,8 +42,9 @@ STRUCTURE_COLOR: Rgb = (150, 175, 190)
 STRUCTURE_EXTENT_M = 1.0
 #: Opacity of structure (0 transparent .. 1 opaque).
 STRUCTURE_OPACITY = 0.25
-#: Colour of octree / point-cloud cells.
+#: Colour of octree / point-cloud cells, and their size (m) when the obstacle does not say.
 CELL_COLOR: Rgb = (120, 120, 120)
+DEFAULT_CELL_M = 0.02
 
 SHAPES = ("box", "sphere", "cylinder", "capsule", "mesh")
 
@@ -302,23 +303,31 @@ def _draw_mesh(ob: Obstacle) -> list[Node]:
     return [Solid(f"/scene/{ob.name}", "mesh", (), ob.pose.matrix(), color, opacity, vertices=verts, faces=loaded[1])]
 
 
-def _draw_cells(ob: Obstacle) -> list[Node]:
-    """An octree / point-cloud obstacle: its occupied cells as points of the cell size.
-
-    Reads ``points`` (or ``centers``), (N, 3) in the obstacle's frame, and ``resolution`` (m)
-    from the obstacle, whatever class carries them; without them the obstacle is skipped.
-    """
+def _cells_of(ob: Any) -> tuple[np.ndarray, float] | None:
+    """World-frame cell centres and cell size of an octree / point-cloud obstacle: its
+    ``occupancy`` map (``centers()``, ``resolution``; cells already in the world frame), else
+    ``points`` / ``centers`` arrays in the obstacle's frame moved by its pose; ``None`` without."""
+    occ = getattr(ob, "occupancy", None)
+    if occ is not None and callable(getattr(occ, "centers", None)):
+        return np.asarray(occ.centers(), dtype=float).reshape(-1, 3), float(getattr(occ, "resolution", DEFAULT_CELL_M))
     raw = getattr(ob, "points", None)
     if raw is None:
         raw = getattr(ob, "centers", None)
-    if raw is None:
-        logger.info("viewer: %s obstacle %r has no points to draw; skipped", ob.type, ob.name)
-        return []
-    pts = np.asarray(raw, dtype=float).reshape(-1, 3)
+    if raw is None or callable(raw):
+        return None
     res = getattr(ob, "resolution", None)
-    size = float(res) if isinstance(res, int | float) and math.isfinite(res) and res > 0 else 0.02
+    size = float(res) if isinstance(res, int | float) and math.isfinite(res) and res > 0 else DEFAULT_CELL_M
     m = ob.pose.matrix()
-    world = pts @ m[:3, :3].T + m[:3, 3]
+    return np.asarray(raw, dtype=float).reshape(-1, 3) @ m[:3, :3].T + m[:3, 3], size
+
+
+def _draw_cells(ob: Obstacle) -> list[Node]:
+    """An octree / point-cloud obstacle: its occupied cells as square points of the cell size."""
+    cells = _cells_of(ob)
+    if cells is None:
+        logger.warning("viewer: %s obstacle %r has no cells to draw; skipped", ob.type, ob.name)
+        return []
+    world, size = cells
     colors = np.tile(np.array(CELL_COLOR, dtype=np.uint8), (len(world), 1))
     return [Points(f"/scene/{ob.name}", world, colors, size=size)]
 

@@ -175,8 +175,9 @@ class Viewer:
             return scene.add_line_segments(node.name, node.segments.astype(np.float32), node.colors,
                                            thickness=node.thickness, visible=node.visible)
         if isinstance(node, Points):
+            shape = "square" if node.name.startswith("/scene/") else "circle"  # map cells are cubes
             return scene.add_point_cloud(node.name, node.points.astype(np.float32), node.colors,
-                                         point_size=node.size, point_shape="circle", visible=node.visible)
+                                         point_size=node.size, point_shape=shape, visible=node.visible)
         raise TypeError(f"unknown scene-graph node {node!r}")
 
     def _add_solid(self, s: Solid) -> Any:
