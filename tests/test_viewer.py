@@ -320,3 +320,21 @@ def test_a_port_in_use_is_refused_before_any_work(capsys: pytest.CaptureFixture[
         assert f"port {taken} is in use" in capsys.readouterr().err
     assert run(["view", "--scene", "none", "--host", "192.0.2.1"]) == 2  # TEST-NET-1: never local
     assert "192.0.2.1" in capsys.readouterr().err
+
+
+def test_mesh_obstacles_are_drawn_scaled(tmp_path: Path, uvms_robot: RobotModel, uvms_home: np.ndarray) -> None:
+    """A mesh obstacle becomes a mesh solid with the file's faces and scaled vertices at its pose."""
+    import trimesh
+
+    from ahmp_ompl.scene import Obstacle
+
+    box = trimesh.creation.box(extents=(0.2, 0.1, 0.4))
+    stl = tmp_path / "rock.stl"
+    box.export(stl)
+    pose = Pose(xyz=(0.5, 0.0, 0.6))
+    scene = Scene([Obstacle("rock", "mesh", pose=pose, file=stl, scale=(2.0, 1.0, 1.0))], name="m")
+    node = build_scene_graph(uvms_robot, scene, uvms_home).nodes["/scene/rock"]
+    assert isinstance(node, Solid) and node.shape == "mesh" and node.vertices is not None and node.faces is not None
+    np.testing.assert_allclose(np.ptp(node.vertices, axis=0), [0.4, 0.1, 0.4], atol=1e-6)
+    assert len(node.faces) == len(box.faces)
+    np.testing.assert_allclose(node.pose, pose.matrix())
