@@ -231,7 +231,7 @@ class Viewer:
         if self.graph.layer("highways"):
             colouring = gui.add_dropdown("Highway colour", tuple(HIGHWAY_COLOURINGS), initial_value="prior")
             colouring.on_update(lambda ev: self.colour_highways(str(ev.target.value)))
-        if self.graph.times is not None and len(self.graph.times) > 1:
+        if self.graph.times is not None and self.graph.times[-1] > self.graph.times[0]:
             self._add_player()
 
     def _add_player(self) -> None:
