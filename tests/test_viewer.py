@@ -265,6 +265,9 @@ def test_view_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert "not found" in capsys.readouterr().err
     assert run(["view", "--screenshot", str(tmp_path / "a.jpg")]) == 2
     assert ".png" in capsys.readouterr().err
+    assert run(["view", "--start", "1,2", "--screenshot", str(tmp_path / "a.png")]) == 2
+    assert "--start has 2 values" in capsys.readouterr().err
+    assert not (tmp_path / "a.png").exists()
 
 
 #: CI sets this after installing Chromium, so a missing browser fails there instead of skipping.

@@ -58,8 +58,9 @@ def add_view_subcommand(sub: Any) -> None:
     v = p.add_argument_group("view")
     v.add_argument("--store", metavar="FILE", help="experience store: draw its roadmap and highways")
     v.add_argument("--trajectory", metavar="T.json", help="JointTrajectory JSON (ahmp plan --trajectory) to animate")
-    v.add_argument("--config", metavar="Q1,Q2,..", dest="configuration",
-                   help="configuration to draw the robot at (default: home, or the trajectory's start)")
+    v.add_argument("--start", metavar="Q1,Q2,..",
+                   help="configuration to draw the robot at, as for ahmp plan (default: home; a trajectory's first "
+                   "point wins)")
     v.add_argument("--evidence", metavar="K=V,..", help="evidence for the highways' uncertainty, e.g. "
                    "current=0.4,visibility=0.8,skerr=0.05 (default calm, clear water)")
     v.add_argument("--edges", type=int, default=DEFAULT_EDGE_CAP, metavar="N",
@@ -116,8 +117,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     observation = Observation.parse(args.evidence) if args.evidence else Observation()
     problem = problem_from_args(args)
     robot, scene = problem.context.robot, problem.context.scene
-    q = robot.validate_configuration(floats(args.configuration, "--config"), "--config") if args.configuration \
-        else problem.home
+    q = robot.validate_configuration(floats(args.start, "--start"), "--start") if args.start else problem.home
     store = read_store(args.store, robot) if args.store else None
     with quiet_third_party_logs(args.verbose == 0):
         graph = build_scene_graph(robot, scene, q, store=store, trajectory=args.trajectory, observation=observation,
