@@ -13,7 +13,6 @@ import ruckig
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ahmp_ompl import trajectory as trj
 from ahmp_ompl.errors import (
     ConfigurationError,
     LimitsError,
@@ -29,6 +28,7 @@ from ahmp_ompl.trajectory import (
     time_parameterize,
     verify_trajectory,
 )
+from ahmp_ompl.trajectory import segments as trj
 
 NAMES = ("shoulder", "elbow", "wrist")
 VEL = (1.0, 0.8, 1.5)
@@ -296,10 +296,13 @@ def test_json_and_csv_export_round_trip(tmp_path: Path) -> None:
     path = np.array([[0.0, 0.0, 0.0], [0.4, 0.2, -0.3], [0.1, 0.5, 0.2]])
     traj = time_parameterize(path, NAMES, VEL, TrajectoryOptions(mode="blend"))
     times, pos, vel, acc = traj.sample_uniform(50.0)
-    data = json.loads(traj.save_json(tmp_path / "t.json", 50.0).read_text())
+    data = json.loads(traj.save_json(tmp_path / "t.json", 50.0, frame_id="base").read_text())
+    assert data["header"] == {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": "base"}
     assert data["joint_names"] == list(NAMES)
     assert len(data["points"]) == len(times)
-    assert data["points"][-1]["time_from_start"] == pytest.approx(traj.duration)
+    last = data["points"][-1]["time_from_start"]
+    assert set(last) == {"sec", "nanosec"} and all(isinstance(v, int) for v in last.values())
+    assert last["sec"] + last["nanosec"] * 1e-9 == pytest.approx(traj.duration, abs=1e-9)
     np.testing.assert_allclose([p["positions"] for p in data["points"]], pos)
     np.testing.assert_allclose([p["velocities"] for p in data["points"]], vel)
     np.testing.assert_allclose([p["accelerations"] for p in data["points"]], acc)

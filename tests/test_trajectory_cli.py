@@ -25,11 +25,11 @@ from ahmp_ompl.ompl_planners import PlanResult
 from ahmp_ompl.space import load_problem
 from ahmp_ompl.trajectory import (
     TrajectoryOptions,
-    _peak_speeds,
     concatenate_trajectories,
     time_parameterize,
     verify_trajectory,
 )
+from ahmp_ompl.trajectory.segments import _peak_speeds
 
 UVMS_JOINTS = ["heave", "axis_e", "axis_d", "axis_c", "axis_b"]
 UR5_JOINTS = [
@@ -58,15 +58,18 @@ def _run_json(args: list[str], out: Path) -> tuple[int, dict[str, Any]]:
 
 
 def _check_joint_trajectory(doc: dict[str, Any], names: list[str], lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """Shape of ROS trajectory_msgs/JointTrajectory; positions within limits. Returns times."""
-    assert set(doc) == {"joint_names", "points"}
+    """Fields of ROS 2 trajectory_msgs/msg/JointTrajectory; positions within limits. Returns times (s)."""
+    assert set(doc) == {"header", "joint_names", "points"}
+    assert set(doc["header"]) == {"stamp", "frame_id"} and set(doc["header"]["stamp"]) == {"sec", "nanosec"}
     assert doc["joint_names"] == names
     pts = doc["points"]
     assert len(pts) >= 2
     for p in pts:
-        assert set(p) == {"time_from_start", "positions", "velocities", "accelerations"}
+        assert set(p) == {"time_from_start", "positions", "velocities", "accelerations", "effort"}
         assert len(p["positions"]) == len(p["velocities"]) == len(p["accelerations"]) == len(names)
-    times = np.array([p["time_from_start"] for p in pts])
+        assert p["effort"] == [] and set(p["time_from_start"]) == {"sec", "nanosec"}
+        assert 0 <= p["time_from_start"]["nanosec"] < 1_000_000_000
+    times = np.array([p["time_from_start"]["sec"] + p["time_from_start"]["nanosec"] * 1e-9 for p in pts])
     assert times[0] == 0.0 and np.all(np.diff(times) > 0.0)
     pos = np.array([p["positions"] for p in pts])
     assert np.all(pos >= lower - 1e-9) and np.all(pos <= upper + 1e-9)
@@ -105,7 +108,7 @@ def test_uvms_single_goal_blend_writes_verified_trajectory(tmp_path, tank_goals,
     path = np.array(out["path"])
     doc = json.loads(traj_file.read_text())
     times = _check_joint_trajectory(doc, UVMS_JOINTS, uvms_robot.lower, uvms_robot.upper)
-    assert times[-1] == pytest.approx(summary["duration_s"], abs=1e-12)
+    assert times[-1] == pytest.approx(summary["duration_s"], abs=1e-9)
     assert np.all(np.diff(times[:-1]) == pytest.approx(1.0 / 50.0))
     pos = np.array([p["positions"] for p in doc["points"]])
     assert np.abs(pos[0] - path[0]).max() <= EXACT_TOL and np.abs(pos[-1] - path[-1]).max() <= EXACT_TOL
@@ -251,7 +254,7 @@ def test_zero_velocity_limit_is_one_line_error(tmp_path, capsys):
         (["--trajectory", "T", "--accel", "1,2"], "--accel needs 1 value or 5"),
         (["--trajectory", "T", "--jerk", "-3"], "jerk"),
         (["--trajectory", "T", "--accel", "nan"], "--accel"),
-        (["--trajectory", "T", "--rate", "0"], "control_rate_hz"),
+        (["--trajectory", "T", "--rate", "0"], "--rate must be a positive"),
         (["--trajectory", "T", "--mode", "fast"], "invalid choice"),
     ],
 )

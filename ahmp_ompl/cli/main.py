@@ -15,6 +15,7 @@ import logging
 import math
 import os
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -81,6 +82,10 @@ AHMP_ONLY = (("--store", "store"), ("--evidence", "evidence"), ("--evidence-file
              ("--w-uncertainty", "w_uncertainty"), ("--clearance-links", "clearance_links"))
 #: Sampling rate (Hz) of the demo's trajectory.
 DEMO_RATE_HZ = 100.0
+#: Where ``ahmp demo`` writes its picture unless ``--plot`` says otherwise.
+DEMO_PLOT = Path(tempfile.gettempdir()) / "ahmp-demo" / "trajectory.png"
+#: The user's guide (scene format, stores, evidence keys, the demo's terms).
+GUIDE = "docs/guide.md"
 
 
 # ---------------------------------------------------------------------------- parser
@@ -135,13 +140,14 @@ def _add_demo_parser(sub: Any) -> None:
         help="run the UVMS demo: plan through the shipped goals in the test tank",
         description="Plans the UVMS (BlueROV2 Heavy + Alpha 5) from home through the shipped goals in the "
         "test tank with OMPL's RRTConnect and with AHMP (twice: by search, then from its motion memory), "
-        "time-parameterizes AHMP's plan with Ruckig, verifies it at 1 kHz and prints a summary.",
+        "time-parameterizes AHMP's plan with Ruckig, verifies it at 1 kHz, plots it and prints a summary. "
+        f"The terms of the summary (sources direct/reuse/highway/search, expansions) are explained in {GUIDE}.",
     )
     d.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     d.add_argument("--time", type=float, default=2.0, metavar="SECONDS", help="time limit per goal (default 2)")
     d.add_argument("--samples", type=int, default=3000, metavar="N", help="AHMP roadmap milestones (default 3000)")
     d.add_argument("--trajectory", metavar="OUT.json", help="write AHMP's trajectory (JointTrajectory JSON)")
-    d.add_argument("--plot", metavar="OUT.png", help="plot AHMP's joint trajectory")
+    d.add_argument("--plot", metavar="OUT.png", help=f"plot AHMP's joint trajectory (default {DEMO_PLOT})")
     d.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     d.set_defaults(func=cmd_demo, paths=DEMO_PATHS)
 
@@ -309,11 +315,18 @@ def run_demo(
     report["ahmp"] = passes
     ok = bool(passes[-1]["ok"])
     if ok:
+        if plot is None:
+            DEMO_PLOT.parent.mkdir(parents=True, exist_ok=True)
+        picture = str(DEMO_PLOT) if plot is None else plot
         request = TrajectoryRequest(TrajectoryOptions(mode="blend", control_rate_hz=DEMO_RATE_HZ),
-                                    trajectory=trajectory, plot=plot, verify=True, label="ahmp (blend)")
+                                    trajectory=trajectory, plot=picture, verify=True, label="ahmp (blend)")
         report["trajectory"] = write_trajectory(ctx, last_paths, request)
         ok = bool(report["trajectory"]["verified"])
+        print(f"  picture: {picture} (positions, velocities, accelerations per joint, limits dashed, goals "
+              f"dotted{'' if plot else '; --plot FILE to choose'})")
     print(f"done in {time.perf_counter() - t_all:.1f} s; every path re-checked collision-free")
+    print(f"  sources: direct = one straight motion, reuse = a cached path (no search), highway = joined onto a "
+          f"cached path, search = A* on the roadmap; see {GUIDE}")
     emit_json(json_out, report)
     return EXIT_SOLVED if ok and rrt_ok == len(goals) else EXIT_NOT_SOLVED
 

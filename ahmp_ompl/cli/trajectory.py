@@ -1,6 +1,10 @@
 """The trajectory outputs of ``ahmp plan`` and ``ahmp demo``: Ruckig time parameterization of the
-planned legs, the JSON / CSV / plot files, and the 1 kHz ``--verify`` check with the other
-collision backend.
+planned legs, the JointTrajectory JSON / ROS 2 bag / CSV / plot files, and the 1 kHz ``--verify``
+check with the other collision backend.
+
+The JSON and the bag hold one ``trajectory_msgs/msg/JointTrajectory`` with the same fields and
+values: by default its points are the waypoints (segment ends and Ruckig phase boundaries, which a
+quintic-interpolating controller follows exactly), with ``--rate HZ`` uniform samples.
 
 A :class:`TrajectoryRequest` says what to produce; it is built from the command line
 (:func:`request_from_args`, every flag checked before planning) or directly (``ahmp demo``).
@@ -14,6 +18,7 @@ import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Literal, TextIO
 
 import numpy as np
@@ -23,14 +28,18 @@ from ..errors import InputError, LimitsError
 from ..robot import RobotModel
 from ..space import PlanningContext
 from ..trajectory import (
+    PlotMarkers,
     Trajectory,
     TrajectoryOptions,
     VerificationReport,
     concatenate_trajectories,
     plot_trajectories,
+    rosbags_available,
     time_parameterize,
     verify_trajectory,
+    write_rosbag,
 )
+from ..trajectory.ros import INSTALL_HINT
 from .common import (
     CSV_SUFFIXES,
     JSON_SUFFIXES,
@@ -44,12 +53,15 @@ from .common import (
 
 #: Rate (Hz) at which ``--verify`` samples the trajectory.
 VERIFY_RATE_HZ = 1000.0
+#: Rate (Hz) of the CSV file and of the plotted curves when ``--rate`` is not given.
+SAMPLE_RATE_HZ = 100.0
 
 #: The path arguments of the trajectory flags.
 TRAJECTORY_PATHS = (
     PathArg("trajectory", "--trajectory", PathKind.OUTPUT_FILE, suffixes=JSON_SUFFIXES),
     PathArg("csv", "--csv", PathKind.OUTPUT_FILE, suffixes=CSV_SUFFIXES),
     PathArg("plot", "--plot", PathKind.OUTPUT_FILE, suffixes=PLOT_SUFFIXES),
+    PathArg("rosbag", "--rosbag", PathKind.OUTPUT_DIR),
 )
 
 
@@ -58,8 +70,11 @@ class TrajectoryRequest:
     """What to make of a solved path.
 
     Attributes:
-        options: the time parameterization (mode, rate, limits).
+        options: the time parameterization (mode, limits).
         trajectory: JointTrajectory JSON file to write, or ``None``.
+        rosbag: ROS 2 bag directory to write (must not exist), or ``None``.
+        rate_hz: points of the JSON and the bag uniform at this rate (Hz); ``None``: waypoints.
+        frame_id: ``header.frame_id`` of the message (the robot's root link).
         csv: sampled CSV file to write, or ``None``.
         plot: plot file to write (format from the extension), or ``None``.
         verify: verify at :data:`VERIFY_RATE_HZ` with the other collision backend.
@@ -69,6 +84,9 @@ class TrajectoryRequest:
 
     options: TrajectoryOptions
     trajectory: str | None = None
+    rosbag: str | None = None
+    rate_hz: float | None = None
+    frame_id: str = ""
     csv: str | None = None
     plot: str | None = None
     verify: bool = False
@@ -91,7 +109,14 @@ def add_trajectory_args(p: argparse.ArgumentParser) -> None:
     t.add_argument(
         "--trajectory",
         metavar="OUT.json",
-        help="write the trajectory as JSON shaped like ROS trajectory_msgs/JointTrajectory",
+        help="write the trajectory as JSON mirroring ROS 2 trajectory_msgs/msg/JointTrajectory field for "
+        "field (header, joint_names, points with time_from_start {sec, nanosec}); see docs/guide.md",
+    )
+    t.add_argument(
+        "--rosbag",
+        metavar="OUT",
+        help="write the JointTrajectory to a new ROS 2 bag directory OUT, topic /joint_trajectory "
+        "(needs the rosbags package: pip install 'ahmp_ompl[ros]')",
     )
     t.add_argument(
         "--mode",
@@ -99,9 +124,15 @@ def add_trajectory_args(p: argparse.ArgumentParser) -> None:
         help="exact: stop at every waypoint, stay on the path (default); blend: pass through "
         "waypoints where the collision-checked result allows it",
     )
-    t.add_argument("--rate", type=float, metavar="HZ", help="sampling rate of the exported points (default 100)")
-    t.add_argument("--plot", metavar="OUT.png", help="plot positions and velocities per joint over time")
-    t.add_argument("--csv", metavar="OUT.csv", help="write the sampled trajectory as CSV")
+    t.add_argument(
+        "--rate", type=float, metavar="HZ",
+        help="points of the JSON/bag sampled uniformly at HZ (default: the waypoints, i.e. segment ends and "
+        "Ruckig phase boundaries, which a quintic-interpolating controller follows exactly); also the CSV's "
+        "rate (default 100)",
+    )
+    t.add_argument("--plot", metavar="OUT.png", help="plot positions, velocities and accelerations per joint "
+                   "over time, with the joint limits and the goals marked")
+    t.add_argument("--csv", metavar="OUT.csv", help="write the trajectory sampled at --rate (default 100 Hz) as CSV")
     t.add_argument(
         "--verify",
         action="store_true",
@@ -145,16 +176,23 @@ def request_from_args(robot: RobotModel, args: argparse.Namespace) -> Trajectory
 
     Checks the flags and the URDF velocity limits (exit 2, naming the joint) before planning.
     """
-    wanted = bool(args.trajectory or args.plot or args.csv or args.verify)
+    wanted = bool(args.trajectory or args.rosbag or args.plot or args.csv or args.verify)
     tuning = {"--mode": args.mode, "--rate": args.rate, "--accel": args.accel, "--jerk": args.jerk}
     if not wanted:
         given = [flag for flag, value in tuning.items() if value is not None]
         if given:
-            raise InputError(f"{', '.join(given)} need(s) --trajectory, --csv, --plot or --verify")
+            raise InputError(f"{', '.join(given)} need(s) --trajectory, --rosbag, --csv, --plot or --verify")
         return None
+    if args.rosbag and not rosbags_available():
+        raise InputError(f"--rosbag needs the rosbags package, which is not installed: {INSTALL_HINT}")
+    if args.rosbag and Path(args.rosbag).expanduser().exists():
+        raise InputError(f"--rosbag {args.rosbag} exists; a ROS 2 bag is written to a new directory "
+                         "(remove it or choose another name)")
     check_velocity_limits(robot)
     kwargs: dict[str, Any] = {"mode": args.mode or "exact"}
     if args.rate is not None:
+        if not (math.isfinite(args.rate) and args.rate > 0):
+            raise InputError(f"--rate must be a positive number of Hz, got {args.rate}")
         kwargs["control_rate_hz"] = args.rate
     for key, flag, text in (("max_acceleration", "--accel", args.accel), ("max_jerk", "--jerk", args.jerk)):
         limit = _limit_values(robot, text, flag)
@@ -163,6 +201,9 @@ def request_from_args(robot: RobotModel, args: argparse.Namespace) -> Trajectory
     return TrajectoryRequest(
         options=TrajectoryOptions(**kwargs),
         trajectory=args.trajectory,
+        rosbag=args.rosbag,
+        rate_hz=args.rate,
+        frame_id=robot.link_names[0] if robot.link_names else "",
         csv=args.csv,
         plot=args.plot,
         verify=bool(args.verify),
@@ -192,16 +233,36 @@ def _parameterize(ctx: PlanningContext, legs: Sequence[np.ndarray], opts: Trajec
     ]
 
 
-def _write_files(ctx: PlanningContext, traj: Trajectory, request: TrajectoryRequest) -> None:
+def _markers(ctx: PlanningContext, legs: Sequence[np.ndarray], stop_times: Sequence[float],
+             opts: TrajectoryOptions) -> PlotMarkers:
+    """The limits and goals drawn on the plot."""
     robot = ctx.robot
     units = ["m" if robot.joints[n].type == "prismatic" else "rad" for n in robot.joint_names]
+    acc = opts.max_acceleration
+    return PlotMarkers(
+        position_limits=(robot.lower, robot.upper),
+        velocity_limits=np.asarray(robot.velocity_limits, dtype=float) * opts.velocity_scale,
+        acceleration_limits=np.asarray(acc, dtype=float),
+        goals=[(t, leg[-1]) for t, leg in zip(stop_times, legs, strict=True)],
+        units=units,
+    )
+
+
+def _write_files(ctx: PlanningContext, traj: Trajectory, request: TrajectoryRequest, markers: PlotMarkers) -> None:
+    rate, frame = request.rate_hz, request.frame_id
+    csv_rate = rate if rate is not None else SAMPLE_RATE_HZ
     for target, write in (
-        (request.trajectory, traj.save_json),
-        (request.csv, traj.save_csv),
-        (request.plot, lambda f: plot_trajectories({request.label: traj}, f, units=units)),
+        (request.trajectory, lambda f: traj.save_json(f, rate, frame_id=frame)),
+        (request.csv, lambda f: traj.save_csv(f, csv_rate)),
+        (request.plot, lambda f: plot_trajectories({request.label: traj}, f, markers=markers)),
     ):
         if target:
             atomic_write(target, write)
+    if request.rosbag:
+        try:
+            write_rosbag(request.rosbag, traj.to_joint_trajectory_dict(rate, frame_id=frame))
+        except OSError as exc:
+            raise InputError(f"cannot write ROS 2 bag {request.rosbag}: {exc.strerror or exc}") from exc
 
 
 def _verify(
@@ -260,18 +321,21 @@ def write_trajectory(
     traj = concatenate_trajectories(parts)
     compute = time.perf_counter() - t0
     stop_times = [float(t) for t in np.cumsum([part.duration for part in parts])]
+    n_points = len(traj.point_times(request.rate_hz))
     summary: dict[str, Any] = {
-        "file": request.trajectory, "csv": request.csv, "plot": request.plot, "mode": opts.mode,
-        "rate_hz": opts.control_rate_hz, "duration_s": traj.duration, "compute_time_s": compute,
+        "file": request.trajectory, "rosbag": request.rosbag, "csv": request.csv, "plot": request.plot,
+        "mode": opts.mode, "rate_hz": request.rate_hz, "points": n_points, "duration_s": traj.duration,
+        "compute_time_s": compute,
         "segments": len(traj.segments), "blended_segments": traj.mode_used.count("blend"),
         "stop_times_s": stop_times, "max_acceleration": opts.max_acceleration, "max_jerk": opts.max_jerk,
         "verified": None,
     }
-    _write_files(ctx, traj, request)
-    files = (("->", request.trajectory), ("csv", request.csv), ("plot", request.plot))
+    _write_files(ctx, traj, request, _markers(ctx, legs, stop_times, opts))
+    points = f"{n_points} points at {request.rate_hz:g} Hz" if request.rate_hz else f"{n_points} waypoints"
+    files = (("->", request.trajectory), ("bag", request.rosbag), ("csv", request.csv), ("plot", request.plot))
     print(
         f"trajectory ({opts.mode}): {traj.duration:.3f} s through {len(legs)} goal(s), {len(traj.segments)} "
-        f"segments ({summary['blended_segments']} blended), computed in {compute * 1e3:.1f} ms"
+        f"segments ({summary['blended_segments']} blended), {points}, computed in {compute * 1e3:.1f} ms"
         + "".join(f"; {label} {f}" for label, f in files if f),
         file=request.stream,
     )
@@ -292,6 +356,7 @@ def write_trajectory(
 
 __all__ = [
     "TRAJECTORY_PATHS",
+    "SAMPLE_RATE_HZ",
     "VERIFY_RATE_HZ",
     "TrajectoryRequest",
     "add_trajectory_args",
