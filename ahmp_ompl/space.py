@@ -42,7 +42,7 @@ from .errors import (
 from .resources import default_robot, default_scene
 from .robot import RobotModel
 from .scene import Scene
-from .srdf import read_group_links, read_group_state
+from .srdf import choose_home, find_srdf, read_group_links, read_group_states
 
 logger = logging.getLogger(__name__)
 
@@ -288,16 +288,22 @@ class Problem:
 
     Attributes:
         context: the robot, scene, collision checker and OMPL space.
-        home: the SRDF ``home`` group state, else the robot's rest configuration (planning joints).
+        home: the SRDF group state chosen as the default start (:func:`~ahmp_ompl.srdf.choose_home`:
+            ``home``, ``ready``, ``default``, else the one setting the most planning joints), else
+            the robot's rest configuration (zero clipped into the limits).
         clearance_links: links of the SRDF group ``clearance`` (the Bayesian network's clearance
             feature), ``None`` without one.
-        srdf: the SRDF used (disabled collision pairs, ``home``), ``None`` without one.
+        srdf: the SRDF used (disabled collision pairs, group states), ``None`` without one.
+        home_name: the name of the group state ``home`` is, ``None`` for the rest configuration.
+        named_states: every SRDF group state by name (planning configurations, not yet validated).
     """
 
     context: PlanningContext
     home: np.ndarray
     clearance_links: tuple[str, ...] | None
     srdf: Path | None
+    home_name: str | None = None
+    named_states: Mapping[str, np.ndarray] = dataclasses.field(default_factory=dict)
 
 
 def check_text_file(path: str | os.PathLike[str], what: str, error: type[InputError] = InputError) -> Path:
@@ -341,8 +347,8 @@ def load_problem(
         urdf: the robot; ``None``: the shipped BlueROV2 Heavy + Alpha 5 UVMS.
         scene: a scene YAML file or a :class:`Scene`; ``None``: the shipped test tank with the
             default robot, an empty scene with any other.
-        srdf: disabled collision pairs, the ``home`` group state and the ``clearance`` group;
-            ``None``: ``<urdf stem>.srdf`` next to the URDF when it exists.
+        srdf: disabled collision pairs, the group states and the ``clearance`` group; ``None``:
+            the SRDF :func:`~ahmp_ompl.srdf.find_srdf` finds (next to the URDF, ``../srdf/``...).
         joints: planning joints (default: every movable joint).
         hold: values at which non-planning joints are held.
         package_dirs: folders in which ``package://`` URIs are resolved.
@@ -362,13 +368,19 @@ def load_problem(
         world = Scene.from_yaml(check_text_file(scene, "scene", SceneError))
     else:
         world = Scene.from_yaml(default_scene()) if urdf is None else Scene(name="empty")
-    srdf_path = check_text_file(srdf, "SRDF") if srdf is not None else robot_path.with_suffix(".srdf")
-    home = clearance = None
-    if srdf_path.is_file():
-        home = read_group_state(srdf_path, "home", robot)
+    srdf_path = check_text_file(srdf, "SRDF") if srdf is not None else find_srdf(robot_path)
+    home = clearance = home_name = None
+    states: dict[str, np.ndarray] = {}
+    if srdf_path is not None and srdf_path.is_file():
+        found = read_group_states(srdf_path, robot)
+        states = {name: q for name, (q, _) in found.items()}
+        home_name = choose_home(found)
+        home = states[home_name] if home_name is not None else None
         clearance = read_group_links(srdf_path, "clearance", robot)
+        logger.info("SRDF %s: group states %s; default start %r", srdf_path, list(states), home_name)
+    has_srdf = srdf_path is not None and srdf_path.is_file()
     reference = home if home is not None else robot.home()
-    collision = CollisionOptions(backend=backend, srdf=srdf_path if srdf_path.is_file() else None)
+    collision = CollisionOptions(backend=backend, srdf=srdf_path if has_srdf else None)
     if padding is not None:
         collision = dataclasses.replace(collision, padding=padding)
     ctx = PlanningContext(
@@ -382,5 +394,7 @@ def load_problem(
         context=ctx,
         home=np.asarray(reference, dtype=float),
         clearance_links=tuple(clearance) if clearance else None,
-        srdf=srdf_path if srdf_path.is_file() else None,
+        srdf=srdf_path if has_srdf else None,
+        home_name=home_name,
+        named_states=states,
     )

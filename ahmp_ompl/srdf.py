@@ -1,17 +1,100 @@
-"""Minimal SRDF reading: named joint states (``<group_state>``) and the links of a group.
+"""Minimal SRDF reading: finding the SRDF of a URDF, named joint states (``<group_state>``),
+the links of a group, and the ``<disable_collisions>`` entries (applied by
+:mod:`ahmp_ompl.selfcollision`).
 
-The ``<disable_collisions>`` entries are read here and applied by :mod:`ahmp_ompl.selfcollision`.
+Where an SRDF is looked for (:func:`find_srdf`), first match wins: ``<stem>.srdf`` next to the
+URDF; ``../srdf/<stem>.srdf`` and ``../config/<stem>.srdf`` (the ``robot_description/urdf/`` +
+``srdf/`` layout of description packages, and MoveIt config packages); the only ``.srdf`` file in
+``../srdf/`` (``panda_collision.urdf`` next to ``srdf/panda.srdf``).
+
+Which named state is the default start (:func:`choose_home`): ``home``, else ``ready``, else
+``default``, else the state that sets the most planning joints (file order breaks ties).
 """
 
 from __future__ import annotations
 
+import logging
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
 from .errors import InputError
 from .robot import RobotModel
+
+logger = logging.getLogger(__name__)
+
+#: Names of the group state used as the default start, in order of preference.
+HOME_STATE_NAMES = ("home", "ready", "default")
+#: Folders (relative to the URDF's folder) where ``<stem>.srdf`` is looked for, in order.
+SRDF_FOLDERS = (".", "../srdf", "../config")
+
+
+def find_srdf(urdf: Path) -> Path | None:
+    """The SRDF that belongs to ``urdf`` (see the module docstring for where it is looked for),
+    or ``None``."""
+    folder = urdf.parent
+    for rel in SRDF_FOLDERS:
+        candidate = (folder / rel / f"{urdf.stem}.srdf").resolve() if rel != "." else urdf.with_suffix(".srdf")
+        if candidate.is_file():
+            return candidate
+    srdf_dir = folder / "../srdf"
+    found = sorted(srdf_dir.glob("*.srdf")) if srdf_dir.is_dir() else []
+    if len(found) == 1:
+        return found[0].resolve()
+    return None
+
+
+def _root(path: Path) -> ET.Element:
+    try:
+        return ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise InputError(f"cannot read SRDF {path}: {exc}") from exc
+
+
+def read_group_states(path: Path, robot: RobotModel) -> dict[str, tuple[np.ndarray, int]]:
+    """Every named ``<group_state>`` of an SRDF, in file order: name -> (planning configuration,
+    number of planning joints the state sets).
+
+    States of one name in several groups are merged; joints no state of that name mentions take
+    the robot's default (:meth:`RobotModel.home`); joints that are not planning joints are
+    ignored. Values are not checked against the limits here (the caller validates the state it
+    uses, naming the joint).
+
+    Raises:
+        InputError: the file cannot be read, or a joint value is not a number.
+    """
+    root = _root(path)
+    out: dict[str, tuple[np.ndarray, int]] = {}
+    for state in root.iter("group_state"):
+        name = state.get("name")
+        if not name:
+            continue
+        q, n_set = out.get(name, (robot.home(), 0))
+        for joint in state.iter("joint"):
+            jname, value = joint.get("name"), joint.get("value")
+            if jname in robot.joint_names and value is not None:
+                try:
+                    q[robot.joint_names.index(jname)] = float(value.split()[0])
+                except (ValueError, IndexError) as exc:
+                    raise InputError(f"SRDF {path}: group_state {name!r} joint {jname!r}: bad value {value!r}") from exc
+                n_set += 1
+        out[name] = (q, n_set)
+    return out
+
+
+def choose_home(states: Mapping[str, tuple[np.ndarray, int]]) -> str | None:
+    """The name of the state used as the default start (see the module docstring), ``None`` when
+    no state sets a planning joint."""
+    useful = {name: n for name, (_, n) in states.items() if n > 0}
+    for name in HOME_STATE_NAMES:
+        if name in useful:
+            return name
+    if not useful:
+        return None
+    best = max(useful.values())
+    return next(name for name, n in useful.items() if n == best)
 
 
 def read_group_state(path: Path, name: str, robot: RobotModel) -> np.ndarray | None:

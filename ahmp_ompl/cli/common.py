@@ -331,8 +331,8 @@ def add_robot_args(p: argparse.ArgumentParser) -> None:
         metavar="DIR",
         help="folder in which package:// mesh URIs are resolved (repeatable)",
     )
-    g.add_argument("--srdf", metavar="SRDF", help="SRDF with disable_collisions and a 'home' group_state "
-                   "(default: <urdf stem>.srdf next to the URDF, if present)")
+    g.add_argument("--srdf", metavar="SRDF", help="SRDF with disable_collisions and group_states (default: "
+                   "<urdf stem>.srdf next to the URDF or in ../srdf/ or ../config/, or the only SRDF in ../srdf/)")
     g.add_argument("--backend", choices=("coal", "fcl"), default="coal", help="collision backend (default coal)")
     g.add_argument(
         "--padding",

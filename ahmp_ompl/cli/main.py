@@ -46,13 +46,12 @@ from .common import (
     add_robot_args,
     check_paths,
     emit_json,
-    floats,
     one_line,
     problem_from_args,
     quiet_third_party_logs,
     remove_new_outputs,
 )
-from .plan import goals_from_args, plan_legs, plan_legs_ompl, sequence_result
+from .plan import goals_from_args, plan_legs, plan_legs_ompl, sequence_result, start_from_args
 from .robot import add_robot_subcommand
 from .trajectory import (
     TRAJECTORY_PATHS,
@@ -101,12 +100,13 @@ def _add_plan_parser(sub: Any) -> None:
     )
     add_robot_args(p)
     q = p.add_argument_group("query")
-    q.add_argument("--start", metavar="Q1,Q2,..", help="start joint values (default: the robot's home)")
+    q.add_argument("--start", metavar="Q1,Q2,..|NAME", help="start joint values or an SRDF group_state name "
+                   "(default: the SRDF's home, ready or default state, else zero; said in the output)")
     q.add_argument(
         "--goal",
         action="append",
-        metavar="Q1,Q2,..",
-        help="goal joint values, in planning-joint order (repeat for a goal sequence)",
+        metavar="Q1,Q2,..|NAME",
+        help="goal joint values, in planning-joint order, or an SRDF group_state name (repeat for a goal sequence)",
     )
     q.add_argument(
         "--goal-xyz",
@@ -219,7 +219,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     seed_ompl(args.seed)
     problem = problem_from_args(args)
     ctx = problem.context
-    start = ctx.validate(floats(args.start, "--start"), "start") if args.start else ctx.validate(problem.home, "start (home)")
+    start, start_label = start_from_args(problem, args)
     with quiet_third_party_logs(args.verbose == 0):
         goals = goals_from_args(problem, args, start)
     request = request_from_args(ctx.robot, args)  # bad trajectory flags or URDF velocity limits: exit 2 now
@@ -228,6 +228,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     solved = res.solved and len(legs) == len(goals)
     out = _plan_json(res, legs, start, goals, extras)
     if args.json != "-":
+        print(f"start: {start_label}")
         _print_plan(res, len(goals), len(legs))
     verified = None
     if request is not None and solved:

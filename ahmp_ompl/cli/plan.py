@@ -1,4 +1,5 @@
-"""The query of ``ahmp plan``: its goal sequence (joint goals, a goals file, or end-effector
+"""The query of ``ahmp plan``: its start (joint values, an SRDF group state by name, or the
+default start), its goal sequence (joint goals or group-state names, a goals file, or end-effector
 positions solved by IK) and its legs planned with an OMPL planner or AHMP, joined into one result.
 """
 
@@ -38,6 +39,55 @@ def load_goals_file(path: str, dof: int) -> list[np.ndarray]:
     return out
 
 
+def named_or_values(problem: Problem, text: str, flag: str) -> tuple[np.ndarray, str | None]:
+    """``--start``/``--goal`` text as a configuration: an SRDF group state's name or comma-separated
+    joint values; returns the (unvalidated) configuration and the state's name (``None`` for
+    values)."""
+    name = text.strip()
+    if name in problem.named_states:
+        return np.asarray(problem.named_states[name], dtype=float), name
+    if name and not name[0].isdigit() and name[0] not in "+-.," and "," not in name:
+        known = ", ".join(problem.named_states) or "none"
+        where = f" of {problem.srdf.name}" if problem.srdf is not None else " (no SRDF found; give one with --srdf)"
+        raise InputError(f"{flag} {name!r} is not a group_state{where}; named states: {known}; "
+                         "or give joint values Q1,Q2,..")
+    return floats(text, f"{flag} {text}"), None
+
+
+def _first_outside(problem: Problem, q: np.ndarray) -> str | None:
+    """The first planning joint whose value in ``q`` lies outside its limits, with the limits."""
+    robot = problem.context.robot
+    for k, name in enumerate(robot.joint_names):
+        if not robot.continuous[k] and not (robot.lower[k] <= q[k] <= robot.upper[k]):
+            return f"joint {name!r} limits [{robot.lower[k]:g}, {robot.upper[k]:g}]"
+    return None
+
+
+def start_from_args(problem: Problem, args: argparse.Namespace) -> tuple[np.ndarray, str]:
+    """The validated start of ``ahmp plan`` and where it came from (for the user).
+
+    ``--start`` gives joint values or a group state's name; without it the SRDF state chosen by
+    :func:`~ahmp_ompl.srdf.choose_home` is used, else the zero configuration, which must lie
+    within the limits: a start outside them is an error naming the joint, never clipped.
+    """
+    ctx = problem.context
+    if args.start:
+        q, name = named_or_values(problem, args.start, "--start")
+        what = f"start (group_state {name!r})" if name else "start"
+        return ctx.validate(q, what), f"group_state {name!r} of {problem.srdf.name}" if name and problem.srdf else "--start"
+    if problem.home_name is not None and problem.srdf is not None:
+        label = f"group_state {problem.home_name!r} of {problem.srdf.name}"
+        return ctx.validate(problem.home, f"start ({label})"), label
+    zero = np.zeros(ctx.dof)
+    outside = _first_outside(problem, zero)
+    if outside is not None:
+        raise InputError(
+            f"no --start and no SRDF group_state: the zero configuration is outside the {outside}; "
+            "give --start Q1,Q2,.. or an SRDF with a group_state (--srdf)"
+        )
+    return ctx.validate(zero, "start (zero configuration)"), "the zero configuration (no SRDF group_state)"
+
+
 def goals_from_args(problem: Problem, args: argparse.Namespace, start: np.ndarray) -> list[np.ndarray]:
     """The goal sequence of ``ahmp plan`` (repeated --goal, --goals FILE, or repeated --goal-xyz),
     each validated. Position goals are solved by IK from the previous goal (the start for the
@@ -53,8 +103,9 @@ def goals_from_args(problem: Problem, args: argparse.Namespace, start: np.ndarra
     many = len(joint_goals) + len(xyz_goals) > 1
     goals: list[np.ndarray] = []
     for n, text in enumerate(joint_goals):
-        what = f"goal {n + 1}" if many else "goal"
-        goals.append(np.asarray(ctx.validate(floats(text, f"--goal {text}"), what)))
+        q, state = named_or_values(problem, text, "--goal")
+        what = (f"goal {n + 1}" if many else "goal") + (f" (group_state {state!r})" if state else "")
+        goals.append(np.asarray(ctx.validate(q, what)))
     for n, q in enumerate(file_goals):
         goals.append(np.asarray(ctx.validate(q, f"goal {len(joint_goals) + n + 1} of {args.goals}")))
     reference = start
@@ -118,4 +169,12 @@ def sequence_result(legs: Sequence[PlanResult], n_goals: int) -> PlanResult:
     )
 
 
-__all__ = ["goals_from_args", "load_goals_file", "plan_legs", "plan_legs_ompl", "sequence_result"]
+__all__ = [
+    "goals_from_args",
+    "load_goals_file",
+    "named_or_values",
+    "plan_legs",
+    "plan_legs_ompl",
+    "sequence_result",
+    "start_from_args",
+]
