@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -33,6 +32,7 @@ from .common import (
     emit_json,
     names,
     problem_from_args,
+    progress_reporter,
 )
 
 #: Roadmap milestones when the command builds one: the planner's own default, stated there once.
@@ -157,23 +157,8 @@ def add_ahmp_plan_args(p: argparse.ArgumentParser) -> None:
 
 
 def _progress_bar(total: int, label: str) -> tuple[Callable[[int, int], None], Callable[[], None]]:
-    """A rich progress bar on stderr (silent when stderr is not a terminal)."""
-    if not sys.stderr.isatty():
-        return (lambda done, tot: None), (lambda: None)
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    progress = Progress(
-        TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-        console=Console(stderr=True), transient=True,
-    )
-    task = progress.add_task(label, total=total)
-    progress.start()
-
-    def update(done: int, tot: int) -> None:
-        progress.update(task, completed=done, total=tot)
-
-    return update, progress.stop
+    """Roadmap progress on stderr: a bar on a terminal, timed lines (percent, rate, ETA) elsewhere."""
+    return progress_reporter(label, total, unit="milestones")
 
 
 def ahmp_options(args: argparse.Namespace, problem: Problem) -> AHMPOptions:
@@ -374,12 +359,15 @@ def plan_legs_ahmp(
     try:
         if evidence is not None:
             planner.set_observation(evidence)
+        build_s = None
         if planner.roadmap is None:
             update, done = _progress_bar(planner.options.max_samples, "growing roadmap")
+            t_build = time.perf_counter()
             try:
                 planner.ensure_roadmap(progress=update)
             finally:
                 done()
+            build_s = time.perf_counter() - t_build
         legs = []
         current = start
         for g in goals:
@@ -391,6 +379,7 @@ def plan_legs_ahmp(
         extras = {
             "store": args.store,
             "roadmap_milestones": planner.roadmap.n_vertices if planner.roadmap is not None else 0,
+            "roadmap_build_s": build_s,
             "primitives": len(planner.hms),
             "evidence": None if evidence is None else {
                 "current_speed": evidence.current_speed, "visibility": evidence.visibility,

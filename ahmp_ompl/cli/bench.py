@@ -39,6 +39,7 @@ from .common import (
     MARKDOWN_SUFFIXES,
     PathArg,
     PathKind,
+    ProgressLines,
     atomic_write,
     check_path,
     emit_json,
@@ -80,11 +81,13 @@ def add_bench_subcommand(sub: Any) -> None:
 
 
 def _progress(total: int) -> tuple[EventCallback, Callable[[], None]]:
-    """A rich progress bar on stderr naming the running tasks (one line per task without a TTY)."""
+    """A rich progress bar on stderr naming the running tasks; without a TTY a line per finished
+    task and every :data:`~.common.PROGRESS_INTERVAL_S` (percent, rate, ETA)."""
     if not sys.stderr.isatty():
+        lines = ProgressLines("bench", total, sys.stderr, unit="tasks")
+
         def plain(kind: str, key: str, done: int, tot: int, running: list[str]) -> None:
-            if kind == "done":
-                print(f"[{done}/{tot}] done {key}", file=sys.stderr, flush=True)
+            lines.update(done, tot, note=f"done {key}" if kind == "done" else "")
 
         return plain, lambda: None
     from rich.console import Console

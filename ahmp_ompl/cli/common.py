@@ -1,6 +1,7 @@
 """What every ``ahmp`` subcommand shares: exit codes, the one-line usage errors, parsing of list
 arguments, the check of every path argument before any work, atomic writes, JSON output, quiet
-third-party logs while files are parsed, and the robot/scene arguments turned into a
+third-party logs while files are parsed, progress of long work (a bar on a terminal, timed lines
+with percent, rate and ETA elsewhere), and the robot/scene arguments turned into a
 :class:`~ahmp_ompl.space.Problem`.
 
 Every module of :mod:`ahmp_ompl.cli` may import this one; it imports none of them.
@@ -17,10 +18,11 @@ import math
 import os
 import sys
 import tempfile
+import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any, NoReturn, TextIO
 
 import numpy as np
 from ompl import util as ou
@@ -302,6 +304,97 @@ def quiet_third_party_logs(quiet: bool = True) -> Iterator[None]:
             lg.setLevel(level)
 
 
+# ---------------------------------------------------------------------------- progress
+#: Seconds between two progress lines when the output is not a terminal (pipe, CI, notebook).
+PROGRESS_INTERVAL_S = 10.0
+
+
+def _eta_text(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "?"
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.1f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+class ProgressLines:
+    """Progress of long work as plain lines, for streams that are not a terminal.
+
+    A line (``ahmp: LABEL: DONE/TOTAL UNIT (P%), R UNIT/s, ETA T``) is written when at least
+    ``interval`` seconds passed since the last one, and once at completion; ``note`` forces one
+    (a benchmark task finished). The rate is the mean since the first update, the ETA the
+    remaining count at that rate.
+    """
+
+    def __init__(self, label: str, total: int, stream: TextIO, *, unit: str = "", interval: float | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.label, self.total, self.unit, self.stream = label, int(total), unit, stream
+        self.interval = PROGRESS_INTERVAL_S if interval is None else float(interval)
+        self.clock = clock
+        self.start = clock()
+        self.last: float | None = None
+        self.finished = False
+
+    def line(self, done: int, total: int) -> str:
+        """The progress line for ``done`` of ``total``."""
+        elapsed = max(self.clock() - self.start, 1e-9)
+        rate = done / elapsed
+        pct = 100.0 * done / total if total > 0 else 100.0
+        eta = (total - done) / rate if rate > 0 else float("inf")
+        unit = f" {self.unit}" if self.unit else ""
+        rate_text = f"{rate:.3g}{unit}/s" if rate >= 0.1 else f"{rate * 60:.3g}{unit}/min"
+        return (f"ahmp: {self.label}: {done:,}/{total:,}{unit} ({pct:.0f}%), {rate_text}, "
+                f"elapsed {_eta_text(elapsed)}, ETA {_eta_text(eta)}")
+
+    def update(self, done: int, total: int | None = None, note: str = "") -> None:
+        """Report ``done`` of ``total`` (default: the total given at construction)."""
+        tot = self.total if total is None else int(total)
+        now = self.clock()
+        complete = done >= tot
+        due = self.last is None and now - self.start >= self.interval or (
+            self.last is not None and now - self.last >= self.interval)
+        if not (due or note or (complete and not self.finished)):
+            return
+        self.last = now
+        self.finished = self.finished or complete
+        print(self.line(done, tot) + (f"; {note}" if note else ""), file=self.stream, flush=True)
+
+
+def progress_reporter(label: str, total: int, *, unit: str = "", stream: TextIO | None = None,
+                      interval: float | None = None) -> tuple[Callable[[int, int], None], Callable[[], None]]:
+    """``(update(done, total), stop())`` for long work: a transient rich bar on a terminal,
+    :class:`ProgressLines` every ``interval`` s (default :data:`PROGRESS_INTERVAL_S`) on any other
+    stream (default: stderr)."""
+    out = sys.stderr if stream is None else stream
+    if not out.isatty():
+        every = PROGRESS_INTERVAL_S if interval is None else interval
+        lines = ProgressLines(label, total, out, unit=unit, interval=every)
+        return (lambda done, tot: lines.update(done, tot)), (lambda: None)
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    progress = Progress(
+        TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn(),
+        console=Console(file=out), transient=True,
+    )
+    task = progress.add_task(label, total=total)
+    progress.start()
+
+    def update(done: int, tot: int) -> None:
+        progress.update(task, completed=done, total=tot)
+
+    return update, progress.stop
+
+
 # ---------------------------------------------------------------------------- robot and scene
 #: The path arguments of :func:`add_robot_args`.
 ROBOT_PATHS = (
@@ -376,6 +469,9 @@ def world_to_root(problem: Problem, xyz: np.ndarray) -> np.ndarray:
 
 
 __all__ = [
+    "PROGRESS_INTERVAL_S",
+    "ProgressLines",
+    "progress_reporter",
     "EXIT_BAD_INPUT",
     "EXIT_INTERRUPTED",
     "EXIT_NOT_SOLVED",

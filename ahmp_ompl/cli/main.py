@@ -48,6 +48,7 @@ from .common import (
     emit_json,
     one_line,
     problem_from_args,
+    progress_reporter,
     quiet_third_party_logs,
     remove_new_outputs,
 )
@@ -202,8 +203,11 @@ def _plan_json(
     return out
 
 
-def _print_plan(res: PlanResult, n_goals: int, n_legs: int) -> None:
+def _print_plan(res: PlanResult, n_goals: int, n_legs: int, extras: dict[str, Any] | None = None) -> None:
     through = f" through {n_goals} goals ({n_legs} legs planned)" if n_goals > 1 else ""
+    build = (extras or {}).get("roadmap_build_s")
+    if build is not None:
+        through += f" (after building the roadmap in {build:.1f} s)"
     if res.path is not None:
         print(
             f"{res.status}: {res.planner} found a path{through} of {len(res.path)} waypoints, length "
@@ -229,7 +233,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     out = _plan_json(res, legs, start, goals, extras)
     if args.json != "-":
         print(f"start: {start_label}")
-        _print_plan(res, len(goals), len(legs))
+        _print_plan(res, len(goals), len(legs), extras)
     verified = None
     if request is not None and solved:
         summary = write_trajectory(ctx, [leg.path for leg in legs if leg.path is not None], request)
@@ -306,7 +310,11 @@ def run_demo(
 
     planner = AHMP(ctx.si, AHMPOptions(max_samples=samples, seed=seed), context=ctx)
     t0 = time.perf_counter()
-    rm = planner.ensure_roadmap()
+    update, stop = progress_reporter("growing roadmap", samples, unit="milestones")
+    try:
+        rm = planner.ensure_roadmap(progress=update)
+    finally:
+        stop()
     print(f"  AHMP roadmap: {rm.n_vertices} milestones, {rm.n_edges} edges grown by OMPL's PRM in "
           f"{time.perf_counter() - t0:.1f} s")
     passes = []
