@@ -323,3 +323,42 @@ def test_plot_writes_png(tmp_path: Path) -> None:
     }
     out = plot_trajectories(trajs, tmp_path / "joints.png", rate_hz=50.0)
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_figure_has_acceleration_panels_limits_and_goal_markers() -> None:
+    """Three panels per joint (position, velocity, acceleration); limits as dashed lines at the
+    given values; each goal a marker at its time and value, with a line at its time."""
+    from ahmp_ompl.trajectory import PlotMarkers, trajectory_figure
+
+    legs = [np.array([[0.0, 0.0, 0.0], [0.4, 0.2, -0.3]]), np.array([[0.4, 0.2, -0.3], [0.8, 0.5, 0.2]])]
+    parts = [time_parameterize(leg, NAMES, VEL) for leg in legs]
+    from ahmp_ompl.trajectory import concatenate_trajectories
+
+    traj = concatenate_trajectories(parts)
+    stops = [parts[0].duration, traj.duration]
+    lower, upper = np.array([-1.0, -2.0, -3.0]), np.array([1.0, 2.0, np.inf])
+    markers = PlotMarkers(position_limits=(lower, upper), velocity_limits=VEL, acceleration_limits=1.0,
+                          goals=[(stops[0], legs[0][-1]), (stops[1], legs[1][-1])], units=["rad", "m", "rad"])
+    fig = trajectory_figure({"t": traj}, markers=markers)
+    axes = np.array(fig.axes).reshape(len(NAMES), 3)
+    assert [ax.get_title() for ax in axes[0]] == ["Joint positions", "Joint velocities", "Joint accelerations"]
+    assert axes[1, 0].get_ylabel() == "elbow\n[m]" and axes[1, 2].get_ylabel() == "[m/s²]"
+
+    def hlines(ax):  # y values of the horizontal dashed lines
+        return sorted(ln.get_ydata()[0] for ln in ax.get_lines() if ln.get_linestyle() == "--")
+
+    for j in range(len(NAMES)):
+        finite = [y for y in (lower[j], upper[j]) if np.isfinite(y)]
+        assert hlines(axes[j, 0]) == pytest.approx(sorted(finite))
+        assert hlines(axes[j, 1]) == pytest.approx([-VEL[j], VEL[j]])
+        assert hlines(axes[j, 2]) == pytest.approx([-1.0, 1.0])
+        dots = [ln for ln in axes[j, 0].get_lines() if ln.get_marker() == "o"]
+        got = [(float(d.get_xdata()[0]), float(d.get_ydata()[0])) for d in dots]
+        want = [(stops[0], legs[0][-1][j]), (stops[1], legs[1][-1][j])]
+        np.testing.assert_allclose(got, want)
+        vlines = [ln for ln in axes[j, 2].get_lines() if ln.get_linestyle() == ":"]
+        assert sorted(float(ln.get_xdata()[0]) for ln in vlines) == pytest.approx(stops)
+    # The acceleration panel holds the trajectory's acceleration curve.
+    curve = axes[0, 2].get_lines()[0]
+    _, _, _, acc = traj.sample_uniform(100.0)
+    np.testing.assert_allclose(curve.get_ydata(), acc[:, 0])

@@ -13,7 +13,7 @@ from .model import Trajectory, TrajectorySegment, concatenate_trajectories
 from .options import TrajectoryOptions
 from .parameterize import time_parameterize
 from .paths import shortcut_path, simplify_path
-from .plot import PlotMarkers, plot_trajectories
+from .plot import PlotMarkers, plot_trajectories, trajectory_figure
 from .ros import (
     JOINT_TRAJECTORY_TOPIC,
     JOINT_TRAJECTORY_TYPE,
@@ -42,6 +42,7 @@ __all__ = [
     "shortcut_path",
     "simplify_path",
     "time_parameterize",
+    "trajectory_figure",
     "verify_trajectory",
     "write_rosbag",
 ]

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -13,6 +14,9 @@ from numpy.typing import ArrayLike
 from ahmp_ompl.errors import TrajectoryError
 
 from .model import Trajectory
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: Colour of the limit lines and of the shading beyond them.
 _LIMIT_COLOUR = "tab:red"
@@ -64,7 +68,20 @@ def plot_trajectories(
     units: Sequence[str] | None = None,
     markers: PlotMarkers | None = None,
 ) -> Path:
-    """Plot positions, velocities and accelerations per joint over time, trajectories overlaid.
+    """Write :func:`trajectory_figure` to ``path_png`` (format from the extension); returns it."""
+    fig = trajectory_figure(trajs, rate_hz, units, markers)
+    out = Path(path_png)
+    fig.savefig(out, dpi=110)
+    return out
+
+
+def trajectory_figure(
+    trajs: Mapping[str, Trajectory],
+    rate_hz: float = 100.0,
+    units: Sequence[str] | None = None,
+    markers: PlotMarkers | None = None,
+) -> Figure:
+    """Positions, velocities and accelerations per joint over time, trajectories overlaid.
 
     One row per joint (like the joint-trajectory figure of the AHMP paper), three columns:
     position, velocity, acceleration. With ``markers`` the limits are drawn as dashed red lines
@@ -75,7 +92,7 @@ def plot_trajectories(
     ``"rad"``; ``"m"`` for a prismatic joint).
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure as MplFigure
 
     if not trajs:
         raise TrajectoryError("no trajectories to plot")
@@ -100,7 +117,7 @@ def plot_trajectories(
         lo, hi = mk.position_limits
         plim = (_per_joint(lo, dof, "lower limits"), _per_joint(hi, dof, "upper limits"))
 
-    fig = Figure(figsize=(13.0, 1.2 + 1.9 * dof), layout="constrained")
+    fig = MplFigure(figsize=(13.0, 1.2 + 1.9 * dof), layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(dof, 3, squeeze=False, sharex=True)
     for label, tr in trajs.items():
@@ -138,6 +155,4 @@ def plot_trajectories(
     for k in range(3):
         axes[-1, k].set_xlabel("time [s]")
     axes[0, 0].legend(loc="best", fontsize="small")
-    out = Path(path_png)
-    fig.savefig(out, dpi=110)
-    return out
+    return fig
