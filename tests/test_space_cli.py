@@ -459,12 +459,16 @@ def test_ahmp_plan_on_a_robot_the_project_does_not_ship(
 
 def test_ahmp_demo_runs(tmp_path: Path) -> None:
     """`ahmp demo` plans all shipped goals with RRTConnect and AHMP (second pass from recall),
-    verifies AHMP's trajectory, and exits 0."""
+    verifies AHMP's trajectory, says where it wrote its picture, and exits 0."""
     proc = _subprocess(["demo", "--time", str(PLAN_TIME), "--samples", "1500", "--json", "demo.json"], tmp_path)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "OMPL RRTConnect: 10/10 goals" in proc.stdout
     assert "AHMP second pass: 10/10 goals" in proc.stdout and "sources reuse 10" in proc.stdout
     assert "verify (1000 Hz, fcl): ok" in proc.stdout
+    from ahmp_ompl.cli.main import DEMO_PLOT
+
+    assert f"picture: {DEMO_PLOT}" in proc.stdout and DEMO_PLOT.read_bytes()[:4] == b"\x89PNG"
+    assert "docs/guide.md" in proc.stdout  # the terms of the summary are explained there
     doc = json.loads((tmp_path / "demo.json").read_text())
     assert doc["trajectory"]["verified"] is True
     assert [leg["source"] for leg in doc["ahmp"][1]["legs"]] == ["reuse"] * 10

@@ -129,7 +129,8 @@ def add_ahmp_plan_args(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--evidence",
         metavar="K=V,..",
-        help="sensor readings for the Bayesian network: current=M/S,visibility=0..1,skerr=M",
+        help="sensor readings for the Bayesian network: current=M/S,visibility=0..1,skerr=M "
+        "(units, ranges and what they change: docs/guide.md)",
     )
     g.add_argument(
         "--evidence-file",

@@ -96,8 +96,8 @@ def _add_plan_parser(sub: Any) -> None:
         description="Plan from a start configuration to one goal, or through a sequence of goals "
         "(repeat --goal or --goal-xyz; each leg starts at the previous goal and gets the full --time), "
         "given as joint values or end-effector positions solved by IK; optionally time-parameterize "
-        "the path with Ruckig (--trajectory). Exit 0 solved, 1 not solved or verification failed, "
-        "2 bad input.",
+        "the path with Ruckig (--trajectory, --rosbag). Exit 0 solved, 1 not solved or verification failed, "
+        f"2 bad input. The scene format, named states, trajectory files and --evidence keys are explained in {GUIDE}.",
     )
     add_robot_args(p)
     q = p.add_argument_group("query")

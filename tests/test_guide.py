@@ -1,0 +1,87 @@
+"""docs/guide.md stays true: every ``ahmp`` command in it parses, its scene example loads and is
+the shipped ``urdf/scenes/example.yaml``, its evidence table matches the network's keys and
+thresholds, and the README, ``ahmp plan --help`` and the demo point to it."""
+
+from __future__ import annotations
+
+import re
+import shlex
+from pathlib import Path
+
+import pytest
+import yaml
+
+from ahmp_ompl.belief import BeliefOptions, Observation
+from ahmp_ompl.cli.main import GUIDE, build_parser
+from ahmp_ompl.scene import Scene
+
+ROOT = Path(__file__).resolve().parents[1]
+TEXT = (ROOT / "docs" / "guide.md").read_text(encoding="utf-8")
+
+
+def _commands() -> list[str]:
+    """The ``ahmp ...`` lines of the guide's bash blocks (continuation lines joined)."""
+    out = []
+    for block in re.findall(r"```bash\n(.*?)```", TEXT, re.S):
+        for line in block.replace("\\\n", " ").splitlines():
+            if line.strip().startswith("ahmp "):
+                out.append(line.strip())
+    return out
+
+
+def test_guide_is_where_the_cli_says() -> None:
+    """The path the CLI prints is the guide's, and the README links it."""
+    assert (ROOT / GUIDE).is_file()
+    assert "(docs/guide.md)" in (ROOT / "README.md").read_text(encoding="utf-8")
+
+
+@pytest.mark.parametrize("command", _commands())
+def test_every_guide_command_parses(command: str) -> None:
+    """Each command of the guide is accepted by the parser, and its input files exist."""
+    args = build_parser().parse_args(shlex.split(command)[1:])
+    for attr in ("robot", "scene", "urdf"):
+        value = getattr(args, attr, None)
+        if value and value != "none":
+            assert (ROOT / value).is_file(), f"{command}: {value} is not in the repository"
+
+
+def test_guide_lists_enough_commands() -> None:
+    """The walk-through covers info, srdf, roadmap build, inspect, plan and the trajectory outputs."""
+    joined = "\n".join(_commands())
+    for needle in ("robot info", "robot srdf", "roadmap build", "inspect", "--planner ahmp", "--rosbag", "ahmp demo"):
+        assert needle in joined, needle
+
+
+def test_scene_example_loads_and_is_shipped(tmp_path: Path) -> None:
+    """The YAML example is a valid scene and the same as urdf/scenes/example.yaml."""
+    (block,) = re.findall(r"```yaml\n(.*?)```", TEXT, re.S)
+    scene = Scene.from_dict(yaml.safe_load(block))
+    assert scene.obstacle_names == ("floor", "pipe", "buoy")
+    shipped = yaml.safe_load((ROOT / "urdf" / "scenes" / "example.yaml").read_text(encoding="utf-8"))
+    assert shipped == yaml.safe_load(block)
+
+
+def test_scene_table_names_every_key() -> None:
+    """Every key the scene parser accepts appears in the guide's table."""
+    from ahmp_ompl import scene as scene_module
+
+    keys = {"name", "version", "robot_pose", "obstacles", "xyz", "rpy"}
+    keys.update(*scene_module._FIELDS.values())
+    for key in keys:
+        assert f"| `{key}` |" in TEXT, key
+
+
+def test_evidence_table_matches_the_network() -> None:
+    """Keys and thresholds of the evidence table are the ones the code uses."""
+    for key in Observation.PARSE_KEYS:
+        assert f"`{key}`" in TEXT, key
+    opts = BeliefOptions()
+    for lo, hi in (opts.current_thresholds, opts.visibility_thresholds, opts.skerr_thresholds):
+        assert re.search(rf"< {lo:g} ≤ \w+ < {hi:g} ≤", TEXT), (lo, hi)
+
+
+def test_plan_help_points_to_the_guide(capsys) -> None:
+    """`ahmp plan --help` names the guide."""
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["plan", "--help"])
+    assert GUIDE in " ".join(capsys.readouterr().out.split())
