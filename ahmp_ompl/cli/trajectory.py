@@ -74,7 +74,7 @@ class TrajectoryRequest:
         trajectory: JointTrajectory JSON file to write, or ``None``.
         rosbag: ROS 2 bag directory to write (must not exist), or ``None``.
         rate_hz: points of the JSON and the bag uniform at this rate (Hz); ``None``: waypoints.
-        frame_id: ``header.frame_id`` of the message (the robot's root link).
+        frame_id: ``header.frame_id`` of the message (empty: the robot's root link).
         csv: sampled CSV file to write, or ``None``.
         plot: plot file to write (format from the extension), or ``None``.
         verify: verify at :data:`VERIFY_RATE_HZ` with the other collision backend.
@@ -203,7 +203,6 @@ def request_from_args(robot: RobotModel, args: argparse.Namespace) -> Trajectory
         trajectory=args.trajectory,
         rosbag=args.rosbag,
         rate_hz=args.rate,
-        frame_id=robot.link_names[0] if robot.link_names else "",
         csv=args.csv,
         plot=args.plot,
         verify=bool(args.verify),
@@ -249,7 +248,8 @@ def _markers(ctx: PlanningContext, legs: Sequence[np.ndarray], stop_times: Seque
 
 
 def _write_files(ctx: PlanningContext, traj: Trajectory, request: TrajectoryRequest, markers: PlotMarkers) -> None:
-    rate, frame = request.rate_hz, request.frame_id
+    rate = request.rate_hz
+    frame = request.frame_id or (ctx.robot.link_names[0] if ctx.robot.link_names else "")
     csv_rate = rate if rate is not None else SAMPLE_RATE_HZ
     for target, write in (
         (request.trajectory, lambda f: traj.save_json(f, rate, frame_id=frame)),
