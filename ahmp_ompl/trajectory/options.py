@@ -92,7 +92,8 @@ class TrajectoryOptions:
             neighbours are dropped.
         check_resolution: rad, > 0; largest joint-space (Euclidean) step between the samples of a
             blended segment that are checked with ``state_valid``.
-        control_rate_hz: Hz, > 0; default rate of the exported joint trajectory.
+        control_rate_hz: Hz, > 0; default rate of :meth:`Trajectory.sample_uniform` and the CSV
+            export (the JointTrajectory JSON and bag hold the waypoints unless given a rate).
     """
 
     mode: Mode = "exact"
