@@ -224,6 +224,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     problem = problem_from_args(args)
     ctx = problem.context
     start, start_label = start_from_args(problem, args)
+    if args.json != "-":
+        print(f"start: {start_label}", flush=True)
     with quiet_third_party_logs(args.verbose == 0):
         goals = goals_from_args(problem, args, start)
     request = request_from_args(ctx.robot, args)  # bad trajectory flags or URDF velocity limits: exit 2 now
@@ -232,7 +234,6 @@ def cmd_plan(args: argparse.Namespace) -> int:
     solved = res.solved and len(legs) == len(goals)
     out = _plan_json(res, legs, start, goals, extras)
     if args.json != "-":
-        print(f"start: {start_label}")
         _print_plan(res, len(goals), len(legs), extras)
     verified = None
     if request is not None and solved:

@@ -74,7 +74,7 @@ def start_from_args(problem: Problem, args: argparse.Namespace) -> tuple[np.ndar
     if args.start:
         q, name = named_or_values(problem, args.start, "--start")
         what = f"start (group_state {name!r})" if name else "start"
-        return ctx.validate(q, what), f"group_state {name!r} of {problem.srdf.name}" if name and problem.srdf else "--start"
+        return ctx.validate(q, what), f"group_state {name!r} of {problem.srdf.name}" if name and problem.srdf else "--start values"
     if problem.home_name is not None and problem.srdf is not None:
         label = f"group_state {problem.home_name!r} of {problem.srdf.name}"
         return ctx.validate(problem.home, f"start ({label})"), label
