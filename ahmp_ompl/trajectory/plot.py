@@ -117,7 +117,9 @@ def trajectory_figure(
         lo, hi = mk.position_limits
         plim = (_per_joint(lo, dof, "lower limits"), _per_joint(hi, dof, "upper limits"))
 
-    fig = MplFigure(figsize=(13.0, 1.2 + 1.9 * dof), layout="constrained")
+    height = 1.2 + 1.9 * dof
+    fig = MplFigure(figsize=(13.0, height))  # fixed margins: a constrained layout doubles the drawing time
+    fig.subplots_adjust(left=0.075, right=0.99, top=1.0 - 0.35 / height, bottom=0.55 / height, wspace=0.25, hspace=0.12)
     FigureCanvasAgg(fig)
     axes = fig.subplots(dof, 3, squeeze=False, sharex=True)
     for label, tr in trajs.items():
