@@ -15,6 +15,7 @@ import logging
 import math
 import os
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -45,13 +46,13 @@ from .common import (
     add_robot_args,
     check_paths,
     emit_json,
-    floats,
     one_line,
     problem_from_args,
+    progress_reporter,
     quiet_third_party_logs,
     remove_new_outputs,
 )
-from .plan import goals_from_args, plan_legs, plan_legs_ompl, sequence_result
+from .plan import goals_from_args, plan_legs, plan_legs_ompl, sequence_result, start_from_args
 from .robot import add_robot_subcommand
 from .trajectory import (
     TRAJECTORY_PATHS,
@@ -82,6 +83,10 @@ AHMP_ONLY = (("--store", "store"), ("--evidence", "evidence"), ("--evidence-file
              ("--w-uncertainty", "w_uncertainty"), ("--clearance-links", "clearance_links"))
 #: Sampling rate (Hz) of the demo's trajectory.
 DEMO_RATE_HZ = 100.0
+#: Where ``ahmp demo`` writes its picture unless ``--plot`` says otherwise.
+DEMO_PLOT = Path(tempfile.gettempdir()) / "ahmp-demo" / "trajectory.png"
+#: The user's guide (scene format, stores, evidence keys, the demo's terms).
+GUIDE = "docs/guide.md"
 
 
 # ---------------------------------------------------------------------------- parser
@@ -92,17 +97,18 @@ def _add_plan_parser(sub: Any) -> None:
         description="Plan from a start configuration to one goal, or through a sequence of goals "
         "(repeat --goal or --goal-xyz; each leg starts at the previous goal and gets the full --time), "
         "given as joint values or end-effector positions solved by IK; optionally time-parameterize "
-        "the path with Ruckig (--trajectory). Exit 0 solved, 1 not solved or verification failed, "
-        "2 bad input.",
+        "the path with Ruckig (--trajectory, --rosbag). Exit 0 solved, 1 not solved or verification failed, "
+        f"2 bad input. The scene format, named states, trajectory files and --evidence keys are explained in {GUIDE}.",
     )
     add_robot_args(p)
     q = p.add_argument_group("query")
-    q.add_argument("--start", metavar="Q1,Q2,..", help="start joint values (default: the robot's home)")
+    q.add_argument("--start", metavar="Q1,Q2,..|NAME", help="start joint values or an SRDF group_state name "
+                   "(default: the SRDF's home, ready or default state, else zero; said in the output)")
     q.add_argument(
         "--goal",
         action="append",
-        metavar="Q1,Q2,..",
-        help="goal joint values, in planning-joint order (repeat for a goal sequence)",
+        metavar="Q1,Q2,..|NAME",
+        help="goal joint values, in planning-joint order, or an SRDF group_state name (repeat for a goal sequence)",
     )
     q.add_argument(
         "--goal-xyz",
@@ -136,13 +142,14 @@ def _add_demo_parser(sub: Any) -> None:
         help="run the UVMS demo: plan through the shipped goals in the test tank",
         description="Plans the UVMS (BlueROV2 Heavy + Alpha 5) from home through the shipped goals in the "
         "test tank with OMPL's RRTConnect and with AHMP (twice: by search, then from its motion memory), "
-        "time-parameterizes AHMP's plan with Ruckig, verifies it at 1 kHz and prints a summary.",
+        "time-parameterizes AHMP's plan with Ruckig, verifies it at 1 kHz, plots it and prints a summary. "
+        f"The terms of the summary (sources direct/reuse/highway/search, expansions) are explained in {GUIDE}.",
     )
     d.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     d.add_argument("--time", type=float, default=2.0, metavar="SECONDS", help="time limit per goal (default 2)")
     d.add_argument("--samples", type=int, default=3000, metavar="N", help="AHMP roadmap milestones (default 3000)")
     d.add_argument("--trajectory", metavar="OUT.json", help="write AHMP's trajectory (JointTrajectory JSON)")
-    d.add_argument("--plot", metavar="OUT.png", help="plot AHMP's joint trajectory")
+    d.add_argument("--plot", metavar="OUT.png", help=f"plot AHMP's joint trajectory (default {DEMO_PLOT})")
     d.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     d.set_defaults(func=cmd_demo, paths=DEMO_PATHS)
 
@@ -198,8 +205,11 @@ def _plan_json(
     return out
 
 
-def _print_plan(res: PlanResult, n_goals: int, n_legs: int) -> None:
+def _print_plan(res: PlanResult, n_goals: int, n_legs: int, extras: dict[str, Any] | None = None) -> None:
     through = f" through {n_goals} goals ({n_legs} legs planned)" if n_goals > 1 else ""
+    build = (extras or {}).get("roadmap_build_s")
+    if build is not None:
+        through += f" (after building the roadmap in {build:.1f} s)"
     if res.path is not None:
         print(
             f"{res.status}: {res.planner} found a path{through} of {len(res.path)} waypoints, length "
@@ -215,7 +225,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
     seed_ompl(args.seed)
     problem = problem_from_args(args)
     ctx = problem.context
-    start = ctx.validate(floats(args.start, "--start"), "start") if args.start else ctx.validate(problem.home, "start (home)")
+    start, start_label = start_from_args(problem, args)
+    if args.json != "-":
+        print(f"start: {start_label}", flush=True)
     with quiet_third_party_logs(args.verbose == 0):
         goals = goals_from_args(problem, args, start)
     request = request_from_args(ctx.robot, args)  # bad trajectory flags or URDF velocity limits: exit 2 now
@@ -224,7 +236,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     solved = res.solved and len(legs) == len(goals)
     out = _plan_json(res, legs, start, goals, extras)
     if args.json != "-":
-        _print_plan(res, len(goals), len(legs))
+        _print_plan(res, len(goals), len(legs), extras)
     verified = None
     if request is not None and solved:
         summary = write_trajectory(ctx, [leg.path for leg in legs if leg.path is not None], request)
@@ -301,7 +313,11 @@ def run_demo(
 
     planner = AHMP(ctx.si, AHMPOptions(max_samples=samples, seed=seed), context=ctx)
     t0 = time.perf_counter()
-    rm = planner.ensure_roadmap()
+    update, stop = progress_reporter("growing roadmap", samples, unit="milestones")
+    try:
+        rm = planner.ensure_roadmap(progress=update)
+    finally:
+        stop()
     print(f"  AHMP roadmap: {rm.n_vertices} milestones, {rm.n_edges} edges grown by OMPL's PRM in "
           f"{time.perf_counter() - t0:.1f} s")
     passes = []
@@ -311,11 +327,18 @@ def run_demo(
     report["ahmp"] = passes
     ok = bool(passes[-1]["ok"])
     if ok:
+        if plot is None:
+            DEMO_PLOT.parent.mkdir(parents=True, exist_ok=True)
+        picture = str(DEMO_PLOT) if plot is None else plot
         request = TrajectoryRequest(TrajectoryOptions(mode="blend", control_rate_hz=DEMO_RATE_HZ),
-                                    trajectory=trajectory, plot=plot, verify=True, label="ahmp (blend)")
+                                    trajectory=trajectory, plot=picture, verify=True, label="ahmp (blend)")
         report["trajectory"] = write_trajectory(ctx, last_paths, request)
         ok = bool(report["trajectory"]["verified"])
+        print(f"  picture: {picture} (positions, velocities, accelerations per joint, limits dashed, goals "
+              f"dotted{'' if plot else '; --plot FILE to choose'})")
     print(f"done in {time.perf_counter() - t_all:.1f} s; every path re-checked collision-free")
+    print(f"  sources: direct = one straight motion, reuse = a cached path (no search), highway = joined onto a "
+          f"cached path, search = A* on the roadmap; see {GUIDE}")
     emit_json(json_out, report)
     return EXIT_SOLVED if ok and rrt_ok == len(goals) else EXIT_NOT_SOLVED
 
