@@ -26,6 +26,12 @@ def default_robot() -> Path:
     return data_dir() / "uvms.urdf"
 
 
+def wholebody_robot() -> Path:
+    """The whole-body UVMS: the BlueROV2 Heavy's x, y, heave and yaw plus the Alpha 5
+    (``uvms_wholebody.urdf``, 8 planning joints)."""
+    return data_dir() / "uvms_wholebody.urdf"
+
+
 def default_scene() -> Path:
     """The default scene: the paper's 3.5 x 3.0 x 2.5 m test tank with two obstacles."""
     return data_dir() / "scenes" / "tank.yaml"

@@ -353,17 +353,23 @@ class RobotModel:
 
         Mimic followers are folded into their master's column (chain rule with the multiplier).
         """
+        return self.frame_jacobian(q, link)[:3]
+
+    def frame_jacobian(self, q: np.ndarray, link: str) -> np.ndarray:
+        """6 x dof Jacobian of ``link``'s frame w.r.t. planning joints: rows 0-2 the origin's linear
+        velocity, rows 3-5 the angular velocity, both in root-frame axes (pinocchio's
+        LOCAL_WORLD_ALIGNED). Mimic followers are folded into their master's column."""
         fid = self.frame_id(link)
         full = self.full_configuration(q)
         pin.computeJointJacobians(self.model, self.data, full)
         pin.updateFramePlacements(self.model, self.data)
         jac = pin.getFrameJacobian(self.model, self.data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        out = np.array(jac[:3, self._plan_v_idx])
+        out = np.array(jac[:, self._plan_v_idx])
         for (idx_q, _nq), midx, mult, _off, _ in self._mimics:
             if midx is None:
                 continue
             jid = self._joint_id_from_q(idx_q)
-            out[:, midx] += mult * jac[:3, self.model.idx_vs[jid]]
+            out[:, midx] += mult * jac[:, self.model.idx_vs[jid]]
         return out
 
     def _joint_id_from_q(self, idx_q: int) -> int:

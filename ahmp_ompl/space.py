@@ -20,6 +20,7 @@ import dataclasses
 import logging
 import math
 import os
+import xml.etree.ElementTree as ET
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,10 +40,16 @@ from .errors import (
     SceneError,
     UnknownNameError,
 )
-from .resources import default_robot, default_scene
-from .robot import RobotModel
+from .resources import default_robot, default_scene, wholebody_robot
+from .robot import PLANNABLE_TYPES, RobotModel
 from .scene import Scene
-from .srdf import read_group_links, read_group_state
+from .srdf import (
+    group_names,
+    read_group_joints,
+    read_group_links,
+    read_group_state,
+    read_group_state_values,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -125,6 +132,9 @@ class PlanningContext:
         collision: collision-checker options (backend, pair filters).
         options: space options (motion resolution).
         reference: a collision-free rest configuration (see :class:`CollisionChecker`).
+        vehicle_joints: the planning joints that move a vehicle (the SRDF group ``vehicle``):
+            whole-body IK keeps them near their reference and the default per-DOF cost weights
+            charge them the vehicle's power (:mod:`ahmp_ompl.dofcost`). Empty for a fixed-base arm.
     """
 
     def __init__(
@@ -135,8 +145,14 @@ class PlanningContext:
         collision: CollisionOptions | None = None,
         options: SpaceOptions | None = None,
         reference: np.ndarray | None = None,
+        vehicle_joints: Sequence[str] = (),
     ) -> None:
         self.robot = robot
+        unknown = [j for j in vehicle_joints if j not in robot.joint_names]
+        if unknown:
+            raise UnknownNameError("planning joint", unknown[0], robot.joint_names)
+        #: planning joints that move the vehicle (see ``vehicle_joints`` above)
+        self.vehicle_joints: tuple[str, ...] = tuple(vehicle_joints)
         self.scene = scene if scene is not None else Scene(name="empty")
         self.options = options or SpaceOptions()
         coll = collision or CollisionOptions()
@@ -292,12 +308,14 @@ class Problem:
         clearance_links: links of the SRDF group ``clearance`` (the Bayesian network's clearance
             feature), ``None`` without one.
         srdf: the SRDF used (disabled collision pairs, ``home``), ``None`` without one.
+        group: the SRDF planning group the joints came from, ``None`` when not given.
     """
 
     context: PlanningContext
     home: np.ndarray
     clearance_links: tuple[str, ...] | None
     srdf: Path | None
+    group: str | None = None
 
 
 def check_text_file(path: str | os.PathLike[str], what: str, error: type[InputError] = InputError) -> Path:
@@ -329,6 +347,7 @@ def load_problem(
     srdf: str | os.PathLike[str] | None = None,
     *,
     joints: Sequence[str] | None = None,
+    group: str | None = None,
     hold: Mapping[str, float] | None = None,
     package_dirs: Sequence[str] | None = None,
     backend: Literal["coal", "fcl"] = "coal",
@@ -340,11 +359,14 @@ def load_problem(
     Args:
         urdf: the robot; ``None``: the shipped BlueROV2 Heavy + Alpha 5 UVMS.
         scene: a scene YAML file or a :class:`Scene`; ``None``: the shipped test tank with the
-            default robot, an empty scene with any other.
+            default robot and the shipped whole-body UVMS, an empty scene with any other.
         srdf: disabled collision pairs, the ``home`` group state and the ``clearance`` group;
             ``None``: ``<urdf stem>.srdf`` next to the URDF when it exists.
         joints: planning joints (default: every movable joint).
-        hold: values at which non-planning joints are held.
+        group: an SRDF planning group whose joints are planned (``<group>`` of joints and
+            subgroups, e.g. ``arm``, ``vehicle``, ``uvms`` of the whole-body UVMS); not with ``joints``.
+        hold: values at which non-planning joints are held; joints it does not name are held at
+            the SRDF ``home`` state's values (else 0 clipped into their limits).
         package_dirs: folders in which ``package://`` URIs are resolved.
         backend: collision backend, ``"coal"`` or ``"fcl"``.
         resolution: joint-space step between validity checks along motions, rad.
@@ -355,18 +377,34 @@ def load_problem(
             (the message names the file).
     """
     robot_path = check_text_file(urdf, "URDF", RobotModelError) if urdf is not None else default_robot()
-    robot = RobotModel.from_urdf(robot_path, joints=joints, fixed_values=hold, package_dirs=package_dirs)
+    srdf_path = check_text_file(srdf, "SRDF") if srdf is not None else robot_path.with_suffix(".srdf")
+    has_srdf = srdf_path.is_file()
+    if group is not None:
+        if joints is not None:
+            raise InputError("give either planning joints or a planning group, not both")
+        found = read_group_joints(srdf_path, group) if has_srdf else None
+        if not found:
+            known = tuple(g for g in group_names(srdf_path) if read_group_joints(srdf_path, g)) if has_srdf else ()
+            where = f"SRDF {srdf_path.name}" if has_srdf else f"no SRDF next to {robot_path.name} (give one)"
+            raise UnknownNameError(f"planning group (with joints) in {where}", group, known)
+        joints = found
+    robot = RobotModel.from_urdf(
+        robot_path, joints=joints, fixed_values=_held_values(robot_path, srdf_path if has_srdf else None, joints, hold),
+        package_dirs=package_dirs,
+    )
     if isinstance(scene, Scene):
         world = scene
     elif scene is not None:
         world = Scene.from_yaml(check_text_file(scene, "scene", SceneError))
     else:
-        world = Scene.from_yaml(default_scene()) if urdf is None else Scene(name="empty")
-    srdf_path = check_text_file(srdf, "SRDF") if srdf is not None else robot_path.with_suffix(".srdf")
+        shipped_uvms = urdf is None or robot_path.resolve() == wholebody_robot().resolve()
+        world = Scene.from_yaml(default_scene()) if shipped_uvms else Scene(name="empty")
     home = clearance = None
-    if srdf_path.is_file():
+    vehicle: tuple[str, ...] = ()
+    if has_srdf:
         home = read_group_state(srdf_path, "home", robot)
         clearance = read_group_links(srdf_path, "clearance", robot)
+        vehicle = tuple(j for j in (read_group_joints(srdf_path, "vehicle") or ()) if j in robot.joint_names)
     reference = home if home is not None else robot.home()
     collision = CollisionOptions(backend=backend, srdf=srdf_path if srdf_path.is_file() else None)
     if padding is not None:
@@ -377,10 +415,41 @@ def load_problem(
         collision=collision,
         options=SpaceOptions(motion_resolution=resolution),
         reference=reference,
+        vehicle_joints=vehicle,
     )
     return Problem(
         context=ctx,
         home=np.asarray(reference, dtype=float),
         clearance_links=tuple(clearance) if clearance else None,
-        srdf=srdf_path if srdf_path.is_file() else None,
+        srdf=srdf_path if has_srdf else None,
+        group=group,
     )
+
+
+def _movable_joints(robot_path: Path) -> set[str]:
+    """Names of the URDF's plannable (1-DOF, non-mimic) joints, read without building a model."""
+    try:
+        root = ET.parse(robot_path).getroot()
+    except (ET.ParseError, OSError):
+        return set()  # RobotModel.from_urdf has already named what is wrong with the file
+    return {
+        str(j.get("name")) for j in root.iter("joint")
+        if j.get("type") in PLANNABLE_TYPES and j.find("mimic") is None and j.get("name")
+    }
+
+
+def _held_values(
+    robot_path: Path, srdf_path: Path | None, joints: Sequence[str] | None, hold: Mapping[str, float] | None
+) -> dict[str, float] | None:
+    """Values of the non-planning joints: ``hold``, then the SRDF ``home`` state for the joints it
+    does not name (so planning the arm of the whole-body UVMS holds the vehicle where ``home``
+    hovers). ``None`` when nothing is held (every movable joint planned, no ``hold``)."""
+    if joints is None or srdf_path is None:
+        return dict(hold) if hold else None
+    movable = _movable_joints(robot_path)
+    out = {
+        name: value for name, value in read_group_state_values(srdf_path, "home").items()
+        if name not in joints and name in movable
+    }
+    out.update(hold or {})
+    return out

@@ -1,4 +1,4 @@
-"""Minimal SRDF reading: named joint states (``<group_state>``) and the links of a group.
+"""Minimal SRDF reading: named joint states (``<group_state>``), the links and the joints of a group.
 
 The ``<disable_collisions>`` entries are read here and applied by :mod:`ahmp_ompl.selfcollision`.
 """
@@ -38,6 +38,63 @@ def read_group_state(path: Path, name: str, robot: RobotModel) -> np.ndarray | N
                 except ValueError as exc:
                     raise InputError(f"SRDF {path}: group_state {name!r} joint {jname!r}: bad value {value!r}") from exc
     return q if found else None
+
+
+def _root(path: Path) -> ET.Element:
+    try:
+        return ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise InputError(f"cannot read SRDF {path}: {exc}") from exc
+
+
+def group_names(path: Path) -> tuple[str, ...]:
+    """Names of the SRDF's top-level ``<group>`` elements, in file order."""
+    return tuple(str(g.get("name")) for g in _root(path).findall("group") if g.get("name"))
+
+
+def read_group_joints(path: Path, name: str) -> tuple[str, ...] | None:
+    """The joints of SRDF group ``name`` in file order, subgroups (``<group name=..>`` inside a
+    group) expanded in place; ``None`` if there is no such group.
+
+    Raises:
+        InputError: the file cannot be read, or the groups nest in a cycle.
+    """
+    groups = {str(g.get("name")): g for g in _root(path).findall("group") if g.get("name")}
+
+    def expand(gname: str, seen: tuple[str, ...]) -> list[str]:
+        if gname in seen:
+            raise InputError(f"SRDF {path}: group {gname!r} contains itself ({' -> '.join((*seen, gname))})")
+        if gname not in groups:
+            raise InputError(f"SRDF {path}: group {seen[-1]!r} names unknown group {gname!r}")
+        out: list[str] = []
+        for el in groups[gname]:
+            if el.tag == "joint" and el.get("name"):
+                out.append(str(el.get("name")))
+            elif el.tag == "group" and el.get("name"):
+                out.extend(expand(str(el.get("name")), (*seen, gname)))
+        return out
+
+    if name not in groups:
+        return None
+    joints = expand(name, ())
+    return tuple(dict.fromkeys(joints))  # a joint listed twice is planned once
+
+
+def read_group_state_values(path: Path, name: str) -> dict[str, float]:
+    """``{joint: value}`` of every ``<group_state name=name>`` in the SRDF (all groups merged;
+    empty when there is none)."""
+    out: dict[str, float] = {}
+    for state in _root(path).iter("group_state"):
+        if state.get("name") != name:
+            continue
+        for joint in state.iter("joint"):
+            jname, value = joint.get("name"), joint.get("value")
+            if jname and value is not None:
+                try:
+                    out[jname] = float(value.split()[0])
+                except ValueError as exc:
+                    raise InputError(f"SRDF {path}: group_state {name!r} joint {jname!r}: bad value {value!r}") from exc
+    return out
 
 
 def read_group_links(path: Path, name: str, robot: RobotModel) -> tuple[str, ...] | None:

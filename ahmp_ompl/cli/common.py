@@ -319,10 +319,14 @@ def add_robot_args(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--scene",
         metavar="YAML",
-        help="obstacles (default: the shipped test tank with the default robot, no obstacles with --robot; "
+        help="obstacles (default: the shipped test tank with the default robot and urdf/uvms_wholebody.urdf, no "
+        "obstacles with another --robot; "
         "'none' for an empty scene)",
     )
     g.add_argument("--joints", metavar="J1,J2,..", help="planning joints (default: every movable joint)")
+    g.add_argument("--group", metavar="NAME", help="plan the joints of this SRDF group instead of --joints "
+                   "(e.g. arm, vehicle or uvms on urdf/uvms_wholebody.urdf); the other joints are held at the "
+                   "SRDF home state unless --hold names them")
     g.add_argument("--hold", metavar="J=V,..", help="values at which non-planning joints are held")
     g.add_argument(
         "--package-dir",
@@ -361,6 +365,7 @@ def problem_from_args(args: argparse.Namespace) -> Problem:
             scene,
             args.srdf,
             joints=names(args.joints),
+            group=getattr(args, "group", None),
             hold=parse_hold(args.hold),
             package_dirs=args.package_dir or None,
             backend=args.backend,

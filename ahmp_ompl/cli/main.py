@@ -109,7 +109,17 @@ def _add_plan_parser(sub: Any) -> None:
         metavar="X,Y,Z",
         help="goal end-effector position in the world frame, m (repeat for a goal sequence)",
     )
-    q.add_argument("--ee-link", metavar="LINK", help="end-effector link for --goal-xyz (default: tcp or the last link)")
+    q.add_argument(
+        "--goal-pose",
+        action="append",
+        metavar="X,Y,Z,QX,QY,QZ,QW",
+        help="goal end-effector pose (position, m, and orientation quaternion) in the world frame, solved by "
+        "whole-body IK (arm first, vehicle near its hover point; repeat for a goal sequence)",
+    )
+    q.add_argument("--goal-tolerance", metavar="M,RAD", help="position and orientation tolerance of the IK for "
+                   "--goal-pose (and --goal-xyz on a robot with vehicle joints) (default 0.001,0.01)")
+    q.add_argument("--ee-link", metavar="LINK", help="end-effector link for --goal-xyz/--goal-pose (default: tcp or "
+                   "the last link)")
     q.add_argument("--goals", metavar="FILE", help="YAML/JSON file with a goal sequence (a list of joint configurations, "
                    "or a mapping with a 'goals' list); combines with --goal")
     s = p.add_argument_group("planner")

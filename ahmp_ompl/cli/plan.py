@@ -16,6 +16,7 @@ from ..ik import solve_position_ik
 from ..ompl_planners import PlanResult, plan_with_ompl
 from ..results import Status
 from ..space import PlanningContext, Problem, check_text_file
+from ..wholebody_ik import WholeBodyIKOptions, pose_from_xyz_quat, solve_wholebody_ik
 from .ahmp import plan_legs_ahmp
 from .common import floats, world_to_root
 
@@ -45,12 +46,15 @@ def goals_from_args(problem: Problem, args: argparse.Namespace, start: np.ndarra
     ctx = problem.context
     joint_goals = list(args.goal or [])
     xyz_goals = list(args.goal_xyz or [])
+    pose_goals = list(getattr(args, "goal_pose", None) or [])
     file_goals = load_goals_file(args.goals, ctx.dof) if args.goals else []
-    if (joint_goals or file_goals) and xyz_goals:
-        raise InputError("give either --goal/--goals or --goal-xyz (each repeatable), not both")
-    if not joint_goals and not xyz_goals and not file_goals:
-        raise InputError("a goal is required: --goal Q1,Q2,.., --goals FILE or --goal-xyz X,Y,Z")
-    many = len(joint_goals) + len(xyz_goals) > 1
+    if sum(bool(g) for g in (joint_goals or file_goals, xyz_goals, pose_goals)) > 1:
+        raise InputError("give one kind of goal: --goal/--goals, --goal-xyz or --goal-pose (each repeatable)")
+    if not joint_goals and not xyz_goals and not file_goals and not pose_goals:
+        raise InputError("a goal is required: --goal Q1,Q2,.., --goals FILE, --goal-xyz X,Y,Z or "
+                         "--goal-pose X,Y,Z,QX,QY,QZ,QW")
+    ik_options = _ik_options(args)
+    many = len(joint_goals) + len(xyz_goals) + len(pose_goals) > 1
     goals: list[np.ndarray] = []
     for n, text in enumerate(joint_goals):
         what = f"goal {n + 1}" if many else "goal"
@@ -58,15 +62,38 @@ def goals_from_args(problem: Problem, args: argparse.Namespace, start: np.ndarra
     for n, q in enumerate(file_goals):
         goals.append(np.asarray(ctx.validate(q, f"goal {len(joint_goals) + n + 1} of {args.goals}")))
     reference = start
+    link = args.ee_link or ctx.robot.default_ee_link()
     for text in xyz_goals:
         xyz = floats(text, "--goal-xyz")
         if xyz.size != 3:
             raise InputError(f"--goal-xyz needs 3 values (x,y,z), got {xyz.size}: {text!r}")
-        link = args.ee_link or ctx.robot.default_ee_link()
-        sols = solve_position_ik(ctx.checker, link, world_to_root(problem, xyz), reference=reference, rng=args.seed)
+        if ctx.vehicle_joints:  # a vehicle: whole-body IK, arm first, vehicle near its hover point
+            sols = solve_wholebody_ik(ctx.checker, link, world_to_root(problem, xyz), reference=reference,
+                                      vehicle_joints=ctx.vehicle_joints, options=ik_options, rng=args.seed)
+        else:
+            sols = solve_position_ik(ctx.checker, link, world_to_root(problem, xyz), reference=reference,
+                                     rng=args.seed)
+        reference = np.asarray(sols[0])
+        goals.append(reference)
+    for text in pose_goals:
+        pose = pose_from_xyz_quat(floats(text, "--goal-pose"))
+        root = np.linalg.inv(ctx.scene.robot_pose.matrix()) @ pose
+        sols = solve_wholebody_ik(ctx.checker, link, root, reference=reference, vehicle_joints=ctx.vehicle_joints,
+                                  options=ik_options, rng=args.seed)
         reference = np.asarray(sols[0])
         goals.append(reference)
     return goals
+
+
+def _ik_options(args: argparse.Namespace) -> WholeBodyIKOptions:
+    """Whole-body IK options of ``--goal-tolerance POS,ANG`` (default 1 mm, 0.01 rad)."""
+    text = getattr(args, "goal_tolerance", None)
+    if text is None:
+        return WholeBodyIKOptions()
+    vals = floats(text, "--goal-tolerance")
+    if vals.size != 2 or not all(v > 0 for v in vals):
+        raise InputError(f"--goal-tolerance needs 2 positive values (metres, radians), got {text!r}")
+    return WholeBodyIKOptions(position_tolerance=float(vals[0]), orientation_tolerance=float(vals[1]))
 
 
 def plan_legs_ompl(

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..collision import CollisionChecker
 from ..errors import InputError, LimitsError
+from ..joint_limits import robot_limits
 from ..robot import RobotModel
 from ..space import PlanningContext
 from ..trajectory import (
@@ -107,8 +108,8 @@ def add_trajectory_args(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="verify at 1 kHz (limits, endpoints, stops, collisions with the other backend); exit 1 on failure",
     )
-    t.add_argument("--accel", metavar="A|A1,A2,..", help="acceleration limit(s), rad/s^2 or m/s^2 (default 1)")
-    t.add_argument("--jerk", metavar="J|J1,J2,..", help="jerk limit(s), rad/s^3 or m/s^3 (default 5)")
+    t.add_argument("--accel", metavar="A|A1,A2,..", help="acceleration limit(s), rad/s^2 or m/s^2 (default: <urdf stem>_joint_limits.yaml where it lists the joint, else 1)")
+    t.add_argument("--jerk", metavar="J|J1,J2,..", help="jerk limit(s), rad/s^3 or m/s^3 (default: the joint limits file, else 5)")
 
 
 def check_velocity_limits(robot: RobotModel) -> None:
@@ -156,10 +157,13 @@ def request_from_args(robot: RobotModel, args: argparse.Namespace) -> Trajectory
     kwargs: dict[str, Any] = {"mode": args.mode or "exact"}
     if args.rate is not None:
         kwargs["control_rate_hz"] = args.rate
-    for key, flag, text in (("max_acceleration", "--accel", args.accel), ("max_jerk", "--jerk", args.jerk)):
+    from_file = robot_limits(robot, TrajectoryOptions.max_acceleration, TrajectoryOptions.max_jerk)  # type: ignore[arg-type]
+    for n, (key, flag, text) in enumerate((("max_acceleration", "--accel", args.accel), ("max_jerk", "--jerk", args.jerk))):
         limit = _limit_values(robot, text, flag)
         if limit is not None:
             kwargs[key] = limit
+        elif from_file is not None:  # <urdf stem>_joint_limits.yaml (the whole-body UVMS's vehicle limits)
+            kwargs[key] = from_file[n]
     return TrajectoryRequest(
         options=TrajectoryOptions(**kwargs),
         trajectory=args.trajectory,
