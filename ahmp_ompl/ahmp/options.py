@@ -40,9 +40,13 @@ class AHMPOptions:
         caution_weight: when a cached primitive is refused because P(success | E) is below
             ``success_floor``, the replacement search weighs uncertainty by at least this much, so
             it looks for a safer motion instead of finding the same one again.
-        energy_weights: per-joint weights of the energy proxy sum_j c_j |dq_j| (default 1 each).
+        energy_weights: per-joint weights of the energy proxy sum_j c_j |dq_j| (default 1 each;
+            on a robot with vehicle joints, i.e. a context whose ``vehicle_joints`` are set from the
+            SRDF group ``vehicle``, the power-proxy weights of :mod:`ahmp_ompl.dofcost`: a metre of
+            vehicle travel costs ~40 radians of arm motion on the whole-body UVMS).
         velocity_limits: per-joint speeds for the execution-time estimate (default: the robot's
-            URDF limits with a context, else 1 each).
+            URDF limits with a context, else 1 each): the time weights 1 / v_j (the vehicle's
+            0.3-0.5 m/s against the arm's 0.52-0.87 rad/s on the whole-body UVMS).
         clearance_links: links whose distance to the obstacles is the clearance feature of the
             Bayesian network (default: every link). On the UVMS the arm's links
             (``robot.links_moved_by("axis_e")``): the hull's fixed horizontal gap to an obstacle

@@ -57,6 +57,7 @@ from ompl import geometric as og
 
 from .. import search
 from ..belief import BayesianNetwork, Observation, PathFeatures
+from ..dofcost import dof_costs
 from ..errors import ConfigurationError, OptionsError, PlanningError
 from ..hms import HeuristicMotionSpace, Primitive
 from ..ompl_state import array_to_state, state_to_array
@@ -166,9 +167,13 @@ class AHMP(ob.Planner):
         if o.clearance_links is not None and context is not None:
             for link in o.clearance_links:
                 context.robot.frame_id(link)  # UnknownNameError listing the links
+        energy = np.ones(n) if o.energy_weights is None else np.asarray(o.energy_weights, dtype=float)
+        vehicle = tuple(getattr(context, "vehicle_joints", ()) or ()) if context is not None else ()
+        if o.energy_weights is None and vehicle and context is not None and context.robot.dof == n:
+            # a vehicle: its DOFs cost its thrusters' power per unit travel (ahmp_ompl.dofcost)
+            energy = dof_costs(context.robot, vehicle).energy_weights()
         return CostWeights(
-            o.w_distance, o.w_energy, o.w_time,
-            np.asarray(o.energy_weights if o.energy_weights is not None else np.ones(n), dtype=float),
+            o.w_distance, o.w_energy, o.w_time, energy,
             np.asarray(vl if vl is not None else np.ones(n), dtype=float),
         )
 

@@ -62,7 +62,8 @@ def robot_under_test(ctx: PlanningContext, tool_link: str | None = None) -> Robo
     robot, checker = ctx.robot, ctx.exact_checker
     link = tool_link if tool_link is not None else robot.default_ee_link()
     robot.frame_id(link)  # an unknown link raises here, listing the links
-    mask = np.array([robot.joints[n].type != "prismatic" for n in robot.joint_names], dtype=bool)
+    vehicle = set(ctx.vehicle_joints)
+    mask = np.array([robot.joints[n].type != "prismatic" and n not in vehicle for n in robot.joint_names], dtype=bool)
     return RobotUnderTest(
         collides=checker.in_collision_displaced,
         tool_position=lambda q: robot.link_position(q, link),
