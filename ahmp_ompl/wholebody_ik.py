@@ -77,7 +77,7 @@ class WholeBodyIKOptions:
                 raise OptionsError(f"WholeBodyIKOptions.{name} must be an int >= 1, got {v!r}")
 
 
-def pose_from_xyz_quat(values: Sequence[float]) -> np.ndarray:
+def pose_from_xyz_quat(values: Sequence[float] | np.ndarray) -> np.ndarray:
     """4x4 pose from ``x, y, z, qx, qy, qz, qw`` (the quaternion is normalized).
 
     Raises:

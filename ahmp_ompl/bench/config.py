@@ -23,6 +23,8 @@ __all__ = [
     "PAPER_TABLE1_AHMP",
     "PAPER_TABLE1_RRT",
     "SMOKE",
+    "WHOLEBODY",
+    "WHOLEBODY_SMOKE",
     "BenchConfig",
     "get_config",
     "pos_int",
@@ -54,7 +56,9 @@ class BenchConfig:
     """One benchmark configuration (all validated; see the module docstring for the protocols).
 
     Attributes:
-        name: ``paper``, ``smoke`` or a user name.
+        name: ``paper``, ``smoke``, ``wholebody``, ``wholebody-smoke`` or a user name.
+        robot: ``uvms`` (heave + arm, the paper's 5-D space) or ``wholebody`` (the vehicle's x, y,
+            heave and yaw + arm, 8-D, with the goals of ``tank_wholebody_goals.yaml``).
         samples: Fig. 6 roadmap sizes (milestones).
         goal_counts: Fig. 6 prefixes of the goal sequence (its length is the largest).
         seeds: seeded runs per roadmap size (seeds ``--seed`` .. ``--seed + seeds - 1``).
@@ -77,6 +81,7 @@ class BenchConfig:
     """
 
     name: str
+    robot: str = "uvms"
     samples: tuple[int, ...] = (1000, 5000, 10000, 30000)
     goal_counts: tuple[int, ...] = (1, 5, 10, 20, 50)
     seeds: int = 5
@@ -101,6 +106,8 @@ class BenchConfig:
     def __post_init__(self) -> None:
         if not self.name or not isinstance(self.name, str):
             raise OptionsError("BenchConfig.name must be a non-empty string")
+        if self.robot not in ("uvms", "wholebody"):
+            raise OptionsError(f"BenchConfig.robot must be 'uvms' or 'wholebody', got {self.robot!r}")
         for name in ("samples", "goal_counts"):
             vals = getattr(self, name)
             if not vals or any(isinstance(v, bool) or not isinstance(v, int) or v < 1 for v in vals):
@@ -151,7 +158,22 @@ SMOKE = BenchConfig(
     table_goals=5, table_points=51, disturbance_samples=1000, disturbance_train_legs=4,
     disturbance_train_executions=2, disturbance_test_legs=4, disturbance_trials=5,
 )
-CONFIGS: dict[str, BenchConfig] = {c.name: c for c in (PAPER, SMOKE)}
+#: The paper's protocol in 8-D on the whole-body UVMS (vehicle x, y, heave, yaw + arm): AHMP vs OMPL
+#: PRM, RRT and RRTConnect at 5k / 10k / 30k milestones, the same outputs as ``paper``. Roadmaps in
+#: 8-D cost far more to grow than in 5-D (longer edges checked at a finer certified step: about
+#: 16 s per 1,000 milestones on this machine), hence fewer seeds and a 10k Table I.
+WHOLEBODY = BenchConfig(
+    "wholebody", robot="wholebody", samples=(5000, 10000, 30000), goal_counts=(1, 5, 10, 20), seeds=2,
+    seeds_at=((30000, 1),), table_samples=5000, table_tests=3, disturbance_samples=5000,
+    disturbance_train_legs=10, disturbance_test_legs=10, disturbance_trials=10,
+)
+#: The 8-D protocol at smoke size (a CI-sized run on the whole-body UVMS).
+WHOLEBODY_SMOKE = BenchConfig(
+    "wholebody-smoke", robot="wholebody", samples=(500,), goal_counts=(1, 5), seeds=1, table_samples=500,
+    table_tests=1, table_goals=5, table_points=51, disturbance_samples=500, currents=(("high", 0.6),),
+    disturbance_train_legs=2, disturbance_train_executions=2, disturbance_test_legs=2, disturbance_trials=3,
+)
+CONFIGS: dict[str, BenchConfig] = {c.name: c for c in (PAPER, SMOKE, WHOLEBODY, WHOLEBODY_SMOKE)}
 
 
 def get_config(name: str) -> BenchConfig:

@@ -24,7 +24,7 @@ from ompl import geometric as og
 from ..belief import BayesianNetwork
 from ..errors import InputError, PlanningError
 from ..planner import AHMP, AHMPOptions
-from ..resources import data_dir
+from ..resources import data_dir, default_scene
 from ..roadmap import Roadmap, RoadmapOptions, build_roadmap, connect
 from ..space import PlanningContext, SpaceOptions, load_problem
 from ..srdf import read_group_links
@@ -33,8 +33,10 @@ logger = logging.getLogger(__name__)
 
 __all__ = [
     "AHMP_BENCH_OPTIONS",
+    "BENCH_ROBOTS",
     "REACH_CONNECT_K",
     "TANK_GOALS_FILE",
+    "WHOLEBODY_GOALS_FILE",
     "Problem",
     "SharedRoadmap",
     "ablation_options",
@@ -48,6 +50,11 @@ __all__ = [
 
 #: Goal file shipped next to the tank scene (home + 10 goals, joint order of ``uvms.urdf``).
 TANK_GOALS_FILE = "tank_goals.yaml"
+#: The whole-body UVMS's goal file (home + 10 goals out of the arm's reach from home, joint order
+#: of ``uvms_wholebody.urdf``).
+WHOLEBODY_GOALS_FILE = "tank_wholebody_goals.yaml"
+#: The robots a benchmark can run on: name -> (URDF file in the data folder, goals file).
+BENCH_ROBOTS = {"uvms": ("uvms.urdf", TANK_GOALS_FILE), "wholebody": ("uvms_wholebody.urdf", WHOLEBODY_GOALS_FILE)}
 #: Roadmap vertices tried when checking that a configuration joins the roadmap (as the planners do).
 REACH_CONNECT_K = 10
 
@@ -60,12 +67,13 @@ REACH_CONNECT_K = 10
 AHMP_BENCH_OPTIONS = AHMPOptions(connect_k=5)
 
 
-def load_tank_goals(path: str | Path | None = None) -> tuple[np.ndarray, np.ndarray]:
+def load_tank_goals(path: str | Path | None = None, robot: str = "uvms") -> tuple[np.ndarray, np.ndarray]:
     """Home configuration (d,) and the goal configurations (n, d) of the tank scene.
 
-    ``path`` defaults to the shipped ``urdf/scenes/tank_goals.yaml``.
+    ``path`` defaults to the shipped goals of ``robot`` (:data:`BENCH_ROBOTS`:
+    ``urdf/scenes/tank_goals.yaml`` for the UVMS, ``tank_wholebody_goals.yaml`` for the whole body).
     """
-    file = Path(path) if path is not None else data_dir() / "scenes" / TANK_GOALS_FILE
+    file = Path(path) if path is not None else data_dir() / "scenes" / _bench_robot(robot)[1]
     with open(file, encoding="utf-8") as fh:
         data = yaml.safe_load(fh)
     try:
@@ -78,14 +86,26 @@ def load_tank_goals(path: str | Path | None = None) -> tuple[np.ndarray, np.ndar
     return home, goals
 
 
-def load_uvms_problem(resolution: float = SpaceOptions.motion_resolution) -> PlanningContext:
-    """The shipped UVMS (BlueROV2 Heavy + Alpha 5) in the tank scene, set up exactly as ``ahmp
-    plan`` sets it up (:func:`~ahmp_ompl.space.load_problem`: the SRDF's collision matrix and home).
+def _bench_robot(robot: str) -> tuple[str, str]:
+    try:
+        return BENCH_ROBOTS[robot]
+    except KeyError:
+        raise InputError(f"unknown bench robot {robot!r}; robots: {', '.join(BENCH_ROBOTS)}") from None
+
+
+def load_uvms_problem(resolution: float = SpaceOptions.motion_resolution, robot: str = "uvms",
+                      scene: str | Path | None = None) -> PlanningContext:
+    """The shipped UVMS (BlueROV2 Heavy + Alpha 5; ``robot="wholebody"``: with the vehicle's x, y,
+    heave and yaw) in the tank scene (or ``scene``), set up exactly as ``ahmp plan`` sets it up
+    (:func:`~ahmp_ompl.space.load_problem`: the SRDF's collision matrix and home).
 
     Args:
         resolution: joint-space motion-check step (rad / m), see :class:`SpaceOptions`.
+        robot: a name of :data:`BENCH_ROBOTS`.
+        scene: a scene file instead of the tank.
     """
-    return load_problem(resolution=resolution).context
+    urdf = None if robot == "uvms" else data_dir() / _bench_robot(robot)[0]
+    return load_problem(urdf, scene if scene is not None else default_scene(), resolution=resolution).context
 
 
 class SharedRoadmap:
@@ -158,13 +178,14 @@ class Problem:
     tank: np.ndarray
 
 
-def build_problem(options: RoadmapOptions, scene: str | Path | None = None) -> Problem:
+def build_problem(options: RoadmapOptions, scene: str | Path | None = None, robot: str = "uvms") -> Problem:
     """The UVMS problem (default: in the tank; ``scene``: another scene file, with the tank goals
     as ``tank`` all the same) with a freshly grown shared roadmap. The roadmap's search lists live
     for the whole task: they are frozen out of Python's cyclic garbage collector, whose full
-    passes over them would otherwise land in random timed queries."""
-    ctx = load_uvms_problem() if scene is None else load_problem(scene=scene).context
-    home, tank = load_tank_goals()
+    passes over them would otherwise land in random timed queries. ``robot``: a name of
+    :data:`BENCH_ROBOTS` (its goals are ``tank``)."""
+    ctx = load_uvms_problem(robot=robot, scene=scene)
+    home, tank = load_tank_goals(robot=robot)
     shared = SharedRoadmap.build(ctx, options)
     gc.collect()
     gc.freeze()

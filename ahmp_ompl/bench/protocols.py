@@ -141,7 +141,7 @@ def bench_ahmp_options(cfg: BenchConfig) -> AHMPOptions:
 
 def _problem(cfg: BenchConfig, samples: int, seed: int) -> Problem:
     return build_problem(RoadmapOptions(max_samples=samples, seed=seed, k_neighbors=cfg.k_neighbors,
-                                        connect_k=cfg.connect_k))
+                                        connect_k=cfg.connect_k), robot=cfg.robot)
 
 
 # --- Fig. 6 ---------------------------------------------------------------------------------------

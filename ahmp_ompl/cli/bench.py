@@ -64,7 +64,7 @@ def add_bench_subcommand(sub: Any) -> None:
         "writes results.csv, OMPL benchmark logs (+ benchmark.db for Planner Arena), figures and summary.md.",
     )
     b.add_argument("--config", choices=sorted(CONFIGS) + sorted(BN_CONFIGS), default="smoke",
-                   help="'paper' (the full protocol), 'smoke' (a small CI run), 'bn' (does the Bayesian network "
+                   help="'paper' (the full protocol), 'smoke' (a small CI run), 'wholebody' (the paper's protocol in 8-D on the whole-body UVMS: vehicle x, y, heave, yaw + arm; 5k/10k/30k), 'wholebody-smoke' (its small run), 'bn' (does the Bayesian network "
                    "change outcomes: the gap scene at three currents, bn_legs.csv + bn_summary.json) or "
                    "'bn-smoke' (a small bn run); default smoke")
     b.add_argument("--out", metavar="DIR", default=None, help="output folder (default: bench-<config>)")

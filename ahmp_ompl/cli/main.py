@@ -25,9 +25,10 @@ import yaml
 from ompl import util as ou
 
 from ..errors import AHMPError, InputError, StoreError
+from ..joint_limits import robot_limits
 from ..ompl_planners import PlanResult
 from ..planner import AHMP, AHMPOptions
-from ..resources import data_dir
+from ..resources import data_dir, wholebody_robot
 from ..space import Problem, load_problem, seed_ompl
 from ..trajectory import TrajectoryOptions
 from .ahmp import AHMP_PLAN_PATHS, add_ahmp_plan_args, add_store_subcommands, evidence_from_args
@@ -153,6 +154,8 @@ def _add_demo_parser(sub: Any) -> None:
     d.add_argument("--trajectory", metavar="OUT.json", help="write AHMP's trajectory (JointTrajectory JSON)")
     d.add_argument("--plot", metavar="OUT.png", help="plot AHMP's joint trajectory")
     d.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
+    d.add_argument("--wholebody", action="store_true", help="the whole-body UVMS (vehicle x, y, heave, yaw + arm) "
+                   "through goals across the tank that need vehicle motion")
     d.set_defaults(func=cmd_demo, paths=DEMO_PATHS)
 
 
@@ -246,8 +249,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------------- ahmp demo
-def _demo_goals(folder: Path) -> list[np.ndarray]:
-    doc = yaml.safe_load((folder / "scenes" / "tank_goals.yaml").read_text())
+def _demo_goals(folder: Path, wholebody: bool = False) -> list[np.ndarray]:
+    name = "tank_wholebody_goals.yaml" if wholebody else "tank_goals.yaml"
+    doc = yaml.safe_load((folder / "scenes" / name).read_text())
     return [np.asarray(g, dtype=float) for g in doc["goals"]]
 
 
@@ -284,17 +288,19 @@ def _demo_ahmp_pass(planner: AHMP, problem: Problem, goals: Sequence[np.ndarray]
 
 def run_demo(
     *, seed: int = 0, time_limit: float = 2.0, samples: int = 3000, trajectory: str | None = None,
-    plot: str | None = None, json_out: str | None = None,
+    plot: str | None = None, json_out: str | None = None, wholebody: bool = False,
 ) -> int:
     """The UVMS in the tank: home through the shipped goals with OMPL's RRTConnect, then with
     AHMP (roadmap grown by OMPL's PRM, first pass by search, second pass from the Heuristic
     Motion Space), and AHMP's sequence time-parameterized with Ruckig, verified at 1 kHz with the
-    other collision backend. Returns the exit code."""
+    other collision backend. ``wholebody``: the whole-body UVMS (vehicle x, y, heave, yaw + arm)
+    through goals across the tank that the arm cannot reach from home, the trajectory with the
+    vehicle's acceleration and jerk limits. Returns the exit code."""
     seed_ompl(seed)
     with quiet_third_party_logs():
-        problem = load_problem()
+        problem = load_problem(wholebody_robot() if wholebody else None)
     ctx = problem.context
-    goals = _demo_goals(data_dir())
+    goals = _demo_goals(data_dir(), wholebody)
     ctx.validate(problem.home, "home")
     t_all = time.perf_counter()
     print(f"UVMS demo: {ctx.robot.urdf_path.name} in scene {ctx.scene.name!r} ({len(ctx.scene)} obstacles), "
@@ -318,8 +324,13 @@ def run_demo(
         passes.append(part)
     report["ahmp"] = passes
     ok = bool(passes[-1]["ok"])
+    if wholebody and ok:
+        moved = max(float(np.abs(np.diff(p[:, :2], axis=0)).sum()) for p in last_paths)
+        print(f"  vehicle: largest horizontal travel of a leg {moved:.2f} m")
     if ok:
-        request = TrajectoryRequest(TrajectoryOptions(mode="blend", control_rate_hz=DEMO_RATE_HZ),
+        limits = robot_limits(ctx.robot, 1.0, 5.0)  # the vehicle's limits on the whole-body UVMS
+        extra: dict[str, Any] = {} if limits is None else {"max_acceleration": limits[0], "max_jerk": limits[1]}
+        request = TrajectoryRequest(TrajectoryOptions(mode="blend", control_rate_hz=DEMO_RATE_HZ, **extra),
                                     trajectory=trajectory, plot=plot, verify=True, label="ahmp (blend)")
         report["trajectory"] = write_trajectory(ctx, last_paths, request)
         ok = bool(report["trajectory"]["verified"])
@@ -335,7 +346,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     if args.samples < 1:
         raise InputError(f"--samples must be >= 1, got {args.samples}")
     return run_demo(seed=args.seed, time_limit=args.time, samples=args.samples, trajectory=args.trajectory,
-                    plot=args.plot, json_out=args.json)
+                    plot=args.plot, json_out=args.json, wholebody=args.wholebody)
 
 
 # ---------------------------------------------------------------------------- entry points
