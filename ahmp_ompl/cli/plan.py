@@ -49,7 +49,7 @@ def goals_from_args(problem: Problem, args: argparse.Namespace, start: np.ndarra
     pose_goals = list(getattr(args, "goal_pose", None) or [])
     file_goals = load_goals_file(args.goals, ctx.dof) if args.goals else []
     if sum(bool(g) for g in (joint_goals or file_goals, xyz_goals, pose_goals)) > 1:
-        raise InputError("give one kind of goal: --goal/--goals, --goal-xyz or --goal-pose (each repeatable)")
+        raise InputError("give one kind of goal: --goal/--goals, --goal-xyz or --goal-pose (each repeatable), not both")
     if not joint_goals and not xyz_goals and not file_goals and not pose_goals:
         raise InputError("a goal is required: --goal Q1,Q2,.., --goals FILE, --goal-xyz X,Y,Z or "
                          "--goal-pose X,Y,Z,QX,QY,QZ,QW")
