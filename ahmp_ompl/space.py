@@ -20,6 +20,7 @@ import dataclasses
 import logging
 import math
 import os
+import xml.etree.ElementTree as ET
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,10 +40,19 @@ from .errors import (
     SceneError,
     UnknownNameError,
 )
-from .resources import default_robot, default_scene
-from .robot import RobotModel
+from .resources import default_robot, default_scene, wholebody_robot
+from .robot import PLANNABLE_TYPES, RobotModel
 from .scene import Scene
-from .srdf import choose_home, find_srdf, read_group_links, read_group_states
+from .srdf import (
+    HOME_STATE_NAMES,
+    choose_home,
+    find_srdf,
+    group_names,
+    read_group_joints,
+    read_group_links,
+    read_group_state_values,
+    read_group_states,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -125,6 +135,9 @@ class PlanningContext:
         collision: collision-checker options (backend, pair filters).
         options: space options (motion resolution).
         reference: a collision-free rest configuration (see :class:`CollisionChecker`).
+        vehicle_joints: the planning joints that move a vehicle (the SRDF group ``vehicle``):
+            whole-body IK keeps them near their reference and the default per-DOF cost weights
+            charge them the vehicle's power (:mod:`ahmp_ompl.dofcost`). Empty for a fixed-base arm.
     """
 
     def __init__(
@@ -135,8 +148,14 @@ class PlanningContext:
         collision: CollisionOptions | None = None,
         options: SpaceOptions | None = None,
         reference: np.ndarray | None = None,
+        vehicle_joints: Sequence[str] = (),
     ) -> None:
         self.robot = robot
+        unknown = [j for j in vehicle_joints if j not in robot.joint_names]
+        if unknown:
+            raise UnknownNameError("planning joint", unknown[0], robot.joint_names)
+        #: planning joints that move the vehicle (see ``vehicle_joints`` above)
+        self.vehicle_joints: tuple[str, ...] = tuple(vehicle_joints)
         self.scene = scene if scene is not None else Scene(name="empty")
         self.options = options or SpaceOptions()
         coll = collision or CollisionOptions()
@@ -296,6 +315,7 @@ class Problem:
         srdf: the SRDF used (disabled collision pairs, group states), ``None`` without one.
         home_name: the name of the group state ``home`` is, ``None`` for the rest configuration.
         named_states: every SRDF group state by name (planning configurations, not yet validated).
+        group: the SRDF planning group the joints came from, ``None`` when not given.
     """
 
     context: PlanningContext
@@ -304,6 +324,7 @@ class Problem:
     srdf: Path | None
     home_name: str | None = None
     named_states: Mapping[str, np.ndarray] = dataclasses.field(default_factory=dict)
+    group: str | None = None
 
 
 def check_text_file(path: str | os.PathLike[str], what: str, error: type[InputError] = InputError) -> Path:
@@ -335,6 +356,7 @@ def load_problem(
     srdf: str | os.PathLike[str] | None = None,
     *,
     joints: Sequence[str] | None = None,
+    group: str | None = None,
     hold: Mapping[str, float] | None = None,
     package_dirs: Sequence[str] | None = None,
     backend: Literal["coal", "fcl"] = "coal",
@@ -346,11 +368,14 @@ def load_problem(
     Args:
         urdf: the robot; ``None``: the shipped BlueROV2 Heavy + Alpha 5 UVMS.
         scene: a scene YAML file or a :class:`Scene`; ``None``: the shipped test tank with the
-            default robot, an empty scene with any other.
+            default robot and the shipped whole-body UVMS, an empty scene with any other.
         srdf: disabled collision pairs, the group states and the ``clearance`` group; ``None``:
             the SRDF :func:`~ahmp_ompl.srdf.find_srdf` finds (next to the URDF, ``../srdf/``...).
         joints: planning joints (default: every movable joint).
-        hold: values at which non-planning joints are held.
+        group: an SRDF planning group whose joints are planned (``<group>`` of joints and
+            subgroups, e.g. ``arm``, ``vehicle``, ``uvms`` of the whole-body UVMS); not with ``joints``.
+        hold: values at which non-planning joints are held; joints it does not name are held at
+            the SRDF default start state's values (``home``, ``ready``, ``default``) (else 0 clipped into their limits).
         package_dirs: folders in which ``package://`` URIs are resolved.
         backend: collision backend, ``"coal"`` or ``"fcl"``.
         resolution: joint-space step between validity checks along motions, rad.
@@ -361,24 +386,43 @@ def load_problem(
             (the message names the file).
     """
     robot_path = check_text_file(urdf, "URDF", RobotModelError) if urdf is not None else default_robot()
-    robot = RobotModel.from_urdf(robot_path, joints=joints, fixed_values=hold, package_dirs=package_dirs)
+    srdf_path = check_text_file(srdf, "SRDF") if srdf is not None else find_srdf(robot_path)
+    has_srdf = srdf_path is not None and srdf_path.is_file()
+    if group is not None:
+        if joints is not None:
+            raise InputError("give either planning joints or a planning group, not both")
+        found = read_group_joints(srdf_path, group) if srdf_path is not None and has_srdf else None
+        if not found:
+            if srdf_path is not None and has_srdf:
+                known = tuple(g for g in group_names(srdf_path) if read_group_joints(srdf_path, g))
+                where = f"SRDF {srdf_path.name}"
+            else:
+                known, where = (), f"no SRDF found for {robot_path.name} (give one)"
+            raise UnknownNameError(f"planning group (with joints) in {where}", group, known)
+        joints = found
+    robot = RobotModel.from_urdf(
+        robot_path, joints=joints, fixed_values=_held_values(robot_path, srdf_path if has_srdf else None, joints, hold),
+        package_dirs=package_dirs,
+    )
     if isinstance(scene, Scene):
         world = scene
     elif scene is not None:
         world = Scene.from_yaml(check_text_file(scene, "scene", SceneError))
     else:
-        world = Scene.from_yaml(default_scene()) if urdf is None else Scene(name="empty")
-    srdf_path = check_text_file(srdf, "SRDF") if srdf is not None else find_srdf(robot_path)
+        shipped_uvms = urdf is None or robot_path.resolve() == wholebody_robot().resolve()
+        world = Scene.from_yaml(default_scene()) if shipped_uvms else Scene(name="empty")
     home = clearance = home_name = None
     states: dict[str, np.ndarray] = {}
-    if srdf_path is not None and srdf_path.is_file():
-        found = read_group_states(srdf_path, robot)
-        states = {name: q for name, (q, _) in found.items()}
-        home_name = choose_home(found)
+    vehicle: tuple[str, ...] = ()
+    if has_srdf:
+        assert srdf_path is not None
+        found_states = read_group_states(srdf_path, robot)
+        states = {name: q for name, (q, _) in found_states.items()}
+        home_name = choose_home(found_states)
         home = states[home_name] if home_name is not None else None
         clearance = read_group_links(srdf_path, "clearance", robot)
+        vehicle = tuple(j for j in (read_group_joints(srdf_path, "vehicle") or ()) if j in robot.joint_names)
         logger.info("SRDF %s: group states %s; default start %r", srdf_path, list(states), home_name)
-    has_srdf = srdf_path is not None and srdf_path.is_file()
     reference = home if home is not None else robot.home()
     collision = CollisionOptions(backend=backend, srdf=srdf_path if has_srdf else None)
     if padding is not None:
@@ -389,6 +433,7 @@ def load_problem(
         collision=collision,
         options=SpaceOptions(motion_resolution=resolution),
         reference=reference,
+        vehicle_joints=vehicle,
     )
     return Problem(
         context=ctx,
@@ -397,4 +442,35 @@ def load_problem(
         srdf=srdf_path if has_srdf else None,
         home_name=home_name,
         named_states=states,
+        group=group,
     )
+
+
+def _movable_joints(robot_path: Path) -> set[str]:
+    """Names of the URDF's plannable (1-DOF, non-mimic) joints, read without building a model."""
+    try:
+        root = ET.parse(robot_path).getroot()
+    except (ET.ParseError, OSError):
+        return set()  # RobotModel.from_urdf has already named what is wrong with the file
+    return {
+        str(j.get("name")) for j in root.iter("joint")
+        if j.get("type") in PLANNABLE_TYPES and j.find("mimic") is None and j.get("name")
+    }
+
+
+def _held_values(
+    robot_path: Path, srdf_path: Path | None, joints: Sequence[str] | None, hold: Mapping[str, float] | None
+) -> dict[str, float] | None:
+    """Values of the non-planning joints: ``hold``, then the SRDF ``home`` state for the joints it
+    does not name (so planning the arm of the whole-body UVMS holds the vehicle where ``home``
+    hovers). ``None`` when nothing is held (every movable joint planned, no ``hold``)."""
+    if joints is None or srdf_path is None:
+        return dict(hold) if hold else None
+    movable = _movable_joints(robot_path)
+    # the first named default start (home, ready, default) that sets any joint holds the others
+    values = next(
+        (v for v in (read_group_state_values(srdf_path, n) for n in HOME_STATE_NAMES) if v), {}
+    )
+    out = {name: value for name, value in values.items() if name not in joints and name in movable}
+    out.update(hold or {})
+    return out
