@@ -45,11 +45,13 @@ from pathlib import Path
 from ompl import util as ou
 
 from ahmp_ompl import bench as ex
+from ahmp_ompl.bench.planners import legs_of
+from ahmp_ompl.bench.prm_split import ompl_prm_split_leg, summarize_splits
 from ahmp_ompl.jsonutil import jsonable
 from ahmp_ompl.roadmap import RoadmapOptions
 
-#: Targets of issue 3 (item 8).
-TARGET_W1, TARGET_W2, TARGET_W3 = 20.0, 3.0, 1.0 / 1.5
+#: Targets, on the OMPL PRM / AHMP ratio of the mean query times (W3: of the means and of the p95s).
+TARGET_W1, TARGET_W2, TARGET_W3 = 20.0, 5.0, 1.0
 TARGET_COST = 1.10
 #: Quick mode: a small roadmap and short workloads (finishes in well under a minute).
 QUICK_SAMPLES = 3000
@@ -67,6 +69,24 @@ def _ratio(r: dict[str, float], key: str) -> str:
     return f"{r[key]:.2f}x [{r[key + '_lo']:.2f}, {r[key + '_hi']:.2f}]"
 
 
+def prm_split_pass(ctx: object, store: Path | None, options: RoadmapOptions, home: object, warm_goal: object,
+                   workloads: list[ex.Workload], time_limit: float) -> dict[str, dict[str, float]]:
+    """The split of OMPL PRM's query time (:mod:`ahmp_ompl.bench.prm_split`) on a second ``og.PRM``
+    replayed from ``store``, answering the warm-up query and then the scored legs of every
+    workload in the timed run's order (so its graph grows as the timed one's did); ``{}`` without
+    a store."""
+    if store is None:
+        return {}
+    second = ex.SharedRoadmap.from_store(ctx, store, options)  # type: ignore[arg-type]
+    ompl_prm_split_leg(second, ctx, home, warm_goal, time_limit)  # type: ignore[arg-type]
+    out = {}
+    for w in workloads:
+        legs = legs_of(w.test_start, w.goals)
+        out[w.name] = summarize_splits([ompl_prm_split_leg(second, ctx, s, g, time_limit)  # type: ignore[arg-type]
+                                        for s, g in legs])
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--samples", type=int, default=30000, help="roadmap milestones (default 30000)")
@@ -80,6 +100,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="roadmap vertices tried when connecting a start or goal")
     ap.add_argument("--ompl-time-limit", type=float, default=ex.OMPL_QUERY_TIME_LIMIT_S,
                     help="budget of one OMPL PRM query, s")
+    ap.add_argument("--store", type=Path, default=None,
+                    help="take the roadmap from this store (`ahmp roadmap build --samples N --seed S "
+                         "--store FILE`) instead of growing it")
     ap.add_argument("--no-bn", action="store_true", help="skip the Bayesian-network experiment")
     ap.add_argument("-v", "--verbose", action="store_true")
     args = ap.parse_args(argv)
@@ -99,11 +122,16 @@ def main(argv: list[str] | None = None) -> int:
     ctx = ex.load_uvms_problem()
     home, tank_goals = ex.load_tank_goals()
     goals = tank_goals[:n_goals]
-    shared = ex.SharedRoadmap.build(ctx, RoadmapOptions(max_samples=samples, seed=args.seed,
-                                                        connect_k=args.connect_k))
+    rm_options = RoadmapOptions(max_samples=samples, seed=args.seed, connect_k=args.connect_k)
+    if args.store is not None:
+        shared = ex.SharedRoadmap.from_store(ctx, args.store, rm_options)
+        how = f"loaded from {args.store} and replayed into OMPL's PRM in {shared.build_time_s:.1f} s"
+    else:
+        shared = ex.SharedRoadmap.build(ctx, rm_options)
+        how = f"built once in {shared.build_time_s:.1f} s (OMPL PRM growth + export)"
     rm = shared.roadmap
     print(f"roadmap: {rm.n_vertices} milestones, {rm.n_edges} edges, {rm.n_components} components, "
-          f"built once in {shared.build_time_s:.1f} s (OMPL PRM growth + export, seed {args.seed})")
+          f"{how}, seed {args.seed}")
     ex.warm_up(ctx, shared, home, tank_goals[2])
     # The long-lived objects (roadmap, planners, OMPL wrappers) live for the whole run: freeze them
     # out of the cyclic garbage collector, whose full passes over them would otherwise land in
@@ -125,10 +153,11 @@ def main(argv: list[str] | None = None) -> int:
             if rec.path is not None and not ctx.path_is_valid(rec.path):
                 invalid[rec.planner] = invalid.get(rec.planner, 0) + 1
     summaries = [r.summary() for r in results]
+    splits = prm_split_pass(ctx, args.store, rm_options, home, tank_goals[2], workloads, args.ompl_time_limit)
 
     print()
-    print("| workload | legs | AHMP median / p95 ms | A* HMS off median / p95 ms | OMPL PRM median / p95 ms "
-          "| PRM / AHMP (median) | AHMP cost / optimum median, max | PRM cost / optimum median, max "
+    print("| workload | legs | AHMP mean / median / p95 ms | ablation mean / median / p95 ms "
+          "| OMPL PRM mean / median / p95 ms | PRM / AHMP (median) | AHMP cost / optimum median, max | PRM cost / optimum median, max "
           "| success AHMP / A* / PRM | AHMP sources (reuse/direct/highway/search) "
           "| median expansions AHMP / A* |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
@@ -136,8 +165,9 @@ def main(argv: list[str] | None = None) -> int:
         a, b, o = s["ahmp"], s["astar"], s["ompl_prm"]
         src = a.get("sources", {})
         srcs = "/".join(str(src.get(k, 0)) for k in ("reuse", "direct", "highway", "search"))
-        print(f"| {s['workload']} | {a['n']} | {_ms(a['median_s'])} / {_ms(a['p95_s'])} "
-              f"| {_ms(b['median_s'])} / {_ms(b['p95_s'])} | {_ms(o['median_s'])} / {_ms(o['p95_s'])} "
+        print(f"| {s['workload']} | {a['n']} | {_ms(a['mean_s'])} / {_ms(a['median_s'])} / {_ms(a['p95_s'])} "
+              f"| {_ms(b['mean_s'])} / {_ms(b['median_s'])} / {_ms(b['p95_s'])} "
+              f"| {_ms(o['mean_s'])} / {_ms(o['median_s'])} / {_ms(o['p95_s'])} "
               f"| {s['speedup_median']:.1f}x | {a['rel_cost_median']:.3f}, {a['rel_cost_max']:.3f} "
               f"| {o['rel_cost_median']:.3f}, {o['rel_cost_max']:.3f} "
               f"| {_pct(a['success_rate'])} / {_pct(b['success_rate'])} / {_pct(o['success_rate'])} "
@@ -156,6 +186,18 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{s['workload']}: {s['description']}; OMPL PRM milestones {s['ompl_milestones_before']} -> "
               f"{s['ompl_milestones_after']}; mean-time ratio PRM / AHMP {s['speedup_mean']:.1f}x")
     print(f"paths failing the dense re-check: {invalid or 'none'}")
+    if splits:
+        print()
+        print("Where OMPL PRM's query time goes (a second og.PRM replayed from the store answers the same legs "
+              "in the same order, every check timed; means per leg, ms; states = collision checks):")
+        print()
+        print("| workload | instrumented total | setup | connect start + goal (states) | search: A* thread while "
+              "growing | of which growth checks (states, new milestones) |")
+        print("|---|---|---|---|---|---|")
+        for name, sp in splits.items():
+            print(f"| {name} | {_ms(sp['total_s'])} | {_ms(sp['setup_s'])} | {_ms(sp['connect_s'])} "
+                  f"({sp['connect_states']:.0f}) | {_ms(sp['search_s'])} | {_ms(sp['growth_s'])} "
+                  f"({sp['growth_states']:.0f}, {sp['growth_milestones']:.1f}) |")
 
     bn = None
     if not args.no_bn:
@@ -172,9 +214,10 @@ def main(argv: list[str] | None = None) -> int:
     w1, w2, w3 = summaries
     costs_ok = all(s["ahmp"]["rel_cost_median"] <= TARGET_COST for s in summaries)
     checks = [
-        ("W1 AHMP >= 20x faster than OMPL PRM (median)", w1["speedup_median"] >= TARGET_W1),
-        ("W2 AHMP >= 3x faster than OMPL PRM (median)", w2["speedup_median"] >= TARGET_W2),
-        ("W3 AHMP no slower than 1.5x OMPL PRM (median ratio >= 0.67)", w3["speedup_median"] >= TARGET_W3),
+        ("W1 AHMP >= 20x faster than OMPL PRM (ratio of means)", w1["vs_ompl_prm"]["mean"] >= TARGET_W1),
+        ("W2 AHMP >= 5x faster than OMPL PRM (ratio of means)", w2["vs_ompl_prm"]["mean"] >= TARGET_W2),
+        ("W3 AHMP at least as fast as OMPL PRM (ratio of means and of p95s >= 1)",
+         min(w3["vs_ompl_prm"]["mean"], w3["vs_ompl_prm"]["p95"]) >= TARGET_W3),
         ("AHMP at least as fast as OMPL PRM on every workload (mean, median and p95)",
          all(min(s["vs_ompl_prm"][k] for k in ("mean", "median", "p95")) >= 1.0 for s in summaries)),
         ("AHMP path cost <= 1.10x roadmap optimum (median, each workload)", costs_ok),
@@ -205,6 +248,7 @@ def main(argv: list[str] | None = None) -> int:
                                         for k in ("train", "ahmp", "ablation", "ompl")} for r in results},
             "workload_goals": {r.workload.name: r.workload.to_dict() for r in results},
             "invalid_paths": invalid,
+            "ompl_prm_split": splits,
             "bn": None if bn is None else bn.summary(),
             "targets": {label: ok for label, ok in checks},
             "total_time_s": total,

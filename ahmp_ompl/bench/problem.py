@@ -21,13 +21,15 @@ import yaml
 from ompl import base as ob
 from ompl import geometric as og
 
+from ..ahmp.persistence import problem_fingerprint
 from ..belief import BayesianNetwork
-from ..errors import InputError, PlanningError
+from ..errors import InputError, OptionsError, PlanningError
 from ..planner import AHMP, AHMPOptions
 from ..resources import data_dir
-from ..roadmap import Roadmap, RoadmapOptions, build_roadmap, connect
+from ..roadmap import Roadmap, RoadmapBuilder, RoadmapOptions, build_roadmap, connect
 from ..space import PlanningContext, SpaceOptions, load_problem
 from ..srdf import read_group_links
+from ..store import ExperienceStore
 
 logger = logging.getLogger(__name__)
 
@@ -118,6 +120,46 @@ class SharedRoadmap:
         logger.info("shared roadmap: %d vertices, %d edges, %d components in %.2f s",
                     roadmap.n_vertices, roadmap.n_edges, roadmap.n_components, elapsed)
         return cls(roadmap, prm, elapsed, options)
+
+    @classmethod
+    def from_store(cls, ctx: PlanningContext, path: str | Path, options: RoadmapOptions) -> SharedRoadmap:
+        """The roadmap saved in the experience store ``path`` (``ahmp roadmap build --store``),
+        given to a fresh ``og.PRM`` by replay (:meth:`RoadmapBuilder.resume`: the stored milestones
+        and edges are handed to PRM without validity or collision checks), so that OMPL's PRM
+        answers from exactly the graph AHMP searches. ``build_time_s`` is the load + replay time.
+
+        Raises:
+            InputError: the store holds no roadmap, or one grown with other ``seed`` /
+                ``k_neighbors`` / ``max_samples`` than ``options``, or without its resume state.
+        """
+        t0 = time.perf_counter()
+        store = ExperienceStore(path, problem_fingerprint(ctx.si, ctx), create=False)
+        try:
+            stored = store.load_roadmap()
+        finally:
+            store.close()
+        if stored is None:
+            raise InputError(f"{path} holds no roadmap; build one with `ahmp roadmap build --store {path}`")
+        arrays, meta = stored
+        resume = meta.get("resume")
+        if resume is None or int(meta.get("max_samples", -1)) != options.max_samples:
+            raise InputError(f"{path}: the roadmap was grown with max_samples {meta.get('max_samples')} "
+                             f"(resume state {'present' if resume else 'missing'}); asked for "
+                             f"{options.max_samples}")
+        stored_rm = Roadmap.from_arrays(arrays)
+        try:
+            builder = RoadmapBuilder.resume(ctx.si, options, stored_rm, resume)
+        except OptionsError as exc:
+            raise InputError(f"{path}: {exc}") from None
+        roadmap = builder.grow(target=stored_rm.n_vertices)
+        if roadmap.n_edges != stored_rm.n_edges or not np.array_equal(roadmap.vertices, stored_rm.vertices):
+            raise InputError(f"{path}: replaying the stored roadmap gave {roadmap.n_vertices} vertices / "
+                             f"{roadmap.n_edges} edges, the store holds {stored_rm.n_vertices} / "
+                             f"{stored_rm.n_edges}")
+        elapsed = time.perf_counter() - t0
+        logger.info("shared roadmap from %s: %d vertices, %d edges in %.2f s (load + replay)",
+                    path, roadmap.n_vertices, roadmap.n_edges, elapsed)
+        return cls(roadmap, builder.prm, elapsed, options)
 
     @property
     def milestones(self) -> int:
