@@ -32,8 +32,9 @@ Compile time: the kernels are compiled with ``cache=True`` (numba's on-disk cach
 file, or numba's user cache directory if that is read-only). :func:`warm` imports numba, loads
 (or compiles: about 3.7 s once per installation) the kernels and runs them on a two-vertex graph
 with the argument types real searches use (about 0.8-1.0 s from the cache, 0.4-0.6 s of it
-numba's import). :class:`~ahmp_ompl.ahmp.AHMP` starts it in a background thread when a roadmap
-is installed, so that an answer from memory does not wait for it, and waits for it in ``setup()``
+numba's import). :class:`~ahmp_ompl.ahmp.AHMP` starts it in a background thread once the first
+query on a new roadmap is answered, so that an answer from memory neither waits for it nor shares
+the GIL with it (numba's import is Python code), and waits for it in ``setup()``
 and ``clear()`` (OMPL's untimed steps), so that no timed solve pays for it; a search that comes
 before it is done waits for it. numba is imported only then, not by ``import ahmp_ompl``.
 """

@@ -71,3 +71,37 @@ def test_prm_split_phases_add_up_and_instrumentation_is_removed(ctx, stored):
     summary = summarize_splits(splits)
     assert summary["legs"] == 2
     assert summary["connect_share"] + summary["search_share"] + summary["setup_share"] == pytest.approx(1.0)
+
+
+CHILD = r"""
+import sys, threading
+import numpy as np
+from ahmp_ompl import AHMP, AHMPOptions, load_problem
+ctx = load_problem().context
+planner = AHMP(ctx.si, AHMPOptions(store=sys.argv[1], max_samples=int(sys.argv[2]), seed=0), context=ctx)
+busy = any(t.name == "ahmp-prepare" for t in threading.enumerate()) or "numba" in sys.modules
+res = planner.query(np.array(eval(sys.argv[3])), np.array(eval(sys.argv[4])))
+planner.setup()
+print(busy, res.source.value, "numba" in sys.modules)
+import os
+os._exit(0)
+"""
+
+
+def test_store_answer_from_memory_does_not_wait_for_numba(ctx, stored, tmp_path):
+    """A new process opening a store starts nothing compiled before its first answer (an answer
+    from memory shares the GIL with nobody); setup() then has the compiled search loaded."""
+    import shutil
+    import subprocess
+    import sys
+
+    path, rm = stored
+    copy = tmp_path / "copy.ahmp"
+    shutil.copyfile(path, copy)
+    a, b = rm.vertices[0], rm.vertices[rm.indices[rm.indptr[0]]]
+    planner = AHMP(ctx.si, AHMPOptions(store=copy, max_samples=SAMPLES, seed=0), context=ctx)
+    assert planner.query(a, b).solved  # cached in the store
+    planner.close()
+    out = subprocess.run([sys.executable, "-c", CHILD, str(copy), str(SAMPLES), repr(a.tolist()), repr(b.tolist())],
+                         capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "reuse", "True"]

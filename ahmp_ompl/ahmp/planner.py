@@ -148,6 +148,8 @@ class AHMP(ob.Planner):
         self._weights = self._cost_weights(context)
         self._clearance = ClearanceOracle(self._clearance_fn())
         self._store: PlannerStore | None = None
+        #: a roadmap whose search structures are not being prepared yet (see _install_roadmap)
+        self._unprepared: Roadmap | None = None
         if self.options.store is not None:
             self._open_store()
         elif self.options.roadmap is not None:
@@ -250,7 +252,7 @@ class AHMP(ob.Planner):
     def setup(self) -> None:
         """OMPL's configuration step (``SimpleSetup.setup``, ``Benchmark``'s "configuring
         planners"): also waits until the compiled search is loaded and the roadmap's k-d tree
-        built (both started in the background when a roadmap is installed), so that no timed
+        built (both started in the background after the first query on a roadmap), so that no timed
         solve pays for them."""
         super().setup()
         self._prepare_now()
@@ -258,6 +260,7 @@ class AHMP(ob.Planner):
     def _prepare_now(self) -> None:
         """The compiled search and the roadmap's k-d tree, ready now (waits for a background
         preparation that is still running)."""
+        self._unprepared = None
         search.warm()
         if self.roadmap is not None:
             self.roadmap.prepare()
@@ -343,6 +346,9 @@ class AHMP(ob.Planner):
         res = replace(res, time_s=time.perf_counter() - t0, checks=self._checks() - checks0)
         self.history.append(res)
         self._flush()
+        if self._unprepared is not None:
+            _prepare_in_background(self._unprepared)  # ready for the searches of the next queries
+            self._unprepared = None
         logger.debug(
             "%s query: %s via %s, %d expansions, %.2f ms",
             self.getName(), res.status, res.source, res.expansions, res.time_s * 1e3,
@@ -822,7 +828,10 @@ class AHMP(ob.Planner):
         self.prm = prm
         self._validity = RoadmapValidity(roadmap.n_vertices, roadmap.indices.size, now, trusted=trusted)
         self._edge_costs = None
-        _prepare_in_background(roadmap)  # ready for searches while the planner answers from memory
+        # The compiled search and the k-d tree are prepared in the background once the next query
+        # has been answered (query()): an answer from memory does not compete with numba's import
+        # for the GIL; a search that comes first prepares what it needs itself.
+        self._unprepared = roadmap
 
     def _validity_for(self, world: int) -> RoadmapValidity:
         assert self._validity is not None
