@@ -34,7 +34,6 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 import pinocchio as pin
@@ -91,6 +90,9 @@ class CollisionMatrix:
 
     def to_srdf(self, robot_name: str) -> str:
         """An SRDF document holding one ``<disable_collisions>`` entry per disabled pair."""
+        # deferred: xml.sax.saxutils imports urllib.request (http, ssl, email), which no query needs
+        from xml.sax.saxutils import quoteattr  # noqa: PLC0415
+
         lines = [
             '<?xml version="1.0"?>',
             f"<!-- Self-collision matrix: adjacent links, pairs colliding in all of {self.samples} random "
