@@ -12,14 +12,15 @@ Then ``--runs`` fresh Python processes each measure, in order:
   OMPL, pinocchio, coal);
 * ``load_problem()``: the URDF, SRDF, scene and collision model;
 * opening the store: ``AHMP(..., AHMPOptions(store=...))`` reads the roadmap, the HMS and the
-  network, and loads the compiled search (numba's cached kernels; their share is reported);
+  network (the compiled search is loaded in the background after the first answer; its load
+  time is reported);
 * the first query, home -> goal 0, answered from memory (``planner.query``);
 * the same query through OMPL: ``SimpleSetup.solve(ob.timedPlannerTerminationCondition(1.0))``;
 * a second query, goal 0 -> a goal whose straight motion collides (a search): it waits for the
   compiled search if its background load is not done yet;
-* then, warm, the cached answer home -> goal 0 three ways (median of 25 calls each):
-  ``planner.query``, ``ss.solve(ob.timedPlannerTerminationCondition(1.0))`` and
-  ``ss.solve(1.0)``.
+* then, warm, the cached answer home -> goal 0 three ways: ``planner.query`` and
+  ``ss.solve(ob.timedPlannerTerminationCondition(1.0))`` (median and p95 of 200 calls each) and
+  ``ss.solve(1.0)`` (median of 25).
 
 Also the wall time of ``ahmp plan --planner ahmp --store ... --goal ...`` (the whole command).
 
@@ -72,16 +73,17 @@ status = ss.solve(ob.timedPlannerTerminationCondition(float(sys.argv[3])))
 t7 = time.perf_counter()
 new = planner.query(goals[0], goals[int(sys.argv[4])])
 t8 = time.perf_counter()
-# steady state, the cached answer home -> goal 0 three ways (medians of 25 calls each)
-def med(f):
+# steady state, the cached answer home -> goal 0 three ways (median and p95)
+def med(f, n=25):
     out = []
-    for _ in range(25):
+    for _ in range(n):
         ss.getProblemDefinition().clearSolutionPaths()
         t = time.perf_counter(); f(); out.append(time.perf_counter() - t)
-    return sorted(out)[len(out) // 2]
-warm_query = med(lambda: planner.query(home, goals[0]))
-warm_ptc = med(lambda: ss.solve(ob.timedPlannerTerminationCondition(float(sys.argv[3]))))
-warm_seconds = med(lambda: ss.solve(float(sys.argv[3])))
+    out.sort()
+    return out[len(out) // 2], out[int(0.95 * (len(out) - 1))]
+warm_query, warm_query_p95 = med(lambda: planner.query(home, goals[0]), 200)
+warm_ptc, warm_ptc_p95 = med(lambda: ss.solve(ob.timedPlannerTerminationCondition(float(sys.argv[3]))), 200)
+warm_seconds, _ = med(lambda: ss.solve(float(sys.argv[3])))
 from ahmp_ompl import search
 print(json.dumps({
     "import": t1 - t0, "query_imports": t2 - t1, "load_problem": t3 - t2, "open_store": t4 - t3,
@@ -91,6 +93,7 @@ print(json.dumps({
     "new_expansions": new.expansions, "search_warm": search.warm_seconds(),
     "roadmap": planner.roadmap.n_vertices, "numba_loaded": "numba" in sys.modules,
     "warm_query": warm_query, "warm_solve_ptc": warm_ptc, "warm_solve_seconds": warm_seconds,
+    "warm_query_p95": warm_query_p95, "warm_solve_ptc_p95": warm_ptc_p95,
 }))
 sys.stdout.flush()
 import os
@@ -171,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
     far = prepare(args.store, args.samples)
     runs = [child(args.store, args.samples, far) for _ in range(args.runs)]
     keys = ("import", "query_imports", "load_problem", "open_store", "first_query", "ss_solve", "new_query",
-            "warm_query", "warm_solve_ptc", "warm_solve_seconds")
+            "warm_query", "warm_query_p95", "warm_solve_ptc", "warm_solve_ptc_p95", "warm_solve_seconds")
     print()
     print(f"{args.runs} fresh processes, store of {runs[0]['roadmap']} milestones; median (min, max):")
     print()
@@ -184,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     warm = [float(r["search_warm"]) for r in runs if r["search_warm"] is not None]  # type: ignore[arg-type]
     print(f"| first answer past the import (imports + problem + store + query) | {_stats(past)} |")
     if warm:
-        print(f"| compiled search's load, in a background thread from open_store on (numba import + cached kernels) "
+        print(f"| compiled search's load, in a background thread from the first answer on (numba import + cached kernels) "
               f"| {_stats(warm)} |")
     print()
     print(f"first query source {runs[0]['first_source']}, through ss.solve: {runs[0]['ss_solve_from_memory']}; "
