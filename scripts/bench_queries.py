@@ -15,19 +15,25 @@ workload says), our A* with the HMS off (the ablation; its path is the *roadmap 
 goal connected exactly as AHMP connects them) and OMPL's PRM answering from the same ``og.PRM``
 that grew the roadmap (``clearQuery`` + ``solve``; OMPL adds each start and goal as a permanent
 milestone and keeps growing the roadmap until the query is solved — the milestone counts are
-reported). Reported: median / p95 query time, the OMPL PRM / AHMP ratio of the medians, path
+reported). Reported: mean / median / p95 query times, the OMPL PRM / AHMP and ablation / AHMP
+ratios of the means, medians and p95s (paired bootstrap intervals), path
 length over the roadmap optimum (median, max), success rates, AHMP leg sources and expansions.
 Every returned path is re-checked densely with ``PlanningContext.path_is_valid``. The three
 planners take turns leg by leg, so that changes of machine load hit them alike; after the build and
 one untimed warm-up query per planner, the long-lived objects are frozen out of Python's garbage
 collector (``gc.freeze``).
 
+With ``--store FILE`` the roadmap is taken from an experience store (``ahmp roadmap build``) and
+replayed into a fresh ``og.PRM`` instead of grown; a second ``og.PRM`` replayed from the same store
+then answers the same OMPL legs instrumented (:mod:`ahmp_ompl.bench.prm_split`): the split of
+OMPL PRM's query time into start/goal connection, growth and A*.
+
 Then the value of the Bayesian network (the disturbance protocol of ``ahmp bench``,
 :func:`ahmp_ompl.bench.disturbance_run`): at ``--current`` m/s, AHMP with the BN on (trained on
 simulated executions), AHMP without it and PRM's shortest paths, success rates of their Ruckig
 trajectories in the disturbance simulator (common random numbers) and the length overhead.
 
-Usage: python scripts/bench_queries.py [--samples 30000] [--seed 0] [--quick] [--json OUT]
+Usage: python scripts/bench_queries.py [--samples 30000] [--seed 0] [--store FILE] [--quick] [--json OUT]
 """
 
 from __future__ import annotations
