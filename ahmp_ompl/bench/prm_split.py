@@ -119,14 +119,14 @@ def ompl_prm_split_leg(shared: SharedRoadmap, ctx: PlanningContext, start: np.nd
     n0 = int(prm.milestoneCount())
     checker = ctx.checker
     probe = _Probe(prm.milestoneCount, lambda: int(checker.checks), n0)
-    valid_fn = ctx._valid_fn  # noqa: SLF001 - the context's own checker, restored below
+    validity = si.getStateValidityChecker()  # the context's own checker, restored below
 
     def timed_valid(state: ob.State) -> bool:
         if probe.depth:
-            return bool(valid_fn(state))
+            return bool(validity.isValid(state))
         c0 = probe.states()
         t0 = time.perf_counter()
-        ok = bool(valid_fn(state))
+        ok = bool(validity.isValid(state))
         probe.record(t0, time.perf_counter(), probe.states() - c0, motion=False)
         return ok
 
@@ -143,7 +143,7 @@ def ompl_prm_split_leg(shared: SharedRoadmap, ctx: PlanningContext, start: np.nd
         ss.solve(ob.timedPlannerTerminationCondition(time_limit))
         t1 = time.perf_counter()
     finally:
-        si.setStateValidityChecker(valid_fn)
+        si.setStateValidityChecker(validity)
         si.setMotionValidator(inner)
     first = probe.first if probe.first is not None else t1
     connect_end = probe.connect_end if probe.connect_end is not None else first
