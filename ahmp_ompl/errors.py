@@ -82,3 +82,8 @@ class TrajectoryError(AHMPError):
 
 class LimitsError(TrajectoryError, InputError):
     """Invalid kinematic limits (zero, negative, NaN or missing) were given."""
+
+
+class BenchTaskError(AHMPError):
+    """One or more benchmark tasks failed (raised, on a worker or by losing it); the message
+    names each failed task and its error. The other tasks' results were still collected."""

@@ -1,33 +1,32 @@
 """Running a benchmark: its tasks (one per Fig. 6 size and seed, one Table I, one per current
-level), a process pool of fresh ``spawn`` processes (one task each, OMPL's RNG seeded from the task
-key before any OMPL object exists, so results do not depend on ``--jobs``), and the collected
-:class:`BenchResult` with its machine-independent :func:`deterministic_view`."""
+level), run by an executor of :mod:`.executors` (a local pool of fresh ``spawn`` processes, or Ray;
+one task per fresh process, OMPL's RNG seeded from the task key before any OMPL object exists, so
+results depend neither on ``--jobs`` nor on the executor), and the collected :class:`BenchResult`
+with its machine-independent :func:`deterministic_view`."""
 
 from __future__ import annotations
 
-import atexit
 import contextlib
+import functools
 import hashlib
 import logging
-import multiprocessing as mp
 import os
 import platform
 import socket
-import sys
 import time
 import zlib
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ompl import util as ou
 
-from ..errors import InputError, OptionsError
+from ..errors import BenchTaskError, InputError, OptionsError
 from ..resources import data_dir
 from ..space import seed_ompl
 from .config import BenchConfig, pos_int
+from .executors import LocalExecutor, TaskEvent, TaskExecutor
 from .protocols import DisturbanceRun, Fig6Run, Table1Test, disturbance_task, fig6_run, table1_run
 from .records import OMPL_PRM
 
@@ -42,10 +41,6 @@ __all__ = [
     "run_bench",
     "run_task",
 ]
-
-#: Seconds between progress polls of the pool.
-POLL_S = 0.25
-
 
 @dataclass(frozen=True)
 class Task:
@@ -91,32 +86,11 @@ def make_tasks(cfg: BenchConfig, seed: int) -> list[Task]:
     return sorted(tasks, key=lambda t: -t.weight)
 
 
-_EVENTS: Any = None
-
-
-def _silence_stderr_at_exit() -> None:
-    """Point fd 2 at /dev/null just before interpreter teardown: nanobind's 'leaked instance'
-    lines about OMPL objects (harmless) are printed after atexit handlers run."""
-    with contextlib.suppress(OSError):
-        sys.stderr.flush()
-        fd = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(fd, 2)
-
-
-def _init_worker(events: Any, log_level: int) -> None:
-    global _EVENTS
-    _EVENTS = events
-    logging.basicConfig(level=log_level, format="%(levelname)s %(name)s [worker]: %(message)s")
-    atexit.register(_silence_stderr_at_exit)
-
-
 def run_task(task: Task, cfg: BenchConfig) -> Any:
     """Run one task in this process (the pool calls it in a fresh process; OMPL's RNG must not
     have drawn yet for the tree planners' paths to be reproducible)."""
     seed_ompl(task.ompl_seed)
     ou.setLogLevel(ou.LOG_ERROR)
-    if _EVENTS is not None:
-        _EVENTS.put(("start", task.key, os.getpid()))
     if task.kind == "fig6":
         return fig6_run(cfg, task.samples, task.seed)
     if task.kind == "table1":
@@ -124,6 +98,17 @@ def run_task(task: Task, cfg: BenchConfig) -> Any:
     if task.kind == "disturbance":
         return disturbance_task(cfg, task.level, task.current, task.seed)
     raise InputError(f"unknown task kind {task.kind!r}; kinds: fig6, table1, disturbance")
+
+
+def run_checked_task(task: Task, cfg: BenchConfig, source_sha1: str) -> Any:
+    """:func:`run_task` on a worker, after checking that the worker runs the same ``ahmp_ompl``
+    sources and shipped robot/scene files as the caller (digest ``source_sha1``): a cluster node
+    with another version installed would measure other code."""
+    here = _source_digest()
+    if here != source_sha1:
+        raise InputError(f"worker {socket.gethostname()} runs ahmp_ompl sources {here}, the caller {source_sha1}: "
+                         "install the same ahmp_ompl on every node (pip install of one commit or wheel)")
+    return run_task(task, cfg)
 
 
 @dataclass
@@ -140,6 +125,8 @@ class BenchResult:
     machine: dict[str, Any] = field(default_factory=dict)
     command: str = ""
     task_times: dict[str, float] = field(default_factory=dict)
+    executor: str = "local"
+    task_workers: dict[str, str] = field(default_factory=dict)
 
 
 def _source_digest() -> str:
@@ -174,52 +161,54 @@ def _machine_info() -> dict[str, Any]:
     return info
 
 
-#: ``on_event(kind, key, done, total, running)``: ``kind`` is ``start`` or ``done``.
+#: ``on_event(kind, key, done, total, running)``: ``kind`` is ``start``, ``done`` or ``failed``;
+#: ``done`` counts finished tasks (failed ones included).
 EventCallback = Callable[[str, str, int, int, list[str]], None]
 
 
 def run_bench(cfg: BenchConfig, *, seed: int = 0, jobs: int = 1, on_event: EventCallback | None = None,
-              command: str = "") -> BenchResult:
-    """Run every task of ``cfg`` in a process pool of ``jobs`` workers (``spawn``, one task per
-    process, also for ``jobs=1``, so the results do not depend on ``jobs``)."""
-    pos_int("jobs", jobs)
+              command: str = "", executor: TaskExecutor | None = None) -> BenchResult:
+    """Run every task of ``cfg`` on ``executor`` (default: a local pool of ``jobs`` fresh
+    ``spawn`` processes, one task per process, also for ``jobs=1``); the results depend on
+    neither. A failed task is reported (``on_event("failed", ...)``, a logged error) and the
+    others go on; then :class:`~ahmp_ompl.errors.BenchTaskError` names every failed task."""
+    if executor is None:
+        pos_int("jobs", jobs)
+    ex: TaskExecutor = executor if executor is not None else LocalExecutor(jobs)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise OptionsError(f"seed must be an int >= 0, got {seed!r}")
     t0 = time.perf_counter()
     tasks = make_tasks(cfg, seed)
-    result = BenchResult(cfg, seed, jobs, machine=_machine_info(), command=command)
-    mpctx = mp.get_context("spawn")
-    events = mpctx.Queue()
-    running: dict[str, int] = {}
+    machine = _machine_info()
+    result = BenchResult(cfg, seed, ex.workers, machine=machine, command=command, executor=ex.name)
+    running: set[str] = set()
     done = 0
     outputs: dict[Task, Any] = {}
+    failures: list[str] = []
 
-    def drain() -> None:
-        while True:
-            try:
-                kind, key, pid = events.get_nowait()
-            except Exception:  # queue.Empty
-                return
-            if kind == "start":
-                running[key] = pid
-                if on_event is not None:
-                    on_event("start", key, done, len(tasks), sorted(running))
+    def event(ev: TaskEvent) -> None:
+        nonlocal done
+        if ev.kind == "start":
+            running.add(ev.key)
+        else:
+            running.discard(ev.key)
+            done += 1
+            if ev.kind == "failed":
+                logger.error("bench task %s failed%s: %s", ev.key, f" on {ev.where}" if ev.where else "", ev.error)
+        if on_event is not None:
+            on_event(ev.kind, ev.key, done, len(tasks), sorted(running))
 
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=mpctx, max_tasks_per_child=1,
-                             initializer=_init_worker,
-                             initargs=(events, logging.getLogger().getEffectiveLevel())) as pool:
-        futures: dict[Future[Any], Task] = {pool.submit(run_task, t, cfg): t for t in tasks}
-        pending = set(futures)
-        while pending:
-            finished, pending = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
-            drain()
-            for fut in finished:
-                task = futures[fut]
-                outputs[task] = fut.result()  # a worker's exception propagates here
-                running.pop(task.key, None)
-                done += 1
-                if on_event is not None:
-                    on_event("done", task.key, done, len(tasks), sorted(running))
+    fn = functools.partial(run_checked_task, cfg=cfg, source_sha1=machine["source_sha1"])
+    for out in ex.run(fn, tasks, key=lambda t: t.key, on_event=event):
+        if out.ok:
+            outputs[out.item] = out.value
+            result.task_workers[out.key] = out.where
+        else:
+            lines = str(out.error).strip().splitlines() or [""]
+            failures.append(f"{out.key}: {type(out.error).__name__}: {lines[0]}")
+    if failures:
+        raise BenchTaskError(f"{len(failures)} of {len(tasks)} bench tasks failed ({ex.name} executor): "
+                             + "; ".join(failures))
     for task in sorted(outputs, key=lambda t: (t.kind, t.samples, t.seed, t.level)):
         out = outputs[task]
         if task.kind == "fig6":

@@ -17,6 +17,8 @@ from .records import AHMP as AHMP_KEY
 from .records import ASTAR, OMPL_PRM, OMPL_RRT, OMPL_RRTCONNECT
 
 __all__ = [
+    "RESULTS_TIMED_COLUMNS",
+    "deterministic_results_rows",
     "DIST_COLUMNS",
     "LEGS_COLUMNS",
     "PLANNER_TITLES",
@@ -42,6 +44,8 @@ RESULTS_COLUMNS = (
     "path_length", "expansions", "iterations", "roadmap_build_s", "roadmap_vertices", "roadmap_edges",
     "train_time_s", "ompl_milestones", "invalid_paths",
 )
+#: results.csv columns that are measured times or depend on thread timing (OMPL PRM's milestones).
+RESULTS_TIMED_COLUMNS = ("time_s", "roadmap_build_s", "train_time_s", "ompl_milestones")
 #: Columns of legs.csv (every Fig. 6 leg).
 LEGS_COLUMNS = ("planner", "max_samples", "seed", "leg", "time_s", "solved", "length", "source",
                 "expansions", "iterations", "milestones", "capped", "path_digest")
@@ -195,3 +199,18 @@ def write_csv(path: Path, columns: Sequence[str], rows: Sequence[Mapping[str, An
         w.writeheader()
         for r in rows:
             w.writerow({c: r.get(c, "") for c in columns})
+
+
+def deterministic_results_rows(rows: Iterable[Mapping[str, Any]]) -> list[tuple[tuple[str, str], ...]]:
+    """The part of results.csv rows (as read by :class:`csv.DictReader`) that must not depend on
+    ``--jobs`` or the executor: no :data:`RESULTS_TIMED_COLUMNS`, and of OMPL PRM (whose
+    background growth races its solution check, see :func:`~ahmp_ompl.bench.runner.deterministic_view`)
+    only what it solved. Sorted, so row order does not matter."""
+    keep_prm = {"protocol", "planner", "max_samples", "seed", "goals", "legs_solved", "success"}
+    out = []
+    for r in rows:
+        items = [(k, str(v)) for k, v in r.items() if k not in RESULTS_TIMED_COLUMNS]
+        if r.get("planner") == OMPL_PRM:
+            items = [(k, v) for k, v in items if k in keep_prm]
+        out.append(tuple(sorted(items)))
+    return sorted(out)

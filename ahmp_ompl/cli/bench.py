@@ -4,6 +4,7 @@ before the run, progress, printing the headline numbers)."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import pickle
 import sys
@@ -32,7 +33,8 @@ from ..bench import (
 )
 from ..bench.bn import BN_CONFIGS, BN_PLANNERS, get_bn_config, run_bn, summarize
 from ..bench.bn_report import write_bn_outputs
-from ..errors import InputError
+from ..bench.executors import EXECUTORS, RAY_INSTALL_HINT, LocalExecutor, RayExecutor, RayOptions
+from ..errors import InputError, OptionsError
 from ..jsonutil import jsonable
 from .common import (
     JSON_SUFFIXES,
@@ -51,6 +53,8 @@ BENCH_PATHS = (
 )
 #: ``--out`` as a folder to write into.
 OUT_DIR = PathArg("out", "--out", PathKind.OUTPUT_DIR)
+#: Default ``--jobs`` of a local run: this machine's cores, at most 2.
+DEFAULT_JOBS = max(1, min(2, os.cpu_count() or 1))
 
 
 def add_bench_subcommand(sub: Any) -> None:
@@ -68,8 +72,19 @@ def add_bench_subcommand(sub: Any) -> None:
                    "change outcomes: the gap scene at three currents, bn_legs.csv + bn_summary.json) or "
                    "'bn-smoke' (a small bn run); default smoke")
     b.add_argument("--out", metavar="DIR", default=None, help="output folder (default: bench-<config>)")
-    b.add_argument("--jobs", type=int, default=max(1, min(2, os.cpu_count() or 1)), metavar="N",
-                   help="worker processes (default: min(2, cores)); results do not depend on it")
+    b.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help=f"tasks at once (default: min(2, cores) = {DEFAULT_JOBS} here; with --executor ray and "
+                   "--ray-address: as many as the cluster's CPUs); results do not depend on it")
+    b.add_argument("--executor", choices=EXECUTORS, default="local",
+                   help="where the tasks run: 'local' (a pool of fresh processes on this machine, default) or "
+                   "'ray' (Ray tasks: a private local Ray instance, or the cluster named by --ray-address; "
+                   f"{RAY_INSTALL_HINT}); results do not depend on it")
+    b.add_argument("--ray-address", metavar="auto|HOST:PORT", default=None,
+                   help="with --executor ray: join a running cluster ('auto': the one this machine joined with "
+                   "'ray start'; HOST:PORT: the head's GCS address, as printed by 'ray start --head'); default: "
+                   "start a private local instance with --jobs CPUs, listening on 127.0.0.1 only")
+    b.add_argument("--ray-retries", type=int, default=3, metavar="N",
+                   help="with --executor ray: re-runs of a task whose worker process or node was lost (default 3)")
     b.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     b.add_argument("--json", metavar="OUT.json", help="also write the summary numbers as JSON ('-': stdout)")
     b.add_argument("--doc", metavar="RESULTS.md",
@@ -83,8 +98,8 @@ def _progress(total: int) -> tuple[EventCallback, Callable[[], None]]:
     """A rich progress bar on stderr naming the running tasks (one line per task without a TTY)."""
     if not sys.stderr.isatty():
         def plain(kind: str, key: str, done: int, tot: int, running: list[str]) -> None:
-            if kind == "done":
-                print(f"[{done}/{tot}] done {key}", file=sys.stderr, flush=True)
+            if kind in ("done", "failed"):
+                print(f"[{done}/{tot}] {'done' if kind == 'done' else 'FAILED'} {key}", file=sys.stderr, flush=True)
 
         return plain, lambda: None
     from rich.console import Console
@@ -97,8 +112,8 @@ def _progress(total: int) -> tuple[EventCallback, Callable[[], None]]:
 
     def update(kind: str, key: str, done: int, tot: int, running: list[str]) -> None:
         progress.update(task, completed=done, total=tot, description="running: " + ", ".join(running))
-        if kind == "done":
-            progress.console.print(f"done {key}")
+        if kind in ("done", "failed"):
+            progress.console.print(f"{'done' if kind == 'done' else 'FAILED'} {key}")
 
     return update, progress.stop
 
@@ -122,6 +137,9 @@ def cmd_bench_bn(args: argparse.Namespace) -> int:
     if args.rewrite or args.doc:
         raise InputError(f"--rewrite and --doc apply to the paper/smoke configs, not {cfg.name!r} "
                          "(it writes bn_summary.md for the results page)")
+    if args.executor != "local":
+        raise InputError(f"--executor {args.executor} applies to the paper/smoke configs, not {cfg.name!r} "
+                         "(it runs on a local process pool)")
     out = Path(args.out) if args.out else Path(f"bench-{cfg.name}")
     check_path(out, OUT_DIR)
     command = f"ahmp bench --config {cfg.name} --out {out} --jobs {args.jobs} --seed {args.seed}"
@@ -144,33 +162,69 @@ def cmd_bench_bn(args: argparse.Namespace) -> int:
     return 0
 
 
+def _executor(args: argparse.Namespace) -> LocalExecutor | RayExecutor:
+    """The executor ``--executor``, ``--ray-address``, ``--ray-retries`` and ``--jobs`` ask for."""
+    if args.executor == "local":
+        if args.ray_address is not None:
+            raise InputError("--ray-address applies to --executor ray")
+        return LocalExecutor(args.jobs or DEFAULT_JOBS)
+    jobs = args.jobs if args.jobs is not None or args.ray_address is not None else DEFAULT_JOBS
+    try:
+        options = RayOptions(address=args.ray_address, jobs=jobs, max_retries=args.ray_retries)
+    except OptionsError as exc:
+        raise InputError(str(exc).replace("RayOptions.address", "--ray-address")
+                         .replace("RayOptions.max_retries", "--ray-retries")) from exc
+    return RayExecutor(options)
+
+
+def _command(args: argparse.Namespace, cfg_name: str, out: Path) -> str:
+    """The command line that reproduces this run (recorded in the outputs)."""
+    parts = ["ahmp bench", f"--config {cfg_name}", f"--out {out}"]
+    on_cluster = args.executor == "ray" and args.ray_address is not None
+    if args.jobs is not None or not on_cluster:
+        parts.append(f"--jobs {args.jobs or DEFAULT_JOBS}")
+    parts.append(f"--seed {args.seed}")
+    if args.executor != "local":
+        parts.append(f"--executor {args.executor}")
+    if args.ray_address is not None:
+        parts.append(f"--ray-address {args.ray_address}")
+    return " ".join(parts)
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """``ahmp bench``: run, write the outputs, print where they are and the headline numbers."""
-    if args.jobs < 1:
+    if args.jobs is not None and args.jobs < 1:
         raise InputError(f"--jobs must be >= 1, got {args.jobs}")
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0, got {args.seed}")
+    if args.ray_retries < 0:
+        raise InputError(f"--ray-retries must be >= 0, got {args.ray_retries}")
     if args.config in BN_CONFIGS:
+        args.jobs = args.jobs or DEFAULT_JOBS
         return cmd_bench_bn(args)
     cfg = get_config(args.config)
     out = Path(args.out) if args.out else Path(f"bench-{cfg.name}")
     check_path(out, OUT_DIR)
-    command = f"ahmp bench --config {cfg.name} --out {out} --jobs {args.jobs} --seed {args.seed}"
+    command = _command(args, cfg.name, out)
     if args.rewrite:
         result = _load_saved(out)
         cfg = result.config
     else:
-        update, stop = _progress(len(make_tasks(cfg, args.seed)))
-        try:
-            result = run_bench(cfg, seed=args.seed, jobs=args.jobs, on_event=update, command=command)
-        finally:
-            stop()
+        executor = _executor(args)
+        with contextlib.ExitStack() as stack:
+            if isinstance(executor, RayExecutor):
+                stack.enter_context(executor)  # connects (exit 2 if ray is missing) before any work
+            update, stop = _progress(len(make_tasks(cfg, args.seed)))
+            stack.callback(stop)
+            result = run_bench(cfg, seed=args.seed, on_event=update, command=command, executor=executor)
     files = write_outputs(result, out)
     if args.doc:
         files[Path(args.doc).name] = atomic_write(args.doc, lambda p: write_results_doc(result, out, p))
     rows = fig6_rows(result.fig6, cfg)
     r = ratio_prm_ahmp(rows, cfg.samples[-1], cfg.n_goals)
-    print(f"bench '{cfg.name}': {len(result.task_times)} tasks, {result.jobs} jobs, {result.wall_time_s:.1f} s wall")
+    where = getattr(result, "executor", "local")  # results pickled before executors existed: local
+    print(f"bench '{cfg.name}': {len(result.task_times)} tasks, {result.jobs} jobs ({where}), "
+          f"{result.wall_time_s:.1f} s wall")
     print(f"OMPL PRM / AHMP at {cfg.samples[-1]:,} samples, {cfg.n_goals} goals: {r['ratio_of_means']:.2f}x "
           f"(paper at 30,000: {PAPER_RATIO_30K}x)")
     for t in result.table1:

@@ -1,0 +1,398 @@
+"""Where benchmark tasks run: a local pool of fresh ``spawn`` processes, or a Ray cluster.
+
+Both executors run ``fn(item)`` once per item, **each call in a fresh process** (the local pool
+with ``max_tasks_per_child=1``, Ray with ``max_calls=1``), so a task that seeds OMPL's global RNG
+before any OMPL object exists gets the same result wherever it runs. They yield one
+:class:`Outcome` per item as it finishes (a value, or the error that ended it) and report
+:class:`TaskEvent` values on the way (started, done, failed), so the caller reports progress and
+failures per task and decides what a failure means.
+
+What is shipped to a worker is ``fn`` and one item, pickled (for ``ahmp bench``: the
+:class:`~ahmp_ompl.bench.runner.Task` and the :class:`~ahmp_ompl.bench.config.BenchConfig`, a few
+hundred bytes); code, robot and scene files come from the ``ahmp_ompl`` installed on the worker's
+machine. What comes back is the task's return value, pickled, with the worker's host and pid.
+
+Lost workers: Ray re-runs a task whose worker process or node died up to
+:attr:`RayOptions.max_retries` times (Ray's ``max_retries``); an exception raised by the task
+itself is not retried (the tasks are deterministic: it would fail again) and is reported.
+
+Ray is an optional dependency (``pip install 'ahmp_ompl[ray]'``); :func:`import_ray` says how to
+install it. A local Ray instance started here listens on the loopback interface only.
+
+:func:`ray_map` is the map-like plug point ``executor(fn, iterable) -> iterator`` for work that
+is not a benchmark task (for example a sharded roadmap build): results in input order.
+"""
+
+from __future__ import annotations
+
+import atexit
+import contextlib
+import logging
+import multiprocessing as mp
+import os
+import socket
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from types import ModuleType
+from typing import Any, Protocol
+
+from ..errors import InputError, OptionsError
+
+logger = logging.getLogger(__name__)
+
+__all__ = [
+    "EXECUTORS",
+    "RAY_INSTALL_HINT",
+    "EventSink",
+    "LocalExecutor",
+    "Outcome",
+    "RayExecutor",
+    "RayOptions",
+    "TaskEvent",
+    "TaskExecutor",
+    "import_ray",
+    "ray_map",
+]
+
+#: Seconds between polls of the running tasks (progress events are at most this late).
+POLL_S = 0.25
+#: Names accepted by ``ahmp bench --executor``.
+EXECUTORS = ("local", "ray")
+#: What to tell a user who asked for Ray without it installed.
+RAY_INSTALL_HINT = "install it with: pip install 'ahmp_ompl[ray]' (or: pip install 'ray>=2.9')"
+#: Ray's switch (read when ``ray`` is imported) that makes a local instance use the loopback
+#: address as its node address, so every server of the instance listens on 127.0.0.1 only.
+RAY_LOOPBACK_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+
+
+@dataclass(frozen=True)
+class TaskEvent:
+    """Something that happened to one task.
+
+    Attributes:
+        kind: ``start`` (handed to a worker; on Ray: submitted to the scheduler), ``done`` or
+            ``failed``.
+        key: the task's name.
+        where: ``host:pid`` of the worker, when known.
+        error: what ended a failed task (one line).
+    """
+
+    kind: str
+    key: str
+    where: str = ""
+    error: str = ""
+
+
+#: Receives the events of a run.
+EventSink = Callable[[TaskEvent], None]
+
+
+@dataclass
+class Outcome:
+    """How one item ended: its ``value``, or the ``error`` that ended it (then ``value`` is None)."""
+
+    item: Any
+    key: str
+    value: Any = None
+    error: BaseException | None = None
+    where: str = ""
+
+    @property
+    def ok(self) -> bool:
+        """True if the task returned a value."""
+        return self.error is None
+
+
+class TaskExecutor(Protocol):
+    """Runs ``fn(item)`` for every item, each call in a fresh process, and yields the outcomes as
+    they finish (any order). ``fn`` and the items must pickle; ``fn`` must be importable by the
+    workers (a module-level function or a ``functools.partial`` of one)."""
+
+    @property
+    def name(self) -> str:
+        """``local`` or ``ray`` (recorded in the results)."""
+        ...
+
+    @property
+    def workers(self) -> int:
+        """How many tasks may run at once."""
+        ...
+
+    def run(self, fn: Callable[[Any], Any], items: Sequence[Any], key: Callable[[Any], str],
+            on_event: EventSink | None = None) -> Iterator[Outcome]:
+        """Run every item; yield one :class:`Outcome` per item."""
+        ...
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
+
+
+def _here() -> str:
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def _silence_stderr_at_exit() -> None:
+    """Point fd 2 at /dev/null just before interpreter teardown: nanobind's 'leaked instance'
+    lines about OMPL objects (harmless) are printed after atexit handlers run."""
+    with contextlib.suppress(OSError):
+        sys.stderr.flush()
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, 2)
+
+
+def _prepare_worker(log_level: int) -> None:
+    logging.basicConfig(level=log_level, format="%(levelname)s %(name)s [worker]: %(message)s")
+    atexit.register(_silence_stderr_at_exit)
+
+
+# --- local: a process pool of fresh spawn processes ------------------------------------------
+_EVENTS: Any = None
+
+
+def _init_local_worker(events: Any, log_level: int) -> None:
+    global _EVENTS
+    _EVENTS = events
+    _prepare_worker(log_level)
+
+
+def _local_call(fn: Callable[[Any], Any], key: str, item: Any) -> tuple[Any, str]:
+    where = _here()
+    if _EVENTS is not None:
+        _EVENTS.put((key, where))
+    return fn(item), where
+
+
+@dataclass(frozen=True)
+class LocalExecutor:
+    """A pool of ``jobs`` fresh ``spawn`` processes, one task per process (also for ``jobs=1``)."""
+
+    jobs: int = 1
+    name: str = field(default="local", init=False)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.jobs, bool) or not isinstance(self.jobs, int) or self.jobs < 1:
+            raise OptionsError(f"LocalExecutor.jobs must be an int >= 1, got {self.jobs!r}")
+
+    @property
+    def workers(self) -> int:
+        """Worker processes at once."""
+        return self.jobs
+
+    def run(self, fn: Callable[[Any], Any], items: Sequence[Any], key: Callable[[Any], str],
+            on_event: EventSink | None = None) -> Iterator[Outcome]:
+        """Run every item in the pool; yield outcomes as they finish. A worker process that dies
+        breaks the pool: its task and the ones still queued fail (no re-run here)."""
+        mpctx = mp.get_context("spawn")
+        events = mpctx.Queue()
+
+        def drain() -> None:
+            while True:
+                try:
+                    k, where = events.get_nowait()
+                except Exception:  # queue.Empty
+                    return
+                if on_event is not None:
+                    on_event(TaskEvent("start", k, where))
+
+        with ProcessPoolExecutor(max_workers=self.jobs, mp_context=mpctx, max_tasks_per_child=1,
+                                 initializer=_init_local_worker,
+                                 initargs=(events, logging.getLogger().getEffectiveLevel())) as pool:
+            futures: dict[Future[Any], Any] = {pool.submit(_local_call, fn, key(it), it): it for it in items}
+            pending = set(futures)
+            while pending:
+                finished, pending = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                drain()
+                for fut in finished:
+                    item = futures[fut]
+                    try:
+                        value, where = fut.result()
+                    except Exception as exc:  # the task's own error, or a broken pool
+                        out = Outcome(item, key(item), error=exc)
+                    else:
+                        out = Outcome(item, key(item), value=value, where=where)
+                    if on_event is not None:
+                        on_event(TaskEvent("done" if out.ok else "failed", out.key, out.where,
+                                           "" if out.ok else _one_line(out.error)))  # type: ignore[arg-type]
+                    yield out
+
+
+# --- Ray ----------------------------------------------------------------------------------------
+def import_ray(*, loopback_only: bool = False) -> ModuleType:
+    """The ``ray`` module, or :class:`InputError` saying how to install it. With
+    ``loopback_only`` (a local instance about to be started) and ``ray`` not imported yet, Ray is
+    told to use the loopback address as its node address (see :data:`RAY_LOOPBACK_ENV`)."""
+    if loopback_only and "ray" not in sys.modules:
+        os.environ.setdefault(RAY_LOOPBACK_ENV, "0")
+    try:
+        import ray
+    except ImportError as exc:
+        raise InputError(f"--executor ray needs the 'ray' package, which is not installed; {RAY_INSTALL_HINT}") from exc
+    return ray
+
+
+@dataclass(frozen=True)
+class RayOptions:
+    """How to reach Ray and how to run tasks on it.
+
+    Attributes:
+        address: ``None`` starts a private local instance (``num_cpus=jobs``, no dashboard,
+            loopback only); ``"auto"`` joins the cluster this machine belongs to (``ray start``);
+            ``"HOST:PORT"`` joins the cluster whose head (GCS) listens there.
+        jobs: tasks in flight at once; ``None`` = every task at once (the cluster's CPUs limit
+            them). Also the CPUs of a local instance (default 1 then).
+        max_retries: re-runs of a task whose worker process or node died (Ray's ``max_retries``).
+        cpus_per_task: CPUs a task reserves (1: the tasks are single-threaded).
+    """
+
+    address: str | None = None
+    jobs: int | None = None
+    max_retries: int = 3
+    cpus_per_task: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.address is not None and (not isinstance(self.address, str) or not self.address.strip()):
+            raise OptionsError(f"RayOptions.address must be None, 'auto' or 'HOST:PORT', got {self.address!r}")
+        if self.address not in (None, "auto") and not _host_port(self.address):
+            raise OptionsError(f"RayOptions.address must be None, 'auto' or 'HOST:PORT' (ray://HOST:PORT for "
+                               f"Ray Client), got {self.address!r}")
+        if self.jobs is not None and (isinstance(self.jobs, bool) or not isinstance(self.jobs, int) or self.jobs < 1):
+            raise OptionsError(f"RayOptions.jobs must be None or an int >= 1, got {self.jobs!r}")
+        if isinstance(self.max_retries, bool) or not isinstance(self.max_retries, int) or self.max_retries < 0:
+            raise OptionsError(f"RayOptions.max_retries must be an int >= 0, got {self.max_retries!r}")
+        if not (isinstance(self.cpus_per_task, int | float) and 0 < self.cpus_per_task <= 1024):
+            raise OptionsError(f"RayOptions.cpus_per_task must be in (0, 1024], got {self.cpus_per_task!r}")
+
+
+def _host_port(address: str) -> bool:
+    rest = address.removeprefix("ray://")
+    host, sep, port = rest.rpartition(":")
+    return bool(sep and host and port.isdigit() and 0 < int(port) < 65536)
+
+
+def _ray_call(fn: Callable[[Any], Any], item: Any, log_level: int) -> tuple[Any, str]:
+    """The body of a Ray task (in a fresh worker process: ``max_calls=1``)."""
+    _prepare_worker(log_level)
+    return fn(item), _here()
+
+
+class RayExecutor:
+    """Runs tasks as Ray tasks, one fresh worker process each (``max_calls=1``).
+
+    Use as a context manager: it connects (or starts a local instance) on entry and disconnects
+    on exit (a local instance it started is shut down). If Ray is already initialized in this
+    process, that session is used and left running.
+    """
+
+    name = "ray"
+
+    def __init__(self, options: RayOptions | None = None) -> None:
+        self.options = options if options is not None else RayOptions()
+        self._ray: ModuleType | None = None
+        self._owns = False
+
+    def __enter__(self) -> RayExecutor:
+        ray = import_ray(loopback_only=self.options.address is None)
+        self._ray = ray
+        if ray.is_initialized():
+            return self
+        kwargs: dict[str, Any] = {"configure_logging": False, "log_to_driver": True}
+        if self.options.address is None:
+            kwargs.update(num_cpus=self.options.jobs or 1, include_dashboard=False)
+        else:
+            kwargs["address"] = self.options.address
+        try:
+            ray.init(**kwargs)
+        except ConnectionError as exc:
+            raise InputError(f"cannot reach a Ray cluster at {self.options.address!r} ({exc}); start one with "
+                             "'ray start --head' (or pass the head's HOST:PORT with --ray-address)") from exc
+        self._owns = True
+        logger.info("ray: connected (%s), %s CPUs", self.options.address or "local instance",
+                    ray.cluster_resources().get("CPU", 0))
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._owns and self._ray is not None:
+            self._ray.shutdown()
+        self._owns = False
+
+    def _require(self) -> ModuleType:
+        if self._ray is None or not self._ray.is_initialized():
+            raise InputError("RayExecutor is not connected; use it as 'with RayExecutor(...) as ex:'")
+        return self._ray
+
+    @property
+    def workers(self) -> int:
+        """Tasks in flight at once: ``jobs``, else the cluster's CPUs over ``cpus_per_task``."""
+        if self.options.jobs is not None:
+            return self.options.jobs
+        cpus = float(self._require().cluster_resources().get("CPU", 1))
+        return max(1, int(cpus / self.options.cpus_per_task))
+
+    def _remote(self, *, fresh: bool) -> Any:
+        ray = self._require()
+        opts: dict[str, Any] = {"num_cpus": self.options.cpus_per_task, "max_retries": self.options.max_retries,
+                                "retry_exceptions": False}
+        if fresh:
+            opts["max_calls"] = 1
+        return ray.remote(**opts)(_ray_call)
+
+    def run(self, fn: Callable[[Any], Any], items: Sequence[Any], key: Callable[[Any], str],
+            on_event: EventSink | None = None) -> Iterator[Outcome]:
+        """Submit the items (at most :attr:`workers` in flight) and yield outcomes as they finish."""
+        ray = self._require()
+        remote = self._remote(fresh=True)
+        log_level = logging.getLogger().getEffectiveLevel()
+        todo = list(items)
+        todo.reverse()  # pop() from the end keeps the given order of submission
+        pending: dict[Any, Any] = {}
+        cap = self.workers
+
+        def submit() -> None:
+            while todo and len(pending) < cap:
+                it = todo.pop()
+                pending[remote.remote(fn, it, log_level)] = it
+                if on_event is not None:
+                    on_event(TaskEvent("start", key(it)))
+
+        submit()
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=POLL_S)
+            for ref in ready:
+                item = pending.pop(ref)
+                try:
+                    value, where = ray.get(ref)
+                except Exception as exc:  # the task's error (RayTaskError), or retries used up
+                    out = Outcome(item, key(item), error=getattr(exc, "cause", None) or exc)
+                else:
+                    out = Outcome(item, key(item), value=value, where=where)
+                if on_event is not None:
+                    on_event(TaskEvent("done" if out.ok else "failed", out.key, out.where,
+                                       "" if out.ok else _one_line(out.error)))  # type: ignore[arg-type]
+                yield out
+            submit()
+
+    def map(self, fn: Callable[[Any], Any], iterable: Iterable[Any]) -> Iterator[Any]:
+        """``fn`` over ``iterable`` as Ray tasks (workers reused), results in input order; the first
+        failure raises. The map-like executor interface ``executor(fn, iterable) -> iterator``."""
+        ray = self._require()
+        remote = self._remote(fresh=False)
+        log_level = logging.getLogger().getEffectiveLevel()
+        refs = [remote.remote(fn, it, log_level) for it in iterable]
+        for ref in refs:
+            value, _ = ray.get(ref)
+            yield value
+
+
+def ray_map(fn: Callable[[Any], Any], iterable: Iterable[Any], *, options: RayOptions | None = None) -> Iterator[Any]:
+    """The map-like plug point ``executor(fn, iterable) -> iterator`` on Ray: ``fn(x)`` for each
+    ``x`` as Ray tasks, results in input order (connects to, or starts, Ray as
+    :class:`RayExecutor` does, for the duration of the iteration)."""
+    t0 = time.perf_counter()
+    with RayExecutor(options) as ex:
+        yield from ex.map(fn, iterable)
+    logger.debug("ray_map: %.2f s", time.perf_counter() - t0)
