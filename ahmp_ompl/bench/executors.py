@@ -145,7 +145,15 @@ def _silence_stderr_at_exit() -> None:
         os.dup2(fd, 2)
 
 
+_PREPARED = False
+
+
 def _prepare_worker(log_level: int) -> None:
+    """Logging at the caller's level; a quiet exit (once per worker process)."""
+    global _PREPARED
+    if _PREPARED:
+        return
+    _PREPARED = True
     logging.basicConfig(level=log_level, format="%(levelname)s %(name)s [worker]: %(message)s")
     atexit.register(_silence_stderr_at_exit)
 
@@ -274,9 +282,22 @@ def _host_port(address: str) -> bool:
     return bool(sep and host and port.isdigit() and 0 < int(port) < 65536)
 
 
-def _ray_call(fn: Callable[[Any], Any], item: Any, log_level: int) -> tuple[Any, str]:
-    """The body of a Ray task (in a fresh worker process: ``max_calls=1``)."""
+def _exit_without_teardown() -> None:
+    """End a Ray worker at interpreter exit without the C++ teardown: after a task that used
+    OMPL, the worker can abort in its destructors ('Mutex corrupt', SIGABRT) once Ray's core
+    worker is gone. The result was delivered before; this only keeps the abort out of the logs."""
+    with contextlib.suppress(Exception):
+        sys.stdout.flush()
+        sys.stderr.flush()
+    os._exit(0)
+
+
+def _ray_call(fn: Callable[[Any], Any], item: Any, log_level: int, fresh: bool) -> tuple[Any, str]:
+    """The body of a Ray task (with ``fresh``, in a worker process that exits after it:
+    ``max_calls=1``)."""
     _prepare_worker(log_level)
+    if fresh:
+        atexit.register(_exit_without_teardown)  # runs before Ray's own exit handlers (LIFO)
     return fn(item), _here()
 
 
@@ -355,7 +376,7 @@ class RayExecutor:
         def submit() -> None:
             while todo and len(pending) < cap:
                 it = todo.pop()
-                pending[remote.remote(fn, it, log_level)] = it
+                pending[remote.remote(fn, it, log_level, True)] = it
                 if on_event is not None:
                     on_event(TaskEvent("start", key(it)))
 
@@ -382,7 +403,7 @@ class RayExecutor:
         ray = self._require()
         remote = self._remote(fresh=False)
         log_level = logging.getLogger().getEffectiveLevel()
-        refs = [remote.remote(fn, it, log_level) for it in iterable]
+        refs = [remote.remote(fn, it, log_level, False) for it in iterable]
         for ref in refs:
             value, _ = ray.get(ref)
             yield value

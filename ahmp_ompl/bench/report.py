@@ -460,6 +460,8 @@ def write_outputs(result: BenchResult, out_dir: str | os.PathLike[str]) -> dict[
     payload = {
         "config": asdict(cfg), "seed": result.seed, "jobs": result.jobs, "command": result.command,
         "wall_time_s": result.wall_time_s, "machine": result.machine, "task_times_s": result.task_times,
+        # results pickled before the executors existed ran on the local pool
+        "executor": getattr(result, "executor", "local"), "task_workers": getattr(result, "task_workers", {}),
         "fig6": [{**{k: v for k, v in asdict(r).items() if k != "legs"},
                   "legs": {p: [leg.to_dict() for leg in ls] for p, ls in r.legs.items()}} for r in result.fig6],
         "table1": [asdict(t) for t in result.table1],
