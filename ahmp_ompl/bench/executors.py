@@ -62,7 +62,7 @@ POLL_S = 0.25
 #: Names accepted by ``ahmp bench --executor``.
 EXECUTORS = ("local", "ray")
 #: What to tell a user who asked for Ray without it installed.
-RAY_INSTALL_HINT = "install it with: pip install 'ahmp_ompl[ray]' (or: pip install 'ray>=2.9')"
+RAY_INSTALL_HINT = "install it with: pip install 'ahmp_ompl[ray]' (or: pip install 'ray>=2.61')"
 #: Ray's switch (read when ``ray`` is imported) that makes a local instance use the loopback
 #: address as its node address, so every server of the instance listens on 127.0.0.1 only.
 RAY_LOOPBACK_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
