@@ -236,6 +236,9 @@ def import_ray(*, loopback_only: bool = False) -> ModuleType:
     told to use the loopback address as its node address (see :data:`RAY_LOOPBACK_ENV`)."""
     if loopback_only and "ray" not in sys.modules:
         os.environ.setdefault(RAY_LOOPBACK_ENV, "0")
+    elif loopback_only and os.environ.get(RAY_LOOPBACK_ENV) != "0":
+        logger.warning("ray was imported before %s=0 could be set: a local Ray instance started now listens on "
+                       "this machine's network address, not only on 127.0.0.1", RAY_LOOPBACK_ENV)
     try:
         import ray
     except ImportError as exc:
