@@ -96,6 +96,22 @@ def test_cli_executor_ray_without_ray_exits_2_saying_how_to_install(monkeypatch,
     assert not (tmp_path / "o").exists()  # nothing was written
 
 
+def test_unreachable_ray_head_is_an_input_error_at_once(capsys, tmp_path):
+    """--ray-address HOST:PORT where nothing listens exits 2 within seconds, naming the address
+    (Ray itself would retry for minutes); ray is not even imported (test_bench_ray must import it
+    first, to keep its instance on loopback)."""
+    import socket
+
+    imported = "ray" in sys.modules
+    with socket.socket() as s:  # a free port, closed again: nothing listens there
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    assert run(["bench", "--config", "smoke", "--executor", "ray", "--ray-address", f"127.0.0.1:{port}",
+                "--out", str(tmp_path / "o")]) == 2
+    assert f"127.0.0.1:{port}" in capsys.readouterr().err
+    assert ("ray" in sys.modules) == imported
+
+
 def test_cli_refuses_ray_flags_that_do_not_apply(capsys, tmp_path):
     """--ray-address needs --executor ray; a malformed address, negative retries and the bn configs
     with --executor ray are usage errors (exit 2)."""

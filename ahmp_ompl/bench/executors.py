@@ -279,6 +279,23 @@ class RayOptions:
             raise OptionsError(f"RayOptions.cpus_per_task must be in (0, 1024], got {self.cpus_per_task!r}")
 
 
+#: Seconds to wait for a TCP connection to a cluster's head before giving up (``ray.init``
+#: itself retries an unreachable address for minutes).
+CONNECT_TIMEOUT_S = 5.0
+
+
+def _check_reachable(address: str) -> None:
+    """:class:`InputError` unless a TCP connection to ``HOST:PORT`` opens within
+    :data:`CONNECT_TIMEOUT_S`."""
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT_S):
+            pass
+    except OSError as exc:
+        raise InputError(f"cannot reach the Ray head at {address} ({exc.strerror or exc}); is 'ray start --head' "
+                         "running there, and is the port open from this machine?") from exc
+
+
 def _host_port(address: str) -> bool:
     rest = address.removeprefix("ray://")
     host, sep, port = rest.rpartition(":")
@@ -320,6 +337,8 @@ class RayExecutor:
         self._owns = False
 
     def __enter__(self) -> RayExecutor:
+        if self.options.address not in (None, "auto"):
+            _check_reachable(self.options.address)  # before importing ray (seconds, not minutes)
         ray = import_ray(loopback_only=self.options.address is None)
         self._ray = ray
         if ray.is_initialized():
