@@ -87,3 +87,8 @@ class LimitsError(TrajectoryError, InputError):
 class ViewerError(AHMPError):
     """The 3D viewer cannot run: viser is not installed, no headless browser was found for a
     screenshot, or the page did not load or render in time; the message says what to install or try."""
+
+
+class BenchTaskError(AHMPError):
+    """One or more benchmark tasks failed (raised, on a worker or by losing it); the message
+    names each failed task and its error. The other tasks' results were still collected."""
