@@ -20,8 +20,8 @@ SRDF ``disable_collisions`` entries and user pairs are disabled; nothing else.
 
 Margins (one owner: :class:`CollisionOptions`). ``padding`` keeps every accepted state at least
 that far from the obstacles (primitive obstacles are inflated by it, box faces and cylinder
-ends included, a superset of the true margin; mesh obstacles get a coal security margin or, with
-fcl, a distance test); ``self_padding`` keeps every checked self pair that far apart (coal's
+ends included, a superset of the true margin; mesh and octree obstacles get a coal security
+margin or, with fcl, a distance test); ``self_padding`` keeps every checked self pair that far apart (coal's
 ``CollisionRequest.security_margin`` on the self pairs; fcl: a distance test). Both 0 checks the
 exact geometry (:meth:`CollisionOptions.exact`).
 
@@ -46,6 +46,13 @@ in an accepted state, which had exact distance >= margin: ``L s / 2 <= margin`` 
 step. :attr:`CollisionChecker.certified_step` is ``min(2 padding / L_obs, 2 self_padding /
 max L_gh)`` (times :data:`CERTIFIED_STEP_SAFETY`); obstacles are assumed anywhere, so it does not
 change with the scene. With a zero margin there is no certified step (``None``).
+
+Octree obstacles (``Obstacle.type == "octree"``, :mod:`ahmp_ompl.octomap`) are point clouds as
+occupied cells, each a box of the map's resolution: ``coal.OcTree`` for coal, ``fcl.OcTree`` (the
+same cells, from octomap's binary stream) for fcl. They keep the certified step: a state accepted
+with the padding is at least ``padding`` from every cell box, exactly as from a primitive. They
+are never inflated (callers that special-case primitives must defer to the exact check for them:
+:func:`is_octree`).
 
 All geometry is expressed in the robot's root frame: obstacles are moved there with the scene's
 ``robot_pose``. A checker polls :attr:`Scene.version` and rebuilds its obstacles when it changed.
@@ -175,12 +182,32 @@ def _padded_dims(ob: Obstacle, pad: float) -> tuple[float, ...]:
     return (ob.radius + pad, ob.length + 2 * pad)
 
 
+def is_octree(ob: Obstacle) -> bool:
+    """True for a point-cloud (octree) obstacle: its padding is a security margin (coal) or a
+    distance test (fcl), not an inflated shape."""
+    return ob.type == "octree"
+
+
 def _coal_shape(ob: Obstacle, pad: float = 0.0) -> coal.CollisionGeometry:
+    if is_octree(ob):
+        assert ob.occupancy is not None
+        return _coal_octree(ob.occupancy)
     ctor = {"box": coal.Box, "sphere": coal.Sphere, "cylinder": coal.Cylinder}.get(ob.type)
     if ctor is not None:
         return ctor(*_padded_dims(ob, pad))
     loader = coal.MeshLoader()
     return loader.load(str(ob.file), np.asarray(ob.scale, dtype=float))
+
+
+@functools.lru_cache(maxsize=8)
+def _coal_octree(occupancy: Any) -> coal.CollisionGeometry:
+    """One ``coal.OcTree`` per map (maps are immutable; the planning and exact checkers share it)."""
+    return occupancy.coal_octree()
+
+
+@functools.lru_cache(maxsize=8)
+def _fcl_octree(occupancy: Any) -> object:
+    return occupancy.fcl_octree()
 
 
 class CollisionChecker:
@@ -297,6 +324,8 @@ class CollisionChecker:
         obstacles = []
         self._obstacles_root: list[tuple[Obstacle, np.ndarray]] = []
         for ob in self.scene:
+            if is_octree(ob) and (ob.occupancy is None or not ob.occupancy.n_cells):
+                continue  # an empty map: nothing to collide with
             m = root_inv @ ob.pose.matrix()
             obstacles.append((ob.name, _coal_shape(ob, self.options.padding), pin.SE3(m[:3, :3], m[:3, 3])))
             self._obstacles_root.append((ob, m))
@@ -356,7 +385,7 @@ class CollisionChecker:
         out = []
         for _i, j in self.scene_pairs:
             ob = self._obstacles_root[j - n][0]
-            out.append(self.options.padding if ob.type == "mesh" else 0.0)
+            out.append(self.options.padding if ob.type == "mesh" or is_octree(ob) else 0.0)
         out += [self.options.self_padding] * len(self.self_pairs)
         return out
 
@@ -651,6 +680,10 @@ def _to_fcl(gobj: pin.GeometryObject) -> object:
 
 def _obstacle_to_fcl(ob: Obstacle, pad: float = 0.0) -> object:
     import fcl
+
+    if is_octree(ob):
+        assert ob.occupancy is not None
+        return _fcl_octree(ob.occupancy)
 
     ctor = {"box": fcl.Box, "sphere": fcl.Sphere, "cylinder": fcl.Cylinder}.get(ob.type)
     if ctor is not None:

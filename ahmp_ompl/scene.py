@@ -7,13 +7,25 @@ Schema (``version: 1``)::
     robot_pose: {xyz: [x, y, z], rpy: [r, p, y]}   # robot root link in the world (default identity)
     obstacles:
       - name: floor                    # unique, non-empty
-        type: box                      # box | sphere | cylinder | mesh
+        type: box                      # box | sphere | cylinder | mesh | pointcloud | octree
         size: [sx, sy, sz]             # box: full extents (m), all > 0
         radius: r                      # sphere, cylinder (m, > 0)
         length: l                      # cylinder, along its local z (m, > 0)
         file: meshes/rock.stl          # mesh: path relative to the YAML file
         scale: [1, 1, 1]               # mesh: optional scale
         pose: {xyz: [x, y, z], rpy: [r, p, y]}     # shape centre in the world (rpy: fixed-axis XYZ)
+      - name: sonar                    # a point cloud, stored as an occupancy octree
+        type: pointcloud               # (``octree`` is the same entry)
+        file: scans/tank.ply           # .npy, .ply or .pcd, relative to the YAML file
+        pose: {xyz: [...], rpy: [...]} # the sensor's pose in the world (or ``frame``:
+        frame: [x, y, z, qx, qy, qz, qw]  #  the same as a quaternion); default: world frame
+        resolution: 0.02               # cell size (m), default 0.02
+
+A point-cloud obstacle is an :class:`~ahmp_ompl.octomap.OccupancyMap`: the cells of a world-frame
+grid its points occupy (its :attr:`Obstacle.pose` stays the identity). :meth:`Scene.update_map`
+replaces or merges a map's cells from a new scan; the scene records which cells changed
+(:meth:`Scene.changes_between`), so caches need to re-check only what lies near them. Every other
+change (adding or moving a primitive, the robot's pose) is recorded as a change of anything.
 
 Every change of the obstacle set (add, remove, move) bumps :attr:`Scene.version`; collision
 checkers and cached paths compare versions to know when to re-validate.
@@ -32,12 +44,20 @@ from typing import Any
 import numpy as np
 
 from .errors import SceneError, UnknownNameError
+from .octomap import DEFAULT_RESOLUTION, MapChange, OccupancyMap, load_points, pose_from_xyz_quat
 
 logger = logging.getLogger(__name__)
 
 SCHEMA_VERSION = 1
-OBSTACLE_TYPES = ("box", "sphere", "cylinder", "mesh")
+OBSTACLE_TYPES = ("box", "sphere", "cylinder", "mesh", "octree")
+#: YAML entry types: the obstacle types, and ``pointcloud`` (an ``octree`` built from points).
+ENTRY_TYPES = (*OBSTACLE_TYPES, "pointcloud")
+#: Scene changes remembered for :meth:`Scene.changes_between` (older ones count as unknown).
+CHANGE_LOG_SIZE = 256
+_MAP_FIELDS = {"name", "type", "file", "pose", "frame", "resolution"}
 _FIELDS = {
+    "octree": _MAP_FIELDS,
+    "pointcloud": _MAP_FIELDS,
     "box": {"name", "type", "size", "pose"},
     "sphere": {"name", "type", "radius", "pose"},
     "cylinder": {"name", "type", "radius", "length", "pose"},
@@ -76,7 +96,8 @@ class Pose:
 @dataclass(frozen=True)
 class Obstacle:
     """One obstacle. ``size`` for boxes (full extents), ``radius``/``length`` for spheres and
-    cylinders (length along local z), ``file``/``scale`` for meshes; ``pose`` in the world frame."""
+    cylinders (length along local z), ``file``/``scale`` for meshes, ``occupancy`` (cells in the
+    world frame, identity ``pose``) for octrees; ``pose`` in the world frame."""
 
     name: str
     type: str
@@ -86,6 +107,7 @@ class Obstacle:
     length: float | None = None
     file: Path | None = None
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    occupancy: OccupancyMap | None = None
 
     def __post_init__(self) -> None:
         where = f"obstacle {self.name!r}"
@@ -106,6 +128,10 @@ class Obstacle:
                 raise SceneError(f"{where}: field 'file' must name an existing mesh file, got {self.file}")
             if len(self.scale) != 3 or not all(_pos(v) for v in self.scale):
                 raise SceneError(f"{where}: field 'scale' must be three positive numbers")
+        if self.type == "octree" and not isinstance(self.occupancy, OccupancyMap):
+            raise SceneError(f"{where}: an octree obstacle needs its occupancy map")
+        if self.type == "octree" and self.pose != Pose():
+            raise SceneError(f"{where}: an octree's cells are in the world frame; its pose must be the identity")
 
 
 def _pos(v: float | None) -> bool:
@@ -115,8 +141,9 @@ def _pos(v: float | None) -> bool:
 class Scene:
     """A set of named obstacles in the world frame plus the robot's root pose.
 
-    Mutating methods (:meth:`add`, :meth:`remove`, :meth:`move`, :meth:`set_robot_pose`) bump
-    :attr:`version`. Iterating yields the obstacles in insertion order.
+    Mutating methods (:meth:`add`, :meth:`remove`, :meth:`move`, :meth:`set_robot_pose`,
+    :meth:`add_map`, :meth:`update_map`) bump :attr:`version`. Iterating yields the obstacles in
+    insertion order.
     """
 
     def __init__(
@@ -132,9 +159,36 @@ class Scene:
         self.robot_pose = robot_pose or Pose()
         self._obstacles: dict[str, Obstacle] = {}
         self.version = 0
+        #: (version after the change, the cells it changed or ``None`` for "anything")
+        self._log: list[tuple[int, tuple[MapChange, ...] | None]] = []
         for ob in obstacles:
             self.add(ob)
         self.version = 0
+        self._log.clear()
+
+    def _bump(self, change: tuple[MapChange, ...] | None) -> None:
+        self.version += 1
+        self._log.append((self.version, change))
+        if len(self._log) > CHANGE_LOG_SIZE:
+            del self._log[: len(self._log) - CHANGE_LOG_SIZE]
+
+    def changes_between(self, old: int, new: int) -> list[MapChange] | None:
+        """The map cells changed from version ``old`` to ``new`` (``[]``: nothing changed), or
+        ``None`` when anything may have changed in between: a change other than a map update, a
+        version before the oldest one remembered, or ``new`` not after ``old``."""
+        if old == new:
+            return []
+        if new < old or new > self.version:
+            return None
+        entries = [c for v, c in self._log if old < v <= new]
+        if len(entries) != new - old:  # older than the log remembers
+            return None
+        out: list[MapChange] = []
+        for c in entries:
+            if c is None:
+                return None
+            out.extend(c)
+        return out
 
     def __iter__(self) -> Iterator[Obstacle]:
         return iter(list(self._obstacles.values()))
@@ -161,24 +215,71 @@ class Scene:
         if obstacle.name in self._obstacles:
             raise SceneError(f"an obstacle named {obstacle.name!r} already exists")
         self._obstacles[obstacle.name] = obstacle
-        self.version += 1
+        occ = obstacle.occupancy
+        self._bump((occ.change_all(),) if occ is not None else None)
 
     def remove(self, name: str) -> Obstacle:
         """Remove and return an obstacle; bump the version."""
         ob = self[name]
         del self._obstacles[name]
-        self.version += 1
+        self._bump((ob.occupancy.change_all(),) if ob.occupancy is not None else None)
         return ob
 
     def move(self, name: str, pose: Pose) -> None:
         """Give an obstacle a new world pose; bump the version."""
         self._obstacles[name] = replace(self[name], pose=pose)
-        self.version += 1
+        self._bump(None)
 
     def set_robot_pose(self, pose: Pose) -> None:
         """Place the robot's root link in the world; bump the version."""
         self.robot_pose = pose
-        self.version += 1
+        self._bump(None)
+
+    # ------------------------------------------------------------------ occupancy maps
+    @property
+    def map_names(self) -> tuple[str, ...]:
+        """Names of the point-cloud (octree) obstacles, in insertion order."""
+        return tuple(o.name for o in self if o.type == "octree")
+
+    def add_map(
+        self, name: str, points: Any, *, pose: np.ndarray | None = None, resolution: float = DEFAULT_RESOLUTION
+    ) -> Obstacle:
+        """Add a point-cloud obstacle from ``points`` (N, 3) in the world frame, or in a sensor
+        frame whose world pose is the 4x4 ``pose``; its cells are ``resolution`` (m) boxes."""
+        ob = Obstacle(name=name, type="octree", occupancy=OccupancyMap.from_points(points, resolution, pose))
+        self.add(ob)
+        return ob
+
+    def update_map(
+        self,
+        points: Any,
+        *,
+        pose: np.ndarray | None = None,
+        mode: str = "replace",
+        name: str | None = None,
+        resolution: float = DEFAULT_RESOLUTION,
+    ) -> MapChange:
+        """Take in a scan: ``mode="replace"`` makes ``points`` the map's whole content (cells it
+        no longer sees are cleared: free space seen again), ``"merge"`` adds their cells.
+        ``points`` (N, 3) are in the world frame or in a sensor frame at the 4x4 ``pose``.
+        ``name`` is the map obstacle (default: the scene's only one; a new map named ``map`` of
+        ``resolution`` when there is none). Bumps the version and records the changed cells."""
+        if name is None:
+            maps = self.map_names
+            if len(maps) > 1:
+                raise SceneError(f"the scene has several maps ({', '.join(maps)}); name the one to update")
+            name = maps[0] if maps else "map"
+        if name not in self._obstacles:
+            empty = Obstacle(name=name, type="octree", occupancy=OccupancyMap(resolution))
+            self._obstacles[name] = empty
+        ob = self[name]
+        if ob.occupancy is None:
+            raise SceneError(f"obstacle {name!r} is a {ob.type}, not a map")
+        new, change = ob.occupancy.updated(points, pose, mode)  # type: ignore[arg-type]
+        self._obstacles[name] = replace(ob, occupancy=new)
+        self._bump((change,))
+        logger.debug("map %r: %s update, %d cells, %d changed", name, mode, new.n_cells, change.n_cells)
+        return change
 
     def fingerprint(self) -> str:
         """A stable text digest of the obstacle set (for stores and logs)."""
@@ -242,14 +343,17 @@ class Scene:
                 raise SceneError(f"{label}: duplicate name")
             seen.add(name)
             typ = entry.get("type")
-            if typ not in OBSTACLE_TYPES:
-                raise SceneError(f"{label}: field 'type' must be one of {', '.join(OBSTACLE_TYPES)}, got {typ!r}")
+            if typ not in ENTRY_TYPES:
+                raise SceneError(f"{label}: field 'type' must be one of {', '.join(ENTRY_TYPES)}, got {typ!r}")
             extra = set(entry) - _FIELDS[typ]
             if extra:
                 raise SceneError(
                     f"{label}: field(s) {sorted(extra)} do not apply to a {typ}; "
                     f"allowed: {', '.join(sorted(_FIELDS[typ]))}"
                 )
+            if typ in ("pointcloud", "octree"):
+                obstacles.append(_parse_map(entry, name, base, label, where))
+                continue
             kwargs: dict[str, Any] = {"name": name, "type": typ}
             kwargs["pose"] = _parse_pose(entry.get("pose"), f"{label}: field 'pose'")
             try:
@@ -272,6 +376,29 @@ class Scene:
                 raise SceneError(msg if msg.startswith(where) else f"{where}: {msg}") from None
         name = doc.get("name", source.stem if source else "scene")
         return cls(obstacles, name=str(name), robot_pose=robot_pose, source=source)
+
+
+def _parse_map(entry: Mapping[str, Any], name: str, base: Path, label: str, where: str) -> Obstacle:
+    """A ``pointcloud``/``octree`` entry: points from ``file`` moved by ``pose`` or ``frame``."""
+    f = entry.get("file")
+    if not isinstance(f, str):
+        raise SceneError(f"{label}: field 'file' must be a point cloud path (.npy, .ply, .pcd)")
+    if "pose" in entry and "frame" in entry:
+        raise SceneError(f"{label}: give the sensor pose as 'pose' or 'frame', not both")
+    try:
+        if "frame" in entry:
+            sensor = pose_from_xyz_quat(_vec(entry["frame"], 7, f"{label}: field 'frame'"))
+        else:
+            sensor = _parse_pose(entry.get("pose"), f"{label}: field 'pose'").matrix()
+        res = _num(entry.get("resolution", DEFAULT_RESOLUTION), f"{label}: field 'resolution'")
+        points = load_points((base / f).resolve())
+        occupancy = OccupancyMap.from_points(points, res, sensor)
+    except SceneError as exc:
+        msg = str(exc)
+        raise SceneError(msg if msg.startswith(where) else f"{label}: {msg}") from None
+    except ValueError as exc:  # OptionsError (a bad resolution or quaternion)
+        raise SceneError(f"{label}: {exc}") from None
+    return Obstacle(name=name, type="octree", occupancy=occupancy)
 
 
 def _num(v: Any, where: str) -> float:

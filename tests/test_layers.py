@@ -16,6 +16,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors", "results", "jsonutil"),
     ("ompl_state",),
     ("resources",),
+    ("octomap",),
     ("robot", "scene"),
     ("srdf",),
     ("selfcollision",),

@@ -75,6 +75,7 @@ from .persistence import (
     scene_fingerprint,
 )
 from .result import QueryResult
+from .repair import MapRepair
 from .world import INVALID, UNKNOWN, VALID, RoadmapValidity, TaggedCache, WorldTracker
 
 logger = logging.getLogger(__name__)
@@ -134,7 +135,12 @@ class AHMP(ob.Planner):
         self.belief = belief if belief is not None else BayesianNetwork()
         self.observation = Observation()
         self.hms = HeuristicMotionSpace(self.dim, self.options.alpha)
-        self.world = WorldTracker((lambda: int(context.scene.version)) if context is not None else None)
+        self.world = WorldTracker(
+            (lambda: int(context.scene.version)) if context is not None else None,
+            (lambda a, b: context.scene.changes_between(a, b)) if context is not None else None,
+        )
+        #: map updates: what lies near changed cells is re-checked, the rest carried forward
+        self.map_repair = MapRepair(context, self.world, self.getName())
         self.roadmap: Roadmap | None = None
         self.prm: og.PRM | None = None
         self._builder: RoadmapBuilder | None = None
@@ -234,6 +240,7 @@ class AHMP(ob.Planner):
         self.belief = BayesianNetwork(self.belief.options)
         self._clearance.clear()
         self._connection_cache.clear()
+        self.map_repair.clear()
         self._edge_costs = None
         self._start = self._goal = None
         self.history.clear()
@@ -753,6 +760,9 @@ class AHMP(ob.Planner):
         Does not change the HMS: the caller drops a primitive that fails."""
         if prim.world_version == world:
             return True
+        if self.map_repair.carry_primitive(prim, world):
+            self._touched(prim)
+            return True
         wp = prim.waypoints
         ok = all(self._valid(q) for q in wp) and all(
             self._motion_ok(a, b) for a, b in zip(wp[:-1], wp[1:], strict=True)
@@ -822,11 +832,14 @@ class AHMP(ob.Planner):
         self.prm = prm
         self._validity = RoadmapValidity(roadmap.n_vertices, roadmap.indices.size, now, trusted=trusted)
         self._edge_costs = None
+        self.map_repair.clear()
         _prepare_in_background(roadmap)  # ready for searches while the planner answers from memory
 
     def _validity_for(self, world: int) -> RoadmapValidity:
         assert self._validity is not None
-        self._validity = self._validity.for_world(world)
+        if self._validity.world != world:
+            carried = self.map_repair.carry_validity(self._validity, world, self.roadmap)
+            self._validity = carried if carried is not None else self._validity.for_world(world)
         return self._validity
 
     def _connections(self, q: np.ndarray, reverse: bool, world: int) -> list[tuple[int, float]]:

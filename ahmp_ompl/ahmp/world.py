@@ -14,6 +14,12 @@ Every cache says which world it was computed for:
   0 unknown) for one world; the roadmap is *trusted* (unknown counts as valid) only in the world
   it was grown or loaded for. In any other world every flag starts unknown and is re-checked
   lazily, on the candidate paths only (LazyPRM-style).
+* Map updates (:meth:`~ahmp_ompl.scene.Scene.update_map`) are local: :meth:`WorldTracker.changes`
+  gives the changed cells between two worlds (``None`` when anything else changed, e.g. an
+  obstacle added or moved, an :meth:`WorldTracker.invalidate` call, or a world too old to
+  remember), and :meth:`RoadmapValidity.carried` moves the flags of everything whose swept
+  volume does not come near those cells (:mod:`ahmp_ompl.ahmp.sweep`) into the new world; only
+  the rest start unknown. Any other change keeps the full reset above.
 * :class:`TaggedCache` is a bounded LRU map whose entries carry the (world, roadmap size) key
   they were computed under and are misses under any other key — so connections made to a smaller
   (e.g. still empty) roadmap are never reused after it grew.
@@ -23,7 +29,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
-from typing import Generic, TypeVar
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 
@@ -31,6 +37,8 @@ V = TypeVar("V")
 
 #: Flag values of :class:`RoadmapValidity`.
 UNKNOWN, VALID, INVALID = 0, 1, -1
+#: Worlds whose keys a :class:`WorldTracker` remembers for :meth:`WorldTracker.changes`.
+WORLD_HISTORY = 256
 
 
 class WorldTracker:
@@ -39,13 +47,21 @@ class WorldTracker:
     Args:
         scene_version: reads the scene's change counter (``None``: no scene, only
             :meth:`invalidate` changes the world).
+        scene_changes: the scene's :meth:`~ahmp_ompl.scene.Scene.changes_between` (``None``:
+            every change is a change of anything).
     """
 
-    def __init__(self, scene_version: Callable[[], int] | None = None) -> None:
+    def __init__(
+        self,
+        scene_version: Callable[[], int] | None = None,
+        scene_changes: Callable[[int, int], list[Any] | None] | None = None,
+    ) -> None:
         self._scene_version = scene_version
+        self._scene_changes = scene_changes
         self._invalidations = 0
         self._key = self._read_key()
         self._version = 0
+        self._keys: OrderedDict[int, tuple[int, int]] = OrderedDict({0: self._key})
 
     def _read_key(self) -> tuple[int, int]:
         scene = int(self._scene_version()) if self._scene_version is not None else 0
@@ -62,7 +78,21 @@ class WorldTracker:
         if key != self._key:
             self._key = key
             self._version += 1
+            self._keys[self._version] = key
+            while len(self._keys) > WORLD_HISTORY:
+                self._keys.popitem(last=False)
         return self._version
+
+    def changes(self, old: int, new: int) -> list[Any] | None:
+        """The map changes (:class:`~ahmp_ompl.octomap.MapChange`) that lead from world ``old``
+        to world ``new`` (``[]`` for the same world), or ``None`` when something else may have
+        changed: an :meth:`invalidate` call, a non-map scene change, a world not remembered."""
+        if old == new:
+            return []
+        a, b = self._keys.get(old), self._keys.get(new)
+        if a is None or b is None or a[1] != b[1] or self._scene_changes is None or new < old:
+            return None
+        return self._scene_changes(a[0], b[0])
 
 
 class RoadmapValidity:
@@ -88,6 +118,21 @@ class RoadmapValidity:
         if world == self.world:
             return self
         return RoadmapValidity(self.vertex.size, self.edge.size, world, trusted=False)
+
+    def carried(self, world: int, stale_edges: np.ndarray, stale_vertices: np.ndarray) -> RoadmapValidity:
+        """These flags moved into ``world`` after a local change: edges and vertices marked
+        stale (their swept volume comes near a changed cell) start unknown, every other flag is
+        kept (a trusted roadmap's unknowns count as valid, so they are kept as valid)."""
+        out = RoadmapValidity(self.vertex.size, self.edge.size, world, trusted=False)
+        edge, vertex = self.edge.copy(), self.vertex.copy()
+        if self.trusted:
+            edge[edge == UNKNOWN] = VALID
+            vertex[vertex == UNKNOWN] = VALID
+        edge[np.asarray(stale_edges, dtype=bool)] = UNKNOWN
+        vertex[np.asarray(stale_vertices, dtype=bool)] = UNKNOWN
+        out.edge, out.vertex = edge, vertex
+        out.has_invalid = bool((edge == INVALID).any() or (vertex == INVALID).any())
+        return out
 
 
 class TaggedCache(Generic[V]):

@@ -51,7 +51,15 @@ from .common import (
     quiet_third_party_logs,
     remove_new_outputs,
 )
-from .plan import goals_from_args, plan_legs, plan_legs_ompl, sequence_result
+from .plan import (
+    MAP_PATHS,
+    add_map_args,
+    apply_map_args,
+    goals_from_args,
+    plan_legs,
+    plan_legs_ompl,
+    sequence_result,
+)
 from .robot import add_robot_subcommand
 from .trajectory import (
     TRAJECTORY_PATHS,
@@ -70,6 +78,7 @@ PLAN_PATHS = (
     *ROBOT_PATHS,
     PathArg("goals", "--goals", PathKind.TEXT_INPUT, "goals"),
     *AHMP_PLAN_PATHS,
+    *MAP_PATHS,
     JSON_OUT,
     *TRAJECTORY_PATHS,
 )
@@ -95,6 +104,7 @@ def _add_plan_parser(sub: Any) -> None:
         "2 bad input.",
     )
     add_robot_args(p)
+    add_map_args(p)
     q = p.add_argument_group("query")
     q.add_argument("--start", metavar="Q1,Q2,..", help="start joint values (default: the robot's home)")
     q.add_argument(
@@ -212,6 +222,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     _check_plan_flags(args)
     seed_ompl(args.seed)
     problem = problem_from_args(args)
+    apply_map_args(problem, args)
     ctx = problem.context
     start = ctx.validate(floats(args.start, "--start"), "start") if args.start else ctx.validate(problem.home, "start (home)")
     with quiet_third_party_logs(args.verbose == 0):

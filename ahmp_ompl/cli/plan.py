@@ -13,11 +13,40 @@ import yaml
 
 from ..errors import InputError
 from ..ik import solve_position_ik
+from ..octomap import DEFAULT_RESOLUTION, load_points, pose_from_xyz_quat
 from ..ompl_planners import PlanResult, plan_with_ompl
 from ..results import Status
 from ..space import PlanningContext, Problem, check_text_file
 from .ahmp import plan_legs_ahmp
-from .common import floats, world_to_root
+from .common import PathArg, PathKind, floats, world_to_root
+
+#: The path arguments of :func:`add_map_args`.
+MAP_PATHS = (PathArg("map", "--map", PathKind.FILE_INPUT, "point cloud"),)
+
+
+def add_map_args(p: argparse.ArgumentParser) -> None:
+    """``--map CLOUD [--map-frame x,y,z,qx,qy,qz,qw] [--map-resolution M]``."""
+    g = p.add_argument_group("point-cloud map")
+    g.add_argument("--map", metavar="CLOUD", help="point cloud obstacles (.npy, .ply, .pcd), added to the scene "
+                   "as an occupancy octree (with --scene none: the cloud is the whole world)")
+    g.add_argument("--map-frame", metavar="X,Y,Z,QX,QY,QZ,QW", help="pose of the cloud's (sensor) frame in the "
+                   "world (default: the points are in the world frame)")
+    g.add_argument("--map-resolution", type=float, default=None, metavar="M",
+                   help=f"octree cell size, m (default {DEFAULT_RESOLUTION:g})")
+
+
+def apply_map_args(problem: Problem, args: argparse.Namespace) -> None:
+    """Add ``--map`` to the problem's scene as an octree obstacle named ``map``."""
+    path = getattr(args, "map", None)
+    if path is None:
+        if getattr(args, "map_frame", None) is not None or getattr(args, "map_resolution", None) is not None:
+            raise InputError("--map-frame and --map-resolution need --map CLOUD")
+        return
+    pose = pose_from_xyz_quat(floats(args.map_frame, "--map-frame")) if args.map_frame else None
+    res = DEFAULT_RESOLUTION if args.map_resolution is None else float(args.map_resolution)
+    scene = problem.context.scene
+    name = "map" if "map" not in scene else "cli_map"
+    scene.add_map(name, load_points(path), pose=pose, resolution=res)
 
 
 def load_goals_file(path: str, dof: int) -> list[np.ndarray]:
@@ -118,4 +147,4 @@ def sequence_result(legs: Sequence[PlanResult], n_goals: int) -> PlanResult:
     )
 
 
-__all__ = ["goals_from_args", "load_goals_file", "plan_legs", "plan_legs_ompl", "sequence_result"]
+__all__ = ["MAP_PATHS", "add_map_args", "apply_map_args", "goals_from_args", "load_goals_file", "plan_legs", "plan_legs_ompl", "sequence_result"]

@@ -1,0 +1,148 @@
+"""Map updates that repair the motion memory instead of resetting it.
+
+After :meth:`~ahmp_ompl.scene.Scene.update_map` (or adding/removing a point-cloud map) the world
+changed only in some cells. :class:`MapRepair` asks the :class:`~ahmp_ompl.ahmp.world.WorldTracker`
+for those cells, grows them by the obstacle padding (a verdict depends only on obstacles within
+the padding of the robot), and compares them with swept-volume boxes
+(:mod:`ahmp_ompl.ahmp.sweep`): roadmap edges and vertices, and cached primitives, whose boxes do
+not meet them keep their validity in the new world; the rest is re-checked as after any change
+(lazily on candidate paths; a primitive before reuse). Anything that is not a map update
+(:meth:`WorldTracker.changes` gives ``None``) keeps the full reset: when in doubt, re-check.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from ..octomap import ChangeRegion
+from .sweep import SWEEP_SLACK, RoadmapSweep, RobotSweep
+from .world import RoadmapValidity, WorldTracker
+
+logger = logging.getLogger(__name__)
+
+
+class MapRepair:
+    """The planner's side of local map changes (see the module docstring).
+
+    Args:
+        context: the planning context (robot, scene, checker); ``None``: every change is global.
+        world: the planner's world tracker.
+        name: the planner's name for log lines.
+    """
+
+    def __init__(self, context: Any, world: WorldTracker, name: str = "AHMP") -> None:
+        self.context = context
+        self.world = world
+        self.name = name
+        self._sweep: RobotSweep | None = None
+        self._roadmap_sweep: RoadmapSweep | None = None
+        self._region: tuple[tuple[int, int], ChangeRegion | None] | None = None
+        self._prim_boxes: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        #: counters of the map updates so far: edge slots / vertices seen and re-checked
+        #: (``edges``, ``edges_stale``, ``vertices``, ``vertices_stale``), ``primitives_carried``,
+        #: ``primitives_rechecked``, and ``carry_seconds`` (the last roadmap carry)
+        self.stats: dict[str, float] = {}
+
+    def clear(self) -> None:
+        """Forget the boxes (a new roadmap or HMS)."""
+        self._roadmap_sweep = None
+        self._region = None
+        self._prim_boxes.clear()
+
+    def region(self, old: int, new: int) -> ChangeRegion | None:
+        """The cells changed from world ``old`` to ``new`` grown by the padding, or ``None``
+        when the change is not (only) a map update."""
+        if self.context is None or old < 0 or new < old:
+            return None
+        if self._region is not None and self._region[0] == (old, new):
+            return self._region[1]
+        changes = self.world.changes(old, new)
+        region = None
+        if changes is not None:
+            pad = float(self.context.checker.options.padding)
+            region = ChangeRegion(changes, inflate=pad + SWEEP_SLACK)
+        self._region = ((old, new), region)
+        return region
+
+    def robot_sweep(self) -> RobotSweep:
+        """The robot's box builder for the scene's current robot pose."""
+        assert self.context is not None
+        key = repr(self.context.scene.robot_pose)
+        if self._sweep is None or self._sweep.robot_pose_key != key:
+            self.context.checker.sync()
+            self._sweep = RobotSweep(self.context.checker)
+            self._roadmap_sweep = None
+            self._prim_boxes.clear()
+        return self._sweep
+
+    def roadmap_sweep(self, roadmap: Any) -> RoadmapSweep | None:
+        """Boxes of ``roadmap``'s vertices and edges (computed once per roadmap)."""
+        if self.context is None or roadmap is None:
+            return None
+        sweep = self.robot_sweep()
+        if self._roadmap_sweep is None or not self._roadmap_sweep.matches(roadmap, sweep):
+            t0 = time.perf_counter()
+            self._roadmap_sweep = RoadmapSweep(sweep, roadmap)
+            logger.info(
+                "%s: swept boxes of %d vertices and %d edge slots in %.2f s",
+                self.name, roadmap.n_vertices, roadmap.indices.size, time.perf_counter() - t0,
+            )
+        return self._roadmap_sweep
+
+    def carry_validity(self, validity: RoadmapValidity, world: int, roadmap: Any) -> RoadmapValidity | None:
+        """``validity`` carried into ``world`` after a map update (only what lies near changed
+        cells starts unknown), or ``None`` when the change was not a map update."""
+        region = self.region(validity.world, world)
+        if region is None:
+            return None
+        t0 = time.perf_counter()
+        rs = self.roadmap_sweep(roadmap)
+        if rs is None or rs.n_slots != validity.edge.size or rs.n_vertices != validity.vertex.size:
+            return None
+        stale_e, stale_v = rs.stale(region)
+        out = validity.carried(world, stale_e, stale_v)
+        st = self.stats
+        st["edges"] = st.get("edges", 0) + stale_e.size
+        st["edges_stale"] = st.get("edges_stale", 0) + int(stale_e.sum())
+        st["vertices"] = st.get("vertices", 0) + stale_v.size
+        st["vertices_stale"] = st.get("vertices_stale", 0) + int(stale_v.sum())
+        st["carry_seconds"] = time.perf_counter() - t0
+        logger.info(
+            "%s: map update: %d of %d edge slots and %d of %d vertices lie near changed cells",
+            self.name, int(stale_e.sum()), stale_e.size, int(stale_v.sum()), stale_v.size,
+        )
+        return out
+
+    def carry_primitive(self, prim: Any, world: int) -> bool:
+        """True (and ``prim.world_version`` set to ``world``) when only map cells changed since
+        ``prim`` was validated and none comes near its swept boxes; False: re-check it."""
+        region = self.region(int(prim.world_version), world)
+        if region is None:
+            self._count("primitives_rechecked")
+            return False
+        hit = self._prim_boxes.get(prim.pid)
+        if hit is None or hit[0] is not prim.waypoints:
+            lo, hi = self.robot_sweep().path_boxes(prim.waypoints)
+            hit = (prim.waypoints, lo, hi)
+            self._prim_boxes[prim.pid] = hit
+        _, lo, hi = hit
+        if region.hits(lo, hi).any():
+            self._count("primitives_rechecked")
+            return False
+        clear = float(prim.min_clearance)
+        if math.isfinite(clear) and region.hits(lo - clear, hi + clear).any():
+            prim.min_clearance = math.nan  # a changed cell may now be the nearest obstacle
+        prim.world_version = world
+        self._count("primitives_carried")
+        return True
+
+    def _count(self, key: str) -> None:
+        self.stats[key] = self.stats.get(key, 0) + 1
+
+
+__all__ = ["MapRepair"]
