@@ -54,7 +54,7 @@ import itertools
 import logging
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from types import MappingProxyType
 from typing import Any, ClassVar, Final
 
@@ -729,3 +729,50 @@ class BayesianNetwork:
 
 def _bif_row(values: np.ndarray) -> str:
     return ", ".join(f"{float(x):.12g}" for x in values)
+
+
+# -------------------------------------------------------------------------------- map evidence
+#: Visibility lost (fraction of the reading) when every map cell near a path is weak: a cloud
+#: that saw the path's surroundings with few returns is as good as murky water there.
+MAP_VISIBILITY_LOSS = 0.5
+
+
+@dataclass(frozen=True)
+class MapEvidence:
+    """What an occupancy map says about a path's surroundings (``ahmp_ompl.octomap``).
+
+    Attributes:
+        weak_fraction: fraction in [0, 1] of the occupied cells near the path that few points
+            fell in (a sparse or noisy return; 0 when no cell is near).
+        cell_margin: m, how far an obstacle the cloud missed there can reach (a cell's size).
+    """
+
+    weak_fraction: float = 0.0
+    cell_margin: float = 0.0
+
+    def __post_init__(self) -> None:
+        w, m = _real("weak_fraction", self.weak_fraction), _real("cell_margin", self.cell_margin)
+        if not 0.0 <= w <= 1.0:
+            raise InputError(f"weak_fraction must be in [0, 1], got {w!r}")
+        if not (math.isfinite(m) and m >= 0.0):
+            raise InputError(f"cell_margin must be finite and >= 0 m, got {m!r}")
+
+
+def apply_map_evidence(
+    observation: Observation, features: PathFeatures, evidence: MapEvidence
+) -> tuple[Observation, PathFeatures]:
+    """The evidence and features the network sees for a path mapped with ``evidence``: weak
+    cells near it lower the visibility reading (by up to :data:`MAP_VISIBILITY_LOSS` of it) and
+    its clearance (by up to a cell: what the cloud may have missed). The occupied cells
+    themselves already lower the measured clearance (they are obstacles)."""
+    w = evidence.weak_fraction
+    if w <= 0.0:
+        return observation, features
+    vis = observation.visibility * (1.0 - MAP_VISIBILITY_LOSS * w)
+    clear = features.min_clearance
+    if math.isfinite(clear):
+        clear -= evidence.cell_margin * w
+    return replace(observation, visibility=vis), replace(features, min_clearance=clear)
+
+
+__all__ += ["MAP_VISIBILITY_LOSS", "MapEvidence", "apply_map_evidence"]

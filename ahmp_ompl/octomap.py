@@ -169,16 +169,20 @@ class MapChange:
 class OccupancyMap:
     """Occupied cells of the world-frame grid of ``resolution`` (see the module docstring).
 
-    Build one with :meth:`from_points`; ``codes`` are the sorted packed cell keys.
+    Build one with :meth:`from_points`; ``codes`` are the sorted packed cell keys, ``counts``
+    the points that fell in each cell (the map's evidence: few points, a sparse or noisy return).
     """
 
     resolution: float = DEFAULT_RESOLUTION
     codes: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    counts: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         r = self.resolution
         if not (isinstance(r, (int, float)) and math.isfinite(r) and 1e-4 <= r <= 1.0):
             raise OptionsError(f"map resolution must be in [0.0001, 1] m, got {r!r}")
+        if self.counts is None:
+            object.__setattr__(self, "counts", np.ones(self.codes.size, dtype=np.int64))
 
     @classmethod
     def from_points(
@@ -186,9 +190,10 @@ class OccupancyMap:
     ) -> OccupancyMap:
         """The cells occupied by ``points`` (world frame, or a sensor frame moved by ``pose``)."""
         empty = cls(resolution)
-        return cls(resolution, empty._codes_of(transform_points(points, pose)))
+        codes, counts = empty._codes_of(transform_points(points, pose))
+        return cls(resolution, codes, counts)
 
-    def _codes_of(self, world_points: np.ndarray) -> np.ndarray:
+    def _codes_of(self, world_points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         idx = np.floor(world_points / self.resolution)
         lim = KEY_OFFSET - 1
         inside = np.all((idx >= -KEY_OFFSET) & (idx <= lim), axis=1)
@@ -197,7 +202,8 @@ class OccupancyMap:
                 f"{int((~inside).sum())} points lie beyond the map's reach "
                 f"(+-{KEY_OFFSET * self.resolution:.0f} m at {self.resolution} m cells)"
             )
-        return np.unique(_pack(idx.astype(np.int64) + KEY_OFFSET))
+        codes, counts = np.unique(_pack(idx.astype(np.int64) + KEY_OFFSET), return_counts=True)
+        return codes, counts.astype(np.int64)
 
     @property
     def n_cells(self) -> int:
@@ -236,14 +242,33 @@ class OccupancyMap:
         are cleared), ``merge`` adds its cells. Returns the new map and the changed cells."""
         if mode not in UPDATE_MODES:
             raise OptionsError(f"map update mode {mode!r} is unknown; choose one of {', '.join(UPDATE_MODES)}")
-        new = self._codes_of(transform_points(points, pose))
+        new, new_counts = self._codes_of(transform_points(points, pose))
         if mode == "merge":
             changed = np.setdiff1d(new, self.codes, assume_unique=True)
             codes = np.union1d(self.codes, new)
+            counts = np.zeros(codes.size, dtype=np.int64)
+            assert self.counts is not None
+            counts[np.searchsorted(codes, self.codes)] += self.counts
+            counts[np.searchsorted(codes, new)] += new_counts
         else:
             changed = np.setxor1d(self.codes, new, assume_unique=True)
-            codes = new
-        return OccupancyMap(self.resolution, codes), MapChange(_unpack(changed), self.resolution)
+            codes, counts = new, new_counts
+        return OccupancyMap(self.resolution, codes, counts), MapChange(_unpack(changed), self.resolution)
+
+    def cells_in_boxes(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Indices of the occupied cells whose centre lies in any box ``[lo[i], hi[i]]``."""
+        lo, hi = np.atleast_2d(lo), np.atleast_2d(hi)
+        if not self.n_cells or not len(lo):
+            return np.zeros(0, dtype=np.int64)
+        c = self.centers()
+        cand = np.flatnonzero(np.all((c >= lo.min(axis=0)) & (c <= hi.max(axis=0)), axis=1))
+        if not cand.size:
+            return cand
+        inside = np.zeros(cand.size, dtype=bool)
+        cc = c[cand]
+        for a, b in zip(lo, hi, strict=True):
+            inside |= np.all((cc >= a) & (cc <= b), axis=1)
+        return cand[inside]
 
     def change_all(self) -> MapChange:
         """Every occupied cell as a change (the map appeared or disappeared)."""

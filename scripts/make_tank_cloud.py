@@ -166,6 +166,9 @@ def check(cloud_yaml: Path, seed: int, time_limit: float, repeats: int) -> dict[
     from ahmp_ompl.ompl_planners import plan_with_ompl
     from ahmp_ompl.space import load_problem, seed_ompl
 
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LOG_WARN)
     seed_ompl(seed + 1)
     prim = load_problem()
     cloud = load_problem(scene=Scene.from_yaml(cloud_yaml))

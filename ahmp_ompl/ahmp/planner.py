@@ -74,8 +74,8 @@ from .persistence import (
     resume_builder,
     scene_fingerprint,
 )
-from .result import QueryResult
 from .repair import MapRepair
+from .result import QueryResult
 from .world import INVALID, UNKNOWN, VALID, RoadmapValidity, TaggedCache, WorldTracker
 
 logger = logging.getLogger(__name__)
@@ -395,7 +395,8 @@ class AHMP(ob.Planner):
         if prim is None:
             raise PlanningError(f"no cached primitive with id {primitive_id}")
         obs = observation if observation is not None else self.observation
-        self.belief.update(obs, self._features(prim), bool(success), tracking_error=tracking_error)
+        seen, features = self.map_repair.evidence(prim, obs, self._features(prim))  # as it was asked
+        self.belief.update(seen, features, bool(success), tracking_error=tracking_error)
         if success:
             prim.successes += 1
         else:
@@ -407,7 +408,8 @@ class AHMP(ob.Planner):
     def primitive_uncertainty(self, prim: Primitive, observation: Observation | None = None) -> float:
         """U_i = 1 - P(success | E, features of M_i)."""
         obs = observation if observation is not None else self.observation
-        return float(self.belief.uncertainty(obs, self._features(prim)))
+        obs, features = self.map_repair.evidence(prim, obs, self._features(prim))
+        return float(self.belief.uncertainty(obs, features))
 
     def export_planner_data(self, data: ob.PlannerData) -> None:
         """Fill an ``ob.PlannerData`` with the roadmap: vertex tag 1 marks highway nodes, 0 the

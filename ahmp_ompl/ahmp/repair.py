@@ -19,11 +19,18 @@ from typing import Any
 
 import numpy as np
 
+from ..belief import MapEvidence, Observation, PathFeatures, apply_map_evidence
 from ..octomap import ChangeRegion
 from .sweep import SWEEP_SLACK, RoadmapSweep, RobotSweep
 from .world import RoadmapValidity, WorldTracker
 
 logger = logging.getLogger(__name__)
+
+
+#: Distance (m) around a path's swept boxes within which map cells are its surroundings.
+MAP_EVIDENCE_RADIUS = 0.15
+#: A cell that fewer points than this fell in is weak evidence (sparse or noisy return).
+MAP_WEAK_POINTS = 3
 
 
 class MapRepair:
@@ -43,6 +50,7 @@ class MapRepair:
         self._roadmap_sweep: RoadmapSweep | None = None
         self._region: tuple[tuple[int, int], ChangeRegion | None] | None = None
         self._prim_boxes: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._evidence: dict[tuple[int, int], MapEvidence] = {}
         #: counters of the map updates so far: edge slots / vertices seen and re-checked
         #: (``edges``, ``edges_stale``, ``vertices``, ``vertices_stale``), ``primitives_carried``,
         #: ``primitives_rechecked``, and ``carry_seconds`` (the last roadmap carry)
@@ -53,6 +61,7 @@ class MapRepair:
         self._roadmap_sweep = None
         self._region = None
         self._prim_boxes.clear()
+        self._evidence.clear()
 
     def region(self, old: int, new: int) -> ChangeRegion | None:
         """The cells changed from world ``old`` to ``new`` grown by the padding, or ``None``
@@ -140,6 +149,33 @@ class MapRepair:
         prim.world_version = world
         self._count("primitives_carried")
         return True
+
+    def evidence(self, prim: Any, observation: Observation, features: PathFeatures) -> tuple[Observation, PathFeatures]:
+        """``observation`` and ``features`` of ``prim`` with what the scene's point-cloud maps
+        say about its surroundings (:func:`~ahmp_ompl.belief.apply_map_evidence`): the share of
+        weak cells (fewer than :data:`MAP_WEAK_POINTS` points) within
+        :data:`MAP_EVIDENCE_RADIUS` of its swept boxes. Unchanged without maps."""
+        if self.context is None:
+            return observation, features
+        maps = [o.occupancy for o in self.context.scene if o.type == "octree" and o.occupancy is not None]
+        if not maps:
+            return observation, features
+        key = (prim.pid, int(self.context.scene.version))
+        ev = self._evidence.get(key)
+        if ev is None:
+            lo, hi = self.robot_sweep().path_boxes(prim.waypoints)
+            near = weak = 0
+            margin = 0.0
+            for occ in maps:
+                idx = occ.cells_in_boxes(lo - MAP_EVIDENCE_RADIUS, hi + MAP_EVIDENCE_RADIUS)
+                near += idx.size
+                weak += int((occ.counts[idx] < MAP_WEAK_POINTS).sum())
+                margin = max(margin, float(occ.resolution))
+            ev = MapEvidence(weak / near if near else 0.0, margin)
+            if len(self._evidence) > 4096:
+                self._evidence.clear()
+            self._evidence[key] = ev
+        return apply_map_evidence(observation, features, ev)
 
     def _count(self, key: str) -> None:
         self.stats[key] = self.stats.get(key, 0) + 1

@@ -42,7 +42,7 @@ def apply_map_args(problem: Problem, args: argparse.Namespace) -> None:
         if getattr(args, "map_frame", None) is not None or getattr(args, "map_resolution", None) is not None:
             raise InputError("--map-frame and --map-resolution need --map CLOUD")
         return
-    pose = pose_from_xyz_quat(floats(args.map_frame, "--map-frame")) if args.map_frame else None
+    pose = pose_from_xyz_quat(floats(args.map_frame, "--map-frame").tolist()) if args.map_frame else None
     res = DEFAULT_RESOLUTION if args.map_resolution is None else float(args.map_resolution)
     scene = problem.context.scene
     name = "map" if "map" not in scene else "cli_map"
