@@ -1,0 +1,161 @@
+"""Benchmark: a 100k-point map update and the re-validation it triggers, local repair vs a full reset.
+
+    python scripts/bench_map.py --samples 10000 --trials 20 --store /tmp/bench_map.db
+
+Set-up (not timed): the UVMS in the shipped tank (primitives), an AHMP roadmap of ``--samples``
+milestones (kept in ``--store`` so reruns skip the build), a sonar-like scan of the tank's walls
+and floor as a point-cloud map (scripts/make_tank_cloud.py's sampler) and an HMS trained by
+planning the tank's goal legs. Each trial then takes in one scan of ``--points`` points (the
+static walls and floor, plus a new object: a blob of ``--blob`` points at a random place in the
+arm's workspace; ``mode="replace"``, so the previous trial's object is cleared) and replans the
+HMS's legs. Timed per trial: the update (``Scene.update_map``: voxels, changed cells, the
+checkers' octree rebuild) and the re-validation (the carry of roadmap flags and primitives plus
+the replanned legs' lazy re-checks), once with the local repair and once after the same update
+with a full reset (``AHMP.invalidate()``: every edge unknown, every primitive re-checked: the
+path every non-map change takes). Reported: median and p95 ms, edge slots and primitives
+re-checked vs all, and the number of replanned paths that are invalid on the exact geometry.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ahmp_ompl.ahmp.world import UNKNOWN
+from ahmp_ompl.bench.problem import load_tank_goals
+from ahmp_ompl.collision import CollisionChecker
+from ahmp_ompl.octomap import pose_from_xyz_quat
+from ahmp_ompl.planner import AHMP, AHMPOptions
+from ahmp_ompl.space import load_problem, seed_ompl
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from make_tank_cloud import DEFAULT_SENSOR, make_cloud  # noqa: E402
+
+#: Workspace box (world frame, m) where the trial's new object appears (in front of the hull).
+BLOB_BOX = ((0.15, -0.45, 0.2), (0.65, 0.45, 1.3))
+
+
+def _deadline(seconds: float) -> Any:
+    end = time.perf_counter() + seconds
+    return lambda: time.perf_counter() >= end
+
+
+def _pct(values: list[float], q: float) -> float:
+    return float(np.percentile(np.asarray(values) * 1e3, q)) if values else float("nan")
+
+
+def _static_scan(scene: Any, n: int, seed: int) -> np.ndarray:
+    """About ``n`` points of the tank's walls and floor (no pipe or block), world frame."""
+    from ahmp_ompl.scene import Scene
+
+    walls = Scene([o for o in scene if o.name.startswith(("wall", "floor"))], name="walls")
+    pts = make_cloud(walls, sensor=pose_from_xyz_quat(DEFAULT_SENSOR), spacing=0.03, noise=0.0, dropout=0.0,
+                     seed=seed)
+    rng = np.random.default_rng(seed)
+    return pts[rng.choice(len(pts), size=min(n, len(pts)), replace=False)]
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    seed_ompl(args.seed + 1)
+    problem = load_problem()
+    ctx, scene = problem.context, problem.context.scene
+    t0 = time.perf_counter()
+    builder = AHMP(ctx.si, AHMPOptions(max_samples=args.samples, seed=args.seed, store=args.store), context=ctx)
+    rm = builder.ensure_roadmap()  # cached in the store; the timed planner has no store (no writes)
+    planner = AHMP(ctx.si, AHMPOptions(max_samples=args.samples, seed=args.seed), context=ctx)
+    planner.use_roadmap(rm)
+    build_s = time.perf_counter() - t0
+    rng = np.random.default_rng(args.seed)
+    static = _static_scan(scene, args.points - args.blob, args.seed)
+    scene.update_map(static)
+    home, goals = problem.home, load_tank_goals()[1]
+    legs = [(home, np.asarray(g)) for g in goals] + [
+        (np.asarray(goals[i]), np.asarray(goals[(i + 1) % len(goals)])) for i in range(len(goals))
+    ]
+    for s, g in legs:  # train the HMS (and re-validate after adding the map: not timed)
+        planner.query(s, g, ptc=_deadline(args.time))
+    planner.map_repair.roadmap_sweep(rm)  # the swept boxes: once per roadmap (timed apart)
+    t_sweep = time.perf_counter()
+    planner.map_repair.clear()
+    planner.map_repair.roadmap_sweep(rm)
+    sweep_s = time.perf_counter() - t_sweep
+    judge = CollisionChecker(ctx.robot, scene, ctx.checker.options.verifier("fcl"), reference=ctx.checker.reference)
+    out: dict[str, Any] = {"samples": rm.n_vertices, "edge_slots": int(rm.indices.size), "legs": len(legs),
+                           "points": args.points, "blob": args.blob, "roadmap_s": round(build_s, 1),
+                           "sweep_boxes_s": round(sweep_s, 2), "primitives": len(planner.hms)}
+    for mode in ("local", "full"):
+        upd, reval, stale, prim_re, invalid, solved = [], [], [], [], 0, 0
+        for _ in range(args.trials):
+            lo, hi = np.asarray(BLOB_BOX[0]), np.asarray(BLOB_BOX[1])
+            centre = lo + (hi - lo) * rng.random(3)
+            blob = centre + rng.normal(0.0, 0.04, (args.blob, 3))
+            scan = np.vstack([static, blob])
+            before = dict(planner.map_repair.stats)
+            t = time.perf_counter()
+            scene.update_map(scan, mode="replace")
+            ctx.checker.sync()
+            ctx.exact_checker.sync()
+            t_upd = time.perf_counter()
+            if mode == "full":
+                planner.invalidate()
+            validity = planner._validity_for(planner.world.version)
+            for s, g in legs:
+                if not (ctx.checker.is_valid(s) and ctx.checker.is_valid(g)):
+                    continue
+                res = planner.query(s, g, ptc=_deadline(args.time))
+                if res.solved:
+                    solved += 1
+                    if args.verify and judge.first_invalid_segment(res.path, 0.004) is not None:
+                        invalid += 1
+            t_end = time.perf_counter()
+            upd.append(t_upd - t)
+            reval.append(t_end - t_upd)
+            st = planner.map_repair.stats
+            if mode == "local":
+                stale.append(st.get("edges_stale", 0) - before.get("edges_stale", 0))
+            else:
+                stale.append(float(validity.edge.size if (validity.edge == UNKNOWN).all() else -1))
+            prim_re.append(st.get("primitives_rechecked", 0) - before.get("primitives_rechecked", 0))
+        out[mode] = {
+            "update_ms_median": round(_pct(upd, 50), 1), "update_ms_p95": round(_pct(upd, 95), 1),
+            "revalidate_ms_median": round(_pct(reval, 50), 1), "revalidate_ms_p95": round(_pct(reval, 95), 1),
+            "total_ms_median": round(_pct([a + b for a, b in zip(upd, reval, strict=True)], 50), 1),
+            "total_ms_p95": round(_pct([a + b for a, b in zip(upd, reval, strict=True)], 95), 1),
+            "edge_slots_marked_for_recheck_median": float(np.median(stale)),
+            "primitives_rechecked_median": float(np.median(prim_re)),
+            "solved": solved, "invalid_paths": invalid if args.verify else None,
+        }
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--samples", type=int, default=10000, help="roadmap milestones (default 10000)")
+    ap.add_argument("--trials", type=int, default=20, help="updates per mode (default 20)")
+    ap.add_argument("--points", type=int, default=100_000, help="points per scan (default 100000)")
+    ap.add_argument("--blob", type=int, default=2000, help="points of the new object per scan (default 2000)")
+    ap.add_argument("--store", type=Path, default=Path("bench_map.db"), help="experience store (roadmap cache)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--time", type=float, default=2.0, help="time limit per replanned leg, s (default 2)")
+    ap.add_argument("--verify", action="store_true", help="re-check every replanned path (fcl, exact)")
+    ap.add_argument("--json", type=Path, default=None, help="write the result here")
+    args = ap.parse_args(argv)
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LOG_WARN)
+    res = run(args)
+    text = json.dumps(res, indent=1)
+    print(text)
+    if args.json is not None:
+        args.json.write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

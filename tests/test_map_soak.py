@@ -1,0 +1,115 @@
+"""Map soak: random point clouds dropped on cached paths (and cleared) between a few hundred UVMS
+queries; every returned path re-checked on the exact geometry by python-fcl against the cloud's
+octree and the tank, and by coal against the tank's primitives alone."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ahmp_ompl.collision import CollisionChecker, CollisionOptions
+from ahmp_ompl.planner import AHMP, AHMPOptions
+from ahmp_ompl.resources import default_scene
+from ahmp_ompl.results import Status
+from ahmp_ompl.robot import RobotModel
+from ahmp_ompl.scene import Scene
+from ahmp_ompl.space import PlanningContext
+
+#: Joint-space step (rad) of the exact re-checks (the planner's certified step is ~0.0085).
+RECHECK_STEP = 0.003
+QUERIES = 200
+P_MAP_CHANGE = 0.3
+
+
+class _Judge:
+    """Exact re-check of segments, memoized per scene version."""
+
+    def __init__(self, checker: CollisionChecker) -> None:
+        self.checker = checker
+        self.memo: dict[tuple[bytes, bytes, int], bool] = {}
+
+    def path_ok(self, path: np.ndarray, version: int) -> bool:
+        c = self.checker
+        if c.in_collision(path[0]):
+            return False
+        for a, b in zip(path[:-1], path[1:], strict=True):
+            key = (a.tobytes(), b.tobytes(), version)
+            if key not in self.memo:
+                n = max(1, math.ceil(float(np.linalg.norm(b - a)) / RECHECK_STEP))
+                self.memo[key] = c.segment_free(a, b, n)
+            if not self.memo[key]:
+                return False
+        return True
+
+
+@pytest.mark.slow
+def test_map_soak_no_invalid_path(uvms_robot: RobotModel, uvms_srdf: Path, uvms_home: np.ndarray,
+                                  tank_goals: dict[str, object]) -> None:
+    t0 = time.perf_counter()
+    scene = Scene.from_yaml(default_scene())
+    ctx = PlanningContext(uvms_robot, scene, collision=CollisionOptions(srdf=uvms_srdf), reference=uvms_home)
+    planner = AHMP(ctx.si, AHMPOptions(max_samples=600, seed=11), context=ctx)
+    planner.ensure_roadmap()
+    verifier = ctx.checker.options.verifier
+    with_cloud = _Judge(CollisionChecker(uvms_robot, scene, verifier("fcl"), reference=uvms_home))
+    primitives = _Judge(CollisionChecker(uvms_robot, Scene.from_yaml(default_scene()), verifier("coal"),
+                                         reference=uvms_home))
+    rng = np.random.default_rng(12)
+    goals = [np.asarray(g, dtype=float) for g in tank_goals["goals"]]  # type: ignore[union-attr]
+    start = np.asarray(uvms_home, dtype=float)
+    solved = invalid = changes = cleared = 0
+    failures: list[str] = []
+    for n in range(QUERIES):
+        if rng.random() < P_MAP_CHANGE and len(planner.hms):
+            changes += 1
+            before = scene["map"].occupancy if "map" in scene else None
+            if rng.random() < 0.25:
+                scene.update_map(np.zeros((0, 3)))
+                cleared += 1
+            else:
+                prims = list(planner.hms)
+                wp = prims[int(rng.integers(len(prims)))].waypoints
+                k = int(rng.integers(len(wp) - 1))
+                q = wp[k] + rng.random() * (wp[k + 1] - wp[k])
+                link = ctx.robot.link_names[int(rng.integers(len(ctx.robot.link_names)))]
+                centre = ctx.robot.link_position(q, link)
+                pts = centre + rng.normal(0.0, float(rng.uniform(0.01, 0.05)), (int(rng.integers(20, 400)), 3))
+                scene.update_map(pts, mode="merge" if rng.random() < 0.5 else "replace")
+            if not ctx.checker.is_valid(start):  # never trap the robot where it stands
+                scene.update_map(before.centers() if before is not None else np.zeros((0, 3)))
+        goal = goals[int(rng.integers(len(goals)))]
+        if rng.random() < 0.3:
+            cand = np.clip(goal + rng.normal(0.0, 0.2, goal.size), uvms_robot.lower, uvms_robot.upper)
+            if ctx.checker.is_valid(cand):
+                goal = cand
+        if not ctx.checker.is_valid(goal):
+            continue
+        res = planner.query(start, goal, ptc=_deadline(1.5))
+        if res.status in (Status.CRASH, Status.ABORT):
+            failures.append(f"query {n}: {res.status}")
+        if not res.solved:
+            continue
+        solved += 1
+        path = np.ascontiguousarray(res.path, dtype=float)
+        ends = np.allclose(path[0], start) and np.allclose(path[-1], goal)
+        if not (ends and with_cloud.path_ok(path, scene.version) and primitives.path_ok(path, 0)):
+            invalid += 1
+            failures.append(f"query {n}: {res.source} path invalid")
+        start = goal
+    stats = planner.map_repair.stats
+    print(f"map soak: {solved} solved, {invalid} invalid, {changes} map changes ({cleared} cleared), "
+          f"{time.perf_counter() - t0:.1f} s, repair {stats}")
+    assert invalid == 0 and not failures, failures[:5]
+    assert changes >= 40 and cleared >= 5
+    assert solved >= 0.7 * QUERIES * 0.9
+    assert stats.get("primitives_carried", 0) > 0 and stats.get("primitives_rechecked", 0) > 0
+    assert 0 < stats["edges_stale"] < stats["edges"]
+
+
+def _deadline(seconds: float):  # type: ignore[no-untyped-def]
+    end = time.perf_counter() + seconds
+    return lambda: time.perf_counter() >= end
