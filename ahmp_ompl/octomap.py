@@ -18,6 +18,7 @@ are in the optional ``maps`` extra. Points may be in a sensor frame with a pose 
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import logging
 import math
@@ -215,8 +216,14 @@ class OccupancyMap:
         return _unpack(self.codes)
 
     def centers(self) -> np.ndarray:
-        """World-frame centres (N, 3) of the occupied cells."""
-        return (self.keys() - KEY_OFFSET + 0.5) * self.resolution
+        """World-frame centres (N, 3) of the occupied cells (computed once; read-only)."""
+        return self._centers
+
+    @functools.cached_property
+    def _centers(self) -> np.ndarray:
+        c = (self.keys() - KEY_OFFSET + 0.5) * self.resolution
+        c.setflags(write=False)
+        return c
 
     def aabb(self) -> tuple[np.ndarray, np.ndarray] | None:
         """World-frame (lo, hi) corners of the occupied cells, ``None`` when empty."""

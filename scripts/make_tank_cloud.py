@@ -161,12 +161,12 @@ def write_scene(path: Path, cloud: Path, frame: tuple[float, ...], resolution: f
 
 def check(cloud_yaml: Path, seed: int, time_limit: float, repeats: int) -> dict[str, object]:
     """Plan the tank's legs in both worlds; re-check the cloud's paths among the primitives."""
+    from ompl import util as ou
+
     from ahmp_ompl.bench.problem import load_tank_goals
     from ahmp_ompl.collision import CollisionChecker
     from ahmp_ompl.ompl_planners import plan_with_ompl
     from ahmp_ompl.space import load_problem, seed_ompl
-
-    from ompl import util as ou
 
     ou.setLogLevel(ou.LOG_WARN)
     seed_ompl(seed + 1)

@@ -12,7 +12,13 @@ import numpy as np
 import pytest
 
 from ahmp_ompl.ahmp.world import INVALID, UNKNOWN, VALID, RoadmapValidity, WorldTracker
-from ahmp_ompl.belief import BayesianNetwork, MapEvidence, Observation, PathFeatures, apply_map_evidence
+from ahmp_ompl.belief import (
+    BayesianNetwork,
+    MapEvidence,
+    Observation,
+    PathFeatures,
+    apply_map_evidence,
+)
 from ahmp_ompl.collision import CollisionChecker, CollisionOptions
 from ahmp_ompl.planner import AHMP, AHMPOptions
 from ahmp_ompl.resources import default_scene
@@ -89,7 +95,7 @@ def test_far_update_keeps_the_memory_and_a_near_one_rechecks(world: dict[str, An
     # now a blob on the cached path (start and goal stay free): that path is re-checked
     rng = np.random.default_rng(1)
     wp = first.path
-    for k in range(50):
+    for _ in range(50):
         mid = wp[len(wp) // 2 - 1] + rng.random() * (wp[len(wp) // 2] - wp[len(wp) // 2 - 1])
         link = ctx.robot.link_names[int(rng.integers(len(ctx.robot.link_names)))]
         scene.update_map(np.vstack([wall, _blob_on(ctx, mid, link, rng)]))

@@ -134,12 +134,7 @@ class MapRepair:
         if region is None:
             self._count("primitives_rechecked")
             return False
-        hit = self._prim_boxes.get(prim.pid)
-        if hit is None or hit[0] is not prim.waypoints:
-            lo, hi = self.robot_sweep().path_boxes(prim.waypoints)
-            hit = (prim.waypoints, lo, hi)
-            self._prim_boxes[prim.pid] = hit
-        _, lo, hi = hit
+        lo, hi = self._boxes(prim)
         if region.hits(lo, hi).any():
             self._count("primitives_rechecked")
             return False
@@ -163,7 +158,7 @@ class MapRepair:
         key = (prim.pid, int(self.context.scene.version))
         ev = self._evidence.get(key)
         if ev is None:
-            lo, hi = self.robot_sweep().path_boxes(prim.waypoints)
+            lo, hi = self._boxes(prim)
             near = weak = 0
             margin = 0.0
             for occ in maps:
@@ -176,6 +171,15 @@ class MapRepair:
                 self._evidence.clear()
             self._evidence[key] = ev
         return apply_map_evidence(observation, features, ev)
+
+    def _boxes(self, prim: Any) -> tuple[np.ndarray, np.ndarray]:
+        sweep = self.robot_sweep()  # first: a new robot pose forgets the boxes
+        hit = self._prim_boxes.get(prim.pid)
+        if hit is None or hit[0] is not prim.waypoints:
+            lo, hi = sweep.path_boxes(prim.waypoints)
+            hit = (prim.waypoints, lo, hi)
+            self._prim_boxes[prim.pid] = hit
+        return hit[1], hit[2]
 
     def _count(self, key: str) -> None:
         self.stats[key] = self.stats.get(key, 0) + 1
