@@ -269,10 +269,10 @@ class Scene:
             if len(maps) > 1:
                 raise SceneError(f"the scene has several maps ({', '.join(maps)}); name the one to update")
             name = maps[0] if maps else "map"
-        if name not in self._obstacles:
-            empty = Obstacle(name=name, type="octree", occupancy=OccupancyMap(resolution))
-            self._obstacles[name] = empty
-        ob = self[name]
+        if name in self._obstacles:
+            ob = self[name]
+        else:
+            ob = Obstacle(name=name, type="octree", occupancy=OccupancyMap(resolution))
         if ob.occupancy is None:
             raise SceneError(f"obstacle {name!r} is a {ob.type}, not a map")
         new, change = ob.occupancy.updated(points, pose, mode)  # type: ignore[arg-type]

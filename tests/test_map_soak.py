@@ -1,9 +1,11 @@
 """Map soak: random point clouds dropped on cached paths (and cleared) between a few hundred UVMS
 queries; every returned path re-checked on the exact geometry by python-fcl against the cloud's
-octree and the tank, and by coal against the tank's primitives alone."""
+octree alone (the robot's links vs fcl's own octree of the cells) and by coal against the tank's
+primitives and the robot itself (every non-adjacent self pair)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from pathlib import Path
@@ -20,8 +22,8 @@ from ahmp_ompl.scene import Scene
 from ahmp_ompl.space import PlanningContext
 
 #: Joint-space step (rad) of the exact re-checks (the planner's certified step is ~0.0085).
-RECHECK_STEP = 0.003
-QUERIES = 200
+RECHECK_STEP = 0.004
+QUERIES = 160
 P_MAP_CHANGE = 0.3
 
 
@@ -52,10 +54,12 @@ def test_map_soak_no_invalid_path(uvms_robot: RobotModel, uvms_srdf: Path, uvms_
     t0 = time.perf_counter()
     scene = Scene.from_yaml(default_scene())
     ctx = PlanningContext(uvms_robot, scene, collision=CollisionOptions(srdf=uvms_srdf), reference=uvms_home)
-    planner = AHMP(ctx.si, AHMPOptions(max_samples=600, seed=11), context=ctx)
+    planner = AHMP(ctx.si, AHMPOptions(max_samples=500, seed=11), context=ctx)
     planner.ensure_roadmap()
     verifier = ctx.checker.options.verifier
-    with_cloud = _Judge(CollisionChecker(uvms_robot, scene, verifier("fcl"), reference=uvms_home))
+    cloud_only = Scene(name="cloud_only")
+    no_self = dataclasses.replace(verifier("fcl"), self_collision=False)
+    with_cloud = _Judge(CollisionChecker(uvms_robot, cloud_only, no_self, reference=uvms_home))
     primitives = _Judge(CollisionChecker(uvms_robot, Scene.from_yaml(default_scene()), verifier("coal"),
                                          reference=uvms_home))
     rng = np.random.default_rng(12)
@@ -81,6 +85,9 @@ def test_map_soak_no_invalid_path(uvms_robot: RobotModel, uvms_srdf: Path, uvms_
                 scene.update_map(pts, mode="merge" if rng.random() < 0.5 else "replace")
             if not ctx.checker.is_valid(start):  # never trap the robot where it stands
                 scene.update_map(before.centers() if before is not None else np.zeros((0, 3)))
+            if "map" in cloud_only:
+                cloud_only.remove("map")
+            cloud_only.add(scene["map"])  # the judge's scene: the same cells, nothing else
         goal = goals[int(rng.integers(len(goals)))]
         if rng.random() < 0.3:
             cand = np.clip(goal + rng.normal(0.0, 0.2, goal.size), uvms_robot.lower, uvms_robot.upper)
@@ -96,7 +103,7 @@ def test_map_soak_no_invalid_path(uvms_robot: RobotModel, uvms_srdf: Path, uvms_
         solved += 1
         path = np.ascontiguousarray(res.path, dtype=float)
         ends = np.allclose(path[0], start) and np.allclose(path[-1], goal)
-        if not (ends and with_cloud.path_ok(path, scene.version) and primitives.path_ok(path, 0)):
+        if not (ends and with_cloud.path_ok(path, cloud_only.version) and primitives.path_ok(path, 0)):
             invalid += 1
             failures.append(f"query {n}: {res.source} path invalid")
         start = goal

@@ -166,3 +166,35 @@ def test_change_region_is_conservative() -> None:
     assert not np.any(brute & ~hits)
     assert 0.0 < hits.mean() < 1.0
     assert not ChangeRegion([]).hits(lo, hi).any()
+
+
+def test_cli_plan_with_a_map(capfd: pytest.CaptureFixture[str], tmp_path: Path, tank_goals: dict) -> None:
+    """``ahmp plan --map CLOUD --map-frame=...``: the cloud (in a sensor frame) is an obstacle
+    the path keeps clear of; --map-frame without --map is a usage error (exit 2)."""
+    import json
+
+    from ahmp_ompl.cli import run
+    from ahmp_ompl.space import load_problem
+
+    start, goal = tank_goals["pairs"][1]
+    frame = [0.4, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    world = blob(np.random.default_rng(5), 400) * 0.3 + np.array([0.3, 0.0, 0.0])  # a small slab
+    world = world[np.linalg.norm(world - [0.45, 0.0, 0.55], axis=1) < 0.2]
+    sensor = pose_from_xyz_quat(frame)
+    local = (world - sensor[:3, 3]) @ sensor[:3, :3]
+    save_points(tmp_path / "cloud.ply", local)
+    csv = lambda q: ",".join(f"{v:.6f}" for v in q)  # noqa: E731
+    out = tmp_path / "out.json"
+    argv = ["plan", "--start", csv(start), "--goal", csv(goal), "--time", "3", "--json", str(out),
+            "--map", str(tmp_path / "cloud.ply"), f"--map-frame={','.join(map(str, frame))}"]
+    code = run(argv)
+    _, err = capfd.readouterr()
+    problem = load_problem()
+    problem.context.scene.add_map("cloud", world)
+    assert code == 0, err
+    path = np.asarray(json.loads(out.read_text())["path"])
+    judge = CollisionChecker(problem.context.robot, problem.context.scene,
+                             problem.context.checker.options.verifier("fcl"))
+    assert judge.first_invalid_segment(path, 0.005) is None
+    assert run(["plan", "--goal", csv(goal), "--map-frame=0,0,0,0,0,0,1"]) == 2
+    assert "--map" in capfd.readouterr().err
