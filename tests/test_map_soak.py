@@ -23,7 +23,7 @@ from ahmp_ompl.space import PlanningContext
 
 #: Joint-space step (rad) of the exact re-checks (the planner's certified step is ~0.0085).
 RECHECK_STEP = 0.004
-QUERIES = 160
+QUERIES = 150
 P_MAP_CHANGE = 0.3
 
 

@@ -160,3 +160,33 @@ def test_sparse_cloud_near_a_path_raises_its_uncertainty(world: dict[str, Any], 
     scene.update_map(cells)
     sparse = planner.primitive_uncertainty(prim, obs)
     assert sparse > dense
+
+
+def test_swept_boxes_contain_the_geometry_along_motions(uvms_context: PlanningContext) -> None:
+    """Every checked robot geometry stays inside its box at every state of a straight motion
+    (its bounding sphere, the corners of its local AABB placed in the world)."""
+    import pinocchio as pin
+
+    from ahmp_ompl.ahmp.sweep import RobotSweep
+
+    checker = uvms_context.checker
+    sweep = RobotSweep(checker)
+    robot = uvms_context.robot
+    gm, gd = robot.collision_model, robot.collision_model.createData()
+    data = robot.model.createData()
+    rng = np.random.default_rng(6)
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+    for _ in range(25):
+        qa = rng.uniform(robot.lower, robot.upper)
+        qb = np.clip(qa + rng.normal(0.0, 0.6, qa.size), robot.lower, robot.upper)
+        la, ha = sweep.boxes(qa)
+        lb, hb = sweep.boxes(qb)
+        lo, hi = sweep.motion_boxes(qa[None], qb[None], la, ha, lb, hb)
+        for t in np.linspace(0.0, 1.0, 21):
+            pin.updateGeometryPlacements(robot.model, data, gm, gd, robot.full_configuration(qa + t * (qb - qa)))
+            for k, g in enumerate(sweep.geoms):
+                geo = gm.geometryObjects[g].geometry
+                geo.computeLocalAABB()
+                c, h = np.asarray(geo.aabb_local.center()), 0.5 * (np.asarray(geo.aabb_local.max_) - np.asarray(geo.aabb_local.min_))
+                corners = np.asarray([gd.oMg[g].act(c + s * h) for s in signs])
+                assert np.all(corners >= lo[0, k] - 1e-9) and np.all(corners <= hi[0, k] + 1e-9), (g, t)

@@ -41,6 +41,8 @@ class RobotSweep:
         checked = sorted({i for i, _ in checker.scene_pairs}) or [
             i for i, g in enumerate(gm.geometryObjects) if g.parentJoint != 0
         ]
+        #: robot geometry indices the boxes are of (those checked against the scene)
+        self.geoms = tuple(checked)
         self.n_geoms = len(checked)
         self._joints = np.array([int(gm.geometryObjects[i].parentJoint) for i in checked], dtype=np.int64)
         centres, radii = [], []
