@@ -39,11 +39,12 @@ DEFAULT_RESOLUTION = 0.02
 #: octomap's tree depth and key offset: keys are 16-bit, cell index + 2^15.
 TREE_DEPTH = 16
 KEY_OFFSET = 1 << (TREE_DEPTH - 1)
-#: Cell size (m) of a :class:`ChangeRegion`'s grid at least: changed cells are rounded out to it
-#: (conservative; a coarser grid costs a few false "near" answers and much less time).
-REGION_STEP = 0.05
-#: Cells of a :class:`ChangeRegion` grid at most (the grid is coarsened beyond, conservatively).
-MAX_REGION_CELLS = 1 << 22
+#: Cell size (m) of a :class:`ChangeRegion`'s grid at least (else the map's resolution): changed
+#: cells are rounded out to it (conservative: a coarser grid gives more false "near" answers).
+REGION_STEP = 0.02
+#: Cells of a :class:`ChangeRegion` grid at most: the grid spans only the changed cells' bounding
+#: box and is coarsened (by doubling its step, conservatively) when that box is large.
+MAX_REGION_CELLS = 1 << 21
 #: Update modes of :meth:`OccupancyMap.updated`.
 UPDATE_MODES = ("replace", "merge")
 POINT_FORMATS = (".npy", ".ply", ".pcd")
