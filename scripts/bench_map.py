@@ -37,8 +37,12 @@ from ahmp_ompl.space import load_problem, seed_ompl
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from make_tank_cloud import DEFAULT_SENSOR, make_cloud  # noqa: E402
 
-#: Workspace box (world frame, m) where the trial's new object appears (in front of the hull).
-BLOB_BOX = ((0.15, -0.45, 0.2), (0.65, 0.45, 1.3))
+#: Boxes (world frame, m) where a trial's new object appears: ``workspace`` in front of the hull,
+#: where the arm works (most motions pass near it), ``tank`` anywhere in the water.
+BLOB_BOXES = {
+    "workspace": ((0.15, -0.45, 0.2), (0.65, 0.45, 1.3)),
+    "tank": ((-1.6, -1.4, 0.1), (1.6, 1.4, 2.3)),
+}
 
 
 def _deadline(seconds: float) -> Any:
@@ -87,12 +91,12 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     sweep_s = time.perf_counter() - t_sweep
     judge = CollisionChecker(ctx.robot, scene, ctx.checker.options.verifier("fcl"), reference=ctx.checker.reference)
     out: dict[str, Any] = {"samples": rm.n_vertices, "edge_slots": int(rm.indices.size), "legs": len(legs),
-                           "points": args.points, "blob": args.blob, "roadmap_s": round(build_s, 1),
+                           "points": args.points, "blob": args.blob, "blob_region": args.blob_region, "roadmap_s": round(build_s, 1),
                            "sweep_boxes_s": round(sweep_s, 2), "primitives": len(planner.hms)}
     for mode in ("local", "full"):
         upd, reval, stale, prim_re, invalid, solved = [], [], [], [], 0, 0
         for _ in range(args.trials):
-            lo, hi = np.asarray(BLOB_BOX[0]), np.asarray(BLOB_BOX[1])
+            lo, hi = (np.asarray(v) for v in BLOB_BOXES[args.blob_region])
             centre = lo + (hi - lo) * rng.random(3)
             blob = centre + rng.normal(0.0, 0.04, (args.blob, 3))
             scan = np.vstack([static, blob])
@@ -105,6 +109,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             if mode == "full":
                 planner.invalidate()
             validity = planner._validity_for(planner.world.version)
+            unknown = float((validity.edge == UNKNOWN).sum())  # before the queries check any
             for s, g in legs:
                 if not (ctx.checker.is_valid(s) and ctx.checker.is_valid(g)):
                     continue
@@ -120,7 +125,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             if mode == "local":
                 stale.append(st.get("edges_stale", 0) - before.get("edges_stale", 0))
             else:
-                stale.append(float(validity.edge.size if (validity.edge == UNKNOWN).all() else -1))
+                stale.append(unknown)
             prim_re.append(st.get("primitives_rechecked", 0) - before.get("primitives_rechecked", 0))
         out[mode] = {
             "update_ms_median": round(_pct(upd, 50), 1), "update_ms_p95": round(_pct(upd, 95), 1),
@@ -140,6 +145,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--trials", type=int, default=20, help="updates per mode (default 20)")
     ap.add_argument("--points", type=int, default=100_000, help="points per scan (default 100000)")
     ap.add_argument("--blob", type=int, default=2000, help="points of the new object per scan (default 2000)")
+    ap.add_argument("--blob-region", choices=tuple(BLOB_BOXES), default="workspace",
+                    help="where the new object appears (default workspace)")
     ap.add_argument("--store", type=Path, default=Path("bench_map.db"), help="experience store (roadmap cache)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--time", type=float, default=2.0, help="time limit per replanned leg, s (default 2)")
