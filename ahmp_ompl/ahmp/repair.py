@@ -159,6 +159,8 @@ class MapRepair:
         ev = self._evidence.get(key)
         if ev is None:
             lo, hi = self._boxes(prim)
+            g = max(self.robot_sweep().n_geoms, 1)  # one box per waypoint / segment: the robot's
+            lo, hi = lo.reshape(-1, g, 3).min(axis=1), hi.reshape(-1, g, 3).max(axis=1)
             near = weak = 0
             margin = 0.0
             for occ in maps:
