@@ -31,7 +31,8 @@ import pinocchio as pin
 
 from .collision import CollisionChecker
 from .dofcost import dof_costs
-from .errors import InputError, OptionsError, UnreachableGoalError
+from .errors import OptionsError, UnreachableGoalError
+from .octomap import pose_from_xyz_quat
 
 logger = logging.getLogger(__name__)
 
@@ -75,25 +76,6 @@ class WholeBodyIKOptions:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise OptionsError(f"WholeBodyIKOptions.{name} must be an int >= 1, got {v!r}")
-
-
-def pose_from_xyz_quat(values: Sequence[float] | np.ndarray) -> np.ndarray:
-    """4x4 pose from ``x, y, z, qx, qy, qz, qw`` (the quaternion is normalized).
-
-    Raises:
-        InputError: not 7 finite numbers, or a zero quaternion.
-    """
-    v = np.asarray(values, dtype=float).reshape(-1)
-    if v.size != 7 or not np.all(np.isfinite(v)):
-        raise InputError(f"a pose needs 7 finite numbers x,y,z,qx,qy,qz,qw, got {list(v)}")
-    quat = v[3:]
-    n = float(np.linalg.norm(quat))
-    if n < 1e-9:
-        raise InputError("the pose's quaternion qx,qy,qz,qw is zero")
-    out = np.eye(4)
-    out[:3, :3] = pin.Quaternion(*(quat / n)[[3, 0, 1, 2]]).toRotationMatrix()
-    out[:3, 3] = v[:3]
-    return out
 
 
 def _error(current: np.ndarray, target: np.ndarray, with_rotation: bool) -> tuple[np.ndarray, float, float]:

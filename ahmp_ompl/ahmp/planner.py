@@ -75,6 +75,7 @@ from .persistence import (
     resume_builder,
     scene_fingerprint,
 )
+from .repair import MapRepair
 from .result import QueryResult
 from .world import INVALID, UNKNOWN, VALID, RoadmapValidity, TaggedCache, WorldTracker
 
@@ -135,7 +136,12 @@ class AHMP(ob.Planner):
         self.belief = belief if belief is not None else BayesianNetwork()
         self.observation = Observation()
         self.hms = HeuristicMotionSpace(self.dim, self.options.alpha)
-        self.world = WorldTracker((lambda: int(context.scene.version)) if context is not None else None)
+        self.world = WorldTracker(
+            (lambda: int(context.scene.version)) if context is not None else None,
+            (lambda a, b: context.scene.changes_between(a, b)) if context is not None else None,
+        )
+        #: map updates: what lies near changed cells is re-checked, the rest carried forward
+        self.map_repair = MapRepair(context, self.world, self.getName())
         self.roadmap: Roadmap | None = None
         self.prm: og.PRM | None = None
         self._builder: RoadmapBuilder | None = None
@@ -241,6 +247,7 @@ class AHMP(ob.Planner):
         self.belief = BayesianNetwork(self.belief.options)
         self._clearance.clear()
         self._connection_cache.clear()
+        self.map_repair.clear()
         self._edge_costs = None
         self._start = self._goal = None
         self.history.clear()
@@ -399,7 +406,8 @@ class AHMP(ob.Planner):
         if prim is None:
             raise PlanningError(f"no cached primitive with id {primitive_id}")
         obs = observation if observation is not None else self.observation
-        self.belief.update(obs, self._features(prim), bool(success), tracking_error=tracking_error)
+        seen, features = self.map_repair.evidence(prim, obs, self._features(prim))  # as it was asked
+        self.belief.update(seen, features, bool(success), tracking_error=tracking_error)
         if success:
             prim.successes += 1
         else:
@@ -411,7 +419,8 @@ class AHMP(ob.Planner):
     def primitive_uncertainty(self, prim: Primitive, observation: Observation | None = None) -> float:
         """U_i = 1 - P(success | E, features of M_i)."""
         obs = observation if observation is not None else self.observation
-        return float(self.belief.uncertainty(obs, self._features(prim)))
+        obs, features = self.map_repair.evidence(prim, obs, self._features(prim))
+        return float(self.belief.uncertainty(obs, features))
 
     def export_planner_data(self, data: ob.PlannerData) -> None:
         """Fill an ``ob.PlannerData`` with the roadmap: vertex tag 1 marks highway nodes, 0 the
@@ -764,6 +773,9 @@ class AHMP(ob.Planner):
         Does not change the HMS: the caller drops a primitive that fails."""
         if prim.world_version == world:
             return True
+        if self.map_repair.carry_primitive(prim, world):
+            self._touched(prim)
+            return True
         wp = prim.waypoints
         ok = all(self._valid(q) for q in wp) and all(
             self._motion_ok(a, b) for a, b in zip(wp[:-1], wp[1:], strict=True)
@@ -833,6 +845,7 @@ class AHMP(ob.Planner):
         self.prm = prm
         self._validity = RoadmapValidity(roadmap.n_vertices, roadmap.indices.size, now, trusted=trusted)
         self._edge_costs = None
+        self.map_repair.clear()
         # The compiled search and the k-d tree are prepared in the background once the next query
         # has been answered (query()): an answer from memory does not compete with numba's import
         # for the GIL; a search that comes first prepares what it needs itself.
@@ -840,7 +853,9 @@ class AHMP(ob.Planner):
 
     def _validity_for(self, world: int) -> RoadmapValidity:
         assert self._validity is not None
-        self._validity = self._validity.for_world(world)
+        if self._validity.world != world:
+            carried = self.map_repair.carry_validity(self._validity, world, self.roadmap)
+            self._validity = carried if carried is not None else self._validity.for_world(world)
         return self._validity
 
     def _connections(self, q: np.ndarray, reverse: bool, world: int) -> list[tuple[int, float]]:

@@ -53,7 +53,16 @@ from .common import (
     quiet_third_party_logs,
     remove_new_outputs,
 )
-from .plan import goals_from_args, plan_legs, plan_legs_ompl, sequence_result, start_from_args
+from .plan import (
+    MAP_PATHS,
+    add_map_args,
+    apply_map_args,
+    goals_from_args,
+    plan_legs,
+    plan_legs_ompl,
+    sequence_result,
+    start_from_args,
+)
 from .robot import add_robot_subcommand
 from .trajectory import (
     TRAJECTORY_PATHS,
@@ -73,6 +82,7 @@ PLAN_PATHS = (
     *ROBOT_PATHS,
     PathArg("goals", "--goals", PathKind.TEXT_INPUT, "goals"),
     *AHMP_PLAN_PATHS,
+    *MAP_PATHS,
     JSON_OUT,
     *TRAJECTORY_PATHS,
 )
@@ -102,6 +112,7 @@ def _add_plan_parser(sub: Any) -> None:
         f"2 bad input. The scene format, named states, trajectory files and --evidence keys are explained in {GUIDE}.",
     )
     add_robot_args(p)
+    add_map_args(p)
     q = p.add_argument_group("query")
     q.add_argument("--start", metavar="Q1,Q2,..|NAME", help="start joint values or an SRDF group_state name "
                    "(default: the SRDF's home, ready or default state, else zero; said in the output)")
@@ -237,6 +248,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     _check_plan_flags(args)
     seed_ompl(args.seed)
     problem = problem_from_args(args)
+    apply_map_args(problem, args)
     ctx = problem.context
     start, start_label = start_from_args(problem, args)
     if args.json != "-":
