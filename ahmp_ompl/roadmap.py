@@ -666,12 +666,14 @@ class _ReplayMotionValidator(ob.MotionValidator):
     edge. Any other motion goes to the ``fallback`` validator (the one installed before).
     """
 
-    def __init__(self, si: ob.SpaceInformation, roadmap: Roadmap, fallback: Any) -> None:
+    def __init__(self, si: ob.SpaceInformation, roadmap: Roadmap, fallback: Any,
+                 answers: Mapping[tuple[int, int], bool] | None = None) -> None:
         super().__init__(si)
         self._leaves = leaves_of(si.getStateSpace())
         self._index = {tuple(row): i for i, row in enumerate(roadmap.vertices.tolist())}
         src = np.repeat(np.arange(roadmap.n_vertices), np.diff(roadmap.indptr))
         self._edges = set(zip(src.tolist(), roadmap.indices.tolist(), strict=True))
+        self._answers = answers
         self._fallback = fallback
         self.replayed_checks = 0
 
@@ -680,6 +682,14 @@ class _ReplayMotionValidator(ob.MotionValidator):
         b = self._index.get(tuple(read_state(self._leaves, s2)))
         if a is None or b is None:
             return bool(self._fallback.checkMotion(s1, s2))
+        if self._answers is not None:  # motions checked in bulk; any other one is checked now
+            known = self._answers.get((a, b))
+            if known is None:
+                known = self._answers.get((b, a))
+            if known is None:
+                return bool(self._fallback.checkMotion(s1, s2))
+            self.replayed_checks += 1
+            return known
         self.replayed_checks += 1
         return (a, b) in self._edges
 
@@ -720,15 +730,21 @@ class RoadmapBuilder:
         self.prm.setProblemDefinition(ob.ProblemDefinition(si))
         self.roadmap: Roadmap | None = None
         self._resume_from: tuple[Roadmap, Mapping[str, Any]] | None = None
+        self._answers: Mapping[tuple[int, int], bool] | None = None
 
     @classmethod
     def resume(
         cls, si: ob.SpaceInformation, options: RoadmapOptions, roadmap: Roadmap,
-        state: Mapping[str, Any],
+        state: Mapping[str, Any], *, answers: Mapping[tuple[int, int], bool] | None = None,
     ) -> RoadmapBuilder:
         """A builder whose next :meth:`grow` continues ``roadmap`` (a partial roadmap with
         seeded-sampler vertex order) from ``state`` (:meth:`resume_state` of the builder that
         grew it, possibly in another process).
+
+        ``answers`` (``(earlier vertex, later vertex) -> valid``, from a bulk check: see
+        :mod:`ahmp_ompl.roadmap_batch`) answers the replayed motion checks; a motion between
+        stored vertices that it does not hold is then checked by the motion validator
+        instead of being read as "no edge".
 
         Raises:
             OptionsError: ``options`` do not use the seeded sampler, or their seed or
@@ -747,6 +763,7 @@ class RoadmapBuilder:
             raise OptionsError(f"resume state records {state.get('milestones')} milestones; the "
                                f"roadmap has {roadmap.n_vertices}")
         builder = cls(si, options)
+        builder._answers = answers
         builder._resume_from = (roadmap, state)
         builder.roadmap = roadmap
         return builder
@@ -801,7 +818,8 @@ class RoadmapBuilder:
             if resume is not None:
                 n_replay = resume[0].n_vertices
                 previous_mv = si.getMotionValidator()
-                si.setMotionValidator(_ReplayMotionValidator(si, resume[0], previous_mv))
+                si.setMotionValidator(_ReplayMotionValidator(si, resume[0], previous_mv, self._answers))
+                self._answers = None
         n_target = opts.max_samples if target is None else max(int(target), 1)
         stopped_by = ""
         try:

@@ -1,0 +1,294 @@
+"""Batched roadmap construction: the roadmap OMPL's PRM grows with the seeded sampler, computed
+in bulk (compiled free-space certificate, exact checks only where it cannot decide, validation
+by blocks through a pluggable executor) and then handed to an ``og.PRM`` by replay.
+
+Why the result is OMPL's own roadmap. With :class:`~ahmp_ompl.roadmap.SeededValidStateSampler`
+PRM's milestones are the valid draws of the seeded stream, in order, and milestone i tries the
+motions from its ``k_neighbors`` nearest earlier milestones (PRM's ``KStrategy``; the default
+connection filter accepts every candidate), keeping the valid ones. None of that depends on which
+motions were valid. So this module
+
+1. draws the same stream and decides validity of whole blocks of draws at once (certified
+   free by :class:`~ahmp_ompl.certificate.FreeSpaceCertificate`, else the checker);
+2. finds the k nearest earlier milestones of every milestone (k-d trees over earlier blocks);
+3. checks those candidate motions at exactly the states
+   :class:`~ahmp_ompl.space.BatchMotionValidator` checks (OMPL's segment count raised to the
+   certified count), the certificate clearing most states, the checker the rest; in blocks
+   of milestones through ``executor`` (``map``-like: the built-in ``map``, a thread pool's
+   ``map`` (the kernels release the GIL), or a Ray actor pool's later), so the answer does not
+   depend on the executor or the number of workers;
+4. replays the milestones and the answers into OMPL's PRM
+   (:meth:`~ahmp_ompl.roadmap.RoadmapBuilder.resume`): PRM asks its own questions and gets the
+   answers computed above; a question not computed above goes to the real motion validator.
+
+The roadmap, its PRM and the builder (for later growth) are those of an uninterrupted
+``RoadmapBuilder.grow`` with the same seed: tested state for state.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from . import _fk_kernels as fk
+from .certificate import FreeSpaceCertificate
+from .collision import _bisection_order
+from .errors import OptionsError
+from .roadmap import (
+    _MAX_CONSECUTIVE_SAMPLE_FAILURES,
+    Roadmap,
+    RoadmapBuilder,
+    RoadmapOptions,
+    SeededValidStateSampler,
+)
+from .space import PlanningContext
+
+logger = logging.getLogger(__name__)
+
+#: Milestones per validation block: the unit of work handed to the executor and the interval at
+#: which the termination condition is polled (~0.1-0.3 s of work each on the UVMS).
+BLOCK_MILESTONES = 1000
+
+#: A map-like callable: ``executor(fn, blocks)`` yields ``fn(block)`` for every block, in order.
+Executor = Callable[[Callable[[Any], Any], Iterable[Any]], Iterable[Any]]
+
+
+@dataclass
+class BatchStats:
+    """What a batched build did (for benchmarks and logs).
+
+    Attributes:
+        draws: uniform draws tested as milestones; certified_draws: of those, certified free.
+        motions: candidate motions checked; valid_motions: of those, valid.
+        states: states on the candidate motions; evaluated: states the certificate evaluated;
+        exact_checks: states decided by the exact checker (draws and motion states).
+        seconds: wall time per phase (sample, neighbours, validate, replay).
+    """
+
+    draws: int = 0
+    certified_draws: int = 0
+    motions: int = 0
+    valid_motions: int = 0
+    states: int = 0
+    evaluated: int = 0
+    exact_checks: int = 0
+    seconds: dict[str, float] | None = None
+
+
+def _exact_free(ctx: PlanningContext, qs: np.ndarray) -> np.ndarray:
+    """Exact validity (``not in_collision``) of each row of ``qs`` with the planning checker."""
+    checker = ctx.checker
+    return np.array([not checker.in_collision(q) for q in qs], dtype=bool)
+
+
+def _sample(ctx: PlanningContext, cert: FreeSpaceCertificate, sampler: SeededValidStateSampler, n_target: int,
+            stats: BatchStats) -> tuple[np.ndarray, dict[str, Any], bool]:
+    """The first ``n_target`` valid draws of ``sampler``'s stream, the sampler's resume state
+    after the last of them, and whether the stream ran dry (too many invalid draws)."""
+    attempts = int(sampler.getNrAttempts())
+    limit = attempts * _MAX_CONSECUTIVE_SAMPLE_FAILURES
+    rows: list[np.ndarray] = []
+    have = 0
+    run = 0  # invalid draws since the last valid one
+    state: dict[str, Any] = {}
+    while have < n_target:
+        sampler._draw_block()
+        block = np.asarray(sampler._buffer, dtype=float)
+        ok = cert.certified(block)
+        stats.draws += len(block)
+        stats.certified_draws += int(ok.sum())
+        rest = np.flatnonzero(~ok)
+        if rest.size:
+            ok[rest] = _exact_free(ctx, block[rest])
+            stats.exact_checks += int(rest.size)
+        idx = np.flatnonzero(ok)
+        gaps = np.diff(np.concatenate([[-1], idx])) - 1  # invalid draws before each valid one
+        gaps[0] += run
+        dry = np.flatnonzero(gaps >= limit)
+        take = min(len(idx), n_target - have)
+        if dry.size and dry[0] < take:
+            take = int(dry[0])
+            rows.append(block[idx[:take]])
+            have += take
+            logger.warning("batched roadmap: sampler failures (free space nearly empty?) after %d milestones", have)
+            return np.concatenate(rows) if rows else np.zeros((0, block.shape[1])), state, True
+        rows.append(block[idx[:take]])
+        have += take
+        if have >= n_target:
+            sampler._pos = int(idx[take - 1]) + 1
+            state = sampler.resume_state()
+            state["consecutive_failures"] = 0
+            break
+        run = (run + len(block)) if not idx.size else len(block) - 1 - int(idx[-1])
+        if run >= limit:
+            return np.concatenate(rows), state, True
+    return np.concatenate(rows), state, False
+
+
+def _neighbours(verts: np.ndarray, lo: int, hi: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Candidate motions (earlier neighbour j, milestone i) for milestones lo..hi-1: the ``k``
+    nearest among milestones 0..i-1 (Euclidean, as PRM's nearest-neighbour structure)."""
+    from scipy.spatial import cKDTree  # noqa: PLC0415 - deferred (import time)
+
+    block = verts[lo:hi]
+    m = hi - lo
+    cand_d = np.full((m, 2 * k), np.inf)
+    cand_j = np.full((m, 2 * k), -1, dtype=np.int64)
+    if lo > 0:
+        kk = min(k, lo)
+        d, j = cKDTree(verts[:lo]).query(block, kk)
+        cand_d[:, :kk] = np.asarray(d).reshape(m, kk)
+        cand_j[:, :kk] = np.asarray(j).reshape(m, kk)
+    diff = block[:, None, :] - block[None, :, :]
+    dd = np.sqrt((diff * diff).sum(axis=2))
+    dd[np.triu_indices(m)] = np.inf  # only earlier milestones of the block
+    kk = min(k, m)
+    part = np.argpartition(dd, kk - 1, axis=1)[:, :kk] if m > 1 else np.zeros((m, kk), dtype=np.int64)
+    cand_d[:, k:k + kk] = np.take_along_axis(dd, part, axis=1)
+    cand_j[:, k:k + kk] = part + lo
+    order = np.argsort(cand_d, axis=1, kind="stable")[:, :k]
+    best_d = np.take_along_axis(cand_d, order, axis=1)
+    best_j = np.take_along_axis(cand_j, order, axis=1)
+    keep = np.isfinite(best_d)
+    ii = np.repeat(np.arange(lo, hi), k).reshape(m, k)
+    return best_j[keep], ii[keep]
+
+
+class _BlockValidator:
+    """Checks the candidate motions of one block of milestones (picklable state: the roadmap
+    vertices and the context are shared by reference, so use it with ``map`` or threads)."""
+
+    def __init__(self, ctx: PlanningContext, cert: FreeSpaceCertificate, verts: np.ndarray, k: int) -> None:
+        self.ctx, self.cert, self.verts, self.k = ctx, cert, verts, k
+        space = ctx.space
+        self.longest = float(space.getLongestValidSegmentLength())
+        self.factor = int(space.getValidSegmentCountFactor())
+        step = ctx.checker.certified_step
+        self.cert_step = float(step) if step is not None and math.isfinite(step) else 0.0
+
+    def __call__(self, span: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int, int]]:
+        lo, hi = span
+        ea, eb = _neighbours(self.verts, lo, hi, self.k)
+        counts = np.zeros(len(ea), dtype=np.int64)
+        fk.segment_counts(self.verts, ea, eb, self.longest, self.factor, self.cert_step, counts)
+        starts, ks, n_unc, evaluated = self.cert.motions(self.verts, ea, eb, counts)
+        valid = np.ones(len(ea), dtype=bool)
+        exact = 0
+        checker = self.ctx.checker
+        for e in np.flatnonzero(n_unc):
+            unc = ks[starts[e]:starts[e] + n_unc[e]]
+            order = np.asarray(_bisection_order(len(unc)), dtype=np.int64) - 1
+            q0 = self.verts[ea[e]]
+            d = self.verts[eb[e]] - q0
+            n = counts[e]
+            for k in unc[order]:
+                exact += 1
+                if checker.in_collision(q0 + (k / n) * d):
+                    valid[e] = False
+                    break
+        return ea, eb, valid, (int(counts.sum()), evaluated, exact)
+
+
+def _serial(fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+    return map(fn, items)
+
+
+def build_roadmap_batched(
+    ctx: PlanningContext,
+    options: RoadmapOptions | None = None,
+    *,
+    target: int | None = None,
+    ptc: Callable[[], bool] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    executor: Executor | None = None,
+    stats: BatchStats | None = None,
+) -> RoadmapBuilder | None:
+    """Build the seeded roadmap of ``options`` on ``ctx`` in bulk (see the module docstring);
+    the returned builder holds the roadmap (:attr:`RoadmapBuilder.roadmap`) and the PRM, and
+    continues growth like any builder. ``None`` when the certificate does not apply (robot or
+    scene not modelled): use :class:`RoadmapBuilder` then.
+
+    Args:
+        ctx: the planning context (its ``si`` gets the PRM).
+        options: roadmap options; the seeded sampler is required.
+        target: milestones to build (default ``options.max_samples``).
+        ptc: polled between blocks; growth then stops at a block boundary (``complete=False``).
+        progress: ``progress(milestones, target)`` after each block.
+        executor: ``map``-like callable for the validation blocks (default: in this thread).
+        stats: filled with counts and phase times when given.
+    """
+    opts = options if options is not None else RoadmapOptions()
+    if opts.sampler != "seeded" or opts.seed is None:
+        raise OptionsError("a batched roadmap build needs the seeded sampler with a fixed seed")
+    cert = FreeSpaceCertificate.build(ctx.checker)
+    if cert is None:
+        return None
+    st = stats if stats is not None else BatchStats()
+    st.seconds = {}
+    n_target = opts.max_samples if target is None else max(int(target), 1)
+    t0 = time.perf_counter()
+    sampler = SeededValidStateSampler(ctx.si, np.random.default_rng(opts.seed))
+    verts, state, _dry = _sample(ctx, cert, sampler, n_target, st)
+    st.seconds["sample"] = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    check = _BlockValidator(ctx, cert, verts, opts.k_neighbors)
+    spans = [(lo, min(lo + BLOCK_MILESTONES, len(verts))) for lo in range(0, len(verts), BLOCK_MILESTONES)]
+    run = executor if executor is not None else _serial
+    srcs: list[np.ndarray] = []
+    dsts: list[np.ndarray] = []
+    answers: dict[tuple[int, int], bool] = {}
+    built = 0
+    for ea, eb, valid, (n_states, evaluated, exact) in run(check, spans):
+        st.motions += len(ea)
+        st.valid_motions += int(valid.sum())
+        st.states += n_states
+        st.evaluated += evaluated
+        st.exact_checks += exact
+        answers.update(zip(zip(ea.tolist(), eb.tolist(), strict=True), valid.tolist(), strict=True))
+        srcs.append(ea[valid])
+        dsts.append(eb[valid])
+        built = int(eb.max()) + 1 if len(eb) else built + BLOCK_MILESTONES
+        if progress is not None:
+            progress(min(built, len(verts)), n_target)
+        if ptc is not None and ptc() and built < len(verts):
+            break
+    built = min(built, len(verts))
+    st.seconds["validate"] = time.perf_counter() - t1
+    t2 = time.perf_counter()
+    if built < len(verts):  # stopped early: the sampler state after milestone `built` is redrawn
+        verts = verts[:built]
+        sampler2 = SeededValidStateSampler(ctx.si, np.random.default_rng(opts.seed))
+        _v, state, _ = _sample(ctx, cert, sampler2, built, BatchStats())
+    a = np.concatenate(srcs) if srcs else np.zeros(0, dtype=np.int64)
+    b = np.concatenate(dsts) if dsts else np.zeros(0, dtype=np.int64)
+    keep = (a < built) & (b < built)
+    partial = _csr_roadmap(ctx, verts, a[keep], b[keep], opts.seed)
+    state = {**state, "seed": opts.seed, "k_neighbors": opts.k_neighbors, "milestones": int(len(verts))}
+    builder = RoadmapBuilder.resume(ctx.si, opts, partial, state, answers=answers)
+    with ctx.batched_motion_validation():
+        builder.grow(target=len(verts))
+    st.seconds["replay"] = time.perf_counter() - t2
+    logger.info("batched roadmap: %d milestones, %d/%d valid motions, %d states (%d evaluated, %d exact) in %s",
+                len(verts), st.valid_motions, st.motions, st.states, st.evaluated, st.exact_checks,
+                {k: round(v, 2) for k, v in st.seconds.items()})
+    return builder
+
+
+def _csr_roadmap(ctx: PlanningContext, verts: np.ndarray, a: np.ndarray, b: np.ndarray, seed: int) -> Roadmap:
+    import scipy.sparse as sp  # noqa: PLC0415 - deferred (import time)
+
+    from .ompl_state import SpaceMetric  # noqa: PLC0415
+
+    n = len(verts)
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    metric = SpaceMetric.from_space(ctx.si.getStateSpace())
+    w = metric.distance(verts[lo], verts[hi]) if lo.size else np.zeros(0)
+    m = sp.csr_matrix((np.concatenate([w, w]), (np.concatenate([lo, hi]), np.concatenate([hi, lo]))), shape=(n, n))
+    m.sort_indices()
+    return Roadmap(verts, m.indptr, m.indices, m.data, metric=metric, complete=False, seed=seed)
