@@ -779,11 +779,16 @@ class AHMP(ob.Planner):
         self, target: int, ptc: Callable[[], bool] | None, progress: Callable[[int, int], None] | None = None
     ) -> Roadmap:
         """Grow the PRM to ``target`` milestones (or until ``ptc``) and install the export."""
+        world = self.world.version
+        roadmap = None
+        if self._builder is None:
+            self._builder = self._batched_builder(target, ptc, progress)
+            roadmap = self._builder.roadmap if self._builder is not None else None
         if self._builder is None:
             self._builder = RoadmapBuilder(self._si, self.options.roadmap_options())
-        world = self.world.version
-        with self._batched():
-            roadmap = self._builder.grow(ptc=ptc, progress=progress, target=target)
+        if roadmap is None:
+            with self._batched():
+                roadmap = self._builder.grow(ptc=ptc, progress=progress, target=target)
         self._install_roadmap(roadmap, self._builder.prm, trusted_in=world, grown=True)
         return roadmap
 
@@ -804,6 +809,22 @@ class AHMP(ob.Planner):
         if self._store is not None:  # primitives on the new vertices must find them in the store
             self._store.save_roadmap(grown, self._roadmap_meta())
         return grown.n_vertices - rm.n_vertices
+
+    def _batched_builder(
+        self, target: int, ptc: Callable[[], bool] | None, progress: Callable[[int, int], None] | None
+    ) -> RoadmapBuilder | None:
+        """The first growth in bulk (:mod:`ahmp_ompl.roadmap_batch`: the same roadmap, built
+        with the compiled free-space certificate) when the planning context allows it; ``None``
+        otherwise (a plain OMPL problem, OMPL's sampler, no fixed seed, a robot or scene the
+        certificate does not model)."""
+        from ..roadmap_batch import build_roadmap_batched  # noqa: PLC0415 - numba: not at import
+        from ..space import PlanningContext  # noqa: PLC0415
+
+        opts = self.options.roadmap_options()
+        ctx = self.context
+        if not isinstance(ctx, PlanningContext) or ctx.si is not self._si or opts.sampler != "seeded" or opts.seed is None:
+            return None
+        return build_roadmap_batched(ctx, opts, target=target, ptc=ptc, progress=progress)
 
     def _batched(self) -> contextlib.AbstractContextManager[None]:
         return self.context.batched_motion_validation() if self.context is not None else contextlib.nullcontext()

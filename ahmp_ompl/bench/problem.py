@@ -111,9 +111,15 @@ class SharedRoadmap:
     @classmethod
     def build(cls, ctx: PlanningContext, options: RoadmapOptions) -> SharedRoadmap:
         """Grow the roadmap on ``ctx.si`` (seeded, deterministic) and time it."""
+        from ..roadmap_batch import build_roadmap_batched  # noqa: PLC0415 - numba: not at import
+
         t0 = time.perf_counter()
-        with ctx.batched_motion_validation():
-            roadmap, prm = build_roadmap(ctx.si, options)
+        builder = build_roadmap_batched(ctx, options) if options.sampler == "seeded" and options.seed is not None else None
+        if builder is not None and builder.roadmap is not None:  # the same roadmap, in bulk
+            roadmap, prm = builder.roadmap, builder.prm
+        else:
+            with ctx.batched_motion_validation():
+                roadmap, prm = build_roadmap(ctx.si, options)
         elapsed = time.perf_counter() - t0
         logger.info("shared roadmap: %d vertices, %d edges, %d components in %.2f s",
                     roadmap.n_vertices, roadmap.n_edges, roadmap.n_components, elapsed)
