@@ -23,9 +23,6 @@ _inline = numba.njit(cache=True, nogil=True, inline="always")
 
 #: Joint kinds (mirrored in :mod:`ahmp_ompl.certificate`).
 J_REVOLUTE, J_PRISMATIC = 0, 1
-#: A pair's distance bound is refined (coarse sphere -> box -> sphere cover) until it would
-#: certify this many further states of a motion, or fails to.
-HORIZON_STEPS = 16
 #: Bounding-volume kinds: a set of spheres, an oriented box.
 V_SPHERES, V_BOX = 0, 1
 
@@ -126,10 +123,11 @@ def sphere_box(cx: float, cy: float, cz: float, r: float, brot: Any, bpos: Any, 
 
 
 @_inline
-def box_box(ar: Any, ap: Any, ah: Any, br: Any, bp: Any, bh: Any) -> float:
+def box_box(ar: Any, ap: Any, ah: Any, br: Any, bp: Any, bh: Any, need: float) -> float:
     """Lower bound on the distance between two oriented boxes: the largest separation along the
     15 axes of the separating-axis test (each a unit vector, so each separation is at most the
-    distance); <= 0 when the test finds no separating axis."""
+    distance); <= 0 when the test finds no separating axis. The 9 edge-pair axes are skipped
+    when a face axis already separates by more than ``need``."""
     best = -math.inf
     t = (bp[0] - ap[0], bp[1] - ap[1], bp[2] - ap[2])
     # face axes of a and of b
@@ -141,6 +139,8 @@ def box_box(ar: Any, ap: Any, ah: Any, br: Any, bp: Any, bh: Any) -> float:
             gap = _axis_gap(ux, uy, uz, t, ar, ah, br, bh)
             if gap > best:
                 best = gap
+    if best > need:
+        return best
     for a in range(3):
         for b in range(3):
             ux = ar[1, a] * br[2, b] - ar[2, a] * br[1, b]
@@ -205,7 +205,7 @@ def geom_obstacle_lb(g: int, o: int, fail: float, need: float, g_kind: Any, g_ra
         return lb
     if g_kind[g] == V_BOX:
         if box_obstacle:
-            fine = box_box(w_rot[g], w_pos[g], g_half[g], o_rot[o], o_pos[o], o_half[o])
+            fine = box_box(w_rot[g], w_pos[g], g_half[g], o_rot[o], o_pos[o], o_half[o], need)
         else:
             p = o_pos[o]
             fine = sphere_box(p[0], p[1], p[2], o_rad[o], w_rot[g], w_pos[g], g_half[g])
@@ -264,7 +264,7 @@ def geom_geom_lb(g: int, h: int, fail: float, need: float, g_kind: Any, g_rad: A
             return lc
         lb = max(lb, lc)
     if g_kind[g] == V_BOX and g_kind[h] == V_BOX:
-        lb = max(lb, box_box(w_rot[g], w_pos[g], g_half[g], w_rot[h], w_pos[h], g_half[h]))
+        lb = max(lb, box_box(w_rot[g], w_pos[g], g_half[g], w_rot[h], w_pos[h], g_half[h], need))
         if lb > need:
             return lb
     gs, hs = s_hi[g] > s_lo[g], s_hi[h] > s_lo[h]
@@ -364,6 +364,7 @@ def _state_pairs(q: Any, k: int, h: float, horizon: Any, speeds: Any, m: Any, sc
      pp_l, margins, cap, sp_r, pp_r) = m
     vals, orot, opos, w_rot, w_pos, w_centre, w_sph = scratch
     tol, self_margin = margins[0], margins[1]
+    horizon_steps, ahead = margins[2], int(margins[3])
     for j in range(src.shape[0]):
         vals[j] = off[j] if src[j] < 0 else off[j] + mult[j] * q[src[j]]
     forward(vals, parent, kind, axis, jrot, jpos, orot, opos)
@@ -372,16 +373,16 @@ def _state_pairs(q: Any, k: int, h: float, horizon: Any, speeds: Any, m: Any, sc
     ns = sp_g.shape[0]
     need = self_margin + tol
     for p in range(ns + pp_g.shape[0]):
-        if horizon[p] >= k:
+        if horizon[p] >= k + ahead:
             continue
         speed = speeds[p]
-        # refine the bound until it also buys a horizon of HORIZON_STEPS states
+        # refine the bound until it also buys a horizon of horizon_steps states
         if p < ns:
-            lb = geom_obstacle_lb(sp_g[p], sp_o[p], tol, tol + speed * h * HORIZON_STEPS, g_kind, g_rad, g_half, s_lo,
+            lb = geom_obstacle_lb(sp_g[p], sp_o[p], tol, tol + speed * h * horizon_steps, g_kind, g_rad, g_half, s_lo,
                                   s_hi, s_rad, w_rot, w_pos, w_centre, w_sph, o_kind, o_rot, o_pos, o_half,
                                   o_rad) - tol
         else:
-            lb = geom_geom_lb(pp_g[p - ns], pp_h[p - ns], need, need + speed * h * HORIZON_STEPS, g_kind, g_rad, g_half,
+            lb = geom_geom_lb(pp_g[p - ns], pp_h[p - ns], need, need + speed * h * horizon_steps, g_kind, g_rad, g_half,
                               s_lo, s_hi, s_rad, w_rot, w_pos, w_centre, w_sph, cap) - need
         if lb <= 0.0:
             ok = False

@@ -51,6 +51,12 @@ CERTIFY_TOLERANCE = 1e-5
 #: Largest distance (m) by which a covering sphere of a cylinder, capsule or sphere reaches
 #: outside the primitive (the cover's looseness; smaller means more spheres).
 SPHERE_OVERSHOOT = 0.001
+#: Along a motion, a pair's distance bound is refined (bounding sphere -> capsule / box -> sphere
+#: cover) until it certifies this many further states, or cannot be refined further.
+HORIZON_STEPS = 32
+#: When a state of a motion is evaluated, the pairs whose horizon ends within this many states
+#: are refreshed too: it aligns the pairs' horizons, so fewer states need evaluating at all.
+REFRESH_AHEAD = 8
 #: Distance (m) and sine of angle under which a primitive counts as lying on a joint axis (its
 #: rotation about that axis then leaves the primitive unchanged).
 SYMMETRY_TOLERANCE = 1e-9
@@ -292,7 +298,8 @@ class FreeSpaceCertificate:
         # per planning coordinate: the pre-Cauchy-Schwarz form of the speed bounds (a motion with
         # unit direction u moves the pair's points at most sum_k r_k |u_k| <= ||r||)
         sp_r, pp_r = _speed_vectors(checker)
-        margins = np.array([CERTIFY_TOLERANCE, float(opts.self_padding) if pp else 0.0])
+        margins = np.array([CERTIFY_TOLERANCE, float(opts.self_padding) if pp else 0.0, HORIZON_STEPS,
+                            REFRESH_AHEAD], dtype=float)
         arrays = (
             src, mult, off, parent, kind, axis, jrot, jpos, g_joint, g_rot, g_pos, g_centre, g_rad, g_kind, g_half,
             np.array(s_geom, dtype=np.int64), np.array(s_local, dtype=float).reshape(-1, 3),
