@@ -17,9 +17,10 @@ import numba
 import numpy as np
 
 _jit = numba.njit(cache=True, nogil=True)
-#: helpers are inlined into the kernels at numba IR level: a call that passes arrays costs
-#: reference-count updates per array (~1 us per pair test when not inlined).
-_inline = numba.njit(cache=True, nogil=True, inline="always")
+#: helpers are ordinary compiled functions (LLVM inlines what pays): inlining them at numba IR
+#: level (``inline="always"``) took the first compile from ~18 s to ~42 s on this 2-core machine
+#: and made the 5,000-milestone build no faster (7.8/6.7 s vs 7.6/8.7 s, alternated, one run).
+_inline = numba.njit(cache=True, nogil=True)
 
 #: Joint kinds (mirrored in :mod:`ahmp_ompl.certificate`).
 J_REVOLUTE, J_PRISMATIC = 0, 1
