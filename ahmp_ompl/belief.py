@@ -532,6 +532,22 @@ class BayesianNetwork:
         """AHMP's U_i = 1 - P(Success | observation, features)."""
         return 1.0 - self.p_success(observation, features)
 
+    def p_success_at_clearance(self, observation: Observation, min_clearance: float) -> float:
+        """P(Success | observation, Clearance) with the path's Length summed out over its learned
+        distribution: what the network says about a motion that passes at ``min_clearance``,
+        whatever the length of the path it is part of.
+
+        This is the question the search asks about one roadmap edge. Conditioning an edge on a
+        length state of its own would read CPD rows (short motions) that recorded outcomes of
+        whole paths never fill; summing the Length out reads the rows the outcomes taught,
+        weighted by how often such paths were executed (the Length node's counts)."""
+        o = self._options
+        c = bisect.bisect_right(o.current_thresholds, observation.current_speed)
+        v = bisect.bisect_right(o.visibility_thresholds, observation.visibility)
+        k = bisect.bisect_right(o.skerr_thresholds, observation.station_keeping_error)
+        cl = bisect.bisect_right(o.clearance_thresholds, _real("min_clearance", min_clearance))
+        return self._p_success_clearance_table[c][v][k][cl]  # type: ignore[no-any-return]
+
     def posterior(self, node: str, evidence: Mapping[str, int | str] | None = None) -> np.ndarray:
         """Return P(node | evidence) as an array over ``STATES[node]`` (sums to 1).
 
@@ -688,6 +704,8 @@ class BayesianNetwork:
         p_tracking = cpd[DISTURBANCE] @ cpd[TRACKING_ERROR]
         table = np.tensordot(p_tracking, cpd[SUCCESS][..., _SUCCESS_STATE], axes=([3], [0]))
         self._p_success_table: list[Any] = table.tolist()
+        # P(success | c, v, k, l) = sum_n P(n) P(success | c, v, k, l, n) (Length is a root).
+        self._p_success_clearance_table: list[Any] = (table @ cpd[LENGTH]).tolist()
 
     @staticmethod
     def _check_node(node: str) -> str:

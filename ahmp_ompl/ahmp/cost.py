@@ -5,10 +5,19 @@ Three kinds, chosen when the query starts and never changed during it:
 * ``length`` — joint-space path length times ``w_distance`` (the default). A valid straight motion
   is then optimal (triangle inequality), which the planner uses to skip searches.
 * ``composite`` — ``w_distance`` x length + ``w_energy`` x sum_j c_j |dq_j| + ``w_time`` x
-  max_j |dq_j| / v_j + ``w_uncertainty`` x length x U(clearance): the paper's weighted cost over
-  distance, energy, execution time and the Bayesian network's uncertainty of a motion at its
-  clearance (the minimum along the motion, sampled between its ends). ``w_uncertainty`` is the query's caution weight (raised when a cached motion was
-  refused as unlikely to succeed).
+  max_j |dq_j| / v_j + ``w_uncertainty`` x length x R(clearance): the paper's weighted cost over
+  distance, energy, execution time and the Bayesian network's uncertainty. R is the network's
+  risk of a motion at its clearance (the minimum along the motion, sampled between its ends),
+  R = -ln P(success | E, clearance), with the path length summed out
+  (:meth:`~ahmp_ompl.belief.BayesianNetwork.p_success_at_clearance`). Two choices make the
+  outcomes of whole paths, which is what the network learns from, inform the cost of one edge:
+  the length is summed out over the lengths of the executed paths (asking about a motion as a
+  *short* path would read CPD rows no outcome ever fills), and the risk is a log-probability per
+  unit length, so the sum over a path at one clearance is the log of the probability that a path
+  like it succeeds (hazards add where probabilities multiply). In calm water R ~ U = 1 - P; in a
+  strong current it grows faster than U, so a nearly certain failure is worth a long detour.
+  ``w_uncertainty`` is the query's caution weight (raised when no cached motion clears the success
+  floor).
 * ``objective`` — an OMPL ``OptimizationObjective`` set on the problem definition.
 
 The model answers the cost of a motion, of a path, of roadmap connections, and gives the per-edge
@@ -27,12 +36,12 @@ from typing import Any, Literal
 import numpy as np
 from ompl import base as ob
 
-from ..belief import BayesianNetwork, Observation, PathFeatures
+from ..belief import BayesianNetwork, Observation
 from ..roadmap import Roadmap
 from .world import TaggedCache
 
-#: Representative edge length (rad) used when asking the network about one roadmap edge.
-EDGE_FEATURE_LENGTH = 0.5
+#: Floor of P(success) in the risk -ln P (the risk of one motion is at most ~6.9 per unit length).
+MIN_P_SUCCESS = 1e-3
 #: Clearances memoized per world (configurations asked again by a path's cost and connections).
 CLEARANCE_MEMO_SIZE = 8192
 #: Largest joint-space step (rad / m) between clearance samples along a motion: a straight motion
@@ -225,13 +234,13 @@ class CostModel:
         if self._table is None:
             lo, hi = self.belief.options.clearance_thresholds
             reps = np.array([lo / 2, (lo + hi) / 2, 2 * hi])
-            self._table = np.array([
-                self.belief.uncertainty(self.observation, PathFeatures(EDGE_FEATURE_LENGTH, float(c))) for c in reps
-            ])
+            p_ok = np.array([self.belief.p_success_at_clearance(self.observation, float(c)) for c in reps])
+            self._table = -np.log(np.maximum(p_ok, MIN_P_SUCCESS))
         return self._table
 
-    def uncertainty_at_clearance(self, clearance: np.ndarray) -> np.ndarray:
-        """The network's uncertainty of motions at these clearances (binned as the network's)."""
+    def risk_at_clearance(self, clearance: np.ndarray) -> np.ndarray:
+        """The network's risk -ln P(success | E, clearance) of motions at these clearances
+        (binned as the network's; module docstring)."""
         lo, hi = self.belief.options.clearance_thresholds
         return np.asarray(self._uncertainty_table()[np.digitize(clearance, [lo, hi])])
 
@@ -250,7 +259,7 @@ class CostModel:
             cost += w.w_time * float(np.max(delta / w.velocity))
         if self.w_uncertainty:
             clear = self.clearance.motion(a, b, self.world)
-            cost += self.w_uncertainty * length * float(self.uncertainty_at_clearance(np.array([clear]))[0])
+            cost += self.w_uncertainty * length * float(self.risk_at_clearance(np.array([clear]))[0])
         return cost
 
     def path(self, path: np.ndarray) -> float:
@@ -294,8 +303,8 @@ class CostModel:
             cost = cost + w.w_time * np.max(delta / w.velocity, axis=1)
         if self.w_uncertainty:
             edge_clear = self.clearance.of_edges(roadmap, self.world)
-            cost = cost + self.w_uncertainty * lengths * self.uncertainty_at_clearance(edge_clear)
+            cost = cost + self.w_uncertainty * lengths * self.risk_at_clearance(edge_clear)
         return np.asarray(cost, dtype=float)
 
 
-__all__ = ["EDGE_FEATURE_LENGTH", "ClearanceOracle", "CostModel", "CostWeights"]
+__all__ = ["ClearanceOracle", "CostModel", "CostWeights"]
