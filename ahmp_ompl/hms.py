@@ -56,6 +56,10 @@ class Primitive:
         world_version: world version the primitive was last validated against.
         uses, successes, failures: how often it was returned / executed successfully / failed.
         created: UNIX time of creation.
+        chosen_under: the decision contexts (the planner's discretised evidence and network
+            state) under which a fresh plan produced this motion; exact reuse repeats it without
+            search only in one of them. In memory only: a primitive loaded from a store has none
+            (reused by its P(success) alone, as before).
     """
 
     pid: int
@@ -70,6 +74,7 @@ class Primitive:
     successes: int = 0
     failures: int = 0
     created: float = field(default_factory=time.time)
+    chosen_under: set[Any] = field(default_factory=set, compare=False, repr=False)
 
     @property
     def start(self) -> np.ndarray:

@@ -26,7 +26,10 @@ class AHMPOptions:
             paths reached 1.6x and 2.1x the roadmap optimum; below 0.35 no highway was used).
         lam: lambda, weight of the uncertainty U_u in the off-ramp score exp(-lambda U_u).
         alpha: prior decay per unit path length in the highway prior update.
-        success_floor: minimum P(success | E) for exact reuse of a cached primitive.
+        success_floor: minimum P(success | E) for exact reuse of a cached primitive that was not
+            planned under the query's evidence level and network state (one loaded from a
+            store); a motion planned under them is reused as the search chose it, one planned
+            under other evidence is planned afresh (see ``AHMP._reuse``).
         goal_tolerance: distance under which a primitive end counts as the query's start/goal.
         seed: seed of the roadmap sampler (same seed, same roadmap); recorded in results.
         store: experience store file (SQLite); ``None`` keeps everything in memory.
@@ -37,8 +40,8 @@ class AHMPOptions:
             searches (distance, BN uncertainty x length, energy proxy, execution time); the
             defaults make it path length. An optimization objective set on the problem
             definition replaces them.
-        caution_weight: when a cached primitive is refused because P(success | E) is below
-            ``success_floor``, the replacement search weighs uncertainty by at least this much, so
+        caution_weight: when no cached primitive joining the query's ends has P(success | E)
+            at or above ``success_floor``, the replacement search weighs uncertainty by at least this much, so
             it looks for a safer motion instead of finding the same one again.
         energy_weights: per-joint weights of the energy proxy sum_j c_j |dq_j| (default 1 each).
         velocity_limits: per-joint speeds for the execution-time estimate (default: the robot's

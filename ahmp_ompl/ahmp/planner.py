@@ -9,7 +9,8 @@ query (start s, goal g, evidence E), each step a named phase of :class:`AHMP`:
 
 1. the Bayesian network takes the current evidence E (:meth:`AHMP.set_observation`);
 2. **reuse** (:meth:`AHMP._reuse`): a cached primitive joining s and g (either direction), valid
-   in the current world, whose P(success | E) clears ``success_floor``, is returned without
+   in the current world, planned under the same evidence level and network state (or, loaded
+   from a store, whose P(success | E) clears ``success_floor``), is returned without
    search — and without touching the roadmap, so an answer from memory returns at once;
 3. **direct** (:meth:`AHMP._direct`): under the path-length cost a valid straight motion is
    optimal (triangle inequality);
@@ -42,6 +43,7 @@ roadmap export is :meth:`AHMP.export_planner_data`.
 
 from __future__ import annotations
 
+import bisect
 import contextlib
 import logging
 import math
@@ -452,7 +454,7 @@ class AHMP(ob.Planner):
         growth_cap: int | None,
     ) -> QueryResult:
         world = self.world.version
-        reused, caution = self._reuse(s, g, obs, objective, world)
+        reused, caution, stale = self._reuse(s, g, obs, objective, world)
         if reused is not None:
             return reused
         opts = self.options
@@ -463,7 +465,8 @@ class AHMP(ob.Planner):
             return direct
         if self.roadmap is None or not self.roadmap.complete:
             self.ensure_roadmap(ptc=stop)
-        highway, expansions = self._highway(s, g, obs, cost, stop, world)
+        # a cached motion chosen under other evidence is not repeated as a highway either: plan afresh
+        highway, expansions = (None, 0) if stale else self._highway(s, g, obs, cost, stop, world)
         if highway is not None:
             return highway
         if expansions and stop():
@@ -472,26 +475,38 @@ class AHMP(ob.Planner):
 
     def _reuse(
         self, s: np.ndarray, g: np.ndarray, obs: Observation, objective: Any, world: int
-    ) -> tuple[QueryResult | None, bool]:
-        """Phase 2, exact reuse. Returns the answer (or ``None``) and whether a cached motion was
-        refused as unlikely to succeed (the next phases then search with caution).
+    ) -> tuple[QueryResult | None, bool, bool]:
+        """Phase 2, exact reuse. Returns the answer (or ``None``), whether no cached motion clears
+        the success floor (the next phases then search with caution), and whether cached motions
+        were passed over because they were chosen under another decision context (the highway
+        phase is then skipped too).
 
-        Cached motions whose P(success | E) clears the floor are candidates; the one with the
-        lowest cost under this query's cost model is reused (path length by default; with
-        ``w_uncertainty`` the network's uncertainty under E counts too, so a learned safe detour
-        is reused in a strong current and the short motion again in calm water). When every
-        cached motion is refused, the searches that follow weigh uncertainty with caution."""
+        A cached motion is repeated without search only where a fresh plan would choose it
+        again: it was planned under this query's decision context (:meth:`_decision_key`: the
+        discretised evidence and the network's state), so the same cost model preferred it — in
+        calm water the short motion, in a strong current the safe detour, each answered from
+        memory once seen. A motion chosen under another context is not repeated: the query is
+        planned afresh, under the cost model of the evidence now. Motions without a context
+        (loaded from a store) are reused when their P(success | E) clears ``success_floor``.
+        Among the reusable ones the lowest cost under this query's cost model wins."""
         opts = self.options
         if not (opts.use_hms and len(self.hms)):
-            return None, False
+            return None, False, False
         matches = self.hms.find_exact_all(s, g, opts.goal_tolerance)
         if not matches:
-            return None, False
+            return None, False, False
+        key = self._decision_key(obs)
         cost = self._cost_model(obs, objective, opts.w_uncertainty, world)
         candidates = []
+        likely = stale = False
         for prim, rev in matches:
             p_ok = 1.0 - self.primitive_uncertainty(prim, obs) if opts.use_belief else 1.0
-            if p_ok < opts.success_floor:
+            likely |= p_ok >= opts.success_floor
+            if prim.chosen_under and key not in prim.chosen_under:
+                logger.debug("cached primitive %d was chosen under other evidence: planning afresh", prim.pid)
+                stale = True
+                continue
+            if not prim.chosen_under and p_ok < opts.success_floor:
                 logger.debug("cached primitive %d not reused (P(success)=%.2f)", prim.pid, p_ok)
                 continue
             path = prim.waypoints[::-1].copy() if rev else prim.waypoints.copy()
@@ -507,8 +522,22 @@ class AHMP(ob.Planner):
             return QueryResult(
                 status=Status.EXACT_SOLUTION, source=Source.REUSE, path=path, cost=path_cost,
                 primitive_id=prim.pid, details={"p_success": p_ok},
-            ), False
-        return None, not candidates
+            ), False, False
+        return None, not likely, stale
+
+    def _decision_key(self, obs: Observation) -> tuple[int, ...]:
+        """What a fresh plan's choice depends on besides the query and the world: the network's
+        discretised evidence (current, visibility, station-keeping states) and the number of
+        outcomes it has learned; ``()`` when the network takes no part in the planning."""
+        if not (self.options.use_belief or self.options.w_uncertainty):
+            return ()
+        o = self.belief.options
+        return (
+            bisect.bisect_right(o.current_thresholds, obs.current_speed),
+            bisect.bisect_right(o.visibility_thresholds, obs.visibility),
+            bisect.bisect_right(o.skerr_thresholds, obs.station_keeping_error),
+            self.belief.num_outcomes,
+        )
 
     def _direct(self, s: np.ndarray, g: np.ndarray, cost: CostModel, world: int) -> QueryResult | None:
         """Phase 3: under the path-length cost a valid straight motion is optimal: no search."""
@@ -609,9 +638,14 @@ class AHMP(ob.Planner):
         self, source: Source, path: np.ndarray, vids: np.ndarray, cost: CostModel, world: int,
         expansions: int = 0, details: dict[str, Any] | None = None,
     ) -> QueryResult:
+        pid = self._cache(path, vids, world)
+        if pid is not None:  # remember under which context this motion was chosen (see _reuse)
+            key = self._decision_key(cost.observation)
+            prim = self.hms.primitives[pid]
+            prim.chosen_under = {k for k in prim.chosen_under if k[-1:] == key[-1:]} | {key}
         return QueryResult(
             status=Status.EXACT_SOLUTION, source=source, path=path, cost=cost.path(path), expansions=expansions,
-            primitive_id=self._cache(path, vids, world), details=details or {},
+            primitive_id=pid, details=details or {},
         )
 
     def _cut_ramp_corners(self, path: np.ndarray, vids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
