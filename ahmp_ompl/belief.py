@@ -10,7 +10,8 @@ U_i = 1 - P(Success | E, features of M_i). This module computes it with a discre
     CurrentSpeed ──┐
     Visibility ────┼──► Disturbance ──► TrackingError ──┐
     StationKeeping ┘                                    ├──► Success
-                                          Clearance ────┤
+                                          Clearance ──┬─┤
+                                                      ▼ │
                                           Length ───────┘
 
 Every node has three states except Success (fail / success). Continuous readings are discretised by
@@ -25,7 +26,12 @@ TrackingError observed.
 
 Stated priors (see :func:`prior_probabilities`; they encode the physics):
 
-* Roots (CurrentSpeed, Visibility, StationKeepingError, Clearance, Length): uniform.
+* Roots (CurrentSpeed, Visibility, StationKeepingError, Clearance): uniform.
+* Length | Clearance: uniform rows. The edge says that on a task with a trade-off the length of
+  a path depends on how much clearance it keeps (the detours round a gap are the long paths); it
+  is learned from the executed paths, so :meth:`BayesianNetwork.p_success_at_clearance` (the
+  question the search asks about one roadmap edge) sums the length out over the lengths of the
+  paths that were executed at that clearance, i.e. reads the Success rows the outcomes filled.
 * Disturbance | c, v, k: a discretised Gaussian over d in {0, 1, 2} with mean
   ``2 z`` and spread ``DISTURBANCE_SPREAD``, where
   ``z = (w_c c + w_k k + w_v (2 - v)) / (w_c + w_k + w_v)`` in [0, 1] and c, v, k are the state
@@ -133,7 +139,7 @@ PARENTS: Final[Mapping[str, tuple[str, ...]]] = MappingProxyType(
         DISTURBANCE: (CURRENT_SPEED, VISIBILITY, STATION_KEEPING_ERROR),
         TRACKING_ERROR: (DISTURBANCE,),
         CLEARANCE: (),
-        LENGTH: (),
+        LENGTH: (CLEARANCE,),
         SUCCESS: (TRACKING_ERROR, CLEARANCE, LENGTH),
     }
 )
@@ -208,6 +214,7 @@ def prior_probabilities() -> dict[str, np.ndarray]:
     priors[DISTURBANCE] = weights / weights.sum(axis=-1, keepdims=True)
 
     priors[TRACKING_ERROR] = np.array(TRACKING_GIVEN_DISTURBANCE, dtype=float)
+    priors[LENGTH] = np.full((len(STATES[CLEARANCE]), len(STATES[LENGTH])), 1.0 / len(STATES[LENGTH]))
 
     t, lc, n = np.meshgrid(np.arange(3.0), np.arange(3.0), np.arange(3.0), indexing="ij")
     logit = (
@@ -446,7 +453,8 @@ class BeliefOptions:
 # --------------------------------------------------------------------------------------------
 
 _FORMAT: Final = "ahmp_ompl.belief.BayesianNetwork"
-_FORMAT_VERSION: Final = 1
+#: 2: Length has the parent Clearance (version 1, Length a root, is upgraded on loading).
+_FORMAT_VERSION: Final = 2
 
 
 class BayesianNetwork:
@@ -533,14 +541,14 @@ class BayesianNetwork:
         return 1.0 - self.p_success(observation, features)
 
     def p_success_at_clearance(self, observation: Observation, min_clearance: float) -> float:
-        """P(Success | observation, Clearance) with the path's Length summed out over its learned
-        distribution: what the network says about a motion that passes at ``min_clearance``,
-        whatever the length of the path it is part of.
+        """P(Success | observation, Clearance) with the path's Length summed out over
+        P(Length | Clearance): what the network says about a motion that passes at
+        ``min_clearance``, as part of the paths that were executed at that clearance.
 
         This is the question the search asks about one roadmap edge. Conditioning an edge on a
         length state of its own would read CPD rows (short motions) that recorded outcomes of
-        whole paths never fill; summing the Length out reads the rows the outcomes taught,
-        weighted by how often such paths were executed (the Length node's counts)."""
+        whole paths never fill; summing the Length out over its learned distribution given the
+        clearance reads the rows the outcomes taught."""
         o = self._options
         c = bisect.bisect_right(o.current_thresholds, observation.current_speed)
         v = bisect.bisect_right(o.visibility_thresholds, observation.visibility)
@@ -623,6 +631,8 @@ class BayesianNetwork:
         """Inverse of :meth:`to_dict`; raises :class:`InputError` on a malformed or foreign dict."""
         if not isinstance(data, Mapping):
             raise InputError(f"belief network data must be a mapping, got {type(data).__name__}")
+        if data.get("format") == _FORMAT and data.get("version") == 1:
+            data = _upgrade_v1(data)
         if data.get("format") != _FORMAT or data.get("version") != _FORMAT_VERSION:
             raise InputError(
                 f"not a belief network of format {_FORMAT!r} version {_FORMAT_VERSION}: "
@@ -697,15 +707,15 @@ class BayesianNetwork:
             * cpd[STATION_KEEPING_ERROR]
         )
         upper = (roots[..., None] * cpd[DISTURBANCE])[..., None] * cpd[TRACKING_ERROR]
-        features = cpd[CLEARANCE][:, None] * cpd[LENGTH]
+        features = cpd[CLEARANCE][:, None] * cpd[LENGTH]  # P(l) P(n | l)
         lower = cpd[SUCCESS] * features[None, :, :, None]
         self._joint = upper[..., None, None, None] * lower
         # P(success | c, v, k, l, n) = sum_d,t P(d | c,v,k) P(t | d) P(s=1 | t, l, n).
         p_tracking = cpd[DISTURBANCE] @ cpd[TRACKING_ERROR]
         table = np.tensordot(p_tracking, cpd[SUCCESS][..., _SUCCESS_STATE], axes=([3], [0]))
         self._p_success_table: list[Any] = table.tolist()
-        # P(success | c, v, k, l) = sum_n P(n) P(success | c, v, k, l, n) (Length is a root).
-        self._p_success_clearance_table: list[Any] = (table @ cpd[LENGTH]).tolist()
+        # P(success | c, v, k, l) = sum_n P(n | l) P(success | c, v, k, l, n).
+        self._p_success_clearance_table: list[Any] = (table * cpd[LENGTH]).sum(axis=-1).tolist()
 
     @staticmethod
     def _check_node(node: str) -> str:
@@ -743,6 +753,26 @@ class BayesianNetwork:
 
     def __repr__(self) -> str:
         return f"BayesianNetwork(num_outcomes={self._num_outcomes}, options={self._options!r})"
+
+
+def _upgrade_v1(data: Mapping[str, Any]) -> dict[str, Any]:
+    """A version-1 network dict (Length a root) as version 2: every row of P(Length | Clearance)
+    gets the root's counts (the same distribution whatever the clearance, as version 1 had)."""
+    out = dict(data)
+    out["version"] = 2
+    nodes = data.get("nodes")
+    if isinstance(nodes, Mapping) and isinstance(nodes.get(LENGTH), Mapping):
+        out["nodes"] = {**nodes, LENGTH: {**nodes[LENGTH], "parents": list(PARENTS[LENGTH])}}
+    counts = data.get("counts")
+    if isinstance(counts, Mapping) and LENGTH in counts:
+        try:
+            root = np.asarray(counts[LENGTH], dtype=float)
+        except (TypeError, ValueError):
+            return out  # rejected with its reason by the checks of from_dict
+        if root.shape == (len(STATES[LENGTH]),):
+            rows = np.broadcast_to(root, (len(STATES[CLEARANCE]), root.size))
+            out["counts"] = {**counts, LENGTH: rows.tolist()}
+    return out
 
 
 def _bif_row(values: np.ndarray) -> str:

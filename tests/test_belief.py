@@ -13,6 +13,7 @@ from ahmp_ompl.belief import (
     CLEARANCE,
     CURRENT_SPEED,
     DISTURBANCE,
+    LENGTH,
     NODES,
     PARENTS,
     STATES,
@@ -76,6 +77,29 @@ def test_p_success_matches_generic_posterior(history, obs, features):
     assert 0.0 <= p <= 1.0
     assert p == pytest.approx(net.posterior(SUCCESS, net.evidence(obs, features))[1], abs=1e-12)
     assert net.uncertainty(obs, features) == pytest.approx(1.0 - p)
+
+
+@PROPERTY
+@given(histories, observations, path_features)
+def test_p_success_at_clearance_sums_the_length_out(history, obs, features):
+    """The edge query P(success | E, clearance) is the generic posterior without Length evidence."""
+    net = _trained(history)
+    ev = net.evidence(obs, features)
+    del ev[LENGTH]
+    p = net.p_success_at_clearance(obs, features.min_clearance)
+    assert p == pytest.approx(net.posterior(SUCCESS, ev)[1], abs=1e-12)
+
+
+def test_path_outcomes_teach_the_edge_query():
+    """Outcomes of whole (medium / long) paths move the edge query of a network whose Success CPD
+    starts uniform: tight motions in a strong current become riskier than wide ones."""
+    net = BayesianNetwork(BeliefOptions(success_prior="uniform"))
+    high = Observation(current_speed=0.6)
+    assert net.p_success_at_clearance(high, 0.02) == pytest.approx(net.p_success_at_clearance(high, 0.15))
+    for k in range(40):
+        net.update(high, PathFeatures(3.9, 0.02), k % 3 == 0)
+        net.update(high, PathFeatures(4.7, 0.15), k % 8 != 0)
+    assert net.p_success_at_clearance(high, 0.15) - net.p_success_at_clearance(high, 0.02) > 0.2
 
 
 @PROPERTY
