@@ -11,10 +11,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from ahmp_ompl.belief import BayesianNetwork, Observation, PathFeatures
+from ahmp_ompl.belief import BayesianNetwork, BeliefOptions, Observation, PathFeatures
 from ahmp_ompl.bench.bn import GAP_SCENE_FILE, load_gap_goals, paired_stats, split_legs
 from ahmp_ompl.bench.problem import AHMP_BENCH_OPTIONS, build_problem, make_ablation, make_ahmp
 from ahmp_ompl.resources import data_dir
+from ahmp_ompl.results import Source
 from ahmp_ompl.roadmap import RoadmapOptions
 from ahmp_ompl.sim import DisturbanceSimulator, ExecutionOptions, execute_path, path_min_clearance
 
@@ -104,3 +105,61 @@ def test_learned_failures_in_tight_passages_lower_their_p_success():
         net.update(HIGH, tight, k % 5 == 0)
         net.update(HIGH, wide, k % 10 != 0)
     assert net.p_success(HIGH, wide) - net.p_success(HIGH, tight) > gap0 + 0.1
+
+
+def _same(a, b) -> bool:
+    return a.path.shape == b.path.shape and np.allclose(a.path, b.path, atol=1e-9)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("floor", [0.5, 0.99])
+def test_choices_switch_both_ways_calm_rough_calm(setup, floor):
+    """One planner keeps its HMS through calm -> rough -> calm -> rough: in the current it leaves
+    the short calm-water paths for ones with more clearance, back in calm water it takes the calm
+    paths again, and each repeat of a level is answered from memory (no search). Whatever the
+    reuse floor: at 0.5 the calm motions clear it in the current too (a floor-only gate reused
+    them), at 0.99 they miss it in calm water (a floor-only gate kept the detours)."""
+    problem, ends = setup
+    opts = replace(AHMP_BENCH_OPTIONS, w_uncertainty=W_UNCERTAINTY, use_belief=True, clearance_links=None,
+                   success_floor=floor)
+    pl = make_ahmp(problem.ctx, problem.shared, opts, belief=BayesianNetwork())
+    legs = ends[:LEGS]
+    phases = [[pl.query(s, g, observation=obs) for s, g in legs] for obs in (LOW, HIGH, LOW, HIGH)]
+    calm1, rough1, calm2, rough2 = phases
+    assert all(r.solved for ph in phases for r in ph)
+    changed = [i for i in range(LEGS) if not _same(calm1[i], rough1[i])]
+    assert len(changed) >= LEGS // 2, f"only {len(changed)} of {LEGS} legs changed path in the current"
+    clear = [[path_min_clearance(problem.ctx, ph[i].path, 0.05) for i in changed] for ph in (calm1, rough1)]
+    assert np.mean(clear[1]) > np.mean(clear[0]) + 0.02
+    for again, first in ((calm2, calm1), (rough2, rough1)):
+        assert all(_same(a, b) for a, b in zip(again, first, strict=True))
+        assert all(r.source == Source.REUSE and r.expansions == 0 for r in again)
+
+
+@pytest.mark.slow
+def test_recorded_outcomes_teach_the_search(setup):
+    """Learning reaches the search: a network whose Success CPD starts uniform plans PRM's
+    shortest paths at 0.6 m/s; after outcomes of whole paths executed in the simulator (training
+    legs, disjoint from the test legs) it plans paths with more clearance that succeed more often
+    on the same disturbances."""
+    problem, ends = setup
+    uniform = BeliefOptions(success_prior="uniform")
+    opts = replace(AHMP_BENCH_OPTIONS, w_uncertainty=W_UNCERTAINTY, use_belief=True, clearance_links=None)
+    explorers = [make_ablation(problem.ctx, problem.shared), _bn_planner(problem)]
+    net = BayesianNetwork(uniform)
+    sim = DisturbanceSimulator(rng=np.random.default_rng(11))
+    for s, g in ends[LEGS:2 * LEGS]:
+        for explorer in explorers:  # the short path and a wide one, each executed a few times
+            res = explorer.query(s, g, observation=HIGH)
+            if not res.solved or res.path is None:  # ends in two roadmap components
+                continue
+            feats = PathFeatures(float(res.length), path_min_clearance(problem.ctx, res.path, 0.05))
+            for out in execute_path(problem.ctx, sim, res.path, HIGH, 4, ExecutionOptions()):
+                net.update(HIGH, feats, bool(out.success))
+    before = _run(problem, make_ahmp(problem.ctx, problem.shared, opts, belief=BayesianNetwork(uniform)), ends,
+                  HIGH, 3)
+    after = _run(problem, make_ahmp(problem.ctx, problem.shared, opts, belief=net), ends, HIGH, 3)
+    prm = _run(problem, make_ablation(problem.ctx, problem.shared), ends, HIGH, 3)
+    assert before[1] == pytest.approx(prm[1], rel=1e-9)  # priors only: the shortest paths
+    assert np.mean(after[2]) > np.mean(before[2]) + 0.02
+    assert (np.sum(after[0]) - np.sum(before[0])) / (LEGS * EXECUTIONS) >= 0.10

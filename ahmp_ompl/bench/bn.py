@@ -42,9 +42,10 @@ disturbance, not what the disturbance does to a motion near a structure).
 Test, learning and adaptation legs are the first candidates (after the training legs) whose ends
 join one component of the task's roadmap; the unsolvable ones are skipped, the same at every level.
 
-**Adaptation.** One trained ``ahmp_bn`` plans the same ``adaptation_legs`` legs in three phases,
-calm -> rough -> calm (the low and high levels), keeping its HMS; per phase the mean clearance and
-length of its paths and how many legs changed path against the phase before.
+**Adaptation.** One trained ``ahmp_bn`` plans the same ``adaptation_legs`` legs in four phases,
+calm -> rough -> calm -> rough (the low and high levels), keeping its HMS; per phase the mean
+clearance and length of its paths, where they came from (a repeated level should be answered
+from memory) and how many legs changed path against the phase before.
 """
 
 from __future__ import annotations
@@ -145,7 +146,7 @@ class BnConfig:
     executions: int = 30
     train_legs: int = 60
     train_executions: int = 6
-    w_uncertainty: float = 5.0
+    w_uncertainty: float = 3.0
     learning_points: tuple[int, ...] = (0, 30, 60, 120, 240, 360)
     learning_legs: int = 40
     learning_executions: int = 20
@@ -474,13 +475,14 @@ def learning_task(cfg: BnConfig, seed: int) -> list[dict[str, Any]]:
 
 
 def adaptation_task(cfg: BnConfig, seed: int) -> list[dict[str, Any]]:
-    """One trained ``ahmp_bn`` through calm -> rough -> calm on the same legs (its HMS kept)."""
+    """One trained ``ahmp_bn`` through calm -> rough -> calm -> rough on the same legs (its HMS kept)."""
     st = _setup(cfg, seed)
     net = _train(st, cfg, seed)
     ctx, shared = st.problem.ctx, st.problem.shared
     planner = make_ahmp(ctx, shared, st.bn_options(cfg.w_uncertainty), belief=net)
     (calm_name, calm), (rough_name, rough) = cfg.levels[0], cfg.levels[-1]
-    phases = [("calm-1", calm_name, calm), ("rough", rough_name, rough), ("calm-2", calm_name, calm)]
+    phases = [("calm-1", calm_name, calm), ("rough", rough_name, rough), ("calm-2", calm_name, calm),
+              ("rough-2", rough_name, rough)]
     rows = []
     for k, (phase, level, current) in enumerate(phases):
         obs = Observation(current_speed=current)
@@ -583,7 +585,10 @@ def summarize(result: BnResult) -> dict[str, Any]:
         prev = dig
     calm1 = {r["leg"]: r["digest"] for r in result.adaptation if r["phase"] == "calm-1"}
     calm2 = {r["leg"]: r["digest"] for r in result.adaptation if r["phase"] == "calm-2"}
+    rough1 = {r["leg"]: r["digest"] for r in result.adaptation if r["phase"] == "rough"}
+    rough2 = {r["leg"]: r["digest"] for r in result.adaptation if r["phase"] == "rough-2"}
     return {"config": cfg.name, "seed": result.seed, "command": result.command, "wall_time_s": result.wall_time_s,
             "planners": list(BN_PLANNERS), "train_outcomes": cfg.train_outcomes, "w_uncertainty": cfg.w_uncertainty,
             "levels": levels, "learning_curve": result.learning,
-            "adaptation": {"phases": phases, "legs_calm2_same_as_calm1": int(sum(calm2[i] == calm1.get(i) for i in calm2))}}
+            "adaptation": {"phases": phases, "legs_calm2_same_as_calm1": int(sum(calm2[i] == calm1.get(i) for i in calm2)),
+                           "legs_rough2_same_as_rough": int(sum(rough2[i] == rough1.get(i) for i in rough2))}}

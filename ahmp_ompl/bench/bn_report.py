@@ -124,7 +124,8 @@ def bn_markdown(summary: Mapping[str, Any], figures: str = "") -> str:
         srcs = ", ".join(f"{k} {v}" for k, v in e["sources"].items())
         out.append(f"| {ph} | {e['current_mps']:g} m/s | {e['legs']} | {_pct(e['success_rate'])} | {e['length_mean']:.3f} "
                    f"| {e['min_clearance_mean']:.3f} m | {srcs} | {changed} |")
-    out += ["", f"Legs planned in calm-2 exactly as in calm-1: {ad['legs_calm2_same_as_calm1']}.", ""]
+    out += ["", f"Legs planned in calm-2 exactly as in calm-1: {ad['legs_calm2_same_as_calm1']}; "
+            f"in rough-2 exactly as in rough: {ad.get('legs_rough2_same_as_rough', 'n/a')}.", ""]
     return "\n".join(out)
 
 
