@@ -54,7 +54,7 @@ def test_guide_lists_enough_commands() -> None:
 
 def test_scene_example_loads_and_is_shipped(tmp_path: Path) -> None:
     """The YAML example is a valid scene and the same as urdf/scenes/example.yaml."""
-    (block,) = re.findall(r"```yaml\n(.*?)```", TEXT, re.S)
+    block = next(b for b in re.findall(r"```yaml\n(.*?)```", TEXT, re.S) if "obstacles:" in b)
     scene = Scene.from_dict(yaml.safe_load(block))
     assert scene.obstacle_names == ("floor", "pipe", "buoy")
     shipped = yaml.safe_load((ROOT / "urdf" / "scenes" / "example.yaml").read_text(encoding="utf-8"))
@@ -69,6 +69,14 @@ def test_scene_table_names_every_key() -> None:
     keys.update(*scene_module._FIELDS.values())
     for key in keys:
         assert f"| `{key}` |" in TEXT, key
+
+
+def test_config_example_is_the_shipped_one() -> None:
+    """The guide's configuration example holds the shipped file's values."""
+    block = next(b for b in re.findall(r"```yaml\n(.*?)```", TEXT, re.S) if "ahmp:" in b)
+    shipped = yaml.safe_load((ROOT / "urdf" / "config" / "uvms_planning.yaml").read_text(encoding="utf-8"))
+    for key, value in yaml.safe_load(block).items():
+        assert shipped[key] == value, key
 
 
 def test_evidence_table_matches_the_network() -> None:

@@ -34,6 +34,7 @@ from .common import (
     problem_from_args,
     progress_reporter,
 )
+from .config import add_config_arg
 
 #: Roadmap milestones when the command builds one: the planner's own default, stated there once.
 DEFAULT_SAMPLES = AHMPOptions.max_samples
@@ -82,11 +83,13 @@ def add_store_subcommands(sub: Any) -> None:
         description="Grow OMPL's PRM to --samples milestones on the robot + scene and save it (with its "
         "fingerprint) in --store. Exit 0 on success, 2 on bad input.",
     )
+    add_config_arg(b)
     add_robot_args(b)
     b.add_argument("--samples", type=int, default=DEFAULT_SAMPLES, metavar="N",
                    help=f"milestones (default {DEFAULT_SAMPLES})")
     b.add_argument("--k", type=int, default=10, metavar="K", help="PRM neighbours per milestone (default 10)")
-    b.add_argument("--store", required=True, metavar="FILE", help="experience store file (SQLite; created if absent)")
+    b.add_argument("--store", metavar="FILE", help="experience store file (SQLite; created if absent; required, "
+                   "here or as 'store:' in --config)")
     b.add_argument("--seed", type=int, default=0, help="seed of the roadmap sampler (default 0)")
     b.add_argument("--force", action="store_true", help="replace a roadmap already in the store")
     b.add_argument("--export-ompl", metavar="FILE", help="also write the roadmap as an OMPL PlannerDataStorage file")
@@ -180,6 +183,9 @@ def ahmp_options(args: argparse.Namespace, problem: Problem) -> AHMPOptions:
     links = names(getattr(args, "clearance_links", None)) or problem.clearance_links
     if links:
         kwargs["clearance_links"] = links
+    config = getattr(args, "planning_config", None)
+    if config is not None:  # the file's ahmp: fields; a flag given above wins
+        kwargs = {**dict(config.ahmp), **kwargs}
     return AHMPOptions(**kwargs)
 
 
@@ -192,6 +198,8 @@ def make_planner(problem: Problem, args: argparse.Namespace) -> AHMP:
 
 def cmd_roadmap_build(args: argparse.Namespace) -> int:
     """``ahmp roadmap build``."""
+    if not args.store:
+        raise InputError("ahmp roadmap build needs --store FILE (or 'store:' in the --config file)")
     if args.samples < 1:
         raise InputError(f"--samples must be >= 1, got {args.samples}")
     problem = problem_from_args(args)

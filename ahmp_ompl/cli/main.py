@@ -53,6 +53,7 @@ from .common import (
     quiet_third_party_logs,
     remove_new_outputs,
 )
+from .config import add_config_arg, apply_config
 from .plan import (
     MAP_PATHS,
     add_map_args,
@@ -111,6 +112,7 @@ def _add_plan_parser(sub: Any) -> None:
         "the path with Ruckig (--trajectory, --rosbag). Exit 0 solved, 1 not solved or verification failed, "
         f"2 bad input. The scene format, named states, trajectory files and --evidence keys are explained in {GUIDE}.",
     )
+    add_config_arg(p)
     add_robot_args(p)
     add_map_args(p)
     q = p.add_argument_group("query")
@@ -412,6 +414,11 @@ def run(argv: Sequence[str] | None = None) -> int:
         return int(exc.code or 0)
     _configure_logging(args.verbose)
     try:
+        if getattr(args, "config_parser", None) is not None:
+            try:
+                args = apply_config(argv, parser, args)
+            except SystemExit as exc:  # a usage error once the file's values are in
+                return int(exc.code or 0)
         return dispatch(args)
     except (InputError, StoreError) as exc:
         print(f"ahmp: error: {one_line(exc)}", file=sys.stderr)
