@@ -100,34 +100,12 @@ def test_scene_pose_places_the_robot(uvms_robot: RobotModel, uvms_home: np.ndarr
 
 
 @dataclass(frozen=True)
-class _CellObstacle:
-    """An obstacle of a type the scene module does not know yet (an octree map)."""
+class _UnknownObstacle:
+    """An obstacle of a type no drawer knows (a height field, say)."""
 
     name: str
-    type: str
-    points: np.ndarray
-    resolution: float = 0.05
-    pose: Pose = field(default_factory=Pose)
-
-
-@dataclass(frozen=True)
-class _Occupancy:
-    """The shape of an occupancy map: world-frame cell centres and a resolution."""
-
-    cells: np.ndarray
-    resolution: float = 0.02
-
-    def centers(self) -> np.ndarray:
-        return self.cells
-
-
-@dataclass(frozen=True)
-class _MapObstacle:
-    """An octree obstacle that carries an occupancy map (cells in the world frame)."""
-
-    name: str
-    occupancy: _Occupancy
-    type: str = "octree"
+    type: str = "heightfield"
+    occupancy: None = None
     pose: Pose = field(default_factory=Pose)
 
 
@@ -137,18 +115,22 @@ def test_obstacles_dispatch_on_type_and_unknown_types_are_skipped(
     the world frame, or from points placed by its pose);
     an obstacle type without a drawer is skipped with a warning, not an error."""
     scene = Scene(name="cells")
-    cells = np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0]])
-    scene.add(_CellObstacle("map", "octree", cells, pose=Pose(xyz=(1.0, 0.0, 0.0))))  # type: ignore[arg-type]
-    scene.add(_CellObstacle("terrain", "heightfield", cells))  # type: ignore[arg-type]
-    scene.add(_MapObstacle("sonar", _Occupancy(cells + 2.0)))  # type: ignore[arg-type]
+    cells = np.array([[0.01, 0.01, 0.01], [0.06, 0.01, 0.01]])
+    sensor = np.eye(4)
+    sensor[:3, 3] = [1.0, 0.0, 0.0]
+    scene.add_map("map", cells, pose=sensor, resolution=0.05)  # points in a sensor frame
+    scene.add(_UnknownObstacle("terrain"))  # type: ignore[arg-type]
+    scene.add_map("sonar", cells + 2.0, resolution=0.02)  # points in the world frame
     with caplog.at_level(logging.WARNING, logger="ahmp_ompl.viewer"):
         g = build_scene_graph(uvms_robot, scene, uvms_home)
     node = g.nodes["/scene/map"]
     assert isinstance(node, Points) and node.size == 0.05
-    np.testing.assert_allclose(node.points, cells + [1.0, 0.0, 0.0])
+    assert node.points.shape == (2, 3)  # one cell centre per point, within half a cell of it
+    assert np.abs(np.sort(node.points, axis=0) - (cells + [1.0, 0.0, 0.0])).max() <= 0.025 + 1e-9
     sonar = g.nodes["/scene/sonar"]
     assert isinstance(sonar, Points) and sonar.size == 0.02
-    np.testing.assert_allclose(sonar.points, cells + 2.0)
+    assert sonar.points.shape == (2, 3)
+    assert np.abs(np.sort(sonar.points, axis=0) - (cells + 2.0)).max() <= 0.01 + 1e-9
     assert "/scene/terrain" not in g.nodes and g.info["obstacles_skipped"] == ["terrain"]
     assert any("terrain" in r.getMessage() and "heightfield" in r.getMessage() for r in caplog.records)
 
