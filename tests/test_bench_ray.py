@@ -24,6 +24,8 @@ from ahmp_ompl.errors import InputError
 try:  # before ray is imported: its local instance then listens on loopback only
     ray = executors.import_ray(loopback_only=True)
 except InputError:
+    if os.environ.get("AHMP_REQUIRE_RAY") == "1":  # CI installs the test extra, which has ray
+        raise
     pytest.skip("ray is not installed (pip install 'ahmp_ompl[ray]'); the Ray executor tests need it",
                 allow_module_level=True)
 
