@@ -127,6 +127,13 @@ class TaskExecutor(Protocol):
         ...
 
 
+def _report(on_event: Callable[[TaskEvent], None] | None, out: Outcome) -> None:
+    """Tell ``on_event`` that a task finished (``done``) or failed (with its error on one line)."""
+    if on_event is not None:
+        on_event(TaskEvent("done" if out.ok else "failed", out.key, out.where,
+                           "" if out.ok else _one_line(out.error)))  # type: ignore[arg-type]
+
+
 def _one_line(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
@@ -223,9 +230,7 @@ class LocalExecutor:
                         out = Outcome(item, key(item), error=exc)
                     else:
                         out = Outcome(item, key(item), value=value, where=where)
-                    if on_event is not None:
-                        on_event(TaskEvent("done" if out.ok else "failed", out.key, out.where,
-                                           "" if out.ok else _one_line(out.error)))  # type: ignore[arg-type]
+                    _report(on_event, out)
                     yield out
 
 
@@ -413,9 +418,7 @@ class RayExecutor:
                     out = Outcome(item, key(item), error=getattr(exc, "cause", None) or exc)
                 else:
                     out = Outcome(item, key(item), value=value, where=where)
-                if on_event is not None:
-                    on_event(TaskEvent("done" if out.ok else "failed", out.key, out.where,
-                                       "" if out.ok else _one_line(out.error)))  # type: ignore[arg-type]
+                _report(on_event, out)
                 yield out
             submit()
 
