@@ -93,3 +93,20 @@ def test_plan_help_points_to_the_guide(capsys) -> None:
     with pytest.raises(SystemExit):
         build_parser().parse_args(["plan", "--help"])
     assert GUIDE in " ".join(capsys.readouterr().out.split())
+
+
+@pytest.mark.slow
+def test_guide_walkthrough_runs_as_written(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every command of the guide runs as written, in the guide's order (its /tmp outputs and the
+    store it names moved into a temporary folder), and exits 0; ``ahmp demo`` is run by
+    tests/test_space_cli.py."""
+    from ahmp_ompl.cli import run
+
+    monkeypatch.chdir(ROOT)
+    commands = [c for c in _commands() if c != "ahmp demo"]
+    assert len(commands) >= 8
+    for command in commands:
+        argv = [a.replace("/tmp/", f"{tmp_path}/") for a in shlex.split(command)[1:]]
+        argv = [str(tmp_path / a) if a == "uvms.ahmp" else a for a in argv]
+        assert run(argv) == 0, command
+    assert (tmp_path / "a5_bag").is_dir() and (tmp_path / "a5.png").is_file()
