@@ -304,3 +304,21 @@ def test_plan_group_arm_and_bad_goal_combination(tmp_path: Path, capsys: pytest.
     assert run(["plan", "--robot", str(wholebody_robot()), "--goal-xyz", "0.3,0,0.9",
                 "--goal-pose", "0.3,0,0.9,0,0,0,1"]) == 2
     assert "one kind of goal" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_wholebody_bench_runs_with_no_invalid_path(tmp_path: Path) -> None:
+    """`ahmp bench --config wholebody-smoke` (the paper's protocol in 8-D, small) runs from the
+    checkout: every planner's rows are written, AHMP is among them, no returned path fails the
+    dense re-check, and the vehicle moves on the sequence."""
+    import csv
+
+    out = tmp_path / "wb"
+    assert run(["bench", "--config", "wholebody-smoke", "--out", str(out), "--jobs", "1"]) == 0
+    rows = list(csv.DictReader((out / "results.csv").open(encoding="utf-8")))
+    fig6 = [r for r in rows if r["protocol"] == "fig6"]
+    assert {r["planner"] for r in fig6} >= {"ompl_prm", "ahmp", "ompl_rrt", "ompl_rrtconnect"}
+    assert all(int(r["invalid_paths"]) == 0 for r in rows if r["invalid_paths"] != "")
+    assert all(r["success"] == "True" for r in fig6 if r["planner"] in ("ompl_prm", "ahmp"))
+    for name in ("summary.md", "fig6.png", "table1.csv", "disturbance.csv", "benchmark.db"):
+        assert (out / name).is_file(), name
