@@ -372,10 +372,11 @@ def results_markdown(result: BenchResult, *, figures: str = "results/") -> str:
            _length_ratio_line(result, s_hi),
            f"- Absolute times are {PAPER_PRM_30K_S / prm_hi:.0f}x below the paper's: OMPL PRM + A* takes {_fmt(prm_hi, 3)} s for "
            f"{g_hi} goals at {s_hi:,} samples (paper {PAPER_PRM_30K_S} s) and {_fmt(prm_lo, 3)} s at {s_lo:,}; "
-           f"its time hardly grows with the roadmap ({_fmt(prm_hi / prm_lo, 2)}x from {s_lo:,} to {s_hi:,}, "
+           f"its time does not follow the roadmap's size ({_fmt(prm_hi / prm_lo, 2)}x from {s_lo:,} to {s_hi:,}, "
            f"paper {PAPER_PRM_30K_S / PAPER_PRM_5K_S:.0f}x from 5,000 to 30,000): OMPL's A* is C++, and a "
-           "query's time goes mostly to validity checks (docs/benchmarks.md). AHMP's (compiled) A* "
-           f"grows with the roadmap ({_fmt(a_lo, 3)} s to {_fmt(a_hi, 3)} s for {g_hi} goals).",
+           "query's time goes mostly to validity checks (docs/benchmarks.md), fewer where the roadmap is "
+           f"denser. AHMP takes {_fmt(a_lo, 3)} s at {s_lo:,} and {_fmt(a_hi, 3)} s at {s_hi:,} samples "
+           f"for {g_hi} goals.",
            f"- At {s_lo:,} samples and {cfg.goal_counts[0]} goal the paper has plain PRM + A* slightly faster; "
            f"here AHMP is {_fmt(r_small['ratio_of_means'], 1)}x faster (AHMP's first legs, by source: "
            f"{_first_sources(result, s_lo)}).",
