@@ -108,9 +108,13 @@ def test_plan_rosbag_matches_the_trajectory(tmp_path, tank_goals, capsys):
     # Re-parameterize the planned path the same way: the bag holds that trajectory's states.
     from ahmp_ompl.space import load_problem
 
-    robot = load_problem().context.robot
+    # as the CLI does: a blend is kept only where its states are collision-free (state_valid), so
+    # without the checker a path whose blend grazes an obstacle would be parameterized differently
+    ctx = load_problem().context
+    robot = ctx.robot
     traj = time_parameterize(path, robot.joint_names, robot.velocity_limits, TrajectoryOptions(mode="blend"),
-                             position_limits=(robot.lower, robot.upper))
+                             position_limits=(robot.lower, robot.upper),
+                             state_valid=lambda q: not ctx.checker.in_collision(q))
     p_ref, v_ref, _ = traj.sample_times(times)
     assert np.abs(pos - p_ref).max() < 1e-6 and np.abs(vel - v_ref).max() < 1e-6
     assert "bag " + str(bag) in capsys.readouterr().out
