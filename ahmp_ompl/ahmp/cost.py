@@ -104,9 +104,10 @@ class ClearanceOracle:
             return math.inf
         a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
         n = max(1, math.ceil(float(np.linalg.norm(b - a)) / step))
-        ends = min(self.at(a, world), self.at(b, world))
-        inner = [float(self._fn(a + (b - a) * (k / n))) for k in range(1, n)]
-        return min([ends, *inner])
+        # every sample through the world-tagged memo: a cached path's features are asked again by
+        # each reuse decision and highway scan in the same world
+        inner = (self.at(a + (b - a) * (k / n), world) for k in range(1, n))
+        return min(self.at(a, world), self.at(b, world), *inner)
 
     def of_edges(self, roadmap: Roadmap, world: int) -> np.ndarray:
         """Clearance along every roadmap edge, aligned with the CSR (both directions of an edge
