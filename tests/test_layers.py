@@ -37,6 +37,20 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 )
 RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}
 
+#: The ``store`` package's own modules, bottom first (one module each: none imports one above it,
+#: so the parts of ``ExperienceStore`` never import each other or the class made of them).
+STORE_LAYERS: tuple[tuple[str, ...], ...] = (
+    ("schema",),
+    ("fingerprint",),
+    ("encoding",),
+    ("sqlfile",),
+    ("connection",),
+    ("roadmap_blobs", "hms_records", "records"),
+    ("experience",),
+    ("__init__",),
+)
+STORE_RANK = {name: i for i, layer in enumerate(STORE_LAYERS) for name in layer}
+
 
 def _unit(path: Path) -> str:
     rel = path.relative_to(PACKAGE)
@@ -76,3 +90,16 @@ def test_every_module_says_its_job(path: Path) -> None:
     """Each module opens with a docstring."""
     doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8")))
     assert doc and len(doc.split()) >= 3, f"{path.relative_to(PACKAGE)} has no module docstring"
+
+
+@pytest.mark.parametrize("path", sorted((PACKAGE / "store").glob("*.py")), ids=lambda p: p.stem)
+def test_store_modules_import_only_those_below(path: Path) -> None:
+    """Inside the store package a module imports only the modules of its layer or below, and
+    the parts of the store (roadmap, HMS, records) not each other."""
+    unit = path.stem
+    assert unit in STORE_RANK, f"store/{path.name} has no layer in STORE_LAYERS; add it"
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    imported = {node.module.split(".")[0] for node in ast.walk(tree)
+                if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module}
+    bad = sorted(u for u in imported if u != unit and STORE_RANK.get(u, -1) >= STORE_RANK[unit])
+    assert not bad, f"store/{path.name} imports {bad}, not below it"
