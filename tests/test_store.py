@@ -20,7 +20,7 @@ import pytest
 
 from ahmp_ompl import __version__
 from ahmp_ompl.belief import BayesianNetwork
-from ahmp_ompl.errors import FingerprintMismatchError, StoreDamagedError, StoreError
+from ahmp_ompl.errors import FingerprintMismatchError, InputError, StoreDamagedError, StoreError
 from ahmp_ompl.hms import HeuristicMotionSpace
 from ahmp_ompl.store import FORMAT_VERSION, ExperienceStore, Fingerprint
 
@@ -572,6 +572,23 @@ def test_read_fingerprint_does_not_need_the_problem(store: ExperienceStore,
     assert ExperienceStore.read_fingerprint(store_path) == make_fingerprint()
     with pytest.raises(StoreError, match="does not exist"):
         ExperienceStore.read_fingerprint(store_path.with_name("missing.ahmp"))
+
+
+def test_open_existing_uses_the_stored_fingerprint(store: ExperienceStore, store_path: Path,
+                                                   tmp_path: Path) -> None:
+    """open_existing opens a store under its own fingerprint, and names a missing file or a
+    file that is not a store as an input error (the file is not created)."""
+    store.set_meta("k", 7)
+    with ExperienceStore.open_existing(store_path) as s:
+        assert s.fingerprint == make_fingerprint() and s.get_meta("k") == 7
+    missing = tmp_path / "missing.ahmp"
+    with pytest.raises(InputError, match="store file not found"):
+        ExperienceStore.open_existing(missing)
+    assert not missing.exists()
+    text = tmp_path / "notes.txt"
+    text.write_bytes(b"this is not a database\n" * 200)
+    with pytest.raises(InputError, match="not SQLite"):
+        ExperienceStore.open_existing(text)
 
 
 # --------------------------------------------------------------------------------------------

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..belief import NODES, PARENTS, STATES, BayesianNetwork, Observation
-from ..errors import InputError, StoreError
+from ..errors import InputError
 from ..evidence import evidence_from_log, read_outcomes
 from ..jsonutil import jsonable
 from ..ompl_planners import PlanResult
@@ -247,13 +247,7 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     """``ahmp inspect``: the store's content after a full integrity check (a damaged store
     raises :class:`StoreDamagedError`, exit 2 with one line naming the file and the damage)."""
     path = Path(args.store)
-    if not path.is_file():
-        raise InputError(f"store file not found: {args.store}")
-    try:
-        fp = ExperienceStore.read_fingerprint(path)
-    except StoreError as exc:
-        raise InputError(str(exc)) from exc
-    with ExperienceStore(path, fp, create=False) as store:
+    with ExperienceStore.open_existing(path) as store:
         checked = store.check()
         summary = store.summary()
         belief_data = store.load_belief()

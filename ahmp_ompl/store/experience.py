@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..errors import FingerprintMismatchError, StoreError
+from ..errors import FingerprintMismatchError, InputError, StoreError
 from .fingerprint import Fingerprint
 from .hms_records import HMSRecords
 from .records import NetworkAndLog
@@ -152,6 +152,25 @@ class ExperienceStore(RoadmapArrays, HMSRecords, NetworkAndLog):
         conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
         conn.execute(f"PRAGMA user_version = {int(fingerprint.format_version)}")
         self._dirty = True
+
+    @classmethod
+    def open_existing(cls, path: str | os.PathLike[str]) -> ExperienceStore:
+        """Open a store file a user named, under the fingerprint it holds (for tools that read a
+        store without the problem it was made for: ``ahmp inspect``, the viewer).
+
+        Raises:
+            InputError: the file does not exist, or is not an AHMP store of this format (the
+                message is :meth:`read_fingerprint`'s).
+            StoreDamagedError: the file fails ``PRAGMA quick_check`` on opening.
+        """
+        p = Path(path)
+        if not p.is_file():
+            raise InputError(f"store file not found: {path}")
+        try:
+            fp = cls.read_fingerprint(p)
+        except StoreError as exc:
+            raise InputError(str(exc)) from exc
+        return cls(p, fp, create=False)
 
     @staticmethod
     def read_fingerprint(path: str | os.PathLike[str]) -> Fingerprint:

@@ -7,12 +7,11 @@ from __future__ import annotations
 import logging
 import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from ..belief import BayesianNetwork, Observation
-from ..errors import InputError, StoreError
+from ..errors import InputError
 from ..hms import HeuristicMotionSpace
 from ..robot import RobotModel
 from ..scene import Scene
@@ -54,17 +53,11 @@ def read_store(path: str | os.PathLike[str], robot: RobotModel) -> StoreContent:
     Raises:
         InputError: the file is missing, not a store, damaged, or made for other joints.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"store file not found: {path}")
-    try:
-        fp = ExperienceStore.read_fingerprint(p)
-    except StoreError as exc:
-        raise InputError(str(exc)) from exc
-    if tuple(fp.joint_names) != tuple(robot.joint_names):
-        raise InputError(f"store {p} was made for joints {', '.join(fp.joint_names)}; the robot plans "
-                         f"{', '.join(robot.joint_names)} (use the store's --robot/--joints)")
-    with ExperienceStore(p, fp, create=False) as store:
+    with ExperienceStore.open_existing(path) as store:
+        fp = store.fingerprint
+        if tuple(fp.joint_names) != tuple(robot.joint_names):
+            raise InputError(f"store {path} was made for joints {', '.join(fp.joint_names)}; the robot "
+                             f"plans {', '.join(robot.joint_names)} (use the store's --robot/--joints)")
         rm = store.load_roadmap()
         hms_state = store.load_hms()
         belief_data = store.load_belief()
