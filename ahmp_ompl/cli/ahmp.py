@@ -23,10 +23,11 @@ from ..results import Status
 from ..space import Problem
 from ..store import ExperienceStore
 from .common import (
-    JSON_SUFFIXES,
+    JSON_OUT,
     ROBOT_PATHS,
     PathArg,
     PathKind,
+    add_json_arg,
     add_robot_args,
     atomic_write,
     emit_json,
@@ -44,12 +45,12 @@ ROADMAP_BUILD_PATHS = (
     *ROBOT_PATHS,
     PathArg("store", "--store", PathKind.STORE, "store"),
     PathArg("export_ompl", "--export-ompl", PathKind.OUTPUT_FILE),
-    PathArg("json", "--json", PathKind.OUTPUT_FILE, suffixes=JSON_SUFFIXES, stdout_ok=True),
+    JSON_OUT,
 )
 #: The path arguments of ``inspect``.
 INSPECT_PATHS = (
     PathArg("store", "--store", PathKind.FILE_INPUT, "store"),
-    PathArg("json", "--json", PathKind.OUTPUT_FILE, suffixes=JSON_SUFFIXES, stdout_ok=True),
+    JSON_OUT,
 )
 #: The path arguments of ``plan`` that only ``--planner ahmp`` uses.
 AHMP_PLAN_PATHS = (
@@ -61,7 +62,7 @@ RECORD_PATHS = (
     *ROBOT_PATHS,
     PathArg("store", "--store", PathKind.FILE_INPUT, "store"),
     PathArg("outcomes", "--outcomes", PathKind.TEXT_INPUT, "outcomes"),
-    PathArg("json", "--json", PathKind.OUTPUT_FILE, suffixes=JSON_SUFFIXES, stdout_ok=True),
+    JSON_OUT,
 )
 #: Statuses of an AHMP query reported as they are (a search without a path reads ``timeout``).
 AHMP_REPORTED = (Status.EXACT_SOLUTION, Status.TIMEOUT, Status.INVALID_START, Status.INVALID_GOAL)
@@ -93,7 +94,7 @@ def add_store_subcommands(sub: Any) -> None:
     b.add_argument("--seed", type=int, default=0, help="seed of the roadmap sampler (default 0)")
     b.add_argument("--force", action="store_true", help="replace a roadmap already in the store")
     b.add_argument("--export-ompl", metavar="FILE", help="also write the roadmap as an OMPL PlannerDataStorage file")
-    b.add_argument("--json", metavar="OUT.json", help="write a summary as JSON ('-' for stdout)")
+    add_json_arg(b, "a summary")
     b.set_defaults(func=cmd_roadmap_build, paths=ROADMAP_BUILD_PATHS)
 
     i = sub.add_parser(
@@ -103,7 +104,7 @@ def add_store_subcommands(sub: Any) -> None:
         "outcome log of an experience store.",
     )
     i.add_argument("--store", required=True, metavar="FILE", help="experience store file")
-    i.add_argument("--json", metavar="OUT.json", help="write the summary as JSON ('-' for stdout)")
+    add_json_arg(i, "the summary")
     i.add_argument("--cpds", action="store_true", help="print every CPD of the Bayesian network")
     i.set_defaults(func=cmd_inspect, paths=INSPECT_PATHS)
 
@@ -119,7 +120,7 @@ def add_store_subcommands(sub: Any) -> None:
     add_robot_args(rec)
     rec.add_argument("--store", required=True, metavar="FILE", help="experience store file (must exist)")
     rec.add_argument("--outcomes", required=True, metavar="FILE", help="outcomes file (.csv or .json)")
-    rec.add_argument("--json", metavar="OUT.json", help="write a summary as JSON ('-' for stdout)")
+    add_json_arg(rec, "a summary")
     rec.set_defaults(func=cmd_record, paths=RECORD_PATHS, seed=0)
 
 

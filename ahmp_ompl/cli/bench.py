@@ -37,11 +37,12 @@ from ..bench.executors import EXECUTORS, RAY_INSTALL_HINT, LocalExecutor, RayExe
 from ..errors import InputError, OptionsError
 from ..jsonutil import jsonable
 from .common import (
-    JSON_SUFFIXES,
+    JSON_OUT,
     MARKDOWN_SUFFIXES,
     PathArg,
     PathKind,
     ProgressLines,
+    add_json_arg,
     atomic_write,
     check_path,
     emit_json,
@@ -49,7 +50,7 @@ from .common import (
 
 #: The path arguments of ``bench`` (``--out`` is checked once its default is known).
 BENCH_PATHS = (
-    PathArg("json", "--json", PathKind.OUTPUT_FILE, suffixes=JSON_SUFFIXES, stdout_ok=True),
+    JSON_OUT,
     PathArg("doc", "--doc", PathKind.OUTPUT_FILE, suffixes=MARKDOWN_SUFFIXES),
 )
 #: ``--out`` as a folder to write into.
@@ -87,7 +88,7 @@ def add_bench_subcommand(sub: Any) -> None:
     b.add_argument("--ray-retries", type=int, default=3, metavar="N",
                    help="with --executor ray: re-runs of a task whose worker process or node was lost (default 3)")
     b.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
-    b.add_argument("--json", metavar="OUT.json", help="also write the summary numbers as JSON ('-': stdout)")
+    add_json_arg(b, "the summary numbers")
     b.add_argument("--doc", metavar="RESULTS.md",
                    help="also write a results page (docs/results.md) with the figures copied next to it")
     b.add_argument("--rewrite", action="store_true",

@@ -148,6 +148,27 @@ class PathArg:
     keywords: tuple[str, ...] = ()
 
 
+#: ``--json`` of a command: a JSON file, or ``-`` for standard output (see :func:`add_json_arg`).
+JSON_OUT = PathArg("json", "--json", PathKind.OUTPUT_FILE, suffixes=JSON_SUFFIXES, stdout_ok=True)
+
+
+def add_json_arg(p: argparse._ActionsContainer, what: str) -> None:
+    """``--json OUT.json``: write ``what`` (``"the result"``, ``"a summary"``) as JSON, ``-`` for
+    standard output; list :data:`JSON_OUT` in the command's path arguments."""
+    p.add_argument("--json", metavar="OUT.json", help=f"write {what} as JSON ('-' for stdout)")
+
+
+def add_package_dir_arg(p: argparse._ActionsContainer) -> None:
+    """``--package-dir DIR`` (repeatable): where ``package://`` mesh URIs are resolved."""
+    p.add_argument(
+        "--package-dir",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="folder in which package:// mesh URIs are resolved (repeatable)",
+    )
+
+
 def _writable_folder(folder: Path, flag: str, path: Path) -> None:
     if not folder.exists():
         raise InputError(f"{flag} {path}: folder {folder} does not exist")
@@ -421,13 +442,7 @@ def add_robot_args(p: argparse.ArgumentParser) -> None:
                    "(e.g. arm, vehicle or uvms on urdf/uvms_wholebody.urdf); the other joints are held at the "
                    "SRDF home state unless --hold names them")
     g.add_argument("--hold", metavar="J=V,..", help="values at which non-planning joints are held")
-    g.add_argument(
-        "--package-dir",
-        action="append",
-        default=[],
-        metavar="DIR",
-        help="folder in which package:// mesh URIs are resolved (repeatable)",
-    )
+    add_package_dir_arg(g)
     g.add_argument("--srdf", metavar="SRDF", help="SRDF with disable_collisions and group_states (default: "
                    "<urdf stem>.srdf next to the URDF or in ../srdf/ or ../config/, or the only SRDF in ../srdf/)")
     g.add_argument("--backend", choices=("coal", "fcl"), default="coal", help="collision backend (default coal)")
@@ -481,10 +496,13 @@ __all__ = [
     "EXIT_INTERRUPTED",
     "EXIT_NOT_SOLVED",
     "EXIT_SOLVED",
+    "JSON_OUT",
     "PathArg",
     "PathKind",
     "Parser",
     "ROBOT_PATHS",
+    "add_json_arg",
+    "add_package_dir_arg",
     "add_robot_args",
     "atomic_write",
     "check_paths",

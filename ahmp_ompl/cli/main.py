@@ -39,11 +39,12 @@ from .common import (
     EXIT_INTERRUPTED,
     EXIT_NOT_SOLVED,
     EXIT_SOLVED,
-    JSON_SUFFIXES,
+    JSON_OUT,
     ROBOT_PATHS,
     Parser,
     PathArg,
     PathKind,
+    add_json_arg,
     add_robot_args,
     check_paths,
     emit_json,
@@ -76,8 +77,6 @@ from .view import add_view_subcommand
 
 logger = logging.getLogger("ahmp_ompl.cli")
 
-#: ``--json`` of a command: a JSON file, or ``-`` for standard output.
-JSON_OUT = PathArg("json", "--json", PathKind.OUTPUT_FILE, suffixes=JSON_SUFFIXES, stdout_ok=True)
 #: The path arguments of ``plan``.
 PLAN_PATHS = (
     *ROBOT_PATHS,
@@ -154,7 +153,7 @@ def _add_plan_parser(sub: Any) -> None:
     s.add_argument("--seed", type=int, default=0, help="seed of OMPL's RNG and of IK (default 0)")
     s.add_argument("--no-simplify", action="store_true", help="return the planner's raw path")
     o = p.add_argument_group("output")
-    o.add_argument("--json", metavar="OUT.json", help="write the result as JSON ('-' for stdout)")
+    add_json_arg(o, "the result")
     add_trajectory_args(p)
     add_ahmp_plan_args(p)
     p.set_defaults(func=cmd_plan, paths=PLAN_PATHS)
@@ -174,7 +173,7 @@ def _add_demo_parser(sub: Any) -> None:
     d.add_argument("--samples", type=int, default=3000, metavar="N", help="AHMP roadmap milestones (default 3000)")
     d.add_argument("--trajectory", metavar="OUT.json", help="write AHMP's trajectory (JointTrajectory JSON)")
     d.add_argument("--plot", metavar="OUT.png", help=f"plot AHMP's joint trajectory (default {DEMO_PLOT})")
-    d.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
+    d.add_argument("--json", metavar="OUT.json", help="write the results as JSON")  # the demo also prints
     d.add_argument("--wholebody", action="store_true", help="the whole-body UVMS (vehicle x, y, heave, yaw + arm) "
                    "through goals across the tank that need vehicle motion")
     d.set_defaults(func=cmd_demo, paths=DEMO_PATHS)

@@ -26,10 +26,12 @@ from ..space import Problem, load_problem
 from ..srdf import read_disabled_collisions
 from .common import (
     EXIT_SOLVED,
-    JSON_SUFFIXES,
+    JSON_OUT,
     STDOUT,
     PathArg,
     PathKind,
+    add_json_arg,
+    add_package_dir_arg,
     atomic_write,
     emit_json,
     quiet_third_party_logs,
@@ -40,7 +42,7 @@ ROBOT_INFO_PATHS = (
     PathArg("urdf", "URDF", PathKind.TEXT_INPUT, what="URDF"),
     PathArg("srdf", "--srdf", PathKind.TEXT_INPUT, what="SRDF"),
     PathArg("package_dir", "--package-dir", PathKind.INPUT_DIR),
-    PathArg("json", "--json", PathKind.OUTPUT_FILE, suffixes=JSON_SUFFIXES, stdout_ok=True),
+    JSON_OUT,
 )
 
 #: Path arguments of ``ahmp robot srdf``, checked before any work.
@@ -67,11 +69,8 @@ def add_robot_subcommand(sub: argparse._SubParsersAction) -> None:  # type: igno
     info.add_argument("urdf", metavar="URDF", help="robot description")
     info.add_argument("--srdf", metavar="SRDF", help="SRDF (default: found next to the URDF, see ahmp plan --help)")
     info.add_argument("--joints", metavar="J1,J2,..", help="planning joints (default: every movable joint)")
-    info.add_argument(
-        "--package-dir", action="append", default=[], metavar="DIR",
-        help="folder in which package:// mesh URIs are resolved (repeatable)",
-    )
-    info.add_argument("--json", metavar="OUT.json", help="write the information as JSON ('-' for stdout)")
+    add_package_dir_arg(info)
+    add_json_arg(info, "the information")
     info.set_defaults(func=cmd_robot_info, paths=ROBOT_INFO_PATHS)
     p = rsub.add_parser(
         "srdf",
@@ -85,10 +84,7 @@ def add_robot_subcommand(sub: argparse._SubParsersAction) -> None:  # type: igno
     p.add_argument("--samples", type=int, required=True, metavar="N", help="random configurations (>= 1)")
     p.add_argument("--seed", type=int, default=0, help="seed of the configurations (default 0)")
     p.add_argument("--out", required=True, metavar="FILE.srdf", help="output SRDF (written atomically)")
-    p.add_argument(
-        "--package-dir", action="append", default=[], metavar="DIR",
-        help="folder in which package:// mesh URIs are resolved (repeatable)",
-    )
+    add_package_dir_arg(p)
     p.set_defaults(func=cmd_robot_srdf, paths=ROBOT_SRDF_PATHS)
 
 
