@@ -137,3 +137,18 @@ def tank_goals() -> dict[str, Any]:
         "goals": np.asarray(doc["goals"], dtype=float),
         "pairs": np.asarray(doc["pairs"], dtype=float),
     }
+
+
+#: Roadmap milestones of :func:`cli_store`: enough for the tank's goals, quick to build.
+CLI_STORE_SAMPLES = 600
+
+
+@pytest.fixture(scope="module")
+def cli_store(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An experience store built by ``ahmp roadmap build`` (UVMS in the tank, 600 milestones,
+    seed 0), one per test module: the module's tests may add primitives and outcomes to it."""
+    from ahmp_ompl.cli import run
+
+    path = tmp_path_factory.mktemp("store") / "uvms.ahmp"
+    assert run(["roadmap", "build", "--samples", str(CLI_STORE_SAMPLES), "--store", str(path), "--seed", "0"]) == 0
+    return path

@@ -27,6 +27,14 @@ RECHECK_DISPLACEMENT = 0.001
 #: Joint-space length of the finite-difference steps of the bound test.
 FD_STEP = 1e-4
 
+#: A 0.4 m box arm on one revolute joint about z (the box spans x in [0, 0.4] at q = 0).
+ONE_LINK_URDF = (
+    '<robot name="one"><link name="base"/><link name="arm"><collision><origin xyz="0.2 0 0"/>'
+    '<geometry><box size="0.4 0.05 0.05"/></geometry></collision></link>'
+    '<joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>'
+    '<limit lower="-1" upper="1" velocity="1" effort="1"/></joint></robot>'
+)
+
 
 @pytest.fixture(scope="module")
 def cli_problem() -> Problem:
@@ -213,12 +221,7 @@ def test_speed_bound_of_a_one_link_arm(tmp_path: Path) -> None:
     """A 0.4 m box arm on one revolute joint: L lies between its far corner's radius and the
     bound's bounding-sphere slack."""
     urdf = tmp_path / "one.urdf"
-    urdf.write_text(
-        '<robot name="one"><link name="base"/><link name="arm"><collision><origin xyz="0.2 0 0"/>'
-        '<geometry><box size="0.4 0.05 0.05"/></geometry></collision></link>'
-        '<joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>'
-        '<limit lower="-1" upper="1" velocity="1" effort="1"/></joint></robot>'
-    )
+    urdf.write_text(ONE_LINK_URDF)
     checker = CollisionChecker(RobotModel.from_urdf(urdf), None)
     corner = math.hypot(0.4, 0.025)  # the far corners' distance from the axis
     assert corner <= checker.obstacle_speed_bound <= 0.41
@@ -234,12 +237,7 @@ def test_mesh_obstacles_get_the_margin(tmp_path: Path, erd_dir: Path) -> None:
     if not stl.is_file():
         pytest.skip(f"{stl} is missing from example-robot-data")
     urdf = tmp_path / "one.urdf"
-    urdf.write_text(
-        '<robot name="one"><link name="base"/><link name="arm"><collision><origin xyz="0.2 0 0"/>'
-        '<geometry><box size="0.4 0.05 0.05"/></geometry></collision></link>'
-        '<joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>'
-        '<limit lower="-1" upper="1" velocity="1" effort="1"/></joint></robot>'
-    )
+    urdf.write_text(ONE_LINK_URDF)
     robot = RobotModel.from_urdf(urdf)
     q = np.zeros(1)
     y = 0.5

@@ -15,21 +15,14 @@ ROOT = Path(__file__).resolve().parents[1]
 GOALS = ROOT / "urdf" / "scenes" / "tank_goals.yaml"
 
 
-@pytest.fixture(scope="module")
-def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    path = tmp_path_factory.mktemp("store") / "uvms.ahmp"
-    assert run(["roadmap", "build", "--samples", "600", "--store", str(path), "--seed", "0"]) == 0
-    return path
-
-
-def test_roadmap_build_writes_a_store(store: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_roadmap_build_writes_a_store(cli_store: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """roadmap build saves the roadmap; a second build without --force keeps it."""
-    assert store.is_file()
-    assert run(["roadmap", "build", "--samples", "600", "--store", str(store)]) == 0
+    assert cli_store.is_file()
+    assert run(["roadmap", "build", "--samples", "600", "--store", str(cli_store)]) == 0
     assert "already holds a roadmap of 600 milestones" in capsys.readouterr().out
 
 
-def test_plan_ahmp_goal_sequence_then_recall(store: Path, tmp_path: Path, uvms_context) -> None:  # type: ignore[no-untyped-def]
+def test_plan_ahmp_goal_sequence_then_recall(cli_store: Path, tmp_path: Path, uvms_context) -> None:  # type: ignore[no-untyped-def]
     """plan --planner ahmp solves a goal sequence; the same run again is answered by reuse, and
     every leg's path re-checks collision-free."""
     goals = yaml.safe_load(GOALS.read_text())["goals"][:4]
@@ -38,7 +31,7 @@ def test_plan_ahmp_goal_sequence_then_recall(store: Path, tmp_path: Path, uvms_c
     outs = []
     for k in range(2):
         out = tmp_path / f"run{k}.json"
-        code = run(["plan", "--planner", "ahmp", "--store", str(store), "--goals", str(gfile),
+        code = run(["plan", "--planner", "ahmp", "--store", str(cli_store), "--goals", str(gfile),
                     "--evidence", "current=0.0,visibility=1.0", "--json", str(out)])
         assert code == 0
         outs.append(json.loads(out.read_text()))
@@ -55,10 +48,10 @@ def test_plan_ahmp_goal_sequence_then_recall(store: Path, tmp_path: Path, uvms_c
     np.testing.assert_allclose(np.array(first["path"]), np.array(second["path"]))
 
 
-def test_inspect_reports_store_content(store: Path, capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+def test_inspect_reports_store_content(cli_store: Path, capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     """inspect prints roadmap size, primitives, highway nodes and the network; --json has them."""
     out = tmp_path / "inspect.json"
-    assert run(["inspect", "--store", str(store), "--json", str(out)]) == 0
+    assert run(["inspect", "--store", str(cli_store), "--json", str(out)]) == 0
     text = capsys.readouterr().out
     assert "600 milestones" in text and "primitives" in text and "P(Success" in text
     data = json.loads(out.read_text())
@@ -83,16 +76,16 @@ def test_bad_ahmp_input_exits_2_with_one_line(argv: list[str], needle: str, caps
     assert len(err.strip().splitlines()) == 1
 
 
-def test_store_of_another_robot_is_refused(store: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_store_of_another_robot_is_refused(cli_store: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """A store made for the UVMS is refused for the arm alone, naming the differing field."""
-    code = run(["plan", "--planner", "ahmp", "--store", str(store), "--robot", str(ROOT / "urdf" / "alpha5.urdf"),
+    code = run(["plan", "--planner", "ahmp", "--store", str(cli_store), "--robot", str(ROOT / "urdf" / "alpha5.urdf"),
                 "--goal", "3.1,0.8,0.5,2.1"])
     assert code == 2
     err = capsys.readouterr().err
     assert "robot_hash" in err or "joint_names" in err
 
 
-def test_bn_weighted_search_from_the_cli(store: Path, tmp_path: Path, uvms_context) -> None:  # type: ignore[no-untyped-def]
+def test_bn_weighted_search_from_the_cli(cli_store: Path, tmp_path: Path, uvms_context) -> None:  # type: ignore[no-untyped-def]
     """--w-uncertainty with high-current evidence plans a valid path; the SRDF 'clearance' group
     is the network's clearance feature, and an unknown --clearance-links link is refused."""
     from ahmp_ompl.srdf import read_group_links
@@ -101,11 +94,11 @@ def test_bn_weighted_search_from_the_cli(store: Path, tmp_path: Path, uvms_conte
     assert links is not None and "m1_link" in links and "vehicle_base_link" not in links
     goals = yaml.safe_load(GOALS.read_text())
     out = tmp_path / "bn.json"
-    code = run(["plan", "--planner", "ahmp", "--store", str(store), "--goal", ",".join(map(str, goals["goals"][5])),
+    code = run(["plan", "--planner", "ahmp", "--store", str(cli_store), "--goal", ",".join(map(str, goals["goals"][5])),
                 "--evidence", "current=0.6,visibility=0.5", "--w-uncertainty", "5", "--json", str(out)])
     assert code == 0
     doc = json.loads(out.read_text())
     assert doc["status"] == "exact_solution"
     assert uvms_context.path_is_valid(np.array(doc["path"]))
-    assert run(["plan", "--planner", "ahmp", "--store", str(store), "--goal", ",".join(map(str, goals["goals"][5])),
+    assert run(["plan", "--planner", "ahmp", "--store", str(cli_store), "--goal", ",".join(map(str, goals["goals"][5])),
                 "--clearance-links", "no_such_link"]) == 2

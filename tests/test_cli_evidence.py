@@ -78,36 +78,29 @@ def test_outcomes_are_read_and_checked(tmp_path: Path) -> None:
         read_outcomes(f)
 
 
-@pytest.fixture(scope="module")
-def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    path = tmp_path_factory.mktemp("store") / "uvms.ahmp"
-    assert run(["roadmap", "build", "--samples", "600", "--store", str(path), "--seed", "0"]) == 0
-    return path
-
-
-def _plan(store: Path, tmp_path: Path, *extra: str) -> dict:  # type: ignore[type-arg]
+def _plan(cli_store: Path, tmp_path: Path, *extra: str) -> dict:  # type: ignore[type-arg]
     goal = yaml.safe_load(GOALS.read_text())["goals"][2]
     out = tmp_path / "plan.json"
-    code = run(["plan", "--planner", "ahmp", "--store", str(store), "--goal", ",".join(map(str, goal)),
+    code = run(["plan", "--planner", "ahmp", "--store", str(cli_store), "--goal", ",".join(map(str, goal)),
                 "--json", str(out), *extra])
     assert code == 0
     return json.loads(out.read_text())  # type: ignore[no-any-return]
 
 
-def test_plan_takes_its_evidence_from_a_log(store: Path, tmp_path: Path) -> None:
+def test_plan_takes_its_evidence_from_a_log(cli_store: Path, tmp_path: Path) -> None:
     """plan --evidence-file uses the log's latest reading as the network's evidence."""
     log = tmp_path / "log.csv"
     log.write_text(LOG_CSV)
-    doc = _plan(store, tmp_path, "--evidence-file", str(log))
+    doc = _plan(cli_store, tmp_path, "--evidence-file", str(log))
     ev = doc["ahmp"]["evidence"]
     assert (ev["current_speed"], ev["visibility"], ev["station_keeping_error"]) == (0.7, 0.4, 0.1)
     assert ev["from"] == str(log)
 
 
-def test_plan_refuses_bad_evidence_before_any_work(store: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_plan_refuses_bad_evidence_before_any_work(cli_store: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """A missing or malformed log, both evidence flags, or a window without a log: exit 2, one line."""
     goal = ",".join(map(str, yaml.safe_load(GOALS.read_text())["goals"][2]))
-    base = ["plan", "--planner", "ahmp", "--store", str(store), "--goal", goal]
+    base = ["plan", "--planner", "ahmp", "--store", str(cli_store), "--goal", goal]
     assert run([*base, "--evidence-file", str(tmp_path / "missing.csv")]) == 2
     assert "evidence log file not found" in capsys.readouterr().err
     bad = tmp_path / "bad.csv"
@@ -122,34 +115,34 @@ def test_plan_refuses_bad_evidence_before_any_work(store: Path, tmp_path: Path, 
     assert "only apply to --planner ahmp" in capsys.readouterr().err
 
 
-def test_record_teaches_the_stored_network(store: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_record_teaches_the_stored_network(cli_store: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """Outcomes recorded with ahmp record are learned by the store's network: failures in a strong
     current lower the primitive's P(success) there, and the next plan sees the learned counts."""
-    pid = _plan(store, tmp_path, "--evidence", "current=0.6")["primitive_id"]
-    assert run(["inspect", "--store", str(store), "--json", str(tmp_path / "i0.json")]) == 0
+    pid = _plan(cli_store, tmp_path, "--evidence", "current=0.6")["primitive_id"]
+    assert run(["inspect", "--store", str(cli_store), "--json", str(tmp_path / "i0.json")]) == 0
     n0 = json.loads((tmp_path / "i0.json").read_text())["belief"]["learned_outcomes"]
     outcomes = tmp_path / "outcomes.json"
     outcomes.write_text(json.dumps({"outcomes": [{"primitive": pid, "success": False, "current": 0.6}] * 6}))
     out = tmp_path / "record.json"
-    assert run(["record", "--store", str(store), "--outcomes", str(outcomes), "--json", str(out)]) == 0
+    assert run(["record", "--store", str(cli_store), "--outcomes", str(outcomes), "--json", str(out)]) == 0
     rec = json.loads(out.read_text())
     assert rec["recorded"] == 6 and rec["learned_outcomes"] == n0 + 6
     p = rec["primitives"][str(pid)]
     assert p["p_success_after"] < p["p_success_before"] - 0.05
-    assert run(["inspect", "--store", str(store), "--json", str(tmp_path / "i1.json")]) == 0
+    assert run(["inspect", "--store", str(cli_store), "--json", str(tmp_path / "i1.json")]) == 0
     assert json.loads((tmp_path / "i1.json").read_text())["belief"]["learned_outcomes"] == n0 + 6
 
 
-def test_record_refuses_unknown_primitives_and_records_nothing(store: Path, tmp_path: Path,
+def test_record_refuses_unknown_primitives_and_records_nothing(cli_store: Path, tmp_path: Path,
                                                                capsys: pytest.CaptureFixture[str]) -> None:
     """An outcome of a primitive the store does not hold: exit 2 naming it, no outcome learned."""
-    assert run(["inspect", "--store", str(store), "--json", str(tmp_path / "a.json")]) == 0
+    assert run(["inspect", "--store", str(cli_store), "--json", str(tmp_path / "a.json")]) == 0
     n0 = json.loads((tmp_path / "a.json").read_text())["belief"]["learned_outcomes"]
     outcomes = tmp_path / "outcomes.csv"
     outcomes.write_text("primitive,success\n99999,false\n")
-    assert run(["record", "--store", str(store), "--outcomes", str(outcomes)]) == 2
+    assert run(["record", "--store", str(cli_store), "--outcomes", str(outcomes)]) == 2
     assert "primitives [99999] are not in" in capsys.readouterr().err
-    assert run(["inspect", "--store", str(store), "--json", str(tmp_path / "b.json")]) == 0
+    assert run(["inspect", "--store", str(cli_store), "--json", str(tmp_path / "b.json")]) == 0
     assert json.loads((tmp_path / "b.json").read_text())["belief"]["learned_outcomes"] == n0
     assert run(["record", "--store", str(tmp_path / "none.ahmp"), "--outcomes", str(outcomes)]) == 2
     assert "store file not found" in capsys.readouterr().err

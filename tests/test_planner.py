@@ -15,6 +15,7 @@ from ahmp_ompl.errors import OptionsError
 from ahmp_ompl.planner import AHMP, AHMPOptions
 from ahmp_ompl.roadmap import Roadmap, RoadmapBuilder
 from ahmp_ompl.scene import Obstacle, Pose
+from ompl_toys import set_query, unit_box
 
 WALL_X = (0.45, 0.55)
 WALL_TOP = 0.7
@@ -26,25 +27,10 @@ def wall_valid(state: ob.State) -> bool:
 
 
 def make_setup(dim: int = 2) -> og.SimpleSetup:
-    space = ob.RealVectorStateSpace(dim)
-    bounds = ob.RealVectorBounds(dim)
-    bounds.setLow(0.0)
-    bounds.setHigh(1.0)
-    space.setBounds(bounds)
-    ss = og.SimpleSetup(space)
+    ss = og.SimpleSetup(unit_box(dim))
     ss.setStateValidityChecker(wall_valid)
     ss.getSpaceInformation().setStateValidityCheckingResolution(0.005)
     return ss
-
-
-def set_query(ss: og.SimpleSetup, start: tuple[float, ...], goal: tuple[float, ...]) -> None:
-    space = ss.getStateSpace()
-    s, g = space.allocState(), space.allocState()
-    for i, v in enumerate(start):
-        s[i] = v
-    for i, v in enumerate(goal):
-        g[i] = v
-    ss.setStartAndGoalStates(s, g)
 
 
 def solution_array(ss: og.SimpleSetup) -> np.ndarray:

@@ -28,6 +28,7 @@ from ahmp_ompl.roadmap import (
     path_to_array,
     state_to_array,
 )
+from ompl_toys import unit_box
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -70,12 +71,7 @@ make_si = _namespace["make_si"]
 
 def walled_si(dim: int = 2) -> ob.SpaceInformation:
     """A unit box split by a full wall at x0 = 0.5 (two components)."""
-    space = ob.RealVectorStateSpace(dim)
-    bounds = ob.RealVectorBounds(dim)
-    bounds.setLow(0.0)
-    bounds.setHigh(1.0)
-    space.setBounds(bounds)
-    si = ob.SpaceInformation(space)
+    si = ob.SpaceInformation(unit_box(dim))
     si.setStateValidityChecker(lambda s: not 0.45 < s[0] < 0.55)
     si.setStateValidityCheckingResolution(0.01)
     si.setup()
@@ -245,11 +241,7 @@ def test_components_match_scipy() -> None:
 
 def test_isolated_milestones_are_kept() -> None:
     """Vertex ids follow PRM's milestone order and isolated milestones are kept."""
-    space = ob.RealVectorStateSpace(2)
-    bounds = ob.RealVectorBounds(2)
-    bounds.setLow(0.0)
-    bounds.setHigh(1.0)
-    space.setBounds(bounds)
+    space = unit_box(2)
     si = ob.SpaceInformation(space)
     si.setStateValidityChecker(lambda s: math.sin(60 * s[0]) * math.sin(60 * s[1]) > -0.2)
     si.setStateValidityCheckingResolution(0.002)

@@ -272,10 +272,9 @@ def test_partial_roadmap_is_stored_and_resumed_by_a_new_process(
 ) -> None:
     """Growth stopped at 120 of 300 milestones is stored ("partial 120 of 300"); a new process
     resumes it, and the result equals one uninterrupted build with the same seed."""
-    from test_roadmap import make_si
-
     from ahmp_ompl.planner import AHMP, AHMPOptions
     from ahmp_ompl.roadmap import RoadmapOptions, build_roadmap
+    from test_roadmap import make_si
 
     n, stop_at = 300, 120
     path = tmp_path / "partial.ahmp"
@@ -311,9 +310,8 @@ def test_partial_roadmap_is_stored_and_resumed_by_a_new_process(
 def test_a_planner_takes_in_what_another_planner_stored(tmp_path: Path) -> None:
     """Two planners on one store: after its next query B holds A's primitive, answers A's query
     by reuse with A's id, and the store counts both uses."""
-    from test_roadmap import make_si
-
     from ahmp_ompl.planner import AHMP, AHMPOptions
+    from test_roadmap import make_si
 
     path = tmp_path / "two.ahmp"
     options = AHMPOptions(max_samples=300, seed=5, store=path)

@@ -29,22 +29,10 @@ from ahmp_ompl.trajectory import (
     verify_trajectory,
 )
 from ahmp_ompl.trajectory import segments as trj
+from polylines import polyline_distance
 
 NAMES = ("shoulder", "elbow", "wrist")
 VEL = (1.0, 0.8, 1.5)
-
-
-def polyline_distance(points: np.ndarray, path: np.ndarray) -> np.ndarray:
-    """Euclidean distance of each point (M, dof) to the polyline through ``path`` (N, dof)."""
-    best = np.full(len(points), np.inf)
-    if len(path) == 1:
-        return np.linalg.norm(points - path[0], axis=1)
-    for a, b in zip(path[:-1], path[1:], strict=True):
-        d = b - a
-        dd = float(d @ d)
-        s = np.zeros(len(points)) if dd == 0.0 else np.clip(((points - a) @ d) / dd, 0.0, 1.0)
-        best = np.minimum(best, np.linalg.norm(points - (a + s[:, None] * d), axis=1))
-    return best
 
 
 def corner_ball(path: np.ndarray, k: int, offset: float) -> tuple[np.ndarray, float]:

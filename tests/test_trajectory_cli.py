@@ -30,6 +30,7 @@ from ahmp_ompl.trajectory import (
     verify_trajectory,
 )
 from ahmp_ompl.trajectory.segments import _peak_speeds
+from polylines import polyline_distance
 
 UVMS_JOINTS = ["heave", "axis_e", "axis_d", "axis_c", "axis_b"]
 UR5_JOINTS = [
@@ -76,16 +77,6 @@ def _check_joint_trajectory(doc: dict[str, Any], names: list[str], lower: np.nda
     for p in (pts[0], pts[-1]):
         assert np.abs(p["velocities"]).max() == 0.0 and np.abs(p["accelerations"]).max() == 0.0
     return times
-
-
-def _polyline_distance(points: np.ndarray, path: np.ndarray) -> np.ndarray:
-    best = np.full(len(points), np.inf)
-    for a, b in zip(path[:-1], path[1:], strict=True):
-        d = b - a
-        dd = float(d @ d)
-        s = np.zeros(len(points)) if dd == 0.0 else np.clip(((points - a) @ d) / dd, 0.0, 1.0)
-        best = np.minimum(best, np.linalg.norm(points - (a + s[:, None] * d), axis=1))
-    return best
 
 
 # --------------------------------------------------------------------------- UVMS in the tank
@@ -155,7 +146,7 @@ def test_uvms_goal_sequence_stops_at_each_goal(tmp_path, tank_goals, uvms_robot,
         k = int(np.argmin(np.abs(times - t_stop)))  # within half a sample (5 ms) of the stop
         assert np.abs(pos[k] - goal).max() < 1e-4
         assert np.abs(vel[k] / uvms_robot.velocity_limits).max() < 1e-2
-    assert _polyline_distance(pos, path).max() < ON_PATH_TOL  # exact mode stays on the planned path
+    assert polyline_distance(pos, path).max() < ON_PATH_TOL  # exact mode stays on the planned path
 
 
 def test_uvms_position_goal_sequence(tmp_path, tank_goals, uvms_robot, capsys):

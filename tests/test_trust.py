@@ -20,6 +20,7 @@ from ahmp_ompl.results import Source, Status
 from ahmp_ompl.robot import RobotModel
 from ahmp_ompl.scene import Obstacle, Pose, Scene
 from ahmp_ompl.space import PlanningContext
+from ompl_toys import set_query, unit_box
 
 #: Dense re-check step (rad) of the independent checker.
 RECHECK_STEP = 0.002
@@ -53,26 +54,11 @@ class Blocks:
 
 
 def make_world(blocks: Blocks, resolution: float = 0.005) -> og.SimpleSetup:
-    space = ob.RealVectorStateSpace(2)
-    bounds = ob.RealVectorBounds(2)
-    bounds.setLow(0.0)
-    bounds.setHigh(1.0)
-    space.setBounds(bounds)
-    ss = og.SimpleSetup(space)
+    ss = og.SimpleSetup(unit_box(2))
     ss.setStateValidityChecker(lambda st: blocks.free(st[0], st[1], MARGIN))
     ss.getSpaceInformation().setStateValidityCheckingResolution(resolution)
     ss.getSpaceInformation().setup()
     return ss
-
-
-def set_query(ss: og.SimpleSetup, start: tuple[float, ...], goal: tuple[float, ...]) -> None:
-    space = ss.getStateSpace()
-    s, g = space.allocState(), space.allocState()
-    for i, v in enumerate(start):
-        s[i] = v
-    for i, v in enumerate(goal):
-        g[i] = v
-    ss.setStartAndGoalStates(s, g)
 
 
 def test_zero_budget_first_solve_does_not_poison_the_query() -> None:
