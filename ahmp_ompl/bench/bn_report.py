@@ -12,6 +12,7 @@ from typing import Any
 
 from ..jsonutil import jsonable
 from .bn import AHMP_BN, BN_PLANNERS, CONSERVATIVE, PRM_SHORTEST, BnResult, summarize
+from .figures import saved_figure
 from .tables import write_csv
 
 __all__ = ["BN_LEG_COLUMNS", "bn_markdown", "plot_bn_learning", "plot_bn_success", "write_bn_outputs"]
@@ -32,53 +33,38 @@ TITLES = {AHMP_BN: "AHMP with BN", "ahmp_no_bn": "AHMP without BN (HMS on length
 
 def plot_bn_success(summary: Mapping[str, Any], path: Path) -> None:
     """Success rate against current speed, one line per planner."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     levels = summary["levels"]
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
-    for p, marker in zip(BN_PLANNERS, "osD^", strict=True):
-        xs = [levels[lv]["current_mps"] for lv in levels]
-        ys = [100 * levels[lv]["planners"][p]["success_rate"] for lv in levels]
-        ax.plot(xs, ys, marker=marker, label=TITLES[p])
-    ax.set_xlabel("current speed (m/s)")
-    ax.set_ylabel("execution success (%)")
-    ax.set_title("Gap scene: success per planner (legs x executions per level)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    with saved_figure(path, (6.5, 4.2)) as (_, ax):
+        for p, marker in zip(BN_PLANNERS, "osD^", strict=True):
+            xs = [levels[lv]["current_mps"] for lv in levels]
+            ys = [100 * levels[lv]["planners"][p]["success_rate"] for lv in levels]
+            ax.plot(xs, ys, marker=marker, label=TITLES[p])
+        ax.set_xlabel("current speed (m/s)")
+        ax.set_ylabel("execution success (%)")
+        ax.set_title("Gap scene: success per planner (legs x executions per level)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
 
 
 def plot_bn_learning(summary: Mapping[str, Any], path: Path) -> None:
     """Learning curve: success of AHMP with BN at the rough level against outcomes learned."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     curve = summary["learning_curve"]
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
     labels = {"stated": "AHMP with BN, stated priors", "uniform": "AHMP with BN, Success CPD starting uniform"}
-    for k, prior in enumerate(dict.fromkeys(r["success_prior"] for r in curve)):
-        rows = [r for r in curve if r["success_prior"] == prior]
-        xs = [r["outcomes"] for r in rows]
-        ax.errorbar(xs, [100 * r["success_rate"] for r in rows],
-                    yerr=[[r["diff_pp"] - r["ci_low_pp"] for r in rows], [r["ci_high_pp"] - r["diff_pp"] for r in rows]],
-                    marker="os"[k % 2], capsize=3, color=f"C{k}", label=labels.get(prior, prior))
-    if curve:
-        ax.axhline(100 * curve[0]["prm_shortest_success_rate"], color="C3", ls="--", label=TITLES[PRM_SHORTEST])
-    ax.set_xlabel("execution outcomes learned by the network")
-    ax.set_ylabel("execution success at the rough level (%)")
-    ax.set_title("Learning curve (bars: 95 % CI of the paired difference to PRM)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    with saved_figure(path, (6.5, 4.2)) as (_, ax):
+        for k, prior in enumerate(dict.fromkeys(r["success_prior"] for r in curve)):
+            rows = [r for r in curve if r["success_prior"] == prior]
+            xs = [r["outcomes"] for r in rows]
+            ax.errorbar(xs, [100 * r["success_rate"] for r in rows],
+                        yerr=[[r["diff_pp"] - r["ci_low_pp"] for r in rows],
+                              [r["ci_high_pp"] - r["diff_pp"] for r in rows]],
+                        marker="os"[k % 2], capsize=3, color=f"C{k}", label=labels.get(prior, prior))
+        if curve:
+            ax.axhline(100 * curve[0]["prm_shortest_success_rate"], color="C3", ls="--", label=TITLES[PRM_SHORTEST])
+        ax.set_xlabel("execution outcomes learned by the network")
+        ax.set_ylabel("execution success at the rough level (%)")
+        ax.set_title("Learning curve (bars: 95 % CI of the paired difference to PRM)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
 
 
 def _pct(x: float | None) -> str:

@@ -28,6 +28,7 @@ from .config import (
     PAPER_TABLE1_RRT,
     BenchConfig,
 )
+from .figures import saved_figure
 from .ompl_log import fig6_logs, load_logs_into_sqlite
 from .protocols import (
     DIST_BN,
@@ -76,17 +77,18 @@ RESULT_PICKLE = "bench_result.pkl"
 def plot_fig6(rows: Sequence[Mapping[str, Any]], cfg: BenchConfig, path: Path) -> None:
     """The paper's Fig. 6: total time vs number of goals, one colour per max_samples, one marker
     per planner (mean over seeds, error bars one standard deviation)."""
-    import matplotlib
+    with saved_figure(path, (8, 5.5)) as (_, ax):
+        _draw_fig6(ax, fig6_table(rows), cfg)
 
-    matplotlib.use("Agg")
+
+def _draw_fig6(ax: Any, table: Mapping[tuple[str, int, int], Mapping[str, float]], cfg: BenchConfig) -> None:
+    """Fig. 6's lines (log-log), ticks and the two legends (sizes, planners) on ``ax``."""
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
 
-    table = fig6_table(rows)
     colours = plt.get_cmap("viridis")(np.linspace(0.0, 0.85, len(cfg.samples)))
     markers = {OMPL_PRM: "o", AHMP_KEY: "s", ASTAR: "D", OMPL_RRT: "^", OMPL_RRTCONNECT: "v"}
     styles: dict[str, Any] = {OMPL_PRM: "-", AHMP_KEY: "--", ASTAR: (0, (1, 1)), OMPL_RRT: ":", OMPL_RRTCONNECT: "-."}
-    fig, ax = plt.subplots(figsize=(8, 5.5))
     for ci, s in enumerate(cfg.samples):
         for p in FIG6_PLANNERS:
             xs = list(cfg.goal_counts)
@@ -109,37 +111,26 @@ def plot_fig6(rows: Sequence[Mapping[str, Any]], cfg: BenchConfig, path: Path) -
     leg1 = ax.legend(handles=size_handles, loc="upper left", fontsize=8, title="max_samples")
     ax.add_artist(leg1)
     ax.legend(handles=planner_handles, loc="lower right", fontsize=8, title="planner")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def plot_disturbance(runs: Sequence[DisturbanceRun], path: Path) -> None:
     """Success rate per current level and planner (bars) with mean path length annotated."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 4.5))
     width = 0.8 / len(DIST_PLANNERS)
     x = np.arange(len(runs))
-    for k, p in enumerate(DIST_PLANNERS):
-        rates = [100 * d.success_rate(p) for d in runs]
-        bars = ax.bar(x + (k - 1) * width, rates, width, label=DIST_TITLES[p])
-        for b, d in zip(bars, runs, strict=True):
-            mean_len = float(np.mean(d.lengths[p])) if d.lengths[p] else math.nan
-            ax.annotate(f"{mean_len:.2f}", (b.get_x() + b.get_width() / 2, b.get_height()), ha="center",
-                        va="bottom", fontsize=7)
-    ax.set_xticks(x)
-    ax.set_xticklabels([f"{d.level}\n{d.current_speed:g} m/s" for d in runs])
-    ax.set_ylabel("execution success (%)")
-    ax.set_ylim(0, 110)
-    ax.set_title("Disturbance simulator: success (bars), mean path length (labels)")
-    ax.legend(fontsize=8, loc="lower left")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    with saved_figure(path, (7, 4.5)) as (_, ax):
+        for k, p in enumerate(DIST_PLANNERS):
+            rates = [100 * d.success_rate(p) for d in runs]
+            bars = ax.bar(x + (k - 1) * width, rates, width, label=DIST_TITLES[p])
+            for b, d in zip(bars, runs, strict=True):
+                mean_len = float(np.mean(d.lengths[p])) if d.lengths[p] else math.nan
+                ax.annotate(f"{mean_len:.2f}", (b.get_x() + b.get_width() / 2, b.get_height()), ha="center",
+                            va="bottom", fontsize=7)
+        ax.set_xticks(x)
+        ax.set_xticklabels([f"{d.level}\n{d.current_speed:g} m/s" for d in runs])
+        ax.set_ylabel("execution success (%)")
+        ax.set_ylim(0, 110)
+        ax.set_title("Disturbance simulator: success (bars), mean path length (labels)")
+        ax.legend(fontsize=8, loc="lower left")
 
 
 def _fmt(x: float, digits: int = 3) -> str:
