@@ -13,20 +13,12 @@ import pytest
 from ahmp_ompl.errors import ConfigurationError, RobotModelError, UnknownNameError
 from ahmp_ompl.resources import default_robot
 from ahmp_ompl.robot import RobotModel
+from robot_names import UR5_JOINTS, UVMS_JOINTS
 
 #: Central-difference step (rad or m) and the agreement demanded of an analytic Jacobian.
 FD_STEP = 1e-6
 FD_TOL = 1e-6
 
-UVMS_JOINTS = ("heave", "axis_e", "axis_d", "axis_c", "axis_b")
-UR5_JOINTS = (
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-)
 
 #: A two-link arm: a continuous base joint and a revolute elbow, primitive shapes only.
 CONTINUOUS_URDF = """<?xml version="1.0"?>

@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -31,16 +32,8 @@ from ahmp_ompl.trajectory import (
 )
 from ahmp_ompl.trajectory.segments import _peak_speeds
 from polylines import polyline_distance
+from robot_names import UR5_JOINTS, UVMS_JOINTS
 
-UVMS_JOINTS = ["heave", "axis_e", "axis_d", "axis_c", "axis_b"]
-UR5_JOINTS = [
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-]
 #: Allowed position error (rad) of exported endpoints and of stops (sampled exactly).
 EXACT_TOL = 1e-9
 #: Joint-space distance (rad) within which an `exact` trajectory stays on the planned polyline.
@@ -58,11 +51,11 @@ def _run_json(args: list[str], out: Path) -> tuple[int, dict[str, Any]]:
     return code, json.loads(out.read_text()) if out.exists() else {}
 
 
-def _check_joint_trajectory(doc: dict[str, Any], names: list[str], lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+def _check_joint_trajectory(doc: dict[str, Any], names: Sequence[str], lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """Fields of ROS 2 trajectory_msgs/msg/JointTrajectory; positions within limits. Returns times (s)."""
     assert set(doc) == {"header", "joint_names", "points"}
     assert set(doc["header"]) == {"stamp", "frame_id"} and set(doc["header"]["stamp"]) == {"sec", "nanosec"}
-    assert doc["joint_names"] == names
+    assert doc["joint_names"] == list(names)
     pts = doc["points"]
     assert len(pts) >= 2
     for p in pts:
@@ -197,7 +190,7 @@ def test_ur5_trajectory_to_stdout_json(tmp_path, ur5_urdf, capsys):
     captured = capsys.readouterr()
     assert code == 0, captured.err
     out = json.loads(captured.out)
-    assert out["joint_names"] == UR5_JOINTS and out["trajectory"]["verified"] is True
+    assert out["joint_names"] == list(UR5_JOINTS) and out["trajectory"]["verified"] is True
     doc = json.loads(traj_file.read_text())
     lower = np.full(6, -2 * math.pi)
     lower[2] = -math.pi
