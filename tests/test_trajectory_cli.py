@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -30,16 +31,9 @@ from ahmp_ompl.trajectory import (
     verify_trajectory,
 )
 from ahmp_ompl.trajectory.segments import _peak_speeds
+from polylines import polyline_distance
+from robot_names import UR5_JOINTS, UVMS_JOINTS
 
-UVMS_JOINTS = ["heave", "axis_e", "axis_d", "axis_c", "axis_b"]
-UR5_JOINTS = [
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-]
 #: Allowed position error (rad) of exported endpoints and of stops (sampled exactly).
 EXACT_TOL = 1e-9
 #: Joint-space distance (rad) within which an `exact` trajectory stays on the planned polyline.
@@ -57,11 +51,11 @@ def _run_json(args: list[str], out: Path) -> tuple[int, dict[str, Any]]:
     return code, json.loads(out.read_text()) if out.exists() else {}
 
 
-def _check_joint_trajectory(doc: dict[str, Any], names: list[str], lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+def _check_joint_trajectory(doc: dict[str, Any], names: Sequence[str], lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """Fields of ROS 2 trajectory_msgs/msg/JointTrajectory; positions within limits. Returns times (s)."""
     assert set(doc) == {"header", "joint_names", "points"}
     assert set(doc["header"]) == {"stamp", "frame_id"} and set(doc["header"]["stamp"]) == {"sec", "nanosec"}
-    assert doc["joint_names"] == names
+    assert doc["joint_names"] == list(names)
     pts = doc["points"]
     assert len(pts) >= 2
     for p in pts:
@@ -76,16 +70,6 @@ def _check_joint_trajectory(doc: dict[str, Any], names: list[str], lower: np.nda
     for p in (pts[0], pts[-1]):
         assert np.abs(p["velocities"]).max() == 0.0 and np.abs(p["accelerations"]).max() == 0.0
     return times
-
-
-def _polyline_distance(points: np.ndarray, path: np.ndarray) -> np.ndarray:
-    best = np.full(len(points), np.inf)
-    for a, b in zip(path[:-1], path[1:], strict=True):
-        d = b - a
-        dd = float(d @ d)
-        s = np.zeros(len(points)) if dd == 0.0 else np.clip(((points - a) @ d) / dd, 0.0, 1.0)
-        best = np.minimum(best, np.linalg.norm(points - (a + s[:, None] * d), axis=1))
-    return best
 
 
 # --------------------------------------------------------------------------- UVMS in the tank
@@ -155,7 +139,7 @@ def test_uvms_goal_sequence_stops_at_each_goal(tmp_path, tank_goals, uvms_robot,
         k = int(np.argmin(np.abs(times - t_stop)))  # within half a sample (5 ms) of the stop
         assert np.abs(pos[k] - goal).max() < 1e-4
         assert np.abs(vel[k] / uvms_robot.velocity_limits).max() < 1e-2
-    assert _polyline_distance(pos, path).max() < ON_PATH_TOL  # exact mode stays on the planned path
+    assert polyline_distance(pos, path).max() < ON_PATH_TOL  # exact mode stays on the planned path
 
 
 def test_uvms_position_goal_sequence(tmp_path, tank_goals, uvms_robot, capsys):
@@ -206,7 +190,7 @@ def test_ur5_trajectory_to_stdout_json(tmp_path, ur5_urdf, capsys):
     captured = capsys.readouterr()
     assert code == 0, captured.err
     out = json.loads(captured.out)
-    assert out["joint_names"] == UR5_JOINTS and out["trajectory"]["verified"] is True
+    assert out["joint_names"] == list(UR5_JOINTS) and out["trajectory"]["verified"] is True
     doc = json.loads(traj_file.read_text())
     lower = np.full(6, -2 * math.pi)
     lower[2] = -math.pi
