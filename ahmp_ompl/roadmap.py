@@ -63,6 +63,7 @@ from ahmp_ompl.ompl_state import (
     state_to_array,
     write_state,
 )
+from ahmp_ompl.roadmap_replay import ReplayAnswers, ReplayMotionValidator
 from ahmp_ompl.search import CsrGraph, astar_csr
 
 if TYPE_CHECKING:  # scipy is imported where it is used: ~0.3-0.9 s that a query from memory does not need
@@ -658,42 +659,6 @@ def build_roadmap(
     return builder.grow(ptc=ptc, progress=progress), builder.prm
 
 
-class _ReplayMotionValidator(ob.MotionValidator):
-    """Answers the motion checks between replayed milestones from their stored edges.
-
-    PRM's ``addMilestone`` checks the motions to the k nearest earlier milestones; for a pair of
-    milestones that were both grown before, the answer is whether the stored roadmap has the
-    edge. Any other motion goes to the ``fallback`` validator (the one installed before).
-    """
-
-    def __init__(self, si: ob.SpaceInformation, roadmap: Roadmap, fallback: Any,
-                 answers: Mapping[tuple[int, int], bool] | None = None) -> None:
-        super().__init__(si)
-        self._leaves = leaves_of(si.getStateSpace())
-        self._index = {tuple(row): i for i, row in enumerate(roadmap.vertices.tolist())}
-        src = np.repeat(np.arange(roadmap.n_vertices), np.diff(roadmap.indptr))
-        self._edges = set(zip(src.tolist(), roadmap.indices.tolist(), strict=True))
-        self._answers = answers
-        self._fallback = fallback
-        self.replayed_checks = 0
-
-    def checkMotion(self, s1: ob.State, s2: ob.State, *rest: Any) -> bool:  # noqa: N802 - OMPL's name
-        a = self._index.get(tuple(read_state(self._leaves, s1)))
-        b = self._index.get(tuple(read_state(self._leaves, s2)))
-        if a is None or b is None:
-            return bool(self._fallback.checkMotion(s1, s2))
-        if self._answers is not None:  # motions checked in bulk; any other one is checked now
-            known = self._answers.get((a, b))
-            if known is None:
-                known = self._answers.get((b, a))
-            if known is None:
-                return bool(self._fallback.checkMotion(s1, s2))
-            self.replayed_checks += 1
-            return known
-        self.replayed_checks += 1
-        return (a, b) in self._edges
-
-
 class RoadmapBuilder:
     """Grows one OMPL PRM towards ``max_samples`` milestones, possibly over several calls.
 
@@ -706,9 +671,13 @@ class RoadmapBuilder:
     ``PRM(PlannerData)`` nor ``addMilestone``, so the new PRM's graph is rebuilt by *replay*:
     the seeded sampler hands PRM the stored milestones in order (no validity checks) while a
     motion validator answers the checks between them from the stored edges (no collision
-    checks); PRM's k-nearest connection rule then reproduces the stored graph exactly, and the
-    sampler continues its draw sequence where it stopped. The result equals one uninterrupted
-    build with the same seed.
+    checks; :mod:`ahmp_ompl.roadmap_replay`); PRM's k-nearest connection rule then reproduces
+    the stored graph exactly, and the sampler continues its draw sequence where it stopped. The
+    result equals one uninterrupted build with the same seed.
+
+    The replay is lazy: a resumed builder holds the stored roadmap (:attr:`roadmap`) at once, and
+    PRM is given it only when someone needs PRM's graph: on first access to :attr:`prm` or at the
+    next :meth:`grow`.
     """
 
     def __init__(self, si: ob.SpaceInformation, options: RoadmapOptions | None = None) -> None:
@@ -725,26 +694,26 @@ class RoadmapBuilder:
             self._rng = np.random.default_rng(self.seed)
         else:
             self.seed = None
-        self.prm = og.PRM(si)
-        self.prm.setMaxNearestNeighbors(self.options.k_neighbors)
-        self.prm.setProblemDefinition(ob.ProblemDefinition(si))
+        self._prm = og.PRM(si)
+        self._prm.setMaxNearestNeighbors(self.options.k_neighbors)
+        self._prm.setProblemDefinition(ob.ProblemDefinition(si))
         self.roadmap: Roadmap | None = None
         self._resume_from: tuple[Roadmap, Mapping[str, Any]] | None = None
-        self._answers: Mapping[tuple[int, int], bool] | None = None
+        self._answers: ReplayAnswers | None = None
 
     @classmethod
     def resume(
         cls, si: ob.SpaceInformation, options: RoadmapOptions, roadmap: Roadmap,
-        state: Mapping[str, Any], *, answers: Mapping[tuple[int, int], bool] | None = None,
+        state: Mapping[str, Any], *, answers: ReplayAnswers | None = None,
     ) -> RoadmapBuilder:
         """A builder whose next :meth:`grow` continues ``roadmap`` (a partial roadmap with
         seeded-sampler vertex order) from ``state`` (:meth:`resume_state` of the builder that
-        grew it, possibly in another process).
+        grew it, possibly in another process). Nothing is replayed yet (see the class).
 
-        ``answers`` (``(earlier vertex, later vertex) -> valid``, from a bulk check: see
-        :mod:`ahmp_ompl.roadmap_batch`) answers the replayed motion checks; a motion between
-        stored vertices that it does not hold is then checked by the motion validator
-        instead of being read as "no edge".
+        ``answers`` (candidate motions checked in bulk: see :mod:`ahmp_ompl.roadmap_batch`)
+        answers the replayed motion checks; a motion between stored vertices that it does not
+        hold is then checked by the motion validator instead of being read as "no edge"
+        (the default: ``roadmap``'s edges).
 
         Raises:
             OptionsError: ``options`` do not use the seeded sampler, or their seed or
@@ -779,8 +748,22 @@ class RoadmapBuilder:
             **self._sampler_ref[0].resume_state(),
             "seed": self.seed,
             "k_neighbors": self.options.k_neighbors,
-            "milestones": int(self.prm.milestoneCount()),
+            "milestones": int(self._prm.milestoneCount()),
         }
+
+    @property
+    def prm(self) -> og.PRM:
+        """OMPL's PRM holding this builder's roadmap. After :meth:`resume` (and a batched build)
+        the stored roadmap is replayed into it here on first access: PRM's own growth work, no
+        collision check (~2 s at 30,000 milestones on the UVMS)."""
+        if self._resume_from is not None:
+            self.grow(target=self._resume_from[0].n_vertices)
+        return self._prm
+
+    @property
+    def replay_pending(self) -> bool:
+        """True while a resumed roadmap has not been replayed into :attr:`prm` yet."""
+        return self._resume_from is not None
 
     @property
     def complete(self) -> bool:
@@ -797,12 +780,14 @@ class RoadmapBuilder:
         """Grow to ``target`` milestones (default ``max_samples``; more grows the roadmap past
         it, as OMPL's PRM keeps growing while a query is unsolved) or until ``ptc`` fires;
         return the roadmap exported so far (``complete`` once it holds ``max_samples``)."""
-        si, prm, opts = self.si, self.prm, self.options
+        si, prm, opts = self.si, self._prm, self.options
         sampler_ref = self._sampler_ref
         first = not sampler_ref and opts.sampler == "seeded"
         resume, self._resume_from = self._resume_from, None
         n_replay = 0
         previous_mv = None
+        replayer: ReplayMotionValidator | None = None
+        answers: ReplayAnswers | None = None
         if first:
             rng = self._rng
             assert rng is not None
@@ -816,9 +801,14 @@ class RoadmapBuilder:
 
             si.setValidStateSamplerAllocator(allocate)
             if resume is not None:
-                n_replay = resume[0].n_vertices
+                stored = resume[0]
+                n_replay = stored.n_vertices
+                answers = self._answers
+                if answers is None:
+                    answers = ReplayAnswers.from_roadmap(n_replay, stored.indptr, stored.indices)
                 previous_mv = si.getMotionValidator()
-                si.setMotionValidator(_ReplayMotionValidator(si, resume[0], previous_mv, self._answers))
+                replayer = ReplayMotionValidator(si, stored.vertices, answers, previous_mv)
+                si.setMotionValidator(replayer)
                 self._answers = None
         n_target = opts.max_samples if target is None else max(int(target), 1)
         stopped_by = ""
@@ -857,6 +847,8 @@ class RoadmapBuilder:
         finally:
             if previous_mv is not None:
                 si.setMotionValidator(previous_mv)
+            if replayer is not None:
+                replayer.release()
             if first:
                 # PRM keeps the sampler it allocated; later growth continues its sequence
                 si.clearValidStateSamplerAllocator()
@@ -871,15 +863,38 @@ class RoadmapBuilder:
         if n_milestones < n_target:
             logger.warning("roadmap growth stopped at %d of %d milestones (%s)",
                            n_milestones, n_target, stopped_by)
-        milestones = None
-        if sampler_ref:
-            milestones = sampler_ref[0].accepted
-        roadmap = roadmap_from_prm(si, prm, self.metric, complete=complete, seed=self.seed,
-                                   milestones=milestones)
+        if (resume is not None and replayer is not None and answers is not None and n_milestones == n_replay
+                and resume[0].metric == self.metric and _replayed_exactly(prm, resume[0], replayer, answers)):
+            roadmap = self._adopt(resume[0], complete)  # PRM's graph is the stored one: no export
+        else:
+            milestones = sampler_ref[0].accepted if sampler_ref else None
+            roadmap = roadmap_from_prm(si, prm, self.metric, complete=complete, seed=self.seed,
+                                       milestones=milestones)
         logger.info("roadmap: %d milestones, %d exported vertices, %d edges, %d components (seed %s)",
                     n_milestones, roadmap.n_vertices, roadmap.n_edges, roadmap.n_components, self.seed)
         self.roadmap = roadmap
         return roadmap
+
+    def _adopt(self, stored: Roadmap, complete: bool) -> Roadmap:
+        """``stored`` (with this builder's metric) as its roadmap; a copy when its flags differ."""
+        if stored.complete == complete and stored.seed == self.seed:
+            return stored
+        return Roadmap(stored.vertices, stored.indptr, stored.indices, stored.weights, stored.component,
+                       metric=self.metric, complete=complete, seed=self.seed)
+
+
+def _replayed_exactly(prm: og.PRM, stored: Roadmap, replayer: ReplayMotionValidator, answers: ReplayAnswers) -> bool:
+    """True if the replay gave PRM exactly ``stored``'s graph: each pair listed valid was asked
+    and granted once (``answers`` lists ``stored``'s edges), no other check was found valid, and
+    PRM's edge count agrees. Otherwise (PRM asked other questions than expected) the caller
+    exports PRM's graph, which then differs from ``stored``: logged."""
+    exact = (replayer.fallback_valid == 0 and replayer.granted == answers.n_valid == stored.n_edges
+             and int(prm.edgeCount()) == stored.n_edges)
+    if not exact:
+        logger.warning("roadmap replay: PRM's graph differs from the stored one (%d of %d stored edges asked, "
+                       "%d other motions found valid, PRM has %d edges); exporting PRM's graph",
+                       replayer.granted, answers.n_valid, replayer.fallback_valid, prm.edgeCount())
+    return exact
 
 
 def roadmap_from_prm(

@@ -47,6 +47,7 @@ from .roadmap import (
     RoadmapOptions,
     SeededValidStateSampler,
 )
+from .roadmap_replay import ReplayAnswers
 from .space import PlanningContext
 
 logger = logging.getLogger(__name__)
@@ -242,7 +243,7 @@ def build_roadmap_batched(
     run = executor if executor is not None else _serial
     srcs: list[np.ndarray] = []
     dsts: list[np.ndarray] = []
-    answers: dict[tuple[int, int], bool] = {}
+    oks: list[np.ndarray] = []
     built = 0
     for ea, eb, valid, (n_states, evaluated, exact) in run(check, spans):
         st.motions += len(ea)
@@ -250,9 +251,9 @@ def build_roadmap_batched(
         st.states += n_states
         st.evaluated += evaluated
         st.exact_checks += exact
-        answers.update(zip(zip(ea.tolist(), eb.tolist(), strict=True), valid.tolist(), strict=True))
-        srcs.append(ea[valid])
-        dsts.append(eb[valid])
+        srcs.append(ea)
+        dsts.append(eb)
+        oks.append(valid)
         built = int(eb.max()) + 1 if len(eb) else built + BLOCK_MILESTONES
         if progress is not None:
             progress(min(built, len(verts)), n_target)
@@ -267,12 +268,12 @@ def build_roadmap_batched(
         _v, state, _ = _sample(ctx, cert, sampler2, built, BatchStats())
     a = np.concatenate(srcs) if srcs else np.zeros(0, dtype=np.int64)
     b = np.concatenate(dsts) if dsts else np.zeros(0, dtype=np.int64)
-    keep = (a < built) & (b < built)
-    partial = _csr_roadmap(ctx, verts, a[keep], b[keep], opts.seed)
+    ok = np.concatenate(oks) if oks else np.zeros(0, dtype=bool)
+    edge = ok & (b < built)
+    roadmap = _csr_roadmap(ctx, verts, a[edge], b[edge], opts.seed, complete=built >= opts.max_samples)
     state = {**state, "seed": opts.seed, "k_neighbors": opts.k_neighbors, "milestones": int(len(verts))}
-    builder = RoadmapBuilder.resume(ctx.si, opts, partial, state, answers=answers)
-    with ctx.batched_motion_validation():
-        builder.grow(target=len(verts))
+    answers = ReplayAnswers.from_candidates(built, a, b, ok)
+    builder = RoadmapBuilder.resume(ctx.si, opts, roadmap, state, answers=answers)  # PRM replayed when needed
     st.seconds["replay"] = time.perf_counter() - t2
     logger.info("batched roadmap: %d milestones, %d/%d valid motions, %d states (%d evaluated, %d exact) in %s",
                 len(verts), st.valid_motions, st.motions, st.states, st.evaluated, st.exact_checks,
@@ -280,7 +281,8 @@ def build_roadmap_batched(
     return builder
 
 
-def _csr_roadmap(ctx: PlanningContext, verts: np.ndarray, a: np.ndarray, b: np.ndarray, seed: int) -> Roadmap:
+def _csr_roadmap(ctx: PlanningContext, verts: np.ndarray, a: np.ndarray, b: np.ndarray, seed: int, *,
+                 complete: bool) -> Roadmap:
     import scipy.sparse as sp  # noqa: PLC0415 - deferred (import time)
 
     from .ompl_state import SpaceMetric  # noqa: PLC0415
@@ -291,4 +293,4 @@ def _csr_roadmap(ctx: PlanningContext, verts: np.ndarray, a: np.ndarray, b: np.n
     w = metric.distance(verts[lo], verts[hi]) if lo.size else np.zeros(0)
     m = sp.csr_matrix((np.concatenate([w, w]), (np.concatenate([lo, hi]), np.concatenate([hi, lo]))), shape=(n, n))
     m.sort_indices()
-    return Roadmap(verts, m.indptr, m.indices, m.data, metric=metric, complete=False, seed=seed)
+    return Roadmap(verts, m.indptr, m.indices, m.data, metric=metric, complete=complete, seed=seed)

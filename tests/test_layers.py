@@ -24,7 +24,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("_fk_kernels", "certificate"),
     ("space", "ik", "wholebody_ik"),
     ("ompl_planners",),
-    ("_search_kernels", "search", "roadmap", "roadmap_batch"),
+    ("_search_kernels", "search", "roadmap_replay", "roadmap", "roadmap_batch"),
     ("hms", "belief", "evidence"),
     ("store",),
     ("trajectory",),

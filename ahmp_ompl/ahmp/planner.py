@@ -145,7 +145,7 @@ class AHMP(ob.Planner):
         #: map updates: what lies near changed cells is re-checked, the rest carried forward
         self.map_repair = MapRepair(context, self.world, self.getName())
         self.roadmap: Roadmap | None = None
-        self.prm: og.PRM | None = None
+        self._prm: og.PRM | RoadmapBuilder | None = None  # a builder's PRM is read when asked for
         self._builder: RoadmapBuilder | None = None
         self._validity: RoadmapValidity | None = None
         self._connection_cache: TaggedCache[list[tuple[int, float]]] = TaggedCache(CONNECTION_CACHE_SIZE)
@@ -242,7 +242,7 @@ class AHMP(ob.Planner):
         not regrown). A prebuilt ``AHMPOptions.roadmap`` is adopted again."""
         super().clear()
         self.roadmap = None
-        self.prm = None
+        self._prm = None
         self._builder = None
         self._validity = None
         self.hms = HeuristicMotionSpace(self.dim, self.options.alpha)
@@ -320,6 +320,14 @@ class AHMP(ob.Planner):
         if self._store is not None:  # a partial roadmap too: the next process resumes it
             self._store.save_roadmap(roadmap, self._roadmap_meta())
         return roadmap
+
+    @property
+    def prm(self) -> og.PRM | None:
+        """OMPL's PRM holding the roadmap's graph: the one that grew it (a batched build's is
+        given the roadmap here, on first access), or the one passed to :meth:`use_roadmap`;
+        ``None`` for a roadmap loaded from a store or adopted without one."""
+        prm = self._prm
+        return prm.prm if isinstance(prm, RoadmapBuilder) else prm
 
     def use_roadmap(self, roadmap: Roadmap, prm: og.PRM | None = None) -> None:
         """Adopt an existing roadmap valid in the current world (e.g. one shared with OMPL's PRM
@@ -846,7 +854,7 @@ class AHMP(ob.Planner):
         if roadmap is None:
             with self._batched():
                 roadmap = self._builder.grow(ptc=ptc, progress=progress, target=target)
-        self._install_roadmap(roadmap, self._builder.prm, trusted_in=world, grown=True)
+        self._install_roadmap(roadmap, self._builder, trusted_in=world, grown=True)
         return roadmap
 
     def _grow_past(self, stop: Callable[[], bool], cap: int | None) -> int:
@@ -887,7 +895,7 @@ class AHMP(ob.Planner):
         return self.context.batched_motion_validation() if self.context is not None else contextlib.nullcontext()
 
     def _install_roadmap(
-        self, roadmap: Roadmap, prm: og.PRM | None, *, trusted_in: int | None, grown: bool = False
+        self, roadmap: Roadmap, prm: og.PRM | RoadmapBuilder | None, *, trusted_in: int | None, grown: bool = False
     ) -> None:
         """Adopt ``roadmap``; its edges are trusted when every one was checked in the current
         world (``trusted_in``: the world it was checked in, ``None``: unknown). A ``grown``
@@ -897,7 +905,7 @@ class AHMP(ob.Planner):
         older_ok = not grown or self.roadmap is None or (prev is not None and prev.trusted and prev.world == now)
         trusted = trusted_in == now and older_ok
         self.roadmap = roadmap
-        self.prm = prm
+        self._prm = prm
         self._validity = RoadmapValidity(roadmap.n_vertices, roadmap.indices.size, now, trusted=trusted)
         self._edge_costs = None
         self.map_repair.clear()
