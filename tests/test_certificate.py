@@ -94,7 +94,7 @@ def _grown(n: int, seed: int) -> tuple[PlanningContext, object]:
 @pytest.mark.slow
 def test_batched_roadmap_is_ompls_seeded_roadmap() -> None:
     """Same seed: the batched build (serial or two threads) gives the roadmap OMPL's PRM grows
-    with per-motion checks, and its PRM holds the same graph."""
+    with per-motion checks, and its PRM, given the roadmap on first use, holds the same graph."""
     n, seed = 150, 4
     _, old = _grown(n, seed)
     for workers in (1, 2):
@@ -109,7 +109,9 @@ def test_batched_roadmap_is_ompls_seeded_roadmap() -> None:
         np.testing.assert_array_equal(new.vertices, old.vertices)
         np.testing.assert_array_equal(new.indptr, old.indptr)
         np.testing.assert_array_equal(new.indices, old.indices)
-        assert builder.prm.milestoneCount() == n
+        assert builder.replay_pending  # PRM gets the graph when it is first needed
+        assert builder.prm.milestoneCount() == n and builder.prm.edgeCount() == new.n_edges
+        assert builder.roadmap is new  # the replay gave PRM exactly the bulk roadmap
         assert stats.evaluated < stats.states and stats.exact_checks < stats.states
 
 
