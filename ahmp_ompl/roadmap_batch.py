@@ -8,8 +8,7 @@ motions from its ``k_neighbors`` nearest earlier milestones (PRM's ``KStrategy``
 connection filter accepts every candidate), keeping the valid ones. None of that depends on which
 motions were valid. So this module
 
-1. draws the same stream and decides validity of whole blocks of draws at once (certified
-   free by :class:`~ahmp_ompl.certificate.FreeSpaceCertificate`, else the checker);
+1. draws the same stream and decides validity of whole blocks of draws at once (the checker);
 2. finds the k nearest earlier milestones of every milestone (k-d trees over earlier blocks);
 3. checks those candidate motions at exactly the states
    :class:`~ahmp_ompl.space.BatchMotionValidator` checks (OMPL's segment count raised to the
@@ -17,9 +16,12 @@ motions were valid. So this module
    of milestones through ``executor`` (``map``-like: the built-in ``map``, a thread pool's
    ``map`` (the kernels release the GIL), or a Ray actor pool's later), so the answer does not
    depend on the executor or the number of workers;
-4. replays the milestones and the answers into OMPL's PRM
-   (:meth:`~ahmp_ompl.roadmap.RoadmapBuilder.resume`): PRM asks its own questions and gets the
-   answers computed above; a question not computed above goes to the real motion validator.
+4. makes the roadmap arrays from the valid motions and hands them, with the candidate motions
+   and their verdicts (:class:`~ahmp_ompl.roadmap_replay.ReplayAnswers`), to a resumed
+   :class:`~ahmp_ompl.roadmap.RoadmapBuilder`. OMPL's PRM is given the roadmap only when it is
+   first needed (the builder's ``prm``, later growth): by replay, in which PRM asks its own
+   questions and gets the answers computed above; a question not computed above goes to the
+   real motion validator, and PRM's graph is then exported instead of taken as the arrays'.
 
 The roadmap, its PRM and the builder (for later growth) are those of an uninterrupted
 ``RoadmapBuilder.grow`` with the same seed: tested state for state.
@@ -65,15 +67,15 @@ class BatchStats:
     """What a batched build did (for benchmarks and logs).
 
     Attributes:
-        draws: uniform draws tested as milestones; certified_draws: of those, certified free.
+        draws: uniform draws tested as milestones (by the exact checker).
         motions: candidate motions checked; valid_motions: of those, valid.
         states: states on the candidate motions; evaluated: states the certificate evaluated;
         exact_checks: states decided by the exact checker (draws and motion states).
-        seconds: wall time per phase (sample, neighbours, validate, replay).
+        seconds: wall time per phase (sample, validate, end: the roadmap arrays and the answers
+            of the replay into OMPL's PRM, which is deferred to the first use of the PRM).
     """
 
     draws: int = 0
-    certified_draws: int = 0
     motions: int = 0
     valid_motions: int = 0
     states: int = 0
@@ -88,10 +90,14 @@ def _exact_free(ctx: PlanningContext, qs: np.ndarray) -> np.ndarray:
     return np.array([not checker.in_collision(q) for q in qs], dtype=bool)
 
 
-def _sample(ctx: PlanningContext, cert: FreeSpaceCertificate, sampler: SeededValidStateSampler, n_target: int,
+def _sample(ctx: PlanningContext, sampler: SeededValidStateSampler, n_target: int,
             stats: BatchStats) -> tuple[np.ndarray, dict[str, Any], bool]:
     """The first ``n_target`` valid draws of ``sampler``'s stream, the sampler's resume state
-    after the last of them, and whether the stream ran dry (too many invalid draws)."""
+    after the last of them, and whether the stream ran dry (too many invalid draws).
+
+    Draws go straight to the exact checker: for isolated states it is cheaper than the
+    certificate, whose horizons pay off along motions (49,152 draws for 30,000 milestones on the
+    UVMS: 0.4 s exact against 2.2 s certificate + exact for the 38 % it left, same verdicts)."""
     attempts = int(sampler.getNrAttempts())
     limit = attempts * _MAX_CONSECUTIVE_SAMPLE_FAILURES
     rows: list[np.ndarray] = []
@@ -101,13 +107,9 @@ def _sample(ctx: PlanningContext, cert: FreeSpaceCertificate, sampler: SeededVal
     while have < n_target:
         sampler._draw_block()
         block = np.asarray(sampler._buffer, dtype=float)
-        ok = cert.certified(block)
+        ok = _exact_free(ctx, block)
         stats.draws += len(block)
-        stats.certified_draws += int(ok.sum())
-        rest = np.flatnonzero(~ok)
-        if rest.size:
-            ok[rest] = _exact_free(ctx, block[rest])
-            stats.exact_checks += int(rest.size)
+        stats.exact_checks += len(block)
         idx = np.flatnonzero(ok)
         gaps = np.diff(np.concatenate([[-1], idx])) - 1  # invalid draws before each valid one
         gaps[0] += run
@@ -235,7 +237,7 @@ def build_roadmap_batched(
     n_target = opts.max_samples if target is None else max(int(target), 1)
     t0 = time.perf_counter()
     sampler = SeededValidStateSampler(ctx.si, np.random.default_rng(opts.seed))
-    verts, state, _dry = _sample(ctx, cert, sampler, n_target, st)
+    verts, state, _dry = _sample(ctx, sampler, n_target, st)
     st.seconds["sample"] = time.perf_counter() - t0
     t1 = time.perf_counter()
     check = _BlockValidator(ctx, cert, verts, opts.k_neighbors)
@@ -265,7 +267,7 @@ def build_roadmap_batched(
     if built < len(verts):  # stopped early: the sampler state after milestone `built` is redrawn
         verts = verts[:built]
         sampler2 = SeededValidStateSampler(ctx.si, np.random.default_rng(opts.seed))
-        _v, state, _ = _sample(ctx, cert, sampler2, built, BatchStats())
+        _v, state, _ = _sample(ctx, sampler2, built, BatchStats())
     a = np.concatenate(srcs) if srcs else np.zeros(0, dtype=np.int64)
     b = np.concatenate(dsts) if dsts else np.zeros(0, dtype=np.int64)
     ok = np.concatenate(oks) if oks else np.zeros(0, dtype=bool)
@@ -274,7 +276,7 @@ def build_roadmap_batched(
     state = {**state, "seed": opts.seed, "k_neighbors": opts.k_neighbors, "milestones": int(len(verts))}
     answers = ReplayAnswers.from_candidates(built, a, b, ok)
     builder = RoadmapBuilder.resume(ctx.si, opts, roadmap, state, answers=answers)  # PRM replayed when needed
-    st.seconds["replay"] = time.perf_counter() - t2
+    st.seconds["end"] = time.perf_counter() - t2
     logger.info("batched roadmap: %d milestones, %d/%d valid motions, %d states (%d evaluated, %d exact) in %s",
                 len(verts), st.valid_motions, st.motions, st.states, st.evaluated, st.exact_checks,
                 {k: round(v, 2) for k, v in st.seconds.items()})

@@ -5,8 +5,10 @@ side by side in one run.
 * old: ``RoadmapBuilder.grow`` inside ``PlanningContext.batched_motion_validation`` (OMPL's PRM
   calls one Python motion check per candidate motion; every state goes to coal);
 * new: :func:`ahmp_ompl.roadmap_batch.build_roadmap_batched` (bulk sampling and neighbour
-  search, the compiled free-space certificate, coal only for states it cannot clear, replay into
-  OMPL's PRM), with ``--workers`` threads for the validation blocks.
+  search, the compiled free-space certificate, coal only for states it cannot clear; OMPL's PRM
+  is given the roadmap by replay on first use), with ``--workers`` threads for the validation
+  blocks. The phases are the build's (``end``: the roadmap arrays and the replay's answers) and,
+  after the build, ``prm on first use`` (the replay into OMPL's PRM, which the build defers).
 
 Both give the same roadmap (checked here: vertices and edges compared). Printed per size: wall
 time, motions, states checked (old: coal checks; new: states on the motions, those the
@@ -52,6 +54,10 @@ def _new(n: int, seed: int, workers: int) -> tuple[float, object, BatchStats]:
     if pool is not None:
         pool.shutdown()
     assert builder is not None and builder.roadmap is not None
+    t1 = time.perf_counter()
+    prm = builder.prm
+    assert stats.seconds is not None and prm.edgeCount() == builder.roadmap.n_edges
+    stats.seconds["prm on first use"] = time.perf_counter() - t1
     return elapsed, builder.roadmap, stats
 
 
