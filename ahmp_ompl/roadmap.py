@@ -886,13 +886,13 @@ class RoadmapBuilder:
 def _replayed_exactly(prm: og.PRM, stored: Roadmap, replayer: ReplayMotionValidator, answers: ReplayAnswers) -> bool:
     """True if the replay gave PRM exactly ``stored``'s graph: each pair listed valid was asked
     and granted once (``answers`` lists ``stored``'s edges), no other check was found valid, and
-    PRM's edge count agrees. Otherwise (PRM asked other questions than expected) the caller
-    exports PRM's graph, which then differs from ``stored``: logged."""
+    PRM's edge count agrees. Otherwise (PRM asked other questions than expected; logged) the
+    caller exports PRM's graph, which may differ from ``stored``."""
     exact = (replayer.fallback_valid == 0 and replayer.granted == answers.n_valid == stored.n_edges
              and int(prm.edgeCount()) == stored.n_edges)
     if not exact:
-        logger.warning("roadmap replay: PRM's graph differs from the stored one (%d of %d stored edges asked, "
-                       "%d other motions found valid, PRM has %d edges); exporting PRM's graph",
+        logger.warning("roadmap replay: PRM asked other motions than the stored graph's (%d of %d stored edges "
+                       "asked, %d other motions found valid, PRM has %d edges); exporting PRM's graph",
                        replayer.granted, answers.n_valid, replayer.fallback_valid, prm.edgeCount())
     return exact
 

@@ -103,7 +103,7 @@ def test_a_question_the_answers_do_not_hold_is_checked(full: tuple[Roadmap, dict
     assert checker.calls > 0  # the unlisted motion was checked
     assert prm.edgeCount() == stored.n_edges
     assert builder.roadmap is not stored and builder.roadmap is not None and _same(builder.roadmap, stored)
-    assert "differs from the stored one" in caplog.text
+    assert "exporting PRM's graph" in caplog.text
 
 
 def test_stored_edges_are_exhaustive(full: tuple[Roadmap, dict[str, object]]) -> None:
