@@ -63,6 +63,12 @@ class PlanningError(AHMPError):
     """Planning failed in a way that is not a plain 'no solution found' status."""
 
 
+class RoadmapBuildError(PlanningError):
+    """A sharded roadmap build failed on a worker: its set-up (another code version or robot
+    file on that node), one block's validation, or the worker process lost; the message names
+    the block and the worker."""
+
+
 class StoreError(AHMPError):
     """The experience store cannot be read or written."""
 

@@ -14,9 +14,12 @@ motions were valid. So this module
 3. checks those candidate motions at exactly the states
    :class:`~ahmp_ompl.space.BatchMotionValidator` checks (OMPL's segment count raised to the
    certified count), the certificate clearing most states, the checker the rest; in blocks
-   of milestones through ``executor`` (``map``-like: the built-in ``map``, a thread pool's
-   ``map`` (the kernels release the GIL), or a Ray actor pool's later), so the answer does not
-   depend on the executor or the number of workers;
+   of milestones through ``executor`` (``map``-like: the built-in ``map`` or a thread pool's
+   ``map``; or a :class:`~ahmp_ompl.roadmap_shard.BlockExecutor`: worker processes or Ray
+   actors, each rebuilding the checker from a picklable
+   :class:`~ahmp_ompl.roadmap_shard.ValidationSpec`), every path calling the one per-block
+   computation :class:`_BlockValidator`, so the answer does not depend on the executor or the
+   number of workers;
 4. replays the milestones and the answers into OMPL's PRM
    (:meth:`~ahmp_ompl.roadmap.RoadmapBuilder.resume`): PRM asks its own questions and gets the
    answers computed above; a question not computed above goes to the real motion validator.
@@ -27,6 +30,7 @@ The roadmap, its PRM and the builder (for later growth) are those of an uninterr
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import time
@@ -47,6 +51,7 @@ from .roadmap import (
     RoadmapOptions,
     SeededValidStateSampler,
 )
+from .roadmap_shard import BlockExecutor, BlockResult, ValidationSpec
 from .space import PlanningContext
 
 logger = logging.getLogger(__name__)
@@ -56,7 +61,9 @@ logger = logging.getLogger(__name__)
 BLOCK_MILESTONES = 1000
 
 #: A map-like callable: ``executor(fn, blocks)`` yields ``fn(block)`` for every block, in order.
-Executor = Callable[[Callable[[Any], Any], Iterable[Any]], Iterable[Any]]
+MapExecutor = Callable[[Callable[[Any], Any], Iterable[Any]], Iterable[Any]]
+#: What validates the blocks: a map-like callable (in this process) or a block executor (workers).
+Executor = MapExecutor | BlockExecutor
 
 
 @dataclass
@@ -161,8 +168,10 @@ def _neighbours(verts: np.ndarray, lo: int, hi: int, k: int) -> tuple[np.ndarray
 
 
 class _BlockValidator:
-    """Checks the candidate motions of one block of milestones (picklable state: the roadmap
-    vertices and the context are shared by reference, so use it with ``map`` or threads)."""
+    """Checks the candidate motions of one block of milestones: the one per-block computation of
+    every executor (the context is shared by reference, so in this process use it with ``map``
+    or threads; worker processes and actors build their own from a
+    :class:`~ahmp_ompl.roadmap_shard.ValidationSpec`)."""
 
     def __init__(self, ctx: PlanningContext, cert: FreeSpaceCertificate, verts: np.ndarray, k: int) -> None:
         self.ctx, self.cert, self.verts, self.k = ctx, cert, verts, k
@@ -199,6 +208,26 @@ def _serial(fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
     return map(fn, items)
 
 
+@contextlib.contextmanager
+def _block_results(executor: Executor | None, ctx: PlanningContext, check: _BlockValidator, k: int,
+                   spans: list[tuple[int, int]]) -> Iterator[Iterator[BlockResult]]:
+    """The blocks' answers in span order: ``check`` through a map-like ``executor`` here, or a
+    :class:`BlockExecutor`'s workers built from this context's spec (closed on exit, so a build
+    stopped early cancels the blocks not started)."""
+    if isinstance(executor, BlockExecutor):
+        spec = ValidationSpec.from_context(ctx, k)
+        results = iter(executor.validate_blocks(spec, check.verts, spans))
+        try:
+            yield results
+        finally:
+            close = getattr(results, "close", None)
+            if close is not None:
+                close()
+        return
+    run = executor if executor is not None else _serial
+    yield iter(run(check, spans))
+
+
 def build_roadmap_batched(
     ctx: PlanningContext,
     options: RoadmapOptions | None = None,
@@ -220,7 +249,11 @@ def build_roadmap_batched(
         target: milestones to build (default ``options.max_samples``).
         ptc: polled between blocks; growth then stops at a block boundary (``complete=False``).
         progress: ``progress(milestones, target)`` after each block.
-        executor: ``map``-like callable for the validation blocks (default: in this thread).
+        executor: ``map``-like callable for the validation blocks (default: in this thread),
+            or a :class:`~ahmp_ompl.roadmap_shard.BlockExecutor` (worker processes, Ray actors).
+
+    Raises:
+        RoadmapBuildError: a worker of a block executor failed (the message names the block).
         stats: filled with counts and phase times when given.
     """
     opts = options if options is not None else RoadmapOptions()
@@ -239,25 +272,25 @@ def build_roadmap_batched(
     t1 = time.perf_counter()
     check = _BlockValidator(ctx, cert, verts, opts.k_neighbors)
     spans = [(lo, min(lo + BLOCK_MILESTONES, len(verts))) for lo in range(0, len(verts), BLOCK_MILESTONES)]
-    run = executor if executor is not None else _serial
     srcs: list[np.ndarray] = []
     dsts: list[np.ndarray] = []
     answers: dict[tuple[int, int], bool] = {}
     built = 0
-    for ea, eb, valid, (n_states, evaluated, exact) in run(check, spans):
-        st.motions += len(ea)
-        st.valid_motions += int(valid.sum())
-        st.states += n_states
-        st.evaluated += evaluated
-        st.exact_checks += exact
-        answers.update(zip(zip(ea.tolist(), eb.tolist(), strict=True), valid.tolist(), strict=True))
-        srcs.append(ea[valid])
-        dsts.append(eb[valid])
-        built = int(eb.max()) + 1 if len(eb) else built + BLOCK_MILESTONES
-        if progress is not None:
-            progress(min(built, len(verts)), n_target)
-        if ptc is not None and ptc() and built < len(verts):
-            break
+    with _block_results(executor, ctx, check, opts.k_neighbors, spans) as results:
+        for ea, eb, valid, (n_states, evaluated, exact) in results:
+            st.motions += len(ea)
+            st.valid_motions += int(valid.sum())
+            st.states += n_states
+            st.evaluated += evaluated
+            st.exact_checks += exact
+            answers.update(zip(zip(ea.tolist(), eb.tolist(), strict=True), valid.tolist(), strict=True))
+            srcs.append(ea[valid])
+            dsts.append(eb[valid])
+            built = int(eb.max()) + 1 if len(eb) else built + BLOCK_MILESTONES
+            if progress is not None:
+                progress(min(built, len(verts)), n_target)
+            if ptc is not None and ptc() and built < len(verts):
+                break
     built = min(built, len(verts))
     st.seconds["validate"] = time.perf_counter() - t1
     t2 = time.perf_counter()

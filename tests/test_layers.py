@@ -24,7 +24,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("_fk_kernels", "certificate"),
     ("space", "ik", "wholebody_ik"),
     ("ompl_planners",),
-    ("_search_kernels", "search", "roadmap", "roadmap_batch"),
+    ("_search_kernels", "search", "roadmap", "roadmap_batch", "roadmap_shard"),
     ("hms", "belief", "evidence"),
     ("store",),
     ("trajectory",),

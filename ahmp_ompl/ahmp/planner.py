@@ -51,7 +51,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 from ompl import base as ob
@@ -80,6 +80,9 @@ from .persistence import (
 from .repair import MapRepair
 from .result import QueryResult
 from .world import INVALID, UNKNOWN, VALID, RoadmapValidity, TaggedCache, WorldTracker
+
+if TYPE_CHECKING:
+    from ..roadmap_batch import Executor
 
 logger = logging.getLogger(__name__)
 
@@ -299,19 +302,22 @@ class AHMP(ob.Planner):
         self.world.invalidate()
 
     def ensure_roadmap(
-        self, ptc: Callable[[], bool] | None = None, progress: Callable[[int, int], None] | None = None
+        self, ptc: Callable[[], bool] | None = None, progress: Callable[[int, int], None] | None = None,
+        executor: Executor | None = None,
     ) -> Roadmap:
         """Grow the roadmap (OMPL PRM growth) to ``max_samples`` unless it is complete or was
         loaded from the store.
 
         Growth stopped by ``ptc`` resumes on the next call with the same PRM and sampler, so
         repeated short solves continue the build instead of restarting it; the partial roadmap
-        answers queries meanwhile.
+        answers queries meanwhile. ``executor`` validates the blocks of a first, batched build
+        (:func:`~ahmp_ompl.roadmap_batch.build_roadmap_batched`: a thread pool's ``map``, or
+        worker processes / Ray actors, :mod:`ahmp_ompl.roadmap_shard`); the roadmap is the same.
         """
         if self.roadmap is not None and (self.roadmap.complete or self.roadmap is self.options.roadmap):
             return self.roadmap
         t0 = time.perf_counter()
-        roadmap = self._grow(self.options.max_samples, ptc, progress)
+        roadmap = self._grow(self.options.max_samples, ptc, progress, executor)
         logger.info(
             "%s: roadmap of %d milestones, %d edges in %.2f s%s",
             self.getName(), roadmap.n_vertices, roadmap.n_edges, time.perf_counter() - t0,
@@ -833,13 +839,16 @@ class AHMP(ob.Planner):
 
     # ------------------------------------------------------------------ roadmap and its world
     def _grow(
-        self, target: int, ptc: Callable[[], bool] | None, progress: Callable[[int, int], None] | None = None
+        self, target: int, ptc: Callable[[], bool] | None, progress: Callable[[int, int], None] | None = None,
+        executor: Executor | None = None,
     ) -> Roadmap:
         """Grow the PRM to ``target`` milestones (or until ``ptc``) and install the export."""
         world = self.world.version
         roadmap = None
         if self._builder is None:
-            self._builder = self._batched_builder(target, ptc, progress)
+            self._builder = self._batched_builder(target, ptc, progress, executor)
+        elif executor is not None:
+            logger.info("%s: the roadmap continues an earlier build; it grows in this process", self.getName())
             roadmap = self._builder.roadmap if self._builder is not None else None
         if self._builder is None:
             self._builder = RoadmapBuilder(self._si, self.options.roadmap_options())
@@ -868,7 +877,8 @@ class AHMP(ob.Planner):
         return grown.n_vertices - rm.n_vertices
 
     def _batched_builder(
-        self, target: int, ptc: Callable[[], bool] | None, progress: Callable[[int, int], None] | None
+        self, target: int, ptc: Callable[[], bool] | None, progress: Callable[[int, int], None] | None,
+        executor: Executor | None = None,
     ) -> RoadmapBuilder | None:
         """The first growth in bulk (:mod:`ahmp_ompl.roadmap_batch`: the same roadmap, built
         with the compiled free-space certificate) when the planning context allows it; ``None``
@@ -880,8 +890,10 @@ class AHMP(ob.Planner):
         opts = self.options.roadmap_options()
         ctx = self.context
         if not isinstance(ctx, PlanningContext) or ctx.si is not self._si or opts.sampler != "seeded" or opts.seed is None:
+            if executor is not None:
+                logger.warning("%s: no batched build for this problem; the roadmap grows in this process", self.getName())
             return None
-        return build_roadmap_batched(ctx, opts, target=target, ptc=ptc, progress=progress)
+        return build_roadmap_batched(ctx, opts, target=target, ptc=ptc, progress=progress, executor=executor)
 
     def _batched(self) -> contextlib.AbstractContextManager[None]:
         return self.context.batched_motion_validation() if self.context is not None else contextlib.nullcontext()

@@ -20,7 +20,9 @@ Ray is an optional dependency (``pip install 'ahmp_ompl[ray]'``); :func:`import_
 install it. A local Ray instance started here listens on the loopback interface only.
 
 :func:`ray_map` is the map-like plug point ``executor(fn, iterable) -> iterator`` for work that
-is not a benchmark task (for example a sharded roadmap build): results in input order.
+is not a benchmark task: results in input order. :class:`RayBlockExecutor` validates the blocks
+of a sharded roadmap build (:mod:`ahmp_ompl.roadmap_shard`) in Ray actors, one per worker, each
+holding the planning set-up it built once.
 """
 
 from __future__ import annotations
@@ -39,7 +41,10 @@ from dataclasses import dataclass, field
 from types import ModuleType
 from typing import Any, Protocol
 
-from ..errors import InputError, OptionsError
+import numpy as np
+
+from ..errors import InputError, OptionsError, RoadmapBuildError
+from ..roadmap_shard import BlockResult, BlockWorker, ValidationSpec, block_name
 
 logger = logging.getLogger(__name__)
 
@@ -49,6 +54,7 @@ __all__ = [
     "EventSink",
     "LocalExecutor",
     "Outcome",
+    "RayBlockExecutor",
     "RayExecutor",
     "RayOptions",
     "TaskEvent",
@@ -442,3 +448,92 @@ def ray_map(fn: Callable[[Any], Any], iterable: Iterable[Any], *, options: RayOp
     with RayExecutor(options) as ex:
         yield from ex.map(fn, iterable)
     logger.debug("ray_map: %.2f s", time.perf_counter() - t0)
+
+
+# --- sharded roadmap builds: one Ray actor per worker ---------------------------------------------
+class _RayBlockWorker(BlockWorker):
+    """:class:`~ahmp_ompl.roadmap_shard.BlockWorker` as a Ray actor (logging set up on the worker)."""
+
+    def __init__(self, spec: ValidationSpec, vertices: np.ndarray, log_level: int) -> None:
+        _prepare_worker(log_level)
+        super().__init__(spec, vertices)
+
+
+class RayBlockExecutor:
+    """Blocks of a sharded roadmap build validated by Ray actors (a
+    :class:`~ahmp_ompl.roadmap_shard.BlockExecutor`): ``workers`` actors, each building the
+    planning set-up once from the spec; the vertices go into Ray's object store once
+    (``ray.put``, shared by the actors of a node). Results in span order.
+
+    Attributes:
+        options: how to reach Ray (:class:`RayOptions`; ``None``: a private local instance with
+            ``workers`` CPUs, loopback only). ``options.jobs`` is ignored: see ``workers``.
+        workers: actors; ``None``: one per CPU of the cluster (over ``options.cpus_per_task``).
+        in_flight: blocks queued ahead per actor.
+    """
+
+    def __init__(self, options: RayOptions | None = None, workers: int | None = None, in_flight: int = 2) -> None:
+        if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+            raise OptionsError(f"RayBlockExecutor.workers must be None or an int >= 1, got {workers!r}")
+        if isinstance(in_flight, bool) or not isinstance(in_flight, int) or in_flight < 1:
+            raise OptionsError(f"RayBlockExecutor.in_flight must be an int >= 1, got {in_flight!r}")
+        opts = options if options is not None else RayOptions()
+        if opts.address is None and workers is not None and opts.jobs is None:
+            opts = RayOptions(address=None, jobs=workers, max_retries=opts.max_retries,
+                              cpus_per_task=opts.cpus_per_task)  # a local instance with one CPU per actor
+        self.options = opts
+        self.workers_ = workers
+        self.in_flight = in_flight
+
+    @property
+    def workers(self) -> int:
+        """Actors (when ``workers`` was not given: known once connected; 1 before)."""
+        return self.workers_ or 1
+
+    def validate_blocks(self, spec: ValidationSpec, vertices: np.ndarray,
+                        spans: Sequence[tuple[int, int]]) -> Iterator[BlockResult]:
+        """See :meth:`~ahmp_ompl.roadmap_shard.BlockExecutor.validate_blocks`; a failed block
+        (or a lost actor) raises :class:`~ahmp_ompl.errors.RoadmapBuildError` naming it."""
+        with RayExecutor(self.options) as ex:
+            ray = ex._require()
+            n = self.workers_ if self.workers_ is not None else ex.workers
+            actor_cls = ray.remote(num_cpus=self.options.cpus_per_task, max_restarts=0)(_RayBlockWorker)
+            verts_ref = ray.put(np.asarray(vertices, dtype=float))
+            log_level = logging.getLogger().getEffectiveLevel()
+            actors = [actor_cls.remote(spec, verts_ref, log_level) for _ in range(n)]
+            try:
+                yield from self._run(ray, actors, spans)
+            finally:
+                for a in actors:
+                    with contextlib.suppress(Exception):
+                        ray.kill(a)
+
+    def _run(self, ray: ModuleType, actors: list[Any], spans: Sequence[tuple[int, int]]) -> Iterator[BlockResult]:
+        """Hand the spans to free actors (at most ``in_flight`` queued on each), yield in order."""
+        todo = list(enumerate(spans))
+        todo.reverse()
+        load = {i: 0 for i in range(len(actors))}
+        pending: dict[Any, tuple[int, int, tuple[int, int]]] = {}  # ref -> (actor, block, span)
+        done: dict[int, BlockResult] = {}
+        nxt = 0
+        while nxt < len(spans):
+            while todo and min(load.values()) < self.in_flight:
+                a = min(load, key=lambda k: load[k])
+                i, span = todo.pop()
+                pending[actors[a].validate.remote(i, span)] = (a, i, span)
+                load[a] += 1
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                a, i, span = pending.pop(ref)
+                load[a] -= 1
+                try:
+                    done[i] = ray.get(ref)
+                except Exception as exc:  # RayTaskError (the block's own error) or RayActorError (lost)
+                    cause = getattr(exc, "cause", None)
+                    if isinstance(cause, RoadmapBuildError):
+                        raise RoadmapBuildError(str(cause)) from exc
+                    raise RoadmapBuildError(f"{block_name(i, span)} failed on a Ray actor: "
+                                            f"{_one_line(cause or exc)}") from exc
+            while nxt in done:
+                yield done.pop(nxt)
+                nxt += 1

@@ -5,11 +5,14 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import os
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -20,6 +23,7 @@ from ..jsonutil import jsonable
 from ..ompl_planners import PlanResult
 from ..planner import AHMP, AHMPOptions
 from ..results import Status
+from ..roadmap_shard import ProcessBlockExecutor
 from ..space import Problem
 from ..store import ExperienceStore
 from .common import (
@@ -36,6 +40,11 @@ from .common import (
 )
 from .config import add_config_arg
 
+if TYPE_CHECKING:
+    from ..roadmap_batch import Executor
+
+#: ``ahmp roadmap build --executor``: where the validation blocks run (with ``--workers``).
+ROADMAP_EXECUTORS = ("threads", "processes", "ray")
 #: Roadmap milestones when the command builds one: the planner's own default, stated there once.
 DEFAULT_SAMPLES = AHMPOptions.max_samples
 
@@ -94,6 +103,15 @@ def add_store_subcommands(sub: Any) -> None:
     b.add_argument("--force", action="store_true", help="replace a roadmap already in the store")
     b.add_argument("--export-ompl", metavar="FILE", help="also write the roadmap as an OMPL PlannerDataStorage file")
     b.add_argument("--json", metavar="OUT.json", help="write a summary as JSON ('-' for stdout)")
+    b.add_argument("--workers", type=int, metavar="N",
+                   help="validate the roadmap's blocks on N workers (default 1: in this process; with "
+                   "--executor ray and no N: one per CPU of the cluster); the roadmap is the same for any N")
+    b.add_argument("--executor", choices=ROADMAP_EXECUTORS,
+                   help="where the workers run: threads, processes (default with --workers > 1) or ray "
+                   "(Ray actors; pip install 'ahmp_ompl[ray]'; docs/cluster.md)")
+    b.add_argument("--ray-address", metavar="auto|HOST:PORT",
+                   help="with --executor ray: join a running cluster ('auto': the one this machine joined with "
+                   "'ray start'); default: a private local instance (loopback only)")
     b.set_defaults(func=cmd_roadmap_build, paths=ROADMAP_BUILD_PATHS)
 
     i = sub.add_parser(
@@ -196,12 +214,45 @@ def make_planner(problem: Problem, args: argparse.Namespace) -> AHMP:
     return AHMP(ctx.si, ahmp_options(args, problem), context=ctx)
 
 
+def _roadmap_executor(args: argparse.Namespace, stack: contextlib.ExitStack) -> tuple[Executor | None, str, int | None]:
+    """The block executor ``--workers``, ``--executor`` and ``--ray-address`` ask for (checked
+    before any work: a missing ray exits 2 with the install hint), its name and worker count."""
+    workers = getattr(args, "workers", None)
+    kind = getattr(args, "executor", None)
+    address = getattr(args, "ray_address", None)
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers must be >= 1, got {workers}")
+    if address is not None and kind != "ray":
+        raise InputError("--ray-address applies to --executor ray")
+    if kind is None:
+        kind = "processes" if workers is not None and workers > 1 else "serial"
+    if kind == "serial":
+        return None, kind, 1
+    if kind == "threads":
+        pool = stack.enter_context(ThreadPoolExecutor(workers or 1))
+        return pool.map, kind, workers or 1
+    if kind == "processes":
+        return ProcessBlockExecutor(workers or 1), kind, workers or 1
+    from ..bench.executors import RayBlockExecutor, RayOptions, import_ray  # noqa: PLC0415 - ray: only here
+
+    import_ray(loopback_only=address is None)  # InputError with the install hint
+    if address is None and workers is None:
+        workers = os.cpu_count() or 1
+    return RayBlockExecutor(RayOptions(address=address), workers=workers), kind, workers
+
+
 def cmd_roadmap_build(args: argparse.Namespace) -> int:
     """``ahmp roadmap build``."""
     if not args.store:
         raise InputError("ahmp roadmap build needs --store FILE (or 'store:' in the --config file)")
     if args.samples < 1:
         raise InputError(f"--samples must be >= 1, got {args.samples}")
+    with contextlib.ExitStack() as stack:
+        executor, kind, workers = _roadmap_executor(args, stack)
+        return _roadmap_build(args, executor, kind, workers)
+
+
+def _roadmap_build(args: argparse.Namespace, executor: Executor | None, kind: str, workers: int | None) -> int:
     problem = problem_from_args(args)
     ctx = problem.context
     planner = make_planner(problem, args)
@@ -217,7 +268,7 @@ def cmd_roadmap_build(args: argparse.Namespace) -> int:
     update, done = _progress_bar(args.samples, "growing roadmap")
     t0 = time.perf_counter()
     try:
-        rm = planner.ensure_roadmap(progress=update)
+        rm = planner.ensure_roadmap(progress=update, executor=executor)
     finally:
         done()
     elapsed = time.perf_counter() - t0
@@ -233,6 +284,8 @@ def cmd_roadmap_build(args: argparse.Namespace) -> int:
         "build_time_s": elapsed,
         "seed": args.seed,
         "joint_names": list(ctx.robot.joint_names),
+        "executor": kind,
+        "workers": workers,
     }
     emit_json(args.json, summary)
     if args.json != "-":
