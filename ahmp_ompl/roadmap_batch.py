@@ -30,11 +30,10 @@ The roadmap, its PRM and the builder (for later growth) are those of an uninterr
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import math
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Generator, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -208,24 +207,16 @@ def _serial(fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
     return map(fn, items)
 
 
-@contextlib.contextmanager
 def _block_results(executor: Executor | None, ctx: PlanningContext, check: _BlockValidator, k: int,
-                   spans: list[tuple[int, int]]) -> Iterator[Iterator[BlockResult]]:
+                   spans: list[tuple[int, int]]) -> Generator[BlockResult, None, None]:
     """The blocks' answers in span order: ``check`` through a map-like ``executor`` here, or a
-    :class:`BlockExecutor`'s workers built from this context's spec (closed on exit, so a build
-    stopped early cancels the blocks not started)."""
+    :class:`BlockExecutor`'s workers built from this context's spec (closing this iterator
+    closes the executor's, so a build stopped early cancels the blocks not started)."""
     if isinstance(executor, BlockExecutor):
-        spec = ValidationSpec.from_context(ctx, k)
-        results = iter(executor.validate_blocks(spec, check.verts, spans))
-        try:
-            yield results
-        finally:
-            close = getattr(results, "close", None)
-            if close is not None:
-                close()
+        yield from executor.validate_blocks(ValidationSpec.from_context(ctx, k), check.verts, spans)
         return
     run = executor if executor is not None else _serial
-    yield iter(run(check, spans))
+    yield from run(check, spans)
 
 
 def build_roadmap_batched(
@@ -251,10 +242,10 @@ def build_roadmap_batched(
         progress: ``progress(milestones, target)`` after each block.
         executor: ``map``-like callable for the validation blocks (default: in this thread),
             or a :class:`~ahmp_ompl.roadmap_shard.BlockExecutor` (worker processes, Ray actors).
+        stats: filled with counts and phase times when given.
 
     Raises:
         RoadmapBuildError: a worker of a block executor failed (the message names the block).
-        stats: filled with counts and phase times when given.
     """
     opts = options if options is not None else RoadmapOptions()
     if opts.sampler != "seeded" or opts.seed is None:
@@ -276,21 +267,22 @@ def build_roadmap_batched(
     dsts: list[np.ndarray] = []
     answers: dict[tuple[int, int], bool] = {}
     built = 0
-    with _block_results(executor, ctx, check, opts.k_neighbors, spans) as results:
-        for ea, eb, valid, (n_states, evaluated, exact) in results:
-            st.motions += len(ea)
-            st.valid_motions += int(valid.sum())
-            st.states += n_states
-            st.evaluated += evaluated
-            st.exact_checks += exact
-            answers.update(zip(zip(ea.tolist(), eb.tolist(), strict=True), valid.tolist(), strict=True))
-            srcs.append(ea[valid])
-            dsts.append(eb[valid])
-            built = int(eb.max()) + 1 if len(eb) else built + BLOCK_MILESTONES
-            if progress is not None:
-                progress(min(built, len(verts)), n_target)
-            if ptc is not None and ptc() and built < len(verts):
-                break
+    results = _block_results(executor, ctx, check, opts.k_neighbors, spans)
+    for ea, eb, valid, (n_states, evaluated, exact) in results:
+        st.motions += len(ea)
+        st.valid_motions += int(valid.sum())
+        st.states += n_states
+        st.evaluated += evaluated
+        st.exact_checks += exact
+        answers.update(zip(zip(ea.tolist(), eb.tolist(), strict=True), valid.tolist(), strict=True))
+        srcs.append(ea[valid])
+        dsts.append(eb[valid])
+        built = int(eb.max()) + 1 if len(eb) else built + BLOCK_MILESTONES
+        if progress is not None:
+            progress(min(built, len(verts)), n_target)
+        if ptc is not None and ptc() and built < len(verts):
+            break
+    results.close()  # stopped early: the workers' blocks not started are cancelled
     built = min(built, len(verts))
     st.seconds["validate"] = time.perf_counter() - t1
     t2 = time.perf_counter()

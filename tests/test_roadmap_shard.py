@@ -187,7 +187,7 @@ def _ray_or_skip():  # type: ignore[no-untyped-def]
 @pytest.mark.slow
 def test_two_ray_actors_give_the_single_worker_roadmap(single: tuple[RoadmapBuilder, object, BatchStats]) -> None:
     """Same seed: blocks validated by 2 Ray actors on a local instance give the same roadmap; a
-    failing block on an actor is a RoadmapBuildError naming it."""
+    failing block on an actor is a RoadmapBuildError naming it; more actors than CPUs is refused."""
     ray = _ray_or_skip()
     from ahmp_ompl.bench.executors import RayBlockExecutor  # noqa: PLC0415
 
@@ -201,5 +201,7 @@ def test_two_ray_actors_give_the_single_worker_roadmap(single: tuple[RoadmapBuil
         verts = np.asarray(single[0].roadmap.vertices[:40])  # type: ignore[union-attr]
         with pytest.raises(RoadmapBuildError, match=r"block 1 \(milestones 30-9\) failed"):
             list(RayBlockExecutor(workers=1).validate_blocks(spec, verts, [(0, 20), (30, 10)]))
+        with pytest.raises(InputError, match="3 Ray actors .* do not fit the cluster's 2 CPUs"):
+            list(RayBlockExecutor(workers=3).validate_blocks(spec, verts, [(0, 20)]))
     finally:
         ray.shutdown()

@@ -497,6 +497,11 @@ class RayBlockExecutor:
         with RayExecutor(self.options) as ex:
             ray = ex._require()
             n = self.workers_ if self.workers_ is not None else ex.workers
+            cpus = float(ray.cluster_resources().get("CPU", 0))
+            if n * self.options.cpus_per_task > cpus:  # the extra actors would never be placed
+                raise InputError(f"{n} Ray actors of {self.options.cpus_per_task:g} CPU each do not fit the "
+                                 f"cluster's {cpus:g} CPUs; ask for at most {int(cpus / self.options.cpus_per_task)} "
+                                 "workers (or add machines)")
             actor_cls = ray.remote(num_cpus=self.options.cpus_per_task, max_restarts=0)(_RayBlockWorker)
             verts_ref = ray.put(np.asarray(vertices, dtype=float))
             log_level = logging.getLogger().getEffectiveLevel()
