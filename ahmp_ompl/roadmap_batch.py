@@ -13,9 +13,12 @@ motions were valid. So this module
 3. checks those candidate motions at exactly the states
    :class:`~ahmp_ompl.space.BatchMotionValidator` checks (OMPL's segment count raised to the
    certified count), the certificate clearing most states, the checker the rest; in blocks
-   of milestones through ``executor`` (``map``-like: the built-in ``map``, a thread pool's
-   ``map`` (the kernels release the GIL), or a Ray actor pool's later), so the answer does not
-   depend on the executor or the number of workers;
+   of milestones through ``executor`` (``map``-like: the built-in ``map`` or a thread pool's
+   ``map``; or a :class:`~ahmp_ompl.roadmap_shard.BlockExecutor`: worker processes or Ray
+   actors, each rebuilding the checker from a picklable
+   :class:`~ahmp_ompl.roadmap_shard.ValidationSpec`), every path calling the one per-block
+   computation :class:`_BlockValidator`, so the answer does not depend on the executor or the
+   number of workers;
 4. makes the roadmap arrays from the valid motions and hands them, with the candidate motions
    and their verdicts (:class:`~ahmp_ompl.roadmap_replay.ReplayAnswers`), to a resumed
    :class:`~ahmp_ompl.roadmap.RoadmapBuilder`. OMPL's PRM is given the roadmap only when it is
@@ -32,7 +35,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Generator, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -50,6 +53,7 @@ from .roadmap import (
     SeededValidStateSampler,
 )
 from .roadmap_replay import ReplayAnswers
+from .roadmap_shard import BlockExecutor, BlockResult, ValidationSpec
 from .space import PlanningContext
 
 logger = logging.getLogger(__name__)
@@ -59,7 +63,9 @@ logger = logging.getLogger(__name__)
 BLOCK_MILESTONES = 1000
 
 #: A map-like callable: ``executor(fn, blocks)`` yields ``fn(block)`` for every block, in order.
-Executor = Callable[[Callable[[Any], Any], Iterable[Any]], Iterable[Any]]
+MapExecutor = Callable[[Callable[[Any], Any], Iterable[Any]], Iterable[Any]]
+#: What validates the blocks: a map-like callable (in this process) or a block executor (workers).
+Executor = MapExecutor | BlockExecutor
 
 
 @dataclass
@@ -164,8 +170,10 @@ def _neighbours(verts: np.ndarray, lo: int, hi: int, k: int) -> tuple[np.ndarray
 
 
 class _BlockValidator:
-    """Checks the candidate motions of one block of milestones (picklable state: the roadmap
-    vertices and the context are shared by reference, so use it with ``map`` or threads)."""
+    """Checks the candidate motions of one block of milestones: the one per-block computation of
+    every executor (the context is shared by reference, so in this process use it with ``map``
+    or threads; worker processes and actors build their own from a
+    :class:`~ahmp_ompl.roadmap_shard.ValidationSpec`)."""
 
     def __init__(self, ctx: PlanningContext, cert: FreeSpaceCertificate, verts: np.ndarray, k: int) -> None:
         self.ctx, self.cert, self.verts, self.k = ctx, cert, verts, k
@@ -202,6 +210,18 @@ def _serial(fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
     return map(fn, items)
 
 
+def _block_results(executor: Executor | None, ctx: PlanningContext, check: _BlockValidator, k: int,
+                   spans: list[tuple[int, int]]) -> Generator[BlockResult, None, None]:
+    """The blocks' answers in span order: ``check`` through a map-like ``executor`` here, or a
+    :class:`BlockExecutor`'s workers built from this context's spec (closing this iterator
+    closes the executor's, so a build stopped early cancels the blocks not started)."""
+    if isinstance(executor, BlockExecutor):
+        yield from executor.validate_blocks(ValidationSpec.from_context(ctx, k), check.verts, spans)
+        return
+    run = executor if executor is not None else _serial
+    yield from run(check, spans)
+
+
 def build_roadmap_batched(
     ctx: PlanningContext,
     options: RoadmapOptions | None = None,
@@ -223,8 +243,12 @@ def build_roadmap_batched(
         target: milestones to build (default ``options.max_samples``).
         ptc: polled between blocks; growth then stops at a block boundary (``complete=False``).
         progress: ``progress(milestones, target)`` after each block.
-        executor: ``map``-like callable for the validation blocks (default: in this thread).
+        executor: ``map``-like callable for the validation blocks (default: in this thread),
+            or a :class:`~ahmp_ompl.roadmap_shard.BlockExecutor` (worker processes, Ray actors).
         stats: filled with counts and phase times when given.
+
+    Raises:
+        RoadmapBuildError: a worker of a block executor failed (the message names the block).
     """
     opts = options if options is not None else RoadmapOptions()
     if opts.sampler != "seeded" or opts.seed is None:
@@ -242,12 +266,12 @@ def build_roadmap_batched(
     t1 = time.perf_counter()
     check = _BlockValidator(ctx, cert, verts, opts.k_neighbors)
     spans = [(lo, min(lo + BLOCK_MILESTONES, len(verts))) for lo in range(0, len(verts), BLOCK_MILESTONES)]
-    run = executor if executor is not None else _serial
     srcs: list[np.ndarray] = []
     dsts: list[np.ndarray] = []
     oks: list[np.ndarray] = []
     built = 0
-    for ea, eb, valid, (n_states, evaluated, exact) in run(check, spans):
+    results = _block_results(executor, ctx, check, opts.k_neighbors, spans)
+    for ea, eb, valid, (n_states, evaluated, exact) in results:
         st.motions += len(ea)
         st.valid_motions += int(valid.sum())
         st.states += n_states
@@ -261,6 +285,7 @@ def build_roadmap_batched(
             progress(min(built, len(verts)), n_target)
         if ptc is not None and ptc() and built < len(verts):
             break
+    results.close()  # stopped early: the workers' blocks not started are cancelled
     built = min(built, len(verts))
     st.seconds["validate"] = time.perf_counter() - t1
     t2 = time.perf_counter()
