@@ -9,9 +9,10 @@ motion checks.
   phase on every active pair; the pair filter is the same (the manager's callback skips object
   pairs that are not active collision pairs). Queries that need per-pair results
   (:meth:`CollisionChecker.colliding_pairs`, clearance) run on the plain pair list.
-* ``fcl``: python-fcl objects, transforms set from pinocchio's geometry placements in a Python
-  loop over the active pairs. Slower; kept as an independent second opinion (the trajectory
-  verifier re-checks with the other backend).
+* ``fcl``: python-fcl's narrow phase on the same pairs behind a vectorised AABB broad phase
+  (:mod:`ahmp_ompl.collision_fcl`: one forward-kinematics call, every pair's boxes tested at
+  once, only candidate pairs' objects placed, first hit ends the check). Slower; kept as an
+  independent second opinion (the trajectory verifier re-checks with the other backend).
 
 Self-collision pairs follow :mod:`ahmp_ompl.selfcollision` (MoveIt Setup Assistant's matrix):
 adjacent links, pairs colliding in every sampled configuration (computed when no SRDF is given),
@@ -72,6 +73,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from .collision_fcl import FclBroadphase, is_octree, needs_distance_margin, padded_dims
 from .errors import OptionsError, UnknownNameError
 from .robot import RobotModel
 from .scene import Obstacle, Scene
@@ -169,32 +171,13 @@ class CollisionOptions:
         return replace(self.exact(), self_pairs="all_non_adjacent", backend=backend or self.backend)
 
 
-def _padded_dims(ob: Obstacle, pad: float) -> tuple[float, ...]:
-    """Shape parameters of a primitive obstacle inflated by ``pad``: box (x, y, z) full extents,
-    sphere (r,), cylinder (r, length); the argument order of both backends' constructors."""
-    if ob.type == "box":
-        assert ob.size is not None
-        return tuple(v + 2 * pad for v in ob.size)
-    if ob.type == "sphere":
-        assert ob.radius is not None
-        return (ob.radius + pad,)
-    assert ob.type == "cylinder" and ob.radius is not None and ob.length is not None
-    return (ob.radius + pad, ob.length + 2 * pad)
-
-
-def is_octree(ob: Obstacle) -> bool:
-    """True for a point-cloud (octree) obstacle: its padding is a security margin (coal) or a
-    distance test (fcl), not an inflated shape."""
-    return ob.type == "octree"
-
-
 def _coal_shape(ob: Obstacle, pad: float = 0.0) -> coal.CollisionGeometry:
     if is_octree(ob):
         assert ob.occupancy is not None
         return _coal_octree(ob.occupancy)
     ctor = {"box": coal.Box, "sphere": coal.Sphere, "cylinder": coal.Cylinder}.get(ob.type)
     if ctor is not None:
-        return ctor(*_padded_dims(ob, pad))
+        return ctor(*padded_dims(ob, pad))
     loader = coal.MeshLoader()
     return loader.load(str(ob.file), np.asarray(ob.scale, dtype=float))
 
@@ -203,11 +186,6 @@ def _coal_shape(ob: Obstacle, pad: float = 0.0) -> coal.CollisionGeometry:
 def _coal_octree(occupancy: Any) -> coal.CollisionGeometry:
     """One ``coal.OcTree`` per map (maps are immutable; the planning and exact checkers share it)."""
     return occupancy.coal_octree()
-
-
-@functools.lru_cache(maxsize=8)
-def _fcl_octree(occupancy: Any) -> object:
-    return occupancy.fcl_octree()
 
 
 class CollisionChecker:
@@ -365,10 +343,10 @@ class CollisionChecker:
         self._gm_dist = self._make_geom_model(obstacles, self.scene_pairs)
         self._gd_dist = self._gm_dist.createData()
         self._dist_subsets: dict[frozenset[str], tuple[list[tuple[int, int]], pin.GeometryModel, pin.GeometryData]] = {}
-        if self.options.backend == "fcl":
-            self._fcl = _FclBackend(self)
         self._displaced: _DisplacedModel | None = None  # built on the first displaced check
         self._scene_version = self.scene.version
+        if self.options.backend == "fcl":
+            self._fcl = FclBroadphase(self)
         logger.debug(
             "%s checker: %d scene pairs, %d self pairs, scene %r v%d",
             self.options.backend,
@@ -378,6 +356,13 @@ class CollisionChecker:
             self.scene.version,
         )
 
+    @property
+    def obstacles_root(self) -> list[tuple[Obstacle, np.ndarray]]:
+        """The obstacles checked (empty maps left out) with their 4x4 poses in the robot's root
+        frame, for the current scene version."""
+        self.sync()
+        return list(self._obstacles_root)
+
     def _pair_margins(self) -> list[float]:
         """Security margin (m) of every pair of :attr:`_gm`: the obstacle padding for mesh
         obstacles (primitive obstacles are inflated instead), the self padding for self pairs."""
@@ -385,7 +370,7 @@ class CollisionChecker:
         out = []
         for _i, j in self.scene_pairs:
             ob = self._obstacles_root[j - n][0]
-            out.append(self.options.padding if ob.type == "mesh" or is_octree(ob) else 0.0)
+            out.append(self.options.padding if needs_distance_margin(ob) else 0.0)
         out += [self.options.self_padding] * len(self.self_pairs)
         return out
 
@@ -554,69 +539,6 @@ def _bisection_order(n: int) -> tuple[int, ...]:
     return tuple(out)
 
 
-class _FclBackend:
-    """python-fcl implementation of the same pair set (see the module docstring)."""
-
-    def __init__(self, checker: CollisionChecker) -> None:
-        import fcl
-
-        self._fcl = fcl
-        self.c = checker
-        robot = checker.robot
-        self.model, self.data = robot.model, robot.model.createData()
-        self.gm = robot.collision_model
-        self.gd = self.gm.createData()
-        self.robot_objs = [fcl.CollisionObject(_to_fcl(g)) for g in self.gm.geometryObjects]
-        self.obst_objs = []
-        for ob, m in checker._obstacles_root:
-            o = fcl.CollisionObject(_obstacle_to_fcl(ob, checker.options.padding), fcl.Transform(m[:3, :3], m[:3, 3]))
-            self.obst_objs.append(o)
-        n = checker.n_robot_geoms
-        self.scene_pairs = [(self.robot_objs[i], self.obst_objs[j - n], i) for i, j in checker.scene_pairs]
-        self.self_pairs = [(self.robot_objs[i], self.robot_objs[j], i) for i, j in checker.self_pairs]
-        # margins that inflation does not give: mesh obstacles and self pairs (distance tests)
-        margins = checker._margins
-        self.scene_margins = margins[: len(self.scene_pairs)]
-        self.self_margin = checker.options.self_padding
-        self.req = fcl.CollisionRequest()
-        self.dreq = fcl.DistanceRequest()
-        self.moving = sorted({i for i, _ in checker.scene_pairs} | {k for p in checker.self_pairs for k in p})
-
-    def _place(self, q: np.ndarray, base: np.ndarray | None = None) -> None:
-        pin.updateGeometryPlacements(
-            self.model, self.data, self.gm, self.gd, self.c.robot.full_configuration(q)
-        )
-        fcl = self._fcl
-        lift = None if base is None else pin.SE3(base[:3, :3], base[:3, 3])
-        for i in self.moving:
-            m = self.gd.oMg[i] if lift is None else lift * self.gd.oMg[i]
-            self.robot_objs[i].setTransform(fcl.Transform(m.rotation, m.translation))
-
-    def _closer_than(self, a: object, b: object, margin: float) -> bool:
-        fcl = self._fcl
-        if fcl.collide(a, b, self.req, fcl.CollisionResult()):
-            return True
-        return margin > 0.0 and fcl.distance(a, b, self.dreq, fcl.DistanceResult()) < margin
-
-    def in_collision(self, q: np.ndarray, base: np.ndarray | None = None) -> bool:
-        self._place(q, base)
-        closer = self._closer_than
-        for (a, b, _), margin in zip(self.scene_pairs, self.scene_margins, strict=True):
-            if closer(a, b, margin):
-                return True
-        return any(closer(a, b, self.self_margin) for a, b, _ in self.self_pairs)
-
-    def clearance(self, q: np.ndarray, robot_geoms: set[int] | None = None) -> float:
-        self._place(q)
-        best = math.inf
-        for a, b, i in self.scene_pairs:
-            if robot_geoms is not None and i not in robot_geoms:
-                continue
-            d = self._fcl.distance(a, b, self.dreq, self._fcl.DistanceResult())
-            best = min(best, d)
-        return best
-
-
 class _DisplacedModel:
     """The coal side of :meth:`CollisionChecker.in_collision_displaced`: a copy of the checker's
     collision model (same pairs, same margins, its own broad phase) whose obstacles are moved by
@@ -641,54 +563,6 @@ class _DisplacedModel:
             obj.placement = inv * placement
         robot = self.c.robot
         return bool(pin.computeCollisions(robot.model, robot.data, self.bp, robot.full_configuration(q), True))
-
-
-def _mesh_to_fcl(path: str, scale: np.ndarray) -> object:
-    import fcl
-    import trimesh
-
-    mesh: Any = trimesh.load(path, force="mesh")
-    verts = np.asarray(mesh.vertices, dtype=np.float64) * np.asarray(scale, dtype=np.float64)
-    tris = np.asarray(mesh.faces, dtype=np.int64)
-    bvh = fcl.BVHModel()
-    bvh.beginModel(len(verts), len(tris))
-    bvh.addSubModel(verts, tris)
-    bvh.endModel()
-    return bvh
-
-
-def _to_fcl(gobj: pin.GeometryObject) -> object:
-    import fcl
-
-    g = gobj.geometry
-    if isinstance(g, coal.Box):
-        return fcl.Box(*(2.0 * np.asarray(g.halfSide)))
-    if isinstance(g, coal.Sphere):
-        return fcl.Sphere(g.radius)
-    if isinstance(g, coal.Cylinder):
-        return fcl.Cylinder(g.radius, 2.0 * g.halfLength)
-    if isinstance(g, coal.Capsule):
-        return fcl.Capsule(g.radius, 2.0 * g.halfLength)
-    if isinstance(g, coal.Cone):
-        return fcl.Cone(g.radius, 2.0 * g.halfLength)
-    if gobj.meshPath and Path(gobj.meshPath).is_file():
-        return _mesh_to_fcl(gobj.meshPath, gobj.meshScale)
-    raise OptionsError(
-        f"geometry {gobj.name!r} ({type(g).__name__}) cannot be converted for the fcl backend; use backend 'coal'"
-    )
-
-
-def _obstacle_to_fcl(ob: Obstacle, pad: float = 0.0) -> object:
-    import fcl
-
-    if is_octree(ob):
-        assert ob.occupancy is not None
-        return _fcl_octree(ob.occupancy)
-
-    ctor = {"box": fcl.Box, "sphere": fcl.Sphere, "cylinder": fcl.Cylinder}.get(ob.type)
-    if ctor is not None:
-        return ctor(*_padded_dims(ob, pad))
-    return _mesh_to_fcl(str(ob.file), np.asarray(ob.scale))
 
 
 class MotionBounds:

@@ -1,0 +1,473 @@
+"""The python-fcl side of :class:`~ahmp_ompl.collision.CollisionChecker`: the same pairs and
+margins as the coal backend, narrow phase by python-fcl.
+
+Two implementations of one contract (``in_collision(q, base=None)``, ``clearance(q, geoms)``):
+
+* :class:`FclBroadphase` (what the ``fcl`` backend uses). One forward-kinematics call gives the
+  placements of every robot geometry (the moving joints' placements composed with the fixed
+  geometry offsets in one batched product); the world AABB of every robot geometry follows in
+  numpy. The broad phase is one vectorised test over all checked pairs at once: a robot-obstacle
+  pair (obstacle AABBs are built once per scene version) or an allowed self pair goes on to the
+  narrow phase only when the two AABBs, grown by the pair's margin, overlap on every axis (a
+  separation >= margin on one axis bounds the exact distance from below). An octree obstacle
+  adds a second filter: a coarse grid of the blocks that hold an occupied cell (grown by the
+  padding), so a link near the map's bounding box but far from its cells is not tested. Only the
+  fcl objects of the candidate pairs get their transforms, and the first colliding candidate
+  ends the check. ``clearance`` visits the pairs in increasing order of their AABB distance (a
+  lower bound of the exact one) and stops when the bound reaches the best distance found.
+* :class:`FclPairLoop`: the previous implementation, kept as the reference the tests and the
+  benchmark compare against: every robot object placed, then ``fcl.collide`` (and
+  ``fcl.distance`` where a margin applies) on every pair in a Python loop.
+
+fcl's own broad phase (``fcl.DynamicAABBTreeCollisionManager``, the only manager python-fcl
+binds) was measured for the obstacles and is slower here: it needs every robot object placed
+before it can answer (placing is most of the cost of an fcl check from Python), one manager
+call per robot object, and its callbacks cannot tell which obstacle or which self pair they were
+given without a narrow-phase call, so margins and the allowed-pair filter cost extra Python calls
+(see ``scripts/bench_collision.py`` and docs/benchmarks.md for the figures).
+
+Margins (the same as the coal backend, see :mod:`ahmp_ompl.collision`): primitive obstacles are
+inflated by the padding (a plain collision test); mesh and octree obstacles keep the padding by
+a distance test (collision, or exact distance < padding); checked self pairs keep the self
+padding the same way.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, Protocol
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from .errors import OptionsError
+from .robot import RobotModel
+from .scene import Obstacle
+
+#: Slack (m) added to every broad-phase test so that floating-point rounding of the AABBs can
+#: only send more pairs to the narrow phase, never fewer.
+AABB_SLACK = 1e-9
+
+#: Octree obstacles: the occupancy grid of the broad phase uses blocks of this many map cells
+#: per side (1: the cells themselves; fcl's octree distance costs milliseconds, so the tightest
+#: filter pays)...
+OCTREE_BLOCK_CELLS = 1
+#: ... and never more than this many blocks (the block grows for very large maps).
+OCTREE_MAX_BLOCKS = 8_000_000
+
+
+def padded_dims(ob: Obstacle, pad: float) -> tuple[float, ...]:
+    """Shape parameters of a primitive obstacle inflated by ``pad``: box (x, y, z) full extents,
+    sphere (r,), cylinder (r, length); the argument order of both backends' constructors."""
+    if ob.type == "box":
+        assert ob.size is not None
+        return tuple(v + 2 * pad for v in ob.size)
+    if ob.type == "sphere":
+        assert ob.radius is not None
+        return (ob.radius + pad,)
+    assert ob.type == "cylinder" and ob.radius is not None and ob.length is not None
+    return (ob.radius + pad, ob.length + 2 * pad)
+
+
+def is_octree(ob: Obstacle) -> bool:
+    """True for a point-cloud (octree) obstacle: its padding is a security margin (coal) or a
+    distance test (fcl), not an inflated shape."""
+    return ob.type == "octree"
+
+
+def needs_distance_margin(ob: Obstacle) -> bool:
+    """True for obstacles whose padding is a distance test (meshes, octrees), not an inflation."""
+    return ob.type == "mesh" or is_octree(ob)
+
+
+class Margins(Protocol):
+    """The margins of :class:`~ahmp_ompl.collision.CollisionOptions`."""
+
+    @property
+    def padding(self) -> float: ...
+
+    @property
+    def self_padding(self) -> float: ...
+
+
+class CheckerView(Protocol):
+    """What the fcl backends read from a :class:`~ahmp_ompl.collision.CollisionChecker`."""
+
+    robot: RobotModel
+    n_robot_geoms: int
+    scene_pairs: list[tuple[int, int]]
+    self_pairs: list[tuple[int, int]]
+
+    @property
+    def options(self) -> Margins: ...
+
+    @property
+    def obstacles_root(self) -> Sequence[tuple[Obstacle, np.ndarray]]: ...
+
+
+# ---------------------------------------------------------------------------- shapes
+@functools.lru_cache(maxsize=8)
+def fcl_octree(occupancy: Any) -> object:
+    """One ``fcl.OcTree`` per map (maps are immutable; checkers of one map share it)."""
+    return occupancy.fcl_octree()
+
+
+def _mesh_vertices(path: str, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    import trimesh
+
+    mesh: Any = trimesh.load(path, force="mesh")
+    verts = np.asarray(mesh.vertices, dtype=np.float64) * np.asarray(scale, dtype=np.float64)
+    return verts, np.asarray(mesh.faces, dtype=np.int64)
+
+
+def _bvh(verts: np.ndarray, tris: np.ndarray) -> object:
+    import fcl
+
+    bvh = fcl.BVHModel()
+    bvh.beginModel(len(verts), len(tris))
+    bvh.addSubModel(verts, tris)
+    bvh.endModel()
+    return bvh
+
+
+def _box_aabb(half: Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    h = np.asarray(half, dtype=float)
+    return np.zeros(3), h
+
+
+def _verts_aabb(verts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    lo, hi = verts.min(axis=0), verts.max(axis=0)
+    return (lo + hi) / 2.0, (hi - lo) / 2.0
+
+
+def robot_shape(gobj: pin.GeometryObject) -> tuple[object, tuple[np.ndarray, np.ndarray]]:
+    """The fcl geometry of a robot collision object and its local AABB (centre, half extents)
+    in the geometry frame."""
+    import fcl
+
+    g = gobj.geometry
+    if isinstance(g, coal.Box):
+        half = np.asarray(g.halfSide, dtype=float)
+        return fcl.Box(*(2.0 * half)), _box_aabb(half)
+    if isinstance(g, coal.Sphere):
+        return fcl.Sphere(g.radius), _box_aabb([g.radius] * 3)
+    if isinstance(g, coal.Cylinder):
+        return fcl.Cylinder(g.radius, 2.0 * g.halfLength), _box_aabb([g.radius, g.radius, g.halfLength])
+    if isinstance(g, coal.Capsule):
+        return fcl.Capsule(g.radius, 2.0 * g.halfLength), _box_aabb([g.radius, g.radius, g.halfLength + g.radius])
+    if isinstance(g, coal.Cone):
+        return fcl.Cone(g.radius, 2.0 * g.halfLength), _box_aabb([g.radius, g.radius, g.halfLength])
+    if gobj.meshPath and Path(gobj.meshPath).is_file():
+        verts, tris = _mesh_vertices(gobj.meshPath, gobj.meshScale)
+        return _bvh(verts, tris), _verts_aabb(verts)
+    raise OptionsError(
+        f"geometry {gobj.name!r} ({type(g).__name__}) cannot be converted for the fcl backend; use backend 'coal'"
+    )
+
+
+def obstacle_shape(ob: Obstacle, pad: float) -> tuple[object, tuple[np.ndarray, np.ndarray]]:
+    """The fcl geometry of an obstacle (primitives inflated by ``pad``) and its local AABB."""
+    import fcl
+
+    if is_octree(ob):
+        assert ob.occupancy is not None
+        box = ob.occupancy.aabb()
+        assert box is not None, "empty maps are left out of the checked obstacles"
+        lo, hi = box
+        return fcl_octree(ob.occupancy), ((lo + hi) / 2.0, (hi - lo) / 2.0)
+    dims = padded_dims(ob, pad) if ob.type in ("box", "sphere", "cylinder") else ()
+    if ob.type == "box":
+        return fcl.Box(*dims), _box_aabb([d / 2.0 for d in dims])
+    if ob.type == "sphere":
+        return fcl.Sphere(*dims), _box_aabb([dims[0]] * 3)
+    if ob.type == "cylinder":
+        return fcl.Cylinder(*dims), _box_aabb([dims[0], dims[0], dims[1] / 2.0])
+    verts, tris = _mesh_vertices(str(ob.file), np.asarray(ob.scale))
+    return _bvh(verts, tris), _verts_aabb(verts)
+
+
+def _transform(m: np.ndarray) -> object:
+    import fcl
+
+    return fcl.Transform(m[:3, :3], m[:3, 3])
+
+
+# ---------------------------------------------------------------------------- common set-up
+class _FclScene:
+    """fcl objects of the robot and of the obstacles, the pair lists and their margins."""
+
+    def __init__(self, checker: CheckerView) -> None:
+        import fcl
+
+        self._fcl = fcl
+        self.robot = checker.robot
+        self.model, self.data = self.robot.model, self.robot.model.createData()
+        self.gm = self.robot.collision_model
+        shapes = [robot_shape(g) for g in self.gm.geometryObjects]
+        self.robot_objs = [fcl.CollisionObject(s) for s, _ in shapes]
+        self.robot_aabb = [a for _, a in shapes]
+        pad = checker.options.padding
+        self.obstacles = [ob for ob, _ in checker.obstacles_root]
+        self.obst_poses = [np.asarray(m, dtype=float) for _, m in checker.obstacles_root]
+        oshapes = [obstacle_shape(ob, pad) for ob in self.obstacles]
+        self.obst_objs = [
+            fcl.CollisionObject(s, _transform(m)) for (s, _), m in zip(oshapes, self.obst_poses, strict=True)
+        ]
+        self.obst_aabb = [a for _, a in oshapes]
+        self.obst_margin = [pad if needs_distance_margin(ob) else 0.0 for ob in self.obstacles]
+        n = checker.n_robot_geoms
+        self.n_robot = n
+        self.scene_pairs = [(i, j - n) for i, j in checker.scene_pairs]  # (robot geom, obstacle index)
+        self.self_pairs = list(checker.self_pairs)
+        self.self_margin = checker.options.self_padding
+        self.req = fcl.CollisionRequest()
+        self.dreq = fcl.DistanceRequest()
+
+    def closer_than(self, a: object, b: object, margin: float) -> bool:
+        """True when fcl objects ``a`` and ``b`` collide or (margin > 0) are closer than it."""
+        fcl = self._fcl
+        if fcl.collide(a, b, self.req, fcl.CollisionResult()):
+            return True
+        return margin > 0.0 and fcl.distance(a, b, self.dreq, fcl.DistanceResult()) < margin
+
+    def distance(self, a: object, b: object) -> float:
+        """fcl's distance between two placed objects (negative when they collide)."""
+        return float(self._fcl.distance(a, b, self.dreq, self._fcl.DistanceResult()))
+
+
+# ---------------------------------------------------------------------------- reference loop
+class FclPairLoop(_FclScene):
+    """The per-pair Python loop (the reference implementation; see the module docstring)."""
+
+    def __init__(self, checker: CheckerView) -> None:
+        super().__init__(checker)
+        self.gd = self.gm.createData()
+        self.moving = sorted({i for i, _ in self.scene_pairs} | {k for p in self.self_pairs for k in p})
+
+    def _place(self, q: np.ndarray, base: np.ndarray | None = None) -> None:
+        pin.updateGeometryPlacements(self.model, self.data, self.gm, self.gd, self.robot.full_configuration(q))
+        fcl = self._fcl
+        lift = None if base is None else pin.SE3(base[:3, :3], base[:3, 3])
+        for i in self.moving:
+            m = self.gd.oMg[i] if lift is None else lift * self.gd.oMg[i]
+            self.robot_objs[i].setTransform(fcl.Transform(m.rotation, m.translation))
+
+    def in_collision(self, q: np.ndarray, base: np.ndarray | None = None) -> bool:
+        """True when ``q`` (robot root displaced by ``base``) violates any pair's margin."""
+        self._place(q, base)
+        r, o = self.robot_objs, self.obst_objs
+        for i, k in self.scene_pairs:
+            if self.closer_than(r[i], o[k], self.obst_margin[k]):
+                return True
+        return any(self.closer_than(r[i], r[j], self.self_margin) for i, j in self.self_pairs)
+
+    def clearance(self, q: np.ndarray, robot_geoms: set[int] | None = None) -> float:
+        """Minimum fcl distance between the robot (or ``robot_geoms``) and the obstacles."""
+        self._place(q)
+        best = math.inf
+        for i, k in self.scene_pairs:
+            if robot_geoms is None or i in robot_geoms:
+                best = min(best, self.distance(self.robot_objs[i], self.obst_objs[k]))
+        return best
+
+
+# ---------------------------------------------------------------------------- broad phase
+class _OctreeBlocks:
+    """Coarse occupancy of an octree obstacle: the blocks (in the map's frame) holding any
+    occupied cell grown by ``pad``, and the root-to-map transform."""
+
+    def __init__(self, ob: Obstacle, pose_root: np.ndarray, pad: float) -> None:
+        occ = ob.occupancy
+        assert occ is not None
+        res = float(occ.resolution)
+        centres = np.asarray(occ.centers(), dtype=float)
+        box = occ.aabb()
+        assert box is not None, "empty maps are left out of the checked obstacles"
+        lo_all, hi_all = box[0] - pad, box[1] + pad
+        extent = hi_all - lo_all
+        block = res * OCTREE_BLOCK_CELLS
+        while np.prod(np.ceil(extent / block) + 1) > OCTREE_MAX_BLOCKS:
+            block *= 2.0
+        self.block, self.origin = block, lo_all
+        shape = (np.floor(extent / block) + 1).astype(np.int64)
+        self.shape = shape
+        grid = np.zeros(tuple(shape), dtype=bool)
+        lo = np.floor((centres - res / 2.0 - pad - lo_all) / block).astype(np.int64)
+        hi = np.floor((centres + res / 2.0 + pad - lo_all) / block).astype(np.int64)
+        lo, hi = np.clip(lo, 0, shape - 1), np.clip(hi, 0, shape - 1)
+        # a cell grown by the padding spans a few blocks per axis: mark every offset up to the
+        # widest span (clamped to each cell's own range)
+        span = (hi - lo).max(axis=0) if len(lo) else np.zeros(3, dtype=np.int64)
+        for dx in range(int(span[0]) + 1):
+            for dy in range(int(span[1]) + 1):
+                for dz in range(int(span[2]) + 1):
+                    k = np.minimum(lo + np.array([dx, dy, dz]), hi)
+                    grid[k[:, 0], k[:, 1], k[:, 2]] = True
+        self.grid = grid
+        inv = np.linalg.inv(pose_root)
+        self.rot, self.pos = inv[:3, :3], inv[:3, 3]
+        self.abs_rot = np.abs(self.rot)
+
+    def near(self, centre: np.ndarray, half: np.ndarray, margin: float) -> bool:
+        """True when the root-frame box (``centre``, ``half``) grown by ``margin`` meets an
+        occupied block."""
+        c = self.rot @ centre + self.pos
+        h = self.abs_rot @ half + (margin + AABB_SLACK)
+        lo = np.floor((c - h - self.origin) / self.block).astype(np.int64)
+        hi = np.floor((c + h - self.origin) / self.block).astype(np.int64)
+        if np.any(hi < 0) or np.any(lo >= self.shape):
+            return False
+        lo, hi = np.maximum(lo, 0), np.minimum(hi, self.shape - 1)
+        return bool(self.grid[lo[0] : hi[0] + 1, lo[1] : hi[1] + 1, lo[2] : hi[2] + 1].any())
+
+
+class FclBroadphase(_FclScene):
+    """Vectorised AABB broad phase, then fcl's narrow phase on the candidates (see the module
+    docstring)."""
+
+    def __init__(self, checker: CheckerView) -> None:
+        super().__init__(checker)
+        objs = self.gm.geometryObjects
+        n, m = self.n_robot, len(self.obstacles)
+        # geometry placements = joint placement (of the joints that carry geometry) * offset
+        joints = sorted({int(g.parentJoint) for g in objs})
+        slot = {j: k for k, j in enumerate(joints)}
+        self._geom_slot = np.array([slot[int(g.parentJoint)] for g in objs], dtype=np.int64)
+        self._joint_slots = [(slot[j], j) for j in joints if j != 0]
+        self._offsets = np.array([g.placement.homogeneous for g in objs], dtype=float)
+        self._rc = np.array([c for c, _ in self.robot_aabb], dtype=float).reshape(n, 3)
+        self._rh = np.array([h for _, h in self.robot_aabb], dtype=float).reshape(n, 3)
+        # static obstacle AABBs in the root frame
+        oc = np.zeros((m, 3))
+        oh = np.zeros((m, 3))
+        for k, ((c, h), pose) in enumerate(zip(self.obst_aabb, self.obst_poses, strict=True)):
+            oc[k] = pose[:3, :3] @ c + pose[:3, 3]
+            oh[k] = np.abs(pose[:3, :3]) @ h
+        self._oc, self._oh = oc, oh
+        self._blocks = {
+            k: _OctreeBlocks(ob, self.obst_poses[k], self.obst_margin[k])
+            for k, ob in enumerate(self.obstacles)
+            if is_octree(ob)
+        }
+        # every checked pair as (a, b) indices into the stacked boxes (robot geoms, then obstacles)
+        a = [i for i, _ in self.scene_pairs] + [i for i, _ in self.self_pairs]
+        b = [n + k for _, k in self.scene_pairs] + [j for _, j in self.self_pairs]
+        self._pa = np.array(a, dtype=np.int64)
+        self._pb = np.array(b, dtype=np.int64)
+        self._pmargin = np.array(
+            [self.obst_margin[k] for _, k in self.scene_pairs] + [self.self_margin] * len(self.self_pairs), dtype=float
+        )
+        self._n_scene = len(self.scene_pairs)
+        # the broad phase tests the full box-by-box matrix (cheaper in numpy than gathering the
+        # pairs); unchecked entries get a threshold of -inf, the pair id is looked up from the
+        # entry (the pair order: scene pairs first, then self pairs)
+        total = n + m
+        self._threshold = np.full((n, total), -np.inf)
+        self._pair_of = np.full(n * total, -1, dtype=np.int64)
+        for p, (i, j) in enumerate(zip(a, b, strict=True)):
+            self._threshold[i, j] = self._pmargin[p] + AABB_SLACK
+            self._pair_of[i * total + j] = p
+        self._pair_obj = [(self.robot_objs[i], self.obst_objs[k]) for i, k in self.scene_pairs] + [
+            (self.robot_objs[i], self.robot_objs[j]) for i, j in self.self_pairs
+        ]
+        self._pair_octree = [k if k in self._blocks else -1 for _, k in self.scene_pairs] + [-1] * len(
+            self.self_pairs
+        )
+        self._scene_geoms = np.array([i for i, _ in self.scene_pairs], dtype=np.int64)
+        self._joint_buf = np.zeros((len(joints), 4, 4))
+        if 0 in slot:
+            self._joint_buf[slot[0]] = np.eye(4)  # the root frame itself
+        self._rc1 = np.concatenate((self._rc, np.ones((n, 1))), axis=1)[:, :, None]  # (n, 4, 1)
+        self._rh1 = self._rh[:, :, None]  # (n, 3, 1)
+        # box buffers, axis first (numpy is slow along a short last axis): robot columns are
+        # rewritten per check, obstacle columns are static
+        self._c = np.concatenate((np.zeros((n, 3)), oc)).T.copy()
+        self._h = np.concatenate((np.zeros((n, 3)), oh)).T.copy()
+
+    # -- placements and boxes
+    def placements(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+        """(n_geoms, 4, 4) root-frame placements of every robot geometry at ``q`` (displaced by
+        ``base``)."""
+        pin.forwardKinematics(self.model, self.data, self.robot.full_configuration(q))
+        buf, omi = self._joint_buf, self.data.oMi
+        for k, j in self._joint_slots:
+            buf[k] = omi[j].homogeneous
+        g = buf[self._geom_slot] @ self._offsets
+        return g if base is None else np.asarray(base, dtype=float) @ g
+
+    def boxes(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Root-frame AABBs (centres, half extents; (3, boxes), axis first) of the robot
+        geometries placed at ``g``, followed by the obstacles' (buffers reused by the next call)."""
+        n = self.n_robot
+        self._c[:, :n] = np.matmul(g[:, :3, :], self._rc1)[:, :, 0].T
+        self._h[:, :n] = np.matmul(np.abs(g[:, :3, :3]), self._rh1)[:, :, 0].T
+        return self._c, self._h
+
+    def candidates(self, c: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """Ids of the checked pairs whose AABBs, grown by the pair's margin, overlap."""
+        n = self.n_robot
+        d = np.abs(c[:, :n, None] - c[:, None, :]) - h[:, :n, None] - h[:, None, :]
+        gap = np.maximum(np.maximum(d[0], d[1]), d[2])
+        return self._pair_of[np.flatnonzero(gap <= self._threshold)]
+
+    def _place(self, i: int, g: np.ndarray) -> None:
+        obj = self.robot_objs[i]
+        obj.setRotation(g[i, :3, :3])
+        obj.setTranslation(g[i, :3, 3])
+
+    # -- queries
+    def in_collision(self, q: np.ndarray, base: np.ndarray | None = None) -> bool:
+        """True when ``q`` (robot root displaced by ``base``) violates any pair's margin."""
+        g = self.placements(q, base)
+        c, h = self.boxes(g)
+        cand = self.candidates(c, h)
+        if not cand.size:
+            return False
+        placed: set[int] = set()
+        pa, pb, n_scene = self._pa, self._pb, self._n_scene
+        for p in cand.tolist():
+            k = self._pair_octree[p]
+            i = int(pa[p])
+            if k >= 0 and not self._blocks[k].near(c[:, i], h[:, i], self._pmargin[p]):
+                continue
+            if i not in placed:
+                self._place(i, g)
+                placed.add(i)
+            if p >= n_scene:
+                j = int(pb[p])
+                if j not in placed:
+                    self._place(j, g)
+                    placed.add(j)
+            a, b = self._pair_obj[p]
+            if self.closer_than(a, b, self._pmargin[p]):
+                return True
+        return False
+
+    def clearance(self, q: np.ndarray, robot_geoms: set[int] | None = None) -> float:
+        """Minimum fcl distance between the robot (or ``robot_geoms``) and the obstacles: the
+        pairs in increasing order of their AABB distance, which bounds the exact one from below."""
+        if not self._n_scene:
+            return math.inf
+        g = self.placements(q)
+        c, h = self.boxes(g)
+        pa, pb = self._pa[: self._n_scene], self._pb[: self._n_scene]
+        gap = np.maximum(np.abs(c[:, pa] - c[:, pb]) - h[:, pa] - h[:, pb], 0.0)
+        lower = np.sqrt((gap * gap).sum(axis=0))
+        if robot_geoms is not None:
+            keep = np.isin(self._scene_geoms, np.fromiter(robot_geoms, dtype=np.int64))
+            lower = np.where(keep, lower, np.inf)
+        best = math.inf
+        placed: set[int] = set()
+        for p in np.argsort(lower, kind="stable").tolist():
+            if not lower[p] < best:  # also stops at the excluded pairs (inf)
+                break
+            i = int(pa[p])
+            if i not in placed:
+                self._place(i, g)
+                placed.add(i)
+            best = min(best, self.distance(*self._pair_obj[p]))
+        return best
