@@ -44,6 +44,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from ._fcl_kernels import broadphase, grid_near
 from .errors import OptionsError
 from .robot import RobotModel
 from .scene import Obstacle
@@ -169,6 +170,25 @@ def robot_shape(gobj: pin.GeometryObject) -> tuple[object, tuple[np.ndarray, np.
     )
 
 
+def grown_shape(gobj: pin.GeometryObject, pad: float) -> object | None:
+    """An fcl primitive containing every point within ``pad`` of robot geometry ``gobj`` (its
+    Minkowski sum with a ball of radius ``pad``): box and cylinder grown by ``pad`` on every
+    side, sphere and capsule exactly; ``None`` for other shapes. A robot geometry whose grown
+    shape does not touch an object is at least ``pad`` from it."""
+    import fcl
+
+    g = gobj.geometry
+    if isinstance(g, coal.Box):
+        return fcl.Box(*(2.0 * np.asarray(g.halfSide, dtype=float) + 2.0 * pad))
+    if isinstance(g, coal.Sphere):
+        return fcl.Sphere(g.radius + pad)
+    if isinstance(g, coal.Cylinder):
+        return fcl.Cylinder(g.radius + pad, 2.0 * g.halfLength + 2.0 * pad)
+    if isinstance(g, coal.Capsule):
+        return fcl.Capsule(g.radius + pad, 2.0 * g.halfLength)
+    return None
+
+
 def obstacle_shape(ob: Obstacle, pad: float) -> tuple[object, tuple[np.ndarray, np.ndarray]]:
     """The fcl geometry of an obstacle (primitives inflated by ``pad``) and its local AABB."""
     import fcl
@@ -248,7 +268,8 @@ class FclPairLoop(_FclScene):
         self.gd = self.gm.createData()
         self.moving = sorted({i for i, _ in self.scene_pairs} | {k for p in self.self_pairs for k in p})
 
-    def _place(self, q: np.ndarray, base: np.ndarray | None = None) -> None:
+    def place(self, q: np.ndarray, base: np.ndarray | None = None) -> None:
+        """Set every checked robot object's transform for ``q`` (root displaced by ``base``)."""
         pin.updateGeometryPlacements(self.model, self.data, self.gm, self.gd, self.robot.full_configuration(q))
         fcl = self._fcl
         lift = None if base is None else pin.SE3(base[:3, :3], base[:3, 3])
@@ -258,7 +279,7 @@ class FclPairLoop(_FclScene):
 
     def in_collision(self, q: np.ndarray, base: np.ndarray | None = None) -> bool:
         """True when ``q`` (robot root displaced by ``base``) violates any pair's margin."""
-        self._place(q, base)
+        self.place(q, base)
         r, o = self.robot_objs, self.obst_objs
         for i, k in self.scene_pairs:
             if self.closer_than(r[i], o[k], self.obst_margin[k]):
@@ -267,7 +288,7 @@ class FclPairLoop(_FclScene):
 
     def clearance(self, q: np.ndarray, robot_geoms: set[int] | None = None) -> float:
         """Minimum fcl distance between the robot (or ``robot_geoms``) and the obstacles."""
-        self._place(q)
+        self.place(q)
         best = math.inf
         for i, k in self.scene_pairs:
             if robot_geoms is None or i in robot_geoms:
@@ -309,20 +330,14 @@ class _OctreeBlocks:
                     grid[k[:, 0], k[:, 1], k[:, 2]] = True
         self.grid = grid
         inv = np.linalg.inv(pose_root)
-        self.rot, self.pos = inv[:3, :3], inv[:3, 3]
-        self.abs_rot = np.abs(self.rot)
+        self.rot, self.pos = np.ascontiguousarray(inv[:3, :3]), np.ascontiguousarray(inv[:3, 3])
+        self.origin = np.ascontiguousarray(self.origin, dtype=float)
 
     def near(self, centre: np.ndarray, half: np.ndarray, margin: float) -> bool:
         """True when the root-frame box (``centre``, ``half``) grown by ``margin`` meets an
         occupied block."""
-        c = self.rot @ centre + self.pos
-        h = self.abs_rot @ half + (margin + AABB_SLACK)
-        lo = np.floor((c - h - self.origin) / self.block).astype(np.int64)
-        hi = np.floor((c + h - self.origin) / self.block).astype(np.int64)
-        if np.any(hi < 0) or np.any(lo >= self.shape):
-            return False
-        lo, hi = np.maximum(lo, 0), np.minimum(hi, self.shape - 1)
-        return bool(self.grid[lo[0] : hi[0] + 1, lo[1] : hi[1] + 1, lo[2] : hi[2] + 1].any())
+        return bool(grid_near(self.grid, self.origin, self.block, self.rot, self.pos, centre, half,
+                              margin + AABB_SLACK))
 
 
 class FclBroadphase(_FclScene):
@@ -362,15 +377,7 @@ class FclBroadphase(_FclScene):
             [self.obst_margin[k] for _, k in self.scene_pairs] + [self.self_margin] * len(self.self_pairs), dtype=float
         )
         self._n_scene = len(self.scene_pairs)
-        # the broad phase tests the full box-by-box matrix (cheaper in numpy than gathering the
-        # pairs); unchecked entries get a threshold of -inf, the pair id is looked up from the
-        # entry (the pair order: scene pairs first, then self pairs)
-        total = n + m
-        self._threshold = np.full((n, total), -np.inf)
-        self._pair_of = np.full(n * total, -1, dtype=np.int64)
-        for p, (i, j) in enumerate(zip(a, b, strict=True)):
-            self._threshold[i, j] = self._pmargin[p] + AABB_SLACK
-            self._pair_of[i * total + j] = p
+        self._grow = self._pmargin + AABB_SLACK
         self._pair_obj = [(self.robot_objs[i], self.obst_objs[k]) for i, k in self.scene_pairs] + [
             (self.robot_objs[i], self.robot_objs[j]) for i, j in self.self_pairs
         ]
@@ -381,38 +388,50 @@ class FclBroadphase(_FclScene):
         self._joint_buf = np.zeros((len(joints), 4, 4))
         if 0 in slot:
             self._joint_buf[slot[0]] = np.eye(4)  # the root frame itself
-        self._rc1 = np.concatenate((self._rc, np.ones((n, 1))), axis=1)[:, :, None]  # (n, 4, 1)
-        self._rh1 = self._rh[:, :, None]  # (n, 3, 1)
-        # box buffers, axis first (numpy is slow along a short last axis): robot columns are
-        # rewritten per check, obstacle columns are static
-        self._c = np.concatenate((np.zeros((n, 3)), oc)).T.copy()
-        self._h = np.concatenate((np.zeros((n, 3)), oh)).T.copy()
+        self._identity = np.eye(4)
+        # kernel outputs: placements, boxes (robot rows rewritten per check, obstacle rows
+        # static), candidate pair ids
+        self._g = np.zeros((n, 4, 4))
+        self._c = np.concatenate((np.zeros((n, 3)), oc))
+        self._h = np.concatenate((np.zeros((n, 3)), oh))
+        self._rot = np.zeros((n + m, 3, 3))  # oriented boxes: axes (robot rows per check) ...
+        for k, pose in enumerate(self.obst_poses):
+            self._rot[n + k] = pose[:3, :3]
+        self._half = np.concatenate((self._rh, np.array([h for _, h in self.obst_aabb], dtype=float).reshape(m, 3)))
+        self._cand = np.zeros(len(a), dtype=np.int64)
+        # margin pairs: a robot geometry grown by the margin that misses the other object is at
+        # least the margin away (one cheap collision test instead of fcl's distance, which costs
+        # milliseconds against an octree)
+        fcl = self._fcl
+        self._grown: dict[float, list[Any]] = {}
+        for margin in {float(v) for v in self._pmargin if v > 0.0}:
+            shapes = [grown_shape(gobj, margin) for gobj in objs]
+            self._grown[margin] = [None if s is None else fcl.CollisionObject(s) for s in shapes]
 
     # -- placements and boxes
-    def placements(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
-        """(n_geoms, 4, 4) root-frame placements of every robot geometry at ``q`` (displaced by
-        ``base``)."""
+    def _joint_placements(self, q: np.ndarray) -> np.ndarray:
         pin.forwardKinematics(self.model, self.data, self.robot.full_configuration(q))
         buf, omi = self._joint_buf, self.data.oMi
         for k, j in self._joint_slots:
             buf[k] = omi[j].homogeneous
-        g = buf[self._geom_slot] @ self._offsets
-        return g if base is None else np.asarray(base, dtype=float) @ g
+        return buf
 
-    def boxes(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Root-frame AABBs (centres, half extents; (3, boxes), axis first) of the robot
-        geometries placed at ``g``, followed by the obstacles' (buffers reused by the next call)."""
-        n = self.n_robot
-        self._c[:, :n] = np.matmul(g[:, :3, :], self._rc1)[:, :, 0].T
-        self._h[:, :n] = np.matmul(np.abs(g[:, :3, :3]), self._rh1)[:, :, 0].T
-        return self._c, self._h
+    def broadphase(self, q: np.ndarray, base: np.ndarray | None = None) -> int:
+        """Place and box every robot geometry at ``q`` (root displaced by ``base``) and collect
+        the candidate pairs (see :func:`ahmp_ompl._fcl_kernels.broadphase`); returns their
+        number (ids in ``self._cand``)."""
+        return int(broadphase(
+            self._joint_placements(q), self._geom_slot, self._offsets,
+            self._identity if base is None else np.ascontiguousarray(base, dtype=float),
+            self._rc, self._rh, self._pa, self._pb, self._grow, self._g, self._c, self._h, self._rot, self._half,
+            self._cand,
+        ))
 
-    def candidates(self, c: np.ndarray, h: np.ndarray) -> np.ndarray:
-        """Ids of the checked pairs whose AABBs, grown by the pair's margin, overlap."""
-        n = self.n_robot
-        d = np.abs(c[:, :n, None] - c[:, None, :]) - h[:, :n, None] - h[:, None, :]
-        gap = np.maximum(np.maximum(d[0], d[1]), d[2])
-        return self._pair_of[np.flatnonzero(gap <= self._threshold)]
+    def placements(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+        """(n_geoms, 4, 4) root-frame placements of every robot geometry at ``q`` (displaced by
+        ``base``)."""
+        self.broadphase(q, base)
+        return self._g.copy()
 
     def _place(self, i: int, g: np.ndarray) -> None:
         obj = self.robot_objs[i]
@@ -422,17 +441,20 @@ class FclBroadphase(_FclScene):
     # -- queries
     def in_collision(self, q: np.ndarray, base: np.ndarray | None = None) -> bool:
         """True when ``q`` (robot root displaced by ``base``) violates any pair's margin."""
-        g = self.placements(q, base)
-        c, h = self.boxes(g)
-        cand = self.candidates(c, h)
-        if not cand.size:
+        count = self.broadphase(q, base)
+        if not count:
             return False
+        g, c, h = self._g, self._c, self._h
         placed: set[int] = set()
         pa, pb, n_scene = self._pa, self._pb, self._n_scene
-        for p in cand.tolist():
+        fcl, req = self._fcl, self.req
+        margins: list[tuple[int, int]] = []
+        # first pass: plain collision tests (cheap, and most colliding states end here); the
+        # margin tests of the pairs that do not collide come after
+        for p in self._cand[:count].tolist():
             k = self._pair_octree[p]
             i = int(pa[p])
-            if k >= 0 and not self._blocks[k].near(c[:, i], h[:, i], self._pmargin[p]):
+            if k >= 0 and not self._blocks[k].near(c[i], h[i], self._pmargin[p]):
                 continue
             if i not in placed:
                 self._place(i, g)
@@ -443,20 +465,37 @@ class FclBroadphase(_FclScene):
                     self._place(j, g)
                     placed.add(j)
             a, b = self._pair_obj[p]
-            if self.closer_than(a, b, self._pmargin[p]):
+            if fcl.collide(a, b, req, fcl.CollisionResult()):
                 return True
-        return False
+            if self._pmargin[p] > 0.0:
+                margins.append((p, i))
+        margins.sort(key=lambda m: self._pair_octree[m[0]] >= 0)  # octree distances cost most: last
+        return any(self._within_margin(p, i, g) for p, i in margins)
+
+    def _within_margin(self, p: int, i: int, g: np.ndarray) -> bool:
+        """Pair ``p`` (robot geometry ``i`` first, both placed, not colliding) is closer than its
+        margin."""
+        fcl = self._fcl
+        a, b = self._pair_obj[p]
+        margin = float(self._pmargin[p])
+        grown = self._grown[margin][i]
+        if grown is not None:
+            grown.setRotation(g[i, :3, :3])
+            grown.setTranslation(g[i, :3, 3])
+            if not fcl.collide(grown, b, self.req, fcl.CollisionResult()):
+                return False
+        return fcl.distance(a, b, self.dreq, fcl.DistanceResult()) < margin
 
     def clearance(self, q: np.ndarray, robot_geoms: set[int] | None = None) -> float:
         """Minimum fcl distance between the robot (or ``robot_geoms``) and the obstacles: the
         pairs in increasing order of their AABB distance, which bounds the exact one from below."""
         if not self._n_scene:
             return math.inf
-        g = self.placements(q)
-        c, h = self.boxes(g)
+        self.broadphase(q)
+        g, c, h = self._g, self._c, self._h
         pa, pb = self._pa[: self._n_scene], self._pb[: self._n_scene]
-        gap = np.maximum(np.abs(c[:, pa] - c[:, pb]) - h[:, pa] - h[:, pb], 0.0)
-        lower = np.sqrt((gap * gap).sum(axis=0))
+        gap = np.maximum(np.abs(c[pa] - c[pb]) - h[pa] - h[pb], 0.0)
+        lower = np.sqrt(np.einsum("pi,pi->p", gap, gap))
         if robot_geoms is not None:
             keep = np.isin(self._scene_geoms, np.fromiter(robot_geoms, dtype=np.int64))
             lower = np.where(keep, lower, np.inf)

@@ -1,39 +1,45 @@
 #!/usr/bin/env python
-"""Benchmark collision checking through OMPL and OMPL PRM roadmap construction on the UVMS tank.
+"""Benchmark collision checking on the UVMS: per check for the three checkers side by side, through
+OMPL, and OMPL PRM roadmap construction.
 
-Everything is measured in one process, on the shipped UVMS (``urdf/uvms.urdf`` with its SRDF) in
-the shipped test tank (``urdf/scenes/tank.yaml``), with the CLI's default motion resolution.
+Everything is measured in one process, on the shipped UVMS (``urdf/uvms.urdf`` with its SRDF, the
+default 5 mm obstacle and self margins) with the CLI's default motion resolution.
 
-1. Validity checks per second through OMPL, for three checkers on identical
-   ``ob.SpaceInformation`` objects (same ``RealVectorStateSpace``, bounds and resolution):
-   (a) the coal backend (``PlanningContext``'s callback, the default),
-   (b) the python-fcl backend, (c) a do-nothing Python callback (``lambda s: True``).
+1. Per check, side by side: for each scene, the same seeded uniform configurations, split by
+   verdict into free and colliding ones, each checked in turn by
+   (a) coal (``CollisionChecker``, the default backend),
+   (b) python-fcl with the broad phase (``CollisionChecker(backend="fcl")``,
+       :class:`ahmp_ompl.collision_fcl.FclBroadphase`),
+   (c) python-fcl's per-pair loop (:class:`ahmp_ompl.collision_fcl.FclPairLoop`, the previous
+       fcl backend, kept as the reference), and
+   (d) a lower bound on a backend built on fcl's ``DynamicAABBTreeCollisionManager`` (the only
+       manager python-fcl binds): every robot object placed, the robot manager updated and
+       collided with the obstacle manager; no self pairs, no margins, so it costs less than any
+       complete manager-based check would.
+   Each state is checked ``TIMING_REPEATS`` times by each checker in turn and the fastest call
+   kept (``time.perf_counter_ns``; a call preempted by another process does not count); the
+   tables give mean / median / p95 us over the states and the ratios of means and of medians. ``clearance()`` (distance to the obstacles) is timed
+   the same way on free states. Scenes: the tank (``urdf/scenes/tank.yaml``, 7 primitive
+   obstacles) and a point-cloud map of it (``scripts/make_tank_cloud.py``'s sonar-like cloud of
+   the tank's surfaces at its defaults, 2 cm octree cells, no primitives).
 
-   * ``isValid``: ``si.isValid(state)`` over ``--states`` states pre-sampled uniformly with the
-     space's sampler (best of ``REPEATS`` passes; fcl gets one pass on a quarter of them).
-   * ``PRM``: ``og.PRM(si).growRoadmapPtc(ptc)`` for ``--prm-time`` seconds; rate = validity
-     checks made (state samples and motion-check interpolation points) per second of growth.
-     The do-nothing callback counts its calls here (``n[0] += 1; return True``); it accepts every
-     motion, so its roadmap differs, but the rate is the callback's cost through OMPL's C++ loop.
-
-   Targets (issue 2): coal >= 10 % of the do-nothing rate (and about 60k checks/s) and >= 2x fcl.
-
-2. A per-check cost breakdown of the coal callback (state conversion, ``full_configuration``,
-   ``pin.computeCollisions`` with the broad-phase manager and with the plain pair list).
+2. Validity checks per second through OMPL, for coal, python-fcl (broad phase) and a do-nothing
+   Python callback on identical ``ob.SpaceInformation`` objects in the tank: ``si.isValid`` over
+   ``--states`` pre-sampled states (best of ``REPEATS`` passes) and ``og.PRM(si).growRoadmapPtc``
+   for ``--prm-time`` seconds (checks made per second of growth), and a per-check cost
+   breakdown of the coal callback.
 
 3. OMPL PRM roadmap construction with the coal backend: one ``og.PRM(si)`` grown with
    ``growRoadmapPtc`` under ``ob.PlannerTerminationCondition(lambda: prm.milestoneCount() >= N)``
-   for N = 1k, 5k, 10k, 30k milestones (``--quick``: 1k and 5k). Growth is uniform sampling plus
-   connection to the k nearest milestones, so growing one roadmap through the targets gives the
-   from-scratch time of each N; the table gives that cumulative time, the edges and the validity
-   checks. Target: 30k milestones in < 30 s.
+   for N = 1k, 5k, 10k, 30k milestones (``--quick``: 1k and 5k; ``--checks-only``: none).
 
-Usage: python scripts/bench_collision.py [--quick] [--seed 0] [--states 20000] [--prm-time 2]
+Usage: python scripts/bench_collision.py [--quick | --checks-only] [--seed 0] [--per-check 2000]
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import sys
@@ -46,12 +52,17 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from ahmp_ompl.collision import CollisionOptions
+from ahmp_ompl.collision import CollisionChecker, CollisionOptions
+from ahmp_ompl.collision_fcl import FclPairLoop
+from ahmp_ompl.octomap import pose_from_xyz_quat
 from ahmp_ompl.resources import data_dir
 from ahmp_ompl.robot import RobotModel
 from ahmp_ompl.scene import Scene
 from ahmp_ompl.space import PlanningContext, seed_ompl
 from ahmp_ompl.srdf import read_group_state
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from make_tank_cloud import DEFAULT_SENSOR, make_cloud  # noqa: E402
 
 #: Passes over the pre-sampled states for the ``isValid`` rate (best pass kept: least noise).
 REPEATS = 3
@@ -65,6 +76,160 @@ TARGET_RATIO_NOOP = 0.10
 TARGET_ABS_RATE = 60_000.0
 TARGET_RATIO_FCL = 2.0
 TARGET_30K_S = 30.0
+#: Per-check section: uniform draws per scene (split into free and colliding by coal's verdict),
+#: and at most this many of each kind timed per checker (the map scene's fcl loop: fewer, its
+#: octree distances cost milliseconds).
+PER_CHECK_DRAWS = 6_000
+MAP_LOOP_STATES = 50
+#: Calls per state and checker; the fastest is kept (see ``_timed``).
+TIMING_REPEATS = 3
+#: Free states whose clearance is timed (per scene; the map's octree distances are slow).
+CLEARANCE_STATES = {"tank": 500, "map": 30}
+#: Map scene: octree cell size (m), as in scripts/make_tank_cloud.py's scene YAML.
+MAP_RESOLUTION = 0.02
+
+
+class ManagerLowerBound:
+    """A lower bound on an fcl check built on ``DynamicAABBTreeCollisionManager``: every robot
+    object placed (as fcl needs before its manager can answer), the robot manager updated and
+    collided with the obstacle manager (first hit ends it). No self pairs and no margins."""
+
+    def __init__(self, loop: FclPairLoop) -> None:
+        import fcl
+
+        self._fcl, self.loop = fcl, loop
+        self.obstacles = fcl.DynamicAABBTreeCollisionManager()
+        self.obstacles.octree_as_geometry_collide = True
+        self.obstacles.registerObjects(loop.obst_objs)
+        self.obstacles.setup()
+        self.robot = fcl.DynamicAABBTreeCollisionManager()
+        self.robot.octree_as_geometry_collide = True
+        self.robot.registerObjects([loop.robot_objs[i] for i in sorted({i for i, _ in loop.scene_pairs})])
+        self.robot.setup()
+        self.req = fcl.CollisionRequest()
+
+    def _hit(self, a: object, b: object, data: list[bool]) -> bool:
+        fcl = self._fcl
+        if fcl.collide(a, b, self.req, fcl.CollisionResult()):
+            data[0] = True
+        return data[0]
+
+    def in_collision(self, q: np.ndarray) -> bool:
+        self.loop.place(q)
+        self.robot.update()
+        data = [False]
+        self.robot.collide(self.obstacles, data, self._hit)
+        return data[0]
+
+
+def _map_scene(tank: Scene) -> Scene:
+    """The tank as a sonar-like point cloud (make_tank_cloud.py defaults), octree cells only."""
+    pts = make_cloud(tank, sensor=pose_from_xyz_quat(DEFAULT_SENSOR), seed=0)
+    scene = Scene(name="tank_cloud")
+    scene.add_map("cloud", pts, resolution=MAP_RESOLUTION)
+    return scene
+
+
+def _stats(us: Sequence[float]) -> tuple[float, float, float]:
+    a = np.asarray(us, dtype=float)
+    return float(a.mean()), float(np.median(a)), float(np.percentile(a, 95))
+
+
+def _timed(fn: Callable[[np.ndarray], object], q: np.ndarray) -> float:
+    """Best of TIMING_REPEATS calls on ``q`` (us): a call preempted by another process on the
+    shared cores does not count."""
+    best = math.inf
+    for _ in range(TIMING_REPEATS):
+        t0 = time.perf_counter_ns()
+        fn(q)
+        best = min(best, (time.perf_counter_ns() - t0) / 1e3)
+    return best
+
+
+def _per_check(robot: RobotModel, scene: Scene, home: np.ndarray, n: int, seed: int,
+               loop_states: int | None, clearance_states: int) -> dict[str, object]:
+    """Time the checkers on the same free and colliding states, in turns."""
+    srdf = data_dir() / "uvms.srdf"
+    coal_c = CollisionChecker(robot, scene, CollisionOptions(srdf=srdf), reference=home)
+    fcl_c = CollisionChecker(robot, scene, CollisionOptions(backend="fcl", srdf=srdf), reference=home)
+    loop = FclPairLoop(fcl_c)
+    manager = ManagerLowerBound(loop)
+    qs = np.random.default_rng(seed).uniform(robot.lower, robot.upper, size=(PER_CHECK_DRAWS, robot.dof))
+    verdict = np.array([coal_c.in_collision(q) for q in qs])
+    checkers: dict[str, Callable[[np.ndarray], object]] = {
+        "coal": coal_c.in_collision,
+        "fcl": fcl_c.in_collision,
+        "loop": loop.in_collision,
+        "manager": manager.in_collision,
+    }
+    for q in qs[:20]:  # warm-up
+        for fn in checkers.values():
+            fn(q)
+    out: dict[str, object] = {"pairs": (len(coal_c.scene_pairs), len(coal_c.self_pairs)),
+                              "collide_frac": float(verdict.mean())}
+    agree = {"fcl": 0, "loop": 0}
+    for kind, mask in (("free", ~verdict), ("colliding", verdict)):
+        states = qs[mask][:n]
+        times: dict[str, list[float]] = {k: [] for k in checkers}
+        for k, q in enumerate(states):
+            for name, fn in checkers.items():
+                if name == "loop" and loop_states is not None and k >= loop_states:
+                    continue
+                times[name].append(_timed(fn, q))
+            agree["fcl"] += fcl_c.in_collision(q) == (kind == "colliding")
+            if loop_states is None or k < loop_states:
+                agree["loop"] += loop.in_collision(q) == (kind == "colliding")
+        out[kind] = {name: (_stats(t), len(t)) for name, t in times.items()}
+        out[f"n_{kind}"] = len(states)
+    out["agree"] = agree
+    free = qs[~verdict][:clearance_states]
+    clear: dict[str, list[float]] = {"coal": [], "fcl": [], "loop": []}
+    fns: dict[str, Callable[[np.ndarray], object]] = {
+        "coal": coal_c.clearance, "fcl": fcl_c.clearance, "loop": loop.clearance}
+    for q in free:
+        for name, fn in fns.items():
+            clear[name].append(_timed(fn, q))
+    out["clearance"] = {name: (_stats(t), len(t)) for name, t in clear.items()}
+    return out
+
+
+def _print_per_check(label: str, res: dict[str, object]) -> None:
+    pairs = res["pairs"]
+    assert isinstance(pairs, tuple)
+    print(f"**{label}**: {pairs[0]} robot-obstacle + {pairs[1]} self pairs, "
+          f"{res['collide_frac']:.0%} of uniform states colliding (coal).\n")
+    print("| states | checker | n | mean us | median us | p95 us | mean / coal | median / coal |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|")
+    names = {"coal": "(a) coal", "fcl": "(b) fcl broad phase", "loop": "(c) fcl per-pair loop",
+             "manager": "(d) fcl manager, lower bound"}
+    for kind in ("free", "colliding"):
+        rows = res[kind]
+        assert isinstance(rows, dict)
+        (cm, cmed, _), _ = rows["coal"]
+        for name in ("coal", "fcl", "loop", "manager"):
+            (m, med, p95), cnt = rows[name]
+            print(f"| {kind} | {names[name]} | {cnt:,} | {m:.1f} | {med:.1f} | {p95:.1f} | "
+                  f"{m / cm:.1f}x | {med / cmed:.1f}x |")
+    clear = res["clearance"]
+    assert isinstance(clear, dict)
+    (cm, cmed, _), _ = clear["coal"]
+    for name in ("coal", "fcl", "loop"):
+        (m, med, p95), cnt = clear[name]
+        print(f"| free, clearance() | {names[name]} | {cnt:,} | {m:.1f} | {med:.1f} | {p95:.1f} | "
+              f"{m / cm:.1f}x | {med / cmed:.1f}x |")
+    agree = res["agree"]
+    assert isinstance(agree, dict)
+    print(f"\nVerdicts equal to coal's: fcl broad phase {agree['fcl']:,}, loop {agree['loop']:,} "
+          f"(of the states each checked).\n")
+    for kind in ("free", "colliding"):
+        rows = res[kind]
+        assert isinstance(rows, dict)
+        (fm, fmed, _), _ = rows["fcl"]
+        (lm, lmed, _), _ = rows["loop"]
+        (mm, mmed, _), _ = rows["manager"]
+        print(f"- {kind}: loop / broad phase {lm / fm:.1f}x (means), {lmed / fmed:.1f}x (medians); "
+              f"manager lower bound / broad phase {mm / fm:.1f}x (means), {mmed / fmed:.1f}x (medians)")
+    print()
 
 
 def _contexts() -> tuple[PlanningContext, PlanningContext, RobotModel, np.ndarray]:
@@ -234,6 +399,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmark and print the tables (markdown)."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="roadmaps of 1k and 5k milestones only")
+    ap.add_argument("--checks-only", action="store_true", help="only the per-check tables (section 1)")
+    ap.add_argument("--per-check", type=int, default=2000,
+                    help="free and colliding states timed per checker and scene (default 2000)")
     ap.add_argument(
         "--validator",
         choices=("batched", "ompl"),
@@ -252,7 +420,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     ou.setLogLevel(ou.LOG_WARN)
     seed_ompl(args.seed)
 
-    coal_ctx, fcl_ctx, robot, _home = _contexts()
+    coal_ctx, fcl_ctx, robot, home = _contexts()
+    tank = coal_ctx.scene
+    t0 = time.perf_counter()
+    map_scene = _map_scene(tank)
+    per_check = {
+        "tank": _per_check(robot, tank, home, args.per_check, args.seed, None, CLEARANCE_STATES["tank"]),
+        "map": _per_check(robot, map_scene, home, args.per_check, args.seed, MAP_LOOP_STATES,
+                          CLEARANCE_STATES["map"]),
+    }
+    cmd = "python scripts/bench_collision.py" + (" --checks-only" if args.checks_only else (
+        " --quick" if args.quick else "")) + f" --seed {args.seed}" + (
+        f" --per-check {args.per_check}" if args.per_check != 2000 else "")
+    print(f"Command: `{cmd}`  ")
+    print(f"Machine: {_machine()}, load average {os.getloadavg()[0]:.1f}  ")
+    print(f"Per-check section: {time.perf_counter() - t0:.0f} s\n")
+    _print_per_check("Tank (7 primitive obstacles)", per_check["tank"])
+    occupancy = map_scene["cloud"].occupancy
+    _print_per_check(f"Tank as a point-cloud map ({occupancy.n_cells if occupancy else 0:,} cells of "
+                     f"{MAP_RESOLUTION} m)", per_check["map"])
+    if args.checks_only:
+        sys.stdout.flush()
+        return 0
     noop_si = _twin_si(coal_ctx, lambda s: True)
     calls = [0]
 
@@ -273,7 +462,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     rate = {
         "coal": _is_valid_rate(coal_ctx.si, states, REPEATS),
-        "fcl": _is_valid_rate(fcl_ctx.si, states[:n_fcl], 1),
+        "fcl": _is_valid_rate(fcl_ctx.si, states[:n_fcl], REPEATS),
         "noop": _is_valid_rate(noop_si, states, REPEATS),
     }
     prm = {
@@ -289,13 +478,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         roadmap = _roadmap_table(coal_ctx, targets)
 
-    cmd = (
-        "python scripts/bench_collision.py"
-        + (" --quick" if args.quick else "")
-        + f" --seed {args.seed}"
-    )
-    print(f"Command: `{cmd}`  ")
-    print(f"Machine: {_machine()}  ")
     print(
         f"Robot: {robot.urdf_path.name} ({robot.dof} joints), scene tank ({len(coal_ctx.scene)} obstacles), "
         f"{len(coal_ctx.checker.scene_pairs)} robot-obstacle + {len(coal_ctx.checker.self_pairs)} self pairs, "
@@ -308,7 +490,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print("|---|---:|---:|---:|---:|")
     label = {
         "coal": "(a) coal (default)",
-        "fcl": "(b) python-fcl",
+        "fcl": "(b) python-fcl (broad phase)",
         "noop": "(c) do-nothing callback",
     }
     for key in ("coal", "fcl", "noop"):

@@ -20,7 +20,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("robot", "scene"),
     ("srdf", "dofcost", "joint_limits"),
     ("selfcollision",),
-    ("collision_fcl",),
+    ("_fcl_kernels", "collision_fcl"),
     ("collision",),
     ("_fk_kernels", "certificate"),
     ("space", "ik", "wholebody_ik"),
