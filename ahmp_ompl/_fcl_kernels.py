@@ -120,6 +120,17 @@ def broadphase(joints: Any, geom_slot: Any, offsets: Any, base: Any, rc: Any, rh
 
 
 @numba.njit(cache=True, nogil=True)
+def broadphase_many(joints: Any, geom_slot: Any, offsets: Any, base: Any, rc: Any, rh: Any, pa: Any, pb: Any,
+                    grow: Any, g_out: Any, c_out: Any, h_out: Any, rot: Any, half: Any, cand_out: Any,
+                    counts: Any) -> None:
+    """:func:`broadphase` for K configurations at once (every array but the shared model ones
+    gets a leading axis of K; ``counts[k]`` is the number of candidates of configuration k)."""
+    for k in range(joints.shape[0]):
+        counts[k] = broadphase(joints[k], geom_slot, offsets, base, rc, rh, pa, pb, grow, g_out[k], c_out[k],
+                               h_out[k], rot[k], half, cand_out[k])
+
+
+@numba.njit(cache=True, nogil=True)
 def grid_near(grid: Any, origin: Any, block: float, rot: Any, pos: Any, centre: Any, half: Any, grow: float) -> bool:
     """True when the root-frame box (``centre``, ``half``) grown by ``grow`` meets an occupied
     block of ``grid`` (boolean, blocks of ``block`` m from ``origin`` in the map frame; ``rot``,

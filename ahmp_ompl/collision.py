@@ -9,10 +9,11 @@ motion checks.
   phase on every active pair; the pair filter is the same (the manager's callback skips object
   pairs that are not active collision pairs). Queries that need per-pair results
   (:meth:`CollisionChecker.colliding_pairs`, clearance) run on the plain pair list.
-* ``fcl``: python-fcl's narrow phase on the same pairs behind a vectorised AABB broad phase
-  (:mod:`ahmp_ompl.collision_fcl`: one forward-kinematics call, every pair's boxes tested at
-  once, only candidate pairs' objects placed, first hit ends the check). Slower; kept as an
-  independent second opinion (the trajectory verifier re-checks with the other backend).
+* ``fcl``: python-fcl's narrow phase on the same pairs behind a compiled box broad phase
+  (:mod:`ahmp_ompl.collision_fcl`: one forward-kinematics call, every pair's bounding boxes
+  tested in one numba call, only candidate pairs' objects placed, first hit ends the check).
+  Slower; kept as an independent second opinion (the trajectory verifier re-checks with the
+  other backend).
 
 Self-collision pairs follow :mod:`ahmp_ompl.selfcollision` (MoveIt Setup Assistant's matrix):
 adjacent links, pairs colliding in every sampled configuration (computed when no SRDF is given),
@@ -431,7 +432,9 @@ class CollisionChecker:
         order = _bisection_order(n)
         t = np.asarray(order, dtype=float) / n
         qs = q0[None, :] + t[:, None] * d[None, :]
-        if self.options.backend == "fcl" or not self.robot._simple:
+        if self.options.backend == "fcl":
+            return self._fcl_states_free(qs)
+        if not self.robot._simple:
             return all(not self.in_collision(q) for q in qs)
         fulls = np.repeat(self.robot._q_template[None, :], len(qs), axis=0)
         fulls[:, self.robot._plan_q_idx] = qs
@@ -505,7 +508,18 @@ class CollisionChecker:
         q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
         dist = float(np.linalg.norm(q1 - q0))
         n = max(1, math.ceil(dist / resolution), self.certified_count(dist))
+        if self.options.backend == "fcl":
+            self.sync()
+            qs = q0[None, :] + (q1 - q0)[None, :] * (np.arange(n + 1, dtype=float) / n)[:, None]
+            return self._fcl_states_free(qs)
         return all(not self.in_collision(q0 + (q1 - q0) * (k / n)) for k in range(n + 1))
+
+    def _fcl_states_free(self, qs: np.ndarray) -> bool:
+        """fcl: all of ``qs`` collision-free, checked in order by chunks (counts the states
+        checked)."""
+        bad = self._fcl.first_colliding(qs)
+        self.checks += len(qs) if bad is None else bad + 1
+        return bad is None
 
     def first_invalid_segment(self, path: np.ndarray, resolution: float) -> int | None:
         """Index ``i`` of the first segment path[i] → path[i+1] that collides, or ``None``.

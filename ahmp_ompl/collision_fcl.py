@@ -3,28 +3,31 @@ margins as the coal backend, narrow phase by python-fcl.
 
 Two implementations of one contract (``in_collision(q, base=None)``, ``clearance(q, geoms)``):
 
-* :class:`FclBroadphase` (what the ``fcl`` backend uses). One forward-kinematics call gives the
-  placements of every robot geometry (the moving joints' placements composed with the fixed
-  geometry offsets in one batched product); the world AABB of every robot geometry follows in
-  numpy. The broad phase is one vectorised test over all checked pairs at once: a robot-obstacle
-  pair (obstacle AABBs are built once per scene version) or an allowed self pair goes on to the
-  narrow phase only when the two AABBs, grown by the pair's margin, overlap on every axis (a
-  separation >= margin on one axis bounds the exact distance from below). An octree obstacle
-  adds a second filter: a coarse grid of the blocks that hold an occupied cell (grown by the
-  padding), so a link near the map's bounding box but far from its cells is not tested. Only the
-  fcl objects of the candidate pairs get their transforms, and the first colliding candidate
-  ends the check. ``clearance`` visits the pairs in increasing order of their AABB distance (a
-  lower bound of the exact one) and stops when the bound reaches the best distance found.
+* :class:`FclBroadphase` (what the ``fcl`` backend uses). Pinocchio's forward kinematics gives
+  the joint placements; one compiled call (:func:`ahmp_ompl._fcl_kernels.broadphase`) places
+  every robot geometry, boxes it (its local AABB carried by its placement: an oriented box) and
+  tests every checked pair: robot-obstacle pairs (obstacle boxes are built once per scene
+  version) and the allowed self pairs go on to the narrow phase only when neither their
+  root-frame AABBs nor a separating axis of their oriented boxes keep them the pair's margin
+  apart. An octree obstacle adds a third filter: the grid of its occupied cells grown by the
+  padding, so a link inside the map's bounding box but away from its cells is not tested. Only
+  the fcl objects of the candidate pairs get their transforms. Every candidate is first tested
+  for collision (the first hit ends the check); the margin tests follow, octrees last: a robot
+  geometry grown by the margin (:func:`grown_shape`, which contains every point within the
+  margin of it) that misses the other object is far enough (one collision test), and only
+  otherwise does fcl's distance decide (it costs milliseconds against an octree).
+  ``clearance`` visits the pairs in increasing order of their AABB distance (a lower bound of the
+  exact one) and stops when the bound reaches the best distance found.
 * :class:`FclPairLoop`: the previous implementation, kept as the reference the tests and the
   benchmark compare against: every robot object placed, then ``fcl.collide`` (and
   ``fcl.distance`` where a margin applies) on every pair in a Python loop.
 
 fcl's own broad phase (``fcl.DynamicAABBTreeCollisionManager``, the only manager python-fcl
-binds) was measured for the obstacles and is slower here: it needs every robot object placed
-before it can answer (placing is most of the cost of an fcl check from Python), one manager
-call per robot object, and its callbacks cannot tell which obstacle or which self pair they were
-given without a narrow-phase call, so margins and the allowed-pair filter cost extra Python calls
-(see ``scripts/bench_collision.py`` and docs/benchmarks.md for the figures).
+binds) is not used: it needs every robot object placed before it can answer (placing is most of
+an fcl check's cost from Python), its AABB test cannot grow boxes by a margin, and its Python
+callbacks are not told which obstacle or self pair they were given. A lower bound on a
+manager-based check (objects placed, robot manager against obstacle manager, no self pairs, no
+margins) is measured by ``scripts/bench_collision.py`` next to this broad phase (docs/benchmarks.md).
 
 Margins (the same as the coal backend, see :mod:`ahmp_ompl.collision`): primitive obstacles are
 inflated by the padding (a plain collision test); mesh and octree obstacles keep the padding by
@@ -44,7 +47,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from ._fcl_kernels import broadphase, grid_near
+from ._fcl_kernels import broadphase, broadphase_many, grid_near
 from .errors import OptionsError
 from .robot import RobotModel
 from .scene import Obstacle
@@ -52,6 +55,11 @@ from .scene import Obstacle
 #: Slack (m) added to every broad-phase test so that floating-point rounding of the AABBs can
 #: only send more pairs to the narrow phase, never fewer.
 AABB_SLACK = 1e-9
+
+#: Configurations per compiled broad-phase call in motion checks: a colliding motion usually
+#: fails on one of its first states (OMPL's order: the end state, then midpoints), so larger
+#: chunks would place states that are never needed.
+MOTION_CHUNK = 8
 
 #: Octree obstacles: the occupancy grid of the broad phase uses blocks of this many map cells
 #: per side (1: the cells themselves; fcl's octree distance costs milliseconds, so the tightest
@@ -442,16 +450,46 @@ class FclBroadphase(_FclScene):
     def in_collision(self, q: np.ndarray, base: np.ndarray | None = None) -> bool:
         """True when ``q`` (robot root displaced by ``base``) violates any pair's margin."""
         count = self.broadphase(q, base)
-        if not count:
-            return False
-        g, c, h = self._g, self._c, self._h
+        return bool(count) and self._narrow(self._cand[:count], self._g, self._c, self._h)
+
+    def first_colliding(self, qs: np.ndarray) -> int | None:
+        """Index of the first of the configurations ``qs`` (in the given order) that violates a
+        margin, ``None`` when all are free. Configurations go through the box kernel by chunks of
+        :data:`MOTION_CHUNK` (one compiled call per chunk)."""
+        qs = np.asarray(qs, dtype=float)
+        model, data, full = self.model, self.data, self.robot.full_configuration
+        for start in range(0, len(qs), MOTION_CHUNK):
+            chunk = qs[start : start + MOTION_CHUNK]
+            k_n = len(chunk)
+            joints = np.repeat(self._joint_buf[None], k_n, axis=0)
+            for k in range(k_n):
+                pin.forwardKinematics(model, data, full(chunk[k]))
+                omi = data.oMi
+                for slot, j in self._joint_slots:
+                    joints[k, slot] = omi[j].homogeneous
+            g = np.empty((k_n, self.n_robot, 4, 4))
+            c = np.repeat(self._c[None], k_n, axis=0)
+            h = np.repeat(self._h[None], k_n, axis=0)
+            rot = np.repeat(self._rot[None], k_n, axis=0)
+            cand = np.empty((k_n, len(self._pa)), dtype=np.int64)
+            counts = np.empty(k_n, dtype=np.int64)
+            broadphase_many(joints, self._geom_slot, self._offsets, self._identity, self._rc, self._rh, self._pa,
+                            self._pb, self._grow, g, c, h, rot, self._half, cand, counts)
+            for k in range(k_n):
+                if counts[k] and self._narrow(cand[k, : counts[k]], g[k], c[k], h[k]):
+                    return start + k
+        return None
+
+    def _narrow(self, cand: np.ndarray, g: np.ndarray, c: np.ndarray, h: np.ndarray) -> bool:
+        """The narrow phase of the candidate pairs ``cand`` at placements ``g`` (boxes ``c``,
+        ``h``): collision tests first, then the margin tests."""
         placed: set[int] = set()
         pa, pb, n_scene = self._pa, self._pb, self._n_scene
         fcl, req = self._fcl, self.req
         margins: list[tuple[int, int]] = []
         # first pass: plain collision tests (cheap, and most colliding states end here); the
         # margin tests of the pairs that do not collide come after
-        for p in self._cand[:count].tolist():
+        for p in cand.tolist():
             k = self._pair_octree[p]
             i = int(pa[p])
             if k >= 0 and not self._blocks[k].near(c[i], h[i], self._pmargin[p]):

@@ -85,6 +85,11 @@ MAP_LOOP_STATES = 50
 TIMING_REPEATS = 3
 #: Free states whose clearance is timed (per scene; the map's octree distances are slow).
 CLEARANCE_STATES = {"tank": 500, "map": 30}
+#: Motion rows: free straight motions from free states, joint steps ~ N(0, MOTION_SIGMA) rad,
+#: checked at the CLI's default resolution (raised to the certified step).
+MOTIONS = 200
+MOTION_SIGMA = 0.1
+MOTION_RESOLUTION = 0.02
 #: Map scene: octree cell size (m), as in scripts/make_tank_cloud.py's scene YAML.
 MAP_RESOLUTION = 0.02
 
@@ -190,7 +195,44 @@ def _per_check(robot: RobotModel, scene: Scene, home: np.ndarray, n: int, seed: 
         for name, fn in fns.items():
             clear[name].append(_timed(fn, q))
     out["clearance"] = {name: (_stats(t), len(t)) for name, t in clear.items()}
+    out["motions"] = _motions(coal_c, fcl_c, loop, qs[~verdict], seed, loop_states)
     return out
+
+
+def _motions(coal_c: CollisionChecker, fcl_c: CollisionChecker, loop: FclPairLoop, free: np.ndarray, seed: int,
+             loop_states: int | None) -> dict[str, object]:
+    """Free straight motions (every state checked, so the order does not matter), per motion:
+    ``segment_free`` of coal and of fcl (chunks through the box kernel), and fcl state by state
+    (the broad-phase ``in_collision`` per state, and the per-pair loop)."""
+    rng = np.random.default_rng(seed + 1)
+    robot = coal_c.robot
+    motions: list[tuple[np.ndarray, np.ndarray, int]] = []
+    for a in free:
+        b = np.clip(a + rng.normal(0.0, MOTION_SIGMA, robot.dof), robot.lower, robot.upper)
+        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / MOTION_RESOLUTION))
+        if coal_c.segment_free(a, b, n):
+            motions.append((a, b, max(n, coal_c.certified_count(float(np.linalg.norm(b - a))))))
+        if len(motions) >= MOTIONS:
+            break
+    fns: dict[str, Callable[[tuple[np.ndarray, np.ndarray, int]], object]] = {
+        "coal": lambda m: coal_c.segment_free(m[0], m[1], m[2]),
+        "fcl": lambda m: fcl_c.segment_free(m[0], m[1], m[2]),
+        "fcl_states": lambda m: all(not fcl_c.in_collision(q) for q in _states(m)),
+        "loop": lambda m: all(not loop.in_collision(q) for q in _states(m)),
+    }
+    times: dict[str, list[float]] = {k: [] for k in fns}
+    for k, m in enumerate(motions):
+        for name, fn in fns.items():
+            if name == "loop" and loop_states is not None and k >= loop_states // 10:
+                continue
+            times[name].append(_timed(fn, m))  # type: ignore[arg-type]
+    states = float(np.mean([m[2] for m in motions]))
+    return {"states": states, **{name: (_stats(t), len(t)) for name, t in times.items()}}
+
+
+def _states(m: tuple[np.ndarray, np.ndarray, int]) -> np.ndarray:
+    a, b, n = m
+    return a[None, :] + (b - a)[None, :] * (np.arange(1, n + 1, dtype=float) / n)[:, None]
 
 
 def _print_per_check(label: str, res: dict[str, object]) -> None:
@@ -217,6 +259,14 @@ def _print_per_check(label: str, res: dict[str, object]) -> None:
         (m, med, p95), cnt = clear[name]
         print(f"| free, clearance() | {names[name]} | {cnt:,} | {m:.1f} | {med:.1f} | {p95:.1f} | "
               f"{m / cm:.1f}x | {med / cmed:.1f}x |")
+    mot = res["motions"]
+    assert isinstance(mot, dict)
+    (cm, cmed, _), _ = mot["coal"]
+    mnames = {**names, "fcl": "(b) fcl broad phase, segment_free", "fcl_states": "(b') fcl broad phase, state by state"}
+    for name in ("coal", "fcl", "fcl_states", "loop"):
+        (m, med, p95), cnt = mot[name]
+        print(f"| free motion ({mot['states']:.0f} states) | {mnames[name]} | {cnt:,} | {m:.1f} | {med:.1f} | "
+              f"{p95:.1f} | {m / cm:.1f}x | {med / cmed:.1f}x |")
     agree = res["agree"]
     assert isinstance(agree, dict)
     print(f"\nVerdicts equal to coal's: fcl broad phase {agree['fcl']:,}, loop {agree['loop']:,} "

@@ -161,3 +161,55 @@ def test_fcl_broadphase_follows_scene_changes(uvms_robot: RobotModel, uvms_home:
     assert checker.in_collision(uvms_home)
     scene.remove("ball")
     assert not checker.in_collision(uvms_home)
+
+
+def test_broadphase_placements_and_boxes_match_pinocchio(
+    tank_checkers: tuple[CollisionChecker, CollisionChecker], uvms_robot: RobotModel
+) -> None:
+    """The kernel's geometry placements are pinocchio's (displaced by a base transform too), and
+    every geometry's box holds the fcl shape's own AABB corners."""
+    import pinocchio as pin
+
+    _, fcl_c = tank_checkers
+    bp = fcl_c._fcl
+    assert isinstance(bp, FclBroadphase)
+    gm, data = uvms_robot.collision_model, uvms_robot.model.createData()
+    gd = gm.createData()
+    rng = np.random.default_rng(25)
+    base = np.eye(4)
+    base[:3, :3] = pin.rpy.rpyToMatrix(0.1, -0.2, 0.3)
+    base[:3, 3] = [0.1, -0.05, 0.2]
+    for q in rng.uniform(uvms_robot.lower, uvms_robot.upper, size=(50, uvms_robot.dof)):
+        pin.updateGeometryPlacements(uvms_robot.model, data, gm, gd, uvms_robot.full_configuration(q))
+        want = np.array([m.homogeneous for m in gd.oMg])
+        assert np.allclose(bp.placements(q), want, atol=1e-12)
+        assert np.allclose(bp.placements(q, base), base @ want, atol=1e-12)
+        bp.broadphase(q)
+        for i, gobj in enumerate(gm.geometryObjects):
+            geo = gobj.geometry
+            geo.computeLocalAABB()
+            lo, hi = np.asarray(geo.aabb_local.min_), np.asarray(geo.aabb_local.max_)
+            corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            world = corners @ want[i, :3, :3].T + want[i, :3, 3]
+            assert np.all(np.abs(world - bp._c[i]) <= bp._h[i] + 1e-9)
+
+
+def test_motion_checks_by_chunks_find_the_first_colliding_state(
+    tank_checkers: tuple[CollisionChecker, CollisionChecker], uvms_robot: RobotModel
+) -> None:
+    """first_colliding (chunks through the box kernel) names the state the per-state reference
+    finds first, and fcl's motion checks agree with coal's on random segments."""
+    coal_c, fcl_c = tank_checkers
+    loop = FclPairLoop(fcl_c)
+    rng = np.random.default_rng(26)
+    qa = rng.uniform(uvms_robot.lower, uvms_robot.upper, size=(40, uvms_robot.dof))
+    qb = qa + rng.normal(0.0, 0.3, size=qa.shape)
+    qb = np.clip(qb, uvms_robot.lower, uvms_robot.upper)
+    free = 0
+    for a, b in zip(qa, qb, strict=True):
+        states = a[None, :] + (b - a)[None, :] * np.linspace(0.0, 1.0, 21)[:, None]
+        ref = next((k for k, q in enumerate(states) if loop.in_collision(q)), None)
+        assert fcl_c._fcl.first_colliding(states) == ref
+        assert fcl_c.check_motion(a, b, 0.02) == coal_c.check_motion(a, b, 0.02)
+        free += ref is None
+    assert 0 < free < len(qa)
