@@ -120,6 +120,61 @@ def broadphase(joints: Any, geom_slot: Any, offsets: Any, base: Any, rc: Any, rh
 
 
 @numba.njit(cache=True, nogil=True)
+def forward(full: Any, q_index: Any, q_kind: Any, parent: Any, kind: Any, axis: Any, jplace: Any, out: Any) -> None:
+    """Joint placements ``out[j]`` (4x4, root frame; joint 0 is the root) of pinocchio
+    configuration ``full``: ``M_j = M_parent(j) * jplace[j] * exp(axis_j value_j)`` for 1-DOF
+    revolute (``kind`` 0) and prismatic (1) joints, pinocchio's convention. The value of joint j
+    is ``full[q_index[j]]``, or for a continuous joint (``q_kind[j] == 1``) the angle of
+    (``full[q_index[j]]``, ``full[q_index[j] + 1]``) = (cos, sin)."""
+    for r in range(4):
+        for col in range(4):
+            out[0, r, col] = 1.0 if r == col else 0.0
+    for j in range(1, parent.shape[0]):
+        p = parent[j]
+        iq = q_index[j]
+        x = full[iq] if q_kind[j] == 0 else math.atan2(full[iq + 1], full[iq])
+        for r in range(3):  # M_p * placement
+            for col in range(4):
+                s = out[p, r, 3] if col == 3 else 0.0
+                for k in range(3):
+                    s += out[p, r, k] * jplace[j, k, col]
+                out[j, r, col] = s
+        out[j, 3, 0] = 0.0
+        out[j, 3, 1] = 0.0
+        out[j, 3, 2] = 0.0
+        out[j, 3, 3] = 1.0
+        ux, uy, uz = axis[j, 0], axis[j, 1], axis[j, 2]
+        if kind[j] == 1:
+            for r in range(3):
+                out[j, r, 3] += (out[j, r, 0] * ux + out[j, r, 1] * uy + out[j, r, 2] * uz) * x
+            continue
+        cs, sn = math.cos(x), math.sin(x)
+        t = 1.0 - cs
+        e00, e01, e02 = cs + ux * ux * t, ux * uy * t - uz * sn, ux * uz * t + uy * sn
+        e10, e11, e12 = uy * ux * t + uz * sn, cs + uy * uy * t, uy * uz * t - ux * sn
+        e20, e21, e22 = uz * ux * t - uy * sn, uz * uy * t + ux * sn, cs + uz * uz * t
+        for r in range(3):
+            a0, a1, a2 = out[j, r, 0], out[j, r, 1], out[j, r, 2]
+            out[j, r, 0] = a0 * e00 + a1 * e10 + a2 * e20
+            out[j, r, 1] = a0 * e01 + a1 * e11 + a2 * e21
+            out[j, r, 2] = a0 * e02 + a1 * e12 + a2 * e22
+
+
+@numba.njit(cache=True, nogil=True)
+def fk_broadphase_many(fulls: Any, q_index: Any, q_kind: Any, parent: Any, kind: Any, axis: Any, jplace: Any,
+                       joints: Any, geom_slot: Any, offsets: Any, base: Any, rc: Any, rh: Any, pa: Any, pb: Any,
+                       grow: Any, g_out: Any, c_out: Any, h_out: Any, rot: Any, half: Any, cand_out: Any,
+                       counts: Any) -> None:
+    """:func:`forward` then :func:`broadphase` for K pinocchio configurations ``fulls`` (every
+    output gets a leading axis of K; ``joints`` is scratch of one configuration's joint
+    placements; ``geom_slot`` holds each geometry's joint index)."""
+    for k in range(fulls.shape[0]):
+        forward(fulls[k], q_index, q_kind, parent, kind, axis, jplace, joints)
+        counts[k] = broadphase(joints, geom_slot, offsets, base, rc, rh, pa, pb, grow, g_out[k], c_out[k],
+                               h_out[k], rot[k], half, cand_out[k])
+
+
+@numba.njit(cache=True, nogil=True)
 def broadphase_many(joints: Any, geom_slot: Any, offsets: Any, base: Any, rc: Any, rh: Any, pa: Any, pb: Any,
                     grow: Any, g_out: Any, c_out: Any, h_out: Any, rot: Any, half: Any, cand_out: Any,
                     counts: Any) -> None:

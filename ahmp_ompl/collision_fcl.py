@@ -3,15 +3,17 @@ margins as the coal backend, narrow phase by python-fcl.
 
 Two implementations of one contract (``in_collision(q, base=None)``, ``clearance(q, geoms)``):
 
-* :class:`FclBroadphase` (what the ``fcl`` backend uses). Pinocchio's forward kinematics gives
-  the joint placements; one compiled call (:func:`ahmp_ompl._fcl_kernels.broadphase`) places
-  every robot geometry, boxes it (its local AABB carried by its placement: an oriented box) and
+* :class:`FclBroadphase` (what the ``fcl`` backend uses). One compiled call
+  (:func:`ahmp_ompl._fcl_kernels.fk_broadphase_many`) computes the joint placements (1-DOF
+  revolute, continuous and prismatic joints; pinocchio's forward kinematics for any other
+  robot), places every robot geometry, boxes it (its local AABB carried by its placement: an oriented box) and
   tests every checked pair: robot-obstacle pairs (obstacle boxes are built once per scene
   version) and the allowed self pairs go on to the narrow phase only when neither their
   root-frame AABBs nor a separating axis of their oriented boxes keep them the pair's margin
   apart. An octree obstacle adds a third filter: the grid of its occupied cells grown by the
   padding, so a link inside the map's bounding box but away from its cells is not tested. Only
-  the fcl objects of the candidate pairs get their transforms. Every candidate is first tested
+  the fcl objects of the candidate pairs get their transforms. Motion checks send their states
+  through the kernel by chunks (:meth:`FclBroadphase.first_colliding`). Every candidate is first tested
   for collision (the first hit ends the check); the margin tests follow, octrees last: a robot
   geometry grown by the margin (:func:`grown_shape`, which contains every point within the
   margin of it) that misses the other object is far enough (one collision test), and only
@@ -47,7 +49,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from ._fcl_kernels import broadphase, broadphase_many, grid_near
+from ._fcl_kernels import broadphase, broadphase_many, fk_broadphase_many, grid_near
 from .errors import OptionsError
 from .robot import RobotModel
 from .scene import Obstacle
@@ -216,6 +218,37 @@ def obstacle_shape(ob: Obstacle, pad: float) -> tuple[object, tuple[np.ndarray, 
         return fcl.Cylinder(*dims), _box_aabb([dims[0], dims[0], dims[1] / 2.0])
     verts, tris = _mesh_vertices(str(ob.file), np.asarray(ob.scale))
     return _bvh(verts, tris), _verts_aabb(verts)
+
+
+def fk_model(model: pin.Model) -> tuple[np.ndarray, ...] | None:
+    """Arrays of :func:`ahmp_ompl._fcl_kernels.forward` for ``model`` (q index, q kind, parent,
+    kind, axis, joint placement), or ``None`` when a joint is not a 1-DOF revolute, continuous or
+    prismatic joint (pinocchio then computes the placements)."""
+    nj = model.njoints
+    data = model.createData()
+    pin.computeJointJacobians(model, data, pin.neutral(model))
+    q_index = np.zeros(nj, dtype=np.int64)
+    q_kind = np.zeros(nj, dtype=np.int64)
+    parent = np.zeros(nj, dtype=np.int64)
+    kind = np.zeros(nj, dtype=np.int64)
+    axis = np.zeros((nj, 3))
+    jplace = np.tile(np.eye(4), (nj, 1, 1))
+    for j in range(1, nj):
+        if model.nvs[j] != 1 or model.nqs[j] not in (1, 2):
+            return None
+        jac = np.asarray(pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL), dtype=float)
+        col = jac.reshape(6, model.nv)[:, model.idx_vs[j]]
+        v, w = col[:3], col[3:]
+        if np.linalg.norm(w) > 0.0 and np.linalg.norm(v) < 1e-12:
+            kind[j], axis[j] = 0, w / np.linalg.norm(w)
+        elif np.linalg.norm(v) > 0.0 and np.linalg.norm(w) < 1e-12 and model.nqs[j] == 1:
+            kind[j], axis[j] = 1, v / np.linalg.norm(v)
+        else:
+            return None
+        q_index[j], q_kind[j] = int(model.idx_qs[j]), int(model.nqs[j]) - 1
+        parent[j] = int(model.parents[j])
+        jplace[j] = model.jointPlacements[j].homogeneous
+    return q_index, q_kind, parent, kind, axis, jplace
 
 
 def _transform(m: np.ndarray) -> object:
@@ -407,6 +440,11 @@ class FclBroadphase(_FclScene):
             self._rot[n + k] = pose[:3, :3]
         self._half = np.concatenate((self._rh, np.array([h for _, h in self.obst_aabb], dtype=float).reshape(m, 3)))
         self._cand = np.zeros(len(a), dtype=np.int64)
+        # compiled forward kinematics when every joint allows it (one call per configuration)
+        self._fk = fk_model(self.model)
+        self._fk_joints = np.zeros((self.model.njoints, 4, 4))
+        self._geom_joint = np.array([int(g.parentJoint) for g in objs], dtype=np.int64)
+        self._count1 = np.zeros(1, dtype=np.int64)
         # margin pairs: a robot geometry grown by the margin that misses the other object is at
         # least the margin away (one cheap collision test instead of fcl's distance, which costs
         # milliseconds against an octree)
@@ -428,11 +466,18 @@ class FclBroadphase(_FclScene):
         """Place and box every robot geometry at ``q`` (root displaced by ``base``) and collect
         the candidate pairs (see :func:`ahmp_ompl._fcl_kernels.broadphase`); returns their
         number (ids in ``self._cand``)."""
+        lift = self._identity if base is None else np.ascontiguousarray(base, dtype=float)
+        if self._fk is not None:
+            qi, qk, par, kind, axis, jpl = self._fk
+            fk_broadphase_many(
+                self.robot.full_configuration(q)[None], qi, qk, par, kind, axis, jpl, self._fk_joints, self._geom_joint, self._offsets,
+                lift, self._rc, self._rh, self._pa, self._pb, self._grow, self._g[None], self._c[None], self._h[None],
+                self._rot[None], self._half, self._cand[None], self._count1,
+            )
+            return int(self._count1[0])
         return int(broadphase(
-            self._joint_placements(q), self._geom_slot, self._offsets,
-            self._identity if base is None else np.ascontiguousarray(base, dtype=float),
-            self._rc, self._rh, self._pa, self._pb, self._grow, self._g, self._c, self._h, self._rot, self._half,
-            self._cand,
+            self._joint_placements(q), self._geom_slot, self._offsets, lift, self._rc, self._rh, self._pa, self._pb,
+            self._grow, self._g, self._c, self._h, self._rot, self._half, self._cand,
         ))
 
     def placements(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
@@ -461,20 +506,27 @@ class FclBroadphase(_FclScene):
         for start in range(0, len(qs), MOTION_CHUNK):
             chunk = qs[start : start + MOTION_CHUNK]
             k_n = len(chunk)
-            joints = np.repeat(self._joint_buf[None], k_n, axis=0)
-            for k in range(k_n):
-                pin.forwardKinematics(model, data, full(chunk[k]))
-                omi = data.oMi
-                for slot, j in self._joint_slots:
-                    joints[k, slot] = omi[j].homogeneous
             g = np.empty((k_n, self.n_robot, 4, 4))
             c = np.repeat(self._c[None], k_n, axis=0)
             h = np.repeat(self._h[None], k_n, axis=0)
             rot = np.repeat(self._rot[None], k_n, axis=0)
             cand = np.empty((k_n, len(self._pa)), dtype=np.int64)
             counts = np.empty(k_n, dtype=np.int64)
-            broadphase_many(joints, self._geom_slot, self._offsets, self._identity, self._rc, self._rh, self._pa,
-                            self._pb, self._grow, g, c, h, rot, self._half, cand, counts)
+            if self._fk is not None:
+                fulls = np.array([full(q) for q in chunk])
+                qi, qk, par, kind, axis, jpl = self._fk
+                fk_broadphase_many(fulls, qi, qk, par, kind, axis, jpl, self._fk_joints, self._geom_joint, self._offsets, self._identity,
+                                   self._rc, self._rh, self._pa, self._pb, self._grow, g, c, h, rot, self._half, cand,
+                                   counts)
+            else:
+                joints = np.repeat(self._joint_buf[None], k_n, axis=0)
+                for k in range(k_n):
+                    pin.forwardKinematics(model, data, full(chunk[k]))
+                    omi = data.oMi
+                    for slot, j in self._joint_slots:
+                        joints[k, slot] = omi[j].homogeneous
+                broadphase_many(joints, self._geom_slot, self._offsets, self._identity, self._rc, self._rh, self._pa,
+                                self._pb, self._grow, g, c, h, rot, self._half, cand, counts)
             for k in range(k_n):
                 if counts[k] and self._narrow(cand[k, : counts[k]], g[k], c[k], h[k]):
                     return start + k

@@ -21,6 +21,9 @@ NEAR = 0.06
 #: Narrow-phase tolerance (m) between coal and fcl: where they differ, the verdict of fcl with
 #: both margins moved by this much towards coal's must be coal's (GJK solvers differ by ~1e-7 m).
 BACKEND_TOL = 1e-5
+#: fcl's distance (GJK) on placements that differ by rounding (the broad phase computes them,
+#: the loop takes pinocchio's) agrees to this (m).
+GJK_TOL = 1e-6
 #: Configurations the (slow) reference loop re-checks on the point-cloud scene (its octree
 #: distance costs milliseconds per link).
 N_LOOP_MAP = 120
@@ -127,8 +130,8 @@ def test_broadphase_clearance_equals_the_loop(
     qs = np.random.default_rng(23).uniform(uvms_robot.lower, uvms_robot.upper, size=(300, uvms_robot.dof))
     arm = {i for i, _ in fcl_c.scene_pairs if i >= 4}
     for q in qs:
-        assert fcl_c._fcl.clearance(q) == pytest.approx(loop.clearance(q), abs=1e-12)
-        assert fcl_c._fcl.clearance(q, arm) == pytest.approx(loop.clearance(q, arm), abs=1e-12)
+        assert fcl_c._fcl.clearance(q) == pytest.approx(loop.clearance(q), abs=GJK_TOL)
+        assert fcl_c._fcl.clearance(q, arm) == pytest.approx(loop.clearance(q, arm), abs=GJK_TOL)
 
 
 def test_broadphase_displaced_checks_equal_the_loop(
@@ -213,3 +216,18 @@ def test_motion_checks_by_chunks_find_the_first_colliding_state(
         assert fcl_c.check_motion(a, b, 0.02) == coal_c.check_motion(a, b, 0.02)
         free += ref is None
     assert 0 < free < len(qa)
+
+
+def test_pinocchio_placements_fallback_gives_the_same_verdicts(
+    tank_checkers: tuple[CollisionChecker, CollisionChecker], uvms_robot: RobotModel
+) -> None:
+    """Without the compiled kinematics (robots with other joint types) pinocchio places the
+    geometries: same placements, same verdicts, state by state and by chunks."""
+    _, fcl_c = tank_checkers
+    compiled = fcl_c._fcl
+    fallback = FclBroadphase(fcl_c)
+    fallback._fk = None
+    qs = np.random.default_rng(27).uniform(uvms_robot.lower, uvms_robot.upper, size=(300, uvms_robot.dof))
+    assert np.allclose(fallback.placements(qs[0]), compiled.placements(qs[0]), atol=1e-12)
+    assert [fallback.in_collision(q) for q in qs] == [compiled.in_collision(q) for q in qs]
+    assert fallback.first_colliding(qs) == compiled.first_colliding(qs)
