@@ -339,8 +339,9 @@ class FclPairLoop(_FclScene):
 
 # ---------------------------------------------------------------------------- broad phase
 class _OctreeBlocks:
-    """Coarse occupancy of an octree obstacle: the blocks (in the map's frame) holding any
-    occupied cell grown by ``pad``, and the root-to-map transform."""
+    """Occupancy grid of an octree obstacle for the broad phase: the blocks (in the map's frame;
+    :data:`OCTREE_BLOCK_CELLS` cells per side) that meet an occupied cell grown by ``pad``, and
+    the root-to-map transform."""
 
     def __init__(self, ob: Obstacle, pose_root: np.ndarray, pad: float) -> None:
         occ = ob.occupancy
@@ -382,7 +383,7 @@ class _OctreeBlocks:
 
 
 class FclBroadphase(_FclScene):
-    """Vectorised AABB broad phase, then fcl's narrow phase on the candidates (see the module
+    """Compiled box broad phase, then fcl's narrow phase on the candidates (see the module
     docstring)."""
 
     def __init__(self, checker: CheckerView) -> None:
