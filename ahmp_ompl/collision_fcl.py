@@ -49,7 +49,6 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from ._fcl_kernels import broadphase, broadphase_many, fk_broadphase_many, grid_near
 from .errors import OptionsError
 from .robot import RobotModel
 from .scene import Obstacle
@@ -344,6 +343,9 @@ class _OctreeBlocks:
     the root-to-map transform."""
 
     def __init__(self, ob: Obstacle, pose_root: np.ndarray, pad: float) -> None:
+        from ._fcl_kernels import grid_near  # numba loads with the first fcl checker, not on import
+
+        self._grid_near = grid_near
         occ = ob.occupancy
         assert occ is not None
         res = float(occ.resolution)
@@ -378,7 +380,7 @@ class _OctreeBlocks:
     def near(self, centre: np.ndarray, half: np.ndarray, margin: float) -> bool:
         """True when the root-frame box (``centre``, ``half``) grown by ``margin`` meets an
         occupied block."""
-        return bool(grid_near(self.grid, self.origin, self.block, self.rot, self.pos, centre, half,
+        return bool(self._grid_near(self.grid, self.origin, self.block, self.rot, self.pos, centre, half,
                               margin + AABB_SLACK))
 
 
@@ -387,7 +389,10 @@ class FclBroadphase(_FclScene):
     docstring)."""
 
     def __init__(self, checker: CheckerView) -> None:
+        from . import _fcl_kernels  # numba loads with the first fcl checker, not on import
+
         super().__init__(checker)
+        self._kernels = _fcl_kernels
         objs = self.gm.geometryObjects
         n, m = self.n_robot, len(self.obstacles)
         # geometry placements = joint placement (of the joints that carry geometry) * offset
@@ -470,13 +475,13 @@ class FclBroadphase(_FclScene):
         lift = self._identity if base is None else np.ascontiguousarray(base, dtype=float)
         if self._fk is not None:
             qi, qk, par, kind, axis, jpl = self._fk
-            fk_broadphase_many(
+            self._kernels.fk_broadphase_many(
                 self.robot.full_configuration(q)[None], qi, qk, par, kind, axis, jpl, self._fk_joints, self._geom_joint, self._offsets,
                 lift, self._rc, self._rh, self._pa, self._pb, self._grow, self._g[None], self._c[None], self._h[None],
                 self._rot[None], self._half, self._cand[None], self._count1,
             )
             return int(self._count1[0])
-        return int(broadphase(
+        return int(self._kernels.broadphase(
             self._joint_placements(q), self._geom_slot, self._offsets, lift, self._rc, self._rh, self._pa, self._pb,
             self._grow, self._g, self._c, self._h, self._rot, self._half, self._cand,
         ))
@@ -516,9 +521,11 @@ class FclBroadphase(_FclScene):
             if self._fk is not None:
                 fulls = np.array([full(q) for q in chunk])
                 qi, qk, par, kind, axis, jpl = self._fk
-                fk_broadphase_many(fulls, qi, qk, par, kind, axis, jpl, self._fk_joints, self._geom_joint, self._offsets, self._identity,
-                                   self._rc, self._rh, self._pa, self._pb, self._grow, g, c, h, rot, self._half, cand,
-                                   counts)
+                self._kernels.fk_broadphase_many(
+                    fulls, qi, qk, par, kind, axis, jpl, self._fk_joints, self._geom_joint, self._offsets,
+                    self._identity, self._rc, self._rh, self._pa, self._pb, self._grow, g, c, h, rot, self._half,
+                    cand, counts,
+                )
             else:
                 joints = np.repeat(self._joint_buf[None], k_n, axis=0)
                 for k in range(k_n):
@@ -526,8 +533,10 @@ class FclBroadphase(_FclScene):
                     omi = data.oMi
                     for slot, j in self._joint_slots:
                         joints[k, slot] = omi[j].homogeneous
-                broadphase_many(joints, self._geom_slot, self._offsets, self._identity, self._rc, self._rh, self._pa,
-                                self._pb, self._grow, g, c, h, rot, self._half, cand, counts)
+                self._kernels.broadphase_many(
+                    joints, self._geom_slot, self._offsets, self._identity, self._rc, self._rh, self._pa, self._pb,
+                    self._grow, g, c, h, rot, self._half, cand, counts,
+                )
             for k in range(k_n):
                 if counts[k] and self._narrow(cand[k, : counts[k]], g[k], c[k], h[k]):
                     return start + k

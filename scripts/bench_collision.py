@@ -18,10 +18,13 @@ default 5 mm obstacle and self margins) with the CLI's default motion resolution
        complete manager-based check would.
    Each state is checked ``TIMING_REPEATS`` times by each checker in turn and the fastest call
    kept (``time.perf_counter_ns``; a call preempted by another process does not count); the
-   tables give mean / median / p95 us over the states and the ratios of means and of medians. ``clearance()`` (distance to the obstacles) is timed
-   the same way on free states. Scenes: the tank (``urdf/scenes/tank.yaml``, 7 primitive
-   obstacles) and a point-cloud map of it (``scripts/make_tank_cloud.py``'s sonar-like cloud of
-   the tank's surfaces at its defaults, 2 cm octree cells, no primitives).
+   tables give mean / median / p95 us over the states and the ratios of means and of medians.
+   ``clearance()`` (distance to the obstacles) is timed the same way on free states, with (d)
+   here fcl's own distance query: the obstacle manager's ``distance`` for every placed robot
+   object. Free straight motions: ``segment_free`` of both backends, and the fcl broad phase
+   state by state. Scenes: the tank (``urdf/scenes/tank.yaml``, 7 primitive obstacles) and a
+   point-cloud map of it (``scripts/make_tank_cloud.py``'s sonar-like cloud of the tank's
+   surfaces at its defaults, 2 cm octree cells, no primitives).
 
 2. Validity checks per second through OMPL, for coal, python-fcl (broad phase) and a do-nothing
    Python callback on identical ``ob.SpaceInformation`` objects in the tank: ``si.isValid`` over
@@ -113,7 +116,8 @@ class ManagerLowerBound:
         self.obstacles.setup()
         self.robot = fcl.DynamicAABBTreeCollisionManager()
         self.robot.octree_as_geometry_collide = True
-        self.robot.registerObjects([loop.robot_objs[i] for i in sorted({i for i, _ in loop.scene_pairs})])
+        self.moving = [loop.robot_objs[i] for i in sorted({i for i, _ in loop.scene_pairs})]
+        self.robot.registerObjects(self.moving)
         self.robot.setup()
         self.req = fcl.CollisionRequest()
 
@@ -129,6 +133,18 @@ class ManagerLowerBound:
         data = [False]
         self.robot.collide(self.obstacles, data, self._hit)
         return data[0]
+
+    def clearance(self, q: np.ndarray) -> float:
+        """The obstacle manager's distance query for every robot object (fcl's default
+        distance callback), the minimum over them."""
+        fcl = self._fcl
+        self.loop.place(q)
+        best = math.inf
+        for obj in self.moving:
+            data = fcl.DistanceData()
+            self.obstacles.distance(obj, data, fcl.defaultDistanceCallback)
+            best = min(best, float(data.result.min_distance))
+        return best
 
 
 def _map_scene(tank: Scene) -> Scene:
@@ -192,9 +208,9 @@ def _per_check(robot: RobotModel, scene: Scene, home: np.ndarray, n: int, seed: 
         out[f"n_{kind}"] = len(states)
     out["agree"] = agree
     free = qs[~verdict][:clearance_states]
-    clear: dict[str, list[float]] = {"coal": [], "fcl": [], "loop": []}
+    clear: dict[str, list[float]] = {"coal": [], "fcl": [], "loop": [], "manager": []}
     fns: dict[str, Callable[[np.ndarray], object]] = {
-        "coal": coal_c.clearance, "fcl": fcl_c.clearance, "loop": loop.clearance}
+        "coal": coal_c.clearance, "fcl": fcl_c.clearance, "loop": loop.clearance, "manager": manager.clearance}
     for q in free:
         for name, fn in fns.items():
             clear[name].append(_timed(fn, q))
@@ -259,9 +275,10 @@ def _print_per_check(label: str, res: dict[str, object]) -> None:
     clear = res["clearance"]
     assert isinstance(clear, dict)
     (cm, cmed, _), _ = clear["coal"]
-    for name in ("coal", "fcl", "loop"):
+    cnames = {**names, "manager": "(d) fcl distance manager"}
+    for name in ("coal", "fcl", "loop", "manager"):
         (m, med, p95), cnt = clear[name]
-        print(f"| free, clearance() | {names[name]} | {cnt:,} | {m:.1f} | {med:.1f} | {p95:.1f} | "
+        print(f"| free, clearance() | {cnames[name]} | {cnt:,} | {m:.1f} | {med:.1f} | {p95:.1f} | "
               f"{m / cm:.1f}x | {med / cmed:.1f}x |")
     mot = res["motions"]
     assert isinstance(mot, dict)
