@@ -14,7 +14,6 @@ import math
 from typing import Any
 
 import numba
-import numpy as np
 
 _jit = numba.njit(cache=True, nogil=True)
 #: helpers are ordinary compiled functions (LLVM inlines what pays): inlining them at numba IR
@@ -296,7 +295,7 @@ def state_radius(q: Any, m: Any, scratch: Any) -> float:
     the bounding volumes cannot show that at ``q`` (the exact check decides)."""
     (src, mult, off, parent, kind, axis, jrot, jpos, g_joint, g_rot, g_pos, g_centre, g_rad, g_kind, g_half,
      s_geom, s_local, s_rad, s_lo, s_hi, o_kind, o_rot, o_pos, o_half, o_rad, sp_g, sp_o, sp_l, pp_g, pp_h,
-     pp_l, margins, cap, sp_r, pp_r) = m
+     pp_l, margins, cap, sp_r, pp_r, _g_trans) = m
     vals, orot, opos, w_rot, w_pos, w_centre, w_sph = scratch
     tol, self_margin = margins[0], margins[1]
     for j in range(src.shape[0]):
@@ -352,97 +351,3 @@ def segment_counts(verts: Any, ea: Any, eb: Any, longest: float, factor: int, ce
             if c > n:
                 n = c
         out[e] = max(1, n)
-
-
-@_inline
-def _state_pairs(q: Any, k: int, h: float, horizon: Any, speeds: Any, m: Any, scratch: Any) -> bool:
-    """Certify state ``k`` (configuration ``q``) of a motion with step ``h``: evaluate only the
-    pairs whose horizon has expired (``horizon[p] < k``) and extend each passing pair's horizon
-    to the last state it is certified for by its speed bound along this motion (``speeds``,
-    scene pairs first). True when every pair passes."""
-    (src, mult, off, parent, kind, axis, jrot, jpos, g_joint, g_rot, g_pos, g_centre, g_rad, g_kind, g_half,
-     s_geom, s_local, s_rad, s_lo, s_hi, o_kind, o_rot, o_pos, o_half, o_rad, sp_g, sp_o, sp_l, pp_g, pp_h,
-     pp_l, margins, cap, sp_r, pp_r) = m
-    vals, orot, opos, w_rot, w_pos, w_centre, w_sph = scratch
-    tol, self_margin = margins[0], margins[1]
-    horizon_steps, ahead = margins[2], int(margins[3])
-    for j in range(src.shape[0]):
-        vals[j] = off[j] if src[j] < 0 else off[j] + mult[j] * q[src[j]]
-    forward(vals, parent, kind, axis, jrot, jpos, orot, opos)
-    place_volumes(orot, opos, g_joint, g_rot, g_pos, g_centre, s_geom, s_local, w_rot, w_pos, w_centre, w_sph)
-    ok = True
-    ns = sp_g.shape[0]
-    need = self_margin + tol
-    for p in range(ns + pp_g.shape[0]):
-        if horizon[p] >= k + ahead:
-            continue
-        speed = speeds[p]
-        # refine the bound until it also buys a horizon of horizon_steps states
-        if p < ns:
-            lb = geom_obstacle_lb(sp_g[p], sp_o[p], tol, tol + speed * h * horizon_steps, g_kind, g_rad, g_half, s_lo,
-                                  s_hi, s_rad, w_rot, w_pos, w_centre, w_sph, o_kind, o_rot, o_pos, o_half,
-                                  o_rad) - tol
-        else:
-            lb = geom_geom_lb(pp_g[p - ns], pp_h[p - ns], need, need + speed * h * horizon_steps, g_kind, g_rad, g_half,
-                              s_lo, s_hi, s_rad, w_rot, w_pos, w_centre, w_sph, cap) - need
-        if lb <= 0.0:
-            ok = False
-            continue
-        if speed <= 0.0 or h <= 0.0:
-            horizon[p] = 1 << 62
-        else:
-            # states k + i with i h < lb / speed keep this pair apart
-            horizon[p] = k + int(min(math.floor(lb / speed * (1.0 - 1e-9) / h), 1 << 40))
-    return ok
-
-
-@_jit
-def motions_uncertified(verts: Any, ea: Any, eb: Any, counts: Any, m: Any, scratch: Any, starts: Any,
-                        ks: Any, n_unc: Any) -> int:
-    """For each motion e, the indices k (1..counts[e]) of the states ``q0 + (k / n) (q1 - q0)``
-    the certificate cannot clear, written to ``ks[starts[e]:starts[e] + n_unc[e]]``.
-
-    Each pair carries a horizon: the last state it is certified for by its distance bound and
-    its speed bound; a state is evaluated only when some pair's horizon has run out, and then
-    only those pairs. Returns the number of states evaluated.
-    """
-    dim = verts.shape[1]
-    q = np.empty(dim)
-    u = np.empty(dim)
-    sp_r, pp_r = m[33], m[34]
-    ns = sp_r.shape[0]
-    n_pairs = ns + pp_r.shape[0]
-    horizon = np.empty(n_pairs, dtype=np.int64)
-    speeds = np.empty(n_pairs)
-    evaluated = 0
-    for e in range(ea.shape[0]):
-        a, b = verts[ea[e]], verts[eb[e]]
-        n = counts[e]
-        dist = ompl_distance(a, b)
-        h = dist / n
-        # speed bound of each pair along this motion: sum_k r_pk |u_k| (u the unit direction)
-        for i in range(dim):
-            u[i] = abs(b[i] - a[i]) / dist if dist > 0.0 else 0.0
-        for p in range(n_pairs):
-            acc = 0.0
-            for i in range(dim):
-                acc += (sp_r[p, i] if p < ns else pp_r[p - ns, i]) * u[i]
-            speeds[p] = acc
-        horizon[:] = 0
-        k = 1
-        c = 0
-        base = starts[e]
-        while k <= n:
-            t = k / n
-            for i in range(dim):
-                q[i] = a[i] + t * (b[i] - a[i])
-            evaluated += 1
-            if _state_pairs(q, k, h, horizon, speeds, m, scratch):
-                nxt = horizon.min() + 1
-                k = nxt if nxt > k else k + 1
-            else:
-                ks[base + c] = k
-                c += 1
-                k += 1
-        n_unc[e] = c
-    return evaluated

@@ -41,6 +41,7 @@ import coal
 import numpy as np
 
 from . import _fk_kernels as fk
+from . import _motion_kernels as mk
 from .collision import CollisionChecker, _joint_motions
 
 logger = logging.getLogger(__name__)
@@ -56,7 +57,7 @@ SPHERE_OVERSHOOT = 0.001
 HORIZON_STEPS = 32
 #: When a state of a motion is evaluated, the pairs whose horizon ends within this many states
 #: are refreshed too: it aligns the pairs' horizons, so fewer states need evaluating at all.
-REFRESH_AHEAD = 8
+REFRESH_AHEAD = 1
 #: Distance (m) and sine of angle under which a primitive counts as lying on a joint axis (its
 #: rotation about that axis then leaves the primitive unchanged).
 SYMMETRY_TOLERANCE = 1e-9
@@ -185,6 +186,8 @@ class FreeSpaceCertificate:
         n_spheres = model[15].shape[0]
         self._sizes = (n_joints, n_geoms, max(n_spheres, 1))
         self._scratch = self._new_scratch()
+        # largest speed of each pair along any unit joint direction (Cauchy-Schwarz on sp_r, pp_r)
+        self._speed_norms = np.concatenate([np.linalg.norm(model[33], axis=1), np.linalg.norm(model[34], axis=1)])
 
     def _new_scratch(self) -> tuple[np.ndarray, ...]:
         """Work arrays of the kernels (one set per concurrent call: the kernels release the GIL)."""
@@ -271,6 +274,13 @@ class FreeSpaceCertificate:
                 s_local.append(c)
                 s_rad.append(float(r))
             s_hi[g] = len(s_geom)
+        # geometries that only translate: every joint between them and the root is prismatic
+        g_trans = np.zeros(ng, dtype=np.int64)
+        for g in range(ng):
+            j = int(g_joint[g])
+            while j != 0 and kind[j] == fk.J_PRISMATIC:
+                j = int(parent[j])
+            g_trans[g] = int(j == 0)
         obstacles = checker._obstacles_root
         no = len(obstacles)
         o_kind = np.zeros(no, dtype=np.int64)
@@ -299,12 +309,12 @@ class FreeSpaceCertificate:
         # unit direction u moves the pair's points at most sum_k r_k |u_k| <= ||r||)
         sp_r, pp_r = _speed_vectors(checker)
         margins = np.array([CERTIFY_TOLERANCE, float(opts.self_padding) if pp else 0.0, HORIZON_STEPS,
-                            REFRESH_AHEAD], dtype=float)
+                            REFRESH_AHEAD, mk.JUMP_FRACTION, mk.JUMP_AHEAD], dtype=float)
         arrays = (
             src, mult, off, parent, kind, axis, jrot, jpos, g_joint, g_rot, g_pos, g_centre, g_rad, g_kind, g_half,
             np.array(s_geom, dtype=np.int64), np.array(s_local, dtype=float).reshape(-1, 3),
             np.array(s_rad, dtype=float), s_lo, s_hi, o_kind, o_rot, o_pos, o_half, o_rad, sp_g, sp_o, sp_l,
-            pp_g, pp_h, pp_l, margins, cap, sp_r, pp_r,
+            pp_g, pp_h, pp_l, margins, cap, sp_r, pp_r, g_trans,
         )
         model_arrays = tuple(np.ascontiguousarray(a) for a in arrays)
         logger.debug("free-space certificate: %d geometries (%d spheres), %d obstacles, %d + %d pairs",
@@ -341,20 +351,65 @@ class FreeSpaceCertificate:
         fk.forward(vals, m[3], m[4], m[5], m[6], m[7], orot, opos)
         return orot.copy(), opos.copy()
 
-    def motions(self, verts: np.ndarray, ea: np.ndarray, eb: np.ndarray, counts: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    def motions(self, verts: np.ndarray, ea: np.ndarray, eb: np.ndarray, counts: np.ndarray,
+                ends: VertexMargins | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """The states of motions ``verts[ea] -> verts[eb]`` (``counts`` states each, k = 1..n,
         as :meth:`CollisionChecker.segment_free` checks them) that the certificate cannot clear:
         ``(starts, ks, n_uncertified, evaluated)``, motion e's uncertified k in
-        ``ks[starts[e]:starts[e] + n_uncertified[e]]`` (ascending)."""
+        ``ks[starts[e]:starts[e] + n_uncertified[e]]`` (ascending). ``evaluated`` counts the
+        states the kernel evaluated plus the endpoints whose margins were computed for this call.
+
+        ``ends``: the pair margins of ``verts`` as they are needed (:class:`VertexMargins`; one
+        per roadmap, shared by its blocks: each milestone is an endpoint of ~2 k motions).
+        Without it they are computed for this call's endpoints."""
         counts = np.ascontiguousarray(counts, dtype=np.int64)
+        verts = np.ascontiguousarray(verts, dtype=float)
+        ea = np.ascontiguousarray(ea, dtype=np.int64)
+        eb = np.ascontiguousarray(eb, dtype=np.int64)
         starts = np.zeros(len(counts), dtype=np.int64)
         if len(counts) > 1:
             np.cumsum(counts[:-1], out=starts[1:])
         ks = np.zeros(int(counts.sum()), dtype=np.int64)
         n_unc = np.zeros(len(counts), dtype=np.int64)
-        evaluated = fk.motions_uncertified(
-            np.ascontiguousarray(verts, dtype=float), np.ascontiguousarray(ea, dtype=np.int64),
-            np.ascontiguousarray(eb, dtype=np.int64), counts, self._m, self._new_scratch(), starts, ks, n_unc,
-        )
-        return starts, ks, n_unc, int(evaluated)
+        if ends is None:
+            d = np.linalg.norm(verts[eb] - verts[ea], axis=1) if len(ea) else np.zeros(0)
+            ends = VertexMargins(self, verts, float(np.max(d / counts)) if len(ea) else 0.0)
+        fresh = ends.ensure(np.concatenate([ea, eb]))
+        evaluated = mk.motions_uncertified(verts, ea, eb, counts, ends.values, ea, eb, self._m, self._new_scratch(),
+                                           starts, ks, n_unc, np.zeros(len(self._speed_norms), dtype=np.int64))
+        return starts, ks, n_unc, int(evaluated) + fresh
+
+    def margins(self, qs: np.ndarray, want: np.ndarray | None = None) -> np.ndarray:
+        """Pair margins (rows of ``qs`` x pairs, scene pairs then self pairs): each pair's distance
+        lower bound at the configuration minus what the checker needs (m), refined until it
+        exceeds ``want`` (per pair; default: fully refined); <= 0 means the pair is not
+        certified there."""
+        arr = np.ascontiguousarray(np.atleast_2d(qs), dtype=float)
+        n_pairs = self._m[25].shape[0] + self._m[28].shape[0]
+        w = np.full(n_pairs, np.inf) if want is None else np.ascontiguousarray(want, dtype=float)
+        out = np.zeros((len(arr), n_pairs))
+        mk.state_margins(arr, w, self._m, self._new_scratch(), out)
+        return out
+
+
+class VertexMargins:
+    """The pair margins (:meth:`FreeSpaceCertificate.margins`) of the rows of one vertex array,
+    computed once per vertex as motions ask for them. Refined as far as a motion's evaluations
+    refine them (:data:`HORIZON_STEPS` states of at most ``step``), so their value does not depend
+    on which motions asked first: the answers do not depend on the block order or the executor.
+    Concurrent use from threads is safe (a row may be computed twice, to the same values)."""
+
+    def __init__(self, cert: FreeSpaceCertificate, verts: np.ndarray, step: float) -> None:
+        self.cert = cert
+        self.verts = np.ascontiguousarray(verts, dtype=float)
+        self.want = cert._speed_norms * float(step) * HORIZON_STEPS
+        self.values = np.zeros((len(self.verts), len(self.want)))
+        self.done = np.zeros(len(self.verts), dtype=bool)
+
+    def ensure(self, idx: np.ndarray) -> int:
+        """Compute the margins of the vertices ``idx`` not computed yet; returns how many were."""
+        need = np.unique(idx[~self.done[idx]]) if len(idx) else idx
+        if len(need):
+            self.values[need] = self.cert.margins(self.verts[need], self.want)
+            self.done[need] = True
+        return int(len(need))

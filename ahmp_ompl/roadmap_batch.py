@@ -37,7 +37,8 @@ from typing import Any
 import numpy as np
 
 from . import _fk_kernels as fk
-from .certificate import FreeSpaceCertificate
+from . import _motion_kernels as mk
+from .certificate import FreeSpaceCertificate, VertexMargins
 from .collision import _bisection_order
 from .errors import OptionsError
 from .roadmap import (
@@ -145,13 +146,7 @@ def _neighbours(verts: np.ndarray, lo: int, hi: int, k: int) -> tuple[np.ndarray
         d, j = cKDTree(verts[:lo]).query(block, kk)
         cand_d[:, :kk] = np.asarray(d).reshape(m, kk)
         cand_j[:, :kk] = np.asarray(j).reshape(m, kk)
-    diff = block[:, None, :] - block[None, :, :]
-    dd = np.sqrt((diff * diff).sum(axis=2))
-    dd[np.triu_indices(m)] = np.inf  # only earlier milestones of the block
-    kk = min(k, m)
-    part = np.argpartition(dd, kk - 1, axis=1)[:, :kk] if m > 1 else np.zeros((m, kk), dtype=np.int64)
-    cand_d[:, k:k + kk] = np.take_along_axis(dd, part, axis=1)
-    cand_j[:, k:k + kk] = part + lo
+    mk.block_knn(np.ascontiguousarray(verts), lo, hi, k, cand_d, cand_j, k)  # earlier milestones of the block
     order = np.argsort(cand_d, axis=1, kind="stable")[:, :k]
     best_d = np.take_along_axis(cand_d, order, axis=1)
     best_j = np.take_along_axis(cand_j, order, axis=1)
@@ -177,7 +172,11 @@ class _BlockValidator:
         ea, eb = _neighbours(self.verts, lo, hi, self.k)
         counts = np.zeros(len(ea), dtype=np.int64)
         fk.segment_counts(self.verts, ea, eb, self.longest, self.factor, self.cert_step, counts)
-        starts, ks, n_unc, evaluated = self.cert.motions(self.verts, ea, eb, counts)
+        ends = self.__dict__.get("_ends")  # the milestones' pair margins, shared by the blocks
+        if ends is None:
+            step = min(self.longest, self.cert_step) if self.cert_step > 0.0 else self.longest
+            ends = self._ends = VertexMargins(self.cert, self.verts, step)
+        starts, ks, n_unc, evaluated = self.cert.motions(self.verts, ea, eb, counts, ends)
         valid = np.ones(len(ea), dtype=bool)
         exact = 0
         checker = self.ctx.checker

@@ -21,7 +21,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("srdf", "dofcost", "joint_limits"),
     ("selfcollision",),
     ("collision",),
-    ("_fk_kernels", "certificate"),
+    ("_fk_kernels", "_motion_kernels", "certificate"),
     ("space", "ik", "wholebody_ik"),
     ("ompl_planners",),
     ("_search_kernels", "search", "roadmap", "roadmap_batch"),
