@@ -19,6 +19,15 @@ that coverage as an *island* (merged once ``lo`` reaches it), and the next evalu
 earliest uncovered state itself. Only an evaluation there can mark a state uncertified (some pair
 has no positive margin at it); every other state is covered for every pair, so "certified ->
 free by the exact checker with its margins" holds state by state, whatever the placement rule.
+
+A robot geometry whose joints up to the root are all prismatic (the vehicle's links under heave)
+only translates: its orientation is constant and its position affine in the joint values, so
+the volume it sweeps over a whole motion is inside one stretched box (:func:`_swept_pairs`);
+its scene pairs apart from that box need no state evaluated at all.
+
+Cost notes (measured on the UVMS, 2 x 1,000-milestone blocks): an evaluation places only the
+geometries of the pairs it evaluates, and the bounding-sphere test runs in the kernel's loop
+(a call passing the model's arrays cost ~10x that test: 6 vs 56 us per state for 84 scene pairs).
 """
 
 from __future__ import annotations
@@ -45,10 +54,16 @@ _jit = numba.njit(cache=True, nogil=True)
 #: call passing those tuples (43 arrays) cost more than the bounding-sphere test it wraps
 _tuple_inline = numba.njit(cache=True, nogil=True, inline="always")
 
-#: Where the next evaluation of a motion goes: this fraction of the smallest radius (in states)
-#: the pairs due for evaluation had at their last evaluation, ahead of the earliest uncovered
-#: state (0 is the forward-only placement; 1 puts it where an unchanged radius just bridges back).
+#: Where the next evaluation of a motion goes: the earliest ``lo[p] + JUMP_FRACTION * radius``
+#: over the pairs, with the radius (states) each had at its last evaluation (0 is the
+#: forward-only placement; 1 puts it where an unchanged radius just bridges back). Measured on
+#: 2 blocks of 1,000 UVMS milestones, 8 states refreshed ahead: 0 -> 134k states / 624k pair
+#: evaluations, 0.85 -> 116k / 529k.
 JUMP_FRACTION = 0.85
+#: A state no pair's volumes can clear (some pair's margin m < 0) is followed by this fraction of
+#: the ``-m / (s h)`` states those volumes need to get apart again, reported uncertified without
+#: evaluating them (the exact check decides them, stopping at the first collision).
+SKIP_FRACTION = 1.0
 #: Pairs refreshed by an evaluation placed ahead of the earliest uncovered state: those whose
 #: first uncovered state is at most this many states past it.
 JUMP_AHEAD = 0
@@ -228,14 +243,14 @@ def motions_uncertified(verts: Any, ea: Any, eb: Any, counts: Any, ends: Any, ia
     """For each motion e, the indices k (1..counts[e]) of the states the certificate cannot clear,
     ascending in ``ks[starts[e]:starts[e] + n_unc[e]]`` (see the module docstring). ``ends[ia[e]]``
     and ``ends[ib[e]]`` are the pair margins (:func:`state_margins`) at ``verts[ea[e]]`` and
-    ``verts[eb[e]]``. Returns the number of states evaluated; ``tally[0]`` counts the pair
-    evaluations."""
+    ``verts[eb[e]]``. Returns the number of states evaluated; ``tally[p]`` is incremented at
+    every evaluation of pair p (a profile of where the work goes)."""
     dim = verts.shape[1]
     q = np.empty(dim)
     u = np.empty(dim)
     sp_r, pp_r, margins = m[33], m[34], m[31]
     horizon_steps, ahead = margins[2], int(margins[3])
-    jump_fraction, jump_ahead = margins[4], int(margins[5])
+    jump_fraction, jump_ahead, skip_fraction = margins[4], int(margins[5]), margins[6]
     ns = sp_r.shape[0]
     n_pairs = ns + pp_r.shape[0]
     lo = np.empty(n_pairs, dtype=np.int64)  # first state pair p does not cover yet
@@ -300,6 +315,7 @@ def motions_uncertified(verts: Any, ea: Any, eb: Any, counts: Any, ends: Any, ia
             evaluated += 1
             place_joints(q, m, scratch)
             failed = False
+            skip = 0
             for p in range(n_pairs):
                 if lo[p] > hi[p] or lo[p] > window:
                     continue
@@ -320,7 +336,8 @@ def motions_uncertified(verts: Any, ea: Any, eb: Any, counts: Any, ends: Any, ia
                 else:
                     g, o = pp_g[p - ns], pp_h[p - ns]
                     mg = _dist3(w_centre[g], w_centre[o]) - g_rad[g] - g_rad[o] - need
-                r = _reach(mg if mg > want else pair_margin(p, want, m, scratch), speeds[p], h)
+                marg = mg if mg > want else pair_margin(p, want, m, scratch)
+                r = _reach(marg, speeds[p], h)
                 if r >= 0:
                     last[p] = r
                     if k - r <= lo[p]:
@@ -332,12 +349,23 @@ def motions_uncertified(verts: Any, ea: Any, eb: Any, counts: Any, ends: Any, ia
                     if k == k0 and lo[p] == k0:
                         failed = True  # no margin at the earliest uncovered state: the exact check decides
                         lo[p] = k0 + 1
+                        if speeds[p] > 0.0 and h > 0.0:  # the states its volumes need to get apart again
+                            skip = max(skip, int(min(-marg / (speeds[p] * h) * skip_fraction, n)))
                 if isl_lo[p] <= isl_hi[p] and isl_lo[p] <= lo[p]:
                     lo[p] = max(lo[p], isl_hi[p] + 1)
                     isl_lo[p], isl_hi[p] = 1, 0
             if failed:
-                ks[base + c] = k0
-                c += 1
+                # k0 and the next `skip` states go to the exact check without being evaluated
+                last_unc = min(k0 + skip, n)
+                for j in range(k0, last_unc + 1):
+                    ks[base + c] = j
+                    c += 1
+                for p in range(n_pairs):
+                    if lo[p] <= last_unc:
+                        lo[p] = last_unc + 1
+                        if isl_lo[p] <= isl_hi[p] and isl_lo[p] <= lo[p]:
+                            lo[p] = max(lo[p], isl_hi[p] + 1)
+                            isl_lo[p], isl_hi[p] = 1, 0
             # a jump that left the earliest uncovered state uncovered: evaluate at that state next
             forward_next = False
             if k > k0:

@@ -28,7 +28,10 @@ Clearing states without evaluating them. With L_p the kinematic speed bound of p
 motion, relative to the world for scene pairs, relative to each other for self pairs), a pair
 whose bound exceeds its need by m stays apart within joint distance m / L_p; the state's
 certified radius is the smallest of those, and the states of a motion inside it are certified
-without computing them.
+without computing them. Along a motion each pair is tracked on its own, the coverage of an
+evaluated state counts on both sides of it, the endpoints' margins are computed once per
+milestone (:class:`VertexMargins`) and translating links are cleared by swept boxes: see
+:mod:`ahmp_ompl._motion_kernels`.
 """
 
 from __future__ import annotations
@@ -55,8 +58,10 @@ SPHERE_OVERSHOOT = 0.001
 #: Along a motion, a pair's distance bound is refined (bounding sphere -> capsule / box -> sphere
 #: cover) until it certifies this many further states, or cannot be refined further.
 HORIZON_STEPS = 32
-#: When a state of a motion is evaluated, the pairs whose horizon ends within this many states
-#: are refreshed too: it aligns the pairs' horizons, so fewer states need evaluating at all.
+#: When a state of a motion is evaluated, the pairs whose coverage ends within this many states
+#: are refreshed too (aligns the pairs, so fewer states are evaluated; each refresh is a pair
+#: evaluation). 2 blocks of 1,000 UVMS milestones: 8 -> 116k states / 529k pair evaluations,
+#: 2 -> 116k / 438k, 1 -> 117k / 423k, 0 -> 118k / 407k.
 REFRESH_AHEAD = 1
 #: Distance (m) and sine of angle under which a primitive counts as lying on a joint axis (its
 #: rotation about that axis then leaves the primitive unchanged).
@@ -309,7 +314,7 @@ class FreeSpaceCertificate:
         # unit direction u moves the pair's points at most sum_k r_k |u_k| <= ||r||)
         sp_r, pp_r = _speed_vectors(checker)
         margins = np.array([CERTIFY_TOLERANCE, float(opts.self_padding) if pp else 0.0, HORIZON_STEPS,
-                            REFRESH_AHEAD, mk.JUMP_FRACTION, mk.JUMP_AHEAD], dtype=float)
+                            REFRESH_AHEAD, mk.JUMP_FRACTION, mk.JUMP_AHEAD, mk.SKIP_FRACTION], dtype=float)
         arrays = (
             src, mult, off, parent, kind, axis, jrot, jpos, g_joint, g_rot, g_pos, g_centre, g_rad, g_kind, g_half,
             np.array(s_geom, dtype=np.int64), np.array(s_local, dtype=float).reshape(-1, 3),

@@ -67,7 +67,8 @@ class BatchStats:
     Attributes:
         draws: uniform draws tested as milestones; certified_draws: of those, certified free.
         motions: candidate motions checked; valid_motions: of those, valid.
-        states: states on the candidate motions; evaluated: states the certificate evaluated;
+        states: states on the candidate motions; evaluated: states the certificate evaluated
+        (motion states, and milestones whose pair margins it computed once for their motions);
         exact_checks: states decided by the exact checker (draws and motion states).
         seconds: wall time per phase (sample, neighbours, validate, replay).
     """
