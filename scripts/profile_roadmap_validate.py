@@ -1,0 +1,90 @@
+#!/usr/bin/env python
+"""Where the validate phase of the batched roadmap build spends its time, on the UVMS in the
+tank: the work of ``_BlockValidator`` for every block, split into the neighbour search, the
+segment counts, the certificate kernel (``FreeSpaceCertificate.motions``, endpoint margins
+included) and the exact checks of the states it cannot clear, with the counts of BatchStats.
+
+    python scripts/profile_roadmap_validate.py --milestones 30000
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from ahmp_ompl import _fk_kernels as fk
+from ahmp_ompl import roadmap_batch as rb
+from ahmp_ompl.bench.problem import load_uvms_problem
+from ahmp_ompl.certificate import FreeSpaceCertificate
+from ahmp_ompl.collision import _bisection_order
+from ahmp_ompl.roadmap import RoadmapOptions, SeededValidStateSampler
+
+#: Milestones of the warm-up pass (compiles or loads the kernels).
+WARMUP_MILESTONES = 200
+
+
+def main() -> None:
+    """Run one validate pass and print the split."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--milestones", type=int, default=30000)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    ctx = load_uvms_problem()
+    cert = FreeSpaceCertificate.build(ctx.checker)
+    assert cert is not None
+    k = RoadmapOptions().k_neighbors
+    sampler = SeededValidStateSampler(ctx.si, np.random.default_rng(args.seed))
+    warm, _, _ = rb._sample(ctx, cert, sampler, WARMUP_MILESTONES, rb.BatchStats())
+    rb._BlockValidator(ctx, cert, warm, k)((0, len(warm)))
+    st = rb.BatchStats()
+    sampler = SeededValidStateSampler(ctx.si, np.random.default_rng(args.seed))
+    verts, _, _ = rb._sample(ctx, cert, sampler, args.milestones, st)
+    check = rb._BlockValidator(ctx, cert, verts, k)
+    ends = None
+    try:
+        from ahmp_ompl.certificate import VertexMargins  # noqa: PLC0415 - not in older versions
+        step = min(check.longest, check.cert_step) if check.cert_step > 0.0 else check.longest
+        ends = VertexMargins(cert, verts, step)
+    except ImportError:
+        pass
+    secs = {"neighbours": 0.0, "segment counts": 0.0, "certificate": 0.0, "exact checks": 0.0}
+    n_states = n_eval = n_exact = n_motions = n_unc = n_unc_motions = 0
+    checker = ctx.checker
+    for lo in range(0, len(verts), rb.BLOCK_MILESTONES):
+        hi = min(lo + rb.BLOCK_MILESTONES, len(verts))
+        t = time.perf_counter()
+        ea, eb = rb._neighbours(verts, lo, hi, k)
+        secs["neighbours"] += time.perf_counter() - t
+        t = time.perf_counter()
+        counts = np.zeros(len(ea), dtype=np.int64)
+        fk.segment_counts(verts, ea, eb, check.longest, check.factor, check.cert_step, counts)
+        secs["segment counts"] += time.perf_counter() - t
+        t = time.perf_counter()
+        starts, ks, unc, evaluated = (cert.motions(verts, ea, eb, counts, ends) if ends is not None
+                                      else cert.motions(verts, ea, eb, counts))
+        secs["certificate"] += time.perf_counter() - t
+        t = time.perf_counter()
+        for e in np.flatnonzero(unc):
+            states = ks[starts[e]:starts[e] + unc[e]]
+            order = np.asarray(_bisection_order(len(states)), dtype=np.int64) - 1
+            q0, d, n = verts[ea[e]], verts[eb[e]] - verts[ea[e]], counts[e]
+            for j in states[order]:
+                n_exact += 1
+                if checker.in_collision(q0 + (j / n) * d):
+                    break
+        secs["exact checks"] += time.perf_counter() - t
+        n_states += int(counts.sum())
+        n_eval += evaluated
+        n_motions += len(ea)
+        n_unc += int(unc.sum())
+        n_unc_motions += int((unc > 0).sum())
+    total = sum(secs.values())
+    print(f"validate {total:.2f} s: " + ", ".join(f"{k} {v:.2f} s ({100 * v / total:.0f} %)" for k, v in secs.items()))
+    print(f"motions {n_motions}, states {n_states}, evaluated {n_eval}, uncertified {n_unc} "
+          f"(on {n_unc_motions} motions), exact checks {n_exact} (+{st.exact_checks} for the draws)")
+
+
+if __name__ == "__main__":
+    main()
