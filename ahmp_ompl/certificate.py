@@ -46,6 +46,7 @@ import numpy as np
 from . import _fk_kernels as fk
 from . import _motion_kernels as mk
 from .collision import CollisionChecker, _joint_motions
+from .errors import OptionsError
 
 logger = logging.getLogger(__name__)
 
@@ -376,6 +377,8 @@ class FreeSpaceCertificate:
             np.cumsum(counts[:-1], out=starts[1:])
         ks = np.zeros(int(counts.sum()), dtype=np.int64)
         n_unc = np.zeros(len(counts), dtype=np.int64)
+        if ends is not None and ends.values.shape[0] != len(verts):
+            raise OptionsError(f"endpoint margins of {ends.values.shape[0]} vertices given for {len(verts)} vertices")
         if ends is None:
             d = np.linalg.norm(verts[eb] - verts[ea], axis=1) if len(ea) else np.zeros(0)
             ends = VertexMargins(self, verts, float(np.max(d / counts)) if len(ea) else 0.0)
