@@ -22,7 +22,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("selfcollision",),
     ("_fcl_kernels", "collision_fcl"),
     ("collision",),
-    ("_fk_kernels", "certificate"),
+    ("_fk_kernels", "_motion_kernels", "certificate"),
     ("space", "ik", "wholebody_ik"),
     ("ompl_planners",),
     ("_search_kernels", "search", "roadmap_replay", "roadmap", "roadmap_batch", "roadmap_shard"),
