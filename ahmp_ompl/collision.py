@@ -365,6 +365,7 @@ class CollisionChecker:
         self._gm_dist = self._make_geom_model(obstacles, self.scene_pairs)
         self._gd_dist = self._gm_dist.createData()
         self._dist_subsets: dict[frozenset[str], tuple[list[tuple[int, int]], pin.GeometryModel, pin.GeometryData]] = {}
+        self._cap_data: dict[frozenset[str] | None, tuple[pin.GeometryData, float]] = {}
         if self.options.backend == "fcl":
             self._fcl = _FclBackend(self)
         self._displaced: _DisplacedModel | None = None  # built on the first displaced check
@@ -478,9 +479,12 @@ class CollisionChecker:
             return self._link_of(gid)
         return self._obstacle_list[gid - self.n_robot_geoms][0]
 
-    def clearance(self, q: np.ndarray, links: Sequence[str] | None = None) -> float:
+    def clearance(self, q: np.ndarray, links: Sequence[str] | None = None, cap: float | None = None) -> float:
         """Minimum distance (m) between the robot (or only its ``links``) and any obstacle at
-        ``q``; ``inf`` if there is no such pair.
+        ``q``; ``inf`` if there is no such pair. With ``cap``: ``min(clearance, cap)``, much
+        cheaper where the robot is farther than ``cap`` from everything (one collision query
+        with a security margin of ``cap`` decides which pairs need an exact distance at all;
+        against a point-cloud octree an exact distance costs milliseconds).
 
         Zero or negative when in contact (coal reports penetration depth as a negative distance
         for primitive pairs).
@@ -488,6 +492,7 @@ class CollisionChecker:
         self.sync()
         pairs = self.scene_pairs
         gm, gd = self._gm_dist, self._gd_dist
+        key: frozenset[str] | None = None
         if links is not None:
             key = frozenset(links)
             for link in key:
@@ -501,9 +506,32 @@ class CollisionChecker:
         if not pairs:
             return math.inf
         if self.options.backend == "fcl":
-            return self._fcl.clearance(q, {i for i, _ in pairs})
+            value = self._fcl.clearance(q, {i for i, _ in pairs})
+            return value if cap is None else min(value, float(cap))
+        if cap is not None:
+            return self._capped_clearance(q, gm, key, float(cap))
         idx = pin.computeDistances(self.robot.model, self.robot.data, gm, gd, self.robot.full_configuration(q))
         return float(gd.distanceResults[idx].min_distance)
+
+    def _capped_clearance(self, q: np.ndarray, gm: pin.GeometryModel, key: frozenset[str] | None, cap: float) -> float:
+        """``min(clearance, cap)`` on the coal distance model ``gm``: pairs closer than ``cap``
+        (a collision query with that security margin) get an exact distance, the rest count as
+        ``cap``."""
+        entry = self._cap_data.get(key)
+        if entry is None or entry[1] != cap:
+            gd = entry[0] if entry is not None else gm.createData()
+            for k in range(len(gm.collisionPairs)):
+                gd.collisionRequests[k].security_margin = cap
+            entry = (gd, cap)
+            self._cap_data[key] = entry
+        gd = entry[0]
+        if not pin.computeCollisions(self.robot.model, self.robot.data, gm, gd, self.robot.full_configuration(q), False):
+            return cap
+        best = cap
+        for k, res in enumerate(gd.collisionResults):
+            if res.isCollision():  # placements are current (computeCollisions updated them)
+                best = min(best, float(pin.computeDistance(gm, gd, k).min_distance))
+        return best
 
     def certified_count(self, distance: float) -> int:
         """Number of equal steps a motion of joint-space length ``distance`` needs so that each
