@@ -37,6 +37,7 @@ import numpy as np
 from ompl import base as ob
 
 from ..belief import BayesianNetwork, Observation
+from ..errors import OptionsError
 from ..roadmap import Roadmap
 from .world import TaggedCache
 
@@ -56,44 +57,112 @@ EDGE_CLEARANCE_STEP = 0.25
 CostKind = Literal["length", "composite", "objective"]
 
 
+#: Slack (m) of the clearance cap above what the network can tell apart (:func:`clearance_cap`).
+CLEARANCE_CAP_SLACK = 0.02
+
+
+def clearance_cap(thresholds: Sequence[float], scene: Any | None = None) -> float:
+    """The smallest clearance (m) above which the network sees no difference: its top
+    clearance threshold, plus the most that map evidence can take off a path's clearance
+    (:func:`~ahmp_ompl.belief.apply_map_evidence`: up to one cell of the coarsest point-cloud
+    map in ``scene``), plus :data:`CLEARANCE_CAP_SLACK`. A clearance at or above it falls in the
+    widest bin whatever its exact value, so ``min(clearance, cap)`` bins as the clearance does."""
+    cell = 0.0
+    if scene is not None:
+        cell = max((float(o.occupancy.resolution) for o in scene if o.type == "octree" and o.occupancy is not None),
+                   default=0.0)
+    return float(max(thresholds)) + cell + CLEARANCE_CAP_SLACK
+
+
 class ClearanceOracle:
     """Clearance of configurations to the obstacles, memoized for one world at a time.
 
+    With a ``cap`` every value is ``min(clearance, cap)``: exact below the cap, the cap itself
+    where the robot is at least that far from every obstacle (the network only bins clearance,
+    :func:`clearance_cap`), which spares an exact distance query almost everywhere (against a
+    point-cloud octree one costs milliseconds). Values of primitives, costs and features built
+    from this oracle carry the same meaning: a reported ``cap`` reads "at least ``cap``".
+
     Args:
-        fn: the exact-geometry clearance of a configuration (``None``: no scene, always ``inf``).
+        fn: ``fn(q, cap)``, the exact-geometry clearance of configuration ``q``, or
+            ``min(clearance, cap)`` when ``cap`` is not ``None`` (``None``: no scene, always
+            ``inf``).
+        cap: ``None`` (exact values), a cap in m, or a callable giving it (asked once per
+            world: it may depend on the scene's maps and the network's thresholds).
     """
 
-    def __init__(self, fn: Callable[[np.ndarray], float] | None) -> None:
+    def __init__(
+        self,
+        fn: Callable[[np.ndarray, float | None], float] | None,
+        cap: float | Callable[[], float] | None = None,
+    ) -> None:
+        if cap is not None and not callable(cap) and not (math.isfinite(cap) and cap > 0.0):
+            raise OptionsError(f"clearance cap must be a finite distance > 0 m or None, got {cap!r}")
         self._fn = fn
-        self._memo: TaggedCache[float] = TaggedCache(CLEARANCE_MEMO_SIZE)
-        self._vertices: tuple[tuple[int, int], np.ndarray] | None = None
-        self._edges: tuple[tuple[int, int], np.ndarray] | None = None
+        self._cap = cap
+        self._cap_world: tuple[int, float | None] | None = None
+        self._least_cap = math.inf  # the smallest cap any value was measured under
+        # value and the cap it was measured under (inf: exact)
+        self._memo: TaggedCache[tuple[float, float]] = TaggedCache(CLEARANCE_MEMO_SIZE)
+        self._vertices: tuple[tuple[int, int, float | None], np.ndarray] | None = None
+        self._edges: tuple[tuple[int, int, float | None], np.ndarray] | None = None
 
     @property
     def available(self) -> bool:
         """True when clearances are measured (a planning context with a scene)."""
         return self._fn is not None
 
+    def cap(self, world: int) -> float | None:
+        """The cap (m) of the values in ``world`` (``None``: exact values)."""
+        if self._cap is None or not callable(self._cap):
+            if self._cap is not None:
+                self._least_cap = self._cap
+            return self._cap
+        if self._cap_world is None or self._cap_world[0] != world:
+            value = float(self._cap())
+            if not (math.isfinite(value) and value > 0.0):
+                raise OptionsError(f"clearance cap must be a finite distance > 0 m, got {value!r}")
+            self._cap_world = (world, value)
+            self._least_cap = min(self._least_cap, value)
+        return self._cap_world[1]
+
+    def settled(self, value: float, world: int) -> bool:
+        """True when ``value``, measured by this oracle in an earlier world and carried into
+        ``world``, means what this world's values mean: exact (below every cap used so far) or
+        at least this world's cap. False: it may be an older, smaller cap; measure again."""
+        cap = self.cap(world)
+        return cap is None or value < self._least_cap or value >= cap
+
+    def _measure(self, q: np.ndarray, cap: float | None) -> float:
+        assert self._fn is not None
+        return float(self._fn(q, cap))
+
     def at(self, q: np.ndarray, world: int) -> float:
-        """Clearance of configuration ``q`` in ``world``."""
+        """Clearance of configuration ``q`` in ``world`` (``min(clearance, cap)`` with a cap)."""
         if self._fn is None:
             return math.inf
+        cap = self.cap(world)
+        limit = math.inf if cap is None else cap
         key = np.asarray(q, dtype=np.float64).tobytes()
         hit = self._memo.get(key, world)
-        if hit is None:
-            hit = float(self._fn(q))
-            self._memo.put(key, world, hit)
-        return hit
+        # a value is good for this cap if it is exact (below the cap it was measured under) or
+        # was capped at or above this cap
+        if hit is not None and (hit[0] < hit[1] or hit[1] >= limit):
+            return min(hit[0], limit)
+        value = self._measure(q, cap)
+        self._memo.put(key, world, (value, limit))
+        return value
 
     def of_vertices(self, roadmap: Roadmap, world: int) -> np.ndarray:
         """Clearance of every roadmap vertex in ``world`` (computed once per world and size)."""
-        tag = (world, roadmap.n_vertices)
+        cap = self.cap(world)
+        tag = (world, roadmap.n_vertices, cap)
         if self._vertices is not None and self._vertices[0] == tag:
             return self._vertices[1]
         if self._fn is None:
             values = np.full(roadmap.n_vertices, np.inf)
         else:
-            values = np.array([self._fn(q) for q in roadmap.vertices])
+            values = np.array([self._measure(q, cap) for q in roadmap.vertices])
         self._vertices = (tag, values)
         return values
 
@@ -113,7 +182,8 @@ class ClearanceOracle:
         """Clearance along every roadmap edge, aligned with the CSR (both directions of an edge
         alike): the endpoints' and interior samples at most ``EDGE_CLEARANCE_STEP`` apart.
         Computed once per world and roadmap size."""
-        tag = (world, roadmap.n_vertices)
+        cap = self.cap(world)
+        tag = (world, roadmap.n_vertices, cap)
         if self._edges is not None and self._edges[0] == tag:
             return self._edges[1]
         vert = self.of_vertices(roadmap, world)
@@ -130,7 +200,7 @@ class ClearanceOracle:
                 if key not in inner:
                     n = max(1, math.ceil(lengths[e] / EDGE_CLEARANCE_STEP))
                     qa, qb = verts[key[0]], verts[key[1]]
-                    inner[key] = min((float(self._fn(qa + (qb - qa) * (k / n))) for k in range(1, n)),
+                    inner[key] = min((self._measure(qa + (qb - qa) * (k / n), cap) for k in range(1, n)),
                                      default=math.inf)
                 values[e] = min(values[e], inner[key])
         self._edges = (tag, values)
@@ -308,4 +378,4 @@ class CostModel:
         return np.asarray(cost, dtype=float)
 
 
-__all__ = ["ClearanceOracle", "CostModel", "CostWeights"]
+__all__ = ["CLEARANCE_CAP_SLACK", "ClearanceOracle", "CostModel", "CostWeights", "clearance_cap"]

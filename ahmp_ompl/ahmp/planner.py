@@ -66,7 +66,7 @@ from ..ompl_state import array_to_state, state_to_array
 from ..results import Source, Status
 from ..roadmap import Roadmap, RoadmapBuilder, SearchResult, connect
 from ..store import Fingerprint
-from .cost import ClearanceOracle, CostModel, CostWeights
+from .cost import ClearanceOracle, CostModel, CostWeights, clearance_cap
 from .lazy import lazy_astar
 from .options import UNBOUNDED_QUERY_GROWTH, AHMPOptions
 from .persistence import (
@@ -155,7 +155,7 @@ class AHMP(ob.Planner):
         self._start: np.ndarray | None = None
         self._goal: np.ndarray | None = None
         self._weights = self._cost_weights(context)
-        self._clearance = ClearanceOracle(self._clearance_fn())
+        self._clearance = ClearanceOracle(self._clearance_fn(), cap=self._clearance_cap)
         self._store: PlannerStore | None = None
         #: a roadmap whose search structures are not being prepared yet (see _install_roadmap)
         self._unprepared: Roadmap | None = None
@@ -753,19 +753,23 @@ class AHMP(ob.Planner):
         assert self.roadmap is not None
         return cost.connections(q, self._connections(q, reverse, world), self.roadmap, reverse)
 
-    def _clearance_fn(self) -> Callable[[np.ndarray], float] | None:
+    def _clearance_fn(self) -> Callable[[np.ndarray, float | None], float] | None:
         if self.context is None:
             return None
         checker = self.context.exact_checker
         links = self.options.clearance_links
-        if links is None:
-            return lambda q: float(checker.clearance(q))
-        return lambda q: float(checker.clearance(q, links))
+        return lambda q, cap: float(checker.clearance(q, links, cap))
+
+    def _clearance_cap(self) -> float:
+        """Clearances are measured up to what the network can tell apart (cost.clearance_cap)."""
+        return clearance_cap(self.belief.options.clearance_thresholds, None if self.context is None else self.context.scene)
 
     # ------------------------------------------------------------------ HMS helpers
     def _features(self, prim: Primitive) -> PathFeatures:
-        if math.isnan(prim.min_clearance):  # computed on first use, not when caching
-            prim.min_clearance = self._clearance.path(prim.waypoints, prim.vertex_ids, self.roadmap, self.world.version)
+        world = self.world.version
+        # computed on first use, not when caching; again when carried from a world of a smaller cap
+        if math.isnan(prim.min_clearance) or not self._clearance.settled(prim.min_clearance, world):
+            prim.min_clearance = self._clearance.path(prim.waypoints, prim.vertex_ids, self.roadmap, world)
             self._touched(prim)
         return PathFeatures(prim.length, prim.min_clearance, prim.duration)
 
