@@ -3,7 +3,9 @@ map update re-checks only the roadmap edges, vertices and cached primitives near
 
 A robot geometry ``g`` at configuration ``q`` lies in the ball of its bounding sphere (centre
 ``c_g`` in its joint's frame, radius ``rho_g``, as in :class:`~ahmp_ompl.collision.MotionBounds`);
-the robot at ``q`` lies in the box of those balls (:meth:`RobotSweep.boxes`). Along a straight
+the robot at ``q`` lies in the box of those balls (:meth:`RobotSweep.boxes`); a geometry whose
+joints up to the root are all prismatic (a vehicle hull on heave) keeps its orientation, and its
+box is the world box of its oriented local box instead (tighter than the ball's). Along a straight
 motion ``a -> b`` every intermediate state is within ``|b - a| / 2`` (joint space) of ``a`` or
 ``b``, and no point of the geometry moves faster than ``L`` (the checker's
 :attr:`~ahmp_ompl.collision.CollisionChecker.obstacle_speed_bound`) per unit joint motion, so the
@@ -45,19 +47,30 @@ class RobotSweep:
         self.geoms = tuple(checked)
         self.n_geoms = len(checked)
         self._joints = np.array([int(gm.geometryObjects[i].parentJoint) for i in checked], dtype=np.int64)
-        centres, radii = [], []
+        self._world = np.asarray(checker.scene.robot_pose.matrix(), dtype=float)
+        model = robot.model
+        ref = model.createData()
+        pin.forwardKinematics(model, ref, pin.neutral(model))
+        centres, halves = [], []
         for i in checked:
             g = gm.geometryObjects[i]
             geo = g.geometry
             geo.computeLocalAABB()
             centres.append(np.asarray(g.placement.act(np.asarray(geo.aabb_center, dtype=float)), dtype=float))
-            radii.append(float(geo.aabb_radius))
+            if _constant_orientation(model, int(g.parentJoint)):
+                # only prismatic joints above it: its local AABB keeps one world orientation,
+                # so the world box of that oriented box is tighter than its bounding sphere's
+                rot = self._world[:3, :3] @ np.asarray(ref.oMi[int(g.parentJoint)].rotation) @ g.placement.rotation
+                half = 0.5 * (np.asarray(geo.aabb_local.max_, dtype=float) - np.asarray(geo.aabb_local.min_, dtype=float))
+                halves.append(np.abs(rot) @ half)
+            else:
+                halves.append(np.full(3, float(geo.aabb_radius)))
         self._centres = np.array(centres).reshape(-1, 3)
-        self._radii = np.array(radii)
+        #: per geometry: half extents (m) of its world box around its centre
+        self._half = np.array(halves).reshape(-1, 3)
         #: per geometry and planning coordinate: point speed bound (MotionBounds.vector)
         self.rates = np.array([checker._bounds.vector(i) for i in checked]).reshape(len(checked), robot.dof)
         self._data = robot.model.createData()
-        self._world = np.asarray(checker.scene.robot_pose.matrix(), dtype=float)
         self.robot_pose_key = repr(checker.scene.robot_pose)
 
     def boxes(self, configurations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -82,7 +95,7 @@ class RobotSweep:
                     tr[k, u] = m.translation
             centres = np.einsum("ngij,gj->ngi", rot[:, slot], self._centres) + tr[:, slot]
             centres = centres @ self._world[:3, :3].T + self._world[:3, 3]
-        r = self._radii[None, :, None] + SWEEP_SLACK
+        r = self._half[None, :, :] + SWEEP_SLACK
         return centres - r, centres + r
 
     def motion_boxes(
@@ -134,9 +147,8 @@ class RoadmapSweep:
 
     def stale(self, region: Any) -> tuple[np.ndarray, np.ndarray]:
         """(edge slots, vertices) whose boxes meet ``region`` (a ChangeRegion), as bool arrays."""
-        g = self._vlo.shape[1]
-        v = region.hits(self._vlo.reshape(-1, 3), self._vhi.reshape(-1, 3)).reshape(-1, g).any(axis=1)
-        e = region.hits(self._elo.reshape(-1, 3), self._ehi.reshape(-1, 3)).reshape(-1, g).any(axis=1)
+        v = _any_hits(region, self._vlo, self._vhi)
+        e = _any_hits(region, self._elo, self._ehi)
         return e[self._slot_edge], v
 
     def matches(self, roadmap: Any, sweep: RobotSweep) -> bool:
@@ -147,6 +159,32 @@ class RoadmapSweep:
             and int(roadmap.indices.size) == self.n_slots
             and sweep.robot_pose_key == self.robot_pose_key
         )
+
+
+def _constant_orientation(model: pin.Model, joint: int) -> bool:
+    """True when every joint from the root down to ``joint`` is prismatic (or the root): the
+    joint frame's world orientation does not depend on the configuration."""
+    while joint > 0:
+        name = model.joints[joint].shortname()
+        if not (name.startswith("JointModelP") and not name.startswith("JointModelPlanar")):
+            return False
+        joint = int(model.parents[joint])
+    return True
+
+
+def _any_hits(region: Any, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Per row of (N, G, 3) boxes: True when any of its G boxes meets ``region``
+    (:meth:`~ahmp_ompl.octomap.ChangeRegion.hits`; compiled, stopping at the first hit)."""
+    n = lo.shape[0]
+    out = np.zeros(n, dtype=bool)
+    grid = getattr(region, "_grid", None)
+    if grid is None or n == 0 or lo.shape[1] == 0:
+        return out
+    from ._sweep_kernels import any_box_hits  # noqa: PLC0415 - deferred: imports numba
+
+    any_box_hits(lo, hi, np.asarray(region.origin, dtype=np.float64), float(region.step),
+                 np.asarray(region._shape, dtype=np.int64), grid, out)
+    return out
 
 
 def _down(x: np.ndarray) -> np.ndarray:
