@@ -54,6 +54,28 @@ def _pct(values: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(values) * 1e3, q)) if values else float("nan")
 
 
+#: Seconds spent in the exact checker's clearance queries so far (:func:`_time_clearance`).
+_CLEARANCE_S = [0.0]
+
+
+def _time_clearance(checker: Any) -> None:
+    """Count the time of ``checker.clearance`` calls in :data:`_CLEARANCE_S`."""
+    inner = checker.clearance
+
+    def timed(*args: Any, **kwargs: Any) -> float:
+        t = time.perf_counter()
+        try:
+            return float(inner(*args, **kwargs))
+        finally:
+            _CLEARANCE_S[0] += time.perf_counter() - t
+
+    checker.clearance = timed
+
+
+def _clearance_seconds() -> float:
+    return _CLEARANCE_S[0]
+
+
 def _static_scan(scene: Any, n: int, seed: int) -> np.ndarray:
     """About ``n`` points of the tank's walls and floor (no pipe or block), world frame."""
     from ahmp_ompl.scene import Scene
@@ -65,16 +87,39 @@ def _static_scan(scene: Any, n: int, seed: int) -> np.ndarray:
     return pts[rng.choice(len(pts), size=min(n, len(pts)), replace=False)]
 
 
+def _planner(ctx: Any, rm: Any, args: argparse.Namespace) -> AHMP:
+    planner = AHMP(ctx.si, AHMPOptions(max_samples=args.samples, seed=args.seed), context=ctx)
+    planner.use_roadmap(rm)
+    return planner
+
+
+def _summary(t: dict[str, list[float]], stale: list[float], prim_re: list[float], solved: int, invalid: int | None,
+             ) -> dict[str, Any]:
+    reval, upd = t["revalidate"], t["update"]
+    total = [a + b for a, b in zip(upd, reval, strict=True)]
+    return {
+        "update_ms_median": round(_pct(upd, 50), 1), "update_ms_p95": round(_pct(upd, 95), 1),
+        "revalidate_ms_median": round(_pct(reval, 50), 1), "revalidate_ms_p95": round(_pct(reval, 95), 1),
+        "revalidate_ms_mean": round(float(np.mean(reval)) * 1e3, 1),
+        "total_ms_median": round(_pct(total, 50), 1), "total_ms_p95": round(_pct(total, 95), 1),
+        "clearance_ms_median": round(_pct(t["clearance"], 50), 1),
+        "edge_slots_marked_for_recheck_median": float(np.median(stale)),
+        "primitives_rechecked_median": float(np.median(prim_re)),
+        "solved": solved, "invalid_paths": invalid,
+    }
+
+
 def run(args: argparse.Namespace) -> dict[str, Any]:
     seed_ompl(args.seed + 1)
     problem = load_problem()
     ctx, scene = problem.context, problem.context.scene
+    _time_clearance(ctx.exact_checker)
     t0 = time.perf_counter()
     builder = AHMP(ctx.si, AHMPOptions(max_samples=args.samples, seed=args.seed, store=args.store), context=ctx)
-    rm = builder.ensure_roadmap()  # cached in the store; the timed planner has no store (no writes)
-    planner = AHMP(ctx.si, AHMPOptions(max_samples=args.samples, seed=args.seed), context=ctx)
-    planner.use_roadmap(rm)
+    rm = builder.ensure_roadmap()  # cached in the store; the timed planners have no store (no writes)
     build_s = time.perf_counter() - t0
+    # one planner per mode, trained alike, answering the same scans in turn (machine load hits both)
+    planners = {"local": _planner(ctx, rm, args), "full": _planner(ctx, rm, args)}
     rng = np.random.default_rng(args.seed)
     static = _static_scan(scene, args.points - args.blob, args.seed)
     scene.update_map(static)
@@ -82,60 +127,71 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     legs = [(home, np.asarray(g)) for g in goals] + [
         (np.asarray(goals[i]), np.asarray(goals[(i + 1) % len(goals)])) for i in range(len(goals))
     ]
-    for s, g in legs:  # train the HMS (and re-validate after adding the map: not timed)
-        planner.query(s, g, ptc=_deadline(args.time))
-    planner.map_repair.roadmap_sweep(rm)  # the swept boxes: once per roadmap (timed apart)
+    for planner in planners.values():
+        for s, g in legs:  # train the HMS (and re-validate after adding the map: not timed)
+            planner.query(s, g, ptc=_deadline(args.time))
+        planner.map_repair.roadmap_sweep(rm)  # the swept boxes: once per roadmap (timed apart)
+    local = planners["local"]
     t_sweep = time.perf_counter()
-    planner.map_repair.clear()
-    planner.map_repair.roadmap_sweep(rm)
+    local.map_repair.clear()
+    local.map_repair.roadmap_sweep(rm)
     sweep_s = time.perf_counter() - t_sweep
     judge = CollisionChecker(ctx.robot, scene, ctx.checker.options.verifier("fcl"), reference=ctx.checker.reference)
     out: dict[str, Any] = {"samples": rm.n_vertices, "edge_slots": int(rm.indices.size), "legs": len(legs),
-                           "points": args.points, "blob": args.blob, "blob_region": args.blob_region, "roadmap_s": round(build_s, 1),
-                           "sweep_boxes_s": round(sweep_s, 2), "primitives": len(planner.hms)}
-    for mode in ("local", "full"):
-        upd, reval, stale, prim_re, invalid, solved = [], [], [], [], 0, 0
-        for _ in range(args.trials):
-            lo, hi = (np.asarray(v) for v in BLOB_BOXES[args.blob_region])
-            centre = lo + (hi - lo) * rng.random(3)
-            blob = centre + rng.normal(0.0, 0.04, (args.blob, 3))
-            scan = np.vstack([static, blob])
+                           "trials": args.trials, "points": args.points, "blob": args.blob,
+                           "blob_region": args.blob_region, "roadmap_s": round(build_s, 1),
+                           "sweep_boxes_s": round(sweep_s, 2),
+                           "primitives": {m: len(p.hms) for m, p in planners.items()}}
+    times = {m: {"update": [], "revalidate": [], "clearance": []} for m in planners}
+    stale: dict[str, list[float]] = {m: [] for m in planners}
+    prim_re: dict[str, list[float]] = {m: [] for m in planners}
+    solved = dict.fromkeys(planners, 0)
+    invalid = dict.fromkeys(planners, 0)
+    for _ in range(args.trials):
+        lo, hi = (np.asarray(v) for v in BLOB_BOXES[args.blob_region])
+        centre = lo + (hi - lo) * rng.random(3)
+        blob = centre + rng.normal(0.0, 0.04, (args.blob, 3))
+        scan = np.vstack([static, blob])
+        t = time.perf_counter()
+        scene.update_map(scan, mode="replace")
+        ctx.checker.sync()
+        ctx.exact_checker.sync()
+        t_upd = time.perf_counter() - t
+        for mode, planner in planners.items():  # the same update, re-validated both ways
             before = dict(planner.map_repair.stats)
             t = time.perf_counter()
-            scene.update_map(scan, mode="replace")
-            ctx.checker.sync()
-            ctx.exact_checker.sync()
-            t_upd = time.perf_counter()
             if mode == "full":
                 planner.invalidate()
             validity = planner._validity_for(planner.world.version)
             unknown = float((validity.edge == UNKNOWN).sum())  # before the queries check any
+            reval, clear, paths = time.perf_counter() - t, 0.0, []
             for s, g in legs:
                 if not (ctx.checker.is_valid(s) and ctx.checker.is_valid(g)):
                     continue
+                calls0 = _clearance_seconds()
+                t = time.perf_counter()
                 res = planner.query(s, g, ptc=_deadline(args.time))
+                reval += time.perf_counter() - t
+                clear += _clearance_seconds() - calls0
                 if res.solved:
-                    solved += 1
-                    if args.verify and judge.first_invalid_segment(res.path, 0.004) is not None:
-                        invalid += 1
-            t_end = time.perf_counter()
-            upd.append(t_upd - t)
-            reval.append(t_end - t_upd)
+                    paths.append(res.path)
+            # the independent re-check, outside the timed re-validation
+            solved[mode] += len(paths)
+            if args.verify:
+                invalid[mode] += sum(judge.first_invalid_segment(p, 0.004) is not None for p in paths)
+            times[mode]["update"].append(t_upd)
+            times[mode]["revalidate"].append(reval)
+            times[mode]["clearance"].append(clear)
             st = planner.map_repair.stats
-            if mode == "local":
-                stale.append(st.get("edges_stale", 0) - before.get("edges_stale", 0))
-            else:
-                stale.append(unknown)
-            prim_re.append(st.get("primitives_rechecked", 0) - before.get("primitives_rechecked", 0))
-        out[mode] = {
-            "update_ms_median": round(_pct(upd, 50), 1), "update_ms_p95": round(_pct(upd, 95), 1),
-            "revalidate_ms_median": round(_pct(reval, 50), 1), "revalidate_ms_p95": round(_pct(reval, 95), 1),
-            "total_ms_median": round(_pct([a + b for a, b in zip(upd, reval, strict=True)], 50), 1),
-            "total_ms_p95": round(_pct([a + b for a, b in zip(upd, reval, strict=True)], 95), 1),
-            "edge_slots_marked_for_recheck_median": float(np.median(stale)),
-            "primitives_rechecked_median": float(np.median(prim_re)),
-            "solved": solved, "invalid_paths": invalid if args.verify else None,
-        }
+            stale[mode].append(st.get("edges_stale", 0) - before.get("edges_stale", 0) if mode == "local" else unknown)
+            prim_re[mode].append(st.get("primitives_rechecked", 0) - before.get("primitives_rechecked", 0))
+    for mode in planners:
+        out[mode] = _summary(times[mode], stale[mode], prim_re[mode], solved[mode],
+                             invalid[mode] if args.verify else None)
+    rl, rf = times["local"]["revalidate"], times["full"]["revalidate"]
+    out["full_over_local"] = {"revalidate_median": round(float(np.median(rf) / np.median(rl)), 2),
+                              "revalidate_mean": round(float(np.mean(rf) / np.mean(rl)), 2),
+                              "trials": args.trials}
     return out
 
 
