@@ -815,9 +815,10 @@ class AHMP(ob.Planner):
             self._touched(prim)
             return True
         wp = prim.waypoints
-        ok = all(self._valid(q) for q in wp) and all(
-            self._motion_ok(a, b) for a, b in zip(wp[:-1], wp[1:], strict=True)
-        )
+        parts = self.map_repair.stale_parts(prim, world)  # after a map update: only the parts near it
+        points = range(len(wp)) if parts is None else np.flatnonzero(parts[0]).tolist()
+        segments = range(len(wp) - 1) if parts is None else np.flatnonzero(parts[1]).tolist()
+        ok = all(self._valid(wp[i]) for i in points) and all(self._motion_ok(wp[i], wp[i + 1]) for i in segments)
         if ok:
             prim.world_version = world
             prim.min_clearance = math.nan  # obstacles moved: measure again when needed

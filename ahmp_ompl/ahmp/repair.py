@@ -145,6 +145,18 @@ class MapRepair:
         self._count("primitives_carried")
         return True
 
+    def stale_parts(self, prim: Any, world: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """(waypoints, segments) of ``prim`` whose swept boxes meet the cells changed since it
+        was validated, as bool arrays: only those need re-checking in ``world`` (the others keep
+        their verdict, as roadmap edges do); ``None`` when the change was not a map update."""
+        region = self.region(int(prim.world_version), world)
+        if region is None:
+            return None
+        lo, hi = self._boxes(prim)
+        n = len(prim.waypoints)
+        hits = region.hits(lo, hi).reshape(-1, max(self.robot_sweep().n_geoms, 1)).any(axis=1)
+        return hits[:n], hits[n:]
+
     def evidence(self, prim: Any, observation: Observation, features: PathFeatures) -> tuple[Observation, PathFeatures]:
         """``observation`` and ``features`` of ``prim`` with what the scene's point-cloud maps
         say about its surroundings (:func:`~ahmp_ompl.belief.apply_map_evidence`): the share of
