@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 
 from ahmp_ompl.ahmp.cost import ClearanceOracle, clearance_cap
+from ahmp_ompl.ahmp.repair import MapRepair
+from ahmp_ompl.ahmp.world import WorldTracker
 from ahmp_ompl.belief import BeliefOptions
 from ahmp_ompl.collision import CollisionChecker, CollisionOptions
 from ahmp_ompl.errors import OptionsError
@@ -56,40 +58,65 @@ def _blob(checker: CollisionChecker, motions: list[tuple[np.ndarray, np.ndarray]
     return p + offset + rng.normal(0.0, 0.01, (200, 3))
 
 
-def _bin_mismatches(uvms_robot: RobotModel, uvms_srdf: Path, cap_of: object, updates: int = 10) -> tuple[int, int]:
-    """(mismatched bins, motions compared) of a capped oracle against an exact one, both kept
-    across random map updates near and far from the motions."""
+def _bin_mismatches(uvms_robot: RobotModel, uvms_srdf: Path, cap_of: object, updates: int = 10,
+                    carry: bool = True) -> tuple[int, int, int]:
+    """(mismatched bins, motions compared, values carried) of a capped oracle (carrying values
+    across map updates as the planner's does) against an exact one measuring every world
+    afresh, over random map updates near and far from the motions."""
     scene = Scene.from_yaml(default_scene())
-    checker = CollisionChecker(uvms_robot, scene, CollisionOptions(srdf=uvms_srdf).exact())
+    ctx = PlanningContext(uvms_robot, scene, collision=CollisionOptions(srdf=uvms_srdf))
+    checker = ctx.exact_checker
+    tracker = WorldTracker(lambda: scene.version, scene.changes_between)
+    repair = MapRepair(ctx, tracker)
     rng = np.random.default_rng(3)
     motions = _motions(checker, rng, 12)
-    capped = ClearanceOracle(lambda q, cap: checker.clearance(q, cap=cap), cap=lambda: cap_of(scene))  # type: ignore[operator]
+    capped = ClearanceOracle(lambda q, cap: checker.clearance(q, cap=cap), cap=lambda: cap_of(scene),  # type: ignore[operator]
+                             carry=repair.clearance_carries if carry else None)
     exact = ClearanceOracle(lambda q, cap: checker.clearance(q, cap=cap))
     base = rng.uniform((-1.7, -1.4, 0.05), (-1.6, 1.4, 2.4), (600, 3))  # a scan of the back wall
     bad = compared = 0
-    for world in range(updates):
-        scene.update_map(np.vstack([base, _blob(checker, motions, rng, near=world % 2 == 0)]), mode="replace")
+    for k in range(updates):
+        scene.update_map(np.vstack([base, _blob(checker, motions, rng, near=k % 2 == 0)]), mode="replace")
         checker.sync()
+        world = tracker.version
         got = [capped.motion(a, b, world) for a, b in motions]
         want = [exact.motion(a, b, world) for a, b in motions]
         cap = capped.cap(world)
         assert cap is not None
-        assert np.allclose(got, np.minimum(want, cap), atol=1e-5)  # exactly min(clearance, cap)
         cell = max(o.occupancy.resolution for o in scene if o.type == "octree" and o.occupancy is not None)
         bad += sum(g != w for g, w in zip(_bins(got, cell), _bins(want, cell), strict=True))
+        bad += int(np.sum(np.abs(np.asarray(got) - np.minimum(want, cap)) > 1e-5))  # min(clearance, cap)
         compared += len(motions)
-    return bad, compared
+    return bad, compared, capped.carried
 
 
 def test_capped_clearance_bins_as_the_exact_one_across_map_updates(uvms_robot: RobotModel, uvms_srdf: Path) -> None:
-    """With the planner's cap, every motion's clearance bins as the exact one after every map
-    update (with any share of map evidence); a cap below the top threshold is caught."""
+    """With the planner's cap, and values carried across map updates far from them, every
+    motion's clearance is min(exact clearance, cap) and bins as the exact one after every map
+    update (with any share of map evidence); a cap under the top threshold, or carrying values
+    without looking at the changed cells, is caught."""
     thresholds = THRESHOLDS
-    bad, compared = _bin_mismatches(uvms_robot, uvms_srdf, lambda scene: clearance_cap(thresholds, scene))
-    assert compared == 120 and bad == 0
+
+    def cap_of(scene: Scene) -> float:
+        return clearance_cap(thresholds, scene)
+
+    bad, compared, carried = _bin_mismatches(uvms_robot, uvms_srdf, cap_of)
+    assert compared == 120 and bad == 0 and carried > 0
     # the comparison can fail: a cap just under the top threshold puts wide motions in "moderate"
-    bad_low, _ = _bin_mismatches(uvms_robot, uvms_srdf, lambda scene: 0.9 * max(thresholds), updates=2)
+    bad_low, _, _ = _bin_mismatches(uvms_robot, uvms_srdf, lambda scene: 0.9 * max(thresholds), updates=2)
     assert bad_low > 0
+
+
+def test_carrying_clearances_blindly_is_caught(uvms_robot: RobotModel, uvms_srdf: Path,
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    """The near updates do move clearances: a carry that ignores the changed cells fails."""
+
+    def blind(self: MapRepair, old: int, new: int, q: np.ndarray, value: float) -> bool:
+        return self.region(old, new) is not None
+
+    monkeypatch.setattr(MapRepair, "clearance_carries", blind)
+    bad, _, _ = _bin_mismatches(uvms_robot, uvms_srdf, lambda scene: clearance_cap(THRESHOLDS, scene), updates=6)
+    assert bad > 0
 
 
 def test_clearance_cap_is_validated_and_covers_map_evidence() -> None:

@@ -89,17 +89,26 @@ class ClearanceOracle:
             ``inf``).
         cap: ``None`` (exact values), a cap in m, or a callable giving it (asked once per
             world: it may depend on the scene's maps and the network's thresholds).
+        carry: ``carry(old, new, q, value)``: True when a value measured at ``q`` in world
+            ``old`` still holds in world ``new`` (after a map update, no changed cell within
+            ``value`` of the robot at ``q``: added cells that far cannot lower the minimum,
+            removed ones were not it; :meth:`~ahmp_ompl.ahmp.repair.MapRepair.clearance_carries`).
+            ``None``: every new world measures again.
     """
 
     def __init__(
         self,
         fn: Callable[[np.ndarray, float | None], float] | None,
         cap: float | Callable[[], float] | None = None,
+        carry: Callable[[int, int, np.ndarray, float], bool] | None = None,
     ) -> None:
         if cap is not None and not callable(cap) and not (math.isfinite(cap) and cap > 0.0):
             raise OptionsError(f"clearance cap must be a finite distance > 0 m or None, got {cap!r}")
         self._fn = fn
         self._cap = cap
+        self._carry = carry
+        #: memo lookups answered by a value carried from an older world (a counter)
+        self.carried = 0
         self._cap_world: tuple[int, float | None] | None = None
         self._least_cap = math.inf  # the smallest cap any value was measured under
         # value and the cap it was measured under (inf: exact)
@@ -144,11 +153,20 @@ class ClearanceOracle:
         cap = self.cap(world)
         limit = math.inf if cap is None else cap
         key = np.asarray(q, dtype=np.float64).tobytes()
-        hit = self._memo.get(key, world)
-        # a value is good for this cap if it is exact (below the cap it was measured under) or
-        # was capped at or above this cap
-        if hit is not None and (hit[0] < hit[1] or hit[1] >= limit):
-            return min(hit[0], limit)
+        entry = self._memo.tagged(key)
+        if entry is not None:
+            tag, hit = entry
+            # a value is good for this cap if it is exact (below the cap it was measured under)
+            # or was capped at or above this cap
+            good = hit[0] < hit[1] or hit[1] >= limit
+            if good and tag != world:
+                good = (self._carry is not None and isinstance(tag, int) and tag < world
+                        and self._carry(tag, world, np.asarray(q, dtype=np.float64), hit[0]))
+                if good:
+                    self._memo.put(key, world, hit)
+                    self.carried += 1
+            if good:
+                return min(hit[0], limit)
         value = self._measure(q, cap)
         self._memo.put(key, world, (value, limit))
         return value

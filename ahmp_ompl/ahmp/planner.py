@@ -155,7 +155,8 @@ class AHMP(ob.Planner):
         self._start: np.ndarray | None = None
         self._goal: np.ndarray | None = None
         self._weights = self._cost_weights(context)
-        self._clearance = ClearanceOracle(self._clearance_fn(), cap=self._clearance_cap)
+        self._clearance = ClearanceOracle(self._clearance_fn(), cap=self._clearance_cap,
+                                          carry=self.map_repair.clearance_carries)
         self._store: PlannerStore | None = None
         #: a roadmap whose search structures are not being prepared yet (see _install_roadmap)
         self._unprepared: Roadmap | None = None

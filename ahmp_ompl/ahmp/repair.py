@@ -145,6 +145,21 @@ class MapRepair:
         self._count("primitives_carried")
         return True
 
+    def clearance_carries(self, old: int, new: int, q: np.ndarray, value: float) -> bool:
+        """True when a clearance ``value`` (m; or the cap it was capped at) measured at ``q`` in
+        world ``old`` holds in world ``new``: only map cells changed, and none comes within
+        ``value`` of the robot's boxes at ``q`` (so no added cell is nearer than the old
+        minimum and no removed one was it). Not for contact (``value <= 0``): measure again."""
+        if not (math.isfinite(value) and value > 0.0):
+            return False
+        region = self.region(old, new)
+        if region is None:
+            return False
+        if region.empty:
+            return True
+        lo, hi = self.robot_sweep().boxes(q)
+        return not bool(region.hits(lo[0] - value, hi[0] + value).any())
+
     def stale_parts(self, prim: Any, world: int) -> tuple[np.ndarray, np.ndarray] | None:
         """(waypoints, segments) of ``prim`` whose swept boxes meet the cells changed since it
         was validated, as bool arrays: only those need re-checking in ``world`` (the others keep

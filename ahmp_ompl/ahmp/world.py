@@ -154,6 +154,11 @@ class TaggedCache(Generic[V]):
         self._items.move_to_end(key)
         return hit[1]
 
+    def tagged(self, key: Hashable) -> tuple[Hashable, V] | None:
+        """``(tag, value)`` stored for ``key`` under any tag, or ``None`` (for a caller that can
+        prove an older entry still holds and store it again under the new tag)."""
+        return self._items.get(key)
+
     def put(self, key: Hashable, tag: Hashable, value: V) -> None:
         """Store ``value`` for ``key`` under ``tag``."""
         self._items[key] = (tag, value)
