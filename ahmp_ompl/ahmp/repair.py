@@ -169,7 +169,7 @@ class MapRepair:
             return None
         lo, hi = self._boxes(prim)
         n = len(prim.waypoints)
-        hits = region.hits(lo, hi).reshape(-1, max(self.robot_sweep().n_geoms, 1)).any(axis=1)
+        hits = np.asarray(region.hits(lo, hi).reshape(-1, max(self.robot_sweep().n_geoms, 1)).any(axis=1))
         return hits[:n], hits[n:]
 
     def evidence(self, prim: Any, observation: Observation, features: PathFeatures) -> tuple[Observation, PathFeatures]:
