@@ -1,19 +1,22 @@
 """Benchmark: a 100k-point map update and the re-validation it triggers, local repair vs a full reset.
 
-    python scripts/bench_map.py --samples 10000 --trials 20 --store /tmp/bench_map.db
+    python scripts/bench_map.py --samples 30000 --trials 10 --store /tmp/bench_map.db --verify
 
 Set-up (not timed): the UVMS in the shipped tank (primitives), an AHMP roadmap of ``--samples``
 milestones (kept in ``--store`` so reruns skip the build), a sonar-like scan of the tank's walls
-and floor as a point-cloud map (scripts/make_tank_cloud.py's sampler) and an HMS trained by
-planning the tank's goal legs. Each trial then takes in one scan of ``--points`` points (the
-static walls and floor, plus a new object: a blob of ``--blob`` points at a random place in the
-arm's workspace; ``mode="replace"``, so the previous trial's object is cleared) and replans the
-HMS's legs. Timed per trial: the update (``Scene.update_map``: voxels, changed cells, the
-checkers' octree rebuild) and the re-validation (the carry of roadmap flags and primitives plus
-the replanned legs' lazy re-checks), once with the local repair and once after the same update
-with a full reset (``AHMP.invalidate()``: every edge unknown, every primitive re-checked: the
-path every non-map change takes). Reported: median and p95 ms, edge slots and primitives
-re-checked vs all, and the number of replanned paths that are invalid on the exact geometry.
+and floor as a point-cloud map (scripts/make_tank_cloud.py's sampler) and two AHMP planners on
+that roadmap, each with an HMS trained by planning the tank's goal legs. Each trial then takes in
+one scan of ``--points`` points (the static walls and floor, plus a new object: a blob of
+``--blob`` points at a random place in the arm's workspace; ``mode="replace"``, so the previous
+trial's object is cleared) and both planners replan the HMS's legs in turn: one with the local
+repair, one after a full reset (``AHMP.invalidate()``: every edge unknown, every primitive
+re-checked and re-measured: the path every non-map change takes). Timed per trial: the update
+(``Scene.update_map``: voxels, changed cells, the checkers' octree rebuild; shared by both) and
+each planner's re-validation (the carry of roadmap flags, primitives and clearances plus the
+replanned legs' lazy re-checks and features). Reported: median, p95 and mean ms, the time in
+clearance queries, edge slots and primitives re-checked vs all, the ratios full / local of the
+median and mean re-validation, and (``--verify``, outside the timed part) the number of replanned
+paths that are invalid on the exact geometry (python-fcl).
 """
 
 from __future__ import annotations
