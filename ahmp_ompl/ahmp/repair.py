@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
@@ -31,6 +32,11 @@ logger = logging.getLogger(__name__)
 MAP_EVIDENCE_RADIUS = 0.15
 #: A cell that fewer points than this fell in is weak evidence (sparse or noisy return).
 MAP_WEAK_POINTS = 3
+#: Change regions kept (pairs of worlds: a clearance may carry from any older world).
+REGION_MEMO = 16
+#: Robot boxes kept for the configurations whose clearances are carried (as many as the
+#: clearance memo holds).
+BOX_MEMO = 8192
 
 
 class MapRepair:
@@ -48,7 +54,10 @@ class MapRepair:
         self.name = name
         self._sweep: RobotSweep | None = None
         self._roadmap_sweep: RoadmapSweep | None = None
-        self._region: tuple[tuple[int, int], ChangeRegion | None] | None = None
+        # change regions between pairs of worlds (clearances carry from several older worlds)
+        self._regions: OrderedDict[tuple[int, int], ChangeRegion | None] = OrderedDict()
+        # robot boxes at configurations whose clearance was carried (FK once per configuration)
+        self._q_boxes: OrderedDict[bytes, tuple[np.ndarray, np.ndarray]] = OrderedDict()
         self._prim_boxes: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._evidence: dict[tuple[int, int], MapEvidence] = {}
         #: counters of the map updates so far: edge slots / vertices seen and re-checked
@@ -59,7 +68,8 @@ class MapRepair:
     def clear(self) -> None:
         """Forget the boxes (a new roadmap or HMS)."""
         self._roadmap_sweep = None
-        self._region = None
+        self._regions.clear()
+        self._q_boxes.clear()
         self._prim_boxes.clear()
         self._evidence.clear()
 
@@ -68,14 +78,18 @@ class MapRepair:
         when the change is not (only) a map update."""
         if self.context is None or old < 0 or new < old:
             return None
-        if self._region is not None and self._region[0] == (old, new):
-            return self._region[1]
+        key = (old, new)
+        if key in self._regions:
+            self._regions.move_to_end(key)
+            return self._regions[key]
         changes = self.world.changes(old, new)
         region = None
         if changes is not None:
             pad = float(self.context.checker.options.padding)
             region = ChangeRegion(changes, inflate=pad + SWEEP_SLACK)
-        self._region = ((old, new), region)
+        self._regions[key] = region
+        while len(self._regions) > REGION_MEMO:
+            self._regions.popitem(last=False)
         return region
 
     def robot_sweep(self) -> RobotSweep:
@@ -87,6 +101,7 @@ class MapRepair:
             self._sweep = RobotSweep(self.context.checker)
             self._roadmap_sweep = None
             self._prim_boxes.clear()
+            self._q_boxes.clear()
         return self._sweep
 
     def roadmap_sweep(self, roadmap: Any) -> RoadmapSweep | None:
@@ -157,8 +172,16 @@ class MapRepair:
             return False
         if region.empty:
             return True
-        lo, hi = self.robot_sweep().boxes(q)
-        return not bool(region.hits(lo[0] - value, hi[0] + value).any())
+        sweep = self.robot_sweep()  # first: a new robot pose forgets the boxes
+        key = np.asarray(q, dtype=np.float64).tobytes()
+        boxes = self._q_boxes.get(key)
+        if boxes is None:
+            lo, hi = sweep.boxes(q)
+            boxes = (lo[0], hi[0])
+            self._q_boxes[key] = boxes
+            while len(self._q_boxes) > BOX_MEMO:
+                self._q_boxes.popitem(last=False)
+        return not bool(region.hits(boxes[0] - value, boxes[1] + value).any())
 
     def stale_parts(self, prim: Any, world: int) -> tuple[np.ndarray, np.ndarray] | None:
         """(waypoints, segments) of ``prim`` whose swept boxes meet the cells changed since it
