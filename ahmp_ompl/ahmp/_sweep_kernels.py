@@ -15,23 +15,25 @@ def any_box_hits(lo: np.ndarray, hi: np.ndarray, origin: np.ndarray, step: float
     region whose marked grid cells have the summed-area table ``grid`` (the same arithmetic as
     :meth:`~ahmp_ompl.octomap.ChangeRegion.hits`, in float64)."""
     n, g = lo.shape[0], lo.shape[1]
+    sx, sy, sz = shape[0] - 1, shape[1] - 1, shape[2] - 1
+    ox, oy, oz = origin[0], origin[1], origin[2]
     for e in range(n):
         hit = False
         for k in range(g):
-            a = np.empty(3, dtype=np.int64)
-            b = np.empty(3, dtype=np.int64)
-            outside = False
-            for d in range(3):
-                ia = int(np.floor((np.float64(lo[e, k, d]) - origin[d]) / step))
-                ib = int(np.floor((np.float64(hi[e, k, d]) - origin[d]) / step))
-                if ib < 0 or ia > shape[d] - 1:
-                    outside = True
-                    break
-                a[d] = min(max(ia, 0), shape[d] - 1)
-                b[d] = min(max(ib, 0), shape[d] - 1) + 1
-            if outside:
+            x0 = int(np.floor((np.float64(lo[e, k, 0]) - ox) / step))
+            x1 = int(np.floor((np.float64(hi[e, k, 0]) - ox) / step))
+            if x1 < 0 or x0 > sx:
                 continue
-            x0, y0, z0, x1, y1, z1 = a[0], a[1], a[2], b[0], b[1], b[2]
+            y0 = int(np.floor((np.float64(lo[e, k, 1]) - oy) / step))
+            y1 = int(np.floor((np.float64(hi[e, k, 1]) - oy) / step))
+            if y1 < 0 or y0 > sy:
+                continue
+            z0 = int(np.floor((np.float64(lo[e, k, 2]) - oz) / step))
+            z1 = int(np.floor((np.float64(hi[e, k, 2]) - oz) / step))
+            if z1 < 0 or z0 > sz:
+                continue
+            x0, y0, z0 = max(x0, 0), max(y0, 0), max(z0, 0)
+            x1, y1, z1 = min(x1, sx) + 1, min(y1, sy) + 1, min(z1, sz) + 1
             total = (grid[x1, y1, z1] - grid[x0, y1, z1] - grid[x1, y0, z1] - grid[x1, y1, z0]
                      + grid[x0, y0, z1] + grid[x0, y1, z0] + grid[x1, y0, z0] - grid[x0, y0, z0])
             if total > 0:
