@@ -40,6 +40,7 @@ from .errors import (
     SceneError,
     UnknownNameError,
 )
+from .motions import CertifiedMotions
 from .resources import default_robot, default_scene, wholebody_robot
 from .robot import PLANNABLE_TYPES, RobotModel
 from .scene import Scene
@@ -175,6 +176,8 @@ class PlanningContext:
             bounds.setHigh(i, float(robot.upper[i]))
         self.space.setBounds(bounds)
         self.si = ob.SpaceInformation(self.space)
+        #: batched certified motion checks for queries (the answers of ``si.checkMotion``)
+        self.motions = CertifiedMotions(self.checker, self.space)
         self._buf = np.zeros(self.dof)
         checker = self.checker
         dof = self.dof

@@ -22,7 +22,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("selfcollision",),
     ("collision",),
     ("_fk_kernels", "certificate"),
-    ("space", "ik", "wholebody_ik"),
+    ("space", "motions", "ik", "wholebody_ik"),
     ("ompl_planners",),
     ("_search_kernels", "search", "roadmap", "roadmap_batch"),
     ("hms", "belief", "evidence"),

@@ -62,6 +62,7 @@ from ..belief import BayesianNetwork, Observation, PathFeatures
 from ..dofcost import dof_costs
 from ..errors import ConfigurationError, OptionsError, PlanningError
 from ..hms import HeuristicMotionSpace, Primitive
+from ..motions import CertifiedMotions
 from ..ompl_state import array_to_state, state_to_array
 from ..results import Source, Status
 from ..roadmap import Roadmap, RoadmapBuilder, SearchResult, connect
@@ -85,6 +86,8 @@ logger = logging.getLogger(__name__)
 
 #: Cached start/goal connections (configurations seen recently; starts are usually old goals).
 CONNECTION_CACHE_SIZE = 512
+#: Start and goal validity answers kept per world (configurations seen recently).
+VALIDITY_CACHE_SIZE = 1024
 #: Waypoints past a ramp corner tried for a straight shortcut at each end of a highway path.
 RAMP_SHORTCUT_TRIES = 3
 #: Growth past the roadmap while start and goal are not connected: each round adds this
@@ -149,6 +152,10 @@ class AHMP(ob.Planner):
         self._builder: RoadmapBuilder | None = None
         self._validity: RoadmapValidity | None = None
         self._connection_cache: TaggedCache[list[tuple[int, float]]] = TaggedCache(CONNECTION_CACHE_SIZE)
+        #: validity of configurations asked in this world (starts are usually earlier goals)
+        self._validity_cache: TaggedCache[bool] = TaggedCache(VALIDITY_CACHE_SIZE)
+        #: batched certified motion checks (a planning context on this problem's si), else None
+        self._motions = _motion_checks(context, si)
         self._edge_costs: tuple[Any, np.ndarray | None] | None = None
         self.last_result: QueryResult | None = None
         self.history: list[QueryResult] = []
@@ -249,6 +256,7 @@ class AHMP(ob.Planner):
         self.belief = BayesianNetwork(self.belief.options)
         self._clearance.clear()
         self._connection_cache.clear()
+        self._validity_cache.clear()
         self.map_repair.clear()
         self._edge_costs = None
         self._start = self._goal = None
@@ -278,6 +286,8 @@ class AHMP(ob.Planner):
         search.warm()
         if self.roadmap is not None:
             self.roadmap.prepare()
+        if self._motions is not None:
+            self._motions.prepare()
 
     def clearQuery(self) -> None:  # noqa: N802 - OMPL's name
         """Forget start and goal; keep the roadmap, the HMS and the network.
@@ -361,7 +371,7 @@ class AHMP(ob.Planner):
         self.history.append(res)
         self._flush()
         if self._unprepared is not None:
-            _prepare_in_background(self._unprepared)  # ready for the searches of the next queries
+            _prepare_in_background(self._unprepared, self._motions)  # ready for the next queries' searches
             self._unprepared = None
         logger.debug(
             "%s query: %s via %s, %d expansions, %.2f ms",
@@ -811,9 +821,7 @@ class AHMP(ob.Planner):
             self._touched(prim)
             return True
         wp = prim.waypoints
-        ok = all(self._valid(q) for q in wp) and all(
-            self._motion_ok(a, b) for a, b in zip(wp[:-1], wp[1:], strict=True)
-        )
+        ok = all(self._valid(q) for q in wp) and bool(self._motions_ok(wp[:-1], wp[1:]).all())
         if ok:
             prim.world_version = world
             prim.min_clearance = math.nan  # obstacles moved: measure again when needed
@@ -924,7 +932,7 @@ class AHMP(ob.Planner):
         hit = self._connection_cache.get(key, tag)
         if hit is not None:
             return hit
-        conns = connect(rm, self._si, q, self.options.connect_k, reverse=reverse)
+        conns = self._connect(q, reverse)
         validity = self._validity_for(world)
         if not validity.trusted:
             for v, _ in conns:
@@ -933,6 +941,26 @@ class AHMP(ob.Planner):
             conns = [(v, c) for v, c in conns if validity.vertex[v] == VALID]
         self._connection_cache.put(key, tag, conns)
         return conns
+
+    def _connect(self, q: np.ndarray, reverse: bool) -> list[tuple[int, float]]:
+        """:func:`~ahmp_ompl.roadmap.connect` (the ``connect_k`` nearest vertices joined to ``q``
+        by a valid straight motion, nearest first), its motions checked in one batch when the
+        planning context's certified motion checks answer for this problem."""
+        assert self.roadmap is not None
+        rm = self.roadmap
+        if self._motions is None or rm.n_vertices == 0:
+            return connect(rm, self._si, q, self.options.connect_k, reverse=reverse)
+        qa = np.asarray(q, dtype=np.float64)
+        if not self._valid(qa):
+            return []
+        ids, _ = rm.nearest(qa, self.options.connect_k)
+        verts = rm.vertices[ids]
+        here = np.broadcast_to(qa, verts.shape)
+        ok = self._motions.valid(verts, here) if reverse else self._motions.valid(here, verts)
+        dist = np.sqrt(((verts - qa) ** 2).sum(axis=1))  # OMPL's real-vector distance, term by term
+        out = [(int(v), float(d)) for v, d, good in zip(ids.tolist(), dist.tolist(), ok.tolist(), strict=True) if good]
+        out.sort(key=lambda item: (item[1], item[0]))
+        return out
 
     # ------------------------------------------------------------------ OMPL glue
     def _to_state(self, q: Sequence[float] | np.ndarray) -> ob.State:
@@ -948,11 +976,26 @@ class AHMP(ob.Planner):
         return arr
 
     def _valid(self, q: np.ndarray) -> bool:
-        st = self._to_state(q)
-        return bool(self._si.satisfiesBounds(st) and self._si.isValid(st))
+        """Within bounds and valid in the current world (answers kept per world)."""
+        key = np.asarray(q, dtype=np.float64).tobytes()
+        world = self.world.version
+        hit = self._validity_cache.get(key, world)
+        if hit is None:
+            st = self._to_state(q)
+            hit = bool(self._si.satisfiesBounds(st) and self._si.isValid(st))
+            self._validity_cache.put(key, world, hit)
+        return hit
 
     def _motion_ok(self, a: np.ndarray, b: np.ndarray) -> bool:
+        if self._motions is not None:
+            return self._motions.motion_valid(a, b)
         return bool(self._si.checkMotion(self._to_state(a), self._to_state(b)))
+
+    def _motions_ok(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        """Validity of the straight motions ``starts[i] -> ends[i]``, in one batch."""
+        if self._motions is not None:
+            return self._motions.valid(starts, ends)
+        return np.array([self._motion_ok(a, b) for a, b in zip(starts, ends, strict=True)], dtype=bool)
 
     def _checks(self) -> int:
         return int(self.context.checker.checks) if self.context is not None else 0
@@ -1009,19 +1052,31 @@ class AHMP(ob.Planner):
             self.belief = self._store.pull(self.hms, self.belief)
 
 
-def _prepare_in_background(roadmap: Roadmap) -> None:
-    """Load the compiled search (once per process) and build ``roadmap``'s k-d tree in a daemon
-    thread: opening a store and answering from memory does not wait for them (numba's import and
-    the scipy one, ~0.5-1 s together); a search that comes first waits for what it needs."""
+def _prepare_in_background(roadmap: Roadmap, motions: CertifiedMotions | None) -> None:
+    """Load the compiled search (once per process), build ``roadmap``'s k-d tree and import the
+    motion certificate's kernels in a daemon thread: opening a store and answering from memory
+    does not wait for them (numba's import and the scipy one, ~0.5-1 s together); a search that
+    comes first waits for what it needs, motion checks use the exact checker until then."""
 
     def run() -> None:
         try:
             search.warm()
             roadmap.prepare()
+            if motions is not None:
+                motions.load()
         except Exception:  # the first search builds them again and raises there
             logger.exception("preparing the roadmap for searches failed")
 
     threading.Thread(target=run, name="ahmp-prepare", daemon=True).start()
+
+
+def _motion_checks(context: Any, si: ob.SpaceInformation) -> CertifiedMotions | None:
+    """The context's batched motion checks when they answer for ``si`` (a planning context
+    built on this problem's space information), else ``None`` (``si.checkMotion`` is used)."""
+    motions = getattr(context, "motions", None)
+    if isinstance(motions, CertifiedMotions) and getattr(context, "si", None) is si:
+        return motions
+    return None
 
 
 def _dedupe(path: np.ndarray, vids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

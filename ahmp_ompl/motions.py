@@ -1,0 +1,181 @@
+"""Batched straight-motion checks for queries: the same answers as ``si.checkMotion``, cheaper.
+
+A query checks a few dozen straight motions (start and goal connections, the direct motion,
+highway ramps and their shortcuts, a cached path's re-validation). Each motion is checked at the
+states OMPL's ``DiscreteMotionValidator`` checks — ``validSegmentCount`` equal steps, the end
+state included, the start state excluded — raised to the checker's certified count, exactly as
+:meth:`~ahmp_ompl.collision.CollisionChecker.segment_free` and the batched roadmap build do, so
+every accepted motion is collision-free over its whole continuous length. How a state is
+decided is what changes:
+
+1. the first :data:`PRECHECK_STATES` states in OMPL's bisection order (the end state, the
+   midpoint, the quarter points) go to the exact planning checker: a colliding motion is almost
+   always caught there, where the certificate would evaluate every state near the obstacle;
+2. the compiled free-space certificate (:mod:`ahmp_ompl.certificate`: conservative bounding
+   volumes, per-pair horizons that clear later states without evaluating them) clears the
+   states of the remaining motions in one call;
+3. the states it cannot clear go to the exact checker, in bisection order, stopping at the
+   first collision.
+
+Certified states are free by the exact checker with its margins (the certificate's guarantee),
+so the answer is the exact checker's at every state; only the work differs. Without a
+certificate (one not loaded yet, a scene with shapes it does not model, a robot it cannot
+describe) every state goes to the exact checker, as :meth:`CollisionChecker.segment_free`.
+
+The certificate's kernels are compiled numba code (loaded from numba's cache, or compiled once
+per installation). :meth:`CertifiedMotions.load` imports them (numba's import is ~0.5 s; safe in
+a background thread: it does not touch the checker); until then every state goes to the exact
+checker, so a query never waits for numba's import. The first batch after that builds the
+certificate of the current scene (in the caller's thread, which owns the checker; ~10-20 ms)
+and loads its kernels from the cache (~30 ms, once per process); :meth:`CertifiedMotions.prepare`
+does both at once (OMPL's untimed ``setup()``). A scene change makes the certificate stale: the
+next batch rebuilds it.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .collision import CollisionChecker, _bisection_order
+
+if TYPE_CHECKING:  # the certificate imports numba (~0.5 s): only where it is built
+    from .certificate import FreeSpaceCertificate
+
+logger = logging.getLogger(__name__)
+
+#: States of each motion checked exactly, in bisection order, before the certificate is asked:
+#: on the UVMS tank's query motions 3-7 were fastest (a colliding motion is caught in the end
+#: state or one of the first midpoints; a free one costs these few exact checks extra).
+PRECHECK_STATES = 5
+
+
+class CertifiedMotions:
+    """Batched motion checks of one planning checker on one OMPL state space (module docstring).
+
+    Args:
+        checker: the planning checker (its margins and certified step).
+        space: the OMPL real-vector state space whose ``validSegmentCount`` sets the states.
+    """
+
+    def __init__(self, checker: CollisionChecker, space: Any) -> None:
+        self.checker = checker
+        self._space = space
+        self._cert: FreeSpaceCertificate | None = None
+        #: scene version the certificate (or its absence) was decided for; None: not yet
+        self._built_for: int | None = None
+        self._loaded = threading.Event()
+        self._warm = False
+
+    # ------------------------------------------------------------------ certificate
+    @property
+    def ready(self) -> bool:
+        """True when a certificate of the current scene version is built and its kernels loaded."""
+        return self._warm and self._cert is not None and self._built_for == self.checker.scene.version
+
+    def load(self) -> None:
+        """Import the certificate and its compiled kernels (numba); any thread."""
+        from . import certificate  # noqa: F401, PLC0415 - numba: not at import
+
+        self._loaded.set()
+
+    def build(self) -> FreeSpaceCertificate | None:
+        """The certificate of the current scene version (built now if it is stale; ``None``
+        when the certificate does not model this robot or scene). Call it from the thread that
+        uses the checker: it reads (and may update) the checker's scene."""
+        version = self.checker.scene.version
+        if self._built_for != version:
+            from .certificate import FreeSpaceCertificate  # noqa: PLC0415 - numba: not at import
+
+            self._cert = FreeSpaceCertificate.build(self.checker)
+            self._built_for = version
+        return self._cert
+
+    def _warm_kernels(self, cert: FreeSpaceCertificate) -> None:
+        """Load (or compile, once per installation) the kernels by running them on ``cert`` once."""
+        if not self._warm:
+            verts = np.zeros((2, self.checker.robot.dof))
+            cert.motions(verts, np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64), np.ones(1, dtype=np.int64))
+            self._warm = True
+
+    def prepare(self) -> None:
+        """Import, build and load everything now (OMPL's untimed ``setup()``), so that the next
+        batches use the certificate at once."""
+        self.load()
+        cert = self.build()
+        if cert is not None:
+            self._warm_kernels(cert)
+
+    def _usable(self) -> FreeSpaceCertificate | None:
+        if not self._loaded.is_set():
+            return None
+        cert = self.build()
+        if cert is not None:
+            self._warm_kernels(cert)
+        return cert
+
+    # ------------------------------------------------------------------ checks
+    def counts(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        """States checked on each motion: OMPL's ``validSegmentCount`` (``factor * ceil(d /
+        longest)``) raised to the checker's certified count."""
+        space = self._space
+        longest = float(space.getLongestValidSegmentLength())
+        factor = int(space.getValidSegmentCountFactor())
+        dist = np.linalg.norm(ends - starts, axis=1)
+        n = factor * np.ceil(dist / longest)
+        step = self.checker.certified_step
+        if step is not None and math.isfinite(step):
+            n = np.maximum(n, np.where(dist > 0.0, np.ceil(dist / step - 1e-9), 1.0))
+        return np.maximum(n, 1.0).astype(np.int64)
+
+    def valid(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        """Validity of the straight motions ``starts[i] -> ends[i]`` ((m, d) arrays; the start
+        states are taken as valid, as OMPL's motion validator takes them)."""
+        a = np.ascontiguousarray(np.atleast_2d(starts), dtype=float)
+        b = np.ascontiguousarray(np.atleast_2d(ends), dtype=float)
+        m = len(a)
+        if m == 0:
+            return np.zeros(0, dtype=bool)
+        counts = self.counts(a, b)
+        cert = self._usable()
+        if cert is None:
+            return np.array([self.checker.segment_free(a[e], b[e], int(counts[e])) for e in range(m)], dtype=bool)
+        collide = self.checker.in_collision
+        out = np.ones(m, dtype=bool)
+        for e in range(m):  # 1. the first states in bisection order, exactly
+            n = int(counts[e])
+            d = b[e] - a[e]
+            for k in _bisection_order(n)[:PRECHECK_STATES]:
+                if collide(a[e] + (k / n) * d):
+                    out[e] = False
+                    break
+        rest = np.flatnonzero(out & (counts > PRECHECK_STATES))
+        if not rest.size:
+            return out
+        verts = np.ascontiguousarray(np.vstack([a[rest], b[rest]]))
+        r = len(rest)
+        ea = np.arange(r, dtype=np.int64)
+        first, ks, n_unc, _ = cert.motions(verts, ea, ea + r, counts[rest])  # 2. the certificate
+        for j in np.flatnonzero(n_unc):  # 3. what it cannot clear, exactly
+            e = int(rest[j])
+            n = int(counts[e])
+            done = set(_bisection_order(n)[:PRECHECK_STATES])
+            unc = ks[first[j]:first[j] + n_unc[j]]
+            d = b[e] - a[e]
+            for i in _bisection_order(len(unc)):
+                k = int(unc[i - 1])
+                if k not in done and collide(a[e] + (k / n) * d):
+                    out[e] = False
+                    break
+        return out
+
+    def motion_valid(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """Validity of one straight motion ``a -> b`` (:meth:`valid`)."""
+        return bool(self.valid(np.asarray(a, dtype=float)[None, :], np.asarray(b, dtype=float)[None, :])[0])
+
+
+__all__ = ["PRECHECK_STATES", "CertifiedMotions"]

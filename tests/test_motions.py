@@ -1,0 +1,90 @@
+"""Batched certified motion checks (``ahmp_ompl.motions``): OMPL's answers, fewer exact checks."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ahmp_ompl.collision import CollisionOptions
+from ahmp_ompl.motions import PRECHECK_STATES, CertifiedMotions
+from ahmp_ompl.scene import Obstacle, Pose
+from ahmp_ompl.space import PlanningContext
+
+
+def _motions(ctx, tank_goals, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
+    """The tank's goal pairs, goal-to-goal motions and random short and long motions from valid
+    states (free and colliding ones)."""
+    rng = np.random.default_rng(seed)
+    robot = ctx.robot
+    goals = tank_goals["goals"]
+    a = [p[0] for p in tank_goals["pairs"]] + [goals[i] for i in range(len(goals)) for _ in range(2)]
+    b = [p[1] for p in tank_goals["pairs"]] + [goals[(i + j + 1) % len(goals)] for i in range(len(goals))
+                                               for j in range(2)]
+    while len(a) < n:
+        q = rng.uniform(robot.lower, robot.upper)
+        if ctx.checker.in_collision(q):
+            continue
+        step = rng.normal(0.0, rng.choice([0.05, 0.3, 1.0]), size=robot.dof)
+        a.append(q)
+        b.append(np.clip(q + step, robot.lower, robot.upper))
+    return np.array(a), np.array(b)
+
+
+def _ompl(ctx, a: np.ndarray, b: np.ndarray) -> list[bool]:  # type: ignore[no-untyped-def]
+    return [bool(ctx.si.checkMotion(ctx.state(x), ctx.state(y))) for x, y in zip(a, b, strict=True)]
+
+
+def test_certified_motions_give_ompl_answers(uvms_context, tank_goals) -> None:  # type: ignore[no-untyped-def]
+    """Before and after the certificate is loaded, every motion gets si.checkMotion's answer;
+    with it, far fewer states go to the exact checker."""
+    ctx = uvms_context
+    a, b = _motions(ctx, tank_goals, 150, seed=3)
+    expect = _ompl(ctx, a, b)
+    assert 0 < sum(expect) < len(expect)  # free and colliding motions
+    fresh = CertifiedMotions(ctx.checker, ctx.space)
+    c0 = ctx.checker.checks
+    assert fresh.valid(a, b).tolist() == expect  # not loaded: the exact checker decides every state
+    exact_only = ctx.checker.checks - c0
+    fresh.prepare()
+    assert fresh.ready
+    c0 = ctx.checker.checks
+    assert fresh.valid(a, b).tolist() == expect
+    assert ctx.checker.checks - c0 < exact_only / 2
+    assert [fresh.motion_valid(x, y) for x, y in zip(a[:20], b[:20], strict=True)] == expect[:20]
+    assert fresh.valid(np.zeros((0, ctx.dof)), np.zeros((0, ctx.dof))).shape == (0,)
+
+
+def test_certified_motions_states_match_ompl_count(uvms_context) -> None:  # type: ignore[no-untyped-def]
+    """The states of a motion are OMPL's validSegmentCount raised to the certified count."""
+    ctx = uvms_context
+    rng = np.random.default_rng(1)
+    a = rng.uniform(ctx.robot.lower, ctx.robot.upper, size=(40, ctx.dof))
+    b = rng.uniform(ctx.robot.lower, ctx.robot.upper, size=(40, ctx.dof))
+    b[:5] = a[:5]  # zero-length motions check their end state once
+    counts = ctx.motions.counts(a, b)
+    for x, y, n in zip(a, b, counts, strict=True):
+        ompl = int(ctx.space.validSegmentCount(ctx.state(x), ctx.state(y)))
+        assert n == max(1, ompl, ctx.checker.certified_count(float(np.linalg.norm(y - x))))
+    assert counts.min() >= 1 and PRECHECK_STATES >= 1
+
+
+def test_certified_motions_follow_scene_changes(uvms_robot, fresh_tank_scene, uvms_home, uvms_srdf,
+                                                tank_goals) -> None:  # type: ignore[no-untyped-def]
+    """A scene change makes the certificate stale: the next batch rebuilds it, and a motion
+    through a new obstacle is refused."""
+    ctx = PlanningContext(uvms_robot, fresh_tank_scene, collision=CollisionOptions(srdf=uvms_srdf),
+                          reference=uvms_home)
+    ctx.motions.prepare()
+    a, b = _motions(ctx, tank_goals, 80, seed=8)
+    free = np.flatnonzero(ctx.motions.valid(a, b))
+    assert free.size
+    # a sphere around the arm's last link at the midpoint of the longest free motion
+    e = int(free[np.argmax(np.linalg.norm(b[free] - a[free], axis=1))])
+    mid = 0.5 * (a[e] + b[e])
+    root = fresh_tank_scene.robot_pose.matrix()
+    tip = root[:3, :3] @ ctx.robot.link_position(mid, ctx.robot.link_names[-1]) + root[:3, 3]
+    fresh_tank_scene.add(Obstacle(name="probe", type="sphere", radius=0.05, pose=Pose(tuple(float(x) for x in tip))))
+    expect = _ompl(ctx, a, b)
+    assert not ctx.motions.ready  # stale until the next batch
+    assert ctx.motions.valid(a, b).tolist() == expect
+    assert ctx.motions.ready
+    assert not expect[e]
