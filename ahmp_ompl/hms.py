@@ -23,6 +23,7 @@ is tried).
 
 from __future__ import annotations
 
+import heapq
 import logging
 import math
 import time
@@ -298,13 +299,16 @@ class HeuristicMotionSpace:
                 u_cache[pid] = float(uncertainty(self.primitives[pid]))
             return u_cache[pid]
 
-        # candidates: (score, tie-break key, [(pid, waypoint index)])
-        scored: list[tuple[float, tuple[int, int], list[tuple[int, int]]]] = []
+        # candidates: (score bound, tie-break key, [(pid, waypoint index)], exact score or None)
+        cands: list[tuple[float, tuple[int, int], list[tuple[int, int]], Callable[[], float]]] = []
         for u, d in self.near_highway(vertices, g, tau):
             through = self._through[u]
-            best_u = min(unc(p) for p, _ in through)
-            score = (self.weights[u] / total) * math.exp(-lam * best_u) / (1.0 + d)
-            scored.append((score, (0, u), list(through)))
+
+            def node_score(w: float = self.weights[u], d: float = d, through: list[tuple[int, int]] = through) -> float:
+                best_u = min(unc(p) for p, _ in through)
+                return (w / total) * math.exp(-lam * best_u) / (1.0 + d)
+
+            cands.append(((self.weights[u] / total) * 1.0 / (1.0 + d), (0, u), list(through), node_score))
         for prim in self.primitives.values():
             last = len(prim.waypoints) - 1
             for idx, nxt in ((0, 1), (last, last - 1)):
@@ -314,13 +318,14 @@ class HeuristicMotionSpace:
                 if d > tau:
                     continue
                 w = self.weights.get(int(prim.vertex_ids[nxt]), math.exp(-self.alpha * prim.length))
-                score = (w / total) * math.exp(-lam * unc(prim.pid)) / (1.0 + d)
-                scored.append((score, (1, prim.pid * 2 + (idx > 0)), [(prim.pid, idx)]))
-        if not scored:
-            return None
-        scored.sort(key=lambda t: (-t[0], t[1]))
+
+                def end_score(w: float = w, d: float = d, pid: int = prim.pid) -> float:
+                    return (w / total) * math.exp(-lam * unc(pid)) / (1.0 + d)
+
+                cands.append(((w / total) * 1.0 / (1.0 + d), (1, prim.pid * 2 + (idx > 0)), [(prim.pid, idx)],
+                              end_score))
         s = np.asarray(start, float)
-        for score, _, entries in scored:
+        for _score, entries in self._by_score(cands, lam):
             best: tuple[float, float, int, int, int] | None = None
             for pid, i_off in entries:
                 prim = self.primitives[pid]
@@ -338,8 +343,42 @@ class HeuristicMotionSpace:
                 chosen = self.primitives.get(pid)
                 if chosen is None:  # dropped by ``usable`` while scanning
                     continue
-                return OffRamp(pid, i_on, i_off, int(chosen.vertex_ids[i_on]), int(chosen.vertex_ids[i_off]), score)
+                return OffRamp(pid, i_on, i_off, int(chosen.vertex_ids[i_on]), int(chosen.vertex_ids[i_off]),
+                               _score)
         return None
+
+    @staticmethod
+    def _by_score(
+        cands: list[tuple[float, tuple[int, int], list[tuple[int, int]], Callable[[], float]]], lam: float
+    ) -> Iterator[tuple[float, list[tuple[int, int]]]]:
+        """The candidates ``(bound, tie key, entries, score)`` in the order of their scores (highest
+        first, ties by key), each score computed only when its turn may have come.
+
+        A score is its bound times exp(-lam U) <= 1 (lam >= 0, U in [0, 1]), so a candidate whose
+        bound is below the best score still waiting cannot come first: its uncertainty (the
+        network's answer, a cached path's clearance on first use) is not asked until then. On a
+        tie of values a bound is refined before a score is taken, so the order is the one of
+        sorting every score. Any score above its bound (lam < 0, U < 0) falls back to exactly that.
+        """
+        if lam < 0:
+            yield from ((sc, entries) for sc, _, entries in
+                        sorted(((f(), key, e) for _, key, e, f in cands), key=lambda t: (-t[0], t[1])))
+            return
+        heap = [(-bound, 0, key, i) for i, (bound, key, _, _) in enumerate(cands)]
+        heapq.heapify(heap)
+        while heap:
+            neg, exact, key, i = heapq.heappop(heap)
+            bound, _, entries, score = cands[i]
+            if exact:
+                yield -neg, entries
+                continue
+            value = score()
+            if value > bound:  # not a bound after all: take every score, sorted
+                rest = [(score(), key, entries)] + [(cands[j][3](), k, cands[j][2]) for _, ex, k, j in heap if not ex]
+                rest += [(-n, k, cands[j][2]) for n, ex, k, j in heap if ex]
+                yield from ((sc, e) for sc, _, e in sorted(rest, key=lambda t: (-t[0], t[1])))
+                return
+            heapq.heappush(heap, (-value, 1, key, i))
 
     def segment(self, pid: int, i: int, j: int) -> tuple[np.ndarray, np.ndarray]:
         """Waypoints and vertex ids of primitive ``pid`` from waypoint ``i`` to ``j`` inclusive

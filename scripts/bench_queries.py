@@ -139,6 +139,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"roadmap: {rm.n_vertices} milestones, {rm.n_edges} edges, {rm.n_components} components, "
           f"{how}, seed {args.seed}")
     ex.warm_up(ctx, shared, home, tank_goals[2])
+    # what OMPL's untimed setup() prepares for AHMP (AHMP.setup): the motion certificate of the
+    # scene and its compiled kernels, used by AHMP and the ablation alike
+    ctx.motions.prepare()
     # The long-lived objects (roadmap, planners, OMPL wrappers) live for the whole run: freeze them
     # out of the cyclic garbage collector, whose full passes over them would otherwise land in
     # random timed queries, as a long-running planner process would do.

@@ -112,3 +112,78 @@ def test_merge_adds_others_primitives_and_increments_to_local_changes() -> None:
     assert hms.merge([other]) == 0                  # a known id is not added twice
     hms.merge(removed=[9])
     assert sorted(hms.primitives) == [0] and 3 not in hms.highway_nodes.tolist()
+
+
+def _offramp_eager(hms: HeuristicMotionSpace, vertices, start, goal, tau, lam, unc, usable):  # type: ignore[no-untyped-def]
+    """The off-ramp choice with every candidate scored first (the reference of the lazy one)."""
+    g = np.asarray(goal, float)
+    total = sum(hms.weights.values()) or 1.0
+    scored = []
+    for u, d in hms.near_highway(vertices, g, tau):
+        through = hms._through[u]
+        best_u = min(unc(hms.primitives[p]) for p, _ in through)
+        scored.append(((hms.weights[u] / total) * math.exp(-lam * best_u) / (1.0 + d), (0, u), list(through)))
+    for prim in hms.primitives.values():
+        last = len(prim.waypoints) - 1
+        for idx, nxt in ((0, 1), (last, last - 1)):
+            d = math.dist(prim.waypoints[idx], g)
+            if prim.vertex_ids[idx] >= 0 or d > tau:
+                continue
+            w = hms.weights.get(int(prim.vertex_ids[nxt]), math.exp(-hms.alpha * prim.length))
+            scored.append(((w / total) * math.exp(-lam * unc(prim)) / (1.0 + d), (1, prim.pid * 2 + (idx > 0)),
+                           [(prim.pid, idx)]))
+    scored.sort(key=lambda t: (-t[0], t[1]))
+    s = np.asarray(start, float)
+    for score, _, entries in scored:
+        best = None
+        for pid, i_off in entries:
+            prim = hms.primitives[pid]
+            if not usable(prim):
+                continue
+            dists = np.linalg.norm(prim.waypoints - s, axis=1)
+            k = int(np.argmin(dists))
+            if dists[k] > tau or k == i_off:
+                continue
+            key = (unc(prim), float(dists[k]), pid, k, i_off)
+            best = key if best is None or key < best else best
+        if best is not None:
+            return best[2], best[3], best[4], score
+    return None
+
+
+def test_offramp_scores_lazily_and_chooses_as_scoring_everything() -> None:
+    """The off-ramp scores candidates only while they can still win (their bound exp(-lam U) <= 1),
+    asks fewer uncertainties than scoring every candidate, and chooses the same ramp."""
+    rng = np.random.default_rng(4)
+    verts = rng.uniform(0.0, 1.0, size=(300, 3))
+    hms = HeuristicMotionSpace(3, alpha=0.2)
+    for _ in range(40):
+        ids = rng.choice(300, size=int(rng.integers(2, 8)), replace=False)
+        wp = np.vstack([rng.uniform(0, 1, 3), verts[ids], rng.uniform(0, 1, 3)])
+        prim = hms.add(wp, np.concatenate([[-1], ids, [-1]]), length=float(rng.uniform(0.5, 3.0)))
+        for _ in range(int(rng.integers(0, 4))):
+            hms.reinforce(prim)
+    u_of = {p: float(rng.uniform(0.0, 1.0)) for p in hms.primitives}
+    bad = set(rng.choice(list(hms.primitives), size=8, replace=False).tolist())
+    asked_lazy = asked_eager = chosen = 0
+    for _ in range(60):
+        s, g = rng.uniform(0, 1, 3), rng.uniform(0, 1, 3)
+        for lam in (0.0, 2.0, -1.0):
+            calls: list[int] = []
+
+            def unc(p, calls=calls):  # type: ignore[no-untyped-def]
+                calls.append(p.pid)
+                return u_of[p.pid]
+
+            ramp = hms.select_offramp(verts, s, g, tau=0.3, lam=lam, uncertainty=unc,
+                                      usable=lambda p: p.pid not in bad)
+            lazy_calls = len(set(calls))
+            calls.clear()
+            ref = _offramp_eager(hms, verts, s, g, 0.3, lam, unc, lambda p: p.pid not in bad)
+            assert (None if ramp is None else (ramp.pid, ramp.i_on, ramp.i_off, ramp.score)) == ref
+            if lam > 0:
+                asked_lazy += lazy_calls
+                asked_eager += len(set(calls))
+            chosen += ramp is not None
+    assert chosen > 30
+    assert asked_lazy < 0.8 * asked_eager
