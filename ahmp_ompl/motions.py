@@ -8,9 +8,10 @@ state included, the start state excluded — raised to the checker's certified c
 every accepted motion is collision-free over its whole continuous length. How a state is
 decided is what changes:
 
-1. the first :data:`PRECHECK_STATES` states in OMPL's bisection order (the end state, the
-   midpoint, the quarter points) go to the exact planning checker: a colliding motion is almost
-   always caught there, where the certificate would evaluate every state near the obstacle;
+1. on a long motion (more than :data:`PRECHECK_MIN_STATES` states) the first
+   :data:`PRECHECK_STATES` states in OMPL's bisection order (the end state, the midpoint, the
+   quarter points) go to the exact planning checker: a colliding motion is almost always
+   caught there, where the certificate would evaluate every state near the obstacle;
 2. the compiled free-space certificate (:mod:`ahmp_ompl.certificate`: conservative bounding
    volumes, per-pair horizons that clear later states without evaluating them) clears the
    states of the remaining motions in one call;
@@ -52,6 +53,10 @@ logger = logging.getLogger(__name__)
 #: on the UVMS tank's query motions 3-7 were fastest (a colliding motion is caught in the end
 #: state or one of the first midpoints; a free one costs these few exact checks extra).
 PRECHECK_STATES = 5
+#: ... and only on motions of more states than this: a short motion (a start or goal joined to
+#: a nearby roadmap vertex, 25-50 states on the UVMS) is cleared by the certificate in a few
+#: evaluations and rarely collides; the colliding query motions there had 40-700 states.
+PRECHECK_MIN_STATES = 64
 
 
 class CertifiedMotions:
@@ -146,14 +151,15 @@ class CertifiedMotions:
             return np.array([self.checker.segment_free(a[e], b[e], int(counts[e])) for e in range(m)], dtype=bool)
         collide = self.checker.in_collision
         out = np.ones(m, dtype=bool)
-        for e in range(m):  # 1. the first states in bisection order, exactly
+        pre = np.where(counts > PRECHECK_MIN_STATES, PRECHECK_STATES, 0)
+        for e in np.flatnonzero(pre):  # 1. the first states of long motions in bisection order, exactly
             n = int(counts[e])
             d = b[e] - a[e]
             for k in _bisection_order(n)[:PRECHECK_STATES]:
                 if collide(a[e] + (k / n) * d):
                     out[e] = False
                     break
-        rest = np.flatnonzero(out & (counts > PRECHECK_STATES))
+        rest = np.flatnonzero(out & (counts > pre))
         if not rest.size:
             return out
         verts = np.ascontiguousarray(np.vstack([a[rest], b[rest]]))
@@ -163,7 +169,7 @@ class CertifiedMotions:
         for j in np.flatnonzero(n_unc):  # 3. what it cannot clear, exactly
             e = int(rest[j])
             n = int(counts[e])
-            done = set(_bisection_order(n)[:PRECHECK_STATES])
+            done = set(_bisection_order(n)[:int(pre[e])])
             unc = ks[first[j]:first[j] + n_unc[j]]
             d = b[e] - a[e]
             for i in _bisection_order(len(unc)):
@@ -178,4 +184,4 @@ class CertifiedMotions:
         return bool(self.valid(np.asarray(a, dtype=float)[None, :], np.asarray(b, dtype=float)[None, :])[0])
 
 
-__all__ = ["PRECHECK_STATES", "CertifiedMotions"]
+__all__ = ["PRECHECK_MIN_STATES", "PRECHECK_STATES", "CertifiedMotions"]
