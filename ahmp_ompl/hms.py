@@ -135,7 +135,7 @@ class HeuristicMotionSpace:
         self._next_pid = 0
         self._tree: cKDTree | None = None
         self._tree_ids: np.ndarray = np.zeros(0, dtype=np.int64)
-        self._ends: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._ends: tuple[np.ndarray, np.ndarray] | None = None
 
     # ------------------------------------------------------------------ content
     def __len__(self) -> int:
@@ -237,13 +237,15 @@ class HeuristicMotionSpace:
             return []
         if self._ends is None:
             pids = np.array(list(self.primitives), dtype=np.int64)
-            starts = np.array([self.primitives[p].start for p in pids])
-            goals = np.array([self.primitives[p].goal for p in pids])
-            self._ends = (pids, starts, goals)
-        pids, starts, goals = self._ends
-        s, g = np.asarray(start, float), np.asarray(goal, float)
-        fwd = (np.linalg.norm(starts - s, axis=1) <= tol) & (np.linalg.norm(goals - g, axis=1) <= tol)
-        rev = (np.linalg.norm(starts - g, axis=1) <= tol) & (np.linalg.norm(goals - s, axis=1) <= tol)
+            ends = np.array([[self.primitives[p].start, self.primitives[p].goal] for p in pids])  # (n, 2, d)
+            self._ends = (pids, ends)
+        pids, ends = self._ends
+        q = np.array([start, goal], dtype=float)  # (2, d)
+        # squared distances of each end to the query's start and goal: (n, 2 ends, 2 query points)
+        d2 = ((ends[:, :, None, :] - q[None, None, :, :]) ** 2).sum(axis=-1)
+        near = np.sqrt(d2) <= tol
+        fwd = near[:, 0, 0] & near[:, 1, 1]
+        rev = near[:, 0, 1] & near[:, 1, 0]
         return [(self.primitives[int(p)], False) for p in pids[fwd]] + [
             (self.primitives[int(p)], True) for p in pids[rev]
         ]

@@ -152,7 +152,7 @@ class CertifiedMotions:
         collide = self.checker.in_collision
         out = np.ones(m, dtype=bool)
         pre = np.where(counts > PRECHECK_MIN_STATES, PRECHECK_STATES, 0)
-        for e in np.flatnonzero(pre):  # 1. the first states of long motions in bisection order, exactly
+        for e in np.flatnonzero(pre).tolist():  # 1. the first states of long motions in bisection order, exactly
             n = int(counts[e])
             d = b[e] - a[e]
             for k in _bisection_order(n)[:PRECHECK_STATES]:
