@@ -821,7 +821,12 @@ class AHMP(ob.Planner):
             self._touched(prim)
             return True
         wp = prim.waypoints
-        ok = all(self._valid(q) for q in wp) and bool(self._motions_ok(wp[:-1], wp[1:]).all())
+        if self._motions is not None:  # every segment in one batch
+            ok = all(self._valid(q) for q in wp) and bool(self._motions.valid(wp[:-1], wp[1:]).all())
+        else:
+            ok = all(self._valid(q) for q in wp) and all(
+                self._motion_ok(a, b) for a, b in zip(wp[:-1], wp[1:], strict=True)
+            )
         if ok:
             prim.world_version = world
             prim.min_clearance = math.nan  # obstacles moved: measure again when needed
@@ -987,15 +992,11 @@ class AHMP(ob.Planner):
         return hit
 
     def _motion_ok(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """``si.checkMotion(a, b)``: through the planning context's batched certified checks
+        when they answer for this problem (the same answer, fewer exact checks)."""
         if self._motions is not None:
             return self._motions.motion_valid(a, b)
         return bool(self._si.checkMotion(self._to_state(a), self._to_state(b)))
-
-    def _motions_ok(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
-        """Validity of the straight motions ``starts[i] -> ends[i]``, in one batch."""
-        if self._motions is not None:
-            return self._motions.valid(starts, ends)
-        return np.array([self._motion_ok(a, b) for a, b in zip(starts, ends, strict=True)], dtype=bool)
 
     def _checks(self) -> int:
         return int(self.context.checker.checks) if self.context is not None else 0
