@@ -75,6 +75,8 @@ class CertifiedMotions:
         self._built_for: int | None = None
         self._loaded = threading.Event()
         self._warm = False
+        #: set when the kernels could not be loaded: every state goes to the exact checker
+        self._disabled = False
 
     # ------------------------------------------------------------------ certificate
     @property
@@ -96,7 +98,11 @@ class CertifiedMotions:
         if self._built_for != version:
             from .certificate import FreeSpaceCertificate  # noqa: PLC0415 - numba: not at import
 
-            self._cert = FreeSpaceCertificate.build(self.checker)
+            try:
+                self._cert = FreeSpaceCertificate.build(self.checker)
+            except Exception:  # a robot or scene it mis-handles: every state to the exact checker
+                logger.exception("free-space certificate failed to build; motions are checked exactly")
+                self._cert = None
             self._built_for = version
         return self._cert
 
@@ -104,7 +110,13 @@ class CertifiedMotions:
         """Load (or compile, once per installation) the kernels by running them on ``cert`` once."""
         if not self._warm:
             verts = np.zeros((2, self.checker.robot.dof))
-            cert.motions(verts, np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64), np.ones(1, dtype=np.int64))
+            try:
+                cert.motions(verts, np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64),
+                             np.ones(1, dtype=np.int64))
+            except Exception:  # kernels that cannot be loaded or compiled: the exact checker only
+                logger.exception("free-space certificate kernels failed to load; motions are checked exactly")
+                self._disabled = True
+                return
             self._warm = True
 
     def prepare(self) -> None:
@@ -116,12 +128,12 @@ class CertifiedMotions:
             self._warm_kernels(cert)
 
     def _usable(self) -> FreeSpaceCertificate | None:
-        if not self._loaded.is_set():
+        if self._disabled or not self._loaded.is_set():
             return None
         cert = self.build()
         if cert is not None:
             self._warm_kernels(cert)
-        return cert
+        return cert if self._warm else None
 
     # ------------------------------------------------------------------ checks
     def counts(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:

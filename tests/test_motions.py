@@ -88,3 +88,46 @@ def test_certified_motions_follow_scene_changes(uvms_robot, fresh_tank_scene, uv
     assert ctx.motions.valid(a, b).tolist() == expect
     assert ctx.motions.ready
     assert not expect[e]
+
+
+def test_a_certificate_that_fails_to_build_leaves_exact_checks(uvms_context, tank_goals, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """If the certificate cannot be built, every state goes to the exact checker: same answers."""
+    from ahmp_ompl import certificate
+
+    def broken(checker):  # type: ignore[no-untyped-def]
+        raise RuntimeError("no certificate")
+
+    monkeypatch.setattr(certificate.FreeSpaceCertificate, "build", staticmethod(broken))
+    ctx = uvms_context
+    a, b = _motions(ctx, tank_goals, 40, seed=11)
+    fresh = CertifiedMotions(ctx.checker, ctx.space)
+    fresh.prepare()
+    assert not fresh.ready
+    assert fresh.valid(a, b).tolist() == _ompl(ctx, a, b)
+
+
+def test_ahmp_answers_the_same_with_and_without_certified_motions(uvms_context, tank_goals) -> None:  # type: ignore[no-untyped-def]
+    """AHMP on one roadmap gives the same sources, paths and costs whether its motions go through
+    the batched certified checks or through si.checkMotion."""
+    from ahmp_ompl.ahmp import AHMP, AHMPOptions
+
+    ctx = uvms_context
+    ctx.motions.prepare()
+    opts = AHMPOptions(max_samples=400, seed=2, connect_k=5)
+    fast = AHMP(ctx.si, opts, context=ctx)
+    roadmap = fast.ensure_roadmap()
+    plain = AHMP(ctx.si, opts, context=ctx)
+    plain.use_roadmap(roadmap)
+    plain._motions = None  # si.checkMotion for every motion
+    goals = tank_goals["goals"]
+    seq = [tank_goals["home"], *goals[:5], *goals[:5], goals[0] + 0.05]
+    answered = 0
+    for s, g in zip(seq[:-1], seq[1:], strict=True):
+        r1, r2 = fast.query(s, g), plain.query(s, g)
+        assert (r1.status, r1.source) == (r2.status, r2.source)
+        if r1.path is not None and r2.path is not None:
+            np.testing.assert_array_equal(r1.path, r2.path)
+            assert r1.cost == r2.cost
+            answered += 1
+    assert answered >= 8
+    assert {r.source.value for r in fast.history if r.source is not None} == {"direct", "search", "reuse", "highway"}
