@@ -23,7 +23,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("_fcl_kernels", "collision_fcl"),
     ("collision",),
     ("_fk_kernels", "_motion_kernels", "certificate"),
-    ("space", "ik", "wholebody_ik"),
+    ("space", "motions", "ik", "wholebody_ik"),
     ("ompl_planners",),
     ("_search_kernels", "search", "roadmap_replay", "roadmap", "roadmap_batch", "roadmap_shard"),
     ("hms", "belief", "evidence"),
