@@ -65,6 +65,7 @@ from __future__ import annotations
 import functools
 import logging
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -170,6 +171,18 @@ class CollisionOptions:
         """Exact geometry with every non-adjacent self pair enabled (optionally another backend):
         the independent re-check of ``--verify`` and of the certified-motion benchmark."""
         return replace(self.exact(), self_pairs="all_non_adjacent", backend=backend or self.backend)
+
+
+def _no_cached_guess(gd: pin.GeometryData) -> None:
+    """Start every GJK of ``gd``'s requests from the default guess, not from the previous
+    query's result (pinocchio enables that cache): a distance then depends on the configuration
+    alone. With the cache it depends on the query order by up to ~1e-6 m, so skipping or adding
+    a query elsewhere (e.g. by the certificate's clearance bound) would change later values."""
+    with warnings.catch_warnings():  # coal deprecates the flag, but the flag is what it reads
+        warnings.simplefilter("ignore", DeprecationWarning)
+        for reqs in (gd.collisionRequests, gd.distanceRequests):
+            for req in reqs:
+                req.enable_cached_gjk_guess = False
 
 
 def _coal_shape(ob: Obstacle, pad: float = 0.0) -> coal.CollisionGeometry:
@@ -504,12 +517,13 @@ class CollisionChecker:
     def _capped_clearance(self, q: np.ndarray, gm: pin.GeometryModel, key: frozenset[str] | None, cap: float) -> float:
         """``min(clearance, cap)`` on the coal distance model ``gm``: pairs closer than ``cap``
         (a collision query with that security margin) get an exact distance, the rest count as
-        ``cap``."""
+        ``cap``. A function of ``q`` alone (no GJK guess carried between queries)."""
         entry = self._cap_data.get(key)
         if entry is None or entry[1] != cap:
             gd = entry[0] if entry is not None else gm.createData()
             for k in range(len(gm.collisionPairs)):
                 gd.collisionRequests[k].security_margin = cap
+            _no_cached_guess(gd)
             entry = (gd, cap)
             self._cap_data[key] = entry
         gd = entry[0]
