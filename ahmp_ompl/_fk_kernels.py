@@ -351,3 +351,54 @@ def segment_counts(verts: Any, ea: Any, eb: Any, longest: float, factor: int, ce
             if c > n:
                 n = c
         out[e] = max(1, n)
+
+
+@_jit
+def states_clearance_bound(qs: Any, need: float, pair_on: Any, m: Any, scratch: Any, out: Any) -> None:
+    """``out[i]``: a lower bound on the smallest distance between the robot geometries and the
+    (inflated) obstacles of the scene pairs ``p`` with ``pair_on[p]`` at configuration ``qs[i]``;
+    ``-inf`` when some pair's volumes overlap (no bound then: the shapes may penetrate deeper
+    than the volumes tell), ``inf`` when no pair is on. Each pair's bound is refined until it
+    exceeds ``need`` (``inf``: fully refined); every value is a valid lower bound either way."""
+    (src, mult, off, parent, kind, axis, jrot, jpos, g_joint, g_rot, g_pos, g_centre, g_rad, g_kind, g_half,
+     s_geom, s_local, s_rad, s_lo, s_hi, o_kind, o_rot, o_pos, o_half, o_rad, sp_g, sp_o, _sp_l, _pp_g, _pp_h,
+     _pp_l, _margins, _cap, _sp_r, _pp_r, _g_trans) = m
+    vals, orot, opos, w_rot, w_pos, w_centre, w_sph = scratch
+    for i in range(qs.shape[0]):
+        q = qs[i]
+        for j in range(src.shape[0]):
+            vals[j] = off[j] if src[j] < 0 else off[j] + mult[j] * q[src[j]]
+        forward(vals, parent, kind, axis, jrot, jpos, orot, opos)
+        place_volumes(orot, opos, g_joint, g_rot, g_pos, g_centre, s_geom, s_local, w_rot, w_pos, w_centre, w_sph)
+        best = math.inf
+        for p in range(sp_g.shape[0]):
+            if not pair_on[p]:
+                continue
+            # the bounding-sphere bound inline (no call: a call passes ~20 arrays): most pairs
+            # of a state far from the obstacles stop here
+            g, o = sp_g[p], sp_o[p]
+            cx, cy, cz = w_centre[g, 0], w_centre[g, 1], w_centre[g, 2]
+            if o_kind[o] == V_BOX:
+                dx, dy, dz = cx - o_pos[o, 0], cy - o_pos[o, 1], cz - o_pos[o, 2]
+                acc = 0.0
+                for a in range(3):
+                    e = abs(o_rot[o, 0, a] * dx + o_rot[o, 1, a] * dy + o_rot[o, 2, a] * dz) - o_half[o, a]
+                    if e > 0.0:
+                        acc += e * e
+                lb = math.sqrt(acc) - g_rad[g]
+            else:
+                dx, dy, dz = cx - o_pos[o, 0], cy - o_pos[o, 1], cz - o_pos[o, 2]
+                lb = math.sqrt(dx * dx + dy * dy + dz * dz) - g_rad[g] - o_rad[o]
+            if lb > 0.0 and lb > need:
+                if lb < best:
+                    best = lb
+                continue
+            # fail = -inf: the sphere covers are never cut short, so the result is a lower bound
+            lb = geom_obstacle_lb(sp_g[p], sp_o[p], -math.inf, need, g_kind, g_rad, g_half, s_lo, s_hi, s_rad,
+                                  w_rot, w_pos, w_centre, w_sph, o_kind, o_rot, o_pos, o_half, o_rad)
+            if lb <= 0.0:
+                best = -math.inf
+                break
+            if lb < best:
+                best = lb
+        out[i] = best

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import coal
@@ -46,7 +47,7 @@ import numpy as np
 from . import _fk_kernels as fk
 from . import _motion_kernels as mk
 from .collision import CollisionChecker, _joint_motions
-from .errors import OptionsError
+from .errors import OptionsError, UnknownNameError
 
 logger = logging.getLogger(__name__)
 
@@ -400,6 +401,35 @@ class FreeSpaceCertificate:
         return out
 
 
+    def scene_pair_mask(self, links: Sequence[str] | None = None) -> np.ndarray:
+        """Boolean mask of the certificate's scene pairs (the checker's ``scene_pairs``, in order)
+        whose robot geometry belongs to one of ``links`` (all pairs when ``None``): the pairs
+        :meth:`CollisionChecker.clearance` measures with those ``links``."""
+        if links is None:
+            return np.ones(self._m[25].shape[0], dtype=np.bool_)
+        key = frozenset(links)
+        return np.array([self.checker._link_of(int(g)) in key for g in self._m[25]], dtype=np.bool_)
+
+    def clearance_bound(self, qs: np.ndarray, links: Sequence[str] | None = None,
+                        need: float = math.inf) -> np.ndarray:
+        """Lower bounds (m) on ``checker.clearance(q, links)`` for the rows ``q`` of ``qs``.
+
+        Relation. ``checker.clearance`` is the smallest distance between a robot geometry of
+        ``links`` and an obstacle inflated by the checker's padding (its distance model holds
+        the padded shapes), over exactly the pairs of :meth:`scene_pair_mask`. The certificate's
+        volumes contain those shapes (robot volumes contain the robot's; an obstacle's volume
+        contains the padded obstacle: equal for boxes and spheres, the box around the padded
+        cylinder), so for every pair whose volumes are apart their distance bound is at most the
+        shapes' distance. Hence, for each row, ``bound <= checker.clearance(q, links)``:
+        ``-inf`` when some pair's volumes overlap (no bound), ``inf`` when there is no pair
+        (as the clearance). ``need``: refine each pair only until it exceeds this (a smaller
+        but still valid bound; ``inf``: fully refined)."""
+        arr = np.ascontiguousarray(np.atleast_2d(qs), dtype=float)
+        out = np.zeros(len(arr))
+        fk.states_clearance_bound(arr, float(need), self.scene_pair_mask(links), self._m, self._new_scratch(), out)
+        return out
+
+
 class VertexMargins:
     """The pair margins (:meth:`FreeSpaceCertificate.margins`) of the rows of one vertex array,
     computed once per vertex as motions ask for them. Refined as far as a motion's evaluations
@@ -421,3 +451,47 @@ class VertexMargins:
             self.values[need] = self.cert.margins(self.verts[need], self.want)
             self.done[need] = True
         return int(len(need))
+
+
+class ClearanceBound:
+    """Decides, without the exact narrow phase, which configurations are at least ``cap`` from
+    every obstacle, so that ``checker.clearance(q, links, cap)`` is exactly ``cap`` there
+    (:meth:`FreeSpaceCertificate.clearance_bound` of the checker's current scene version, rebuilt
+    when the scene changes; never when the certificate does not model the robot or the scene)."""
+
+    def __init__(self, checker: CollisionChecker, links: Sequence[str] | None = None) -> None:
+        for link in links or ():
+            if link not in checker.robot.link_names:
+                raise UnknownNameError("link", link, checker.robot.link_names)
+        self.checker = checker
+        self.links = None if links is None else tuple(links)
+        self._cert: FreeSpaceCertificate | None = None
+        self._mask: np.ndarray | None = None
+        self._built_for: int | None = None
+
+    def _current(self) -> FreeSpaceCertificate | None:
+        self.checker.sync()
+        version = self.checker.scene.version
+        if self._built_for != version:
+            try:
+                self._cert = FreeSpaceCertificate.build(self.checker)
+            except Exception:  # a robot or scene it mis-handles: every clearance measured exactly
+                logger.exception("free-space certificate failed to build; clearances are measured exactly")
+                self._cert = None
+            self._mask = None if self._cert is None else self._cert.scene_pair_mask(self.links)
+            self._built_for = version
+        return self._cert
+
+    def at_cap(self, qs: np.ndarray, cap: float) -> np.ndarray:
+        """Boolean mask of the rows of ``qs`` whose clearance bound is at least ``cap`` +
+        :data:`CERTIFY_TOLERANCE` (then ``min(clearance, cap) == cap``: every pair is farther than
+        ``cap``, so the checker's collision query with that security margin finds none); all
+        False when the certificate does not apply or no pair is measured."""
+        arr = np.ascontiguousarray(np.atleast_2d(qs), dtype=float)
+        cert = self._current()
+        if cert is None or self._mask is None or not self._mask.any() or not len(arr):
+            return np.zeros(len(arr), dtype=np.bool_)
+        need = float(cap) + CERTIFY_TOLERANCE
+        out = np.zeros(len(arr))
+        fk.states_clearance_bound(arr, need, self._mask, cert._m, cert._new_scratch(), out)
+        return out >= need
