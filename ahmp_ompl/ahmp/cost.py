@@ -94,6 +94,11 @@ class ClearanceOracle:
             ``value`` of the robot at ``q``: added cells that far cannot lower the minimum,
             removed ones were not it; :meth:`~ahmp_ompl.ahmp.repair.MapRepair.clearance_carries`).
             ``None``: every new world measures again.
+        screen: ``screen(qs, cap)``, a boolean mask of the rows of ``qs`` (n x dim) whose
+            ``min(clearance, cap)`` is certainly ``cap`` (a compiled lower bound of the clearance
+            at least ``cap``: :meth:`~ahmp_ompl.certificate.ClearanceBound.at_cap`); those
+            values are set to ``cap`` without ``fn``, the rest are measured by ``fn``. Batched:
+            one call per motion, path, or roadmap. ``None``: every value is measured.
     """
 
     def __init__(
@@ -101,12 +106,16 @@ class ClearanceOracle:
         fn: Callable[[np.ndarray, float | None], float] | None,
         cap: float | Callable[[], float] | None = None,
         carry: Callable[[int, int, np.ndarray, float], bool] | None = None,
+        screen: Callable[[np.ndarray, float], np.ndarray] | None = None,
     ) -> None:
         if cap is not None and not callable(cap) and not (math.isfinite(cap) and cap > 0.0):
             raise OptionsError(f"clearance cap must be a finite distance > 0 m or None, got {cap!r}")
         self._fn = fn
         self._cap = cap
         self._carry = carry
+        self._screen = screen
+        #: values set to the cap by the screen, without a measurement (a counter)
+        self.screened = 0
         #: memo lookups answered by a value carried from an older world (a counter)
         self.carried = 0
         self._cap_world: tuple[int, float | None] | None = None
@@ -146,6 +155,43 @@ class ClearanceOracle:
         assert self._fn is not None
         return float(self._fn(q, cap))
 
+    def _measure_many(self, qs: np.ndarray, cap: float | None) -> np.ndarray:
+        """``_measure`` of every row of ``qs``; the rows the screen clears are ``cap`` unmeasured."""
+        values = np.empty(len(qs))
+        done = np.zeros(len(qs), dtype=bool)
+        if self._screen is not None and cap is not None and len(qs):
+            done = np.asarray(self._screen(qs, cap), dtype=bool)
+            values[done] = cap
+            self.screened += int(done.sum())
+        for i in np.flatnonzero(~done):
+            values[i] = self._measure(qs[i], cap)
+        return values
+
+    def _prefetch(self, qs: np.ndarray, world: int) -> None:
+        """Memoize ``cap`` for the configurations ``qs`` that have no memoized value and that the
+        screen clears (one screen call for all of them); the others are left to :meth:`at`."""
+        if self._screen is None or self._fn is None or not len(qs):
+            return
+        cap = self.cap(world)
+        if cap is None:
+            return
+        keys = [np.asarray(q, dtype=np.float64).tobytes() for q in qs]
+        fresh = [i for i, key in enumerate(keys) if self._memo.tagged(key) is None]
+        if not fresh:
+            return
+        done = np.asarray(self._screen(np.ascontiguousarray(qs[fresh], dtype=np.float64), cap), dtype=bool)
+        for i, ok in zip(fresh, done, strict=True):
+            if ok:
+                self._memo.put(keys[i], world, (cap, cap))
+        self.screened += int(done.sum())
+
+    @staticmethod
+    def _samples(a: np.ndarray, b: np.ndarray, step: float) -> np.ndarray:
+        """Both ends and the interior samples (at most ``step`` apart) of the motion a -> b."""
+        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / step))
+        inner = [a + (b - a) * (k / n) for k in range(1, n)]
+        return np.array([a, b, *inner])
+
     def at(self, q: np.ndarray, world: int) -> float:
         """Clearance of configuration ``q`` in ``world`` (``min(clearance, cap)`` with a cap)."""
         if self._fn is None:
@@ -180,7 +226,7 @@ class ClearanceOracle:
         if self._fn is None:
             values = np.full(roadmap.n_vertices, np.inf)
         else:
-            values = np.array([self._measure(q, cap) for q in roadmap.vertices])
+            values = self._measure_many(np.asarray(roadmap.vertices, dtype=np.float64), cap)
         self._vertices = (tag, values)
         return values
 
@@ -190,11 +236,11 @@ class ClearanceOracle:
         if self._fn is None:
             return math.inf
         a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
-        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / step))
+        qs = self._samples(a, b, step)
+        self._prefetch(qs, world)
         # every sample through the world-tagged memo: a cached path's features are asked again by
         # each reuse decision and highway scan in the same world
-        inner = (self.at(a + (b - a) * (k / n), world) for k in range(1, n))
-        return min(self.at(a, world), self.at(b, world), *inner)
+        return min(self.at(q, world) for q in qs)
 
     def of_edges(self, roadmap: Roadmap, world: int) -> np.ndarray:
         """Clearance along every roadmap edge, aligned with the CSR (both directions of an edge
@@ -230,7 +276,11 @@ class ClearanceOracle:
             return math.inf
         if len(path) == 1:
             return self.at(path[0], world)
-        return min(self.motion(a, b, world) for a, b in zip(path[:-1], path[1:], strict=True))
+        motions = list(zip(np.asarray(path[:-1], dtype=np.float64), np.asarray(path[1:], dtype=np.float64),
+                           strict=True))
+        samples = [self._samples(a, b, MOTION_CLEARANCE_STEP) for a, b in motions]
+        self._prefetch(np.concatenate(samples), world)  # one screen call for the whole path
+        return min(self.at(q, world) for qs in samples for q in qs)
 
     def clear(self) -> None:
         """Forget every memoized clearance."""

@@ -166,7 +166,7 @@ class AHMP(ob.Planner):
         self._goal: np.ndarray | None = None
         self._weights = self._cost_weights(context)
         self._clearance = ClearanceOracle(self._clearance_fn(), cap=self._clearance_cap,
-                                          carry=self.map_repair.clearance_carries)
+                                          carry=self.map_repair.clearance_carries, screen=self._clearance_screen())
         self._store: PlannerStore | None = None
         #: a roadmap whose search structures are not being prepared yet (see _install_roadmap)
         self._unprepared: Roadmap | None = None
@@ -784,6 +784,23 @@ class AHMP(ob.Planner):
         checker = self.context.exact_checker
         links = self.options.clearance_links
         return lambda q, cap: float(checker.clearance(q, links, cap))
+
+    def _clearance_screen(self) -> Callable[[np.ndarray, float], np.ndarray] | None:
+        """The compiled clearance bound of the exact checker (certificate.ClearanceBound): clears
+        the samples at least the cap from every obstacle without a distance query."""
+        if self.context is None:
+            return None
+        checker, links = self.context.exact_checker, self.options.clearance_links
+        bound: list[Any] = []
+
+        def screen(qs: np.ndarray, cap: float) -> np.ndarray:
+            if not bound:  # built on first use: numba is not imported with the planner
+                from ..certificate import ClearanceBound  # noqa: PLC0415
+
+                bound.append(ClearanceBound(checker, links))
+            return bound[0].at_cap(qs, cap)
+
+        return screen
 
     def _clearance_cap(self) -> float:
         """Clearances are measured up to what the network can tell apart (cost.clearance_cap)."""
