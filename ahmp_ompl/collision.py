@@ -173,6 +173,11 @@ class CollisionOptions:
         return replace(self.exact(), self_pairs="all_non_adjacent", backend=backend or self.backend)
 
 
+#: A pair is skipped by the capped clearance when its distance lower bound exceeds the smallest
+#: distance found by this much (m): far above the narrow phase's error (~1e-6 m at most).
+BOUND_SKIP_TOLERANCE = 1e-5
+
+
 def _no_cached_guess(gd: pin.GeometryData) -> None:
     """Start every GJK of ``gd``'s requests from the default guess, not from the previous
     query's result (pinocchio enables that cache): a distance then depends on the configuration
@@ -480,7 +485,8 @@ class CollisionChecker:
             return self._link_of(gid)
         return self._obstacle_list[gid - self.n_robot_geoms][0]
 
-    def clearance(self, q: np.ndarray, links: Sequence[str] | None = None, cap: float | None = None) -> float:
+    def clearance(self, q: np.ndarray, links: Sequence[str] | None = None, cap: float | None = None,
+                  lower: np.ndarray | None = None) -> float:
         """Minimum distance (m) between the robot (or only its ``links``) and any obstacle at
         ``q``; ``inf`` if there is no such pair. With ``cap``: ``min(clearance, cap)``, much
         cheaper where the robot is farther than ``cap`` from everything (one collision query
@@ -489,6 +495,12 @@ class CollisionChecker:
 
         Zero or negative when in contact (coal reports penetration depth as a negative distance
         for primitive pairs).
+
+        ``lower`` (with ``cap``, coal backend): lower bounds of the distance of each measured pair
+        (in the order of the scene pairs of these links; the free-space certificate's
+        :meth:`~ahmp_ompl.certificate.ClearanceBound.bounds`). A pair whose bound exceeds the
+        smallest distance found so far by :data:`BOUND_SKIP_TOLERANCE` cannot be the nearest and
+        gets no exact distance, and there is no collision query (:meth:`_bounded_clearance`).
         """
         self.sync()
         pairs = self.scene_pairs
@@ -510,11 +522,12 @@ class CollisionChecker:
             value = self._fcl.clearance(q, {i for i, _ in pairs})
             return value if cap is None else min(value, float(cap))
         if cap is not None:
-            return self._capped_clearance(q, gm, key, float(cap))
+            return self._capped_clearance(q, gm, key, float(cap), lower)
         idx = pin.computeDistances(self.robot.model, self.robot.data, gm, gd, self.robot.full_configuration(q))
         return float(gd.distanceResults[idx].min_distance)
 
-    def _capped_clearance(self, q: np.ndarray, gm: pin.GeometryModel, key: frozenset[str] | None, cap: float) -> float:
+    def _capped_clearance(self, q: np.ndarray, gm: pin.GeometryModel, key: frozenset[str] | None, cap: float,
+                          lower: np.ndarray | None = None) -> float:
         """``min(clearance, cap)`` on the coal distance model ``gm``: pairs closer than ``cap``
         (a collision query with that security margin) get an exact distance, the rest count as
         ``cap``. A function of ``q`` alone (no GJK guess carried between queries)."""
@@ -527,12 +540,35 @@ class CollisionChecker:
             entry = (gd, cap)
             self._cap_data[key] = entry
         gd = entry[0]
+        if lower is not None:
+            return self._bounded_clearance(q, gm, gd, cap, lower)
         if not pin.computeCollisions(self.robot.model, self.robot.data, gm, gd, self.robot.full_configuration(q), False):
             return cap
         best = cap
         for k, res in enumerate(gd.collisionResults):
             if res.isCollision():  # placements are current (computeCollisions updated them)
                 best = min(best, float(pin.computeDistance(gm, gd, k).min_distance))
+        return best
+
+    def _bounded_clearance(self, q: np.ndarray, gm: pin.GeometryModel, gd: pin.GeometryData, cap: float,
+                           lower: np.ndarray) -> float:
+        """``min(clearance, cap)`` from per-pair distance lower bounds: exact distances of the
+        pairs in increasing order of their bounds, until the next bound exceeds the smallest
+        distance found (or ``cap``) by :data:`BOUND_SKIP_TOLERANCE`; no collision query. The same
+        distances as the collision-query path (same placements, no cached GJK guess), so the
+        same value, except for a pair within the narrow phase's tolerance (~1e-6 m) of ``cap``,
+        which the security-margin query may call either side of it."""
+        if len(lower) != len(gm.collisionPairs):
+            raise OptionsError(f"{len(lower)} pair distance bounds given for {len(gm.collisionPairs)} pairs")
+        order = np.argsort(lower, kind="stable")
+        if not len(order) or float(lower[order[0]]) >= cap + BOUND_SKIP_TOLERANCE:
+            return cap
+        pin.updateGeometryPlacements(self.robot.model, self.robot.data, gm, gd, self.robot.full_configuration(q))
+        best = cap
+        for k in order:
+            if float(lower[k]) >= best + BOUND_SKIP_TOLERANCE:
+                break  # this pair and every later one is farther than best
+            best = min(best, float(pin.computeDistance(gm, gd, int(k)).min_distance))
         return best
 
     def certified_count(self, distance: float) -> int:
