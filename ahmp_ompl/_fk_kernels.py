@@ -354,12 +354,14 @@ def segment_counts(verts: Any, ea: Any, eb: Any, longest: float, factor: int, ce
 
 
 @_jit
-def states_clearance_bound(qs: Any, need: float, pair_on: Any, m: Any, scratch: Any, out: Any) -> None:
+def states_clearance_bound(qs: Any, need: float, pair_on: Any, m: Any, scratch: Any, out: Any,
+                           pair_out: Any) -> None:
     """``out[i]``: a lower bound on the smallest distance between the robot geometries and the
     (inflated) obstacles of the scene pairs ``p`` with ``pair_on[p]`` at configuration ``qs[i]``;
     ``-inf`` when some pair's volumes overlap (no bound then: the shapes may penetrate deeper
     than the volumes tell), ``inf`` when no pair is on. Each pair's bound is refined until it
-    exceeds ``need`` (``inf``: fully refined); every value is a valid lower bound either way."""
+    exceeds ``need`` (``inf``: fully refined); every value is a valid lower bound either way.
+    ``pair_out[i, p]`` (when ``pair_out`` has rows): pair p's own bound (``inf`` when off)."""
     (src, mult, off, parent, kind, axis, jrot, jpos, g_joint, g_rot, g_pos, g_centre, g_rad, g_kind, g_half,
      s_geom, s_local, s_rad, s_lo, s_hi, o_kind, o_rot, o_pos, o_half, o_rad, sp_g, sp_o, _sp_l, _pp_g, _pp_h,
      _pp_l, _margins, _cap, _sp_r, _pp_r, _g_trans) = m
@@ -371,7 +373,10 @@ def states_clearance_bound(qs: Any, need: float, pair_on: Any, m: Any, scratch: 
         forward(vals, parent, kind, axis, jrot, jpos, orot, opos)
         place_volumes(orot, opos, g_joint, g_rot, g_pos, g_centre, s_geom, s_local, w_rot, w_pos, w_centre, w_sph)
         best = math.inf
+        keep = pair_out.shape[0] > 0
         for p in range(sp_g.shape[0]):
+            if keep:
+                pair_out[i, p] = math.inf
             if not pair_on[p]:
                 continue
             # the bounding-sphere bound inline (no call: a call passes ~20 arrays): most pairs
@@ -390,6 +395,8 @@ def states_clearance_bound(qs: Any, need: float, pair_on: Any, m: Any, scratch: 
                 dx, dy, dz = cx - o_pos[o, 0], cy - o_pos[o, 1], cz - o_pos[o, 2]
                 lb = math.sqrt(dx * dx + dy * dy + dz * dz) - g_rad[g] - o_rad[o]
             if lb > 0.0 and lb > need:
+                if keep:
+                    pair_out[i, p] = lb
                 if lb < best:
                     best = lb
                 continue
@@ -397,7 +404,11 @@ def states_clearance_bound(qs: Any, need: float, pair_on: Any, m: Any, scratch: 
             lb = geom_obstacle_lb(sp_g[p], sp_o[p], -math.inf, need, g_kind, g_rad, g_half, s_lo, s_hi, s_rad,
                                   w_rot, w_pos, w_centre, w_sph, o_kind, o_rot, o_pos, o_half, o_rad)
             if lb <= 0.0:
-                best = -math.inf
+                lb = -math.inf
+            if keep:
+                pair_out[i, p] = lb
+            elif lb == -math.inf:
+                best = lb
                 break
             if lb < best:
                 best = lb

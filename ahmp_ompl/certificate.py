@@ -426,7 +426,8 @@ class FreeSpaceCertificate:
         but still valid bound; ``inf``: fully refined)."""
         arr = np.ascontiguousarray(np.atleast_2d(qs), dtype=float)
         out = np.zeros(len(arr))
-        fk.states_clearance_bound(arr, float(need), self.scene_pair_mask(links), self._m, self._new_scratch(), out)
+        fk.states_clearance_bound(arr, float(need), self.scene_pair_mask(links), self._m, self._new_scratch(), out,
+                                  np.zeros((0, 0)))
         return out
 
 
@@ -487,11 +488,19 @@ class ClearanceBound:
         :data:`CERTIFY_TOLERANCE` (then ``min(clearance, cap) == cap``: every pair is farther than
         ``cap``, so the checker's collision query with that security margin finds none); all
         False when the certificate does not apply or no pair is measured."""
+        return self.bounds(qs, cap)[0]
+
+    def bounds(self, qs: np.ndarray, cap: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """(:meth:`at_cap` mask, per-pair lower bounds (rows of ``qs`` x the measured pairs, in the
+        order of the checker's distance model for these links) or ``None`` when the certificate
+        does not apply): the bounds let :meth:`CollisionChecker.clearance` skip the exact
+        distance of pairs that cannot be the nearest."""
         arr = np.ascontiguousarray(np.atleast_2d(qs), dtype=float)
         cert = self._current()
         if cert is None or self._mask is None or not self._mask.any() or not len(arr):
-            return np.zeros(len(arr), dtype=np.bool_)
+            return np.zeros(len(arr), dtype=np.bool_), None
         need = float(cap) + CERTIFY_TOLERANCE
         out = np.zeros(len(arr))
-        fk.states_clearance_bound(arr, need, self._mask, cert._m, cert._new_scratch(), out)
-        return out >= need
+        pairs = np.zeros((len(arr), len(self._mask)))
+        fk.states_clearance_bound(arr, need, self._mask, cert._m, cert._new_scratch(), out, pairs)
+        return out >= need, pairs[:, self._mask]
