@@ -85,16 +85,23 @@ def test_capped_clearance_is_identical_with_the_bound(uvms_robot, _shared_tank_s
     screen spares most measurements."""
     checker = CollisionChecker(uvms_robot, _shared_tank_scene, CollisionOptions(backend=backend).exact(),
                                reference=uvms_home)
-    screen = ClearanceBound(checker).at_cap
+    screen = ClearanceBound(checker).bounds
     qs = _samples(uvms_robot, 40, seed=5)
-    mask = screen(qs, CAP)
-    assert 0 < mask.sum() < len(qs)
+    mask, lower = screen(qs, CAP)
+    assert 0 < mask.sum() < len(qs) and lower is not None
     assert all(checker.clearance(q, None, CAP) == CAP for q in qs[mask])
+    # the pair bounds skip distance queries but not the value; wrong bounds would change it
+    assert all(checker.clearance(q, None, CAP, low) == checker.clearance(q, None, CAP)
+               for q, low in zip(qs[~mask], lower[~mask], strict=True))
+    if backend == "coal":
+        wrong = [checker.clearance(q, None, CAP, low + 0.05) != checker.clearance(q, None, CAP)
+                 for q, low in zip(qs[~mask], lower[~mask], strict=True)]
+        assert any(wrong)
     calls = [0]
 
-    def fn(q: np.ndarray, cap: float | None) -> float:
+    def fn(q: np.ndarray, cap: float | None, low: np.ndarray | None = None) -> float:
         calls[0] += 1
-        return float(checker.clearance(q, None, cap))
+        return float(checker.clearance(q, None, cap, low))
 
     plain, fast = ClearanceOracle(fn, cap=CAP), ClearanceOracle(fn, cap=CAP, screen=screen)
     rng = np.random.default_rng(6)
@@ -115,6 +122,7 @@ def test_screen_is_off_where_the_certificate_does_not_apply(uvms_robot, _shared_
     qs = np.array([uvms_home])
     if fixed:
         assert not ClearanceBound(checker, fixed[:1]).at_cap(qs, CAP).any()
+        assert ClearanceBound(checker, fixed[:1]).bounds(qs, CAP)[1] is None
     off = ClearanceBound(checker)
     off._built_for, off._cert, off._mask = checker.scene.version, None, None
     checker.sync()

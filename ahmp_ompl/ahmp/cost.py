@@ -94,11 +94,13 @@ class ClearanceOracle:
             ``value`` of the robot at ``q``: added cells that far cannot lower the minimum,
             removed ones were not it; :meth:`~ahmp_ompl.ahmp.repair.MapRepair.clearance_carries`).
             ``None``: every new world measures again.
-        screen: ``screen(qs, cap)``, a boolean mask of the rows of ``qs`` (n x dim) whose
-            ``min(clearance, cap)`` is certainly ``cap`` (a compiled lower bound of the clearance
-            at least ``cap``: :meth:`~ahmp_ompl.certificate.ClearanceBound.at_cap`); those
-            values are set to ``cap`` without ``fn``, the rest are measured by ``fn``. Batched:
-            one call per motion, path, or roadmap. ``None``: every value is measured.
+        screen: ``screen(qs, cap) -> (mask, lower)``: ``mask`` marks the rows of ``qs``
+            (n x dim) whose ``min(clearance, cap)`` is certainly ``cap`` (a compiled lower bound
+            of the clearance at least ``cap``: :meth:`~ahmp_ompl.certificate.ClearanceBound.bounds`);
+            those values are set to ``cap`` without ``fn``; the rest are measured by
+            ``fn(q, cap, lower[i])`` (per-pair distance bounds, so that ``fn`` may skip pairs that
+            cannot be the nearest) or ``fn(q, cap)`` when ``lower`` is ``None``. Batched: one call
+            per motion, path, or roadmap. ``None``: every value is measured by ``fn(q, cap)``.
     """
 
     def __init__(
@@ -106,7 +108,7 @@ class ClearanceOracle:
         fn: Callable[[np.ndarray, float | None], float] | None,
         cap: float | Callable[[], float] | None = None,
         carry: Callable[[int, int, np.ndarray, float], bool] | None = None,
-        screen: Callable[[np.ndarray, float], np.ndarray] | None = None,
+        screen: Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray | None]] | None = None,
     ) -> None:
         if cap is not None and not callable(cap) and not (math.isfinite(cap) and cap > 0.0):
             raise OptionsError(f"clearance cap must be a finite distance > 0 m or None, got {cap!r}")
@@ -114,6 +116,7 @@ class ClearanceOracle:
         self._cap = cap
         self._carry = carry
         self._screen = screen
+        self._lower: dict[bytes, np.ndarray] = {}  # pair bounds of samples about to be measured
         #: values set to the cap by the screen, without a measurement (a counter)
         self.screened = 0
         #: memo lookups answered by a value carried from an older world (a counter)
@@ -151,20 +154,26 @@ class ClearanceOracle:
         cap = self.cap(world)
         return cap is None or value < self._least_cap or value >= cap
 
-    def _measure(self, q: np.ndarray, cap: float | None) -> float:
+    def _measure(self, q: np.ndarray, cap: float | None, lower: np.ndarray | None = None) -> float:
         assert self._fn is not None
+        if lower is None and self._lower:
+            lower = self._lower.pop(np.asarray(q, dtype=np.float64).tobytes(), None)
+        if lower is not None:
+            return float(self._fn(q, cap, lower))  # type: ignore[call-arg]
         return float(self._fn(q, cap))
 
     def _measure_many(self, qs: np.ndarray, cap: float | None) -> np.ndarray:
         """``_measure`` of every row of ``qs``; the rows the screen clears are ``cap`` unmeasured."""
         values = np.empty(len(qs))
         done = np.zeros(len(qs), dtype=bool)
+        lower = None
         if self._screen is not None and cap is not None and len(qs):
-            done = np.asarray(self._screen(qs, cap), dtype=bool)
+            mask, lower = self._screen(qs, cap)
+            done = np.asarray(mask, dtype=bool)
             values[done] = cap
             self.screened += int(done.sum())
         for i in np.flatnonzero(~done):
-            values[i] = self._measure(qs[i], cap)
+            values[i] = self._measure(qs[i], cap, None if lower is None else lower[i])
         return values
 
     def _prefetch(self, qs: np.ndarray, world: int) -> None:
@@ -179,10 +188,14 @@ class ClearanceOracle:
         fresh = [i for i, key in enumerate(keys) if self._memo.tagged(key) is None]
         if not fresh:
             return
-        done = np.asarray(self._screen(np.ascontiguousarray(qs[fresh], dtype=np.float64), cap), dtype=bool)
-        for i, ok in zip(fresh, done, strict=True):
+        mask, lower = self._screen(np.ascontiguousarray(qs[fresh], dtype=np.float64), cap)
+        done = np.asarray(mask, dtype=bool)
+        self._lower.clear()
+        for r, (i, ok) in enumerate(zip(fresh, done, strict=True)):
             if ok:
                 self._memo.put(keys[i], world, (cap, cap))
+            elif lower is not None:  # measured next, by at(): with the pair bounds
+                self._lower[keys[i]] = lower[r]
         self.screened += int(done.sum())
 
     @staticmethod
@@ -240,7 +253,9 @@ class ClearanceOracle:
         self._prefetch(qs, world)
         # every sample through the world-tagged memo: a cached path's features are asked again by
         # each reuse decision and highway scan in the same world
-        return min(self.at(q, world) for q in qs)
+        value = min(self.at(q, world) for q in qs)
+        self._lower.clear()
+        return value
 
     def of_edges(self, roadmap: Roadmap, world: int) -> np.ndarray:
         """Clearance along every roadmap edge, aligned with the CSR (both directions of an edge
@@ -280,11 +295,14 @@ class ClearanceOracle:
                            strict=True))
         samples = [self._samples(a, b, MOTION_CLEARANCE_STEP) for a, b in motions]
         self._prefetch(np.concatenate(samples), world)  # one screen call for the whole path
-        return min(self.at(q, world) for qs in samples for q in qs)
+        value = min(self.at(q, world) for qs in samples for q in qs)
+        self._lower.clear()
+        return value
 
     def clear(self) -> None:
         """Forget every memoized clearance."""
         self._memo.clear()
+        self._lower.clear()
         self._vertices = None
         self._edges = None
 

@@ -783,9 +783,13 @@ class AHMP(ob.Planner):
             return None
         checker = self.context.exact_checker
         links = self.options.clearance_links
-        return lambda q, cap: float(checker.clearance(q, links, cap))
 
-    def _clearance_screen(self) -> Callable[[np.ndarray, float], np.ndarray] | None:
+        def fn(q: np.ndarray, cap: float | None, lower: np.ndarray | None = None) -> float:
+            return float(checker.clearance(q, links, cap, lower))
+
+        return fn
+
+    def _clearance_screen(self) -> Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray | None]] | None:
         """The compiled clearance bound of the exact checker (certificate.ClearanceBound): clears
         the samples at least the cap from every obstacle without a distance query."""
         if self.context is None:
@@ -793,12 +797,12 @@ class AHMP(ob.Planner):
         checker, links = self.context.exact_checker, self.options.clearance_links
         bound: list[Any] = []
 
-        def screen(qs: np.ndarray, cap: float) -> np.ndarray:
+        def screen(qs: np.ndarray, cap: float) -> tuple[np.ndarray, np.ndarray | None]:
             if not bound:  # built on first use: numba is not imported with the planner
                 from ..certificate import ClearanceBound  # noqa: PLC0415
 
                 bound.append(ClearanceBound(checker, links))
-            return bound[0].at_cap(qs, cap)
+            return bound[0].bounds(qs, cap)
 
         return screen
 
