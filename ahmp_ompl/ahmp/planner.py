@@ -166,7 +166,7 @@ class AHMP(ob.Planner):
         self._goal: np.ndarray | None = None
         self._weights = self._cost_weights(context)
         self._clearance = ClearanceOracle(self._clearance_fn(), cap=self._clearance_cap,
-                                          carry=self.map_repair.clearance_carries)
+                                          carry=self.map_repair.clearance_carries, screen=self._clearance_screen())
         self._store: PlannerStore | None = None
         #: a roadmap whose search structures are not being prepared yet (see _install_roadmap)
         self._unprepared: Roadmap | None = None
@@ -783,7 +783,28 @@ class AHMP(ob.Planner):
             return None
         checker = self.context.exact_checker
         links = self.options.clearance_links
-        return lambda q, cap: float(checker.clearance(q, links, cap))
+
+        def fn(q: np.ndarray, cap: float | None, lower: np.ndarray | None = None) -> float:
+            return float(checker.clearance(q, links, cap, lower))
+
+        return fn
+
+    def _clearance_screen(self) -> Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray | None]] | None:
+        """The compiled clearance bound of the exact checker (certificate.ClearanceBound): clears
+        the samples at least the cap from every obstacle without a distance query."""
+        if self.context is None:
+            return None
+        checker, links = self.context.exact_checker, self.options.clearance_links
+        bound: list[Any] = []
+
+        def screen(qs: np.ndarray, cap: float) -> tuple[np.ndarray, np.ndarray | None]:
+            if not bound:  # built on first use: numba is not imported with the planner
+                from ..certificate import ClearanceBound  # noqa: PLC0415
+
+                bound.append(ClearanceBound(checker, links))
+            return bound[0].bounds(qs, cap)
+
+        return screen
 
     def _clearance_cap(self) -> float:
         """Clearances are measured up to what the network can tell apart (cost.clearance_cap)."""
