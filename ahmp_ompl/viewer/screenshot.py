@@ -14,6 +14,7 @@ import contextlib
 import logging
 import os
 import shutil
+import signal
 import subprocess
 import tempfile
 import time
@@ -104,19 +105,51 @@ def headless_browser(url: str, width: int, height: int) -> Iterator[subprocess.P
     if exe is None:
         raise ViewerError(f"no headless browser for --screenshot: install Chromium (Debian: apt-get install "
                           f"chromium) or set {BROWSER_ENV} to its executable")
-    with tempfile.TemporaryDirectory(prefix="ahmp-chromium-") as profile:
+    profile = tempfile.mkdtemp(prefix="ahmp-chromium-")
+    try:
         cmd = [exe, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", f"--window-size={width},{height}", url]
         logger.info("starting %s", " ".join(cmd))
-        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        # its own process group: Chromium's helpers (zygote, GPU, renderer) stop with it, and none
+        # of them still writes to the profile when it is removed
+        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True)
         try:
             yield proc
         finally:
-            proc.terminate()
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout=10)
+            _stop_group(proc)
+    finally:
+        _remove_profile(profile)
+
+
+def _stop_group(proc: subprocess.Popen[bytes]) -> None:
+    """Terminate the browser and every process of its group (killed after 10 s)."""
+    def signal_group(sig: int) -> None:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(proc.pid, sig)
+
+    signal_group(signal.SIGTERM)
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        signal_group(signal.SIGKILL)
+        proc.wait(timeout=10)
+    signal_group(signal.SIGKILL)  # helpers that outlived the main process
+
+
+def _remove_profile(profile: str) -> None:
+    """Remove the browser's temporary profile; a helper process that is still exiting may add a
+    file while it is removed, so retry briefly before giving up with a warning."""
+    for _ in range(10):
+        try:
+            shutil.rmtree(profile)
+            return
+        except FileNotFoundError:
+            return
+        except OSError:
+            time.sleep(0.2)
+    shutil.rmtree(profile, ignore_errors=True)
+    if os.path.exists(profile):
+        logger.warning("could not remove the browser's temporary profile %s", profile)
 
 
 def capture(viewer: Viewer, options: ScreenshotOptions) -> np.ndarray:
