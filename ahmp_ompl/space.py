@@ -32,6 +32,7 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from .collision import CollisionChecker, CollisionOptions
+from .collision.motions import CertifiedMotions
 from .errors import (
     ConfigurationError,
     InputError,
@@ -40,7 +41,6 @@ from .errors import (
     SceneError,
     UnknownNameError,
 )
-from .motions import CertifiedMotions
 from .resources import default_robot, default_scene, wholebody_robot
 from .robot import PLANNABLE_TYPES, RobotModel
 from .scene import Scene

@@ -1,6 +1,6 @@
 """Minimal SRDF reading: finding the SRDF of a URDF, named joint states (``<group_state>``),
 the links and the joints of a group, and the ``<disable_collisions>`` entries (applied by
-:mod:`ahmp_ompl.selfcollision`).
+:mod:`ahmp_ompl.collision.selfcollision`).
 
 Where an SRDF is looked for (:func:`find_srdf`), first match wins: ``<stem>.srdf`` next to the
 URDF; ``../srdf/<stem>.srdf`` and ``../config/<stem>.srdf`` (the ``robot_description/urdf/`` +

@@ -84,7 +84,7 @@ def med(f, n=25):
 warm_query, warm_query_p95 = med(lambda: planner.query(home, goals[0]), 200)
 warm_ptc, warm_ptc_p95 = med(lambda: ss.solve(ob.timedPlannerTerminationCondition(float(sys.argv[3]))), 200)
 warm_seconds, _ = med(lambda: ss.solve(float(sys.argv[3])))
-from ahmp_ompl import search
+from ahmp_ompl.roadmap import search
 print(json.dumps({
     "import": t1 - t0, "query_imports": t2 - t1, "load_problem": t3 - t2, "open_store": t4 - t3,
     "first_query": t5 - t4, "first_source": res.source.value if res.source else None,

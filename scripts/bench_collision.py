@@ -9,8 +9,8 @@ default 5 mm obstacle and self margins) with the CLI's default motion resolution
    verdict into free and colliding ones, each checked in turn by
    (a) coal (``CollisionChecker``, the default backend),
    (b) python-fcl with the broad phase (``CollisionChecker(backend="fcl")``,
-       :class:`ahmp_ompl.collision_fcl.FclBroadphase`),
-   (c) python-fcl's per-pair loop (:class:`ahmp_ompl.collision_fcl.FclPairLoop`, the previous
+       :class:`ahmp_ompl.collision.fcl_backend.FclBroadphase`),
+   (c) python-fcl's per-pair loop (:class:`ahmp_ompl.collision.fcl_backend.FclPairLoop`, the previous
        fcl backend, kept as the reference), and
    (d) a lower bound on a backend built on fcl's ``DynamicAABBTreeCollisionManager`` (the only
        manager python-fcl binds): every robot object placed, the robot manager updated and
@@ -58,7 +58,7 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from ahmp_ompl.collision import CollisionChecker, CollisionOptions
-from ahmp_ompl.collision_fcl import FclPairLoop
+from ahmp_ompl.collision.fcl_backend import FclPairLoop
 from ahmp_ompl.octomap import pose_from_xyz_quat
 from ahmp_ompl.resources import data_dir
 from ahmp_ompl.robot import RobotModel

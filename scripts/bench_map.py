@@ -30,11 +30,11 @@ from typing import Any
 
 import numpy as np
 
-from ahmp_ompl.ahmp.world import UNKNOWN
 from ahmp_ompl.bench.problem import load_tank_goals
 from ahmp_ompl.collision import CollisionChecker
 from ahmp_ompl.octomap import pose_from_xyz_quat
 from ahmp_ompl.planner import AHMP, AHMPOptions
+from ahmp_ompl.roadmap.validity import UNKNOWN
 from ahmp_ompl.space import load_problem, seed_ompl
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

@@ -4,7 +4,7 @@ side by side in one run.
 
 * old: ``RoadmapBuilder.grow`` inside ``PlanningContext.batched_motion_validation`` (OMPL's PRM
   calls one Python motion check per candidate motion; every state goes to coal);
-* new: :func:`ahmp_ompl.roadmap_batch.build_roadmap_batched` (bulk sampling and neighbour
+* new: :func:`ahmp_ompl.roadmap.batch.build_roadmap_batched` (bulk sampling and neighbour
   search, the compiled free-space certificate, coal only for states it cannot clear; OMPL's PRM
   is given the roadmap by replay on first use), with ``--workers`` workers for the validation
   blocks: threads, local processes (``--executor processes``: each rebuilds the checker from a
@@ -39,8 +39,8 @@ import numpy as np
 
 from ahmp_ompl.bench.problem import load_uvms_problem
 from ahmp_ompl.roadmap import RoadmapBuilder, RoadmapOptions
-from ahmp_ompl.roadmap_batch import BLOCK_MILESTONES, BatchStats, build_roadmap_batched
-from ahmp_ompl.roadmap_shard import ProcessBlockExecutor, ValidationSpec
+from ahmp_ompl.roadmap.batch import BLOCK_MILESTONES, BatchStats, build_roadmap_batched
+from ahmp_ompl.roadmap.shard import ProcessBlockExecutor, ValidationSpec
 
 #: Milestones of the warm-up build (compiles or loads the kernels).
 WARMUP_MILESTONES = 50

@@ -42,8 +42,12 @@ def main(argv: list[str] | None = None) -> int:
     import numpy as np  # noqa: PLC0415 - after argument parsing
     from scipy.sparse.csgraph import dijkstra  # noqa: PLC0415
 
-    from ahmp_ompl import search  # noqa: PLC0415
-    from ahmp_ompl.roadmap import Roadmap, astar, astar_reference  # noqa: PLC0415
+    from ahmp_ompl.roadmap import (  # noqa: PLC0415
+        Roadmap,
+        astar,
+        astar_reference,
+        search,  # noqa: PLC0415
+    )
     from ahmp_ompl.store import ExperienceStore  # noqa: PLC0415
 
     store = ExperienceStore(args.store, ExperienceStore.read_fingerprint(args.store))

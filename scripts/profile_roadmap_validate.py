@@ -1,6 +1,6 @@
 #!/usr/bin/env python
 """Where the validate phase of the batched roadmap build spends its time, on the UVMS in the
-tank: the work of ``_BlockValidator`` for every block, split into the neighbour search, the
+tank: the work of ``BlockValidator`` for every block, split into the neighbour search, the
 segment counts, the certificate kernel (``FreeSpaceCertificate.motions``, endpoint margins
 included) and the exact checks of the states it cannot clear, with the counts of BatchStats.
 
@@ -14,12 +14,12 @@ import time
 
 import numpy as np
 
-from ahmp_ompl import _fk_kernels as fk
-from ahmp_ompl import roadmap_batch as rb
 from ahmp_ompl.bench.problem import load_uvms_problem
-from ahmp_ompl.certificate import FreeSpaceCertificate
-from ahmp_ompl.collision import _bisection_order
-from ahmp_ompl.roadmap import RoadmapOptions, SeededValidStateSampler
+from ahmp_ompl.collision import _fk_kernels as fk
+from ahmp_ompl.collision.certificate import FreeSpaceCertificate
+from ahmp_ompl.collision.checker import _bisection_order
+from ahmp_ompl.roadmap import RoadmapOptions, SeededValidStateSampler, blocks
+from ahmp_ompl.roadmap import batch as rb
 
 #: Milestones of the warm-up pass (compiles or loads the kernels).
 WARMUP_MILESTONES = 200
@@ -37,14 +37,14 @@ def main() -> None:
     k = RoadmapOptions().k_neighbors
     sampler = SeededValidStateSampler(ctx.si, np.random.default_rng(args.seed))
     warm, _, _ = rb._sample(ctx, cert, sampler, WARMUP_MILESTONES, rb.BatchStats())
-    rb._BlockValidator(ctx, cert, warm, k)((0, len(warm)))
+    blocks.BlockValidator(ctx, cert, warm, k)((0, len(warm)))
     st = rb.BatchStats()
     sampler = SeededValidStateSampler(ctx.si, np.random.default_rng(args.seed))
     verts, _, _ = rb._sample(ctx, cert, sampler, args.milestones, st)
-    check = rb._BlockValidator(ctx, cert, verts, k)
+    check = blocks.BlockValidator(ctx, cert, verts, k)
     ends = None
     try:
-        from ahmp_ompl.certificate import VertexMargins  # noqa: PLC0415 - not in older versions
+        from ahmp_ompl.collision.certificate import VertexMargins  # noqa: PLC0415 - not in older versions
         step = min(check.longest, check.cert_step) if check.cert_step > 0.0 else check.longest
         ends = VertexMargins(cert, verts, step)
     except ImportError:
@@ -55,7 +55,7 @@ def main() -> None:
     for lo in range(0, len(verts), rb.BLOCK_MILESTONES):
         hi = min(lo + rb.BLOCK_MILESTONES, len(verts))
         t = time.perf_counter()
-        ea, eb = rb._neighbours(verts, lo, hi, k)
+        ea, eb = blocks.candidate_motions(verts, lo, hi, k)
         secs["neighbours"] += time.perf_counter() - t
         t = time.perf_counter()
         counts = np.zeros(len(ea), dtype=np.int64)

@@ -13,10 +13,10 @@ import pinocchio as pin
 import pytest
 
 from ahmp_ompl.bench.problem import load_uvms_problem
-from ahmp_ompl.certificate import FreeSpaceCertificate, _obstacle_volume
 from ahmp_ompl.collision import CollisionChecker, CollisionOptions
+from ahmp_ompl.collision.certificate import FreeSpaceCertificate, _obstacle_volume
 from ahmp_ompl.roadmap import RoadmapBuilder, RoadmapOptions
-from ahmp_ompl.roadmap_batch import BatchStats, build_roadmap_batched
+from ahmp_ompl.roadmap.batch import BatchStats, build_roadmap_batched
 from ahmp_ompl.space import PlanningContext
 
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from ahmp_ompl.ahmp.cost import ClearanceOracle
-from ahmp_ompl.certificate import ClearanceBound, FreeSpaceCertificate
 from ahmp_ompl.collision import CollisionChecker, CollisionOptions
+from ahmp_ompl.collision.certificate import ClearanceBound, FreeSpaceCertificate
 from ahmp_ompl.planner import AHMP, AHMPOptions
 from ahmp_ompl.space import PlanningContext
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ahmp_ompl.collision import CollisionChecker, CollisionOptions
-from ahmp_ompl.collision_fcl import FclBroadphase, FclPairLoop
+from ahmp_ompl.collision.fcl_backend import FclBroadphase, FclPairLoop
 from ahmp_ompl.robot import RobotModel
 from ahmp_ompl.scene import Obstacle, Pose, Scene
 

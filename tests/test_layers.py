@@ -19,13 +19,10 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("octomap",),
     ("robot", "scene"),
     ("srdf", "dofcost", "joint_limits"),
-    ("selfcollision",),
-    ("_fcl_kernels", "collision_fcl"),
     ("collision",),
-    ("_fk_kernels", "_motion_kernels", "certificate"),
-    ("space", "motions", "ik", "wholebody_ik"),
+    ("space", "ik", "wholebody_ik"),
     ("ompl_planners",),
-    ("_search_kernels", "search", "roadmap_replay", "roadmap", "roadmap_batch", "roadmap_shard"),
+    ("roadmap",),
     ("hms", "belief", "evidence"),
     ("store",),
     ("trajectory",),
@@ -104,3 +101,61 @@ def test_store_modules_import_only_those_below(path: Path) -> None:
                 if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module}
     bad = sorted(u for u in imported if u != unit and STORE_RANK.get(u, -1) >= STORE_RANK[unit])
     assert not bad, f"store/{path.name} imports {bad}, not below it"
+
+
+def _runtime_package_imports(package: str) -> dict[str, set[str]]:
+    """Module -> the modules of the same package it imports at run time (deferred imports
+    included, ``if TYPE_CHECKING:`` blocks not)."""
+    graph: dict[str, set[str]] = {}
+    for path in sorted((PACKAGE / package).glob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        skip: set[int] = set()
+        for node in ast.walk(tree):
+            if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+                skip.update(id(n) for b in node.body for n in ast.walk(b))
+        out: set[str] = set()
+        for node in ast.walk(tree):
+            if id(node) in skip or not isinstance(node, ast.ImportFrom) or node.level != 1:
+                continue
+            if node.module:
+                out.add(node.module.split(".")[0])
+            else:
+                out.update(a.name for a in node.names)
+        graph[path.stem] = out - {path.stem}
+    return graph
+
+
+@pytest.mark.parametrize("package", ["collision", "roadmap", "ahmp", "store"])
+def test_no_import_cycle_inside_a_package(package: str) -> None:
+    """No module of a package imports, directly or through others, a module that imports it
+    (a deferred import does not hide a cycle)."""
+    graph = _runtime_package_imports(package)
+    graph.pop("__init__", None)
+    state: dict[str, int] = {}
+
+    def visit(node: str, trail: list[str]) -> None:
+        state[node] = 1
+        for nxt in sorted(graph.get(node, ())):
+            if nxt not in graph:
+                continue
+            assert state.get(nxt) != 1, f"import cycle in {package}/: {' -> '.join([*trail, node, nxt])}"
+            if nxt not in state:
+                visit(nxt, [*trail, node])
+        state[node] = 2
+
+    for module in sorted(graph):
+        if module not in state:
+            visit(module, [])
+
+
+def test_collision_and_roadmap_packages_import_light() -> None:
+    """``import ahmp_ompl.collision`` loads neither numba nor coal, and ``ahmp_ompl.roadmap``
+    not numba (the kernels load with the first check or search)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, ahmp_ompl.collision as c; a = sorted(m for m in ('numba', 'coal') if m in sys.modules); "
+            "import ahmp_ompl.roadmap; print(a, 'numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         cwd=PACKAGE.parent, timeout=120).stdout.split()
+    assert out == ["[]", "False"], out

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ahmp_ompl.ahmp.world import INVALID, UNKNOWN, VALID, RoadmapValidity, WorldTracker
+from ahmp_ompl.ahmp.world import WorldTracker
 from ahmp_ompl.belief import (
     BayesianNetwork,
     MapEvidence,
@@ -22,6 +22,7 @@ from ahmp_ompl.belief import (
 from ahmp_ompl.collision import CollisionChecker, CollisionOptions
 from ahmp_ompl.planner import AHMP, AHMPOptions
 from ahmp_ompl.resources import default_scene
+from ahmp_ompl.roadmap.validity import INVALID, UNKNOWN, VALID, RoadmapValidity
 from ahmp_ompl.robot import RobotModel
 from ahmp_ompl.scene import Obstacle, Pose, Scene
 from ahmp_ompl.space import PlanningContext

@@ -10,13 +10,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ahmp_ompl import _fk_kernels as fk
-from ahmp_ompl import _motion_kernels as mk
-from ahmp_ompl import roadmap_batch as rb
 from ahmp_ompl.bench.problem import load_uvms_problem
-from ahmp_ompl.certificate import FreeSpaceCertificate, VertexMargins
 from ahmp_ompl.collision import CollisionChecker, CollisionOptions
+from ahmp_ompl.collision import _fk_kernels as fk
+from ahmp_ompl.collision import _motion_kernels as mk
+from ahmp_ompl.collision.certificate import FreeSpaceCertificate, VertexMargins
 from ahmp_ompl.roadmap import RoadmapBuilder, RoadmapOptions
+from ahmp_ompl.roadmap import batch as rb
 from ahmp_ompl.space import PlanningContext
 
 #: Random motions of the property tests and their joint-space lengths (rad / m).

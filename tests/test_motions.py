@@ -1,11 +1,11 @@
-"""Batched certified motion checks (``ahmp_ompl.motions``): OMPL's answers, fewer exact checks."""
+"""Batched certified motion checks (``ahmp_ompl.collision.motions``): OMPL's answers, fewer exact checks."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ahmp_ompl.collision import CollisionOptions
-from ahmp_ompl.motions import PRECHECK_STATES, CertifiedMotions
+from ahmp_ompl.collision.motions import PRECHECK_STATES, CertifiedMotions
 from ahmp_ompl.scene import Obstacle, Pose
 from ahmp_ompl.space import PlanningContext
 
@@ -92,7 +92,7 @@ def test_certified_motions_follow_scene_changes(uvms_robot, fresh_tank_scene, uv
 
 def test_a_certificate_that_fails_to_build_leaves_exact_checks(uvms_context, tank_goals, monkeypatch) -> None:  # type: ignore[no-untyped-def]
     """If the certificate cannot be built, every state goes to the exact checker: same answers."""
-    from ahmp_ompl import certificate
+    from ahmp_ompl.collision import certificate
 
     def broken(checker):  # type: ignore[no-untyped-def]
         raise RuntimeError("no certificate")

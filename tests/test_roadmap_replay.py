@@ -10,7 +10,7 @@ import pytest
 from ompl import base as ob
 
 from ahmp_ompl.roadmap import Roadmap, RoadmapBuilder, RoadmapOptions
-from ahmp_ompl.roadmap_replay import ReplayAnswers
+from ahmp_ompl.roadmap.replay import ReplayAnswers
 
 N = 300
 

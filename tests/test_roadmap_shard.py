@@ -20,8 +20,8 @@ from ahmp_ompl.bench.problem import load_uvms_problem
 from ahmp_ompl.cli import run
 from ahmp_ompl.errors import InputError, OptionsError, RoadmapBuildError
 from ahmp_ompl.roadmap import RoadmapBuilder, RoadmapOptions
-from ahmp_ompl.roadmap_batch import BatchStats, build_roadmap_batched
-from ahmp_ompl.roadmap_shard import (
+from ahmp_ompl.roadmap.batch import BatchStats, build_roadmap_batched
+from ahmp_ompl.roadmap.shard import (
     BlockExecutor,
     ProcessBlockExecutor,
     ValidationSpec,

@@ -1,4 +1,4 @@
-"""The compiled A* (ahmp_ompl.search) against the pure-Python reference on seeded random roadmaps."""
+"""The compiled A* (ahmp_ompl.roadmap.search) against the pure-Python reference on seeded random roadmaps."""
 
 from __future__ import annotations
 
@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from ahmp_ompl import search
-from ahmp_ompl.roadmap import Roadmap, SpaceMetric, astar, astar_reference
+from ahmp_ompl.roadmap import Roadmap, SpaceMetric, astar, astar_reference, search
 
 #: Random roadmaps per property test, and queries per roadmap.
 N_ROADMAPS = 12
@@ -174,7 +173,7 @@ def test_warm_covers_the_types_searches_use() -> None:
     """After warm(), searches on a roadmap (read-only arrays), with a writable per-edge cost
     array, with Dijkstra and with a goal configuration compile nothing new: the JIT (or the
     on-disk cache load) never lands in a query."""
-    from ahmp_ompl import _search_kernels
+    from ahmp_ompl.roadmap import _search_kernels
 
     search.warm()
     before = (len(_search_kernels.kernel.signatures), len(_search_kernels.heuristic.signatures))

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from ahmp_ompl.collision import CollisionChecker, CollisionOptions
+from ahmp_ompl.collision.selfcollision import adjacent_link_pairs, compute_collision_matrix
 from ahmp_ompl.resources import data_dir, default_robot
 from ahmp_ompl.robot import RobotModel
-from ahmp_ompl.selfcollision import adjacent_link_pairs, compute_collision_matrix
 from ahmp_ompl.space import PlanningContext
 from ahmp_ompl.srdf import read_disabled_collisions, read_group_state
 
@@ -124,7 +124,7 @@ def test_context_without_srdf_rejects_what_the_old_filter_accepted(
 ) -> None:
     """A context built without an SRDF (README example) accepts no configuration that collides
     with every non-adjacent pair enabled, and says once that it computed the matrix."""
-    with caplog.at_level(logging.INFO, logger="ahmp_ompl.selfcollision"):
+    with caplog.at_level(logging.INFO, logger="ahmp_ompl.collision.selfcollision"):
         opts = CollisionOptions(matrix_samples=1234)  # a fresh cache key: the line is logged
         ctx = PlanningContext(uvms_robot, None, collision=opts)
         PlanningContext(uvms_robot, None, collision=opts)

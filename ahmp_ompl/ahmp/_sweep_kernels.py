@@ -1,6 +1,6 @@
 """Compiled (numba) test of many swept boxes against a map change region: the inner loop of
 :meth:`ahmp_ompl.ahmp.sweep.RoadmapSweep.stale`. Imported only when a map update is carried
-(numba's import is deferred, as in :mod:`ahmp_ompl.search`)."""
+(numba's import is deferred, as in :mod:`ahmp_ompl.roadmap.search`)."""
 
 from __future__ import annotations
 

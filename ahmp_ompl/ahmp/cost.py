@@ -96,7 +96,7 @@ class ClearanceOracle:
             ``None``: every new world measures again.
         screen: ``screen(qs, cap) -> (mask, lower)``: ``mask`` marks the rows of ``qs``
             (n x dim) whose ``min(clearance, cap)`` is certainly ``cap`` (a compiled lower bound
-            of the clearance at least ``cap``: :meth:`~ahmp_ompl.certificate.ClearanceBound.bounds`);
+            of the clearance at least ``cap``: :meth:`~ahmp_ompl.collision.certificate.ClearanceBound.bounds`);
             those values are set to ``cap`` without ``fn``; the rest are measured by
             ``fn(q, cap, lower[i])`` (per-pair distance bounds, so that ``fn`` may skip pairs that
             cannot be the nearest) or ``fn(q, cap)`` when ``lower`` is ``None``. Batched: one call

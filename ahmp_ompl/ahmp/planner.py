@@ -57,18 +57,18 @@ import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 
-from .. import search
 from ..belief import BayesianNetwork, Observation, PathFeatures
+from ..collision.motions import CertifiedMotions
 from ..dofcost import dof_costs
 from ..errors import ConfigurationError, OptionsError, PlanningError
 from ..hms import HeuristicMotionSpace, Primitive
-from ..motions import CertifiedMotions
 from ..ompl_state import array_to_state, state_to_array
 from ..results import Source, Status
-from ..roadmap import Roadmap, RoadmapBuilder, SearchResult, connect
+from ..roadmap import Roadmap, RoadmapBuilder, SearchResult, connect, search
+from ..roadmap.lazy import lazy_astar
+from ..roadmap.validity import INVALID, UNKNOWN, VALID, RoadmapValidity
 from ..store import Fingerprint
 from .cost import ClearanceOracle, CostModel, CostWeights, clearance_cap
-from .lazy import lazy_astar
 from .options import UNBOUNDED_QUERY_GROWTH, AHMPOptions
 from .persistence import (
     NEVER_VALIDATED,
@@ -80,10 +80,10 @@ from .persistence import (
 )
 from .repair import MapRepair
 from .result import QueryResult
-from .world import INVALID, UNKNOWN, VALID, RoadmapValidity, TaggedCache, WorldTracker
+from .world import TaggedCache, WorldTracker
 
 if TYPE_CHECKING:
-    from ..roadmap_batch import Executor
+    from ..roadmap.batch import Executor
 
 logger = logging.getLogger(__name__)
 
@@ -322,8 +322,8 @@ class AHMP(ob.Planner):
         Growth stopped by ``ptc`` resumes on the next call with the same PRM and sampler, so
         repeated short solves continue the build instead of restarting it; the partial roadmap
         answers queries meanwhile. ``executor`` validates the blocks of a first, batched build
-        (:func:`~ahmp_ompl.roadmap_batch.build_roadmap_batched`: a thread pool's ``map``, or
-        worker processes / Ray actors, :mod:`ahmp_ompl.roadmap_shard`); the roadmap is the same.
+        (:func:`~ahmp_ompl.roadmap.batch.build_roadmap_batched`: a thread pool's ``map``, or
+        worker processes / Ray actors, :mod:`ahmp_ompl.roadmap.shard`); the roadmap is the same.
         """
         if self.roadmap is not None and (self.roadmap.complete or self.roadmap is self.options.roadmap):
             return self.roadmap
@@ -799,7 +799,7 @@ class AHMP(ob.Planner):
 
         def screen(qs: np.ndarray, cap: float) -> tuple[np.ndarray, np.ndarray | None]:
             if not bound:  # built on first use: numba is not imported with the planner
-                from ..certificate import ClearanceBound  # noqa: PLC0415
+                from ..collision.certificate import ClearanceBound  # noqa: PLC0415
 
                 bound.append(ClearanceBound(checker, links))
             return bound[0].bounds(qs, cap)
@@ -931,11 +931,11 @@ class AHMP(ob.Planner):
         self, target: int, ptc: Callable[[], bool] | None, progress: Callable[[int, int], None] | None,
         executor: Executor | None = None,
     ) -> RoadmapBuilder | None:
-        """The first growth in bulk (:mod:`ahmp_ompl.roadmap_batch`: the same roadmap, built
+        """The first growth in bulk (:mod:`ahmp_ompl.roadmap.batch`: the same roadmap, built
         with the compiled free-space certificate) when the planning context allows it; ``None``
         otherwise (a plain OMPL problem, OMPL's sampler, no fixed seed, a robot or scene the
         certificate does not model)."""
-        from ..roadmap_batch import build_roadmap_batched  # noqa: PLC0415 - numba: not at import
+        from ..roadmap.batch import build_roadmap_batched  # noqa: PLC0415 - numba: not at import
         from ..space import PlanningContext  # noqa: PLC0415
 
         opts = self.options.roadmap_options()

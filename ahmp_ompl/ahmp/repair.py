@@ -22,8 +22,9 @@ import numpy as np
 
 from ..belief import MapEvidence, Observation, PathFeatures, apply_map_evidence
 from ..octomap import ChangeRegion
+from ..roadmap.validity import RoadmapValidity
 from .sweep import SWEEP_SLACK, RoadmapSweep, RobotSweep
-from .world import RoadmapValidity, WorldTracker
+from .world import WorldTracker
 
 logger = logging.getLogger(__name__)
 

@@ -31,12 +31,8 @@ from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from typing import Any, Generic, TypeVar
 
-import numpy as np
-
 V = TypeVar("V")
 
-#: Flag values of :class:`RoadmapValidity`.
-UNKNOWN, VALID, INVALID = 0, 1, -1
 #: Worlds whose keys a :class:`WorldTracker` remembers for :meth:`WorldTracker.changes`.
 WORLD_HISTORY = 256
 
@@ -95,46 +91,6 @@ class WorldTracker:
         return self._scene_changes(a[0], b[0])
 
 
-class RoadmapValidity:
-    """Per-edge and per-vertex validity flags of one roadmap in one world.
-
-    Args:
-        n_vertices, n_edges: roadmap size (CSR edge slots, both directions).
-        world: the world the flags belong to.
-        trusted: the roadmap was grown (or verified) in ``world``: unknown flags count as valid.
-    """
-
-    def __init__(self, n_vertices: int, n_edges: int, world: int, *, trusted: bool) -> None:
-        self.world = world
-        self.trusted = trusted
-        fill = VALID if trusted else UNKNOWN
-        self.edge = np.full(n_edges, fill, dtype=np.int8)
-        self.vertex = np.full(n_vertices, fill, dtype=np.int8)
-        #: some edge or vertex is known invalid (the search must mask it)
-        self.has_invalid = False
-
-    def for_world(self, world: int) -> RoadmapValidity:
-        """These flags if they belong to ``world``, else fresh unknown flags for it."""
-        if world == self.world:
-            return self
-        return RoadmapValidity(self.vertex.size, self.edge.size, world, trusted=False)
-
-    def carried(self, world: int, stale_edges: np.ndarray, stale_vertices: np.ndarray) -> RoadmapValidity:
-        """These flags moved into ``world`` after a local change: edges and vertices marked
-        stale (their swept volume comes near a changed cell) start unknown, every other flag is
-        kept (a trusted roadmap's unknowns count as valid, so they are kept as valid)."""
-        out = RoadmapValidity(self.vertex.size, self.edge.size, world, trusted=False)
-        edge, vertex = self.edge.copy(), self.vertex.copy()
-        if self.trusted:
-            edge[edge == UNKNOWN] = VALID
-            vertex[vertex == UNKNOWN] = VALID
-        edge[np.asarray(stale_edges, dtype=bool)] = UNKNOWN
-        vertex[np.asarray(stale_vertices, dtype=bool)] = UNKNOWN
-        out.edge, out.vertex = edge, vertex
-        out.has_invalid = bool((edge == INVALID).any() or (vertex == INVALID).any())
-        return out
-
-
 class TaggedCache(Generic[V]):
     """A bounded LRU map whose entries are valid only under the tag they were stored with.
 
@@ -174,4 +130,4 @@ class TaggedCache(Generic[V]):
         return len(self._items)
 
 
-__all__ = ["INVALID", "UNKNOWN", "VALID", "RoadmapValidity", "TaggedCache", "WorldTracker"]
+__all__ = ["TaggedCache", "WorldTracker"]

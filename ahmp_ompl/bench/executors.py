@@ -21,7 +21,7 @@ install it. A local Ray instance started here listens on the loopback interface 
 
 :func:`ray_map` is the map-like plug point ``executor(fn, iterable) -> iterator`` for work that
 is not a benchmark task: results in input order. :class:`RayBlockExecutor` validates the blocks
-of a sharded roadmap build (:mod:`ahmp_ompl.roadmap_shard`) in Ray actors, one per worker, each
+of a sharded roadmap build (:mod:`ahmp_ompl.roadmap.shard`) in Ray actors, one per worker, each
 holding the planning set-up it built once.
 """
 
@@ -44,7 +44,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..errors import InputError, OptionsError, RoadmapBuildError
-from ..roadmap_shard import BlockResult, BlockWorker, ValidationSpec, block_name
+from ..roadmap.shard import BlockResult, BlockWorker, ValidationSpec, block_name
 
 logger = logging.getLogger(__name__)
 
@@ -452,7 +452,7 @@ def ray_map(fn: Callable[[Any], Any], iterable: Iterable[Any], *, options: RayOp
 
 # --- sharded roadmap builds: one Ray actor per worker ---------------------------------------------
 class _RayBlockWorker(BlockWorker):
-    """:class:`~ahmp_ompl.roadmap_shard.BlockWorker` as a Ray actor (logging set up on the worker)."""
+    """:class:`~ahmp_ompl.roadmap.shard.BlockWorker` as a Ray actor (logging set up on the worker)."""
 
     def __init__(self, spec: ValidationSpec, vertices: np.ndarray, log_level: int) -> None:
         _prepare_worker(log_level)
@@ -461,7 +461,7 @@ class _RayBlockWorker(BlockWorker):
 
 class RayBlockExecutor:
     """Blocks of a sharded roadmap build validated by Ray actors (a
-    :class:`~ahmp_ompl.roadmap_shard.BlockExecutor`): ``workers`` actors, each building the
+    :class:`~ahmp_ompl.roadmap.shard.BlockExecutor`): ``workers`` actors, each building the
     planning set-up once from the spec; the vertices go into Ray's object store once
     (``ray.put``, shared by the actors of a node). Results in span order.
 
@@ -492,7 +492,7 @@ class RayBlockExecutor:
 
     def validate_blocks(self, spec: ValidationSpec, vertices: np.ndarray,
                         spans: Sequence[tuple[int, int]]) -> Iterator[BlockResult]:
-        """See :meth:`~ahmp_ompl.roadmap_shard.BlockExecutor.validate_blocks`; a failed block
+        """See :meth:`~ahmp_ompl.roadmap.shard.BlockExecutor.validate_blocks`; a failed block
         (or a lost actor) raises :class:`~ahmp_ompl.errors.RoadmapBuildError` naming it."""
         with RayExecutor(self.options) as ex:
             ray = ex._require()

@@ -133,7 +133,7 @@ class SharedRoadmap:
     @classmethod
     def build(cls, ctx: PlanningContext, options: RoadmapOptions) -> SharedRoadmap:
         """Grow the roadmap on ``ctx.si`` (seeded, deterministic) and time it."""
-        from ..roadmap_batch import build_roadmap_batched  # noqa: PLC0415 - numba: not at import
+        from ..roadmap.batch import build_roadmap_batched  # noqa: PLC0415 - numba: not at import
 
         t0 = time.perf_counter()
         builder = build_roadmap_batched(ctx, options) if options.sampler == "seeded" and options.seed is not None else None

@@ -23,7 +23,7 @@ from ..jsonutil import jsonable
 from ..ompl_planners import PlanResult
 from ..planner import AHMP, AHMPOptions
 from ..results import Status
-from ..roadmap_shard import ProcessBlockExecutor
+from ..roadmap.shard import ProcessBlockExecutor
 from ..space import Problem
 from ..store import ExperienceStore
 from .common import (
@@ -42,7 +42,7 @@ from .common import (
 from .config import add_config_arg
 
 if TYPE_CHECKING:
-    from ..roadmap_batch import Executor
+    from ..roadmap.batch import Executor
 
 #: ``ahmp roadmap build --executor``: where the validation blocks run (with ``--workers``).
 ROADMAP_EXECUTORS = ("threads", "processes", "ray")

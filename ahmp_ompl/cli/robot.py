@@ -6,7 +6,7 @@ named states (which one is the default start), and the self-collision pairs: how
 and each disabled pair with its reason.
 
 ``ahmp robot srdf URDF --samples N [--seed S] --out FILE.srdf`` computes the self-collision matrix
-the way MoveIt's Setup Assistant does (:mod:`ahmp_ompl.selfcollision`: adjacent links and pairs
+the way MoveIt's Setup Assistant does (:mod:`ahmp_ompl.collision.selfcollision`: adjacent links and pairs
 colliding in every one of N random configurations) and writes it as SRDF ``disable_collisions``
 entries, ready to ship next to the URDF.
 """
@@ -18,10 +18,10 @@ import math
 from pathlib import Path
 from typing import Any
 
+from ..collision.selfcollision import compute_collision_matrix, geometry_links
 from ..errors import InputError
 from ..robot import RobotModel
 from ..scene import Scene
-from ..selfcollision import compute_collision_matrix, geometry_links
 from ..space import Problem, load_problem
 from ..srdf import read_disabled_collisions
 from .common import (

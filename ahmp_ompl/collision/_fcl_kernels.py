@@ -1,4 +1,4 @@
-"""numba kernel of :class:`~ahmp_ompl.collision_fcl.FclBroadphase`: robot geometry placements, their
+"""numba kernel of :class:`~ahmp_ompl.collision.fcl_backend.FclBroadphase`: robot geometry placements, their
 root-frame boxes and the box test of every checked pair, in one call per configuration.
 
 Every geometry (robot and obstacle) has an oriented bounding box: its local AABB (centre and
@@ -9,7 +9,7 @@ products) separates them by the margin or more: the projection on a unit axis is
 so a gap >= margin along any axis bounds the exact distance from below by the margin.
 
 A module-level function so that numba's on-disk cache (``cache=True``) can store it. Arrays are
-contiguous float64 / int64, laid out by :class:`~ahmp_ompl.collision_fcl.FclBroadphase`.
+contiguous float64 / int64, laid out by :class:`~ahmp_ompl.collision.fcl_backend.FclBroadphase`.
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
-"""numba kernels of :mod:`ahmp_ompl.certificate`: forward kinematics of a chain of 1-DOF joints,
+"""numba kernels of :mod:`ahmp_ompl.collision.certificate`: forward kinematics of a chain of 1-DOF joints,
 lower bounds on the distance between bounding volumes, and the free-space certificate of one
 state and of straight motions.
 
 Module-level functions so that numba's on-disk cache (``cache=True``) can store them. Every
-array argument is a contiguous float64 / int64 array laid out by :class:`~ahmp_ompl.certificate.
+array argument is a contiguous float64 / int64 array laid out by :class:`~ahmp_ompl.collision.certificate.
 FreeSpaceCertificate` (the argument names say what is where). No allocation inside the per-state
 loop: the scratch arrays are passed in.
 """
@@ -21,7 +21,7 @@ _jit = numba.njit(cache=True, nogil=True)
 #: and made the 5,000-milestone build no faster (7.8/6.7 s vs 7.6/8.7 s, alternated, one run).
 _inline = numba.njit(cache=True, nogil=True)
 
-#: Joint kinds (mirrored in :mod:`ahmp_ompl.certificate`).
+#: Joint kinds (mirrored in :mod:`ahmp_ompl.collision.certificate`).
 J_REVOLUTE, J_PRISMATIC = 0, 1
 #: Bounding-volume kinds: a set of spheres, an oriented box.
 V_SPHERES, V_BOX = 0, 1

@@ -1,5 +1,5 @@
 """numba kernels of the batched roadmap build: the free-space certificate of straight motions
-(:meth:`~ahmp_ompl.certificate.FreeSpaceCertificate.motions`), the per-pair margins of the
+(:meth:`~ahmp_ompl.collision.certificate.FreeSpaceCertificate.motions`), the per-pair margins of the
 motions' endpoints, and the k nearest earlier milestones inside a block.
 
 The motion certificate. A motion a -> b is checked at the states ``q_k = a + (k / n)(b - a)``,

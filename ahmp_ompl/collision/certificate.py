@@ -31,7 +31,7 @@ certified radius is the smallest of those, and the states of a motion inside it 
 without computing them. Along a motion each pair is tracked on its own, the coverage of an
 evaluated state counts on both sides of it, the endpoints' margins are computed once per
 milestone (:class:`VertexMargins`) and translating links are cleared by swept boxes: see
-:mod:`ahmp_ompl._motion_kernels`.
+:mod:`ahmp_ompl.collision._motion_kernels`.
 """
 
 from __future__ import annotations
@@ -44,10 +44,10 @@ from typing import Any
 import coal
 import numpy as np
 
+from ..errors import OptionsError, UnknownNameError
 from . import _fk_kernels as fk
 from . import _motion_kernels as mk
-from .collision import CollisionChecker, _joint_motions
-from .errors import OptionsError, UnknownNameError
+from .checker import CollisionChecker, _joint_motions
 
 logger = logging.getLogger(__name__)
 

@@ -10,12 +10,12 @@ motion checks.
   pairs that are not active collision pairs). Queries that need per-pair results
   (:meth:`CollisionChecker.colliding_pairs`, clearance) run on the plain pair list.
 * ``fcl``: python-fcl's narrow phase on the same pairs behind a compiled box broad phase
-  (:mod:`ahmp_ompl.collision_fcl`: one forward-kinematics call, every pair's bounding boxes
+  (:mod:`ahmp_ompl.collision.fcl_backend`: one forward-kinematics call, every pair's bounding boxes
   tested in one numba call, only candidate pairs' objects placed, first hit ends the check).
   Slower; kept as an independent second opinion (the trajectory verifier re-checks with the
   other backend).
 
-Self-collision pairs follow :mod:`ahmp_ompl.selfcollision` (MoveIt Setup Assistant's matrix):
+Self-collision pairs follow :mod:`ahmp_ompl.collision.selfcollision` (MoveIt Setup Assistant's matrix):
 adjacent links, pairs colliding in every sampled configuration (computed when no SRDF is given),
 SRDF ``disable_collisions`` entries and user pairs are disabled; nothing else.
 ``CollisionOptions(self_pairs="all_non_adjacent")`` checks every non-adjacent pair (verifiers).
@@ -75,10 +75,10 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from .collision_fcl import FclBroadphase, is_octree, needs_distance_margin, padded_dims
-from .errors import OptionsError, UnknownNameError
-from .robot import RobotModel
-from .scene import Obstacle, Scene
+from ..errors import OptionsError, UnknownNameError
+from ..robot import RobotModel
+from ..scene import Obstacle, Scene
+from .fcl_backend import FclBroadphase, is_octree, needs_distance_margin, padded_dims
 from .selfcollision import (
     DEFAULT_MATRIX_SAMPLES,
     CollisionMatrix,
@@ -119,7 +119,7 @@ class CollisionOptions:
         self_collision: check non-adjacent robot link pairs against each other.
         disabled_pairs: extra link-name pairs never checked against each other.
         srdf: an SRDF file whose ``disable_collisions`` entries are honoured; without one, the
-            collision matrix is computed (:mod:`ahmp_ompl.selfcollision`).
+            collision matrix is computed (:mod:`ahmp_ompl.collision.selfcollision`).
         padding: obstacle margin (m): every accepted state is at least this far from every
             obstacle. 0 checks the exact geometry.
         self_padding: self margin (m): every accepted state keeps every checked self pair at
@@ -498,7 +498,7 @@ class CollisionChecker:
 
         ``lower`` (with ``cap``, coal backend): lower bounds of the distance of each measured pair
         (in the order of the scene pairs of these links; the free-space certificate's
-        :meth:`~ahmp_ompl.certificate.ClearanceBound.bounds`). A pair whose bound exceeds the
+        :meth:`~ahmp_ompl.collision.certificate.ClearanceBound.bounds`). A pair whose bound exceeds the
         smallest distance found so far by :data:`BOUND_SKIP_TOLERANCE` cannot be the nearest and
         gets no exact distance, and there is no collision query (:meth:`_bounded_clearance`).
         """

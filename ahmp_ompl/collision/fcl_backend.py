@@ -4,7 +4,7 @@ margins as the coal backend, narrow phase by python-fcl.
 Two implementations of one contract (``in_collision(q, base=None)``, ``clearance(q, geoms)``):
 
 * :class:`FclBroadphase` (what the ``fcl`` backend uses). One compiled call
-  (:func:`ahmp_ompl._fcl_kernels.fk_broadphase_many`) computes the joint placements (1-DOF
+  (:func:`ahmp_ompl.collision._fcl_kernels.fk_broadphase_many`) computes the joint placements (1-DOF
   revolute, continuous and prismatic joints; pinocchio's forward kinematics for any other
   robot), places every robot geometry, boxes it (its local AABB carried by its placement: an oriented box) and
   tests every checked pair: robot-obstacle pairs (obstacle boxes are built once per scene
@@ -49,9 +49,9 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from .errors import OptionsError
-from .robot import RobotModel
-from .scene import Obstacle
+from ..errors import OptionsError
+from ..robot import RobotModel
+from ..scene import Obstacle
 
 #: Slack (m) added to every broad-phase test so that floating-point rounding of the AABBs can
 #: only send more pairs to the narrow phase, never fewer.
@@ -220,7 +220,7 @@ def obstacle_shape(ob: Obstacle, pad: float) -> tuple[object, tuple[np.ndarray, 
 
 
 def fk_model(model: pin.Model) -> tuple[np.ndarray, ...] | None:
-    """Arrays of :func:`ahmp_ompl._fcl_kernels.forward` for ``model`` (q index, q kind, parent,
+    """Arrays of :func:`ahmp_ompl.collision._fcl_kernels.forward` for ``model`` (q index, q kind, parent,
     kind, axis, joint placement), or ``None`` when a joint is not a 1-DOF revolute, continuous or
     prismatic joint (pinocchio then computes the placements)."""
     nj = model.njoints
@@ -470,7 +470,7 @@ class FclBroadphase(_FclScene):
 
     def broadphase(self, q: np.ndarray, base: np.ndarray | None = None) -> int:
         """Place and box every robot geometry at ``q`` (root displaced by ``base``) and collect
-        the candidate pairs (see :func:`ahmp_ompl._fcl_kernels.broadphase`); returns their
+        the candidate pairs (see :func:`ahmp_ompl.collision._fcl_kernels.broadphase`); returns their
         number (ids in ``self._cand``)."""
         lift = self._identity if base is None else np.ascontiguousarray(base, dtype=float)
         if self._fk is not None:

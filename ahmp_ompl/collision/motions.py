@@ -12,7 +12,7 @@ decided is what changes:
    :data:`PRECHECK_STATES` states in OMPL's bisection order (the end state, the midpoint, the
    quarter points) go to the exact planning checker: a colliding motion is almost always
    caught there, where the certificate would evaluate every state near the obstacle;
-2. the compiled free-space certificate (:mod:`ahmp_ompl.certificate`: conservative bounding
+2. the compiled free-space certificate (:mod:`ahmp_ompl.collision.certificate`: conservative bounding
    volumes, per-pair horizons that clear later states without evaluating them) clears the
    states of the remaining motions in one call;
 3. the states it cannot clear go to the exact checker, in bisection order, stopping at the
@@ -42,7 +42,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .collision import CollisionChecker, _bisection_order
+from .checker import CollisionChecker, _bisection_order
 
 if TYPE_CHECKING:  # the certificate imports numba (~0.5 s): only where it is built
     from .certificate import FreeSpaceCertificate

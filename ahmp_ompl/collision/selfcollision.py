@@ -38,9 +38,9 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 
-from .errors import OptionsError, UnknownNameError
-from .robot import RobotModel
-from .srdf import read_disabled_collisions
+from ..errors import OptionsError, UnknownNameError
+from ..robot import RobotModel
+from ..srdf import read_disabled_collisions
 
 logger = logging.getLogger(__name__)
 

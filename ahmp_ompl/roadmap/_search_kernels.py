@@ -1,4 +1,4 @@
-"""numba kernels of :mod:`ahmp_ompl.search` (imported only when a roadmap is first searched).
+"""numba kernels of :mod:`ahmp_ompl.roadmap.search` (imported only when a roadmap is first searched).
 
 Module-level functions so that numba's on-disk cache (``cache=True``) can store them. The open
 list is a binary heap over two arrays (f values, vertex ids) ordered by ``(f, id)``.
@@ -13,7 +13,7 @@ import numba
 
 _jit = numba.njit(cache=True, nogil=True)
 
-#: Kernel return codes (mirrored in :mod:`ahmp_ompl.search`).
+#: Kernel return codes (mirrored in :mod:`ahmp_ompl.roadmap.search`).
 EXHAUSTED, FOUND, CHUNK_DONE, HEAP_FULL = 0, 1, 2, 3
 
 

@@ -14,13 +14,13 @@ motions were valid. So this module
    :class:`~ahmp_ompl.space.BatchMotionValidator` checks (OMPL's segment count raised to the
    certified count), the certificate clearing most states, the checker the rest; in blocks
    of milestones through ``executor`` (``map``-like: the built-in ``map`` or a thread pool's
-   ``map``; or a :class:`~ahmp_ompl.roadmap_shard.BlockExecutor`: worker processes or Ray
+   ``map``; or a :class:`~ahmp_ompl.roadmap.shard.BlockExecutor`: worker processes or Ray
    actors, each rebuilding the checker from a picklable
-   :class:`~ahmp_ompl.roadmap_shard.ValidationSpec`), every path calling the one per-block
-   computation :class:`_BlockValidator`, so the answer does not depend on the executor or the
+   :class:`~ahmp_ompl.roadmap.shard.ValidationSpec`), every path calling the one per-block
+   computation :class:`BlockValidator`, so the answer does not depend on the executor or the
    number of workers;
 4. makes the roadmap arrays from the valid motions and hands them, with the candidate motions
-   and their verdicts (:class:`~ahmp_ompl.roadmap_replay.ReplayAnswers`), to a resumed
+   and their verdicts (:class:`~ahmp_ompl.roadmap.replay.ReplayAnswers`), to a resumed
    :class:`~ahmp_ompl.roadmap.RoadmapBuilder`. OMPL's PRM is given the roadmap only when it is
    first needed (the builder's ``prm``, later growth): by replay, in which PRM asks its own
    questions and gets the answers computed above; a question not computed above goes to the
@@ -33,7 +33,6 @@ The roadmap, its PRM and the builder (for later growth) are those of an uninterr
 from __future__ import annotations
 
 import logging
-import math
 import time
 from collections.abc import Callable, Generator, Iterable, Iterator
 from dataclasses import dataclass
@@ -41,21 +40,19 @@ from typing import Any
 
 import numpy as np
 
-from . import _fk_kernels as fk
-from . import _motion_kernels as mk
-from .certificate import FreeSpaceCertificate, VertexMargins
-from .collision import _bisection_order
-from .errors import OptionsError
-from .roadmap import (
+from ..collision.certificate import FreeSpaceCertificate
+from ..errors import OptionsError
+from ..space import PlanningContext
+from .blocks import BlockValidator
+from .graph import (
     _MAX_CONSECUTIVE_SAMPLE_FAILURES,
     Roadmap,
     RoadmapBuilder,
     RoadmapOptions,
     SeededValidStateSampler,
 )
-from .roadmap_replay import ReplayAnswers
-from .roadmap_shard import BlockExecutor, BlockResult, ValidationSpec
-from .space import PlanningContext
+from .replay import ReplayAnswers
+from .shard import BlockExecutor, BlockResult, ValidationSpec
 
 logger = logging.getLogger(__name__)
 
@@ -142,75 +139,11 @@ def _sample(ctx: PlanningContext, sampler: SeededValidStateSampler, n_target: in
     return np.concatenate(rows), state, False
 
 
-def _neighbours(verts: np.ndarray, lo: int, hi: int, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """Candidate motions (earlier neighbour j, milestone i) for milestones lo..hi-1: the ``k``
-    nearest among milestones 0..i-1 (Euclidean, as PRM's nearest-neighbour structure)."""
-    from scipy.spatial import cKDTree  # noqa: PLC0415 - deferred (import time)
-
-    block = verts[lo:hi]
-    m = hi - lo
-    cand_d = np.full((m, 2 * k), np.inf)
-    cand_j = np.full((m, 2 * k), -1, dtype=np.int64)
-    if lo > 0:
-        kk = min(k, lo)
-        d, j = cKDTree(verts[:lo]).query(block, kk)
-        cand_d[:, :kk] = np.asarray(d).reshape(m, kk)
-        cand_j[:, :kk] = np.asarray(j).reshape(m, kk)
-    mk.block_knn(np.ascontiguousarray(verts), lo, hi, k, cand_d, cand_j, k)  # earlier milestones of the block
-    order = np.argsort(cand_d, axis=1, kind="stable")[:, :k]
-    best_d = np.take_along_axis(cand_d, order, axis=1)
-    best_j = np.take_along_axis(cand_j, order, axis=1)
-    keep = np.isfinite(best_d)
-    ii = np.repeat(np.arange(lo, hi), k).reshape(m, k)
-    return best_j[keep], ii[keep]
-
-
-class _BlockValidator:
-    """Checks the candidate motions of one block of milestones: the one per-block computation of
-    every executor (the context is shared by reference, so in this process use it with ``map``
-    or threads; worker processes and actors build their own from a
-    :class:`~ahmp_ompl.roadmap_shard.ValidationSpec`)."""
-
-    def __init__(self, ctx: PlanningContext, cert: FreeSpaceCertificate, verts: np.ndarray, k: int) -> None:
-        self.ctx, self.cert, self.verts, self.k = ctx, cert, verts, k
-        space = ctx.space
-        self.longest = float(space.getLongestValidSegmentLength())
-        self.factor = int(space.getValidSegmentCountFactor())
-        step = ctx.checker.certified_step
-        self.cert_step = float(step) if step is not None and math.isfinite(step) else 0.0
-
-    def __call__(self, span: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int, int]]:
-        lo, hi = span
-        ea, eb = _neighbours(self.verts, lo, hi, self.k)
-        counts = np.zeros(len(ea), dtype=np.int64)
-        fk.segment_counts(self.verts, ea, eb, self.longest, self.factor, self.cert_step, counts)
-        ends = self.__dict__.get("_ends")  # the milestones' pair margins, shared by the blocks
-        if ends is None:
-            step = min(self.longest, self.cert_step) if self.cert_step > 0.0 else self.longest
-            ends = self._ends = VertexMargins(self.cert, self.verts, step)
-        starts, ks, n_unc, evaluated = self.cert.motions(self.verts, ea, eb, counts, ends)
-        valid = np.ones(len(ea), dtype=bool)
-        exact = 0
-        checker = self.ctx.checker
-        for e in np.flatnonzero(n_unc):
-            unc = ks[starts[e]:starts[e] + n_unc[e]]
-            order = np.asarray(_bisection_order(len(unc)), dtype=np.int64) - 1
-            q0 = self.verts[ea[e]]
-            d = self.verts[eb[e]] - q0
-            n = counts[e]
-            for k in unc[order]:
-                exact += 1
-                if checker.in_collision(q0 + (k / n) * d):
-                    valid[e] = False
-                    break
-        return ea, eb, valid, (int(counts.sum()), evaluated, exact)
-
-
 def _serial(fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
     return map(fn, items)
 
 
-def _block_results(executor: Executor | None, ctx: PlanningContext, check: _BlockValidator, k: int,
+def _block_results(executor: Executor | None, ctx: PlanningContext, check: BlockValidator, k: int,
                    spans: list[tuple[int, int]]) -> Generator[BlockResult, None, None]:
     """The blocks' answers in span order: ``check`` through a map-like ``executor`` here, or a
     :class:`BlockExecutor`'s workers built from this context's spec (closing this iterator
@@ -244,7 +177,7 @@ def build_roadmap_batched(
         ptc: polled between blocks; growth then stops at a block boundary (``complete=False``).
         progress: ``progress(milestones, target)`` after each block.
         executor: ``map``-like callable for the validation blocks (default: in this thread),
-            or a :class:`~ahmp_ompl.roadmap_shard.BlockExecutor` (worker processes, Ray actors).
+            or a :class:`~ahmp_ompl.roadmap.shard.BlockExecutor` (worker processes, Ray actors).
         stats: filled with counts and phase times when given.
 
     Raises:
@@ -264,7 +197,7 @@ def build_roadmap_batched(
     verts, state, _dry = _sample(ctx, sampler, n_target, st)
     st.seconds["sample"] = time.perf_counter() - t0
     t1 = time.perf_counter()
-    check = _BlockValidator(ctx, cert, verts, opts.k_neighbors)
+    check = BlockValidator(ctx, cert, verts, opts.k_neighbors)
     spans = [(lo, min(lo + BLOCK_MILESTONES, len(verts))) for lo in range(0, len(verts), BLOCK_MILESTONES)]
     srcs: list[np.ndarray] = []
     dsts: list[np.ndarray] = []
@@ -312,7 +245,7 @@ def _csr_roadmap(ctx: PlanningContext, verts: np.ndarray, a: np.ndarray, b: np.n
                  complete: bool) -> Roadmap:
     import scipy.sparse as sp  # noqa: PLC0415 - deferred (import time)
 
-    from .ompl_state import SpaceMetric  # noqa: PLC0415
+    from ..ompl_state import SpaceMetric  # noqa: PLC0415
 
     n = len(verts)
     lo, hi = np.minimum(a, b), np.maximum(a, b)

@@ -48,8 +48,8 @@ import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 
-from ahmp_ompl.errors import ConfigurationError, InputError, OptionsError, PlanningError
-from ahmp_ompl.ompl_state import (
+from ..errors import ConfigurationError, InputError, OptionsError, PlanningError
+from ..ompl_state import (
     REAL,
     SO2,
     TWO_PI,
@@ -63,8 +63,8 @@ from ahmp_ompl.ompl_state import (
     state_to_array,
     write_state,
 )
-from ahmp_ompl.roadmap_replay import ReplayAnswers, ReplayMotionValidator
-from ahmp_ompl.search import CsrGraph, astar_csr
+from .replay import ReplayAnswers, ReplayMotionValidator
+from .search import CsrGraph, astar_csr
 
 if TYPE_CHECKING:  # scipy is imported where it is used: ~0.3-0.9 s that a query from memory does not need
     import scipy.sparse as sp
@@ -671,7 +671,7 @@ class RoadmapBuilder:
     ``PRM(PlannerData)`` nor ``addMilestone``, so the new PRM's graph is rebuilt by *replay*:
     the seeded sampler hands PRM the stored milestones in order (no validity checks) while a
     motion validator answers the checks between them from the stored edges (no collision
-    checks; :mod:`ahmp_ompl.roadmap_replay`); PRM's k-nearest connection rule then reproduces
+    checks; :mod:`ahmp_ompl.roadmap.replay`); PRM's k-nearest connection rule then reproduces
     the stored graph exactly, and the sampler continues its draw sequence where it stopped. The
     result equals one uninterrupted build with the same seed.
 
@@ -710,7 +710,7 @@ class RoadmapBuilder:
         seeded-sampler vertex order) from ``state`` (:meth:`resume_state` of the builder that
         grew it, possibly in another process). Nothing is replayed yet (see the class).
 
-        ``answers`` (candidate motions checked in bulk: see :mod:`ahmp_ompl.roadmap_batch`)
+        ``answers`` (candidate motions checked in bulk: see :mod:`ahmp_ompl.roadmap.batch`)
         answers the replayed motion checks; a motion between stored vertices that it does not
         hold is then checked by the motion validator instead of being read as "no edge"
         (the default: ``roadmap``'s edges).
@@ -1059,7 +1059,7 @@ def astar(
             edge. The Python-list copy is cached while the same values are passed again.
         ptc: a callable returning True to stop; checked every 1000 expansions.
 
-    The search is compiled (:mod:`ahmp_ompl.search`, numba); a callable ``heuristic`` runs in
+    The search is compiled (:mod:`ahmp_ompl.roadmap.search`, numba); a callable ``heuristic`` runs in
     the pure-Python :func:`astar_reference`, which gives the same costs.
 
     Returns:

@@ -14,8 +14,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from ..errors import PlanningError
-from ..roadmap import Roadmap, SearchResult, astar
-from .world import INVALID, UNKNOWN, VALID, RoadmapValidity
+from .graph import Roadmap, SearchResult, astar
+from .validity import INVALID, UNKNOWN, VALID, RoadmapValidity
 
 #: Re-validation rounds before a search gives up (each round masks at least one invalid edge or
 #: vertex; 200 covers a scene change that blocks every edge near a long path).

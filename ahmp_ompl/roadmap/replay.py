@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from ompl import base as ob
 
-from ahmp_ompl.ompl_state import leaves_of, read_state
+from ..ompl_state import leaves_of, read_state
 
 logger = logging.getLogger(__name__)
 

@@ -1,5 +1,5 @@
 """Sharded validation of a batched roadmap build: the blocks of
-:func:`~ahmp_ompl.roadmap_batch.build_roadmap_batched` checked in worker processes (here) or in
+:func:`~ahmp_ompl.roadmap.batch.build_roadmap_batched` checked in worker processes (here) or in
 Ray actors (:class:`~ahmp_ompl.bench.executors.RayBlockExecutor`), with the same answers as in
 one thread.
 
@@ -8,11 +8,11 @@ objects do not pickle), so it is given a :class:`ValidationSpec`: a small frozen
 the planning set-up (the URDF and SRDF, by path and by content; the planning joints and the
 values of the held ones; the scene's obstacles; the collision and space options; the reference
 configuration; ``k_neighbors``) and a digest of what the caller's context computes from it.
-Each worker builds its own context, checker and :class:`~ahmp_ompl.certificate.FreeSpaceCertificate`
+Each worker builds its own context, checker and :class:`~ahmp_ompl.collision.certificate.FreeSpaceCertificate`
 once, compares its digest with the caller's (a worker with other code or other files refuses
 the work: the answers would differ), receives the roadmap vertices once, and then validates
 spans of milestones with the one per-block computation,
-:class:`~ahmp_ompl.roadmap_batch._BlockValidator`, that the serial and thread paths call too.
+:class:`~ahmp_ompl.roadmap.blocks.BlockValidator`, that the serial and thread paths call too.
 
 A :class:`BlockExecutor` is anything with ``validate_blocks(spec, vertices, spans)`` yielding
 one result per span **in span order**; :class:`ProcessBlockExecutor` is the local one (a pool
@@ -37,14 +37,14 @@ from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
-from .collision import CollisionOptions
-from .errors import OptionsError, RoadmapBuildError
-from .robot import RobotModel
-from .scene import Obstacle, Pose, Scene
-from .space import PlanningContext, SpaceOptions
+from ..collision.checker import CollisionOptions
+from ..errors import OptionsError, RoadmapBuildError
+from ..robot import RobotModel
+from ..scene import Obstacle, Pose, Scene
+from ..space import PlanningContext, SpaceOptions
 
 if TYPE_CHECKING:
-    from .roadmap_batch import _BlockValidator
+    from .blocks import BlockValidator
 
 logger = logging.getLogger(__name__)
 
@@ -193,15 +193,15 @@ class ValidationSpec:
                                reference=np.asarray(self.reference, dtype=float),
                                vehicle_joints=self.vehicle_joints)
 
-    def validator(self, vertices: np.ndarray) -> _BlockValidator:
+    def validator(self, vertices: np.ndarray) -> BlockValidator:
         """The block validator of this set-up over ``vertices``, built on this machine.
 
         Raises:
             RoadmapBuildError: the rebuilt context differs from the caller's (other code or
                 files on this node), or the certificate does not apply.
         """
-        from .certificate import FreeSpaceCertificate  # noqa: PLC0415 - numba: not at import
-        from .roadmap_batch import _BlockValidator  # noqa: PLC0415 - roadmap_batch imports this module
+        from ..collision.certificate import FreeSpaceCertificate  # noqa: PLC0415 - numba: not at import
+        from .blocks import BlockValidator  # noqa: PLC0415 - numba: not at import
 
         with tempfile.TemporaryDirectory(prefix="ahmp-shard-") as tmp:
             ctx = self.context(Path(tmp))
@@ -214,7 +214,7 @@ class ValidationSpec:
         if cert is None:
             raise RoadmapBuildError(f"worker {_here()}: the free-space certificate does not apply to this set-up")
         verts = np.array(vertices, dtype=float, copy=True)  # writable, owned by this process
-        return _BlockValidator(ctx, cert, verts, self.k_neighbors)
+        return BlockValidator(ctx, cert, verts, self.k_neighbors)
 
 
 def _here() -> str:
@@ -244,7 +244,7 @@ class BlockWorker:
     def __init__(self, spec: ValidationSpec, vertices: np.ndarray) -> None:
         self.where = _here()
         self.error: str | None = None
-        self.check: _BlockValidator | None = None
+        self.check: BlockValidator | None = None
         try:
             self.check = spec.validator(vertices)
         except Exception as exc:  # reported with the first block it should have validated
