@@ -12,20 +12,10 @@ search that checks only the edges of the paths it finds).
 from __future__ import annotations
 
 from ..ompl_state import SpaceMetric, array_to_path, array_to_state, path_to_array, state_to_array
-from .graph import (
-    ROADMAP_FORMAT_VERSION,
-    Roadmap,
-    RoadmapBuilder,
-    RoadmapOptions,
-    SearchResult,
-    SeededValidStateSampler,
-    astar,
-    astar_reference,
-    astar_vertices,
-    build_roadmap,
-    connect,
-    roadmap_from_prm,
-)
+from .astar import SearchResult, astar, astar_reference, astar_vertices, connect
+from .builder import RoadmapBuilder, build_roadmap, roadmap_from_prm
+from .graph import ROADMAP_FORMAT_VERSION, Roadmap, RoadmapOptions
+from .sampler import SeededValidStateSampler
 
 __all__ = [
     "ROADMAP_FORMAT_VERSION",

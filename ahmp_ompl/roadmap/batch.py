@@ -44,14 +44,10 @@ from ..collision.certificate import FreeSpaceCertificate
 from ..errors import OptionsError
 from ..space import PlanningContext
 from .blocks import BlockValidator
-from .graph import (
-    _MAX_CONSECUTIVE_SAMPLE_FAILURES,
-    Roadmap,
-    RoadmapBuilder,
-    RoadmapOptions,
-    SeededValidStateSampler,
-)
+from .builder import _MAX_CONSECUTIVE_SAMPLE_FAILURES, RoadmapBuilder
+from .graph import Roadmap, RoadmapOptions
 from .replay import ReplayAnswers
+from .sampler import SeededValidStateSampler
 from .shard import BlockExecutor, BlockResult, ValidationSpec
 
 logger = logging.getLogger(__name__)

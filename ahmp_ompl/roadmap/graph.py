@@ -1,9 +1,9 @@
-"""PRM roadmap as plain numpy arrays, with A* search and start/goal connection.
+"""A probabilistic roadmap as plain numpy arrays (:class:`Roadmap`) and its options (:class:`RoadmapOptions`).
 
-The roadmap is grown by OMPL's own :class:`ompl.geometric.PRM` (Kavraki, Svestka, Latombe, Overmars,
-"Probabilistic roadmaps for path planning in high-dimensional configuration spaces", IEEE T-RA 12(4),
-1996, doi:10.1109/70.508439) to ``max_samples`` milestones, then exported through
-:class:`ompl.base.PlannerData` into arrays that need no OMPL object afterwards:
+A roadmap (Kavraki, Svestka, Latombe, Overmars, "Probabilistic roadmaps for path planning in high-dimensional
+configuration spaces", IEEE T-RA 12(4), 1996, doi:10.1109/70.508439) is held in arrays that need no OMPL
+object: built by :mod:`ahmp_ompl.roadmap.batch` or grown by :mod:`ahmp_ompl.roadmap.builder`, searched by
+:mod:`ahmp_ompl.roadmap.astar`:
 
 * ``vertices`` (n, d) float64: milestone coordinates, in the flattened order of the state space
   (a :class:`~ompl.base.RealVectorStateSpace`, an :class:`~ompl.base.SO2StateSpace`, or a
@@ -11,60 +11,29 @@ The roadmap is grown by OMPL's own :class:`ompl.geometric.PRM` (Kavraki, Svestka
 * an undirected graph in CSR form (``indptr``, ``indices``, ``weights``), both directions stored,
   ``weights`` the space's distance between the endpoint states (OMPL's path-length edge cost);
 * ``component`` (n,) int: connected-component labels.
-
-A* (Hart, Nilsson, Raphael, "A formal basis for the heuristic determination of minimum cost paths",
-IEEE T-SSC 4(2), 1968, doi:10.1109/TSSC.1968.300136) runs over those arrays from a virtual start
-node to a virtual goal node, so several start and goal vertices (the result of :func:`connect`) are
-searched at once. With a closed set and a consistent heuristic, each vertex is expanded at most
-once; ``expansions`` is what the benchmarks report (not the O(b^d) of tree search).
-
-Determinism: OMPL's global ``ou.RNG.setSeed`` only works before the first random number is drawn
-in the process, so :func:`build_roadmap` does not rely on it. It installs a seeded
-:class:`SeededValidStateSampler` (numpy ``Generator``) on the ``SpaceInformation`` and only *grows*
-the roadmap (PRM's ``expandRoadmap`` uses PRM's internal RNG): same seed, same roadmap, in one
-process or across processes.
-
-Binding quirks of OMPL 2.0.1's nanobind wheel this module works around:
-
-* ``StateSpace.copyToReals(list, state)`` fills a temporary copy of the list (the caller's list is
-  unchanged) and ``copyFromReals`` crashes the interpreter, so states are read and written by
-  index (``state[i]``, ``compound[k]``, ``so2.value``);
-* ``PlannerData`` has no ``getEdgeWeight``, so weights are recomputed from the coordinates;
-* ``PlannerData.addEdge(v1, v2, edge, weight)`` takes an ``ob.Cost``.
 """
 
 from __future__ import annotations
 
-import heapq
 import logging
 import math
 import os
 import threading
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from ompl import base as ob
-from ompl import geometric as og
 
 from ..errors import ConfigurationError, InputError, OptionsError, PlanningError
 from ..ompl_state import (
     REAL,
-    SO2,
-    TWO_PI,
     SpaceMetric,
-    array_to_path,
-    array_to_state,
-    as_config,
     leaves_of,
-    path_to_array,
-    read_state,
-    state_to_array,
     write_state,
 )
-from .replay import ReplayAnswers, ReplayMotionValidator
-from .search import CsrGraph, astar_csr
+from .search import CsrGraph
 
 if TYPE_CHECKING:  # scipy is imported where it is used: ~0.3-0.9 s that a query from memory does not need
     import scipy.sparse as sp
@@ -74,42 +43,19 @@ __all__ = [
     "ROADMAP_FORMAT_VERSION",
     "Roadmap",
     "RoadmapOptions",
-    "SearchResult",
-    "SeededValidStateSampler",
-    "SpaceMetric",
-    "array_to_path",
-    "array_to_state",
-    "astar",
-    "astar_reference",
-    "astar_vertices",
-    "build_roadmap",
-    "connect",
-    "path_to_array",
-    "roadmap_from_prm",
-    "state_to_array",
 ]
 
 logger = logging.getLogger(__name__)
 
+
+
 # --- named constants -------------------------------------------------------------------------
 #: Version of the array layout written by :meth:`Roadmap.to_arrays`; bump on incompatible change.
 ROADMAP_FORMAT_VERSION = 1
-#: Uniform draws generated per numpy call by the seeded sampler: amortizes the ~1 µs call cost.
-_SAMPLE_BLOCK = 4096
-#: Consecutive failed ``sample()`` calls (each of ``getNrAttempts()`` draws, 100 by default) after
-#: which growth stops: the free space is then (nearly) empty and PRM would loop forever.
-_MAX_CONSECUTIVE_SAMPLE_FAILURES = 100
-#: A* checks the caller's termination condition every this many expansions (~0.5 ms of search).
-_PTC_CHECK_EVERY = 1000
-#: A* switches to a precomputed heuristic table after max(_H_TABLE_MIN, n / _H_TABLE_DIV)
-#: evaluations: a multi-goal h costs 3-6 us per vertex in Python (5-10 goal distances), the
-#: table (scipy cdist) about 0.02-0.05 us per vertex, so it pays off after about n / 100.
-_H_TABLE_MIN = 100
-_H_TABLE_DIV = 100
-#: ``progress`` is called about this many times over a build (plus once at the end).
-_PROGRESS_STEPS = 100
+
 #: Relative tolerance of the admissibility check of a composite edge cost (float round-off).
 _ADMISSIBLE_RTOL = 1e-9
+
 
 
 # --- options -----------------------------------------------------------------------------------
@@ -149,10 +95,12 @@ class RoadmapOptions:
             )
 
 
+
 # --- the roadmap ---------------------------------------------------------------------------------
 def _ro(a: np.ndarray) -> np.ndarray:
     a.setflags(write=False)
     return a
+
 
 
 class Roadmap:
@@ -470,6 +418,8 @@ class Roadmap:
         assert cache[1] is not None
         return cache[1]
 
+
+
 @dataclass
 class _SearchLists:
     """Python-list copies of the roadmap arrays (list indexing is ~10x faster than numpy's)."""
@@ -479,6 +429,7 @@ class _SearchLists:
     weights: list[float]
     vertices: list[list[float]]
     component: list[int]
+
 
 
 def _symmetric(n: int, indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray) -> bool:
@@ -499,6 +450,7 @@ def _symmetric(n: int, indptr: np.ndarray, indices: np.ndarray, weights: np.ndar
                 and np.array_equal(weights[order], weights))
 
 
+
 def _components(n: int, indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray) -> np.ndarray:
     if n == 0:
         return np.zeros(0, dtype=np.int64)
@@ -508,798 +460,3 @@ def _components(n: int, indptr: np.ndarray, indices: np.ndarray, weights: np.nda
     graph = sp.csr_matrix((np.ones_like(weights), indices, indptr), shape=(n, n))
     _, labels = connected_components(graph, directed=False)
     return labels.astype(np.int64)
-
-
-# --- seeded sampler ----------------------------------------------------------------------------
-class SeededValidStateSampler(ob.ValidStateSampler):
-    """Uniform valid-state sampler drawing from a numpy ``Generator`` (reproducible by seed).
-
-    Draws states uniformly within the bounds of every real-vector leaf and in [-pi, pi) for SO(2)
-    leaves, and rejects invalid ones with ``si.isValid``, up to ``getNrAttempts()`` draws per
-    ``sample`` call (OMPL's default 100). ``sampleNear`` draws uniformly in the axis-aligned box of
-    half-width ``distance`` around ``near`` (clipped to the bounds; SO(2) wrapped).
-    """
-
-    def __init__(self, si: ob.SpaceInformation, rng: np.random.Generator) -> None:
-        super().__init__(si)
-        self.setName("seeded_uniform")
-        self._si = si
-        self._leaves = leaves_of(si.getStateSpace())
-        self._low = np.concatenate([np.asarray(lf.low, dtype=np.float64) for lf in self._leaves])
-        self._high = np.concatenate([np.asarray(lf.high, dtype=np.float64) for lf in self._leaves])
-        if not (np.all(np.isfinite(self._low)) and np.all(np.isfinite(self._high))
-                and np.all(self._high >= self._low)):
-            raise InputError(f"state space bounds must be finite with low <= high; "
-                             f"low={self._low.tolist()}, high={self._high.tolist()}")
-        self._so2 = np.concatenate([
-            np.full(lf.size, lf.kind == SO2, dtype=bool) for lf in self._leaves
-        ])
-        self._rng = rng
-        self._buffer: list[list[float]] = []
-        self._pos = 0
-        self._block_state: dict[str, Any] | None = None
-        self._replay: list[list[float]] = []
-        self._replayed = 0
-        #: ``sample`` calls, and consecutive ones that failed (read by build_roadmap).
-        self.calls = 0
-        self.consecutive_failures = 0
-        #: accepted states in order (PRM makes each a milestone); None stops recording.
-        self.accepted: list[list[float]] | None = []
-
-    def resume_state(self) -> dict[str, Any]:
-        """Where the draw sequence stands (JSON-able): the generator state before the current
-        block of uniform draws, the position in that block and the failure streak."""
-        return {
-            "block_state": self._block_state,
-            "pos": self._pos,
-            "rng_state": self._rng.bit_generator.state,
-            "consecutive_failures": self.consecutive_failures,
-        }
-
-    def restore(self, state: Mapping[str, Any], replay: list[list[float]]) -> None:
-        """Continue the draw sequence of :meth:`resume_state`; the first ``sample`` calls hand
-        out ``replay`` (the milestones grown before, valid already) without drawing."""
-        try:
-            if state["block_state"] is not None:
-                self._rng.bit_generator.state = dict(state["block_state"])
-                self._draw_block()
-                self._pos = int(state["pos"])
-            if self._rng.bit_generator.state != state["rng_state"]:
-                self._rng.bit_generator.state = dict(state["rng_state"])
-                if state["block_state"] is not None:
-                    raise ValueError("the generator state does not follow from its block state")
-            self.consecutive_failures = int(state["consecutive_failures"])
-        except (KeyError, TypeError, ValueError) as exc:
-            raise InputError(f"cannot resume the roadmap sampler: malformed state ({exc})") from exc
-        self._replay = replay
-        self._replayed = 0
-
-    def _draw_block(self) -> None:
-        self._block_state = dict(self._rng.bit_generator.state)
-        u = self._rng.random((_SAMPLE_BLOCK, self._low.size))
-        self._buffer = (self._low + (self._high - self._low) * u).tolist()
-        self._pos = 0
-
-    def _next_uniform(self) -> list[float]:
-        if self._pos >= len(self._buffer):
-            self._draw_block()
-        row = self._buffer[self._pos]
-        self._pos += 1
-        return row
-
-    def sample(self, state: ob.State) -> bool:
-        """Fill ``state`` with a uniform valid state; False after ``getNrAttempts()`` failures."""
-        self.calls += 1
-        leaves, is_valid = self._leaves, self._si.isValid
-        if self._replayed < len(self._replay):
-            row = self._replay[self._replayed]
-            self._replayed += 1
-            write_state(leaves, state, row)
-            if self.accepted is not None:
-                self.accepted.append(row)
-            return True
-        for _ in range(self.getNrAttempts()):
-            row = self._next_uniform()
-            write_state(leaves, state, row)
-            if is_valid(state):
-                self.consecutive_failures = 0
-                if self.accepted is not None:
-                    self.accepted.append(row)
-                return True
-        self.consecutive_failures += 1
-        return False
-
-    def sampleNear(self, state: ob.State, near: ob.State, distance: float) -> bool:  # noqa: N802
-        """Fill ``state`` with a valid state within ``distance`` (per coordinate) of ``near``."""
-        centre = np.asarray(read_state(self._leaves, near), dtype=np.float64)
-        low = np.where(self._so2, centre - distance, np.maximum(self._low, centre - distance))
-        high = np.where(self._so2, centre + distance, np.minimum(self._high, centre + distance))
-        for _ in range(self.getNrAttempts()):
-            x = low + (high - low) * self._rng.random(low.size)
-            x = np.where(self._so2, (x + math.pi) % TWO_PI - math.pi, x)
-            write_state(self._leaves, state, x.tolist())
-            if self._si.isValid(state):
-                return True
-        return False
-
-
-# --- building ----------------------------------------------------------------------------------
-def build_roadmap(
-    si: ob.SpaceInformation,
-    options: RoadmapOptions | None = None,
-    *,
-    ptc: Callable[[], bool] | None = None,
-    progress: Callable[[int, int], None] | None = None,
-) -> tuple[Roadmap, og.PRM]:
-    """Grow OMPL's PRM on ``si`` to ``options.max_samples`` milestones and export it to arrays.
-
-    Only PRM's *growth* phase runs (sample a valid state, join it to its ``k_neighbors`` nearest
-    milestones with valid straight motions); the expansion phase, which draws from PRM's internal
-    unseeded RNG, does not. With ``options.sampler == "seeded"`` a :class:`SeededValidStateSampler`
-    is installed on ``si`` for the build, so the same seed gives the same roadmap; afterwards
-    ``si``'s valid-state sampler allocator is cleared (back to OMPL's default) and ``si`` set up
-    again. A user allocator set before the call is therefore not restored.
-
-    Args:
-        si: space information with a validity checker (a Python callback is fine).
-        options: roadmap options (default ``RoadmapOptions()``).
-        ptc: optional termination condition (a callable returning True to stop, e.g. an
-            ``ob.PlannerTerminationCondition``); growth then stops early, ``complete=False``,
-            and :class:`RoadmapBuilder` can resume it.
-        progress: optional ``progress(milestones, max_samples)`` callback.
-
-    Returns:
-        The roadmap and the PRM that grew it (it keeps its graph and sampler, so callers may run
-        OMPL's own PRM queries on it: ``clearQuery()`` + ``setProblemDefinition`` + ``solve``).
-        With the seeded sampler, vertex ``i`` is PRM's ``i``-th milestone and isolated milestones
-        are included (``n_vertices == prm.milestoneCount()``); with OMPL's sampler vertices come
-        in PlannerData order and isolated milestones, which PlannerData omits, are missing.
-    """
-    builder = RoadmapBuilder(si, options)
-    return builder.grow(ptc=ptc, progress=progress), builder.prm
-
-
-class RoadmapBuilder:
-    """Grows one OMPL PRM towards ``max_samples`` milestones, possibly over several calls.
-
-    :meth:`grow` stops when the roadmap is complete or the termination condition fires; a later
-    call continues the same PRM with the same seeded sampler, so a roadmap grown in several
-    chunks equals one grown in a single call (OMPL's "repeated solve() calls continue").
-
-    Across processes: :meth:`resume_state` (JSON-able) and the partial roadmap let
-    :meth:`resume` continue in a new process. The Python bindings expose neither
-    ``PRM(PlannerData)`` nor ``addMilestone``, so the new PRM's graph is rebuilt by *replay*:
-    the seeded sampler hands PRM the stored milestones in order (no validity checks) while a
-    motion validator answers the checks between them from the stored edges (no collision
-    checks; :mod:`ahmp_ompl.roadmap.replay`); PRM's k-nearest connection rule then reproduces
-    the stored graph exactly, and the sampler continues its draw sequence where it stopped. The
-    result equals one uninterrupted build with the same seed.
-
-    The replay is lazy: a resumed builder holds the stored roadmap (:attr:`roadmap`) at once, and
-    PRM is given it only when someone needs PRM's graph: on first access to :attr:`prm` or at the
-    next :meth:`grow`.
-    """
-
-    def __init__(self, si: ob.SpaceInformation, options: RoadmapOptions | None = None) -> None:
-        self.si = si
-        self.options = options if options is not None else RoadmapOptions()
-        self.metric = SpaceMetric.from_space(si.getStateSpace())
-        self.seed: int | None = self.options.seed
-        self._sampler_ref: list[SeededValidStateSampler] = []
-        self._rng: np.random.Generator | None = None
-        if self.options.sampler == "seeded":
-            if self.seed is None:
-                self.seed = int(np.random.SeedSequence().generate_state(1, np.uint64)[0] >> np.uint64(1))
-                logger.info("roadmap seed drawn from OS entropy: %d", self.seed)
-            self._rng = np.random.default_rng(self.seed)
-        else:
-            self.seed = None
-        self._prm = og.PRM(si)
-        self._prm.setMaxNearestNeighbors(self.options.k_neighbors)
-        self._prm.setProblemDefinition(ob.ProblemDefinition(si))
-        self.roadmap: Roadmap | None = None
-        self._resume_from: tuple[Roadmap, Mapping[str, Any]] | None = None
-        self._answers: ReplayAnswers | None = None
-
-    @classmethod
-    def resume(
-        cls, si: ob.SpaceInformation, options: RoadmapOptions, roadmap: Roadmap,
-        state: Mapping[str, Any], *, answers: ReplayAnswers | None = None,
-    ) -> RoadmapBuilder:
-        """A builder whose next :meth:`grow` continues ``roadmap`` (a partial roadmap with
-        seeded-sampler vertex order) from ``state`` (:meth:`resume_state` of the builder that
-        grew it, possibly in another process). Nothing is replayed yet (see the class).
-
-        ``answers`` (candidate motions checked in bulk: see :mod:`ahmp_ompl.roadmap.batch`)
-        answers the replayed motion checks; a motion between stored vertices that it does not
-        hold is then checked by the motion validator instead of being read as "no edge"
-        (the default: ``roadmap``'s edges).
-
-        Raises:
-            OptionsError: ``options`` do not use the seeded sampler, or their seed or
-                ``k_neighbors`` differ from those recorded in ``state`` (the result would not be
-                the roadmap of one build).
-        """
-        if options.sampler != "seeded":
-            raise OptionsError("only a roadmap of the seeded sampler can be resumed")
-        recorded = (state.get("seed"), state.get("k_neighbors"))
-        if recorded != (options.seed, options.k_neighbors):
-            raise OptionsError(
-                f"the partial roadmap was grown with seed {recorded[0]}, k {recorded[1]}; these "
-                f"options have seed {options.seed}, k {options.k_neighbors}"
-            )
-        if int(state.get("milestones", -1)) != roadmap.n_vertices:
-            raise OptionsError(f"resume state records {state.get('milestones')} milestones; the "
-                               f"roadmap has {roadmap.n_vertices}")
-        builder = cls(si, options)
-        builder._answers = answers
-        builder._resume_from = (roadmap, state)
-        builder.roadmap = roadmap
-        return builder
-
-    def resume_state(self) -> dict[str, Any] | None:
-        """JSON-able state from which :meth:`resume` continues this build in another process
-        (``None`` unless the seeded sampler has run)."""
-        if self._resume_from is not None:  # not grown since resuming: hand the state on
-            return dict(self._resume_from[1])
-        if not self._sampler_ref:
-            return None
-        return {
-            **self._sampler_ref[0].resume_state(),
-            "seed": self.seed,
-            "k_neighbors": self.options.k_neighbors,
-            "milestones": int(self._prm.milestoneCount()),
-        }
-
-    @property
-    def prm(self) -> og.PRM:
-        """OMPL's PRM holding this builder's roadmap. After :meth:`resume` (and a batched build)
-        the stored roadmap is replayed into it here on first access: PRM's own growth work, no
-        collision check (~2 s at 30,000 milestones on the UVMS)."""
-        if self._resume_from is not None:
-            self.grow(target=self._resume_from[0].n_vertices)
-        return self._prm
-
-    @property
-    def replay_pending(self) -> bool:
-        """True while a resumed roadmap has not been replayed into :attr:`prm` yet."""
-        return self._resume_from is not None
-
-    @property
-    def complete(self) -> bool:
-        """True once ``max_samples`` milestones are grown."""
-        return self.roadmap is not None and self.roadmap.complete
-
-    def grow(
-        self,
-        *,
-        ptc: Callable[[], bool] | None = None,
-        progress: Callable[[int, int], None] | None = None,
-        target: int | None = None,
-    ) -> Roadmap:
-        """Grow to ``target`` milestones (default ``max_samples``; more grows the roadmap past
-        it, as OMPL's PRM keeps growing while a query is unsolved) or until ``ptc`` fires;
-        return the roadmap exported so far (``complete`` once it holds ``max_samples``)."""
-        si, prm, opts = self.si, self._prm, self.options
-        sampler_ref = self._sampler_ref
-        first = not sampler_ref and opts.sampler == "seeded"
-        resume, self._resume_from = self._resume_from, None
-        n_replay = 0
-        previous_mv = None
-        replayer: ReplayMotionValidator | None = None
-        answers: ReplayAnswers | None = None
-        if first:
-            rng = self._rng
-            assert rng is not None
-
-            def allocate(si_: ob.SpaceInformation) -> ob.ValidStateSampler:
-                sampler = SeededValidStateSampler(si_, rng)
-                if resume is not None:
-                    sampler.restore(resume[1], resume[0].vertices.tolist())
-                sampler_ref.append(sampler)
-                return sampler
-
-            si.setValidStateSamplerAllocator(allocate)
-            if resume is not None:
-                stored = resume[0]
-                n_replay = stored.n_vertices
-                answers = self._answers
-                if answers is None:
-                    answers = ReplayAnswers.from_roadmap(n_replay, stored.indptr, stored.indices)
-                previous_mv = si.getMotionValidator()
-                replayer = ReplayMotionValidator(si, stored.vertices, answers, previous_mv)
-                si.setMotionValidator(replayer)
-                self._answers = None
-        n_target = opts.max_samples if target is None else max(int(target), 1)
-        stopped_by = ""
-        try:
-            if not si.isSetup():
-                si.setup()
-            prm.setup()
-            step = max(1, n_target // _PROGRESS_STEPS)
-            next_report = step
-
-            def done() -> bool:
-                nonlocal next_report, stopped_by, previous_mv
-                count = prm.milestoneCount()
-                if progress is not None and count >= next_report:
-                    progress(count, n_target)
-                    next_report = (count // step + 1) * step
-                if previous_mv is not None:
-                    if count < n_replay:
-                        return False  # replay is cheap and must finish: ptc waits for it
-                    si.setMotionValidator(previous_mv)
-                    previous_mv = None
-                if count >= n_target:
-                    return True
-                if ptc is not None and ptc():
-                    stopped_by = "termination condition"
-                    return True
-                if sampler_ref and sampler_ref[0].consecutive_failures >= _MAX_CONSECUTIVE_SAMPLE_FAILURES:
-                    stopped_by = "sampler failures (free space nearly empty?)"
-                    return True
-                return False
-
-            if n_replay or (prm.milestoneCount() < n_target and not (ptc is not None and ptc())):
-                prm.growRoadmapPtc(ob.PlannerTerminationCondition(done))
-            elif ptc is not None and prm.milestoneCount() < n_target:
-                stopped_by = "termination condition"
-        finally:
-            if previous_mv is not None:
-                si.setMotionValidator(previous_mv)
-            if replayer is not None:
-                replayer.release()
-            if first:
-                # PRM keeps the sampler it allocated; later growth continues its sequence
-                si.clearValidStateSamplerAllocator()
-                si.setup()
-        n_milestones = prm.milestoneCount()
-        complete = n_milestones >= opts.max_samples
-        if progress is not None:
-            progress(n_milestones, n_target)
-        if n_replay:
-            logger.info("roadmap: replayed %d stored milestones, then grew to %d", n_replay,
-                        n_milestones)
-        if n_milestones < n_target:
-            logger.warning("roadmap growth stopped at %d of %d milestones (%s)",
-                           n_milestones, n_target, stopped_by)
-        if (resume is not None and replayer is not None and answers is not None and n_milestones == n_replay
-                and resume[0].metric == self.metric and _replayed_exactly(prm, resume[0], replayer, answers)):
-            roadmap = self._adopt(resume[0], complete)  # PRM's graph is the stored one: no export
-        else:
-            milestones = sampler_ref[0].accepted if sampler_ref else None
-            roadmap = roadmap_from_prm(si, prm, self.metric, complete=complete, seed=self.seed,
-                                       milestones=milestones)
-        logger.info("roadmap: %d milestones, %d exported vertices, %d edges, %d components (seed %s)",
-                    n_milestones, roadmap.n_vertices, roadmap.n_edges, roadmap.n_components, self.seed)
-        self.roadmap = roadmap
-        return roadmap
-
-    def _adopt(self, stored: Roadmap, complete: bool) -> Roadmap:
-        """``stored`` (with this builder's metric) as its roadmap; a copy when its flags differ."""
-        if stored.complete == complete and stored.seed == self.seed:
-            return stored
-        return Roadmap(stored.vertices, stored.indptr, stored.indices, stored.weights, stored.component,
-                       metric=self.metric, complete=complete, seed=self.seed)
-
-
-def _replayed_exactly(prm: og.PRM, stored: Roadmap, replayer: ReplayMotionValidator, answers: ReplayAnswers) -> bool:
-    """True if the replay gave PRM exactly ``stored``'s graph: each pair listed valid was asked
-    and granted once (``answers`` lists ``stored``'s edges), no other check was found valid, and
-    PRM's edge count agrees. Otherwise (PRM asked other questions than expected; logged) the
-    caller exports PRM's graph, which may differ from ``stored``."""
-    exact = (replayer.fallback_valid == 0 and replayer.granted == answers.n_valid == stored.n_edges
-             and int(prm.edgeCount()) == stored.n_edges)
-    if not exact:
-        logger.warning("roadmap replay: PRM asked other motions than the stored graph's (%d of %d stored edges "
-                       "asked, %d other motions found valid, PRM has %d edges); exporting PRM's graph",
-                       replayer.granted, answers.n_valid, replayer.fallback_valid, prm.edgeCount())
-    return exact
-
-
-def roadmap_from_prm(
-    si: ob.SpaceInformation,
-    prm: og.PRM,
-    metric: SpaceMetric | None = None,
-    *,
-    complete: bool = True,
-    seed: int | None = None,
-    milestones: list[list[float]] | None = None,
-) -> Roadmap:
-    """Export a PRM's graph (``prm.getPlannerData``) into a :class:`Roadmap`.
-
-    Edge weights are recomputed from the coordinates with ``metric`` (default: the space's), as
-    PlannerData has no weight getter in the bindings. Start/goal milestones that OMPL's own
-    ``prm.solve`` added are ordinary vertices here.
-
-    ``milestones``: the states the seeded sampler handed to PRM, in order (PRM adds every one as
-    a milestone). When given, vertex ids follow milestone order and the isolated milestones, which
-    PlannerData omits, are included; otherwise vertices are in PlannerData order.
-    """
-    leaves = leaves_of(si.getStateSpace())
-    if metric is None:
-        metric = SpaceMetric.from_space(si.getStateSpace())
-    pd = ob.PlannerData(si)
-    prm.getPlannerData(pd)
-    n_pd = pd.numVertices()
-    rows = [read_state(leaves, pd.getVertex(i).getState()) for i in range(n_pd)]
-    src: list[int] = []
-    dst: list[int] = []
-    for i in range(n_pd):
-        for j in pd.getEdges(i):
-            if j > i:
-                src.append(i)
-                dst.append(j)
-    a = np.array(src, dtype=np.int64)
-    b = np.array(dst, dtype=np.int64)
-    perm = None
-    if milestones is not None and len(milestones) == prm.milestoneCount():
-        where = {tuple(row): k for k, row in enumerate(milestones)}
-        found = [where.get(tuple(row), -1) for row in rows]
-        if -1 not in found:
-            perm = np.array(found, dtype=np.int64)
-    if perm is not None and milestones is not None:
-        vertices = np.array(milestones, dtype=np.float64).reshape(len(milestones), metric.dim)
-        a, b = np.minimum(perm[a], perm[b]), np.maximum(perm[a], perm[b])
-    else:
-        if milestones is not None:
-            logger.warning("could not match PlannerData vertices to sampled milestones; "
-                           "keeping PlannerData order (isolated milestones are dropped)")
-        vertices = np.array(rows, dtype=np.float64).reshape(n_pd, metric.dim)
-    n = vertices.shape[0]
-    if a.size:
-        a, b = np.unique(np.stack([a, b]), axis=1)
-    w = metric.distance(vertices[a], vertices[b]) if a.size else np.zeros(0)
-    import scipy.sparse as sp  # noqa: PLC0415 - deferred (import time)
-
-    m = sp.csr_matrix(
-        (np.concatenate([w, w]), (np.concatenate([a, b]), np.concatenate([b, a]))), shape=(n, n)
-    )
-    m.sort_indices()
-    return Roadmap(vertices, m.indptr, m.indices, m.data, metric=metric, complete=complete, seed=seed)
-
-
-# --- connection --------------------------------------------------------------------------------
-def connect(
-    roadmap: Roadmap,
-    si: ob.SpaceInformation,
-    q: Any,
-    k: int,
-    *,
-    reverse: bool = False,
-) -> list[tuple[int, float]]:
-    """Roadmap vertices among the ``k`` nearest to ``q`` joined to it by a valid straight motion.
-
-    Motions are checked with ``si.checkMotion(q, v)`` (``checkMotion(v, q)`` if ``reverse``, for a
-    goal in a space with asymmetric interpolation). Returns ``(vertex id, si.distance)`` pairs,
-    nearest first; empty if ``q`` is itself invalid or out of bounds (check it first to report an
-    invalid start or goal). Raises ConfigurationError if ``q`` has the wrong size or is not finite.
-    """
-    space = si.getStateSpace()
-    leaves = leaves_of(space)
-    qa = as_config(leaves, q)
-    if roadmap.n_vertices == 0:
-        return []
-    sq = space.allocState()
-    write_state(leaves, sq, qa.tolist())
-    if not (si.satisfiesBounds(sq) and si.isValid(sq)):
-        logger.debug("connect: configuration %s is invalid or out of bounds", qa.tolist())
-        return []
-    ids, _ = roadmap.nearest(qa, k)
-    sv = space.allocState()
-    out: list[tuple[int, float]] = []
-    vertices = roadmap.vertices
-    for vid in ids.tolist():
-        write_state(leaves, sv, vertices[vid].tolist())
-        ok = si.checkMotion(sv, sq) if reverse else si.checkMotion(sq, sv)
-        if ok:
-            out.append((int(vid), float(si.distance(sq, sv))))
-    out.sort(key=lambda item: (item[1], item[0]))
-    return out
-
-
-# --- A* ----------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class SearchResult:
-    """Outcome of :func:`astar`.
-
-    Attributes:
-        path: roadmap vertex ids from the chosen start vertex to the chosen goal vertex, or None.
-        cost: total cost including the start and goal connection costs; ``inf`` if not found.
-        expansions: vertices taken off the open list and expanded (closed).
-        stopped: True if the termination condition fired before the search finished.
-    """
-
-    path: tuple[int, ...] | None
-    cost: float
-    expansions: int
-    stopped: bool = False
-
-    @property
-    def found(self) -> bool:
-        """True if a path was found."""
-        return self.path is not None
-
-
-HeuristicSpec = Literal["euclidean", "zero"] | Callable[[int], float]
-
-
-def astar(
-    roadmap: Roadmap,
-    start_ids_costs: Sequence[tuple[int, float]],
-    goal_ids_costs: Sequence[tuple[int, float]],
-    *,
-    heuristic: HeuristicSpec = "euclidean",
-    goal_q: Any = None,
-    heuristic_scale: float = 1.0,
-    edge_cost: np.ndarray | None = None,
-    ptc: Callable[[], bool] | None = None,
-) -> SearchResult:
-    """A* from a virtual start node to a virtual goal node over the roadmap.
-
-    The virtual start joins each ``(vertex id, cost)`` of ``start_ids_costs``; each goal vertex
-    joins the virtual goal with its cost (e.g. the output of :func:`connect`). The heuristic is
-    built on ``d``, the roadmap's metric (Euclidean for a real-vector space), with
-    ``s = heuristic_scale``, for ``"euclidean"``:
-
-    * ``h(v) = min_g [s d(v, g) + c_g]`` over the goal vertices ``g`` with connection costs
-      ``c_g`` (default; exact at the goal vertices), or
-    * ``h(v) = s d(v, goal_q)`` if ``goal_q`` (the goal configuration) is given: cheaper per
-      vertex, admissible when every goal connection cost is ``>= s d(g, goal_q)``;
-
-    ``"zero"`` gives Dijkstra; a callable ``h(vertex_id)`` is used as is (caller's duty to keep it
-    consistent). Both metric heuristics are consistent because ``d`` obeys the triangle inequality
-    and each edge costs at least ``heuristic_scale * d`` of its endpoints, so with the closed set
-    the first path to the virtual goal is optimal.
-
-    Args:
-        edge_cost: optional per-edge cost (2 m,) aligned with ``roadmap.indices`` for composite
-            costs (distance + uncertainty + energy...). It must be ``>= heuristic_scale * weights``
-            (checked, InputError otherwise) to keep the heuristic admissible; ``inf`` removes an
-            edge. The Python-list copy is cached while the same values are passed again.
-        ptc: a callable returning True to stop; checked every 1000 expansions.
-
-    The search is compiled (:mod:`ahmp_ompl.roadmap.search`, numba); a callable ``heuristic`` runs in
-    the pure-Python :func:`astar_reference`, which gives the same costs.
-
-    Returns:
-        A :class:`SearchResult`; ``path`` None and ``cost`` inf if the goal is unreachable.
-    """
-    starts, goals = _checked_query(roadmap, start_ids_costs, goal_ids_costs, heuristic_scale)
-    if not starts or not goals:
-        return SearchResult(None, math.inf, 0)
-    if callable(heuristic):
-        return astar_reference(roadmap, starts, goals, heuristic=heuristic, goal_q=goal_q,
-                               heuristic_scale=heuristic_scale, edge_cost=edge_cost, ptc=ptc)
-    comp = roadmap.component
-    goal_comps = {int(comp[g]) for g, _ in goals}
-    if not any(int(comp[s]) in goal_comps for s, _ in starts):
-        return SearchResult(None, math.inf, 0)
-    weights = roadmap.weights if edge_cost is None else roadmap._edge_cost_checked(edge_cost, heuristic_scale)
-    targets, offsets = _heuristic_targets(roadmap, heuristic, goals, goal_q, heuristic_scale)
-    out = astar_csr(roadmap._csr_graph(), weights, starts, goals, targets, offsets, heuristic_scale, ptc)
-    return SearchResult(out.path, out.cost, out.expansions, out.stopped)
-
-
-def astar_reference(
-    roadmap: Roadmap,
-    start_ids_costs: Sequence[tuple[int, float]],
-    goal_ids_costs: Sequence[tuple[int, float]],
-    *,
-    heuristic: HeuristicSpec = "euclidean",
-    goal_q: Any = None,
-    heuristic_scale: float = 1.0,
-    edge_cost: np.ndarray | None = None,
-    ptc: Callable[[], bool] | None = None,
-) -> SearchResult:
-    """The pure-Python A* (heapq), the reference implementation of :func:`astar` for tests and
-    for callable heuristics: the same arguments, heuristics and results (see :func:`astar`)."""
-    starts, goals = _checked_query(roadmap, start_ids_costs, goal_ids_costs, heuristic_scale)
-    n = roadmap.n_vertices
-    if not starts or not goals:
-        return SearchResult(None, math.inf, 0)
-    lists = roadmap._search_lists()
-    comp = lists.component
-    goal_comps = {comp[g] for g, _ in goals}
-    if not any(comp[s] in goal_comps for s, _ in starts):
-        return SearchResult(None, math.inf, 0)
-    if edge_cost is None:
-        weights = lists.weights
-    else:
-        weights = roadmap._edge_cost_list(edge_cost, heuristic_scale)
-    hfun = _make_heuristic(roadmap, lists, heuristic, goals, goal_q, heuristic_scale)
-    return _astar_core(lists.indptr, lists.indices, weights, n, starts, goals, hfun, ptc)
-
-
-def astar_vertices(roadmap: Roadmap, src_id: int, dst_id: int, **kwargs: Any) -> SearchResult:
-    """A* between two roadmap vertices (keyword arguments as :func:`astar`)."""
-    return astar(roadmap, [(src_id, 0.0)], [(dst_id, 0.0)], **kwargs)
-
-
-def _checked_query(
-    roadmap: Roadmap,
-    start_ids_costs: Sequence[tuple[int, float]],
-    goal_ids_costs: Sequence[tuple[int, float]],
-    heuristic_scale: float,
-) -> tuple[list[tuple[int, float]], list[tuple[int, float]]]:
-    """The validated start and goal connections of an A* query (InputError on bad input)."""
-    if not (math.isfinite(heuristic_scale) and heuristic_scale >= 0.0):
-        raise InputError(f"heuristic_scale must be finite and >= 0, got {heuristic_scale}")
-    n = roadmap.n_vertices
-    return _check_ids_costs(start_ids_costs, n, "start"), _check_ids_costs(goal_ids_costs, n, "goal")
-
-
-def _check_ids_costs(items: Sequence[tuple[int, float]], n: int, what: str) -> list[tuple[int, float]]:
-    best: dict[int, float] = {}
-    for vid, cost in items:
-        v = int(vid)
-        c = float(cost)
-        if not 0 <= v < n:
-            raise InputError(f"{what} vertex id {v} is not in [0, {n})")
-        if math.isnan(c) or c < 0.0:
-            raise InputError(f"{what} connection cost {c} of vertex {v} must be >= 0")
-        if c < best.get(v, math.inf):
-            best[v] = c
-    return sorted(best.items())
-
-
-def _heuristic_targets(
-    roadmap: Roadmap,
-    heuristic: HeuristicSpec,
-    goals: list[tuple[int, float]],
-    goal_q: Any,
-    scale: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Targets (K, d) and offsets (K,) of the compiled search's ``min_k [s d(v, t_k) + o_k]``;
-    the same heuristic as :func:`_make_heuristic` (K = 0: Dijkstra)."""
-    if heuristic == "zero" or scale == 0.0:
-        return np.zeros((0, roadmap.dim)), np.zeros(0)
-    if heuristic != "euclidean":
-        raise InputError(f"unknown heuristic {heuristic!r}; available: 'euclidean', 'zero', "
-                         "or a callable h(vertex_id)")
-    if goal_q is not None:
-        gq = np.asarray(goal_q, dtype=np.float64)
-        if gq.shape != (roadmap.dim,):
-            raise ConfigurationError(f"goal_q has shape {gq.shape}; expected ({roadmap.dim},)")
-        return gq[None, :].copy(), np.zeros(1)
-    ids = [g for g, _ in goals]
-    return roadmap.vertices[ids], np.array([c for _, c in goals], dtype=np.float64)
-
-
-def _make_heuristic(
-    roadmap: Roadmap,
-    lists: _SearchLists,
-    heuristic: HeuristicSpec,
-    goals: list[tuple[int, float]],
-    goal_q: Any,
-    scale: float,
-) -> Callable[[int], float] | None:
-    if callable(heuristic):
-        return heuristic
-    if heuristic == "zero" or scale == 0.0:
-        return None
-    if heuristic != "euclidean":
-        raise InputError(f"unknown heuristic {heuristic!r}; available: 'euclidean', 'zero', "
-                         "or a callable h(vertex_id)")
-    dist = roadmap.metric.scalar()
-    verts = lists.vertices
-    if goal_q is not None:
-        gq = np.asarray(goal_q, dtype=np.float64)
-        if gq.shape != (roadmap.dim,):
-            raise ConfigurationError(f"goal_q has shape {gq.shape}; expected ({roadmap.dim},)")
-        target = gq.tolist()
-        return lambda v: scale * dist(verts[v], target)
-    if len(goals) == 1:
-        g0, c0 = goals[0]
-        target = verts[g0]
-        return lambda v: scale * dist(verts[v], target) + c0
-    pairs = [(verts[g], c) for g, c in goals]
-
-    def table() -> list[float]:
-        # h for every vertex at once: a long search evaluates h for a large part of the roadmap
-        ids = [g for g, _ in goals]
-        costs = np.array([c for _, c in goals])
-        if roadmap.metric.euclidean:
-            from scipy.spatial.distance import cdist  # noqa: PLC0415 - deferred (import time)
-
-            d = cdist(roadmap.vertices, roadmap.vertices[ids])
-        else:
-            d = np.stack([roadmap.metric.distance(roadmap.vertices, roadmap.vertices[g]) for g in ids], axis=1)
-        return list(np.min(scale * d + costs[None, :], axis=1).tolist())
-
-    after = max(_H_TABLE_MIN, roadmap.n_vertices // _H_TABLE_DIV)
-    return _LazyHeuristic(lambda v: min(scale * dist(verts[v], p) + c for p, c in pairs), table, after)
-
-
-class _LazyHeuristic:
-    """Evaluates ``h`` per vertex for short searches; after ``after`` evaluations it computes
-    ``h`` for the whole roadmap in numpy and looks values up (the same values up to rounding:
-    the search is unchanged, only faster when it is long)."""
-
-    __slots__ = ("_fn", "_make_table", "_table", "_calls", "_after")
-
-    def __init__(self, fn: Callable[[int], float], make_table: Callable[[], list[float]], after: int) -> None:
-        self._fn = fn
-        self._make_table = make_table
-        self._table: list[float] | None = None
-        self._calls = 0
-        self._after = after
-
-    def __call__(self, v: int) -> float:
-        table = self._table
-        if table is not None:
-            return table[v]
-        self._calls += 1
-        if self._calls > self._after:
-            self._table = self._make_table()
-            return self._table[v]
-        return self._fn(v)
-
-
-def _astar_core(
-    indptr: list[int],
-    indices: list[int],
-    weights: list[float],
-    n: int,
-    starts: list[tuple[int, float]],
-    goals: list[tuple[int, float]],
-    hfun: Callable[[int], float] | None,
-    ptc: Callable[[], bool] | None,
-) -> SearchResult:
-    """Pure-Python heapq A* with a closed set; vertex ``n`` is the virtual goal."""
-    inf = math.inf
-    goal_node = n
-    g = [inf] * (n + 1)
-    parent = [-1] * (n + 1)
-    closed = bytearray(n + 1)
-    hcache: dict[int, float] = {}
-    goal_cost = dict(goals)
-    heap: list[tuple[float, int]] = []
-    push, pop = heapq.heappush, heapq.heappop
-    for v, c in starts:
-        if c < g[v]:
-            g[v] = c
-            h = hfun(v) if hfun is not None else 0.0
-            hcache[v] = h
-            push(heap, (c + h, v))
-    expansions = 0
-    next_check = _PTC_CHECK_EVERY
-    while heap:
-        _, v = pop(heap)
-        if closed[v]:
-            continue
-        if v == goal_node:
-            path = [parent[goal_node]]
-            while parent[path[-1]] >= 0:
-                path.append(parent[path[-1]])
-            path.reverse()
-            return SearchResult(tuple(path), g[goal_node], expansions)
-        closed[v] = 1
-        expansions += 1
-        if ptc is not None and expansions >= next_check:
-            next_check += _PTC_CHECK_EVERY
-            if ptc():
-                return SearchResult(None, inf, expansions, stopped=True)
-        gv = g[v]
-        cg = goal_cost.get(v)
-        if cg is not None and gv + cg < g[goal_node]:
-            g[goal_node] = gv + cg
-            parent[goal_node] = v
-            push(heap, (gv + cg, goal_node))
-        lo, hi = indptr[v], indptr[v + 1]
-        for u, w in zip(indices[lo:hi], weights[lo:hi], strict=True):
-            if closed[u]:
-                continue
-            ng = gv + w
-            if ng < g[u]:
-                g[u] = ng
-                parent[u] = v
-                if hfun is None:
-                    push(heap, (ng, u))
-                else:
-                    hu = hcache.get(u)
-                    if hu is None:
-                        hu = hfun(u)
-                        hcache[u] = hu
-                    push(heap, (ng + hu, u))
-    return SearchResult(None, inf, expansions)

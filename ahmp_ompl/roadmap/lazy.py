@@ -14,7 +14,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from ..errors import PlanningError
-from .graph import Roadmap, SearchResult, astar
+from .astar import SearchResult, astar
+from .graph import Roadmap
 from .validity import INVALID, UNKNOWN, VALID, RoadmapValidity
 
 #: Re-validation rounds before a search gives up (each round masks at least one invalid edge or

@@ -14,7 +14,7 @@ leaves). It is consistent when every edge costs at least ``scale * d`` of its en
 :func:`ahmp_ompl.roadmap.astar` checks for a per-edge cost array; an edge of cost ``inf`` is
 never relaxed (removed).
 
-Same search as the pure-Python reference (``roadmap._astar_core``): a closed set, the open list
+Same search as the pure-Python reference (``ahmp_ompl.roadmap.astar._astar_core``): a closed set, the open list
 ordered by ``(f, vertex id)`` (ties go to the smaller id, the virtual goal last), ``h`` evaluated
 once per vertex, ``g`` accumulated in the same order, so the costs are equal and so are the paths
 where no two paths tie. The kernel runs in chunks of :data:`PTC_CHECK_EVERY` expansions and
