@@ -12,7 +12,8 @@ readings within ``window`` of the last one.
 **Outcomes** (CSV or JSON, ``{"outcomes": [...]}`` or a list): one execution per row with
 ``primitive`` (the cached primitive id ``ahmp plan --json`` reported as ``primitive_id``),
 ``success`` (true/false, 1/0, yes/no, success/fail), the readings at execution time (``current``,
-``visibility``, ``skerr``; defaults: calm, clear water) and optionally ``tracking_error`` (the
+``visibility``, ``skerr``; a row without one takes calm, clear water: current 0 m/s, visibility 1,
+skerr 0 m, and ``ahmp record`` says which rows did) and optionally ``tracking_error`` (the
 measured tracking error, same units as clearance).
 """
 
@@ -31,7 +32,7 @@ import numpy as np
 from .belief import Observation
 from .errors import InputError
 
-__all__ = ["READING_KEYS", "Outcome", "evidence_from_log", "read_outcomes", "read_readings"]
+__all__ = ["READING_DEFAULTS", "READING_KEYS", "Outcome", "evidence_from_log", "read_outcomes", "read_readings"]
 
 #: Accepted column names of a reading and the :class:`Observation` field each sets.
 READING_KEYS: Mapping[str, str] = {
@@ -42,6 +43,10 @@ READING_KEYS: Mapping[str, str] = {
     "station_keeping_error": "station_keeping_error",
 }
 _FIELDS = ("current_speed", "visibility", "station_keeping_error")
+#: The value an outcome row's missing reading takes (calm, clear water: :class:`Observation`'s
+#: defaults), by its short column name; ``ahmp record`` says which rows used them.
+READING_DEFAULTS: Mapping[str, float] = {"current": 0.0, "visibility": 1.0, "skerr": 0.0}
+_SHORT = {"current_speed": "current", "visibility": "visibility", "station_keeping_error": "skerr"}
 _TRUE = {"true", "1", "yes", "success", "ok"}
 _FALSE = {"false", "0", "no", "fail", "failure"}
 
@@ -136,12 +141,14 @@ def evidence_from_log(path: str | Path, window: float | None = None) -> Observat
 
 @dataclass(frozen=True)
 class Outcome:
-    """One execution outcome of a cached primitive (a row of an outcomes file)."""
+    """One execution outcome of a cached primitive (a row of an outcomes file); ``defaulted``
+    names the readings the row did not give (they take :data:`READING_DEFAULTS`)."""
 
     primitive: int
     success: bool
     observation: Observation
     tracking_error: float | None = None
+    defaulted: tuple[str, ...] = ()
 
 
 def _bool(value: Any, what: str) -> bool:
@@ -185,5 +192,6 @@ def read_outcomes(path: str | Path) -> list[Outcome]:
             obs = Observation(**values)
         except InputError as exc:
             raise InputError(f"{where}: {exc}") from None
-        out.append(Outcome(int(pid), _bool(r["success"], f"{where}, success"), obs, te))
+        missing = tuple(_SHORT[f] for f in _FIELDS if f not in values)
+        out.append(Outcome(int(pid), _bool(r["success"], f"{where}, success"), obs, te, missing))
     return out

@@ -48,24 +48,36 @@ MAX_REGION_CELLS = 1 << 21
 #: Update modes of :meth:`OccupancyMap.updated`.
 UPDATE_MODES = ("replace", "merge")
 POINT_FORMATS = (".npy", ".ply", ".pcd")
+#: Largest | |q| - 1 | of a pose quaternion that is taken as a unit quaternion typed with few
+#: decimals (and normalised); a larger one is refused, never silently rescaled. tf2 uses the
+#: same 0.01 before it rejects a transform's quaternion.
+QUATERNION_NORM_TOLERANCE = 0.01
 
 _B = np.int64(21)  # bits per axis in a packed cell code (keys < 2^16 fit)
 _MASK = (np.int64(1) << _B) - 1
 
 
 def pose_from_xyz_quat(values: Sequence[float] | np.ndarray) -> np.ndarray:
-    """4x4 transform from ``x, y, z, qx, qy, qz, qw`` (the quaternion is normalised).
+    """4x4 transform from ``x, y, z, qx, qy, qz, qw``: the quaternion must be a unit one within
+    :data:`QUATERNION_NORM_TOLERANCE` (it is then normalised).
 
     Raises:
-        OptionsError: not 7 finite numbers, or a zero quaternion.
+        OptionsError: not 7 finite numbers, or a quaternion whose norm is not 1 (the message
+            states the norm).
     """
     v = [float(x) for x in np.asarray(values, dtype=float).reshape(-1)]
     if len(v) != 7 or not all(math.isfinite(x) for x in v):
-        raise OptionsError(f"a pose needs 7 finite numbers x,y,z,qx,qy,qz,qw, got {list(values)}")
+        shown = ", ".join(f"{x:g}" for x in v)
+        raise OptionsError(f"a pose needs 7 finite numbers x,y,z,qx,qy,qz,qw, got {len(v)}: [{shown}]")
     x, y, z, qx, qy, qz, qw = v
     n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
     if n < 1e-9:
-        raise OptionsError("the pose quaternion is zero")
+        raise OptionsError("the pose quaternion is zero; give a unit quaternion qx,qy,qz,qw (identity: 0,0,0,1)")
+    if abs(n - 1.0) > QUATERNION_NORM_TOLERANCE:
+        raise OptionsError(
+            f"the pose quaternion ({qx:g}, {qy:g}, {qz:g}, {qw:g}) has norm {n:.6g}, not 1 (within "
+            f"{QUATERNION_NORM_TOLERANCE:g}); give a unit quaternion qx,qy,qz,qw (identity: 0,0,0,1)"
+        )
     qx, qy, qz, qw = qx / n, qy / n, qz / n, qw / n
     m = np.eye(4)
     m[:3, :3] = [
@@ -88,43 +100,127 @@ def transform_points(points: np.ndarray, pose: np.ndarray | None) -> np.ndarray:
     return pts @ m[:3, :3].T + m[:3, 3]
 
 
+def _finite_rows(arr: np.ndarray) -> np.ndarray:
+    """Mask of the rows of an (N, 3) array whose coordinates are all finite."""
+    return np.all(np.isfinite(arr), axis=1)
+
+
 def as_points(points: Any) -> np.ndarray:
-    """An (N, 3) float64 array of finite points (rows with NaN or inf are dropped)."""
+    """An (N, 3) float64 array of finite points; rows with NaN or inf are dropped with a warning
+    that counts them (a file's cloud: :func:`read_point_cloud`, which refuses an empty one)."""
     arr = np.asarray(points, dtype=float)
     if arr.ndim != 2 or arr.shape[1] < 3:
         raise SceneError(f"a point cloud must be an (N, 3) array, got shape {arr.shape}")
     arr = arr[:, :3]
-    keep = np.all(np.isfinite(arr), axis=1)
+    keep = _finite_rows(arr)
     if not keep.all():
-        logger.debug("dropped %d non-finite points", int((~keep).sum()))
+        logger.warning("dropped %d of %d points with NaN or inf coordinates", int((~keep).sum()), len(arr))
     return np.ascontiguousarray(arr[keep])
 
 
-def load_points(path: str | os.PathLike[str]) -> np.ndarray:
-    """Points (N, 3) from a ``.npy``, ``.ply`` or ``.pcd`` file (see the module docstring)."""
+@dataclass(frozen=True)
+class PointCloudFile:
+    """The points of a point-cloud file (:func:`read_point_cloud`).
+
+    Attributes:
+        path: the file.
+        points: (N, 3) float64, the rows whose x, y, z are all finite (N >= 1).
+        rows: points the file holds.
+        dropped: rows dropped because a coordinate was NaN or inf (``rows - N``).
+    """
+
+    path: Path
+    points: np.ndarray
+    rows: int
+    dropped: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (file, points kept, rows read, non-finite rows dropped)."""
+        return {"file": str(self.path), "points": int(len(self.points)), "rows": self.rows,
+                "dropped_nonfinite": self.dropped}
+
+
+def _raw_rows(p: Path, ext: str) -> np.ndarray:
+    """The (N, >=3) x, y, z rows of a cloud file, every size the header declares checked."""
+    if ext == ".npy":
+        arr = np.load(p, allow_pickle=False)
+        if arr.dtype.names is not None or not np.issubdtype(arr.dtype, np.number):
+            raise ValueError(f"holds a {arr.dtype} array, not numbers")
+        if arr.ndim != 2 or arr.shape[1] < 3:
+            if arr.size == 0:
+                raise ValueError("the array is empty (no points)")
+            raise ValueError(f"holds an array of shape {arr.shape}; a point cloud is (N, 3) or (N, >=3) x, y, z rows")
+        return np.asarray(arr, dtype=float)
+    if ext == ".ply":
+        from plyfile import PlyData, PlyParseError
+
+        try:
+            data = PlyData.read(str(p))
+        except PlyParseError as exc:
+            raise ValueError(f"malformed or truncated PLY: {exc}") from None
+        names = [e.name for e in data.elements]
+        if "vertex" not in names:
+            raise ValueError(f"no 'vertex' element (elements: {', '.join(names) or 'none'})")
+        vert = data["vertex"]
+        props = [pr.name for pr in vert.properties]
+        missing = [a for a in "xyz" if a not in props]
+        if missing:
+            raise ValueError(f"the vertex element has no {', '.join(missing)} (properties: {', '.join(props)})")
+        return np.column_stack([np.asarray(vert[a], dtype=float) for a in "xyz"]).reshape(-1, 3)
+    from pypcd4 import PointCloud
+
+    pc = PointCloud.from_path(p)
+    meta = pc.metadata
+    held = len(pc.pc_data)
+    declared = int(meta.points)
+    if held != declared:
+        raise ValueError(f"truncated or malformed PCD: the header says POINTS {declared}, the file holds {held} rows")
+    if int(meta.width) * int(meta.height) != declared:
+        raise ValueError(f"malformed PCD header: WIDTH {meta.width} x HEIGHT {meta.height} is not POINTS {declared}")
+    missing = [a for a in "xyz" if a not in meta.fields]
+    if missing:
+        raise ValueError(f"no field {', '.join(missing)} (fields: {', '.join(meta.fields)})")
+    return np.asarray(pc.numpy(("x", "y", "z")), dtype=float).reshape(-1, 3)
+
+
+def read_point_cloud(path: str | os.PathLike[str]) -> PointCloudFile:
+    """The points of a ``.npy``, ``.ply`` or ``.pcd`` file (see the module docstring), refused
+    when malformed: a file cut short (fewer rows than its header declares), no x, y, z, no
+    points, or no point with finite coordinates. Rows with NaN or inf are dropped and counted
+    (:attr:`PointCloudFile.dropped`), never silently.
+
+    Raises:
+        SceneError: the file is missing, of an unknown format, malformed or empty; the message
+            names the file and what is wrong.
+    """
     p = Path(path).expanduser()
     if not p.is_file():
         raise SceneError(f"point cloud file not found: {path}")
     ext = p.suffix.lower()
+    if ext not in POINT_FORMATS:
+        raise SceneError(f"{p}: unknown point cloud format {ext!r}; use one of {', '.join(POINT_FORMATS)}")
     try:
-        if ext == ".npy":
-            return as_points(np.load(p, allow_pickle=False))
-        if ext == ".ply":
-            from plyfile import PlyData
-
-            vert = PlyData.read(str(p))["vertex"]
-            return as_points(np.column_stack([vert["x"], vert["y"], vert["z"]]))
-        if ext == ".pcd":
-            from pypcd4 import PointCloud
-
-            return as_points(PointCloud.from_path(p).numpy(("x", "y", "z")))
+        raw = _raw_rows(p, ext)
     except ImportError as exc:
-        raise SceneError(
-            f"reading {p.name} needs {exc.name}: pip install 'ahmp_ompl[maps]'"
-        ) from exc
-    except (OSError, ValueError, KeyError) as exc:
+        raise SceneError(f"reading {p.name} needs {exc.name}: pip install 'ahmp_ompl[maps]'") from exc
+    except (OSError, ValueError, KeyError, IndexError, TypeError, EOFError) as exc:
         raise SceneError(f"{p}: not a readable {ext} point cloud ({exc})") from exc
-    raise SceneError(f"{p}: unknown point cloud format {ext!r}; use one of {', '.join(POINT_FORMATS)}")
+    arr = raw[:, :3]
+    if len(arr) == 0:
+        raise SceneError(f"{p}: the point cloud is empty (0 points)")
+    keep = _finite_rows(arr)
+    if not keep.any():
+        raise SceneError(f"{p}: all {len(arr)} points have NaN or inf coordinates; there is nothing to map")
+    return PointCloudFile(p, np.ascontiguousarray(arr[keep]), int(len(arr)), int((~keep).sum()))
+
+
+def load_points(path: str | os.PathLike[str]) -> np.ndarray:
+    """Points (N, 3) of a point-cloud file (:func:`read_point_cloud`); dropped non-finite rows
+    are counted in a warning naming the file."""
+    cloud = read_point_cloud(path)
+    if cloud.dropped:
+        logger.warning("%s: dropped %d of %d points with NaN or inf coordinates", cloud.path, cloud.dropped, cloud.rows)
+    return cloud.points
 
 
 def save_points(path: str | os.PathLike[str], points: np.ndarray) -> Path:
@@ -416,9 +512,12 @@ __all__ = [
     "ChangeRegion",
     "MapChange",
     "OccupancyMap",
+    "PointCloudFile",
+    "QUATERNION_NORM_TOLERANCE",
     "as_points",
     "load_points",
     "pose_from_xyz_quat",
+    "read_point_cloud",
     "save_points",
     "transform_points",
 ]

@@ -192,7 +192,7 @@ def test_smoke_finishes_in_budget_and_writes_every_output(smoke):
     out, elapsed, result = smoke
     assert elapsed < SMOKE_BUDGET_S
     for name in ("results.csv", "legs.csv", "table1.csv", "disturbance.csv", "results.json", "benchmark.db",
-                 "fig6.png", "disturbance.png", "summary.md", bench.RESULT_PICKLE):
+                 "fig6.png", "disturbance.png", "summary.md", bench.RESULT_FILE):
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     assert (out / "fig6.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     summary = (out / "summary.md").read_text()
@@ -267,7 +267,7 @@ def test_smoke_results_do_not_depend_on_jobs(smoke):
 
 @pytest.mark.slow
 def test_rewrite_regenerates_outputs_and_the_results_page(smoke):
-    """`ahmp bench --rewrite --doc` re-writes the outputs from the pickled result and writes the
+    """`ahmp bench --rewrite --doc` re-writes the outputs from the saved result and writes the
     results page with its figures next to it."""
     out, _, _ = smoke
     (out / "summary.md").unlink()

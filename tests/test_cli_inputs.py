@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from ahmp_ompl.bench import RESULT_PICKLE
+from ahmp_ompl.bench import RESULT_FILE
 from ahmp_ompl.cli import run
 from ahmp_ompl.cli.common import PathArg, PathKind, atomic_write
 from ahmp_ompl.cli.main import dispatch
@@ -84,7 +84,7 @@ def _inputs(root: Path) -> None:
     (folder / "plain.txt").write_text("a regular file\n")
     (folder / "folder.json").mkdir()
     (folder / "bench").mkdir()
-    (folder / "bench" / RESULT_PICKLE).write_bytes(b"not a pickle")
+    (folder / "bench" / RESULT_FILE).write_bytes(b"not a result")
 
 
 def _tree(root: Path) -> set[Path]:

@@ -18,7 +18,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("resources",),
     ("octomap",),
     ("robot", "scene"),
-    ("srdf", "dofcost", "joint_limits"),
+    ("srdf", "dofcost", "joint_limits", "reach"),
     ("collision",),
     ("space", "ik", "wholebody_ik"),
     ("ompl_planners",),

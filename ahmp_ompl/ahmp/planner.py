@@ -1027,7 +1027,7 @@ class AHMP(ob.Planner):
     def _check_config(self, q: Sequence[float] | np.ndarray, what: str) -> np.ndarray:
         arr = np.asarray(q, dtype=float).reshape(-1)
         if arr.size != self.dim or not np.all(np.isfinite(arr)):
-            raise ConfigurationError(f"{what} must be {self.dim} finite numbers, got {list(arr)}")
+            raise ConfigurationError(f"{what} must be {self.dim} finite numbers, got {arr.tolist()}")
         return arr
 
     def _valid(self, q: np.ndarray) -> bool:

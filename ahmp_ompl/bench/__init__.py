@@ -84,7 +84,7 @@ from .protocols import (
 )
 from .records import AHMP, ASTAR, OMPL_PRM, OMPL_RRT, OMPL_RRTCONNECT, Leg, path_digest
 from .report import (
-    RESULT_PICKLE,
+    RESULT_FILE,
     load_result,
     results_markdown,
     summary_markdown,
@@ -155,7 +155,7 @@ __all__ = [
     "PAPER_TABLE1_RRT",
     "PLANNER_TITLES",
     "RESULTS_COLUMNS",
-    "RESULT_PICKLE",
+    "RESULT_FILE",
     "SMOKE",
     "TABLE1_COLUMNS",
     "BenchConfig",

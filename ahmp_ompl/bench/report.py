@@ -1,13 +1,12 @@
 """The benchmark's outputs: the CSV files, results.json, the OMPL logs and their database, the
-figures (Fig. 6, disturbance), summary.md and the results page (docs/results.md); and reading a
-pickled result back (``ahmp bench --rewrite``)."""
+figures (Fig. 6, disturbance), summary.md, the results page (docs/results.md) and the whole
+result as data (``bench_result.json``, read back by ``ahmp bench --rewrite``: :mod:`.result_file`)."""
 
 from __future__ import annotations
 
 import json
 import math
 import os
-import pickle
 import shutil
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict
@@ -16,7 +15,6 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
 from ..jsonutil import jsonable
 from .config import (
     PAPER,
@@ -41,6 +39,7 @@ from .protocols import (
 )
 from .records import AHMP as AHMP_KEY
 from .records import ASTAR, OMPL_PRM, OMPL_RRT, OMPL_RRTCONNECT
+from .result_file import RESULT_FILE, load_result, save_result
 from .runner import BenchResult
 from .tables import (
     DIST_COLUMNS,
@@ -60,7 +59,7 @@ from .tables import (
 )
 
 __all__ = [
-    "RESULT_PICKLE",
+    "RESULT_FILE",
     "load_result",
     "plot_disturbance",
     "plot_fig6",
@@ -70,8 +69,6 @@ __all__ = [
     "write_results_doc",
 ]
 
-#: File in which :func:`write_outputs` pickles the whole result (re-write with ``--rewrite``).
-RESULT_PICKLE = "bench_result.pkl"
 
 
 def plot_fig6(rows: Sequence[Mapping[str, Any]], cfg: BenchConfig, path: Path) -> None:
@@ -452,8 +449,7 @@ def write_outputs(result: BenchResult, out_dir: str | os.PathLike[str]) -> dict[
     payload = {
         "config": asdict(cfg), "seed": result.seed, "jobs": result.jobs, "command": result.command,
         "wall_time_s": result.wall_time_s, "machine": result.machine, "task_times_s": result.task_times,
-        # results pickled before the executors existed ran on the local pool
-        "executor": getattr(result, "executor", "local"), "task_workers": getattr(result, "task_workers", {}),
+        "executor": result.executor, "task_workers": result.task_workers,
         "fig6": [{**{k: v for k, v in asdict(r).items() if k != "legs"},
                   "legs": {p: [leg.to_dict() for leg in ls] for p, ls in r.legs.items()}} for r in result.fig6],
         "table1": [asdict(t) for t in result.table1],
@@ -461,20 +457,5 @@ def write_outputs(result: BenchResult, out_dir: str | os.PathLike[str]) -> dict[
         "ratios": {f"{s}/{g}": ratio_prm_ahmp(rows, s, g) for s in cfg.samples for g in cfg.goal_counts},
     }
     files["results.json"].write_text(json.dumps(jsonable(payload), indent=1), encoding="utf-8")
-    files[RESULT_PICKLE] = out / RESULT_PICKLE
-    with open(files[RESULT_PICKLE], "wb") as fh:
-        pickle.dump(result, fh)
+    files[RESULT_FILE] = save_result(result, out)
     return files
-
-
-def load_result(out_dir: str | os.PathLike[str]) -> BenchResult:
-    """The :class:`BenchResult` pickled by :func:`write_outputs` into ``out_dir`` (to re-write the
-    outputs, e.g. after a change of the summary's layout, without re-running)."""
-    path = Path(out_dir) / RESULT_PICKLE
-    if not path.is_file():
-        raise InputError(f"no {RESULT_PICKLE} in {out_dir} (run 'ahmp bench --out {out_dir}' first)")
-    with open(path, "rb") as fh:
-        result = pickle.load(fh)
-    if not isinstance(result, BenchResult):
-        raise InputError(f"{path} does not hold a bench result")
-    return result

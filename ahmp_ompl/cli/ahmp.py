@@ -8,6 +8,7 @@ import argparse
 import contextlib
 import math
 import os
+import sys
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -18,7 +19,7 @@ import numpy as np
 
 from ..belief import NODES, PARENTS, STATES, BayesianNetwork, Observation
 from ..errors import InputError
-from ..evidence import evidence_from_log, read_outcomes
+from ..evidence import READING_DEFAULTS, Outcome, evidence_from_log, read_outcomes
 from ..jsonutil import jsonable
 from ..ompl_planners import PlanResult
 from ..planner import AHMP, AHMPOptions
@@ -208,10 +209,25 @@ def ahmp_options(args: argparse.Namespace, problem: Problem) -> AHMPOptions:
     return AHMPOptions(**kwargs)
 
 
+def verify_store(path: str | os.PathLike[str] | None) -> dict[str, Any] | None:
+    """The full check ``ahmp inspect`` runs (:meth:`ExperienceStore.check`), on an existing
+    store before a command uses it: a store ``inspect`` calls damaged is refused by every
+    command with the same :class:`~ahmp_ompl.errors.StoreDamagedError` (exit 2). Returns the
+    check's report, ``None`` when there is no file yet (or an empty one: it is created)."""
+    if path is None:
+        return None
+    p = Path(path)
+    if not p.is_file() or p.stat().st_size == 0:
+        return None
+    with ExperienceStore.open_existing(p) as store:
+        return store.check()
+
+
 def make_planner(problem: Problem, args: argparse.Namespace) -> AHMP:
     """An AHMP planner on the problem's context, opened on ``--store`` if given (the path was
-    checked before any work)."""
+    checked before any work, the file as ``ahmp inspect`` checks it: :func:`verify_store`)."""
     ctx = problem.context
+    verify_store(args.store)
     return AHMP(ctx.si, ahmp_options(args, problem), context=ctx)
 
 
@@ -326,9 +342,7 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     fpd = summary.get("fingerprint", {})
     print(f"store {path} ({summary.get('size_bytes', 0) / 1e6:.2f} MB)")
     print(f"  robot hash {str(fpd.get('robot_hash'))[:12]}..., joints {', '.join(fpd.get('joint_names', []))}")
-    partial = "" if summary.get("roadmap_complete") in (True, None) else (
-        f" (partial {summary.get('roadmap_vertices')} of {summary.get('roadmap_max_samples')})")
-    print(f"  roadmap: {summary.get('roadmap_vertices')} milestones, {summary.get('roadmap_edges')} edges{partial}")
+    print(f"  roadmap: {_roadmap_line(summary, path)}")
     print(f"  integrity: ok ({checked['integrity']}, {checked['total_s'] * 1e3:.0f} ms)")
     print(f"  heuristic motion space: {summary.get('n_primitives')} primitives, "
           f"{summary.get('n_highway_nodes')} highway nodes")
@@ -339,6 +353,19 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     else:
         print(_success_table(bn))
     return 0
+
+
+def _roadmap_line(summary: dict[str, Any], path: Path) -> str:
+    """The roadmap line of ``ahmp inspect``: its size (and how far a partial one got), or that
+    the store holds none (a build that never saved, e.g. stopped by a crash) and how to build one."""
+    n, edges = summary.get("roadmap_vertices"), summary.get("roadmap_edges")
+    if not summary.get("has_roadmap") or n is None:
+        return f"none stored (build one with 'ahmp roadmap build --store {path}')"
+    line = f"{n} milestones, {edges if edges is not None else 'unknown'} edges"
+    if summary.get("roadmap_complete") in (True, None):
+        return line
+    target = summary.get("roadmap_max_samples")
+    return line + (f" (partial {n} of {target})" if target is not None else " (partial)")
 
 
 def _success_table(bn: Any) -> str:
@@ -356,17 +383,23 @@ def _success_table(bn: Any) -> str:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    """``ahmp record``: check every outcome row, then learn them in the store's network."""
+    """``ahmp record``: check every outcome row and the store (read-only: a refused record
+    changes nothing in it), then learn the outcomes in the store's network."""
     outcomes = read_outcomes(args.outcomes)
+    with ExperienceStore.open_existing(args.store) as store:  # read-only; make_planner checks it whole
+        state = store.load_hms()
+    known = sorted(int(p["pid"]) for p in (state or {}).get("primitives", []))
+    missing = sorted({o.primitive for o in outcomes} - set(known))
+    if missing:
+        shown = ", ".join(map(str, known[:20])) + (" ..." if len(known) > 20 else "")
+        raise InputError(f"{args.outcomes}: primitives {missing} are not in {args.store} "
+                         f"(it holds {len(known)}: {shown or 'none'})")
     problem = problem_from_args(args)
     planner = make_planner(problem, args)
+    defaults = _reading_defaults(outcomes)
+    if defaults:
+        print(f"ahmp: note: {args.outcomes}: {defaults}", file=sys.stderr)
     try:
-        missing = sorted({o.primitive for o in outcomes} - set(planner.hms.primitives))
-        if missing:
-            known = sorted(planner.hms.primitives)
-            shown = ", ".join(map(str, known[:20])) + (" ..." if len(known) > 20 else "")
-            raise InputError(f"{args.outcomes}: primitives {missing} are not in {args.store} "
-                             f"(it holds {len(known)}: {shown or 'none'})")
         before = planner.belief.num_outcomes
         touched: dict[int, list[float]] = {}
         for o in outcomes:
@@ -378,6 +411,7 @@ def cmd_record(args: argparse.Namespace) -> int:
             "store": str(args.store), "recorded": len(outcomes), "successes": sum(o.success for o in outcomes),
             "learned_outcomes_before": before, "learned_outcomes": planner.belief.num_outcomes,
             "primitives": {str(pid): {"p_success_before": a, "p_success_after": b} for pid, (a, b) in touched.items()},
+            "defaulted_readings": {k: sum(k in o.defaulted for o in outcomes) for k in READING_DEFAULTS},
         }
     finally:
         planner.close()
@@ -388,6 +422,21 @@ def cmd_record(args: argparse.Namespace) -> int:
         for pid, (a, b) in touched.items():
             print(f"  primitive {pid}: P(success) under its last evidence {a:.3f} -> {b:.3f}")
     return 0
+
+
+def _reading_defaults(outcomes: list[Outcome]) -> str:
+    """A sentence naming the readings some outcome rows did not give and the value each took
+    (``""`` when every row gave all three)."""
+    parts = []
+    for key, value in READING_DEFAULTS.items():
+        rows = sum(key in o.defaulted for o in outcomes)
+        if rows:
+            unit = {"current": " m/s", "skerr": " m"}.get(key, "")
+            parts.append(f"{key} {value:g}{unit} in {rows} of {len(outcomes)} rows")
+    if not parts:
+        return ""
+    return ("readings not given were recorded with their defaults (calm, clear water): " + ", ".join(parts)
+            + " (add the columns current, visibility, skerr to record the conditions of each execution)")
 
 
 def evidence_from_args(args: argparse.Namespace) -> Observation | None:

@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
-import pickle
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -17,7 +16,7 @@ from ..bench import (
     DIST_PLANNERS,
     DIST_TITLES,
     PAPER_RATIO_30K,
-    RESULT_PICKLE,
+    RESULT_FILE,
     BenchResult,
     EventCallback,
     disturbance_rows,
@@ -92,7 +91,8 @@ def add_bench_subcommand(sub: Any) -> None:
     b.add_argument("--doc", metavar="RESULTS.md",
                    help="also write a results page (docs/results.md) with the figures copied next to it")
     b.add_argument("--rewrite", action="store_true",
-                   help=f"do not run: re-write the outputs in --out from its {RESULT_PICKLE}")
+                   help=f"do not run: re-write the outputs in --out from its {RESULT_FILE} (plain JSON: safe to "
+                   "open from anyone)")
     b.set_defaults(func=cmd_bench, paths=BENCH_PATHS)
 
 
@@ -124,16 +124,9 @@ def _progress(total: int) -> tuple[EventCallback, Callable[[], None]]:
 
 
 def _load_saved(out: Path) -> BenchResult:
-    """The result pickled in ``out`` by an earlier run, or :class:`InputError` naming the file."""
-    try:
-        return load_result(out)
-    except (pickle.UnpicklingError, EOFError, AttributeError, ImportError, IndexError, TypeError, ValueError) as exc:
-        if isinstance(exc, InputError):
-            raise
-        raise InputError(f"{out / RESULT_PICKLE} is not a readable bench result ({type(exc).__name__}); "
-                         "re-run 'ahmp bench' without --rewrite") from exc
-    except OSError as exc:
-        raise InputError(f"cannot read {out / RESULT_PICKLE}: {exc.strerror or exc}") from exc
+    """The result saved in ``out`` by an earlier run (JSON, no code run), or :class:`InputError`
+    naming the file."""
+    return load_result(out)
 
 
 def cmd_bench_bn(args: argparse.Namespace) -> int:

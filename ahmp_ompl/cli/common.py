@@ -16,6 +16,7 @@ import json
 import logging
 import math
 import os
+import re
 import sys
 import tempfile
 import time
@@ -60,16 +61,32 @@ THIRD_PARTY_LOGGERS = ("yourdfpy", "trimesh")
 SILENT = logging.CRITICAL + 1
 
 
+#: A value that starts with a minus sign and is a number or a comma-separated list of numbers
+#: (``-0.5,0.2,1``, ``-1e-3``): an option's argument, as users type it, not an option (argparse
+#: itself takes only a lone ``-1`` or ``-.5`` for a number).
+NEGATIVE_NUMBERS = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?(,\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?)*,?$")
+
+
 class Parser(argparse.ArgumentParser):
-    """An argument parser whose usage errors are one line and exit 2."""
+    """An argument parser whose usage errors are one line and exit 2, and which reads a value
+    starting with a negative number (``--goal-pose -0.5,0.2,...``) as the option's argument."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBERS
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_BAD_INPUT, f"ahmp: error: {message} (see '{self.prog} --help')\n")
 
 
+#: A numpy scalar's repr (``np.float64(0.35)``, ``np.int64(3)``) inside a message.
+_NUMPY_REPR = re.compile(r"\bnp\.(?:float|int|uint|bool_?)\d*\(([^()]*)\)")
+
+
 def one_line(exc: BaseException) -> str:
-    """An error message on one line (messages of wrapped parsers may contain newlines)."""
-    return " ".join(str(exc).split())
+    """An error message on one line (messages of wrapped parsers may contain newlines), numbers
+    printed plainly (``0.35``, never ``np.float64(0.35)``, should a message format a numpy value)."""
+    return _NUMPY_REPR.sub(r"\1", " ".join(str(exc).split()))
 
 
 # ---------------------------------------------------------------------------- list arguments

@@ -249,7 +249,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     _check_plan_flags(args)
     seed_ompl(args.seed)
     problem = problem_from_args(args)
-    apply_map_args(problem, args)
+    map_info = apply_map_args(problem, args)
     ctx = problem.context
     start, start_label = start_from_args(problem, args)
     if args.json != "-":
@@ -261,6 +261,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     res = sequence_result(legs, len(goals))
     solved = res.solved and len(legs) == len(goals)
     out = _plan_json(res, legs, start, goals, extras)
+    if map_info is not None:
+        out["map"] = map_info
     if args.json != "-":
         _print_plan(res, len(goals), len(legs), extras)
     verified = None

@@ -6,6 +6,7 @@ positions solved by IK) and its legs planned with an OMPL planner or AHMP, joine
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -14,8 +15,9 @@ import yaml
 
 from ..errors import InputError
 from ..ik import solve_position_ik
-from ..octomap import DEFAULT_RESOLUTION, load_points, pose_from_xyz_quat
+from ..octomap import DEFAULT_RESOLUTION, pose_from_xyz_quat, read_point_cloud
 from ..ompl_planners import PlanResult, plan_with_ompl
+from ..reach import check_reach
 from ..results import Status
 from ..space import PlanningContext, Problem, check_text_file
 from ..wholebody_ik import WholeBodyIKOptions, solve_wholebody_ik
@@ -37,18 +39,36 @@ def add_map_args(p: argparse.ArgumentParser) -> None:
                    help=f"octree cell size, m (default {DEFAULT_RESOLUTION:g})")
 
 
-def apply_map_args(problem: Problem, args: argparse.Namespace) -> None:
-    """Add ``--map`` to the problem's scene as an octree obstacle named ``map``."""
+def flag_pose(text: str, flag: str) -> np.ndarray:
+    """The 4x4 pose of ``--goal-pose`` / ``--map-frame`` text ``x,y,z,qx,qy,qz,qw`` (a unit
+    quaternion, see :func:`~ahmp_ompl.octomap.pose_from_xyz_quat`); errors name the flag."""
+    values = floats(text, flag)
+    try:
+        return pose_from_xyz_quat(values)
+    except InputError as exc:
+        raise InputError(f"{flag} {text}: {exc}") from None
+
+
+def apply_map_args(problem: Problem, args: argparse.Namespace) -> dict[str, object] | None:
+    """Add ``--map`` to the problem's scene as an octree obstacle named ``map``; returns what was
+    read (file, points, rows, non-finite rows dropped) for the JSON, ``None`` without ``--map``.
+    Dropped rows are counted in a warning on stderr; a malformed or empty cloud is an
+    :class:`InputError` naming the file."""
     path = getattr(args, "map", None)
     if path is None:
         if getattr(args, "map_frame", None) is not None or getattr(args, "map_resolution", None) is not None:
             raise InputError("--map-frame and --map-resolution need --map CLOUD")
-        return
-    pose = pose_from_xyz_quat(floats(args.map_frame, "--map-frame").tolist()) if args.map_frame else None
+        return None
+    pose = flag_pose(args.map_frame, "--map-frame") if args.map_frame else None
     res = DEFAULT_RESOLUTION if args.map_resolution is None else float(args.map_resolution)
+    cloud = read_point_cloud(path)
+    if cloud.dropped:
+        print(f"ahmp: warning: --map {path}: dropped {cloud.dropped} of {cloud.rows} points with NaN or inf "
+              f"coordinates; mapping the other {len(cloud.points)}", file=sys.stderr)
     scene = problem.context.scene
     name = "map" if "map" not in scene else "cli_map"
-    scene.add_map(name, load_points(path), pose=pose, resolution=res)
+    scene.add_map(name, cloud.points, pose=pose, resolution=res)
+    return cloud.to_dict()
 
 
 def load_goals_file(path: str, dof: int) -> list[np.ndarray]:
@@ -141,28 +161,39 @@ def goals_from_args(problem: Problem, args: argparse.Namespace, start: np.ndarra
         goals.append(np.asarray(ctx.validate(q, what)))
     for n, q in enumerate(file_goals):
         goals.append(np.asarray(ctx.validate(q, f"goal {len(joint_goals) + n + 1} of {args.goals}")))
-    reference = start
     link = args.ee_link or ctx.robot.default_ee_link()
+    targets = position_targets(problem, link, xyz_goals, pose_goals)  # every target checked before any IK
+    reference = start
+    for target in targets:
+        if target.shape == (3,) and not ctx.vehicle_joints:
+            sols = solve_position_ik(ctx.checker, link, target, reference=reference, rng=args.seed)
+        else:  # a pose, or a vehicle: whole-body IK, arm first, vehicle near its hover point
+            sols = solve_wholebody_ik(ctx.checker, link, target, reference=reference,
+                                      vehicle_joints=ctx.vehicle_joints, options=ik_options, rng=args.seed)
+        reference = np.asarray(sols[0])
+        goals.append(reference)
+    return goals
+
+
+def position_targets(problem: Problem, link: str, xyz_goals: Sequence[str], pose_goals: Sequence[str]) -> list[np.ndarray]:
+    """The IK targets of ``--goal-xyz`` ((3,) positions) and ``--goal-pose`` ((4, 4) poses), in
+    the robot's root frame, each parsed and checked against the link's reach
+    (:func:`~ahmp_ompl.reach.check_reach`) before any IK runs."""
+    robot = problem.context.robot
+    robot.frame_id(link)  # an unknown --ee-link: the error lists the links
+    targets: list[np.ndarray] = []
     for text in xyz_goals:
         xyz = floats(text, "--goal-xyz")
         if xyz.size != 3:
             raise InputError(f"--goal-xyz needs 3 values (x,y,z), got {xyz.size}: {text!r}")
-        if ctx.vehicle_joints:  # a vehicle: whole-body IK, arm first, vehicle near its hover point
-            sols = solve_wholebody_ik(ctx.checker, link, world_to_root(problem, xyz), reference=reference,
-                                      vehicle_joints=ctx.vehicle_joints, options=ik_options, rng=args.seed)
-        else:
-            sols = solve_position_ik(ctx.checker, link, world_to_root(problem, xyz), reference=reference,
-                                     rng=args.seed)
-        reference = np.asarray(sols[0])
-        goals.append(reference)
+        root = np.asarray(world_to_root(problem, xyz), dtype=float)
+        check_reach(robot, link, root, f"--goal-xyz {text}")
+        targets.append(root)
     for text in pose_goals:
-        pose = pose_from_xyz_quat(floats(text, "--goal-pose"))
-        root = np.linalg.inv(ctx.scene.robot_pose.matrix()) @ pose
-        sols = solve_wholebody_ik(ctx.checker, link, root, reference=reference, vehicle_joints=ctx.vehicle_joints,
-                                  options=ik_options, rng=args.seed)
-        reference = np.asarray(sols[0])
-        goals.append(reference)
-    return goals
+        pose = np.linalg.inv(problem.context.scene.robot_pose.matrix()) @ flag_pose(text, "--goal-pose")
+        check_reach(robot, link, pose[:3, 3], f"--goal-pose {text}")
+        targets.append(pose)
+    return targets
 
 
 def _ik_options(args: argparse.Namespace) -> WholeBodyIKOptions:
@@ -229,11 +260,13 @@ __all__ = [
     "MAP_PATHS",
     "add_map_args",
     "apply_map_args",
+    "flag_pose",
     "goals_from_args",
     "load_goals_file",
     "named_or_values",
     "plan_legs",
     "plan_legs_ompl",
+    "position_targets",
     "sequence_result",
     "start_from_args",
 ]

@@ -100,7 +100,9 @@ def cmd_robot_srdf(args: argparse.Namespace) -> int:
     reasons = {r: len(matrix.by_reason(r)) for r in ("adjacent", "always")}
     print(
         f"{out}: {len(matrix.disabled)} pairs disabled ({reasons['adjacent']} adjacent, "
-        f"{reasons['always']} always in collision in {args.samples} samples, seed {args.seed})"
+        f"{reasons['always']} always in collision in the {matrix.drawn} configurations drawn of --samples "
+        f"{args.samples}, seed {args.seed}"
+        + (")" if matrix.drawn == args.samples else ": drawing stops once every candidate pair was seen free)")
     )
     return EXIT_SOLVED
 

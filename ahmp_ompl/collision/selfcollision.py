@@ -74,11 +74,14 @@ class CollisionMatrix:
         disabled: each disabled pair once (``link_a`` < ``link_b``), sorted by reason then names.
         samples: random configurations used for the "always" test (0 when it was not run).
         seed: seed of those samples.
+        drawn: configurations actually drawn (fewer than ``samples`` when every candidate pair
+            was seen free before the last one: the test stops there).
     """
 
     disabled: tuple[DisabledPair, ...]
     samples: int
     seed: int
+    drawn: int = 0
 
     def pairs(self) -> frozenset[frozenset[str]]:
         """The disabled pairs as unordered link-name sets."""
@@ -95,7 +98,7 @@ class CollisionMatrix:
 
         lines = [
             '<?xml version="1.0"?>',
-            f"<!-- Self-collision matrix: adjacent links, pairs colliding in all of {self.samples} random "
+            f"<!-- Self-collision matrix: adjacent links, pairs colliding in all of {self.drawn} random "
             f"configurations (seed {self.seed}), SRDF and user entries. Written by ahmp robot srdf. -->",
             f"<robot name={quoteattr(robot_name)}>",
         ]
@@ -156,9 +159,10 @@ def _check_links(robot: RobotModel, names: Iterable[str], where: str) -> None:
 
 def _always_colliding(
     robot: RobotModel, candidates: list[tuple[str, str]], samples: int, seed: int
-) -> tuple[tuple[str, str], ...]:
+) -> tuple[tuple[tuple[str, str], ...], int]:
     """The candidate link pairs that collide (exact geometry) in every one of ``samples``
-    uniform random configurations; a pair leaves the candidate set at its first free sample."""
+    uniform random configurations (a pair leaves the candidate set at its first free sample),
+    and the configurations drawn (fewer once no candidate is left)."""
     gm = robot.collision_model
     link_of = [str(robot.model.frames[g.parentFrame].name) for g in gm.geometryObjects]
     alive = set(candidates)
@@ -168,9 +172,11 @@ def _always_colliding(
     geom_pairs: list[tuple[int, int]] = []
     data_k: pin.GeometryData | None = None
     model_k: pin.GeometryModel | None = None
+    drawn = 0
     for _ in range(samples):
         if not alive:
             break
+        drawn += 1
         if built != alive:  # rebuild the pair list only when candidates dropped out
             geom_pairs = [
                 (i, j)
@@ -192,7 +198,7 @@ def _always_colliding(
             if data_k.collisionResults[k].isCollision()
         }
         alive &= hit
-    return tuple(sorted(alive))
+    return tuple(sorted(alive)), drawn
 
 
 def _cache_key(robot: RobotModel, samples: int, seed: int, srdf: Path | None, user: frozenset[frozenset[str]]) -> tuple[object, ...]:
@@ -239,8 +245,10 @@ def compute_collision_matrix(
         (a, b) for i, a in enumerate(links) for b in links[i + 1 :] if _ordered(a, b) not in reasons
     ]
     candidates = [_ordered(a, b) for a, b in candidates]
+    drawn = 0
     if samples > 0:
-        for pair in _always_colliding(robot, candidates, samples, seed):
+        always, drawn = _always_colliding(robot, candidates, samples, seed)
+        for pair in always:
             reasons[pair] = "always"
     if srdf is not None:
         for a, b, _why in read_disabled_collisions(Path(srdf)):
@@ -255,7 +263,7 @@ def compute_collision_matrix(
     disabled = tuple(
         DisabledPair(a, b, why) for (a, b), why in sorted(reasons.items(), key=lambda kv: (order[kv[1]], kv[0]))
     )
-    matrix = CollisionMatrix(disabled, samples, seed)
+    matrix = CollisionMatrix(disabled, samples, seed, drawn)
     _CACHE[key] = matrix
     return matrix
 
