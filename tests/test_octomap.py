@@ -178,8 +178,9 @@ def test_cli_plan_with_a_map(capfd: pytest.CaptureFixture[str], tmp_path: Path, 
 
     start, goal = tank_goals["pairs"][1]
     frame = [0.4, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
-    world = blob(np.random.default_rng(5), 400) * 0.3 + np.array([0.3, 0.0, 0.0])  # a small slab
+    world = blob(np.random.default_rng(5), 400) * 0.3 + np.array([0.3, 0.0, 0.3])  # a small slab
     world = world[np.linalg.norm(world - [0.45, 0.0, 0.55], axis=1) < 0.2]
+    assert len(world) > 100  # (an empty cloud is refused: it once was a silently empty map here)
     sensor = pose_from_xyz_quat(frame)
     local = (world - sensor[:3, 3]) @ sensor[:3, :3]
     save_points(tmp_path / "cloud.ply", local)

@@ -170,7 +170,9 @@ def test_ik_unreachable_and_bad_pose(wb: Problem) -> None:
                            vehicle_joints=VEHICLE)
     with pytest.raises(InputError, match="quaternion"):
         pose_from_xyz_quat([0, 0, 0, 0, 0, 0, 0])
-    assert pose_from_xyz_quat([1, 2, 3, 0, 0, 0, 2])[:3, :3] == pytest.approx(np.eye(3))
+    with pytest.raises(InputError, match="has norm 2, not 1"):  # refused, never silently rescaled
+        pose_from_xyz_quat([1, 2, 3, 0, 0, 0, 2])
+    assert pose_from_xyz_quat([1, 2, 3, 0, 0, 0, 1.005])[:3, :3] == pytest.approx(np.eye(3))
 
 
 # ---------------------------------------------------------------------------- AHMP in 8-D
