@@ -57,7 +57,7 @@ class ReachBound:
 
     def describe(self) -> str:
         """The bound in words, for messages."""
-        box = ", ".join(f"{a} {lo:.3g}..{hi:.3g}" for a, lo, hi in zip("xyz", self.lower, self.upper, strict=True))
+        box = ", ".join(f"{a} {lo:.3f}..{hi:.3f}" for a, lo, hi in zip("xyz", self.lower, self.upper, strict=True))
         return f"within {self.radius:.3f} m of the box {box} m"
 
 
@@ -134,7 +134,7 @@ def check_reach(robot: RobotModel, link: str, target: np.ndarray, what: str) -> 
     if beyond > REACH_TOLERANCE:
         shown = ", ".join(f"{v:g}" for v in p)
         raise UnreachableGoalError(
-            f"{what}: position ({shown}) m (robot root frame) is out of reach of link {link!r}: "
+            f"{what}: position ({shown}) m (robot root frame) is unreachable, out of reach of link {link!r}: "
             f"{beyond:.3f} m beyond everywhere it can go ({bound.describe()}, from the joint limits); "
             "no IK was run"
         )

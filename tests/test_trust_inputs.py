@@ -210,7 +210,7 @@ def test_unreachable_position_fails_the_reach_check_before_ik(
     base = ["plan"] if robot == "uvms" else ["plan", "--robot", str(wholebody_robot())]
     assert run([*base, "--goal-pose", "3,0,0,0,0,0,1"]) == 2
     err = capfd.readouterr().err
-    assert "is out of reach of link 'tcp'" in err and "no IK was run" in err, err
+    assert "is unreachable, out of reach of link 'tcp'" in err and "no IK was run" in err, err
     assert run([*base, "--goal-xyz", "-5,4,0.2"]) == 2
     assert "out of reach" in capfd.readouterr().err
     assert calls == []
