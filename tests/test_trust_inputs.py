@@ -299,14 +299,21 @@ def test_refused_record_changes_nothing_in_the_store(
     assert store.read_bytes() == before
 
 
+#: damage -> the SQL that does it.
+DAMAGES = {
+    "a JSON value plan does not read": "INSERT INTO info(key, value) VALUES ('note', '{not json')",
+    "a roadmap array's checksum": "UPDATE roadmap_array SET crc = crc + 1 WHERE name = 'weights'",
+}
+
+
+@pytest.mark.parametrize("damage", sorted(DAMAGES))
 def test_plan_refuses_a_store_inspect_calls_damaged(
-    store_with_primitive: Path, tmp_path: Path, capfd: pytest.CaptureFixture[str]
+    damage: str, store_with_primitive: Path, tmp_path: Path, capfd: pytest.CaptureFixture[str]
 ) -> None:
-    """A store with a damaged value that plan does not read itself: inspect and plan --store
-    give the same verdict (exit 2, the same damage named)."""
+    """A damaged store: inspect and plan --store give the same verdict (exit 2, the same line)."""
     store = _copy(store_with_primitive, tmp_path / "s.ahmp")
     with sqlite3.connect(store) as conn:
-        conn.execute("INSERT INTO info(key, value) VALUES ('note', '{not json')")
+        conn.execute(DAMAGES[damage])
     conn.close()
     assert run(["inspect", "--store", str(store)]) == 2
     verdict = capfd.readouterr().err.strip()

@@ -220,7 +220,7 @@ def verify_store(path: str | os.PathLike[str] | None) -> dict[str, Any] | None:
     if not p.is_file() or p.stat().st_size == 0:
         return None
     with ExperienceStore.open_existing(p) as store:
-        return store.check()
+        return store.check(roadmap_arrays=False)  # the planner's load decodes them with the same checks
 
 
 def make_planner(problem: Problem, args: argparse.Namespace) -> AHMP:

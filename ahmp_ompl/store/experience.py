@@ -198,7 +198,7 @@ class ExperienceStore(RoadmapArrays, HMSRecords, NetworkAndLog):
         except sqlite3.Error as exc:
             raise _damage_error(p, "read the fingerprint", exc) from exc
 
-    def check(self, *, full: bool = True) -> dict[str, Any]:
+    def check(self, *, full: bool = True, roadmap_arrays: bool = True) -> dict[str, Any]:
         """Verify the whole file; raise :class:`StoreDamagedError` naming the first damage.
 
         Runs ``PRAGMA integrity_check`` (``quick_check`` when ``full`` is False), checks that
@@ -207,6 +207,10 @@ class ExperienceStore(RoadmapArrays, HMSRecords, NetworkAndLog):
         (waypoint shapes and finiteness, vertex ids and highway vertices within the roadmap,
         finite non-negative weights), the belief and every JSON value. The baseline is not
         changed. Returns what was checked (counts and seconds spent).
+
+        ``roadmap_arrays=False`` leaves out decoding the roadmap's arrays, for a caller that
+        loads them next (:meth:`load_roadmap` runs exactly those checks): the verdict is the same,
+        the large arrays are decoded once.
         """
         t0 = time.perf_counter()
         self._integrity("integrity_check" if full else "quick_check")
@@ -221,11 +225,19 @@ class ExperienceStore(RoadmapArrays, HMSRecords, NetworkAndLog):
                 for k, value in conn.execute(f"SELECT {key}, value FROM {table}"):
                     self._json(value, f"{table} {k!r}")
             n_vertices = None
-            loaded = self._read_roadmap(conn)
-            if loaded is not None:
-                arrays, _ = loaded
-                if "vertices" in arrays:
-                    n_vertices = int(arrays["vertices"].shape[0])
+            if roadmap_arrays:
+                loaded = self._read_roadmap(conn)
+                if loaded is not None:
+                    arrays, _ = loaded
+                    if "vertices" in arrays:
+                        n_vertices = int(arrays["vertices"].shape[0])
+            else:
+                row = conn.execute("SELECT shape FROM roadmap_array WHERE name = 'vertices'").fetchone()
+                if row is not None:
+                    shape = self._json(row[0], "shape of 'vertices'")
+                    if not (isinstance(shape, list) and shape and isinstance(shape[0], int)):
+                        raise self._damaged(f"roadmap array 'vertices' has the shape {shape!r}")
+                    n_vertices = int(shape[0])
             state = self._read_hms(conn, n_vertices)
             belief = self._read_belief(conn)
             for oid, rec in conn.execute("SELECT id, record FROM outcome"):
