@@ -320,6 +320,13 @@ def test_plan_refuses_a_store_inspect_calls_damaged(
     assert "damaged" in verdict, verdict
     assert run(["plan", "--planner", "ahmp", "--store", str(store), "--goal", GOAL]) == 2
     assert capfd.readouterr().err.strip() == verdict
+    from ahmp_ompl.errors import StoreDamagedError
+    from ahmp_ompl.space import load_problem
+    from ahmp_ompl.viewer.build import read_store
+
+    with pytest.raises(StoreDamagedError) as err:  # the viewer's reading too
+        read_store(store, load_problem().context.robot)
+    assert f"ahmp: error: {err.value}" == verdict
 
 
 def test_inspect_a_store_without_roadmap_never_prints_none(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:

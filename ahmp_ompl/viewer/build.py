@@ -54,6 +54,7 @@ def read_store(path: str | os.PathLike[str], robot: RobotModel) -> StoreContent:
         InputError: the file is missing, not a store, damaged, or made for other joints.
     """
     with ExperienceStore.open_existing(path) as store:
+        store.check(roadmap_arrays=False)  # ahmp inspect's verdict (the load below checks the arrays)
         fp = store.fingerprint
         if tuple(fp.joint_names) != tuple(robot.joint_names):
             raise InputError(f"store {path} was made for joints {', '.join(fp.joint_names)}; the robot "
