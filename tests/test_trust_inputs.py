@@ -342,3 +342,27 @@ def test_inspect_a_store_without_roadmap_never_prints_none(tmp_path: Path, capfd
     assert run(["inspect", "--store", str(path)]) == 0
     out = capfd.readouterr().out
     assert "None" not in out and f"roadmap: none stored (build one with 'ahmp roadmap build --store {path}')" in out
+
+
+def test_no_module_of_the_package_can_run_code_from_a_file() -> None:
+    """No unpickling, unsafe YAML or pickled numpy loads anywhere in ahmp_ompl (received files are
+    data: docs/guide.md lists them)."""
+    import ast
+
+    import ahmp_ompl
+
+    package = Path(ahmp_ompl.__file__).resolve().parent
+    found = []
+    files = sorted(package.rglob("*.py"))
+    assert len(files) > 50
+    for path in files:
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if not isinstance(node, ast.Call):
+                continue
+            name = ast.unparse(node.func)
+            unsafe_kw = any(k.arg == "allow_pickle" and not (isinstance(k.value, ast.Constant) and k.value.value is False)
+                            for k in node.keywords)
+            if name in ("pickle.load", "pickle.loads", "yaml.load", "yaml.unsafe_load", "yaml.full_load",
+                        "marshal.loads", "cloudpickle.load", "cloudpickle.loads") or unsafe_kw:
+                found.append(f"{path.relative_to(package)}:{node.lineno} {name}")
+    assert found == []
