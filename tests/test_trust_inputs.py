@@ -68,7 +68,7 @@ def test_bench_result_round_trips_exactly_as_json(tmp_path: Path) -> None:
         table1=[Table1Test(test=0, samples=1000, seed=3, legs=5, pairs={"prm_ahmp": {"mean": 0.3}},
                            digests={"ahmp": ["a"]})],
         disturbance=[DisturbanceRun(level="high", current_speed=0.6, samples=1000, seed=3, trials=5,
-                                    successes={"prm": [5]}, lengths={"prm": [1.0]}, clearances={"prm": [0.02]},
+                                    successes={"prm": [5]}, lengths={"prm": [np.float64(1.0)]}, clearances={"prm": [0.02]},
                                     sources={"prm": [None], "ahmp_bn": [Source.REUSE]}, digests={"prm": ["x"]},
                                     train_outcomes=4, skipped_legs=0)],
     )
