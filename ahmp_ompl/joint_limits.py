@@ -4,7 +4,8 @@ URDF carries velocity limits only. A robot may ship ``<urdf stem>_joint_limits.y
 format: ``joint_limits: {joint: {has_acceleration_limits: true, max_acceleration: A,
 has_jerk_limits: true, max_jerk: J}}``); the whole-body UVMS does, so its vehicle DOFs get the
 vehicle's (much lower) limits in the Ruckig trajectory step. Joints the file does not list (or a
-robot without the file) get the trajectory options' defaults.
+robot without the file) get limits derived from their URDF velocity limit
+(:func:`ahmp_ompl.cli.trajectory.trajectory_limits`).
 """
 
 from __future__ import annotations

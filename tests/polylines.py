@@ -16,3 +16,19 @@ def polyline_distance(points: np.ndarray, path: np.ndarray) -> np.ndarray:
         s = np.zeros(len(points)) if dd == 0.0 else np.clip(((points - a) @ d) / dd, 0.0, 1.0)
         best = np.minimum(best, np.linalg.norm(points - (a + s[:, None] * d), axis=1))
     return best
+
+
+#: A sampled velocity below this fraction of every joint's limit counts as at rest.
+REST_FRACTION = 1e-6
+
+
+def interior_rests(velocities: np.ndarray, limits: np.ndarray) -> int:
+    """How often a trajectory sampled as ``velocities`` (T, dof) comes to rest strictly between its
+    first and last sample (each run of consecutive resting samples counts once)."""
+    rest = np.all(np.abs(velocities) <= REST_FRACTION * np.asarray(limits), axis=1)
+    # samples at rest that are not part of the rest at the start or at the end
+    moving = np.flatnonzero(~rest)
+    if moving.size == 0:
+        return 0
+    inner = rest[moving[0] : moving[-1] + 1]
+    return int(np.sum(inner[1:] & ~inner[:-1]))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +30,8 @@ from ahmp_ompl.trajectory import (
     verify_trajectory,
 )
 from ahmp_ompl.trajectory import segments as trj
-from polylines import polyline_distance
+from ahmp_ompl.trajectory.options import DEFAULT_ACCEL_TIME_S, DEFAULT_JERK_TIME_S, default_limits
+from polylines import interior_rests, polyline_distance
 
 NAMES = ("shoulder", "elbow", "wrist")
 VEL = (1.0, 0.8, 1.5)
@@ -126,17 +128,22 @@ def test_property_limits_endpoints_path_and_blend(problem: dict[str, object]) ->
     assert blend.duration <= exact.duration * (1.0 + 1e-9)
 
 
-def test_blend_falls_back_to_exact_around_a_corner_ball() -> None:
-    """A ball inside a corner that the blended curve cuts makes that neighbourhood stop exactly."""
+def _always_valid(q: np.ndarray) -> bool:
+    return True
+
+
+def test_blend_tightens_or_stops_at_a_corner_ball() -> None:
+    """A ball inside a corner that the blended curve cuts makes that corner's blend tighter or stop."""
     path = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.5], [3.0, 0.6], [4.0, 0.6]])
     names = ["a", "b"]
-    opts = TrajectoryOptions(mode="blend")
-    free = time_parameterize(path, names, [1.0, 1.0], opts)
-    assert set(free.mode_used) == {"blend"}
+    opts = TrajectoryOptions(mode="blend", max_acceleration=1.0, max_jerk=5.0)
+    free = time_parameterize(path, names, [1.0, 1.0], opts, state_valid=_always_valid)
+    assert free.n_stops == 0 and [c.blended for c in free.corners] == [True, True, True]
     _, pos, _, _ = free.sample_uniform(1000.0)
     dist = polyline_distance(pos, path)
     centre = pos[int(np.argmax(dist))]
     radius = 0.5 * float(dist.max())
+    k = int(np.argmin(np.linalg.norm(path[1:-1] - centre, axis=1)))  # the corner it sits in
     blocked = time_parameterize(
         path,
         names,
@@ -144,8 +151,9 @@ def test_blend_falls_back_to_exact_around_a_corner_ball() -> None:
         opts,
         state_valid=lambda q: float(np.linalg.norm(q - centre)) > radius + opts.check_resolution,
     )
-    exact = time_parameterize(path, names, [1.0, 1.0])
-    assert "exact" in blocked.mode_used
+    exact = time_parameterize(path, names, [1.0, 1.0], replace(opts, mode="exact"))
+    hit = blocked.corners[k]
+    assert not hit.blended or hit.radius < free.corners[k].radius
     assert exact.duration >= blocked.duration >= free.duration
     report = verify_trajectory(
         blocked,
@@ -157,6 +165,61 @@ def test_blend_falls_back_to_exact_around_a_corner_ball() -> None:
         state_valid=lambda q: float(np.linalg.norm(q - centre)) > radius,
     )
     assert report.ok and report.n_colliding_samples == 0, report.first_failure
+
+
+def test_refused_blends_say_why() -> None:
+    """Corners whose every blend collides stop exactly, each with a reason; so do unchecked ones."""
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.8], [3.0, 0.8]])
+    names = ["a", "b"]
+    opts = TrajectoryOptions(max_acceleration=1.0, max_jerk=5.0)  # the default mode: blend
+
+    def on_path(q: np.ndarray) -> bool:  # a tunnel around the polyline, narrower than any blend
+        return float(polyline_distance(q[None, :], path)[0]) < 1e-6
+
+    tunnel = time_parameterize(path, names, [1.0, 1.0], opts, state_valid=on_path)
+    exact = time_parameterize(path, names, [1.0, 1.0], replace(opts, mode="exact"))
+    assert tunnel.n_stops == 2 and tunnel.duration == pytest.approx(exact.duration)
+    for corner in tunnel.corners:
+        assert not corner.blended and corner.reason is not None and "in collision" in corner.reason
+        assert f"corner {corner.waypoint}" in corner.describe() and "stops" in corner.describe()
+    unchecked = time_parameterize(path, names, [1.0, 1.0], opts)
+    assert unchecked.n_stops == 2
+    assert all("no state_valid" in (c.reason or "") for c in unchecked.corners)
+    assert all(c.reason == "exact mode stops at every waypoint" for c in exact.corners)
+
+
+def test_blend_passes_every_gentle_corner_within_the_deviation_bound() -> None:
+    """A zig-zag of gentle corners: no interior stop, within blend_deviation, limits held at 1 kHz."""
+    gen = np.random.default_rng(3)
+    steps = np.array([0.6, 0.4, -0.3]) + 0.25 * gen.uniform(-1.0, 1.0, (8, 3))
+    path = np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])
+    opts = TrajectoryOptions(blend_deviation=0.05)
+    traj = time_parameterize(path, NAMES, VEL, opts, state_valid=_always_valid)
+    exact = time_parameterize(path, NAMES, VEL, replace(opts, mode="exact"))
+    acc, jerk = default_limits(VEL, opts, NAMES)
+    report = verify_trajectory(traj, velocity_limits=VEL, acceleration_limits=acc, jerk_limits=jerk,
+                               path_start=path[0], path_end=path[-1])
+    assert report.ok, report.first_failure
+    assert traj.n_stops == 0 and len(traj.corners) == len(path) - 2
+    times, pos, vel, _ = traj.sample_uniform(1000.0)
+    assert interior_rests(vel, np.asarray(VEL)) == 0
+    assert float(polyline_distance(pos, path).max()) <= opts.blend_deviation * (1 + 1e-6)
+    assert traj.duration < 0.9 * exact.duration
+
+
+def test_default_limits_come_from_the_velocity_limits() -> None:
+    """Without acceleration/jerk limits a Panda-like arm reaches its velocity limit on a long motion."""
+    names = [f"panda_joint{i}" for i in range(1, 8)]
+    vel = np.array([2.175] * 4 + [2.61] * 3)
+    path = np.zeros((2, 7))
+    path[1, 0] = 2.0
+    traj = time_parameterize(path, names, vel)
+    acc, jerk = default_limits(vel, TrajectoryOptions(), names)
+    assert np.allclose(acc, vel / DEFAULT_ACCEL_TIME_S) and np.allclose(jerk, acc / DEFAULT_JERK_TIME_S)
+    report = verify_trajectory(traj, velocity_limits=vel, acceleration_limits=acc, jerk_limits=jerk,
+                               path_start=path[0], path_end=path[-1])
+    assert report.ok, report.first_failure
+    assert report.max_velocity_ratio > 0.99
 
 
 def test_exact_segment_stays_straight_where_plain_phase_sync_bends() -> None:

@@ -22,8 +22,8 @@ from ahmp_ompl.cli import plan as cli_plan
 from ahmp_ompl.cli import run
 from ahmp_ompl.cli import trajectory as cli_trajectory
 from ahmp_ompl.errors import TrajectoryError
-from ahmp_ompl.ompl_planners import PlanResult
-from ahmp_ompl.space import load_problem
+from ahmp_ompl.ompl_planners import PlanResult, plan_with_ompl
+from ahmp_ompl.space import load_problem, seed_ompl
 from ahmp_ompl.trajectory import (
     TrajectoryOptions,
     concatenate_trajectories,
@@ -31,7 +31,7 @@ from ahmp_ompl.trajectory import (
     verify_trajectory,
 )
 from ahmp_ompl.trajectory.segments import _peak_speeds
-from polylines import polyline_distance
+from polylines import REST_FRACTION, interior_rests, polyline_distance
 from robot_names import UR5_JOINTS, UVMS_JOINTS
 
 #: Allowed position error (rad) of exported endpoints and of stops (sampled exactly).
@@ -112,7 +112,7 @@ def test_uvms_goal_sequence_stops_at_each_goal(tmp_path, tank_goals, uvms_robot,
     traj_file = tmp_path / "seq.json"
     args = ["--goal", _csv_arg(goals[0]), "--goal", _csv_arg(goals[1]), "--goal", _csv_arg(goals[2]),
             "--trajectory", str(traj_file), "--csv", str(tmp_path / "seq.csv"), "--plot", str(tmp_path / "seq.png"),
-            "--verify"]
+            "--verify", "--mode", "exact"]
     code, out = _run_json(args, tmp_path / "out.json")
     assert code == 0, capsys.readouterr()
     assert set(out) >= PLAN_KEYS and out["status"] == "exact_solution"
@@ -140,6 +140,28 @@ def test_uvms_goal_sequence_stops_at_each_goal(tmp_path, tank_goals, uvms_robot,
         assert np.abs(pos[k] - goal).max() < 1e-4
         assert np.abs(vel[k] / uvms_robot.velocity_limits).max() < 1e-2
     assert polyline_distance(pos, path).max() < ON_PATH_TOL  # exact mode stays on the planned path
+
+
+def test_uvms_default_trajectory_stops_only_at_the_goals(tmp_path, tank_goals, uvms_robot, capsys):
+    """Without --mode the trajectory passes every interior waypoint: at rest only at the goals, verified."""
+    g = tank_goals["goals"]
+    goals = [g[2], g[8], g[0]]
+    traj_file = tmp_path / "seq.json"
+    args = [*(x for q in goals for x in ("--goal", _csv_arg(q))), "--trajectory", str(traj_file), "--verify"]
+    code, out = _run_json(args, tmp_path / "out.json")
+    printed = capsys.readouterr().out
+    assert code == 0, printed
+    summary = out["trajectory"]
+    assert summary["mode"] == "blend" and summary["verified"] is True
+    assert summary["corners"] > 0 and summary["blended_corners"] == summary["corners"] and summary["stops"] == []
+    assert "corners blended, no stop between goals" in printed and "acceleration and jerk from URDF" in printed
+    doc = json.loads(traj_file.read_text())
+    times = np.array([p["time_from_start"]["sec"] + p["time_from_start"]["nanosec"] * 1e-9 for p in doc["points"]])
+    vel = np.array([p["velocities"] for p in doc["points"]])
+    goal_times = np.array(summary["stop_times_s"])
+    at_rest = np.all(np.abs(vel) <= REST_FRACTION * uvms_robot.velocity_limits, axis=1)
+    at_goal = np.min(np.abs(times[:, None] - goal_times[None, :]), axis=1) < 1e-6
+    assert at_rest[at_goal].all() and not at_rest[1:][~at_goal[1:]].any()  # t=0 is the start
 
 
 def test_uvms_position_goal_sequence(tmp_path, tank_goals, uvms_robot, capsys):
@@ -309,9 +331,11 @@ VEL = (1.0, 0.5)
 
 def test_concatenate_trajectories_rests_at_junctions():
     """Joined legs: durations add, waypoints once, rest exactly at the junction."""
-    a = time_parameterize([[0, 0], [1, 0.2], [1.5, 1.0]], NAMES, VEL, TrajectoryOptions(mode="blend"))
-    b = time_parameterize([[1.5, 1.0], [0.5, 0.5]], NAMES, VEL)
+    opts = TrajectoryOptions(max_acceleration=1.0, max_jerk=5.0)
+    a = time_parameterize([[0, 0], [1, 0.2], [1.5, 1.0]], NAMES, VEL, opts, state_valid=lambda q: True)
+    b = time_parameterize([[1.5, 1.0], [0.5, 0.5], [0.0, 0.6]], NAMES, VEL, opts, state_valid=lambda q: True)
     joined = concatenate_trajectories([a, b])
+    assert [c.waypoint for c in joined.corners] == [1, 3] and joined.n_stops == 0  # the junction is a goal
     assert joined.duration == pytest.approx(a.duration + b.duration)
     assert len(joined.segments) == len(a.segments) + len(b.segments)
     assert [s.index for s in joined.segments] == list(range(len(joined.segments)))
@@ -324,12 +348,12 @@ def test_concatenate_trajectories_rests_at_junctions():
         assert np.allclose(joined.sample(t)[0], ref, atol=1e-12)
     rep = verify_trajectory(
         joined, velocity_limits=VEL, acceleration_limits=1.0, jerk_limits=5.0, path_start=[0, 0],
-        path_end=[0.5, 0.5], stops=[(a.duration, [1.5, 1.0])],
+        path_end=[0.0, 0.6], stops=[(a.duration, [1.5, 1.0])],
     )
     assert rep.ok, rep.first_failure
     bad = verify_trajectory(
         joined, velocity_limits=VEL, acceleration_limits=1.0, jerk_limits=5.0, path_start=[0, 0],
-        path_end=[0.5, 0.5], stops=[(0.5 * a.duration, [1.5, 1.0])],
+        path_end=[0.0, 0.6], stops=[(0.5 * a.duration, [1.5, 1.0])],
     )
     assert not bad.ok and "stop 0" in (bad.first_failure or "")
 
@@ -367,3 +391,33 @@ def test_peak_speeds_bound_the_sampled_speeds():
         sampled = np.abs(np.array([traj.at_time(float(t))[1] for t in ts])).max(axis=0)
         assert np.all(sampled <= peaks + 1e-12) and np.all(peaks <= vmax)
         assert np.all(peaks - sampled < 1e-3)
+
+
+def test_demo_goal_legs_never_rest_between_goals_and_recheck_clean(tank_goals):
+    """RRTConnect legs to the demo's goals: no rest at an interior waypoint; limits, endpoints and the
+    other backend's collision check hold at 1 kHz."""
+    seed_ompl(0)
+    ctx = load_problem().context
+    robot = ctx.robot
+    other = cli_trajectory.other_backend_checker(ctx)
+    acc, jerk, _ = cli_trajectory.trajectory_limits(robot)
+    opts = TrajectoryOptions(max_acceleration=acc, max_jerk=jerk)
+    start, corners = tank_goals["home"], 0
+    for goal in (tank_goals["goals"][2], tank_goals["goals"][8]):  # the pipe and the block are in the way
+        res = plan_with_ompl(ctx, start, goal, planner="rrtconnect", time_limit=5.0)
+        assert res.solved and res.path is not None
+        traj = time_parameterize(res.path, robot.joint_names, robot.velocity_limits, opts,
+                                 position_limits=(robot.lower, robot.upper),
+                                 state_valid=lambda q: not ctx.checker.in_collision(q))
+        corners += len(traj.corners)
+        assert traj.n_stops == 0, [c.describe() for c in traj.corners if not c.blended]
+        _, _, vel, _ = traj.sample_uniform(1000.0)
+        assert interior_rests(vel, robot.velocity_limits) == 0
+        report = verify_trajectory(
+            traj, velocity_limits=robot.velocity_limits, acceleration_limits=acc, jerk_limits=jerk,
+            position_limits=(robot.lower, robot.upper), path_start=res.path[0], path_end=res.path[-1],
+            state_valid=lambda q: not other.in_collision(q), rate_hz=1000.0,
+        )
+        assert report.ok and report.n_colliding_samples == 0, report.first_failure
+        start = goal
+    assert corners >= 2  # the legs turn: there was something to blend

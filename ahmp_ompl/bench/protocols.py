@@ -76,7 +76,7 @@ from ..sim import (
     execute_path,
     path_min_clearance,
 )
-from ..trajectory import time_parameterize
+from ..trajectory import TrajectoryOptions, time_parameterize
 from .config import BenchConfig, pos_int
 from .planners import (
     TreePlanner,
@@ -126,6 +126,8 @@ DIST_PLANNERS = (DIST_BN, DIST_NOBN, DIST_PRM)
 DIST_TITLES = {DIST_BN: "AHMP with BN", DIST_NOBN: "AHMP without BN", DIST_PRM: "PRM (shortest)"}
 #: Table I's pairs: PRM's trajectory against AHMP's, RRT's and RRT's after shortcutting.
 TABLE1_PAIRS = ("prm_vs_ahmp", "prm_vs_rrt", "prm_vs_rrt_shortcut")
+#: Table I's trajectories: stop at every waypoint, with the limits its measured results used.
+TABLE_TRAJECTORY = TrajectoryOptions(mode="exact", max_acceleration=1.0, max_jerk=5.0)
 #: Clearance sampling step of the disturbance paths, in motion resolutions: 5 x 0.02 rad finds the
 #: minimum to well under the clearances that matter (cm) at a fifth of the cost of every step.
 CLEARANCE_STEP_RESOLUTIONS = 5
@@ -216,7 +218,7 @@ class Table1Test:
 def _trajectory_samples(problem: Problem, path: np.ndarray, points: int) -> np.ndarray:
     """Ruckig trajectory of ``path`` sampled at ``points`` instants of normalized time in [0, 1]."""
     robot = problem.ctx.robot
-    traj = time_parameterize(path, robot.joint_names, robot.velocity_limits,
+    traj = time_parameterize(path, robot.joint_names, robot.velocity_limits, TABLE_TRAJECTORY,
                              position_limits=(robot.lower, robot.upper))
     pos, _, _ = traj.sample_times(np.linspace(0.0, traj.duration, points))
     return np.asarray(pos, dtype=float)

@@ -26,7 +26,6 @@ import yaml
 from ompl import util as ou
 
 from ..errors import AHMPError, InputError, StoreError
-from ..joint_limits import robot_limits
 from ..ompl_planners import PlanResult
 from ..planner import AHMP, AHMPOptions
 from ..resources import data_dir, wholebody_robot
@@ -71,6 +70,7 @@ from .trajectory import (
     TrajectoryRequest,
     add_trajectory_args,
     request_from_args,
+    trajectory_limits,
     write_trajectory,
 )
 from .view import add_view_subcommand
@@ -364,10 +364,11 @@ def run_demo(
         if plot is None:
             DEMO_PLOT.parent.mkdir(parents=True, exist_ok=True)
         picture = str(DEMO_PLOT) if plot is None else plot
-        limits = robot_limits(ctx.robot, 1.0, 5.0)  # the vehicle's limits on the whole-body UVMS
-        extra: dict[str, Any] = {} if limits is None else {"max_acceleration": limits[0], "max_jerk": limits[1]}
-        request = TrajectoryRequest(TrajectoryOptions(mode="blend", control_rate_hz=DEMO_RATE_HZ, **extra),
-                                    trajectory=trajectory, plot=picture, verify=True, label="ahmp (blend)")
+        acc, jerk, source = trajectory_limits(ctx.robot)  # the vehicle's own limits on the whole-body UVMS
+        request = TrajectoryRequest(TrajectoryOptions(mode="blend", control_rate_hz=DEMO_RATE_HZ, max_acceleration=acc,
+                                                      max_jerk=jerk),
+                                    trajectory=trajectory, plot=picture, verify=True, label="ahmp (blend)",
+                                    limits_source=source)
         report["trajectory"] = write_trajectory(ctx, last_paths, request)
         ok = bool(report["trajectory"]["verified"])
         print(f"  picture: {picture} (positions, velocities, accelerations per joint, limits dashed, goals "

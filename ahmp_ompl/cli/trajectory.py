@@ -25,7 +25,7 @@ import numpy as np
 
 from ..collision import CollisionChecker
 from ..errors import InputError, LimitsError
-from ..joint_limits import robot_limits
+from ..joint_limits import joint_limits_file, read_joint_limits
 from ..robot import RobotModel
 from ..space import PlanningContext
 from ..trajectory import (
@@ -40,6 +40,7 @@ from ..trajectory import (
     verify_trajectory,
     write_rosbag,
 )
+from ..trajectory.options import DEFAULT_ACCEL_TIME_S, DEFAULT_JERK_TIME_S, MODES, default_limits
 from ..trajectory.ros import INSTALL_HINT
 from .common import (
     CSV_SUFFIXES,
@@ -52,6 +53,10 @@ from .common import (
     floats,
 )
 
+#: The trajectory mode without ``--mode``: pass through the waypoints where checked blends exist.
+DEFAULT_MODE = "blend"
+#: Refused corners whose reasons are printed (the summary JSON lists them all).
+PRINTED_REASONS = 3
 #: Rate (Hz) at which ``--verify`` samples the trajectory.
 VERIFY_RATE_HZ = 1000.0
 #: Rate (Hz) of the CSV file and of the plotted curves when ``--rate`` is not given.
@@ -81,6 +86,7 @@ class TrajectoryRequest:
         verify: verify at :data:`VERIFY_RATE_HZ` with the other collision backend.
         label: the legend of the plot.
         report_to_stderr: print the summary lines on stderr (stdout carries JSON).
+        limits_source: where the acceleration and jerk limits came from (printed).
     """
 
     options: TrajectoryOptions
@@ -93,6 +99,7 @@ class TrajectoryRequest:
     verify: bool = False
     label: str = "path"
     report_to_stderr: bool = False
+    limits_source: str = ""
 
     @property
     def stream(self) -> TextIO:
@@ -121,9 +128,11 @@ def add_trajectory_args(p: argparse.ArgumentParser) -> None:
     )
     t.add_argument(
         "--mode",
-        choices=("exact", "blend"),
-        help="exact: stop at every waypoint, stay on the path (default); blend: pass through "
-        "waypoints where the collision-checked result allows it",
+        choices=MODES,
+        help="blend (default): pass through the waypoints without stopping, each corner cut by a "
+        "jerk-limited blend at most 0.1 rad off the path and collision-checked (with the safety margins) at "
+        "1 kHz, stopping exactly where no blend passes the check (why: in the summary, and at -v); "
+        "exact: stop at every waypoint, stay on the path",
     )
     t.add_argument(
         "--rate", type=float, metavar="HZ",
@@ -139,8 +148,41 @@ def add_trajectory_args(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="verify at 1 kHz (limits, endpoints, stops, collisions with the other backend); exit 1 on failure",
     )
-    t.add_argument("--accel", metavar="A|A1,A2,..", help="acceleration limit(s), rad/s^2 or m/s^2 (default: <urdf stem>_joint_limits.yaml where it lists the joint, else 1)")
-    t.add_argument("--jerk", metavar="J|J1,J2,..", help="jerk limit(s), rad/s^3 or m/s^3 (default: the joint limits file, else 5)")
+    t.add_argument("--accel", metavar="A|A1,A2,..", help="acceleration limit(s), rad/s^2 or m/s^2 (default: "
+                   "<urdf stem>_joint_limits.yaml where it lists the joint, else the URDF velocity limit / "
+                   f"{DEFAULT_ACCEL_TIME_S:g} s)")
+    t.add_argument("--jerk", metavar="J|J1,J2,..", help="jerk limit(s), rad/s^3 or m/s^3 (default: the joint limits "
+                   f"file, else the acceleration limit / {DEFAULT_JERK_TIME_S:g} s)")
+
+
+def trajectory_limits(robot: RobotModel) -> tuple[tuple[float, ...], tuple[float, ...], str]:
+    """Per-planning-joint ``(max_acceleration, max_jerk, source)`` for the trajectory step.
+
+    A joint listed in ``<urdf stem>_joint_limits.yaml`` gets the file's limits; every other joint
+    reaches its URDF velocity limit from rest in :data:`DEFAULT_ACCEL_TIME_S` and its acceleration
+    limit in :data:`DEFAULT_JERK_TIME_S`. ``source`` says where the limits came from, for output.
+    """
+    vmax = [float(v) for v in robot.velocity_limits]
+    acc = [v / DEFAULT_ACCEL_TIME_S for v in vmax]
+    jerk = [a / DEFAULT_JERK_TIME_S for a in acc]
+    derived = (f"URDF velocity limits (velocity / {DEFAULT_ACCEL_TIME_S:g} s, acceleration / "
+               f"{DEFAULT_JERK_TIME_S:g} s)")
+    path = joint_limits_file(robot.urdf_path)
+    if path is None:
+        return tuple(acc), tuple(jerk), derived
+    table = read_joint_limits(path)
+    listed = 0
+    for i, name in enumerate(robot.joint_names):
+        entry = table.get(name, {})
+        listed += bool(entry)
+        if "max_acceleration" in entry:
+            acc[i] = entry["max_acceleration"]
+            if "max_jerk" not in entry:
+                jerk[i] = acc[i] / DEFAULT_JERK_TIME_S
+        if "max_jerk" in entry:
+            jerk[i] = entry["max_jerk"]
+    source = path.name if listed == len(vmax) else f"{path.name} ({listed} joints), else {derived}"
+    return tuple(acc), tuple(jerk), source
 
 
 def check_velocity_limits(robot: RobotModel) -> None:
@@ -190,18 +232,18 @@ def request_from_args(robot: RobotModel, args: argparse.Namespace) -> Trajectory
         raise InputError(f"--rosbag {args.rosbag} exists; a ROS 2 bag is written to a new directory "
                          "(remove it or choose another name)")
     check_velocity_limits(robot)
-    kwargs: dict[str, Any] = {"mode": args.mode or "exact"}
+    kwargs: dict[str, Any] = {"mode": args.mode or DEFAULT_MODE}
     if args.rate is not None:
         if not (math.isfinite(args.rate) and args.rate > 0):
             raise InputError(f"--rate must be a positive number of Hz, got {args.rate}")
         kwargs["control_rate_hz"] = args.rate
-    from_file = robot_limits(robot, TrajectoryOptions.max_acceleration, TrajectoryOptions.max_jerk)  # type: ignore[arg-type]
-    for n, (key, flag, text) in enumerate((("max_acceleration", "--accel", args.accel), ("max_jerk", "--jerk", args.jerk))):
+    acc, jerk, source = trajectory_limits(robot)
+    for key, flag, text, default in (("max_acceleration", "--accel", args.accel, acc),
+                                     ("max_jerk", "--jerk", args.jerk, jerk)):
         limit = _limit_values(robot, text, flag)
-        if limit is not None:
-            kwargs[key] = limit
-        elif from_file is not None:  # <urdf stem>_joint_limits.yaml (the whole-body UVMS's vehicle limits)
-            kwargs[key] = from_file[n]
+        kwargs[key] = default if limit is None else limit
+    if args.accel is not None or args.jerk is not None:
+        source = "--accel/--jerk" if args.accel is not None and args.jerk is not None else f"flags, else {source}"
     return TrajectoryRequest(
         options=TrajectoryOptions(**kwargs),
         trajectory=args.trajectory,
@@ -212,6 +254,7 @@ def request_from_args(robot: RobotModel, args: argparse.Namespace) -> Trajectory
         verify=bool(args.verify),
         label=f"{args.planner} ({kwargs['mode']})",
         report_to_stderr=args.json == STDOUT,
+        limits_source=source,
     )
 
 
@@ -241,7 +284,7 @@ def _markers(ctx: PlanningContext, legs: Sequence[np.ndarray], stop_times: Seque
     """The limits and goals drawn on the plot."""
     robot = ctx.robot
     units = ["m" if robot.joints[n].type == "prismatic" else "rad" for n in robot.joint_names]
-    acc = opts.max_acceleration
+    acc, _ = default_limits(robot.velocity_limits, opts, robot.joint_names)
     return PlotMarkers(
         position_limits=(robot.lower, robot.upper),
         velocity_limits=np.asarray(robot.velocity_limits, dtype=float) * opts.velocity_scale,
@@ -269,6 +312,15 @@ def _write_files(ctx: PlanningContext, traj: Trajectory, request: TrajectoryRequ
             raise InputError(f"cannot write ROS 2 bag {request.rosbag}: {exc.strerror or exc}") from exc
 
 
+def _corner_text(traj: Trajectory) -> str:
+    """"9/9 corners blended, no stop between goals" or "7/9 corners blended, 2 stops"."""
+    n, stops = len(traj.corners), traj.n_stops
+    if n == 0:
+        return "no corners"
+    return f"{n - stops}/{n} corners blended, " + ("no stop between goals" if stops == 0 else
+                                                    f"{stops} stop{'s' if stops > 1 else ''} between goals")
+
+
 def _verify(
     ctx: PlanningContext, traj: Trajectory, legs: Sequence[np.ndarray], stop_times: Sequence[float],
     opts: TrajectoryOptions,
@@ -276,11 +328,12 @@ def _verify(
     """The 1 kHz verification with the other backend; returns the report and its backend."""
     other = other_backend_checker(ctx)
     robot = ctx.robot
+    acc, jerk = default_limits(robot.velocity_limits, opts, robot.joint_names)
     report = verify_trajectory(
         traj,
         velocity_limits=robot.velocity_limits,
-        acceleration_limits=opts.max_acceleration,
-        jerk_limits=opts.max_jerk,
+        acceleration_limits=acc,
+        jerk_limits=jerk,
         position_limits=(robot.lower, robot.upper),
         path_start=legs[0][0],
         path_end=legs[-1][-1],
@@ -331,6 +384,10 @@ def write_trajectory(
         "mode": opts.mode, "rate_hz": request.rate_hz, "points": n_points, "duration_s": traj.duration,
         "compute_time_s": compute,
         "segments": len(traj.segments), "blended_segments": traj.mode_used.count("blend"),
+        "corners": len(traj.corners), "blended_corners": len(traj.corners) - traj.n_stops,
+        "stops": [{"waypoint": c.waypoint, "turn_deg": c.turn_deg, "reason": c.reason}
+                  for c in traj.corners if not c.blended],
+        "limits_source": request.limits_source,
         "stop_times_s": stop_times, "max_acceleration": opts.max_acceleration, "max_jerk": opts.max_jerk,
         "verified": None,
     }
@@ -338,11 +395,20 @@ def write_trajectory(
     points = f"{n_points} points at {request.rate_hz:g} Hz" if request.rate_hz else f"{n_points} waypoints"
     files = (("->", request.trajectory), ("bag", request.rosbag), ("csv", request.csv), ("plot", request.plot))
     print(
-        f"trajectory ({opts.mode}): {traj.duration:.3f} s through {len(legs)} goal(s), {len(traj.segments)} "
-        f"segments ({summary['blended_segments']} blended), {points}, computed in {compute * 1e3:.1f} ms"
+        f"trajectory ({opts.mode}): {traj.duration:.3f} s through {len(legs)} goal(s), "
+        f"{_corner_text(traj)}, {points}, computed in {compute * 1e3:.1f} ms"
         + "".join(f"; {label} {f}" for label, f in files if f),
         file=request.stream,
     )
+    if request.limits_source:
+        print(f"  limits: velocity from the URDF, acceleration and jerk from {request.limits_source}",
+              file=request.stream)
+    refused = [c for c in traj.corners if not c.blended and opts.mode == "blend"]
+    for c in refused[:PRINTED_REASONS]:
+        print(f"  stops at waypoint {c.waypoint} ({c.turn_deg:.0f} deg turn): {c.reason}", file=request.stream)
+    if len(refused) > PRINTED_REASONS:
+        print(f"  ... and {len(refused) - PRINTED_REASONS} more stops (all in the JSON summary's 'stops', "
+              "and at -v)", file=request.stream)
     if request.verify:
         report, backend = _verify(ctx, traj, legs, stop_times, opts)
         summary["verified"] = report.ok
@@ -359,6 +425,7 @@ def write_trajectory(
 
 
 __all__ = [
+    "DEFAULT_MODE",
     "TRAJECTORY_PATHS",
     "SAMPLE_RATE_HZ",
     "VERIFY_RATE_HZ",
@@ -367,5 +434,6 @@ __all__ = [
     "check_velocity_limits",
     "other_backend_checker",
     "request_from_args",
+    "trajectory_limits",
     "write_trajectory",
 ]

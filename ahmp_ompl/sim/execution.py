@@ -23,6 +23,10 @@ from .disturbance import DisturbanceSimulator, ExecutionOutcome, RobotUnderTest
 
 __all__ = ["GOAL_TOLERANCE_M", "ExecutionOptions", "execute_path", "path_min_clearance", "robot_under_test", "sample_path"]
 
+#: The trajectory of an executed path: stops at every waypoint (the simulator's collision test is
+#: its own, not the planning checker a blend needs) with the limits the measured results used.
+EXECUTION_TRAJECTORY = TrajectoryOptions(mode="exact", max_acceleration=1.0, max_jerk=5.0)
+
 #: Goal tolerance (m) on the tool position: an inspection or cleaning pose is reached when the
 #: tool ends within 0.25 m of the planned point, where the Alpha 5 (about 0.4 m of reach) can
 #: still close the rest with a local visual-servo correction; farther off the motion missed.
@@ -46,7 +50,7 @@ class ExecutionOptions:
     goal_tolerance: float = GOAL_TOLERANCE_M
     control_rate_hz: float = 50.0
     tool_link: str | None = None
-    trajectory: TrajectoryOptions = field(default_factory=TrajectoryOptions)
+    trajectory: TrajectoryOptions = field(default_factory=lambda: EXECUTION_TRAJECTORY)
 
     def __post_init__(self) -> None:
         for name in ("goal_tolerance", "control_rate_hz"):

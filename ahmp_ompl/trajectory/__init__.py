@@ -2,13 +2,14 @@
 
 The package's modules, bottom first: :mod:`.options` (options, named constants, limit checks),
 :mod:`.paths` (simplification, shortcuts), :mod:`.model` (:class:`Trajectory`), :mod:`.segments`
-(Ruckig wrapping), :mod:`.parameterize` (:func:`time_parameterize`, with the modes explained),
+(Ruckig wrapping), :mod:`.blends` (corner blends), :mod:`.parameterize` (:func:`time_parameterize`, with the modes explained),
 :mod:`.verify` (1 kHz check), :mod:`.plot` (figures people read) and :mod:`.ros`
 (``trajectory_msgs/msg/JointTrajectory`` as a dict, a JSON file and a ROS 2 bag).
 """
 
 from __future__ import annotations
 
+from .blends import CornerReport
 from .model import Trajectory, TrajectorySegment, concatenate_trajectories
 from .options import TrajectoryOptions
 from .parameterize import time_parameterize
@@ -28,6 +29,7 @@ from .verify import VerificationReport, verify_trajectory
 __all__ = [
     "JOINT_TRAJECTORY_TOPIC",
     "JOINT_TRAJECTORY_TYPE",
+    "CornerReport",
     "PlotMarkers",
     "Trajectory",
     "TrajectoryOptions",

@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike
 
 from ahmp_ompl.errors import OptionsError, TrajectoryError
 
+from .blends import CornerReport
 from .options import _JOIN_TOLERANCE, FloatArray, Mode
 
 #: Nanoseconds per second (``builtin_interfaces`` times are {sec, nanosec}).
@@ -83,6 +84,8 @@ class Trajectory:
         waypoints: FloatArray,
         segments: Sequence[TrajectorySegment],
         control_rate_hz: float = 100.0,
+        *,
+        corners: Sequence[CornerReport] = (),
     ) -> None:
         self._joint_names = tuple(joint_names)
         self._waypoints = np.array(waypoints, dtype=float)
@@ -91,6 +94,7 @@ class Trajectory:
         self._starts = np.array([s.start_time for s in self._segments], dtype=float)
         self._duration = self._segments[-1].end_time if self._segments else 0.0
         self._rate = float(control_rate_hz)
+        self._corners = tuple(corners)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -119,8 +123,22 @@ class Trajectory:
 
     @property
     def mode_used(self) -> tuple[Mode, ...]:
-        """Mode of each segment: ``"blend"`` or ``"exact"`` (rest-to-rest straight)."""
+        """Mode of each segment: ``"blend"`` (a corner blend, off the path by at most
+        ``blend_deviation``) or ``"exact"`` (straight, on the path)."""
         return tuple(s.mode for s in self._segments)
+
+    @property
+    def corners(self) -> tuple[CornerReport, ...]:
+        """One report per interior waypoint: blended (speed, radius, deviation) or why it stops.
+
+        The junctions of :func:`concatenate_trajectories` (the goals of a sequence) are not
+        corners: the trajectory stops there on purpose."""
+        return self._corners
+
+    @property
+    def n_stops(self) -> int:
+        """Interior waypoints at which the trajectory stops (not counting joined goals)."""
+        return sum(not c.blended for c in self._corners)
 
     @property
     def control_rate_hz(self) -> float:
@@ -274,7 +292,8 @@ class Trajectory:
     def __repr__(self) -> str:
         return (
             f"Trajectory(dof={self.dof}, duration={self._duration:.4g} s, "
-            f"segments={len(self._segments)}, modes={self.mode_used})"
+            f"segments={len(self._segments)}, corners blended "
+            f"{len(self._corners) - self.n_stops}/{len(self._corners)})"
         )
 
 
@@ -300,7 +319,9 @@ def concatenate_trajectories(trajs: Sequence[Trajectory], tol: float = _JOIN_TOL
     names = items[0].joint_names
     segments: list[TrajectorySegment] = []
     waypoints = [items[0].waypoints]
+    corners: list[CornerReport] = []
     offset = 0.0
+    n_wps = 0
     for n, tr in enumerate(items):
         if tr.joint_names != names:
             raise TrajectoryError(
@@ -315,6 +336,8 @@ def concatenate_trajectories(trajs: Sequence[Trajectory], tol: float = _JOIN_TOL
                     f"{n - 1} (joint {names[j]!r})"
                 )
             waypoints.append(tr.waypoints[1:])
+        corners.extend(c.shifted(n_wps) for c in tr.corners)
+        n_wps += len(tr.waypoints) - 1
         for seg in tr.segments:
             segments.append(
                 TrajectorySegment(
@@ -322,4 +345,4 @@ def concatenate_trajectories(trajs: Sequence[Trajectory], tol: float = _JOIN_TOL
                 )
             )
         offset += tr.duration
-    return Trajectory(names, np.vstack(waypoints), segments, items[0].control_rate_hz)
+    return Trajectory(names, np.vstack(waypoints), segments, items[0].control_rate_hz, corners=corners)

@@ -17,6 +17,8 @@ logger = logging.getLogger(__name__)
 
 FloatArray = NDArray[np.float64]
 Mode = Literal["exact", "blend"]
+#: The trajectory modes, for messages.
+MODES: tuple[Mode, ...] = ("exact", "blend")
 StateValid = Callable[[np.ndarray], bool]
 
 # --- Named constants -----------------------------------------------------------------------------
@@ -30,16 +32,15 @@ _LINE_TOLERANCE = 1e-9
 _LINE_CHECK_SAMPLES = 9
 #: Waypoints may exceed the position limits by this much (rad) to absorb rounding in planners.
 _POSITION_TOLERANCE = 1e-9
-#: Corners sharper than this angle (deg) between incoming and outgoing direction get zero
-#: pass-through velocity in blend mode: the blended curve would cut the corner too deeply.
-_SHARP_CORNER_DEG = 60.0
-#: A joint's pass-through velocity must be reachable from rest within this fraction of its
-#: displacement in each adjacent segment, so the two halves of a segment never overshoot.
-_BLEND_REACH_FRACTION = 0.5
+#: Default acceleration limit when none is given: each joint reaches its velocity limit from rest
+#: in this time (s). The Panda then gets 4.35 rad/s² (MoveIt's panda config: 1.9-5), the Alpha 5
+#: arm 1.05 rad/s² (its MoveIt config: 2.0).
+DEFAULT_ACCEL_TIME_S = 0.5
+#: Default jerk limit when none is given: each joint reaches its acceleration limit from zero in
+#: this time (s) (the former defaults 1 rad/s² and 5 rad/s³ had the same ratio).
+DEFAULT_JERK_TIME_S = 0.2
 #: A blend segment counts as slower than exact if longer by more than this relative margin.
 _DURATION_RTOL = 1e-12
-#: Above this pass-through velocity fraction the design notes report overshoot; we warn.
-_BLEND_FRACTION_WARN = 0.5
 #: Sampling intervals shorter than this (s) are skipped when differentiating acceleration (the
 #: interval up to the exact final time can be arbitrarily short and amplify rounding).
 _MIN_JERK_DT = 1e-6
@@ -81,37 +82,45 @@ class TrajectoryOptions:
     """Options of :func:`time_parameterize` (units: rad, s).
 
     Attributes:
-        mode: ``"exact"`` stops at every corner and stays on the path; ``"blend"`` passes through
-            interior waypoints with nonzero velocity where the checked result allows it.
+        mode: ``"blend"`` (default) passes through interior waypoints without stopping where a
+            checked corner blend within ``blend_deviation`` of the path exists, and stops
+            exactly where none does (see :mod:`ahmp_ompl.trajectory.blends`); ``"exact"`` stops
+            at every waypoint and stays on the path.
         max_acceleration: rad/s², one value for all joints or one per joint; finite, > 0.
-        max_jerk: rad/s³, one value for all joints or one per joint; finite, > 0.
+            ``None``: each joint's velocity limit / :data:`DEFAULT_ACCEL_TIME_S`.
+        max_jerk: rad/s³, one value for all joints or one per joint; finite, > 0. ``None``: each
+            joint's acceleration limit / :data:`DEFAULT_JERK_TIME_S`.
         velocity_scale: factor on the velocity limits, 0 < s ≤ 1.
-        blend_velocity_fraction: fraction of the (scaled) velocity limit used as the largest
-            pass-through velocity, 0 ≤ f ≤ 1 (0 makes blend equal exact; above 0.5 overshoots).
+        blend_velocity_fraction: largest speed of a joint through a corner as a fraction of its
+            (scaled) velocity limit, 0 ≤ f ≤ 1 (0 makes blend equal exact).
+        blend_deviation: rad, > 0; largest joint-space distance of a corner blend from the path.
         collinear_tolerance: rad, ≥ 0; interior waypoints closer than this to the chord of their
             neighbours are dropped.
         check_resolution: rad, > 0; largest joint-space (Euclidean) step between the samples of a
-            blended segment that are checked with ``state_valid``.
+            blend that are checked with ``state_valid``.
+        check_rate_hz: Hz, > 0; blends are also checked at least this often in time.
         control_rate_hz: Hz, > 0; default rate of :meth:`Trajectory.sample_uniform` and the CSV
             export (the JointTrajectory JSON and bag hold the waypoints unless given a rate).
     """
 
-    mode: Mode = "exact"
-    max_acceleration: float | tuple[float, ...] = 1.0
-    max_jerk: float | tuple[float, ...] = 5.0
+    mode: Mode = "blend"
+    max_acceleration: float | tuple[float, ...] | None = None
+    max_jerk: float | tuple[float, ...] | None = None
     velocity_scale: float = 1.0
-    blend_velocity_fraction: float = 0.4
+    blend_velocity_fraction: float = 1.0
+    blend_deviation: float = 0.1
     collinear_tolerance: float = 1e-6
     check_resolution: float = 0.01
+    check_rate_hz: float = 1000.0
     control_rate_hz: float = 100.0
 
     def __post_init__(self) -> None:
-        if self.mode not in ("exact", "blend"):
-            raise OptionsError(f"mode is {self.mode!r}; allowed: 'exact', 'blend'")
-        object.__setattr__(
-            self, "max_acceleration", _check_limit_option("max_acceleration", self.max_acceleration)
-        )
-        object.__setattr__(self, "max_jerk", _check_limit_option("max_jerk", self.max_jerk))
+        if self.mode not in MODES:
+            raise OptionsError(f"mode is {self.mode!r}; allowed: {', '.join(map(repr, MODES))}")
+        for name in ("max_acceleration", "max_jerk"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _check_limit_option(name, value))
         s = _check_number("velocity_scale", self.velocity_scale)
         if not 0.0 < s <= 1.0:
             raise OptionsError(f"velocity_scale is {s}; allowed range 0 < velocity_scale <= 1")
@@ -120,12 +129,10 @@ class TrajectoryOptions:
             raise OptionsError(
                 f"blend_velocity_fraction is {f}; allowed range 0 <= blend_velocity_fraction <= 1"
             )
-        if f > _BLEND_FRACTION_WARN:
-            logger.warning(
-                "blend_velocity_fraction %.3g > %.1f: blended segments tend to overshoot",
-                f,
-                _BLEND_FRACTION_WARN,
-            )
+        for name in ("blend_deviation", "check_rate_hz"):
+            x = _check_number(name, getattr(self, name))
+            if not (math.isfinite(x) and x > 0.0):
+                raise OptionsError(f"{name} is {x}; must be finite and > 0")
         tol = _check_number("collinear_tolerance", self.collinear_tolerance)
         if not (math.isfinite(tol) and tol >= 0.0):
             raise OptionsError(f"collinear_tolerance is {tol}; must be finite and >= 0")
@@ -135,6 +142,30 @@ class TrajectoryOptions:
         rate = _check_number("control_rate_hz", self.control_rate_hz)
         if not (math.isfinite(rate) and rate > 0.0):
             raise OptionsError(f"control_rate_hz is {rate}; must be finite and > 0")
+
+
+def default_limits(
+    velocity_limits: ArrayLike | Mapping[str, float],
+    options: TrajectoryOptions,
+    joint_names: Sequence[str],
+) -> tuple[FloatArray, FloatArray]:
+    """Per-joint (acceleration, jerk) limits of ``options``, filling ``None`` from the velocity
+    limits (:data:`DEFAULT_ACCEL_TIME_S`, :data:`DEFAULT_JERK_TIME_S`).
+
+    Raises:
+        LimitsError: a limit is missing, not positive or of the wrong length.
+    """
+    names = list(joint_names)
+    vmax = _validate_limits("velocity", velocity_limits, names, allow_scalar=False)
+    if options.max_acceleration is None:
+        amax = vmax / DEFAULT_ACCEL_TIME_S
+    else:
+        amax = _validate_limits("acceleration", options.max_acceleration, names, allow_scalar=True)
+    if options.max_jerk is None:
+        jmax = amax / DEFAULT_JERK_TIME_S
+    else:
+        jmax = _validate_limits("jerk", options.max_jerk, names, allow_scalar=True)
+    return amax, jmax
 
 
 # --- Validation helpers --------------------------------------------------------------------------

@@ -25,20 +25,16 @@ Modes
     minimum-time profile up to a scale, phase synchronization always succeeds, the segment is
     straight, and it is the time-optimal straight motion. The straightness is verified after each
     solve (a deviation raises :class:`TrajectoryError`).
-``blend``
-    Interior waypoints get a pass-through velocity along the bisector of the adjacent segment
-    directions, bounded by ``blend_velocity_fraction`` times the velocity limit (above about half
-    the limit the segments overshoot), by what each joint can reach within half of each adjacent
-    segment, and set to zero at sharp corners and for joints that reverse. Segments with a moving
-    end are solved with ``Synchronization.Time`` and leave the polyline, so each is sampled at
-    ``check_resolution`` (joint-space step) against ``state_valid`` and the position limits. A
-    segment that fails, that Ruckig cannot solve, or that is slower than its exact counterpart
-    makes the corners around it stop (zero velocity) and the neighbourhood is solved again, until
-    every segment passes. Exact segments are not re-checked: they lie on the planner's path.
-    Hence blend is never slower than exact and never leaves the checked free space (up to the
-    sampling resolution, like any discrete collision check). The checks along a blended segment
-    are spaced by the segment's exact per-joint peak speeds (from Ruckig's profiles), not by the
-    limits, which keeps their number near the segment's joint-space length / resolution.
+``blend`` (the default)
+    Interior waypoints are passed without stopping: each corner gets a jerk-limited blend that
+    starts and ends on the adjacent segments and stays within ``blend_deviation`` (rad) of the
+    path, and the straight parts between the blends are 1-D along their line, as in ``exact``.
+    Every blend is checked against ``state_valid`` (the planning checker, with its safety
+    margins) at ``check_resolution`` steps and at ``check_rate_hz`` at least, and against the
+    position limits; a corner whose blend fails even slower and tighter stops exactly, and
+    :attr:`Trajectory.corners` says why (also logged at INFO, ``-v``). Without ``state_valid``
+    every corner stops. The details are in :mod:`ahmp_ompl.trajectory.blends`. The result is
+    never slower than ``exact`` (if it were, the exact trajectory is returned).
 
 Goal sequences
 --------------
@@ -50,20 +46,20 @@ at rest); :func:`verify_trajectory` checks the intermediate stops with ``stops``
 from __future__ import annotations
 
 import logging
+import math
 import time
 from collections.abc import Mapping, Sequence
 
 import numpy as np
-import ruckig
 from numpy.typing import ArrayLike
 
-from ahmp_ompl.errors import ConfigurationError, TrajectoryError
+from ahmp_ompl.errors import ConfigurationError
 
+from .blends import CornerReport, blend_corners
 from .model import Trajectory, TrajectorySegment
 from .options import (
     _DURATION_RTOL,
     _POSITION_TOLERANCE,
-    FloatArray,
     Mode,
     StateValid,
     TrajectoryOptions,
@@ -71,19 +67,14 @@ from .options import (
     _validate_limits,
     _validate_path,
     _validate_position_limits,
+    default_limits,
 )
 from .paths import simplify_path
-from .segments import _blend_failure, _blend_segment, _blend_velocities, _exact_segment
+from .segments import _exact_segment
 
 logger = logging.getLogger(__name__)
 
 # --- Public entry point --------------------------------------------------------------------------
-def _per_joint_option(
-    kind: str, value: float | tuple[float, ...], names: Sequence[str]
-) -> FloatArray:
-    return _validate_limits(kind, value, names, allow_scalar=True)
-
-
 def time_parameterize(
     path: ArrayLike,
     joint_names: Sequence[str],
@@ -121,8 +112,7 @@ def time_parameterize(
     opts = TrajectoryOptions() if options is None else options
     names = _joint_list(joint_names)
     vmax = _validate_limits("velocity", velocity_limits, names, allow_scalar=False)
-    amax = _per_joint_option("acceleration", opts.max_acceleration, names)
-    jmax = _per_joint_option("jerk", opts.max_jerk, names)
+    amax, jmax = default_limits(vmax, opts, names)
     plimits = _validate_position_limits(position_limits, names)
     vmax = vmax * opts.velocity_scale
 
@@ -149,79 +139,40 @@ def time_parameterize(
 
     modes: list[Mode] = ["exact"] * len(exact)
     trajs = list(exact)
+    corners: list[CornerReport] = []
     if opts.mode == "blend" and len(exact) > 1:
-        trajs, modes = _blend(wps, exact, vmax, amax, jmax, opts, plimits, state_valid, names)
+        trajs, modes, corners = blend_corners(wps, vmax, amax, jmax, opts, plimits, state_valid, names)
+        blended = float(sum(t.duration for t in trajs))
+        stopped = float(sum(t.duration for t in exact))
+        if blended > stopped * (1.0 + _DURATION_RTOL):
+            why = f"the blended trajectory ({blended:.4g} s) is slower than stopping at every corner ({stopped:.4g} s)"
+            logger.info("%s; using exact", why)
+            trajs, modes = list(exact), ["exact"] * len(exact)
+            corners = [CornerReport(c.waypoint, False, 0.0, 0.0, 0.0, c.turn_deg, why) for c in corners]
+    elif len(exact) > 1:
+        corners = [_stop_report(wps, k, "exact mode stops at every waypoint") for k in range(1, len(wps) - 1)]
 
     segments = []
     t0 = 0.0
     for k, (tr, mode) in enumerate(zip(trajs, modes, strict=True)):
         segments.append(TrajectorySegment(k, t0, tr, mode))
         t0 += float(tr.duration)
-    result = Trajectory(names, wps, segments, opts.control_rate_hz)
+    result = Trajectory(names, wps, segments, opts.control_rate_hz, corners=corners)
     logger.debug(
-        "time_parameterize: %d waypoints -> %d segments (%s), %.4g s trajectory in %.3g ms",
+        "time_parameterize: %d waypoints -> %d segments (%s, %d/%d corners blended), %.4g s trajectory in %.3g ms",
         len(raw),
         len(segments),
         opts.mode,
+        sum(c.blended for c in corners),
+        len(corners),
         result.duration,
         1e3 * (time.perf_counter() - t_start),
     )
     return result
 
 
-def _blend(
-    wps: FloatArray,
-    exact: Sequence[ruckig.Trajectory],
-    vmax: FloatArray,
-    amax: FloatArray,
-    jmax: FloatArray,
-    opts: TrajectoryOptions,
-    plimits: tuple[FloatArray, FloatArray] | None,
-    state_valid: StateValid | None,
-    names: Sequence[str],
-) -> tuple[list[ruckig.Trajectory], list[Mode]]:
-    """Blend mode: pass-through velocities, checked, with local fallback to exact stops."""
-    n_seg = len(exact)
-    vel = _blend_velocities(wps, vmax, amax, jmax, opts.blend_velocity_fraction)
-    trajs: list[ruckig.Trajectory | None] = [None] * n_seg
-    modes: list[Mode] = ["exact"] * n_seg
-    dirty = set(range(n_seg))
-    rounds = 0
-    while dirty:
-        rounds += 1
-        failed: list[int] = []
-        for k in sorted(dirty):
-            v0, v1 = vel[k], vel[k + 1]
-            if not (v0.any() or v1.any()):
-                trajs[k], modes[k] = exact[k], "exact"
-                continue
-            try:
-                tr = _blend_segment(k, wps[k], wps[k + 1], v0, v1, vmax, amax, jmax, names)
-            except TrajectoryError as exc:
-                logger.info("blend segment %d: %s; stopping at its corners", k, exc)
-                failed.append(k)
-                continue
-            reason = None
-            if tr.duration > exact[k].duration * (1.0 + _DURATION_RTOL):
-                reason = f"slower than exact ({tr.duration:.4g} s > {exact[k].duration:.4g} s)"
-            else:
-                reason = _blend_failure(tr, vmax, opts, plimits, state_valid, names)
-            if reason is not None:
-                logger.debug("blend segment %d rejected: %s; stopping at its corners", k, reason)
-                failed.append(k)
-            else:
-                trajs[k], modes[k] = tr, "blend"
-        dirty = set()
-        for k in failed:
-            for w in (k, k + 1):
-                if vel[w].any():
-                    vel[w] = 0.0
-                    dirty.update(j for j in (w - 1, w) if 0 <= j < n_seg)
-            dirty.add(k)  # now rest-to-rest → exact
-    logger.debug(
-        "blend converged in %d rounds; %d/%d segments blended", rounds, modes.count("blend"), n_seg
-    )
-    solved = [t for t in trajs if t is not None]
-    if len(solved) != n_seg:  # every segment is either accepted or replaced by its exact twin
-        raise TrajectoryError("internal error: blend left a segment unsolved")
-    return solved, modes
+def _stop_report(wps: np.ndarray, k: int, reason: str) -> CornerReport:
+    """The report of corner ``k`` that stops."""
+    u_in, u_out = wps[k] - wps[k - 1], wps[k + 1] - wps[k]
+    cos = float(u_in @ u_out) / float(np.linalg.norm(u_in) * np.linalg.norm(u_out))
+    return CornerReport(k, False, 0.0, 0.0, 0.0, math.degrees(math.acos(max(-1.0, min(1.0, cos)))), reason)

@@ -1,5 +1,5 @@
-"""Ruckig wrapping: one straight rest-to-rest segment, one blended segment, pass-through velocities
-and the checks of a blended segment."""
+"""Ruckig wrapping: one straight segment (rest-to-rest or with speeds along it), peak speeds and
+the check times of a curved segment."""
 
 from __future__ import annotations
 
@@ -14,16 +14,11 @@ import ruckig
 from ahmp_ompl.errors import TrajectoryError
 
 from .options import (
-    _BLEND_REACH_FRACTION,
     _LINE_CHECK_SAMPLES,
     _LINE_TOLERANCE,
     _PEAK_SPEED_MARGIN,
-    _POSITION_TOLERANCE,
-    _SHARP_CORNER_DEG,
     _STATIC_JOINT_FRACTION,
     FloatArray,
-    StateValid,
-    TrajectoryOptions,
 )
 
 # --- Ruckig wrapping -----------------------------------------------------------------------------
@@ -40,6 +35,7 @@ class _SegmentProblem:
     amax: FloatArray
     jmax: FloatArray
     synchronization: ruckig.Synchronization
+    minimum_duration: float | None = None
 
 
 def _make_input(
@@ -57,6 +53,8 @@ def _make_input(
     inp.max_acceleration = problem.amax[sel].tolist()
     inp.max_jerk = problem.jmax[sel].tolist()
     inp.synchronization = problem.synchronization
+    if problem.minimum_duration is not None:
+        inp.minimum_duration = problem.minimum_duration
     return inp
 
 
@@ -112,40 +110,44 @@ def _exact_segment(
     amax: FloatArray,
     jmax: FloatArray,
     joint_names: Sequence[str],
+    speeds: tuple[float, float] = (0.0, 0.0),
 ) -> ruckig.Trajectory:
-    """Rest-to-rest straight segment with limits proportional to the direction (see module doc)."""
-    d = np.abs(q1 - q0)
+    """Straight segment with limits proportional to the direction (see module doc).
+
+    ``speeds`` are the path speeds (rad/s, joint-space Euclidean, along the segment's direction)
+    at its start and end: (0, 0) is rest-to-rest. With a moving end the velocities stay parallel to
+    the segment, so the problem is still 1-D and the segment straight; a profile that would run
+    past an end (it cannot change speed within the segment) raises :class:`TrajectoryError`.
+    """
+    delta = q1 - q0
+    d = np.abs(delta)
     moving = d > _STATIC_JOINT_FRACTION * float(d.max())
     scaled = []
     for lim in (vmax, amax, jmax):
         s_lim = float(np.min(lim[moving] / d[moving]))
         scaled.append(np.where(moving, np.minimum(s_lim * d, lim), lim))
-    zero = np.zeros_like(q0)
+    length = float(np.linalg.norm(delta))
+    v0 = delta * (speeds[0] / length) if speeds[0] > 0.0 else np.zeros_like(q0)
+    v1 = delta * (speeds[1] / length) if speeds[1] > 0.0 else np.zeros_like(q0)
     v_s, a_s, j_s = scaled
-    problem = _SegmentProblem(q0, q1, zero, zero, v_s, a_s, j_s, ruckig.Synchronization.Phase)
+    problem = _SegmentProblem(q0, q1, v0, v1, v_s, a_s, j_s, ruckig.Synchronization.Phase)
     traj = _solve(problem, index, joint_names)
+    scale = max(1.0, length)
+    if speeds != (0.0, 0.0):
+        lo, hi = np.minimum(q0, q1), np.maximum(q0, q1)
+        for i, ext in enumerate(traj.position_extrema):
+            if ext.min < lo[i] - _LINE_TOLERANCE * scale or ext.max > hi[i] + _LINE_TOLERANCE * scale:
+                raise TrajectoryError(
+                    f"segment {index} runs past its end in joint {joint_names[i]!r} (the speeds "
+                    f"{speeds[0]:.3g} -> {speeds[1]:.3g} rad/s cannot be reached within it)"
+                )
     dev = _line_deviation(traj, q0, q1)
-    if dev > _LINE_TOLERANCE * max(1.0, float(np.linalg.norm(q1 - q0))):
+    if dev > _LINE_TOLERANCE * scale:
         raise TrajectoryError(
             f"segment {index} deviates {dev:.3g} rad from its straight line despite proportional "
             "limits (phase synchronization failed)"
         )
     return traj
-
-
-def _blend_segment(
-    index: int,
-    q0: FloatArray,
-    q1: FloatArray,
-    v0: FloatArray,
-    v1: FloatArray,
-    vmax: FloatArray,
-    amax: FloatArray,
-    jmax: FloatArray,
-    joint_names: Sequence[str],
-) -> ruckig.Trajectory:
-    problem = _SegmentProblem(q0, q1, v0, v1, vmax, amax, jmax, ruckig.Synchronization.Time)
-    return _solve(problem, index, joint_names)
 
 
 def _reachable_velocity(dist: FloatArray, amax: FloatArray, jmax: FloatArray) -> FloatArray:
@@ -159,40 +161,6 @@ def _reachable_velocity(dist: FloatArray, amax: FloatArray, jmax: FloatArray) ->
     b = knee
     v_long = 0.5 * (-b + np.sqrt(b * b + 8.0 * amax * dist))
     return np.where(v_short <= knee, v_short, v_long)
-
-
-def _blend_velocities(
-    wps: FloatArray, vmax: FloatArray, amax: FloatArray, jmax: FloatArray, fraction: float
-) -> FloatArray:
-    """Pass-through velocities (M, dof) at the waypoints; zero at the endpoints."""
-    m, dof = wps.shape
-    vel = np.zeros((m, dof))
-    if fraction <= 0.0:
-        return vel
-    cos_sharp = math.cos(math.radians(_SHARP_CORNER_DEG))
-    for k in range(1, m - 1):
-        d_in, d_out = wps[k] - wps[k - 1], wps[k + 1] - wps[k]
-        n_in, n_out = float(np.linalg.norm(d_in)), float(np.linalg.norm(d_out))
-        if n_in == 0.0 or n_out == 0.0:
-            continue
-        u_in, u_out = d_in / n_in, d_out / n_out
-        cos_corner = float(u_in @ u_out)
-        if cos_corner < cos_sharp:
-            continue
-        u = u_in + u_out
-        u /= float(np.linalg.norm(u))
-        u[np.sign(d_in) * np.sign(d_out) <= 0.0] = 0.0  # reversing or static joints stop
-        reach = np.minimum(
-            _reachable_velocity(_BLEND_REACH_FRACTION * np.abs(d_in), amax, jmax),
-            _reachable_velocity(_BLEND_REACH_FRACTION * np.abs(d_out), amax, jmax),
-        )
-        cap = np.minimum(fraction * vmax, reach)
-        active = np.abs(u) > 0.0
-        if not active.any():
-            continue
-        speed = float(np.min(cap[active] / np.abs(u[active]))) * cos_corner
-        vel[k] = speed * u
-    return vel
 
 
 def _peak_speeds(traj: ruckig.Trajectory, vmax: FloatArray) -> FloatArray:
@@ -233,26 +201,3 @@ def _segment_check_times(duration: float, speeds: FloatArray, resolution: float)
     dt = resolution / norm
     n = max(2, math.ceil(duration / dt))
     return np.linspace(0.0, duration, n + 1)[1:-1]
-
-
-def _blend_failure(
-    traj: ruckig.Trajectory,
-    vmax: FloatArray,
-    options: TrajectoryOptions,
-    position_limits: tuple[FloatArray, FloatArray] | None,
-    state_valid: StateValid | None,
-    joint_names: Sequence[str],
-) -> str | None:
-    """Why a blended segment is unacceptable, or None."""
-    if position_limits is not None:
-        lower, upper = position_limits
-        for i, ext in enumerate(traj.position_extrema):
-            if ext.min < lower[i] - _POSITION_TOLERANCE or ext.max > upper[i] + _POSITION_TOLERANCE:
-                return f"joint {joint_names[i]!r} leaves its position limits"
-    if state_valid is not None:
-        speeds = _peak_speeds(traj, vmax)
-        for t in _segment_check_times(traj.duration, speeds, options.check_resolution):
-            q = np.array(traj.at_time(float(t))[0])
-            if not state_valid(q):
-                return f"invalid state at t={t:.4g} s"
-    return None
