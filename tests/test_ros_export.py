@@ -40,7 +40,7 @@ def _dense(traj):
 def test_waypoints_reproduce_the_trajectory_under_quintic_interpolation(mode):
     """Waypoints (segment ends + Ruckig phase boundaries): a quintic spline through them is the
     trajectory; segment ends alone would leave it on blended segments."""
-    traj = time_parameterize(SMOOTH, NAMES, VEL, TrajectoryOptions(mode=mode))
+    traj = time_parameterize(SMOOTH, NAMES, VEL, TrajectoryOptions(mode=mode), state_valid=lambda q: True)
     if mode == "blend":
         assert "blend" in traj.mode_used
     doc = traj.to_joint_trajectory_dict()
@@ -70,7 +70,7 @@ def test_bag_round_trip_through_the_rosbags_reader(tmp_path):
     pytest.importorskip("rosbags")
     from rosbags.rosbag2 import Reader
 
-    traj = time_parameterize(SMOOTH, NAMES, VEL, TrajectoryOptions(mode="blend"))
+    traj = time_parameterize(SMOOTH, NAMES, VEL, TrajectoryOptions(mode="blend"), state_valid=lambda q: True)
     doc = traj.to_joint_trajectory_dict(frame_id="base_link")
     bag = write_rosbag(tmp_path / "bag", doc, timestamp_ns=123)
     with Reader(bag) as reader:
