@@ -21,9 +21,19 @@ from ahmp_ompl.planner import AHMP, AHMPOptions
 from ahmp_ompl.robot import RobotModel
 from ahmp_ompl.scene import Pose, Scene
 from ahmp_ompl.viewer import Lines, Points, RobotPoser, Solid, build_scene_graph, read_store
-from ahmp_ompl.viewer.layers import ee_positions, read_trajectory
+from ahmp_ompl.viewer.layers import (
+    DEFAULT_EDGE_CAP,
+    GOAL_COLOR,
+    HIGHWAY_THICKNESS_M,
+    START_COLOR,
+    TRAJECTORY_COLOR,
+    TRAJECTORY_THICKNESS_M,
+    ee_positions,
+    read_trajectory,
+)
 from ahmp_ompl.viewer.nodes import STRUCTURE_OPACITY
-from ahmp_ompl.viewer.screenshot import find_browser, is_blank
+from ahmp_ompl.viewer.screenshot import draw_legend, find_browser, is_blank
+from ahmp_ompl.viewer.server import legend_html
 
 #: Evidence of strong current, under which the highways' uncertainty is checked.
 STRONG_CURRENT = Observation(current_speed=0.6, visibility=0.4, station_keeping_error=0.1)
@@ -43,12 +53,17 @@ def small_store(tmp_path_factory: pytest.TempPathFactory, uvms_context: Any, tan
     return {"path": path, "uncertainty": unc, "highway_nodes": n_nodes}
 
 
-def _trajectory_file(path: Path, names: list[str], qs: np.ndarray, ros_time: bool) -> Path:
+def _trajectory_file(path: Path, names: list[str], qs: np.ndarray, ros_time: bool,
+                     rests: tuple[int, ...] | None = None) -> Path:
+    """A JointTrajectory JSON through ``qs`` every 0.5 s; with ``rests``, velocities that are zero
+    at those points only."""
     points = []
     for i, q in enumerate(qs):
         t = 0.5 * i
         stamp: Any = {"sec": int(t), "nanosec": int(round((t - int(t)) * 1e9))} if ros_time else t
         points.append({"positions": [float(v) for v in q], "time_from_start": stamp})
+        if rests is not None:
+            points[-1]["velocities"] = [0.0 if i in rests else 0.1] * len(q)
     path.write_text(json.dumps({"joint_names": names, "points": points}))
     return path
 
@@ -162,7 +177,48 @@ def test_store_gives_roadmap_edges_and_highways(small_store: dict[str, Any], uvm
     nodes = g.nodes["/highways/nodes"]
     assert isinstance(nodes, Points) and len(nodes.points) == small_store["highway_nodes"]
     full = build_scene_graph(uvms_robot, tank_scene, uvms_home, store=content)
-    assert full.info["roadmap_edges_drawn"] == min(len(content.edges), 2000)
+    assert full.info["roadmap_edges_drawn"] == min(len(content.edges), DEFAULT_EDGE_CAP)
+
+
+def test_default_view_is_readable(tmp_path: Path, small_store: dict[str, Any], uvms_robot: RobotModel,
+                                  tank_scene: Scene, tank_goals: dict[str, Any]) -> None:
+    """With a trajectory the view keeps the roadmap edges nearest to the motion (a few hundred at most),
+    marks the start and every goal, draws the motion in one colour above the highways, and has a legend."""
+    g0 = tank_goals["goals"]
+    qs = np.array([tank_goals["home"], 0.5 * (tank_goals["home"] + g0[0]), g0[0], 0.5 * (g0[0] + g0[1]), g0[1]])
+    traj = _trajectory_file(tmp_path / "t.json", list(uvms_robot.joint_names), qs, True, rests=(0, 2, 4))
+    content = read_store(small_store["path"], uvms_robot)
+    g = build_scene_graph(uvms_robot, tank_scene, qs[0], store=content, trajectory=traj)
+    edges = g.nodes["/roadmap/edges"]
+    assert isinstance(edges, Lines) and len(edges.segments) == DEFAULT_EDGE_CAP < len(content.edges)
+    assert g.info["roadmap_edges_selection"] == "nearest to the trajectory"
+    path = ee_positions(uvms_robot, qs, np.eye(4), "tcp")
+    every = ee_positions(uvms_robot, content.vertices, np.eye(4), "tcp")[content.edges].mean(axis=1)
+
+    def near(mid: np.ndarray) -> np.ndarray:
+        return np.min(np.linalg.norm(mid[:, None] - path[None], axis=2), axis=1)
+
+    assert near(edges.segments.mean(axis=1)).max() <= np.sort(near(every))[DEFAULT_EDGE_CAP - 1] + 1e-9
+    start, goals = g.nodes["/markers/start"], [g.nodes[f"/markers/goal_{k}"] for k in (1, 2)]
+    assert isinstance(start, Solid) and start.color == START_COLOR and "/markers/goal_3" not in g.nodes
+    np.testing.assert_allclose(start.pose[:3, 3], path[0])
+    for node, i in zip(goals, (2, 4), strict=True):  # where the trajectory rests after its start
+        assert isinstance(node, Solid) and node.color == GOAL_COLOR
+        np.testing.assert_allclose(node.pose[:3, 3], path[i])
+    motion = g.nodes["/trajectory/ee_path"]
+    assert isinstance(motion, Lines) and np.all(motion.colors == TRAJECTORY_COLOR)
+    highway_colours = {tuple(c) for c in g.nodes["/highways/prior"].colors.reshape(-1, 3)}  # type: ignore[union-attr]
+    assert TRAJECTORY_COLOR not in highway_colours and TRAJECTORY_THICKNESS_M > 2 * HIGHWAY_THICKNESS_M
+    labels = " | ".join(e.label for e in g.legend)
+    for word in ("robot", "obstacles", "tank walls", "trajectory", "start", "goals (2)", "roadmap: 300 of",
+                 "highways"):
+        assert word in labels, labels
+    assert {e.layer for e in g.legend} <= set(g.layers)
+    html = legend_html(g.legend)
+    assert all(e.label in html for e in g.legend if "&" not in e.label)
+    img = np.full((800, 1280, 3), 255, dtype=np.uint8)
+    out = draw_legend(img, g.legend)
+    assert (out[:200, :300] != 255).any() and (out[-200:, -300:] == 255).all()
 
 
 def test_store_of_other_joints_is_refused(small_store: dict[str, Any], uvms_robot: RobotModel) -> None:

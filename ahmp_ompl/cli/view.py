@@ -64,7 +64,8 @@ def add_view_subcommand(sub: Any) -> None:
     v.add_argument("--evidence", metavar="K=V,..", help="evidence for the highways' uncertainty, e.g. "
                    "current=0.4,visibility=0.8,skerr=0.05 (default calm, clear water)")
     v.add_argument("--edges", type=int, default=DEFAULT_EDGE_CAP, metavar="N",
-                   help=f"roadmap edges drawn at most (seeded subsample; default {DEFAULT_EDGE_CAP})")
+                   help=f"roadmap edges drawn at most (default {DEFAULT_EDGE_CAP}): with --trajectory the ones nearest "
+                   "to its end-effector path, else a seeded uniform subsample; 0 hides the roadmap")
     v.add_argument("--ee-link", metavar="LINK", help="link drawn for edges, highways and the trajectory (default tcp)")
     v.add_argument("--host", default=DEFAULT_HOST, help=f"address to serve on (default {DEFAULT_HOST}: this machine only)")
     v.add_argument("--port", type=int, default=None, metavar="N",
@@ -74,12 +75,13 @@ def add_view_subcommand(sub: Any) -> None:
 
 
 def _screenshot(viewer: Any, out: str) -> int:
-    from ..viewer.screenshot import ScreenshotOptions, capture, is_blank, write_png
+    from ..viewer.screenshot import ScreenshotOptions, capture, draw_legend, is_blank, write_png
 
     opts = ScreenshotOptions()
     image = capture(viewer, opts)
     if is_blank(image):
         raise ViewerError("the headless browser rendered a blank image")
+    image = draw_legend(image, viewer.graph.legend)
     atomic_write(out, lambda tmp: write_png(image, tmp))
     print(f"ahmp view: {viewer.graph.summary()}\nscreenshot {opts.width}x{opts.height} written to {out}")
     return EXIT_SOLVED

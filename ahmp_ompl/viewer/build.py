@@ -22,6 +22,7 @@ from .layers import (
     add_roadmap,
     add_trajectory,
     read_trajectory,
+    trajectory_rests,
     unique_edges,
 )
 from .nodes import SceneGraph, add_robot, add_scene
@@ -94,7 +95,7 @@ def build_scene_graph(
         store: roadmap, highways and network (see :func:`read_store`).
         trajectory: a ``JointTrajectory`` JSON file to animate.
         observation: evidence the highways' uncertainty is computed under (default: calm water).
-        edge_cap: roadmap edges drawn at most.
+        edge_cap: roadmap edges drawn at most (with a trajectory: the ones nearest to it).
         ee_link: the link whose position draws edges, highways and the trajectory
             (default: the robot's end effector).
     """
@@ -108,12 +109,14 @@ def build_scene_graph(
         q = qs[0]
     add_robot(graph, robot, np.asarray(q, dtype=float), base)
     add_scene(graph, scene)
+    near = None
+    if times is not None and qs is not None:  # first: the roadmap's edges are chosen near the motion
+        assert trajectory is not None
+        near = add_trajectory(graph, robot, times, qs, base, ee, goals=trajectory_rests(trajectory))
     if store is not None:
         if store.vertices is not None:
-            add_roadmap(graph, robot, store.vertices, store.edges, base, ee, cap=edge_cap)
+            add_roadmap(graph, robot, store.vertices, store.edges, base, ee, cap=edge_cap, near=near)
         add_highways(graph, robot, store.hms, store.belief, observation or Observation(), base, ee)
-    if times is not None and qs is not None:
-        add_trajectory(graph, robot, times, qs, base, ee)
     graph.info["ee_link"] = ee
     logger.info("viewer scene graph: %d nodes in layers %s", len(graph.nodes), ", ".join(graph.layers))
     return graph

@@ -1,13 +1,17 @@
 """The viewer's planning layers: roadmap edges, highways and a trajectory, in end-effector space.
 
 A roadmap lives in joint space; the viewer draws each edge as the segment between the
-end-effector positions (forward kinematics) of its two milestones, subsampled to a cap so a
-30,000-milestone roadmap stays responsive. Highways are the cached primitives of the Heuristic
+end-effector positions (forward kinematics) of its two milestones, at most a few hundred of them
+so the robot and the motion stay readable: with a trajectory, the edges nearest to its
+end-effector path (the part of the roadmap the motion used or could have used); without one, a
+seeded uniform subset. Highways are the cached primitives of the Heuristic
 Motion Space (Buchholz et al., IROS 2025, arXiv:2507.14099), drawn along their joint-space
 segments (interpolated, so the end-effector curve is visible) twice: coloured by the highway
 prior p(u) of their vertices (``/highways/prior``), and by the Bayesian network's uncertainty
 U_i = 1 - P(success | evidence, features of M_i) of the whole primitive
-(``/highways/uncertainty``). A trajectory is read from a ``JointTrajectory`` JSON.
+(``/highways/uncertainty``). A trajectory is read from a ``JointTrajectory`` JSON and drawn in one
+colour no colour map uses (magenta), thicker than the highways it often runs along, with a start
+marker and a marker at each goal (the points where it rests).
 """
 
 from __future__ import annotations
@@ -25,27 +29,37 @@ from ..belief import BayesianNetwork, Observation, PathFeatures
 from ..errors import InputError
 from ..hms import HeuristicMotionSpace
 from ..robot import RobotModel
-from .nodes import Lines, Points, SceneGraph
+from .nodes import LegendEntry, Lines, Points, SceneGraph, Solid
 
-#: Roadmap edges drawn at most (a uniform random subset, seeded, beyond this).
-DEFAULT_EDGE_CAP = 2000
+#: Roadmap edges drawn at most: a few hundred show where the roadmap reaches without hiding the
+#: robot (2,000 made a grey hairball over it).
+DEFAULT_EDGE_CAP = 300
 #: Seed of the edge subsampling (the same store always shows the same edges).
 EDGE_SAMPLE_SEED = 0
-#: Roadmap edge colour and line thickness (m).
-EDGE_COLOR = (110, 140, 170)
+#: Trajectory points (at most) against which the edges' distance to the motion is measured.
+EDGE_DISTANCE_POINTS = 400
+#: Roadmap edge colour (a light grey-blue that recedes behind the robot) and thickness (m).
+EDGE_COLOR = (165, 180, 200)
 EDGE_THICKNESS_M = 0.001
 #: Highway line thickness (m) and highway-node point size (m).
-HIGHWAY_THICKNESS_M = 0.006
-HIGHWAY_NODE_SIZE_M = 0.02
+HIGHWAY_THICKNESS_M = 0.004
+HIGHWAY_NODE_SIZE_M = 0.015
 #: Largest joint-space step (rad or m) between interpolated points along a highway or edge.
 INTERPOLATION_STEP = 0.05
 #: Colour map of the highway prior (normalised to the largest prior: bright = preferred).
 PRIOR_CMAP = "viridis"
 #: Colour map of the uncertainty U in [0, 1] (green = confident, red = uncertain).
 UNCERTAINTY_CMAP = "RdYlGn_r"
-#: End-effector path of the trajectory: colour and thickness (m).
-TRAJECTORY_COLOR = (220, 40, 40)
-TRAJECTORY_THICKNESS_M = 0.005
+#: End-effector path of the trajectory: a magenta in neither colour map, and thickness (m), over
+#: twice the highways' so it stays visible where it runs along one.
+TRAJECTORY_COLOR = (230, 0, 200)
+TRAJECTORY_THICKNESS_M = 0.01
+#: Start and goal markers: spheres of this radius (m) at the end effector.
+MARKER_RADIUS_M = 0.035
+START_COLOR = (20, 170, 60)
+GOAL_COLOR = (235, 120, 0)
+#: A trajectory point whose every velocity is at most this (rad/s or m/s) is at rest (a goal).
+REST_SPEED = 1e-9
 
 
 def _cmap(name: str, values: np.ndarray) -> np.ndarray:
@@ -54,6 +68,10 @@ def _cmap(name: str, values: np.ndarray) -> np.ndarray:
 
     rgba = matplotlib.colormaps[name](np.clip(values, 0.0, 1.0))
     return (np.asarray(rgba)[..., :3] * 255).round().astype(np.uint8)
+
+
+def _rgb(c: np.ndarray) -> tuple[int, int, int]:
+    return int(c[0]), int(c[1]), int(c[2])
 
 
 def ee_positions(robot: RobotModel, qs: np.ndarray, base: np.ndarray, ee_link: str) -> np.ndarray:
@@ -101,28 +119,55 @@ def unique_edges(arrays: Mapping[str, np.ndarray]) -> np.ndarray:
     return np.unique(pairs, axis=0).astype(np.int64)
 
 
+def _point_cloud_distance(points: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """Distance of each point (N, 3) to the nearest of ``targets`` (M, 3), in chunks."""
+    out = np.empty(len(points))
+    chunk = max(1, 2_000_000 // max(1, len(targets)))
+    for i in range(0, len(points), chunk):
+        diff = points[i : i + chunk, None, :] - targets[None, :, :]
+        out[i : i + chunk] = np.sqrt(np.min(np.einsum("ijk,ijk->ij", diff, diff), axis=1))
+    return out
+
+
 def add_roadmap(
     graph: SceneGraph, robot: RobotModel, vertices: np.ndarray, edges: np.ndarray, base: np.ndarray,
-    ee_link: str, cap: int = DEFAULT_EDGE_CAP,
+    ee_link: str, cap: int = DEFAULT_EDGE_CAP, near: np.ndarray | None = None,
 ) -> None:
-    """Add ``/roadmap/edges``: at most ``cap`` edges (a seeded uniform subset) between the
-    end-effector positions of their milestones, and ``/roadmap/milestones`` at those positions."""
+    """Add ``/roadmap/edges``: at most ``cap`` edges between the end-effector positions of their
+    milestones, and ``/roadmap/milestones`` at those positions (hidden).
+
+    With ``near`` (end-effector points (M, 3) of the motion shown) the edges kept are the ``cap``
+    whose midpoints are nearest to those points; without it, a seeded uniform subset."""
     if cap < 0:
         raise InputError(f"the roadmap edge cap must be >= 0, got {cap}")
     total = len(edges)
-    if total > cap:
+    selection = "all"
+    pos = np.zeros((len(vertices), 3))
+    if total > cap and near is not None and len(near):
+        used = np.unique(edges.reshape(-1))
+        pos[used] = ee_positions(robot, vertices[used], base, ee_link)
+        step = max(1, math.ceil(len(near) / EDGE_DISTANCE_POINTS))
+        mid = 0.5 * (pos[edges[:, 0]] + pos[edges[:, 1]])
+        dist = _point_cloud_distance(mid, np.asarray(near, dtype=float)[::step])
+        edges = edges[np.sort(np.argsort(dist, kind="stable")[:cap])]
+        selection = "nearest to the trajectory"
+    elif total > cap:
         pick = np.sort(np.random.default_rng(EDGE_SAMPLE_SEED).choice(total, cap, replace=False))
         edges = edges[pick]
+        selection = "seeded uniform sample"
     used = np.unique(edges.reshape(-1)) if len(edges) else np.zeros(0, dtype=np.int64)
-    pos = np.zeros((len(vertices), 3))
-    if len(used):
+    if len(used) and selection != "nearest to the trajectory":
         pos[used] = ee_positions(robot, vertices[used], base, ee_link)
     segs = pos[edges] if len(edges) else np.zeros((0, 2, 3))
     colors = np.tile(np.array(EDGE_COLOR, dtype=np.uint8), (len(segs), 2, 1))
     graph.add(Lines("/roadmap/edges", segs, colors, thickness=EDGE_THICKNESS_M))
     graph.add(Points("/roadmap/milestones", pos[used], np.tile(np.array(EDGE_COLOR, dtype=np.uint8), (len(used), 1)),
                      size=0.006, visible=False))
-    graph.info.update(roadmap_milestones=len(vertices), roadmap_edges=total, roadmap_edges_drawn=len(segs))
+    graph.info.update(roadmap_milestones=len(vertices), roadmap_edges=total, roadmap_edges_drawn=len(segs),
+                      roadmap_edges_selection=selection)
+    if len(segs):
+        graph.legend.append(LegendEntry(f"roadmap: {len(segs):,} of {total:,} edges ({selection})", EDGE_COLOR,
+                                        "roadmap"))
 
 
 # ---------------------------------------------------------------------------- highways
@@ -179,6 +224,10 @@ def add_highways(
                      size=HIGHWAY_NODE_SIZE_M))
     graph.info.update(primitives=len(hms), highway_nodes=len(nodes),
                       uncertainty={str(k): round(v, 4) for k, v in uncertainties.items()})
+    if len(allseg):
+        low, high = (_rgb(_cmap(PRIOR_CMAP, np.array([x]))[0]) for x in (0.0, 1.0))
+        graph.legend.append(LegendEntry(f"highways: {len(hms)} cached motions, colour = prior (purple low, "
+                                        "yellow preferred)", high, "highways", low))
 
 
 # ---------------------------------------------------------------------------- trajectory
@@ -234,16 +283,52 @@ def read_trajectory(path: str | os.PathLike[str], joint_names: Sequence[str]) ->
     return times, qs
 
 
+def trajectory_rests(path: str | os.PathLike[str]) -> np.ndarray:
+    """Indices of the points of a ``JointTrajectory`` JSON at which it rests (every velocity
+    ``<= REST_SPEED``), the last point always included: the goals of a planned motion. A file
+    without velocities gives just the last point."""
+    doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    if isinstance(doc, Mapping) and "points" not in doc and isinstance(doc.get("trajectory"), Mapping):
+        doc = doc["trajectory"]
+    points = doc["points"]
+    rests = {len(points) - 1}
+    for i, pt in enumerate(points[1:], start=1):
+        vel = pt.get("velocities") if isinstance(pt, Mapping) else None
+        if isinstance(vel, list) and vel and all(abs(float(v)) <= REST_SPEED for v in vel):
+            rests.add(i)
+    return np.array(sorted(rests), dtype=np.int64)
+
+
 def add_trajectory(
     graph: SceneGraph, robot: RobotModel, times: np.ndarray, qs: np.ndarray, base: np.ndarray, ee_link: str,
-) -> None:
-    """Add ``/trajectory/ee_path`` and keep the samples for the animation."""
+    goals: np.ndarray | None = None,
+) -> np.ndarray:
+    """Add ``/trajectory/ee_path``, ``/markers/start`` and ``/markers/goal_<k>`` (at the points
+    ``goals``, default the last one) and keep the samples for the animation; returns the
+    end-effector path (T, 3)."""
     ee = ee_positions(robot, qs, base, ee_link)
     segs = _polyline(ee) if len(ee) > 1 else np.zeros((0, 2, 3))
     graph.add(Lines("/trajectory/ee_path", segs, np.tile(np.array(TRAJECTORY_COLOR, dtype=np.uint8), (len(segs), 2, 1)),
                     thickness=TRAJECTORY_THICKNESS_M))
     graph.times, graph.configurations = times, qs
     graph.info.update(trajectory_points=len(times), trajectory_duration_s=float(times[-1] - times[0]))
+    goal_idx = np.array([len(qs) - 1]) if goals is None else np.asarray(goals, dtype=np.int64)
+    graph.add(_marker("/markers/start", ee[0], START_COLOR))
+    for k, i in enumerate(goal_idx, start=1):
+        graph.add(_marker(f"/markers/goal_{k}", ee[int(i)], GOAL_COLOR))
+    graph.info["goals"] = len(goal_idx)
+    n = len(goal_idx)
+    graph.legend.append(LegendEntry(f"trajectory: end-effector path, {graph.info['trajectory_duration_s']:.1f} s",
+                                    TRAJECTORY_COLOR, "trajectory"))
+    graph.legend.append(LegendEntry("start", START_COLOR, "markers"))
+    graph.legend.append(LegendEntry(f"goal{'s' if n > 1 else ''} ({n})", GOAL_COLOR, "markers"))
+    return ee
+
+
+def _marker(name: str, at: np.ndarray, color: tuple[int, int, int]) -> Solid:
+    pose = np.eye(4)
+    pose[:3, 3] = at
+    return Solid(name, "sphere", (MARKER_RADIUS_M,), pose, color)
 
 
 __all__ = [
@@ -254,5 +339,6 @@ __all__ = [
     "ee_positions",
     "primitive_uncertainty",
     "read_trajectory",
+    "trajectory_rests",
     "unique_edges",
 ]

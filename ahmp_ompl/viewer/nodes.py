@@ -103,6 +103,17 @@ class Points:
 Node = Solid | Lines | Points
 
 
+@dataclass(frozen=True)
+class LegendEntry:
+    """One line of the view's legend: a colour swatch (two for a colour map: ``color`` at its top,
+    ``low`` at its bottom), a label and the layer it explains."""
+
+    label: str
+    color: Rgb
+    layer: str
+    low: Rgb | None = None
+
+
 @dataclass
 class SceneGraph:
     """Every node of the view by name, plus what the animation needs.
@@ -113,6 +124,7 @@ class SceneGraph:
             (its pose follows the robot's configuration; see :class:`RobotPoser`).
         times, configurations: the trajectory to animate (s; (T, dof)), or ``None``.
         info: short facts shown in the GUI and logged (counts, what was skipped).
+        legend: what each colour means, in drawing order (the GUI panel and the screenshot show it).
     """
 
     nodes: dict[str, Node] = field(default_factory=dict)
@@ -120,6 +132,7 @@ class SceneGraph:
     times: np.ndarray | None = None
     configurations: np.ndarray | None = None
     info: dict[str, Any] = field(default_factory=dict)
+    legend: list[LegendEntry] = field(default_factory=list)
 
     def summary(self) -> str:
         """What the view shows, in words (for the GUI and the command line)."""
@@ -133,7 +146,8 @@ class SceneGraph:
         if "primitives" in i:
             parts.append(f"{i['primitives']} highways ({i['highway_nodes']} nodes)")
         if "trajectory_points" in i:
-            parts.append(f"trajectory {i['trajectory_duration_s']:.1f} s ({i['trajectory_points']:,} points)")
+            parts.append(f"trajectory {i['trajectory_duration_s']:.1f} s ({i['trajectory_points']:,} points, "
+                         f"{i.get('goals', 1)} goal{'s' if i.get('goals', 1) != 1 else ''})")
         return ", ".join(parts)
 
     def add(self, node: Node) -> None:
@@ -261,6 +275,8 @@ def add_robot(graph: SceneGraph, robot: RobotModel, q: np.ndarray, base: np.ndar
         graph.add(solid)
         graph.robot_geometry.append((name, i))
     graph.info["robot_geometries"] = len(graph.robot_geometry)
+    if graph.robot_geometry:
+        graph.legend.append(LegendEntry("robot (collision geometry)", ROBOT_COLOR, "robot"))
     if skipped:
         graph.info["robot_geometries_skipped"] = skipped
 
@@ -361,12 +377,20 @@ def add_scene(graph: SceneGraph, scene: Scene) -> None:
             graph.add(node)
             drawn += 1
     graph.info["obstacles"] = drawn
+    solids = [n for n in graph.layer("scene").values() if isinstance(n, Solid)]
+    if any(n.color == OBSTACLE_COLOR for n in solids):
+        graph.legend.append(LegendEntry("obstacles", OBSTACLE_COLOR, "scene"))
+    if any(n.color == STRUCTURE_COLOR for n in solids):
+        graph.legend.append(LegendEntry("tank walls and floor (translucent)", STRUCTURE_COLOR, "scene"))
+    if any(isinstance(n, Points) for n in graph.layer("scene").values()):
+        graph.legend.append(LegendEntry("map cells", CELL_COLOR, "scene"))
     if skipped:
         graph.info["obstacles_skipped"] = skipped
 
 
 __all__ = [
     "OBSTACLE_DRAWERS",
+    "LegendEntry",
     "Lines",
     "Node",
     "Points",

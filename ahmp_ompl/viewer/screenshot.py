@@ -18,13 +18,14 @@ import signal
 import subprocess
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError, ViewerError
+from .nodes import LegendEntry
 from .server import Viewer
 
 logger = logging.getLogger(__name__)
@@ -209,6 +210,46 @@ def _render(viewer: Viewer, client: object, options: ScreenshotOptions) -> np.nd
     raise ViewerError(f"the browser did not render the scene in {RENDER_ATTEMPTS} attempts: {error}")
 
 
+#: Legend drawn on a screenshot: font size (px), margin and swatch size (px), panel opacity (0..255).
+LEGEND_FONT_PX = 15
+LEGEND_MARGIN_PX = 12
+LEGEND_SWATCH_PX = 14
+LEGEND_PANEL_ALPHA = 215
+
+
+def draw_legend(image: np.ndarray, legend: Sequence[LegendEntry]) -> np.ndarray:
+    """A copy of ``image`` (H, W, 3) with the legend in a white panel in its top-left corner
+    (a colour map's entry as a gradient swatch)."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    if not legend:
+        return np.array(image, copy=True)
+    base = Image.fromarray(np.asarray(image, dtype=np.uint8), mode="RGB").convert("RGBA")
+    font = ImageFont.load_default(size=LEGEND_FONT_PX)
+    probe = ImageDraw.Draw(base)
+    line = LEGEND_FONT_PX + 8
+    widths = [probe.textlength(e.label, font=font) for e in legend]
+    m, sw = LEGEND_MARGIN_PX, LEGEND_SWATCH_PX
+    panel_w = int(m + sw + 8 + max(widths) + m)
+    panel_h = int(m + line * len(legend) + m - 8)
+    overlay = Image.new("RGBA", base.size, (0, 0, 0, 0))
+    draw = ImageDraw.Draw(overlay)
+    draw.rounded_rectangle((m, m, m + panel_w, m + panel_h), radius=6, fill=(255, 255, 255, LEGEND_PANEL_ALPHA),
+                           outline=(160, 160, 160, 255))
+    for k, e in enumerate(legend):
+        x, y = 2 * m, 2 * m + k * line
+        if e.low is None:
+            draw.rectangle((x, y, x + sw, y + sw), fill=(*e.color, 255), outline=(90, 90, 90, 255))
+        else:
+            for i in range(sw + 1):
+                f = i / sw
+                c = tuple(round(lo + f * (hi - lo)) for lo, hi in zip(e.low, e.color, strict=True))
+                draw.line((x + i, y, x + i, y + sw), fill=(*c, 255))
+            draw.rectangle((x, y, x + sw, y + sw), outline=(90, 90, 90, 255))
+        draw.text((x + sw + 8, y + sw / 2), e.label, fill=(30, 30, 30, 255), font=font, anchor="lm")
+    return np.asarray(Image.alpha_composite(base, overlay).convert("RGB"))
+
+
 def write_png(image: np.ndarray, path: str | os.PathLike[str]) -> Path:
     """Write an RGB image as PNG."""
     from PIL import Image
@@ -218,4 +259,4 @@ def write_png(image: np.ndarray, path: str | os.PathLike[str]) -> Path:
     return out
 
 
-__all__ = ["BROWSERS", "ScreenshotOptions", "capture", "find_browser", "headless_browser", "is_blank", "write_png"]
+__all__ = ["BROWSERS", "ScreenshotOptions", "capture", "draw_legend", "find_browser", "headless_browser", "is_blank", "write_png"]

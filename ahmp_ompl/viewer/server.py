@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import html
 import io
 import logging
 import socket
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -24,7 +25,7 @@ import numpy as np
 
 from ..errors import InputError, ViewerError
 from ..robot import RobotModel
-from .nodes import Lines, Node, Points, RobotPoser, SceneGraph, Solid
+from .nodes import LegendEntry, Lines, Node, Points, RobotPoser, SceneGraph, Solid
 
 logger = logging.getLogger(__name__)
 
@@ -50,6 +51,21 @@ GRID_CELL_M = 0.25
 HIGHWAY_COLOURINGS = {"prior": "/highways/prior", "uncertainty": "/highways/uncertainty"}
 #: Capsule mesh resolution (segments around the axis).
 CAPSULE_SEGMENTS = 16
+
+
+def _css(c: tuple[int, int, int]) -> str:
+    return f"rgb({c[0]},{c[1]},{c[2]})"
+
+
+def legend_html(legend: Sequence[LegendEntry]) -> str:
+    """The legend as HTML: a colour swatch (a gradient for a colour map) and the label per line."""
+    rows = []
+    for e in legend:
+        fill = _css(e.color) if e.low is None else f"linear-gradient(90deg, {_css(e.low)}, {_css(e.color)})"
+        rows.append(f'<div style="display:flex;align-items:center;gap:6px;margin:2px 0">'
+                    f'<span style="display:inline-block;width:14px;height:14px;border-radius:3px;background:{fill}">'
+                    f'</span><span style="font-size:12px">{html.escape(e.label)}</span></div>')
+    return "".join(rows)
 
 
 def _viser() -> Any:
@@ -224,6 +240,9 @@ class Viewer:
     def _add_gui(self) -> None:
         gui = self.server.gui
         gui.add_markdown(f"**AHMP viewer**: {self.graph.summary()}")
+        if self.graph.legend:
+            with gui.add_folder("Legend"):
+                gui.add_html(legend_html(self.graph.legend))
         with gui.add_folder("Layers"):
             for layer in self.graph.layers:
                 box = gui.add_checkbox(layer, initial_value=True)
@@ -333,4 +352,4 @@ class Viewer:
         self.close()
 
 
-__all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "Viewer", "ViewerOptions"]
+__all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "Viewer", "ViewerOptions", "legend_html"]
