@@ -39,7 +39,7 @@ EDGE_SAMPLE_SEED = 0
 #: Trajectory points (at most) against which the edges' distance to the motion is measured.
 EDGE_DISTANCE_POINTS = 400
 #: Roadmap edge colour (a light grey-blue that recedes behind the robot) and thickness (m).
-EDGE_COLOR = (165, 180, 200)
+EDGE_COLOR = (140, 158, 182)
 EDGE_THICKNESS_M = 0.001
 #: Highway line thickness (m) and highway-node point size (m).
 HIGHWAY_THICKNESS_M = 0.004

@@ -35,7 +35,8 @@ BROWSER_ENV = "AHMP_CHROMIUM"
 #: Browser executables tried in order on PATH.
 BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable", "chrome")
 #: Flags of the headless browser: no sandbox (root in containers), software WebGL, and every
-#: background network feature off (updates, sync, QUIC, first-run pings).
+#: background network feature off (updates, sync, QUIC, first-run pings), and no throttling of
+#: the (hidden) page's rendering.
 CHROMIUM_FLAGS = (
     "--headless",
     "--no-sandbox",
@@ -48,11 +49,17 @@ CHROMIUM_FLAGS = (
     "--disable-sync",
     "--disable-default-apps",
     "--mute-audio",
+    # a headless page counts as hidden: without these, Chromium (150) throttles its animation
+    # frames and timers, and the render requests go unanswered
+    "--disable-renderer-backgrounding",
+    "--disable-background-timer-throttling",
+    "--disable-backgrounding-occluded-windows",
 )
 #: Seconds to wait for the page to connect (Chromium's cold start under load is a few seconds).
 CONNECT_TIMEOUT_S = 60.0
-#: Seconds to wait for one rendered frame, and how many frames to ask for before giving up.
-RENDER_TIMEOUT_S = 40.0
+#: Seconds to wait for one rendered frame (software WebGL of a full view took 60-85 s at load 13 on
+#: 2 cores), and how many frames to ask for before giving up.
+RENDER_TIMEOUT_S = 90.0
 RENDER_ATTEMPTS = 3
 #: Seconds between the page connecting and the render request (textures such as the
 #: environment map load asynchronously; geometry messages are ordered before the request).
