@@ -202,6 +202,37 @@ def test_failed_verification_exits_1(tmp_path, tank_goals, monkeypatch, capsys):
     assert "FAILED" in capsys.readouterr().out
 
 
+def test_blends_the_other_backend_rejects_fall_back_to_exact(tmp_path, tank_goals, monkeypatch, capsys):
+    """A 1 kHz verification that finds the blends in collision makes the trajectory stop at every
+    waypoint instead (on the planned path), verified again; the output and the summary say why."""
+    planned: list[np.ndarray] = []
+
+    class OnlyThePlannedPath:
+        backend = "fcl"
+
+        def in_collision(self, q: np.ndarray) -> bool:
+            return float(polyline_distance(q[None, :], planned[0])[0]) > ON_PATH_TOL
+
+    real = cli_trajectory._parameterize
+
+    def keep_path(ctx, legs, opts):  # type: ignore[no-untyped-def]
+        planned[:] = [np.vstack(legs)]
+        return real(ctx, legs, opts)
+
+    monkeypatch.setattr(cli_trajectory, "_parameterize", keep_path)
+    monkeypatch.setattr(cli_trajectory, "other_backend_checker", lambda ctx: OnlyThePlannedPath())
+    code, out = _run_json(
+        ["--goal", _csv_arg(tank_goals["goals"][2]), "--trajectory", str(tmp_path / "t.json"), "--verify"],
+        tmp_path / "out.json",
+    )
+    printed = capsys.readouterr().out
+    assert code == 0, printed
+    summary = out["trajectory"]
+    assert summary["verified"] is True and summary["mode"] == "exact" and summary["corners"] > 0
+    assert "blends failed the 1000 Hz check with fcl" in summary["fallback"]
+    assert "stopping at every waypoint instead" in printed and "verify (1000 Hz, fcl): ok" in printed
+
+
 # --------------------------------------------------------------------------- other robots, bad input
 def test_ur5_trajectory_to_stdout_json(tmp_path, ur5_urdf, capsys):
     """A URDF the project does not ship (UR5): trajectory written, JSON on stdout stays parseable."""

@@ -17,7 +17,7 @@ import math
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal, TextIO
 
@@ -368,7 +368,9 @@ def write_trajectory(
     parameterized on its own (starting and ending at rest) and the legs are joined, so the
     trajectory stops at every goal. With ``verify`` the result is checked at 1 kHz against the
     limits, the endpoints, the stops and the other collision backend; the summary's ``verified``
-    is then True or False (None without it).
+    is then True or False (None without it). When that check finds collisions in a blended
+    trajectory, the legs are parameterized again in ``exact`` mode (on the planned path) and
+    checked again; the summary's ``fallback`` says why (None otherwise).
     """
     opts = request.options
     one = isinstance(path, np.ndarray) and path.ndim == 2
@@ -378,6 +380,23 @@ def write_trajectory(
     traj = concatenate_trajectories(parts)
     compute = time.perf_counter() - t0
     stop_times = [float(t) for t in np.cumsum([part.duration for part in parts])]
+    fallback = None
+    verified: tuple[VerificationReport, str] | None = None
+    if request.verify:
+        verified = _verify(ctx, traj, legs, stop_times, opts)
+        report, backend = verified
+        if not report.ok and report.n_colliding_samples and "blend" in traj.mode_used:
+            # the blends were checked with the planning checker; the other backend disagrees:
+            # stop at every waypoint (the planned path, which both backends cleared) instead
+            fallback = (f"the blends failed the {VERIFY_RATE_HZ:.0f} Hz check with {backend} "
+                        f"({report.first_failure}); stopping at every waypoint instead")
+            opts = replace(opts, mode="exact")
+            t0 = time.perf_counter()
+            parts = _parameterize(ctx, legs, opts)
+            traj = concatenate_trajectories(parts)
+            compute += time.perf_counter() - t0
+            stop_times = [float(t) for t in np.cumsum([part.duration for part in parts])]
+            verified = _verify(ctx, traj, legs, stop_times, opts)
     n_points = len(traj.point_times(request.rate_hz))
     summary: dict[str, Any] = {
         "file": request.trajectory, "rosbag": request.rosbag, "csv": request.csv, "plot": request.plot,
@@ -389,7 +408,7 @@ def write_trajectory(
                   for c in traj.corners if not c.blended],
         "limits_source": request.limits_source,
         "stop_times_s": stop_times, "max_acceleration": opts.max_acceleration, "max_jerk": opts.max_jerk,
-        "verified": None,
+        "verified": None, "fallback": fallback,
     }
     _write_files(ctx, traj, request, _markers(ctx, legs, stop_times, opts))
     points = f"{n_points} points at {request.rate_hz:g} Hz" if request.rate_hz else f"{n_points} waypoints"
@@ -400,6 +419,8 @@ def write_trajectory(
         + "".join(f"; {label} {f}" for label, f in files if f),
         file=request.stream,
     )
+    if fallback is not None:
+        print(f"  {fallback}", file=request.stream)
     if request.limits_source:
         print(f"  limits: velocity from the URDF, acceleration and jerk from {request.limits_source}",
               file=request.stream)
@@ -409,8 +430,8 @@ def write_trajectory(
     if len(refused) > PRINTED_REASONS:
         print(f"  ... and {len(refused) - PRINTED_REASONS} more stops (all in the JSON summary's 'stops', "
               "and at -v)", file=request.stream)
-    if request.verify:
-        report, backend = _verify(ctx, traj, legs, stop_times, opts)
+    if verified is not None:
+        report, backend = verified
         summary["verified"] = report.ok
         summary["verification"] = _verification_summary(report, backend)
         verdict = "ok" if report.ok else f"FAILED ({report.first_failure})"
