@@ -452,3 +452,20 @@ def test_demo_goal_legs_never_rest_between_goals_and_recheck_clean(tank_goals):
         assert report.ok and report.n_colliding_samples == 0, report.first_failure
         start = goal
     assert corners >= 2  # the legs turn: there was something to blend
+
+
+def test_blends_are_checked_at_the_certified_motion_step(monkeypatch):
+    """The CLI checks blends no coarser than the planner's certified motion step (the margins that
+    certify planned motions then certify the blend between checked samples)."""
+    problem = load_problem()
+    ctx = problem.context
+    seen: list[float] = []
+
+    def record(leg, names, vmax, opts, **kwargs):
+        seen.append(opts.check_resolution)
+        return None
+
+    monkeypatch.setattr(cli_trajectory, "time_parameterize", record)
+    cli_trajectory._parameterize(ctx, [np.stack([problem.home, problem.home])], TrajectoryOptions())
+    assert seen and seen[0] <= ctx.motion_step + 1e-15
+    assert ctx.motion_step < TrajectoryOptions().check_resolution  # the case that needs the clamp

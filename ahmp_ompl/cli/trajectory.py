@@ -266,9 +266,14 @@ def other_backend_checker(ctx: PlanningContext) -> CollisionChecker:
 
 
 def _parameterize(ctx: PlanningContext, legs: Sequence[np.ndarray], opts: TrajectoryOptions) -> list[Trajectory]:
-    """One rest-to-rest trajectory per leg (valid states checked with the planning checker)."""
+    """One rest-to-rest trajectory per leg (valid states checked with the planning checker).
+
+    Blends are checked at most the context's certified motion step apart (as planned motions are),
+    so the margins that certify a planned motion certify the blend between two checked samples."""
     robot, checker = ctx.robot, ctx.checker
     names, limits = list(robot.joint_names), (robot.lower, robot.upper)
+    if ctx.motion_step < opts.check_resolution:
+        opts = replace(opts, check_resolution=ctx.motion_step)
 
     def valid(q: np.ndarray) -> bool:
         return not checker.in_collision(q)
