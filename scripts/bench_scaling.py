@@ -76,7 +76,8 @@ class PhaseClock:
     def wrap(self, planner: AHMP) -> None:
         """Time the phases of ``planner`` (instance attributes shadow its methods)."""
         for name in PHASES:
-            setattr(planner, name, self._timed(name, getattr(planner, name)))
+            if hasattr(planner, name):  # phases of older versions too
+                setattr(planner, name, self._timed(name, getattr(planner, name)))
 
     def _timed(self, name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
         def run(*args: Any, **kwargs: Any) -> Any:
@@ -165,6 +166,8 @@ def run_size(args: argparse.Namespace, samples: int) -> dict[str, Any]:
     gc.collect()
     gc.freeze()
     for w in workloads:
+        if w.name not in args.workloads:
+            continue
         legs_a: list[Leg] = []
         legs_b: list[Leg] = []
         clocks = (PhaseClock(), PhaseClock())
@@ -177,6 +180,10 @@ def run_size(args: argparse.Namespace, samples: int) -> dict[str, Any]:
                 clocks[1].wrap(ablation)
             for s, g in legs_of(w.start, w.train_goals):
                 planner.query(s, g)
+            # the trained planners live on, as in a long-running planner process: out of the
+            # cyclic collector's full passes, which would otherwise land in random timed legs
+            gc.collect()
+            gc.freeze()
             a, b = interleave(planner, ablation, w.test_start, w.goals, clocks)
             legs_a += a
             legs_b += b
@@ -253,12 +260,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--phases", action="store_true", help="time the planner phases")
     ap.add_argument("--cache-dir", type=Path, default=Path("/tmp/ahmp_scaling"), help="roadmap cache (.npz)")
     ap.add_argument("--smoke", action="store_true", help=f"{SMOKE_SAMPLES} samples, short workloads, seconds")
+    ap.add_argument("--workloads", default="W1,W2,W3", help="workloads to run (default W1,W2,W3)")
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     ou.setLogLevel(ou.LOG_WARN)
     sizes = [SMOKE_SAMPLES] if args.smoke else [int(x) for x in args.samples.split(",") if x]
     args.tune = [int(x) for x in args.tune.split(",") if x]
+    args.workloads = [x.strip() for x in args.workloads.split(",") if x.strip()]
     print(f"load: {' '.join(Path('/proc/loadavg').read_text().split()[:3])}; AHMP connect_k {args.connect_k}", flush=True)
     results = []
     print("| milestones | workload | legs | AHMP mean ms | ablation mean ms | ablation / AHMP mean [90% CI] | median "

@@ -136,3 +136,16 @@ def test_store_reopened_in_a_changed_scene_revalidates(tmp_path: Path, uvms_robo
     if again.path is not None:
         assert fcl.first_invalid_segment(again.path, 0.005) is None
     assert first.primitive_id not in pl2.hms.primitives
+
+
+def test_stored_motion_carries_its_clearance(tmp_path: Path, uvms_context, tank_goals) -> None:  # type: ignore[no-untyped-def]
+    """A path cached with a store is saved with its clearance feature measured, so a planner
+    reopening the store reuses it without measuring clearances (no clearance kernels to load)."""
+    store = tmp_path / "c.ahmp"
+    pl = AHMP(uvms_context.si, AHMPOptions(max_samples=400, store=store), context=uvms_context)
+    res = pl.query(np.array(tank_goals["home"]), np.array(tank_goals["goals"][0]))
+    assert res.primitive_id is not None
+    pl.close()
+    again = AHMP(uvms_context.si, AHMPOptions(max_samples=400, store=store), context=uvms_context)
+    clearance = again.hms.primitives[res.primitive_id].min_clearance
+    assert np.isfinite(clearance) and clearance > 0.0

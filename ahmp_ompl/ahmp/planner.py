@@ -91,8 +91,6 @@ logger = logging.getLogger(__name__)
 CONNECTION_CACHE_SIZE = 512
 #: Start and goal validity answers kept per world (configurations seen recently).
 VALIDITY_CACHE_SIZE = 1024
-#: Waypoints past a ramp corner tried for a straight shortcut at each end of a highway path.
-RAMP_SHORTCUT_TRIES = 3
 #: Growth past the roadmap while start and goal are not connected: each round adds this
 #: fraction of the current milestones (at least GROWTH_MIN_MILESTONES), then searches again.
 GROWTH_FRACTION = 0.1
@@ -165,8 +163,9 @@ class AHMP(ob.Planner):
         self._start: np.ndarray | None = None
         self._goal: np.ndarray | None = None
         self._weights = self._cost_weights(context)
+        self._screen = self._clearance_screen()
         self._clearance = ClearanceOracle(self._clearance_fn(), cap=self._clearance_cap,
-                                          carry=self.map_repair.clearance_carries, screen=self._clearance_screen())
+                                          carry=self.map_repair.clearance_carries, screen=self._screen)
         self._store: PlannerStore | None = None
         #: a roadmap whose search structures are not being prepared yet (see _install_roadmap)
         self._unprepared: Roadmap | None = None
@@ -292,6 +291,8 @@ class AHMP(ob.Planner):
             self.roadmap.prepare()
         if self._motions is not None:
             self._motions.prepare()
+        if self._screen is not None and self.options.use_belief:
+            self._screen.prepare()
 
     def clearQuery(self) -> None:  # noqa: N802 - OMPL's name
         """Forget start and goal; keep the roadmap, the HMS and the network.
@@ -385,8 +386,8 @@ class AHMP(ob.Planner):
         res = replace(res, time_s=time.perf_counter() - t0, checks=self._checks() - checks0)
         self.history.append(res)
         self._flush()
-        if self._unprepared is not None:
-            _prepare_in_background(self._unprepared, self._motions)  # ready for the next queries' searches
+        if self._unprepared is not None:  # ready for the next queries' searches
+            _prepare_in_background(self._unprepared, self._motions, self._screen if self.options.use_belief else None)
             self._unprepared = None
         logger.debug(
             "%s query: %s via %s, %d expansions, %.2f ms",
@@ -612,8 +613,6 @@ class AHMP(ob.Planner):
         path = np.vstack([first[0][:-1], seg_q, second[0][1:]])
         vids = np.concatenate([first[1][:-1], seg_v, second[1][1:]]).astype(np.int64)
         path, vids = _dedupe(path, vids)
-        if cost.is_length:
-            path, vids = self._cut_ramp_corners(path, vids)
         details = {"on_ramp": ramp.on_vertex, "off_ramp": ramp.off_vertex, "via_primitive": ramp.pid}
         return self._solved(Source.HIGHWAY, path, vids, cost, world, first[2] + second[2], details), 0
 
@@ -692,21 +691,6 @@ class AHMP(ob.Planner):
             status=Status.EXACT_SOLUTION, source=source, path=path, cost=cost.path(path), expansions=expansions,
             primitive_id=pid, details=details or {},
         )
-
-    def _cut_ramp_corners(self, path: np.ndarray, vids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Shorten a highway path at both ends: join the start (goal) straight to the farthest of
-        the next few waypoints it sees, skipping the corner at the ramp (at most
-        ``RAMP_SHORTCUT_TRIES`` motion checks per end; with path length as the cost a valid
-        straight motion is never longer than the waypoints it replaces)."""
-        for _ in range(2):
-            n = len(path)
-            for j in range(min(n - 1, 1 + RAMP_SHORTCUT_TRIES), 1, -1):
-                if self._motion_ok(path[0], path[j]):
-                    path = np.vstack([path[:1], path[j:]])
-                    vids = np.concatenate([vids[:1], vids[j:]])
-                    break
-            path, vids = path[::-1], vids[::-1]  # second pass: the goal end
-        return path, vids
 
     def _ramp(
         self, q: np.ndarray, w: np.ndarray, vertex: int, onto: bool, cost: CostModel, stop: Callable[[], bool],
@@ -789,22 +773,12 @@ class AHMP(ob.Planner):
 
         return fn
 
-    def _clearance_screen(self) -> Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray | None]] | None:
+    def _clearance_screen(self) -> _ClearanceScreen | None:
         """The compiled clearance bound of the exact checker (certificate.ClearanceBound): clears
         the samples at least the cap from every obstacle without a distance query."""
         if self.context is None:
             return None
-        checker, links = self.context.exact_checker, self.options.clearance_links
-        bound: list[Any] = []
-
-        def screen(qs: np.ndarray, cap: float) -> tuple[np.ndarray, np.ndarray | None]:
-            if not bound:  # built on first use: numba is not imported with the planner
-                from ..collision.certificate import ClearanceBound  # noqa: PLC0415
-
-                bound.append(ClearanceBound(checker, links))
-            return bound[0].bounds(qs, cap)
-
-        return screen
+        return _ClearanceScreen(self.context.exact_checker, self.options.clearance_links)
 
     def _clearance_cap(self) -> float:
         """Clearances are measured up to what the network can tell apart (cost.clearance_cap)."""
@@ -813,7 +787,7 @@ class AHMP(ob.Planner):
     # ------------------------------------------------------------------ HMS helpers
     def _features(self, prim: Primitive) -> PathFeatures:
         world = self.world.version
-        # computed on first use, not when caching; again when carried from a world of a smaller cap
+        # computed on first use (when caching with a store); again when carried from a world of a smaller cap
         if math.isnan(prim.min_clearance) or not self._clearance.settled(prim.min_clearance, world):
             prim.min_clearance = self._clearance.path(prim.waypoints, prim.vertex_ids, self.roadmap, world)
             self._touched(prim)
@@ -849,6 +823,10 @@ class AHMP(ob.Planner):
         prim = self.hms.add(path, vids, **metrics, min_clearance=math.nan, world_version=world, pid=pid)
         prim.created = created
         prim.uses = 1
+        if self._store is not None and self.options.use_belief:
+            # a stored motion carries its clearance feature: a new process reusing it from the
+            # store answers without measuring it (and without loading the clearance kernels)
+            self._features(prim)
         self._touched(prim)
         return prim.pid
 
@@ -1103,11 +1081,44 @@ class AHMP(ob.Planner):
             self.belief = self._store.pull(self.hms, self.belief)
 
 
-def _prepare_in_background(roadmap: Roadmap, motions: CertifiedMotions | None) -> None:
+class _ClearanceScreen:
+    """The exact checker's compiled clearance bound (``certificate.ClearanceBound``), created on
+    first use or by :meth:`prepare` (numba is not imported with the planner): ``screen(qs, cap)``
+    is the bound's ``bounds``."""
+
+    def __init__(self, checker: Any, links: tuple[str, ...] | None) -> None:
+        self._checker = checker
+        self._links = links
+        self._bound: Any = None
+
+    def load(self) -> None:
+        """Import the bound's module and compiled kernels (numba); any thread."""
+        from ..collision import certificate  # noqa: F401, PLC0415 - numba: not at import
+
+    def prepare(self) -> None:
+        """Create the bound and build it for the current scene (its kernels loaded) now: in
+        OMPL's untimed ``setup()``, not inside the first query that needs a clearance. Call it
+        from the thread that uses the checker."""
+        self._get().bounds(np.zeros((1, self._checker.robot.dof)), 1.0)
+
+    def _get(self) -> Any:
+        if self._bound is None:
+            from ..collision.certificate import ClearanceBound  # noqa: PLC0415
+
+            self._bound = ClearanceBound(self._checker, self._links)
+        return self._bound
+
+    def __call__(self, qs: np.ndarray, cap: float) -> tuple[np.ndarray, np.ndarray | None]:
+        return self._get().bounds(qs, cap)  # type: ignore[no-any-return]
+
+
+def _prepare_in_background(roadmap: Roadmap, motions: CertifiedMotions | None,
+                           screen: _ClearanceScreen | None = None) -> None:
     """Load the compiled search (once per process), build ``roadmap``'s k-d tree and import the
-    motion certificate's kernels in a daemon thread: opening a store and answering from memory
-    does not wait for them (numba's import and the scipy one, ~0.5-1 s together); a search that
-    comes first waits for what it needs, motion checks use the exact checker until then."""
+    motion certificate's and the clearance bound's kernels in a daemon thread: opening a store
+    and answering from memory does not wait for them (numba's import and the scipy one, ~0.5-1 s
+    together); a search that comes first waits for what it needs, motion checks use the exact
+    checker until then."""
 
     def run() -> None:
         try:
@@ -1115,6 +1126,8 @@ def _prepare_in_background(roadmap: Roadmap, motions: CertifiedMotions | None) -
             roadmap.prepare()
             if motions is not None:
                 motions.load()
+            if screen is not None:
+                screen.load()
         except Exception:  # the first search builds them again and raises there
             logger.exception("preparing the roadmap for searches failed")
 
