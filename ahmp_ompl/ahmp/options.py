@@ -12,6 +12,10 @@ from ..roadmap import Roadmap, RoadmapOptions
 #: Growth cap (x max_samples) for a query given no termination condition: without a deadline a
 #: start and goal in different components of the free space would otherwise grow it forever.
 UNBOUNDED_QUERY_GROWTH = 4
+#: How the roadmap's edges are validated: ``eager`` (every candidate motion checked at build, as
+#: OMPL's PRM does) or ``lazy`` (LazyPRM: milestones checked at build, each edge when a search
+#: first puts it on a path, the verdict kept for the world it was given in).
+ROADMAP_MODES = ("eager", "lazy")
 
 @dataclass(frozen=True)
 class AHMPOptions:
@@ -62,6 +66,10 @@ class AHMPOptions:
             times queries on it instead of regrowing one per run. Its edges are taken as valid in
             the world the planner starts in (as :meth:`AHMP.use_roadmap`); it is searched as it is
             (not grown to ``max_samples``). Not together with ``store`` (a store brings its own).
+        roadmap_mode: ``"eager"`` (default: every roadmap edge checked when it is built) or
+            ``"lazy"`` (:mod:`ahmp_ompl.roadmap_lazy`: milestones checked, edges when a search
+            first uses them; builds about ten times faster; the roadmap does not grow past
+            ``max_samples``). A store's roadmap is searched in the mode it was built in.
         max_milestones: cap on the roadmap's size when it grows past ``max_samples`` because a
             query's start and goal are not connected (``None``: no cap; growth then stops only
             at the query's termination condition, as OMPL's PRM does). A query without a
@@ -92,6 +100,7 @@ class AHMPOptions:
     autosave: bool = True
     max_milestones: int | None = None
     roadmap: Roadmap | None = None
+    roadmap_mode: str = "eager"
 
     def __post_init__(self) -> None:
         for name, lo in (("max_samples", 1), ("k_neighbors", 1), ("connect_k", 1)):
@@ -119,6 +128,9 @@ class AHMPOptions:
                 f"AHMPOptions.max_milestones must be None or an int >= max_samples ({self.max_samples}), "
                 f"got {self.max_milestones!r}"
             )
+        if self.roadmap_mode not in ROADMAP_MODES:
+            raise OptionsError(f"AHMPOptions.roadmap_mode must be one of {', '.join(ROADMAP_MODES)}, "
+                               f"got {self.roadmap_mode!r}")
         if self.roadmap is not None and not isinstance(self.roadmap, Roadmap):
             raise OptionsError(f"AHMPOptions.roadmap must be None or a Roadmap, got {type(self.roadmap).__name__}")
         if self.roadmap is not None and self.store is not None:
@@ -136,4 +148,4 @@ class AHMPOptions:
         )
 
 
-__all__ = ["UNBOUNDED_QUERY_GROWTH", "AHMPOptions"]
+__all__ = ["ROADMAP_MODES", "UNBOUNDED_QUERY_GROWTH", "AHMPOptions"]

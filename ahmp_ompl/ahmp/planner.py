@@ -152,6 +152,8 @@ class AHMP(ob.Planner):
         self._prm: og.PRM | RoadmapBuilder | None = None  # a builder's PRM is read when asked for
         self._builder: RoadmapBuilder | None = None
         self._validity: RoadmapValidity | None = None
+        #: the roadmap's edges are unchecked (a lazy roadmap: never trusted, see _install_roadmap)
+        self._lazy = False
         self._connection_cache: TaggedCache[list[tuple[int, float]]] = TaggedCache(CONNECTION_CACHE_SIZE)
         #: validity of configurations asked in this world (starts are usually earlier goals)
         self._validity_cache: TaggedCache[bool] = TaggedCache(VALIDITY_CACHE_SIZE)
@@ -253,6 +255,7 @@ class AHMP(ob.Planner):
         super().clear()
         self.roadmap = None
         self._prm = None
+        self._lazy = False
         self._builder = None
         self._validity = None
         self.hms = HeuristicMotionSpace(self.dim, self.options.alpha)
@@ -347,13 +350,15 @@ class AHMP(ob.Planner):
         prm = self._prm
         return prm.prm if isinstance(prm, RoadmapBuilder) else prm
 
-    def use_roadmap(self, roadmap: Roadmap, prm: og.PRM | None = None) -> None:
+    def use_roadmap(self, roadmap: Roadmap, prm: og.PRM | None = None, *, edges_checked: bool = True) -> None:
         """Adopt an existing roadmap valid in the current world (e.g. one shared with OMPL's PRM
-        in a benchmark, or built by another AHMP instance on the same problem); the HMS is kept."""
+        in a benchmark, or built by another AHMP instance on the same problem); the HMS is kept.
+        ``edges_checked=False`` for a lazy roadmap (:func:`~ahmp_ompl.roadmap_lazy.build_lazy_roadmap`:
+        valid milestones, unchecked edges, each checked when a search first uses it)."""
         if roadmap.dim != self.dim:
             raise OptionsError(f"roadmap has dimension {roadmap.dim}, the problem {self.dim}")
         self._builder = None
-        self._install_roadmap(roadmap, prm, trusted_in=self.world.version)
+        self._install_roadmap(roadmap, prm, trusted_in=self.world.version, edges_checked=edges_checked)
 
     def query(
         self,
@@ -873,6 +878,8 @@ class AHMP(ob.Planner):
     ) -> Roadmap:
         """Grow the PRM to ``target`` milestones (or until ``ptc``) and install the export."""
         world = self.world.version
+        if self.options.roadmap_mode == "lazy":
+            return self._build_lazy(target, ptc, progress)
         roadmap = None
         if self._builder is None:
             self._builder = self._batched_builder(target, ptc, progress, executor)
@@ -885,6 +892,24 @@ class AHMP(ob.Planner):
             with self._batched():
                 roadmap = self._builder.grow(ptc=ptc, progress=progress, target=target)
         self._install_roadmap(roadmap, self._builder, trusted_in=world, grown=True)
+        return roadmap
+
+    def _build_lazy(
+        self, target: int, ptc: Callable[[], bool] | None, progress: Callable[[int, int], None] | None
+    ) -> Roadmap:
+        """Build the lazy roadmap (:mod:`ahmp_ompl.roadmap_lazy`; milestones checked, edges not)
+        and install it; a partial one (stopped by ``ptc``) is built again by the next call."""
+        from ..roadmap_lazy import build_lazy_roadmap  # noqa: PLC0415 - numba: not at import
+        from ..space import PlanningContext  # noqa: PLC0415
+
+        ctx = self.context
+        if not isinstance(ctx, PlanningContext) or ctx.si is not self._si:
+            raise OptionsError("AHMPOptions.roadmap_mode 'lazy' needs a planning context on this problem "
+                               "(make_ahmp / load_problem); use 'eager' on a plain OMPL problem")
+        world = self.world.version
+        roadmap = build_lazy_roadmap(ctx, self.options.roadmap_options(), target=target, ptc=ptc, progress=progress)
+        self._builder = None
+        self._install_roadmap(roadmap, None, trusted_in=world, edges_checked=False)
         return roadmap
 
     def _grow_past(self, stop: Callable[[], bool], cap: int | None) -> int:
@@ -928,18 +953,24 @@ class AHMP(ob.Planner):
         return self.context.batched_motion_validation() if self.context is not None else contextlib.nullcontext()
 
     def _install_roadmap(
-        self, roadmap: Roadmap, prm: og.PRM | RoadmapBuilder | None, *, trusted_in: int | None, grown: bool = False
+        self, roadmap: Roadmap, prm: og.PRM | RoadmapBuilder | None, *, trusted_in: int | None, grown: bool = False,
+        edges_checked: bool = True,
     ) -> None:
         """Adopt ``roadmap``; its edges are trusted when every one was checked in the current
         world (``trusted_in``: the world it was checked in, ``None``: unknown). A ``grown``
-        roadmap extends the current one, whose older edges must have been trusted too."""
+        roadmap extends the current one, whose older edges must have been trusted too. A lazy
+        roadmap (``edges_checked`` False) is never trusted: its milestones count as valid in
+        ``trusted_in``, each edge is checked when a search first puts it on a path."""
         now = self.world.version
         prev = self._validity
         older_ok = not grown or self.roadmap is None or (prev is not None and prev.trusted and prev.world == now)
-        trusted = trusted_in == now and older_ok
+        trusted = trusted_in == now and older_ok and edges_checked
         self.roadmap = roadmap
         self._prm = prm
+        self._lazy = not edges_checked
         self._validity = RoadmapValidity(roadmap.n_vertices, roadmap.indices.size, now, trusted=trusted)
+        if not edges_checked and trusted_in == now:
+            self._validity.vertex[:] = VALID  # the lazy build checked every milestone in this world
         self._edge_costs = None
         self.map_repair.clear()
         # The compiled search and the k-d tree are prepared in the background once the next query
@@ -1047,8 +1078,11 @@ class AHMP(ob.Planner):
                     self.options.store, meta.get("max_samples"), meta.get("seed"), self.options.max_samples,
                     self.options.seed,
                 )
-            self._builder = resume_builder(self._si, self.options.roadmap_options(), loaded.roadmap, meta, self._store.path)
-            self._install_roadmap(loaded.roadmap, None, trusted_in=world if loaded.same_scene else None)
+            lazy = meta.get("roadmap_mode", "eager") == "lazy"
+            self._builder = None if lazy else resume_builder(
+                self._si, self.options.roadmap_options(), loaded.roadmap, meta, self._store.path)
+            self._install_roadmap(loaded.roadmap, None, trusted_in=world if loaded.same_scene else None,
+                                  edges_checked=not lazy)
         if loaded.hms is not None:
             self.hms = loaded.hms
         if loaded.belief is not None:
@@ -1072,6 +1106,7 @@ class AHMP(ob.Planner):
             "n_vertices": rm.n_vertices if rm is not None else 0,
             "n_edges": rm.n_edges if rm is not None else 0,
             "complete": bool(rm is not None and rm.complete),
+            "roadmap_mode": "lazy" if self._lazy else "eager",
             "resume": builder.resume_state() if builder is not None else None,
         }
 
