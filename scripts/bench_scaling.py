@@ -41,12 +41,11 @@ import numpy as np
 from ompl import util as ou
 
 from ahmp_ompl import bench as ex
-from ahmp_ompl import search
 from ahmp_ompl.bench.planners import ahmp_leg, legs_of
 from ahmp_ompl.bench.records import AHMP as AHMP_LABEL
 from ahmp_ompl.bench.records import ASTAR, Leg
 from ahmp_ompl.planner import AHMP
-from ahmp_ompl.roadmap import Roadmap, RoadmapOptions
+from ahmp_ompl.roadmap import Roadmap, RoadmapOptions, search
 
 #: Planner phases timed with ``--phases`` (methods of :class:`AHMP`; inclusive times).
 PHASES = ("_reuse", "_direct", "_select_ramp", "_ramp", "_cut_ramp_corners", "_search_phase", "_connections",
@@ -60,10 +59,22 @@ ORDER_SEED = 12345
 class _Shared:
     """What the workload builders read of a shared roadmap (no OMPL PRM: AHMP and its ablation only)."""
 
-    def __init__(self, roadmap: Roadmap, options: RoadmapOptions) -> None:
+    def __init__(self, roadmap: Roadmap, options: RoadmapOptions, mode: str) -> None:
         self.roadmap = roadmap
         self.options = options
+        self.mode = mode
         self.prm = None
+
+
+def make_planner(ctx: Any, shared: _Shared, options: Any, *, ablation: bool = False) -> AHMP:
+    """AHMP (or its ablation, :func:`ahmp_ompl.bench.ablation_options`) on the shared roadmap, in
+    the roadmap's mode (a lazy roadmap's edges are checked when a search first uses them)."""
+    opts = ex.ablation_options(options) if ablation else options
+    opts = replace(opts, max_samples=shared.options.max_samples, seed=shared.options.seed,
+                   k_neighbors=shared.options.k_neighbors, store=None, roadmap_mode=shared.mode)
+    planner = AHMP(ctx.si, opts, context=ctx)
+    planner.use_roadmap(shared.roadmap, None, edges_checked=shared.mode == "eager")
+    return planner
 
 
 class PhaseClock:
@@ -92,20 +103,28 @@ class PhaseClock:
         return run
 
 
-def load_roadmap(ctx: Any, samples: int, seed: int, k: int, cache: Path | None) -> tuple[Roadmap, float]:
-    """The seeded roadmap of ``samples`` milestones (batched build), cached as ``.npz`` in ``cache``;
-    returns it and its build time (s; measured when it was built)."""
-    from ahmp_ompl.roadmap_batch import build_roadmap_batched  # noqa: PLC0415 - numba: not at import
+def load_roadmap(ctx: Any, samples: int, seed: int, k: int, cache: Path | None, mode: str = "eager"
+                 ) -> tuple[Roadmap, float]:
+    """The seeded roadmap of ``samples`` milestones (eager: the batched build, every edge checked;
+    lazy: :func:`~ahmp_ompl.roadmap.lazy_builder.build_lazy_roadmap`), cached as ``.npz`` in
+    ``cache``; returns it and its build time (s; measured when it was built)."""
+    from ahmp_ompl.roadmap.batch import build_roadmap_batched  # noqa: PLC0415 - numba: not at import
+    from ahmp_ompl.roadmap.lazy_builder import build_lazy_roadmap  # noqa: PLC0415
 
-    file = None if cache is None else cache / f"uvms_{samples}_s{seed}_k{k}.npz"
+    tag = "" if mode == "eager" else f"_{mode}"
+    file = None if cache is None else cache / f"uvms_{samples}_s{seed}_k{k}{tag}.npz"
     if file is not None and file.is_file():
         data = dict(np.load(file))
         build_s = float(data.pop("build_s"))
         return Roadmap.from_arrays(data), build_s
     t0 = time.perf_counter()
-    builder = build_roadmap_batched(ctx, RoadmapOptions(max_samples=samples, seed=seed, k_neighbors=k))
-    assert builder is not None and builder.roadmap is not None
-    rm = builder.roadmap
+    options = RoadmapOptions(max_samples=samples, seed=seed, k_neighbors=k)
+    if mode == "lazy":
+        rm = build_lazy_roadmap(ctx, options)
+    else:
+        builder = build_roadmap_batched(ctx, options)
+        assert builder is not None and builder.roadmap is not None
+        rm = builder.roadmap
     build_s = time.perf_counter() - t0
     if file is not None:
         file.parent.mkdir(parents=True, exist_ok=True)
@@ -130,16 +149,16 @@ def interleave(ahmp: AHMP, ablation: AHMP, start: np.ndarray, goals: np.ndarray,
     return a, b
 
 
-def run_size(args: argparse.Namespace, samples: int) -> dict[str, Any]:
-    """Every workload and run at one roadmap size."""
+def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any]:
+    """Every workload and run at one roadmap size and mode."""
     ctx = ex.load_uvms_problem()
     home, tank_goals = ex.load_tank_goals()
     n_goals, w1_cycles, w2_rounds, w3_n = (5, 3, 1, 5) if args.smoke else (10, 10, 3, 10)
     goals = tank_goals[:n_goals]
-    rm, build_s = load_roadmap(ctx, samples, args.seed, args.k, args.cache_dir)
+    rm, build_s = load_roadmap(ctx, samples, args.seed, args.k, args.cache_dir, mode)
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     rm_opts = RoadmapOptions(max_samples=samples, seed=args.seed, k_neighbors=args.k)
-    shared = _Shared(rm, rm_opts)
+    shared = _Shared(rm, rm_opts, mode)
     opts = replace(ex.AHMP_BENCH_OPTIONS, connect_k=args.connect_k)
     abl_k = args.ablation_connect_k
     # what OMPL's untimed setup() prepares (AHMP.setup): the compiled search, the k-d tree, the
@@ -147,8 +166,8 @@ def run_size(args: argparse.Namespace, samples: int) -> dict[str, Any]:
     search.warm()
     rm.prepare()
     ctx.motions.prepare()
-    ex.make_ablation(ctx, shared, opts).query(home, tank_goals[2])  # type: ignore[arg-type]
-    out: dict[str, Any] = {"samples": samples, "n_vertices": rm.n_vertices, "n_edges": rm.n_edges,
+    make_planner(ctx, shared, opts, ablation=True).query(home, tank_goals[2])
+    out: dict[str, Any] = {"samples": samples, "mode": mode, "n_vertices": rm.n_vertices, "n_edges": rm.n_edges,
                            "build_s": build_s, "rss_mb": rss_mb, "workloads": {}, "tune": {}}
     w2 = ex.workload_w2(ctx, shared, home, goals, args.seed, rounds=w2_rounds)  # type: ignore[arg-type]
     if args.tune:
@@ -173,13 +192,14 @@ def run_size(args: argparse.Namespace, samples: int) -> dict[str, Any]:
         clocks = (PhaseClock(), PhaseClock())
         invalid = 0
         for _run in range(args.runs):
-            planner = ex.make_ahmp(ctx, shared, opts)  # type: ignore[arg-type]
-            ablation = ex.make_ablation(ctx, shared, replace(opts, connect_k=abl_k))  # type: ignore[arg-type]
+            planner = make_planner(ctx, shared, opts)
+            ablation = make_planner(ctx, shared, replace(opts, connect_k=abl_k), ablation=True)
             if args.phases:
                 clocks[0].wrap(planner)
                 clocks[1].wrap(ablation)
             for s, g in legs_of(w.start, w.train_goals):
                 planner.query(s, g)
+                ablation.query(s, g)  # untimed: the same edge verdicts and connections as AHMP's
             # the trained planners live on, as in a long-running planner process: out of the
             # cyclic collector's full passes, which would otherwise land in random timed legs
             gc.collect()
@@ -219,7 +239,7 @@ def tune_ablation(ctx: Any, shared: _Shared, opts: Any, w2: Any, ks: list[int]) 
     """Mean W2 leg time and success of the ablation for each ``connect_k`` in ``ks`` (interleaved)."""
     times: dict[int, list[float]] = {k: [] for k in ks}
     ok: dict[int, int] = {k: 0 for k in ks}
-    planners = {k: ex.make_ablation(ctx, shared, replace(opts, connect_k=k)) for k in ks}  # type: ignore[arg-type]
+    planners = {k: make_planner(ctx, shared, replace(opts, connect_k=k), ablation=True) for k in ks}
     for i, (s, g) in enumerate(legs_of(w2.test_start, w2.goals)):
         order = ks if i % 2 == 0 else ks[::-1]
         for k in order:
@@ -234,7 +254,7 @@ def print_size(r: dict[str, Any], phases: bool) -> None:
     """The rows of one size."""
     for name, w in r["workloads"].items():
         q = w["ratio"]
-        print(f"| {r['samples']} | {name} | {w['legs']} | {1e3 * w['ahmp_mean_s']:.2f} | {1e3 * w['ablation_mean_s']:.2f} "
+        print(f"| {r['samples']} {r['mode']} | {name} | {w['legs']} | {1e3 * w['ahmp_mean_s']:.2f} | {1e3 * w['ablation_mean_s']:.2f} "
               f"| {q['mean']:.2f}x [{q['mean_lo']:.2f}, {q['mean_hi']:.2f}] | {q['median']:.2f}x "
               f"| {100 * w['success_ahmp']:.0f}% / {100 * w['success_ablation']:.0f}% | {w['invalid']} "
               f"| {w['rel_cost_median']:.3f}, {w['rel_cost_max']:.3f} "
@@ -251,6 +271,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--samples", default="10000,30000", help="roadmap sizes, comma-separated (default 10000,30000)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--roadmap", default="eager", help="roadmap modes, comma-separated: eager, lazy (default eager)")
     ap.add_argument("--k", type=int, default=10, help="PRM neighbours per milestone (default 10)")
     ap.add_argument("--connect-k", type=int, default=ex.AHMP_BENCH_OPTIONS.connect_k, help="AHMP's connect_k")
     ap.add_argument("--ablation-connect-k", type=int, default=ex.AHMP_BENCH_OPTIONS.connect_k,
@@ -273,11 +294,12 @@ def main(argv: list[str] | None = None) -> int:
     print("| milestones | workload | legs | AHMP mean ms | ablation mean ms | ablation / AHMP mean [90% CI] | median "
           "| success AHMP / abl. | invalid | AHMP cost / optimum median, max | AHMP reuse/direct/highway/search |")
     print("|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
-    for n in sizes:
-        r = run_size(args, n)
+    modes = [m.strip() for m in args.roadmap.split(",") if m.strip()]
+    for n, mode in ((n, m) for n in sizes for m in modes):
+        r = run_size(args, n, mode)
         results.append(r)
         print_size(r, args.phases)
-        print(f"    {n}: {r['n_vertices']} milestones, {r['n_edges']} edges, build {r['build_s']:.1f} s, "
+        print(f"    {n} {mode}: {r['n_vertices']} milestones, {r['n_edges']} edges, build {r['build_s']:.1f} s, "
               f"peak RSS {r['rss_mb']:.0f} MB, ablation connect_k {r['ablation_connect_k']}", flush=True)
     if args.json is not None:
         args.json.write_text(json.dumps({"command": " ".join(sys.argv), "results": results}, indent=1, default=float))

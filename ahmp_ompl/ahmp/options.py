@@ -67,7 +67,7 @@ class AHMPOptions:
             the world the planner starts in (as :meth:`AHMP.use_roadmap`); it is searched as it is
             (not grown to ``max_samples``). Not together with ``store`` (a store brings its own).
         roadmap_mode: ``"eager"`` (default: every roadmap edge checked when it is built) or
-            ``"lazy"`` (:mod:`ahmp_ompl.roadmap_lazy`: milestones checked, edges when a search
+            ``"lazy"`` (:mod:`ahmp_ompl.roadmap.lazy_builder`: milestones checked, edges when a search
             first uses them; builds about ten times faster; the roadmap does not grow past
             ``max_samples``). A store's roadmap is searched in the mode it was built in.
         max_milestones: cap on the roadmap's size when it grows past ``max_samples`` because a

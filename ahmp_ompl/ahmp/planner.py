@@ -353,7 +353,7 @@ class AHMP(ob.Planner):
     def use_roadmap(self, roadmap: Roadmap, prm: og.PRM | None = None, *, edges_checked: bool = True) -> None:
         """Adopt an existing roadmap valid in the current world (e.g. one shared with OMPL's PRM
         in a benchmark, or built by another AHMP instance on the same problem); the HMS is kept.
-        ``edges_checked=False`` for a lazy roadmap (:func:`~ahmp_ompl.roadmap_lazy.build_lazy_roadmap`:
+        ``edges_checked=False`` for a lazy roadmap (:func:`~ahmp_ompl.roadmap.lazy_builder.build_lazy_roadmap`:
         valid milestones, unchecked edges, each checked when a search first uses it)."""
         if roadmap.dim != self.dim:
             raise OptionsError(f"roadmap has dimension {roadmap.dim}, the problem {self.dim}")
@@ -897,9 +897,9 @@ class AHMP(ob.Planner):
     def _build_lazy(
         self, target: int, ptc: Callable[[], bool] | None, progress: Callable[[int, int], None] | None
     ) -> Roadmap:
-        """Build the lazy roadmap (:mod:`ahmp_ompl.roadmap_lazy`; milestones checked, edges not)
+        """Build the lazy roadmap (:mod:`ahmp_ompl.roadmap.lazy_builder`; milestones checked, edges not)
         and install it; a partial one (stopped by ``ptc``) is built again by the next call."""
-        from ..roadmap_lazy import build_lazy_roadmap  # noqa: PLC0415 - numba: not at import
+        from ..roadmap.lazy_builder import build_lazy_roadmap  # noqa: PLC0415 - numba: not at import
         from ..space import PlanningContext  # noqa: PLC0415
 
         ctx = self.context

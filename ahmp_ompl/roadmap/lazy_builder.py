@@ -1,7 +1,7 @@
 """Lazy roadmap construction (LazyPRM, Bohlin & Kavraki, ICRA 2000): milestones validated, edges not.
 
 The milestones are the valid draws of the seeded sampler's stream, in order, exactly as the
-eager build (:func:`~ahmp_ompl.roadmap_batch.build_roadmap_batched`, OMPL's PRM) takes them, and
+eager build (:func:`~ahmp_ompl.roadmap.batch.build_roadmap_batched`, OMPL's PRM) takes them, and
 every milestone is joined to its ``k_neighbors`` nearest earlier milestones, the candidate motions
 PRM tries. The eager build keeps only the candidates that pass a motion check; the lazy build
 keeps them all, unchecked. The lazy roadmap is therefore a superset of the eager one with the same
@@ -9,7 +9,7 @@ vertices, and a shortest path on it whose every edge has been checked valid is a
 on the eager roadmap.
 
 Its edges must never be taken as valid: a planner holding a lazy roadmap searches it with
-:func:`~ahmp_ompl.ahmp.lazy.lazy_astar` (each found path's unchecked edges are checked at the
+:func:`~ahmp_ompl.roadmap.lazy.lazy_astar` (each found path's unchecked edges are checked at the
 certified step, the invalid ones masked, the search repeated; verdicts kept for the world they were
 given in). Build cost: sampling (exact checks of the draws) and the k-nearest-neighbour queries;
 no motion is checked, so it is about ten times faster than the eager build.
@@ -23,10 +23,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .errors import OptionsError
-from .roadmap import Roadmap, RoadmapOptions, SeededValidStateSampler
-from .roadmap_batch import BLOCK_MILESTONES, BatchStats, _csr_roadmap, _neighbours, _sample
-from .space import PlanningContext
+from ..errors import OptionsError
+from ..space import PlanningContext
+from .batch import BLOCK_MILESTONES, BatchStats, _csr_roadmap, _sample
+from .blocks import candidate_motions
+from .graph import Roadmap, RoadmapOptions
+from .sampler import SeededValidStateSampler
 
 logger = logging.getLogger(__name__)
 
@@ -56,7 +58,7 @@ def build_lazy_roadmap(
     built = 0
     for lo in range(0, len(verts), BLOCK_MILESTONES):
         hi = min(lo + BLOCK_MILESTONES, len(verts))
-        a, b = _neighbours(verts, lo, hi, opts.k_neighbors)
+        a, b = candidate_motions(verts, lo, hi, opts.k_neighbors)
         srcs.append(a)
         dsts.append(b)
         built = hi
