@@ -65,7 +65,7 @@ from ..hms import HeuristicMotionSpace, Primitive
 from ..ompl_state import array_to_state, state_to_array
 from ..results import Source, Status
 from ..roadmap import Roadmap, RoadmapBuilder, SearchResult, connect, search
-from ..roadmap.lazy import lazy_astar
+from ..roadmap.lazy import MAX_LAZY_ROUNDS, lazy_astar
 from ..roadmap.validity import INVALID, UNKNOWN, VALID, RoadmapValidity
 from ..store import Fingerprint
 from .cost import ClearanceOracle, CostModel, CostWeights, clearance_cap
@@ -739,6 +739,8 @@ class AHMP(ob.Planner):
         return lazy_astar(
             self.roadmap, self._validity_for(world), starts, goals, edge_cost=self._edge_cost_array(cost),
             heuristic_scale=cost.heuristic_scale, stop=stop, state_valid=self._valid, motion_valid=self._motion_ok,
+            motions_valid=None if self._motions is None else self._motions.valid,
+            max_rounds=None if self._lazy else MAX_LAZY_ROUNDS,
         )
 
     # ------------------------------------------------------------------ costs

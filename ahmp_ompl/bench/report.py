@@ -177,14 +177,15 @@ def _fig6_section(result: BenchResult, figures: str) -> list[str]:
     r = ratio_to_ahmp(rows, s_top, g_top, OMPL_PRM)
     a = ratio_to_ahmp(rows, s_top, g_top, ASTAR)
     rt = ratio_to_ahmp(rows, s_top, g_top, OMPL_PRM, with_training=True)
-    out += [f"**Ratio OMPL PRM / AHMP at {s_top:,} samples, {g_top} goals: {_fmt(r['ratio_of_means'], 2)}x** "
-            f"(ratio of the means over seeds; of the medians {_fmt(r['ratio_of_medians'], 2)}x; per seed median "
-            f"{_fmt(r['median_per_seed'], 2)}x, range {_fmt(r['min_per_seed'], 2)}-{_fmt(r['max_per_seed'], 2)}x; "
-            f"PRM {_fmt(r['other_mean_s'], 4)} s, AHMP {_fmt(r['ahmp_mean_s'], 4)} s). With AHMP's training legs "
-            f"counted: {_fmt(rt['ratio_of_means'], 2)}x (means), {_fmt(rt['ratio_of_medians'], 2)}x (medians). "
-            f"AHMP's ablation (HMS off) / AHMP: {_fmt(a['ratio_of_means'], 2)}x (means), "
-            f"{_fmt(a['ratio_of_medians'], 2)}x (medians). Paper at 30,000 samples: {PAPER_RATIO_30K}x (PRM "
-            f"{PAPER_PRM_30K_S} s, AHMP {PAPER_AHMP_30K_S} s; PRM {PAPER_PRM_5K_S} s at 5,000).", ""]
+    out += [f"**AHMP vs its ablation (PRM+A*, HMS off) at {s_top:,} samples, {g_top} goals: "
+            f"{_fmt(a['ratio_of_means'], 2)}x** (ablation / AHMP, ratio of the means over seeds; of the medians "
+            f"{_fmt(a['ratio_of_medians'], 2)}x): the paper's comparison, whose PRM + A* / AHMP at 30,000 samples "
+            f"is {PAPER_RATIO_30K}x (PRM {PAPER_PRM_30K_S} s, AHMP {PAPER_AHMP_30K_S} s; PRM {PAPER_PRM_5K_S} s "
+            f"at 5,000). Second baseline, OMPL's og.PRM / AHMP: {_fmt(r['ratio_of_means'], 2)}x (means; of the "
+            f"medians {_fmt(r['ratio_of_medians'], 2)}x; per seed median {_fmt(r['median_per_seed'], 2)}x, range "
+            f"{_fmt(r['min_per_seed'], 2)}-{_fmt(r['max_per_seed'], 2)}x; PRM {_fmt(r['other_mean_s'], 4)} s, AHMP "
+            f"{_fmt(r['ahmp_mean_s'], 4)} s; with AHMP's training legs counted {_fmt(rt['ratio_of_means'], 2)}x "
+            "means): OMPL's PRM pays Python validity callbacks and grows its roadmap during queries.", ""]
     out += ["Roadmap construction (OMPL PRM growth + export, seconds, mean ± std over seeds) and AHMP's "
             "training phase:", "", "| max_samples | build s | vertices | edges | AHMP training s | OMPL PRM milestones after the sequence |",
             "|---|---|---|---|---|---|"]
@@ -351,12 +352,13 @@ def results_markdown(result: BenchResult, *, figures: str = "results/") -> str:
            "`python scripts/reproduce_paper.py --out bench-paper --jobs 2`), then "
            "`ahmp bench --config paper --out bench-paper --rewrite --doc docs/results.md`.", "",
            "## Against the paper", "",
-           f"- **Ratio OMPL PRM / AHMP at {s_hi:,} samples, {g_hi} goals: {_fmt(r_top['ratio_of_means'], 2)}x** "
-           f"(ratio of the means over seeds; of the medians {_fmt(r_top['ratio_of_medians'], 2)}x; per seed "
-           f"{_fmt(r_top['min_per_seed'], 2)}-{_fmt(r_top['max_per_seed'], 2)}x; with AHMP's training legs counted "
-           f"{_fmt(r_train['ratio_of_means'], 2)}x) vs the paper's "
-           f"**{PAPER_RATIO_30K}x** ({PAPER_PRM_30K_S} s / {PAPER_AHMP_30K_S} s). AHMP's ablation (HMS off) / AHMP: "
-           f"{_fmt(r_abl['ratio_of_means'], 2)}x (means), {_fmt(r_abl['ratio_of_medians'], 2)}x (medians).",
+           f"- **AHMP vs its ablation (PRM+A*, HMS off) at {s_hi:,} samples, {g_hi} goals: "
+           f"{_fmt(r_abl['ratio_of_means'], 2)}x** (ablation / AHMP, ratio of the means over seeds; of the medians "
+           f"{_fmt(r_abl['ratio_of_medians'], 2)}x) vs the paper's PRM + A* / AHMP **{PAPER_RATIO_30K}x** "
+           f"({PAPER_PRM_30K_S} s / {PAPER_AHMP_30K_S} s). Second baseline, OMPL's og.PRM / AHMP: "
+           f"{_fmt(r_top['ratio_of_means'], 2)}x (means; of the medians {_fmt(r_top['ratio_of_medians'], 2)}x; per "
+           f"seed {_fmt(r_top['min_per_seed'], 2)}-{_fmt(r_top['max_per_seed'], 2)}x; with AHMP's training legs "
+           f"counted {_fmt(r_train['ratio_of_means'], 2)}x).",
            _length_ratio_line(result, s_hi),
            f"- Absolute times are {PAPER_PRM_30K_S / prm_hi:.0f}x below the paper's: OMPL PRM + A* takes {_fmt(prm_hi, 3)} s for "
            f"{g_hi} goals at {s_hi:,} samples (paper {PAPER_PRM_30K_S} s) and {_fmt(prm_lo, 3)} s at {s_lo:,}; "

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from ..bench import (
+    ASTAR,
     CONFIGS,
     DIST_PLANNERS,
     DIST_TITLES,
@@ -25,6 +26,7 @@ from ..bench import (
     load_result,
     make_tasks,
     ratio_prm_ahmp,
+    ratio_to_ahmp,
     run_bench,
     table1_rows,
     write_outputs,
@@ -220,11 +222,15 @@ def cmd_bench(args: argparse.Namespace) -> int:
         files[Path(args.doc).name] = atomic_write(args.doc, lambda p: write_results_doc(result, out, p))
     rows = fig6_rows(result.fig6, cfg)
     r = ratio_prm_ahmp(rows, cfg.samples[-1], cfg.n_goals)
+    abl = ratio_to_ahmp(rows, cfg.samples[-1], cfg.n_goals, ASTAR)
     where = getattr(result, "executor", "local")  # results pickled before executors existed: local
     print(f"bench '{cfg.name}': {len(result.task_times)} tasks, {result.jobs} jobs ({where}), "
           f"{result.wall_time_s:.1f} s wall")
-    print(f"OMPL PRM / AHMP at {cfg.samples[-1]:,} samples, {cfg.n_goals} goals: {r['ratio_of_means']:.2f}x "
-          f"(paper at 30,000: {PAPER_RATIO_30K}x)")
+    # the paper's comparison first: AHMP against its own ablation (the same planner and roadmap,
+    # the HMS off); OMPL's PRM (Python validity callbacks, a roadmap grown during queries) second
+    print(f"AHMP vs its ablation (PRM+A*, HMS off) at {cfg.samples[-1]:,} samples, {cfg.n_goals} goals: "
+          f"{abl['ratio_of_means']:.2f}x (ratio of means; paper's PRM+A* / AHMP at 30,000: {PAPER_RATIO_30K}x)")
+    print(f"second baseline, OMPL's og.PRM / AHMP: {r['ratio_of_means']:.2f}x (ratio of means)")
     for t in result.table1:
         a, b = t.pairs["prm_vs_ahmp"], t.pairs["prm_vs_rrt"]
         print(f"Table I test {t.test + 1}: PRM vs AHMP {a['mean']:.3f} ± {a['std']:.3f} rad, PRM vs RRT "
@@ -235,7 +241,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     print(f"wrote {', '.join(sorted(files))} to {out}/")
     if args.json:
         emit_json(args.json, jsonable({"config": cfg.name, "wall_time_s": result.wall_time_s,
-                                         "ratio": r, "out": str(out),
+                                         "ratio_ablation": abl, "ratio": r, "out": str(out),
                                          "table1": table1_rows(result.table1),
                                          "disturbance": disturbance_rows(result.disturbance)}))
     return 0

@@ -34,12 +34,22 @@ def lazy_astar(
     stop: Callable[[], bool],
     state_valid: Callable[[np.ndarray], bool],
     motion_valid: Callable[[np.ndarray, np.ndarray], bool],
+    motions_valid: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+    max_rounds: int | None = MAX_LAZY_ROUNDS,
 ) -> SearchResult:
     """A* from the virtual start over ``starts`` to the virtual goal over ``goals`` (``(vertex,
     cost)`` connections), on ``edge_cost`` (``None``: the roadmap's lengths), re-validating the
-    found path's unknown parts with ``state_valid`` / ``motion_valid`` until it is valid."""
+    found path's unknown parts with ``state_valid`` / ``motion_valid`` until it is valid.
+    ``motions_valid`` (optional) checks a path's unknown edges in one batch (``(m, d)`` starts
+    and ends -> ``(m,)`` verdicts, the same verdicts as ``motion_valid``); ``max_rounds`` ``None``
+    searches until a valid path is found or none is left (a lazy roadmap's first searches mask
+    many candidate edges; each round masks at least one, ``stop`` is polled between rounds)."""
     total = 0
-    for _ in range(MAX_LAZY_ROUNDS):
+    rounds = 0
+    while max_rounds is None or rounds < max_rounds:
+        rounds += 1
+        if rounds > 1 and stop():
+            return SearchResult(None, math.inf, total, True)
         ec = edge_cost
         if validity.has_invalid:
             base = edge_cost if edge_cost is not None else np.asarray(roadmap.weights)
@@ -52,7 +62,7 @@ def lazy_astar(
         if not res.found or validity.trusted:
             return SearchResult(res.path, res.cost, total, res.stopped)
         assert res.path is not None
-        if _check_path(roadmap, validity, res.path, state_valid, motion_valid):
+        if _check_path(roadmap, validity, res.path, state_valid, motion_valid, motions_valid):
             return SearchResult(res.path, res.cost, total, res.stopped)
         starts = [(v, c) for v, c in starts if validity.vertex[v] != INVALID]
         goals = [(v, c) for v, c in goals if validity.vertex[v] != INVALID]
@@ -62,6 +72,7 @@ def lazy_astar(
 def _check_path(
     roadmap: Roadmap, validity: RoadmapValidity, path: Sequence[int],
     state_valid: Callable[[np.ndarray], bool], motion_valid: Callable[[np.ndarray, np.ndarray], bool],
+    motions_valid: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
 ) -> bool:
     """Validate the unknown vertices and edges of a roadmap path; mark the bad ones."""
     ok = True
@@ -73,6 +84,17 @@ def _check_path(
             _invalidate_vertex(roadmap, validity, v)
     if not ok:
         return False
+    if motions_valid is not None and len(path) > 1:  # every unknown edge of the path in one batch
+        pairs = [(a, b, edge_index(roadmap, a, b)) for a, b in zip(path[:-1], path[1:], strict=True)]
+        todo = [(a, b, k) for a, b, k in pairs if validity.edge[k] == UNKNOWN]
+        if todo:
+            ia = np.array([a for a, _, _ in todo], dtype=np.int64)
+            ib = np.array([b for _, b, _ in todo], dtype=np.int64)
+            verdicts = motions_valid(roadmap.vertices[ia], roadmap.vertices[ib])
+            for (a, b, k), good in zip(todo, verdicts.tolist(), strict=True):
+                validity.edge[k] = validity.edge[edge_index(roadmap, b, a)] = VALID if good else INVALID
+                validity.has_invalid |= not good
+        return all(validity.edge[k] != INVALID for _, _, k in pairs)
     for a, b in zip(path[:-1], path[1:], strict=True):
         k = edge_index(roadmap, a, b)
         if validity.edge[k] == UNKNOWN:
