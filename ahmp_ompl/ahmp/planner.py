@@ -343,6 +343,12 @@ class AHMP(ob.Planner):
         return roadmap
 
     @property
+    def roadmap_mode(self) -> str:
+        """``"lazy"`` when the roadmap's edges are checked as searches use them (a lazy build, or
+        a lazy roadmap from the store), else ``"eager"``."""
+        return "lazy" if self._lazy else "eager"
+
+    @property
     def prm(self) -> og.PRM | None:
         """OMPL's PRM holding the roadmap's graph: the one that grew it (a batched build's is
         given the roadmap here, on first access), or the one passed to :meth:`use_roadmap`;

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..ahmp.options import ROADMAP_MODES
 from ..belief import NODES, PARENTS, STATES, BayesianNetwork, Observation
 from ..errors import InputError
 from ..evidence import READING_DEFAULTS, Outcome, evidence_from_log, read_outcomes
@@ -99,6 +100,7 @@ def add_store_subcommands(sub: Any) -> None:
     b.add_argument("--samples", type=int, default=DEFAULT_SAMPLES, metavar="N",
                    help=f"milestones (default {DEFAULT_SAMPLES})")
     b.add_argument("--k", type=int, default=10, metavar="K", help="PRM neighbours per milestone (default 10)")
+    _add_roadmap_mode_arg(b)
     b.add_argument("--store", metavar="FILE", help="experience store file (SQLite; created if absent; required, "
                    "here or as 'store:' in --config)")
     b.add_argument("--seed", type=int, default=0, help="seed of the roadmap sampler (default 0)")
@@ -143,12 +145,20 @@ def add_store_subcommands(sub: Any) -> None:
     rec.set_defaults(func=cmd_record, paths=RECORD_PATHS, seed=0)
 
 
+def _add_roadmap_mode_arg(p: Any) -> None:
+    p.add_argument("--roadmap", dest="roadmap_mode", choices=ROADMAP_MODES,
+                   help="how a new roadmap's edges are checked: eager (default; every edge at build, as OMPL's "
+                   "PRM) or lazy (milestones at build, each edge when a search first uses it: builds ~5-10x "
+                   "faster, first searches slower); a stored roadmap keeps the mode it was built in")
+
+
 def add_ahmp_plan_args(p: argparse.ArgumentParser) -> None:
     """Options of ``ahmp plan`` that only apply to ``--planner ahmp``."""
     g = p.add_argument_group("AHMP (with --planner ahmp)")
     g.add_argument("--store", metavar="FILE", help="experience store (roadmap, HMS, network); built if absent")
     g.add_argument("--samples", type=int, default=DEFAULT_SAMPLES, metavar="N",
                    help=f"roadmap milestones when building (default {DEFAULT_SAMPLES})")
+    _add_roadmap_mode_arg(g)
     g.add_argument(
         "--evidence",
         metavar="K=V,..",
@@ -198,6 +208,8 @@ def ahmp_options(args: argparse.Namespace, problem: Problem) -> AHMPOptions:
         kwargs["k_neighbors"] = int(args.k)
     if getattr(args, "tau", None) is not None:
         kwargs["tau"] = float(args.tau)
+    if getattr(args, "roadmap_mode", None) is not None:
+        kwargs["roadmap_mode"] = str(args.roadmap_mode)
     if getattr(args, "w_uncertainty", None) is not None:
         kwargs["w_uncertainty"] = float(args.w_uncertainty)
     links = names(getattr(args, "clearance_links", None)) or problem.clearance_links
@@ -298,6 +310,7 @@ def _roadmap_build(args: argparse.Namespace, executor: Executor | None, kind: st
         "edges": rm.n_edges,
         "components": rm.n_components,
         "complete": rm.complete,
+        "roadmap_mode": planner.roadmap_mode,
         "build_time_s": elapsed,
         "seed": args.seed,
         "joint_names": list(ctx.robot.joint_names),
