@@ -555,31 +555,40 @@ class AHMP(ob.Planner):
         key = self._decision_key(obs)
         cost = self._cost_model(obs, objective, opts.w_uncertainty, world)
         candidates = []
-        likely = stale = False
+        stale = False
+        p_ok: dict[int, float] = {}  # asked only where it decides (a path's clearance on first use)
+
+        def p_success(prim: Primitive) -> float:
+            if prim.pid not in p_ok:
+                p_ok[prim.pid] = 1.0 - self.primitive_uncertainty(prim, obs) if opts.use_belief else 1.0
+            return p_ok[prim.pid]
+
         for prim, rev in matches:
-            p_ok = 1.0 - self.primitive_uncertainty(prim, obs) if opts.use_belief else 1.0
-            likely |= p_ok >= opts.success_floor
             if prim.chosen_under and key not in prim.chosen_under:
                 logger.debug("cached primitive %d was chosen under other evidence: planning afresh", prim.pid)
                 stale = True
                 continue
-            if not prim.chosen_under and p_ok < opts.success_floor:
-                logger.debug("cached primitive %d not reused (P(success)=%.2f)", prim.pid, p_ok)
+            # a motion chosen under this decision context is repeated as the search chose it;
+            # one without a context (from a store) only when its P(success | E) clears the floor
+            if not prim.chosen_under and p_success(prim) < opts.success_floor:
+                logger.debug("cached primitive %d not reused (P(success)=%.2f)", prim.pid, p_success(prim))
                 continue
             path = prim.waypoints[::-1].copy() if rev else prim.waypoints.copy()
             path[0], path[-1] = s, g
-            candidates.append((cost.path(path), prim.pid, p_ok, prim, path))
-        for path_cost, _, p_ok, prim, path in sorted(candidates, key=lambda t: (t[0], t[1])):
+            candidates.append((cost.path(path), prim.pid, prim, path))
+        for path_cost, _, prim, path in sorted(candidates, key=lambda t: (t[0], t[1])):
             if not self._primitive_valid(prim, world):
                 self._drop(prim.pid)
                 continue
             prim.uses += 1
             self.hms.reinforce(prim)
             self._touched(prim)
+            details = {"p_success": p_ok[prim.pid]} if prim.pid in p_ok else {}
             return QueryResult(
                 status=Status.EXACT_SOLUTION, source=Source.REUSE, path=path, cost=path_cost,
-                primitive_id=prim.pid, details={"p_success": p_ok},
+                primitive_id=prim.pid, details=details,
             ), False, False
+        likely = any(p_success(prim) >= opts.success_floor for prim, _ in matches)
         return None, not likely, stale
 
     def _decision_key(self, obs: Observation) -> tuple[int, ...]:
