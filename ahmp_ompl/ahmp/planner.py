@@ -65,7 +65,7 @@ from ..hms import HeuristicMotionSpace, Primitive
 from ..ompl_state import array_to_state, state_to_array
 from ..results import Source, Status
 from ..roadmap import Roadmap, RoadmapBuilder, SearchResult, connect, search
-from ..roadmap.lazy import lazy_astar
+from ..roadmap.lazy import MAX_LAZY_ROUNDS, lazy_astar
 from ..roadmap.validity import INVALID, UNKNOWN, VALID, RoadmapValidity
 from ..store import Fingerprint
 from .cost import ClearanceOracle, CostModel, CostWeights, clearance_cap
@@ -91,8 +91,6 @@ logger = logging.getLogger(__name__)
 CONNECTION_CACHE_SIZE = 512
 #: Start and goal validity answers kept per world (configurations seen recently).
 VALIDITY_CACHE_SIZE = 1024
-#: Waypoints past a ramp corner tried for a straight shortcut at each end of a highway path.
-RAMP_SHORTCUT_TRIES = 3
 #: Growth past the roadmap while start and goal are not connected: each round adds this
 #: fraction of the current milestones (at least GROWTH_MIN_MILESTONES), then searches again.
 GROWTH_FRACTION = 0.1
@@ -154,6 +152,8 @@ class AHMP(ob.Planner):
         self._prm: og.PRM | RoadmapBuilder | None = None  # a builder's PRM is read when asked for
         self._builder: RoadmapBuilder | None = None
         self._validity: RoadmapValidity | None = None
+        #: the roadmap's edges are unchecked (a lazy roadmap: never trusted, see _install_roadmap)
+        self._lazy = False
         self._connection_cache: TaggedCache[list[tuple[int, float]]] = TaggedCache(CONNECTION_CACHE_SIZE)
         #: validity of configurations asked in this world (starts are usually earlier goals)
         self._validity_cache: TaggedCache[bool] = TaggedCache(VALIDITY_CACHE_SIZE)
@@ -165,8 +165,9 @@ class AHMP(ob.Planner):
         self._start: np.ndarray | None = None
         self._goal: np.ndarray | None = None
         self._weights = self._cost_weights(context)
+        self._screen = self._clearance_screen()
         self._clearance = ClearanceOracle(self._clearance_fn(), cap=self._clearance_cap,
-                                          carry=self.map_repair.clearance_carries, screen=self._clearance_screen())
+                                          carry=self.map_repair.clearance_carries, screen=self._screen)
         self._store: PlannerStore | None = None
         #: a roadmap whose search structures are not being prepared yet (see _install_roadmap)
         self._unprepared: Roadmap | None = None
@@ -254,6 +255,7 @@ class AHMP(ob.Planner):
         super().clear()
         self.roadmap = None
         self._prm = None
+        self._lazy = False
         self._builder = None
         self._validity = None
         self.hms = HeuristicMotionSpace(self.dim, self.options.alpha)
@@ -292,6 +294,8 @@ class AHMP(ob.Planner):
             self.roadmap.prepare()
         if self._motions is not None:
             self._motions.prepare()
+        if self._screen is not None and self.options.use_belief:
+            self._screen.prepare()
 
     def clearQuery(self) -> None:  # noqa: N802 - OMPL's name
         """Forget start and goal; keep the roadmap, the HMS and the network.
@@ -339,6 +343,12 @@ class AHMP(ob.Planner):
         return roadmap
 
     @property
+    def roadmap_mode(self) -> str:
+        """``"lazy"`` when the roadmap's edges are checked as searches use them (a lazy build, or
+        a lazy roadmap from the store), else ``"eager"``."""
+        return "lazy" if self._lazy else "eager"
+
+    @property
     def prm(self) -> og.PRM | None:
         """OMPL's PRM holding the roadmap's graph: the one that grew it (a batched build's is
         given the roadmap here, on first access), or the one passed to :meth:`use_roadmap`;
@@ -346,13 +356,15 @@ class AHMP(ob.Planner):
         prm = self._prm
         return prm.prm if isinstance(prm, RoadmapBuilder) else prm
 
-    def use_roadmap(self, roadmap: Roadmap, prm: og.PRM | None = None) -> None:
+    def use_roadmap(self, roadmap: Roadmap, prm: og.PRM | None = None, *, edges_checked: bool = True) -> None:
         """Adopt an existing roadmap valid in the current world (e.g. one shared with OMPL's PRM
-        in a benchmark, or built by another AHMP instance on the same problem); the HMS is kept."""
+        in a benchmark, or built by another AHMP instance on the same problem); the HMS is kept.
+        ``edges_checked=False`` for a lazy roadmap (:func:`~ahmp_ompl.roadmap.lazy_builder.build_lazy_roadmap`:
+        valid milestones, unchecked edges, each checked when a search first uses it)."""
         if roadmap.dim != self.dim:
             raise OptionsError(f"roadmap has dimension {roadmap.dim}, the problem {self.dim}")
         self._builder = None
-        self._install_roadmap(roadmap, prm, trusted_in=self.world.version)
+        self._install_roadmap(roadmap, prm, trusted_in=self.world.version, edges_checked=edges_checked)
 
     def query(
         self,
@@ -385,8 +397,8 @@ class AHMP(ob.Planner):
         res = replace(res, time_s=time.perf_counter() - t0, checks=self._checks() - checks0)
         self.history.append(res)
         self._flush()
-        if self._unprepared is not None:
-            _prepare_in_background(self._unprepared, self._motions)  # ready for the next queries' searches
+        if self._unprepared is not None:  # ready for the next queries' searches
+            _prepare_in_background(self._unprepared, self._motions, self._screen if self.options.use_belief else None)
             self._unprepared = None
         logger.debug(
             "%s query: %s via %s, %d expansions, %.2f ms",
@@ -543,31 +555,40 @@ class AHMP(ob.Planner):
         key = self._decision_key(obs)
         cost = self._cost_model(obs, objective, opts.w_uncertainty, world)
         candidates = []
-        likely = stale = False
+        stale = False
+        p_ok: dict[int, float] = {}  # asked only where it decides (a path's clearance on first use)
+
+        def p_success(prim: Primitive) -> float:
+            if prim.pid not in p_ok:
+                p_ok[prim.pid] = 1.0 - self.primitive_uncertainty(prim, obs) if opts.use_belief else 1.0
+            return p_ok[prim.pid]
+
         for prim, rev in matches:
-            p_ok = 1.0 - self.primitive_uncertainty(prim, obs) if opts.use_belief else 1.0
-            likely |= p_ok >= opts.success_floor
             if prim.chosen_under and key not in prim.chosen_under:
                 logger.debug("cached primitive %d was chosen under other evidence: planning afresh", prim.pid)
                 stale = True
                 continue
-            if not prim.chosen_under and p_ok < opts.success_floor:
-                logger.debug("cached primitive %d not reused (P(success)=%.2f)", prim.pid, p_ok)
+            # a motion chosen under this decision context is repeated as the search chose it;
+            # one without a context (from a store) only when its P(success | E) clears the floor
+            if not prim.chosen_under and p_success(prim) < opts.success_floor:
+                logger.debug("cached primitive %d not reused (P(success)=%.2f)", prim.pid, p_success(prim))
                 continue
             path = prim.waypoints[::-1].copy() if rev else prim.waypoints.copy()
             path[0], path[-1] = s, g
-            candidates.append((cost.path(path), prim.pid, p_ok, prim, path))
-        for path_cost, _, p_ok, prim, path in sorted(candidates, key=lambda t: (t[0], t[1])):
+            candidates.append((cost.path(path), prim.pid, prim, path))
+        for path_cost, _, prim, path in sorted(candidates, key=lambda t: (t[0], t[1])):
             if not self._primitive_valid(prim, world):
                 self._drop(prim.pid)
                 continue
             prim.uses += 1
             self.hms.reinforce(prim)
             self._touched(prim)
+            details = {"p_success": p_ok[prim.pid]} if prim.pid in p_ok else {}
             return QueryResult(
                 status=Status.EXACT_SOLUTION, source=Source.REUSE, path=path, cost=path_cost,
-                primitive_id=prim.pid, details={"p_success": p_ok},
+                primitive_id=prim.pid, details=details,
             ), False, False
+        likely = any(p_success(prim) >= opts.success_floor for prim, _ in matches)
         return None, not likely, stale
 
     def _decision_key(self, obs: Observation) -> tuple[int, ...]:
@@ -612,8 +633,6 @@ class AHMP(ob.Planner):
         path = np.vstack([first[0][:-1], seg_q, second[0][1:]])
         vids = np.concatenate([first[1][:-1], seg_v, second[1][1:]]).astype(np.int64)
         path, vids = _dedupe(path, vids)
-        if cost.is_length:
-            path, vids = self._cut_ramp_corners(path, vids)
         details = {"on_ramp": ramp.on_vertex, "off_ramp": ramp.off_vertex, "via_primitive": ramp.pid}
         return self._solved(Source.HIGHWAY, path, vids, cost, world, first[2] + second[2], details), 0
 
@@ -693,21 +712,6 @@ class AHMP(ob.Planner):
             primitive_id=pid, details=details or {},
         )
 
-    def _cut_ramp_corners(self, path: np.ndarray, vids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Shorten a highway path at both ends: join the start (goal) straight to the farthest of
-        the next few waypoints it sees, skipping the corner at the ramp (at most
-        ``RAMP_SHORTCUT_TRIES`` motion checks per end; with path length as the cost a valid
-        straight motion is never longer than the waypoints it replaces)."""
-        for _ in range(2):
-            n = len(path)
-            for j in range(min(n - 1, 1 + RAMP_SHORTCUT_TRIES), 1, -1):
-                if self._motion_ok(path[0], path[j]):
-                    path = np.vstack([path[:1], path[j:]])
-                    vids = np.concatenate([vids[:1], vids[j:]])
-                    break
-            path, vids = path[::-1], vids[::-1]  # second pass: the goal end
-        return path, vids
-
     def _ramp(
         self, q: np.ndarray, w: np.ndarray, vertex: int, onto: bool, cost: CostModel, stop: Callable[[], bool],
         world: int,
@@ -750,6 +754,8 @@ class AHMP(ob.Planner):
         return lazy_astar(
             self.roadmap, self._validity_for(world), starts, goals, edge_cost=self._edge_cost_array(cost),
             heuristic_scale=cost.heuristic_scale, stop=stop, state_valid=self._valid, motion_valid=self._motion_ok,
+            motions_valid=None if self._motions is None else self._motions.valid,
+            max_rounds=None if self._lazy else MAX_LAZY_ROUNDS,
         )
 
     # ------------------------------------------------------------------ costs
@@ -789,22 +795,12 @@ class AHMP(ob.Planner):
 
         return fn
 
-    def _clearance_screen(self) -> Callable[[np.ndarray, float], tuple[np.ndarray, np.ndarray | None]] | None:
+    def _clearance_screen(self) -> _ClearanceScreen | None:
         """The compiled clearance bound of the exact checker (certificate.ClearanceBound): clears
         the samples at least the cap from every obstacle without a distance query."""
         if self.context is None:
             return None
-        checker, links = self.context.exact_checker, self.options.clearance_links
-        bound: list[Any] = []
-
-        def screen(qs: np.ndarray, cap: float) -> tuple[np.ndarray, np.ndarray | None]:
-            if not bound:  # built on first use: numba is not imported with the planner
-                from ..collision.certificate import ClearanceBound  # noqa: PLC0415
-
-                bound.append(ClearanceBound(checker, links))
-            return bound[0].bounds(qs, cap)
-
-        return screen
+        return _ClearanceScreen(self.context.exact_checker, self.options.clearance_links)
 
     def _clearance_cap(self) -> float:
         """Clearances are measured up to what the network can tell apart (cost.clearance_cap)."""
@@ -813,7 +809,7 @@ class AHMP(ob.Planner):
     # ------------------------------------------------------------------ HMS helpers
     def _features(self, prim: Primitive) -> PathFeatures:
         world = self.world.version
-        # computed on first use, not when caching; again when carried from a world of a smaller cap
+        # computed on first use (when caching with a store); again when carried from a world of a smaller cap
         if math.isnan(prim.min_clearance) or not self._clearance.settled(prim.min_clearance, world):
             prim.min_clearance = self._clearance.path(prim.waypoints, prim.vertex_ids, self.roadmap, world)
             self._touched(prim)
@@ -849,6 +845,10 @@ class AHMP(ob.Planner):
         prim = self.hms.add(path, vids, **metrics, min_clearance=math.nan, world_version=world, pid=pid)
         prim.created = created
         prim.uses = 1
+        if self._store is not None and self.options.use_belief:
+            # a stored motion carries its clearance feature: a new process reusing it from the
+            # store answers without measuring it (and without loading the clearance kernels)
+            self._features(prim)
         self._touched(prim)
         return prim.pid
 
@@ -895,6 +895,8 @@ class AHMP(ob.Planner):
     ) -> Roadmap:
         """Grow the PRM to ``target`` milestones (or until ``ptc``) and install the export."""
         world = self.world.version
+        if self.options.roadmap_mode == "lazy":
+            return self._build_lazy(target, ptc, progress)
         roadmap = None
         if self._builder is None:
             self._builder = self._batched_builder(target, ptc, progress, executor)
@@ -907,6 +909,24 @@ class AHMP(ob.Planner):
             with self._batched():
                 roadmap = self._builder.grow(ptc=ptc, progress=progress, target=target)
         self._install_roadmap(roadmap, self._builder, trusted_in=world, grown=True)
+        return roadmap
+
+    def _build_lazy(
+        self, target: int, ptc: Callable[[], bool] | None, progress: Callable[[int, int], None] | None
+    ) -> Roadmap:
+        """Build the lazy roadmap (:mod:`ahmp_ompl.roadmap.lazy_builder`; milestones checked, edges not)
+        and install it; a partial one (stopped by ``ptc``) is built again by the next call."""
+        from ..roadmap.lazy_builder import build_lazy_roadmap  # noqa: PLC0415 - numba: not at import
+        from ..space import PlanningContext  # noqa: PLC0415
+
+        ctx = self.context
+        if not isinstance(ctx, PlanningContext) or ctx.si is not self._si:
+            raise OptionsError("AHMPOptions.roadmap_mode 'lazy' needs a planning context on this problem "
+                               "(make_ahmp / load_problem); use 'eager' on a plain OMPL problem")
+        world = self.world.version
+        roadmap = build_lazy_roadmap(ctx, self.options.roadmap_options(), target=target, ptc=ptc, progress=progress)
+        self._builder = None
+        self._install_roadmap(roadmap, None, trusted_in=world, edges_checked=False)
         return roadmap
 
     def _grow_past(self, stop: Callable[[], bool], cap: int | None) -> int:
@@ -950,18 +970,24 @@ class AHMP(ob.Planner):
         return self.context.batched_motion_validation() if self.context is not None else contextlib.nullcontext()
 
     def _install_roadmap(
-        self, roadmap: Roadmap, prm: og.PRM | RoadmapBuilder | None, *, trusted_in: int | None, grown: bool = False
+        self, roadmap: Roadmap, prm: og.PRM | RoadmapBuilder | None, *, trusted_in: int | None, grown: bool = False,
+        edges_checked: bool = True,
     ) -> None:
         """Adopt ``roadmap``; its edges are trusted when every one was checked in the current
         world (``trusted_in``: the world it was checked in, ``None``: unknown). A ``grown``
-        roadmap extends the current one, whose older edges must have been trusted too."""
+        roadmap extends the current one, whose older edges must have been trusted too. A lazy
+        roadmap (``edges_checked`` False) is never trusted: its milestones count as valid in
+        ``trusted_in``, each edge is checked when a search first puts it on a path."""
         now = self.world.version
         prev = self._validity
         older_ok = not grown or self.roadmap is None or (prev is not None and prev.trusted and prev.world == now)
-        trusted = trusted_in == now and older_ok
+        trusted = trusted_in == now and older_ok and edges_checked
         self.roadmap = roadmap
         self._prm = prm
+        self._lazy = not edges_checked
         self._validity = RoadmapValidity(roadmap.n_vertices, roadmap.indices.size, now, trusted=trusted)
+        if not edges_checked and trusted_in == now:
+            self._validity.vertex[:] = VALID  # the lazy build checked every milestone in this world
         self._edge_costs = None
         self.map_repair.clear()
         # The compiled search and the k-d tree are prepared in the background once the next query
@@ -1069,8 +1095,11 @@ class AHMP(ob.Planner):
                     self.options.store, meta.get("max_samples"), meta.get("seed"), self.options.max_samples,
                     self.options.seed,
                 )
-            self._builder = resume_builder(self._si, self.options.roadmap_options(), loaded.roadmap, meta, self._store.path)
-            self._install_roadmap(loaded.roadmap, None, trusted_in=world if loaded.same_scene else None)
+            lazy = meta.get("roadmap_mode", "eager") == "lazy"
+            self._builder = None if lazy else resume_builder(
+                self._si, self.options.roadmap_options(), loaded.roadmap, meta, self._store.path)
+            self._install_roadmap(loaded.roadmap, None, trusted_in=world if loaded.same_scene else None,
+                                  edges_checked=not lazy)
         if loaded.hms is not None:
             self.hms = loaded.hms
         if loaded.belief is not None:
@@ -1094,6 +1123,7 @@ class AHMP(ob.Planner):
             "n_vertices": rm.n_vertices if rm is not None else 0,
             "n_edges": rm.n_edges if rm is not None else 0,
             "complete": bool(rm is not None and rm.complete),
+            "roadmap_mode": "lazy" if self._lazy else "eager",
             "resume": builder.resume_state() if builder is not None else None,
         }
 
@@ -1103,11 +1133,44 @@ class AHMP(ob.Planner):
             self.belief = self._store.pull(self.hms, self.belief)
 
 
-def _prepare_in_background(roadmap: Roadmap, motions: CertifiedMotions | None) -> None:
+class _ClearanceScreen:
+    """The exact checker's compiled clearance bound (``certificate.ClearanceBound``), created on
+    first use or by :meth:`prepare` (numba is not imported with the planner): ``screen(qs, cap)``
+    is the bound's ``bounds``."""
+
+    def __init__(self, checker: Any, links: tuple[str, ...] | None) -> None:
+        self._checker = checker
+        self._links = links
+        self._bound: Any = None
+
+    def load(self) -> None:
+        """Import the bound's module and compiled kernels (numba); any thread."""
+        from ..collision import certificate  # noqa: F401, PLC0415 - numba: not at import
+
+    def prepare(self) -> None:
+        """Create the bound and build it for the current scene (its kernels loaded) now: in
+        OMPL's untimed ``setup()``, not inside the first query that needs a clearance. Call it
+        from the thread that uses the checker."""
+        self._get().bounds(np.zeros((1, self._checker.robot.dof)), 1.0)
+
+    def _get(self) -> Any:
+        if self._bound is None:
+            from ..collision.certificate import ClearanceBound  # noqa: PLC0415
+
+            self._bound = ClearanceBound(self._checker, self._links)
+        return self._bound
+
+    def __call__(self, qs: np.ndarray, cap: float) -> tuple[np.ndarray, np.ndarray | None]:
+        return self._get().bounds(qs, cap)  # type: ignore[no-any-return]
+
+
+def _prepare_in_background(roadmap: Roadmap, motions: CertifiedMotions | None,
+                           screen: _ClearanceScreen | None = None) -> None:
     """Load the compiled search (once per process), build ``roadmap``'s k-d tree and import the
-    motion certificate's kernels in a daemon thread: opening a store and answering from memory
-    does not wait for them (numba's import and the scipy one, ~0.5-1 s together); a search that
-    comes first waits for what it needs, motion checks use the exact checker until then."""
+    motion certificate's and the clearance bound's kernels in a daemon thread: opening a store
+    and answering from memory does not wait for them (numba's import and the scipy one, ~0.5-1 s
+    together); a search that comes first waits for what it needs, motion checks use the exact
+    checker until then."""
 
     def run() -> None:
         try:
@@ -1115,6 +1178,8 @@ def _prepare_in_background(roadmap: Roadmap, motions: CertifiedMotions | None) -
             roadmap.prepare()
             if motions is not None:
                 motions.load()
+            if screen is not None:
+                screen.load()
         except Exception:  # the first search builds them again and raises there
             logger.exception("preparing the roadmap for searches failed")
 
