@@ -33,6 +33,7 @@ from ompl import util as ou
 
 from .collision import CollisionChecker, CollisionOptions
 from .collision.motions import CertifiedMotions
+from .collision.rule import DEFAULT_MOTION_RESOLUTION, MotionRule, motion_lengths
 from .errors import (
     ConfigurationError,
     InputError,
@@ -90,7 +91,7 @@ class SpaceOptions:
             themselves belong to :class:`CollisionOptions` (``padding``, ``self_padding``).
     """
 
-    motion_resolution: float = 0.02
+    motion_resolution: float = DEFAULT_MOTION_RESOLUTION
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.motion_resolution) and self.motion_resolution > 0):
@@ -101,6 +102,11 @@ def path_length(path: np.ndarray) -> float:
     """Sum of Euclidean joint-space distances between consecutive waypoints."""
     p = np.asarray(path, dtype=float)
     return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
+
+
+def _length(a: np.ndarray, b: np.ndarray) -> float:
+    """Joint-space length of ``a -> b`` (OMPL's distance: the rule's)."""
+    return float(motion_lengths(a[None, :], b[None, :])[0])
 
 
 class BatchMotionValidator(ob.MotionValidator):
@@ -123,8 +129,7 @@ class BatchMotionValidator(ob.MotionValidator):
         dof = self._dof
         a = np.fromiter((s1[i] for i in range(dof)), dtype=float, count=dof)
         b = np.fromiter((s2[i] for i in range(dof)), dtype=float, count=dof)
-        n = int(self._space.validSegmentCount(s1, s2))
-        return self._ctx.checker.segment_free(a, b, max(1, n))
+        return self._ctx.checker.segment_free(a, b, self._ctx.motion_rule.count(_length(a, b)))
 
 
 class PlanningContext:
@@ -258,6 +263,13 @@ class PlanningContext:
             self.si.setMotionValidator(previous)
 
     # ------------------------------------------------------------------ checks
+    @property
+    def motion_rule(self) -> MotionRule:
+        """The :class:`~ahmp_ompl.collision.rule.MotionRule` of this context now: the space's
+        segment count (its current resolution) raised to the planning checker's certified count;
+        the states ``si.checkMotion`` checks."""
+        return MotionRule.for_space(self.space, self.checker.certified_step)
+
     def _motion_step(self) -> float:
         """min(motion_resolution, certified step), logged once per context."""
         user = self.options.motion_resolution

@@ -15,9 +15,8 @@ import time
 import numpy as np
 
 from ahmp_ompl.bench.problem import load_uvms_problem
-from ahmp_ompl.collision import _fk_kernels as fk
 from ahmp_ompl.collision.certificate import FreeSpaceCertificate
-from ahmp_ompl.collision.checker import _bisection_order
+from ahmp_ompl.collision.rule import bisection_order, interpolate
 from ahmp_ompl.roadmap import RoadmapOptions, SeededValidStateSampler, blocks
 from ahmp_ompl.roadmap import batch as rb
 
@@ -45,7 +44,7 @@ def main() -> None:
     ends = None
     try:
         from ahmp_ompl.collision.certificate import VertexMargins  # noqa: PLC0415 - not in older versions
-        step = min(check.longest, check.cert_step) if check.cert_step > 0.0 else check.longest
+        step = min(check.rule.longest, check.cert_step) if check.cert_step > 0.0 else check.rule.longest
         ends = VertexMargins(cert, verts, step)
     except ImportError:
         pass
@@ -58,8 +57,7 @@ def main() -> None:
         ea, eb = blocks.candidate_motions(verts, lo, hi, k)
         secs["neighbours"] += time.perf_counter() - t
         t = time.perf_counter()
-        counts = np.zeros(len(ea), dtype=np.int64)
-        fk.segment_counts(verts, ea, eb, check.longest, check.factor, check.cert_step, counts)
+        counts = check.rule.counts(verts[ea], verts[eb])
         secs["segment counts"] += time.perf_counter() - t
         t = time.perf_counter()
         starts, ks, unc, evaluated = (cert.motions(verts, ea, eb, counts, ends) if ends is not None
@@ -68,11 +66,10 @@ def main() -> None:
         t = time.perf_counter()
         for e in np.flatnonzero(unc):
             states = ks[starts[e]:starts[e] + unc[e]]
-            order = np.asarray(_bisection_order(len(states)), dtype=np.int64) - 1
-            q0, d, n = verts[ea[e]], verts[eb[e]] - verts[ea[e]], counts[e]
-            for j in states[order]:
+            order = np.asarray(bisection_order(len(states)), dtype=np.int64) - 1
+            for q in interpolate(verts[ea[e]], verts[eb[e]], int(counts[e]), states[order]):
                 n_exact += 1
-                if checker.in_collision(q0 + (j / n) * d):
+                if checker.in_collision(q):
                     break
         secs["exact checks"] += time.perf_counter() - t
         n_states += int(counts.sum())

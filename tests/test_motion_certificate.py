@@ -12,7 +12,6 @@ import pytest
 
 from ahmp_ompl.bench.problem import load_uvms_problem
 from ahmp_ompl.collision import CollisionChecker, CollisionOptions
-from ahmp_ompl.collision import _fk_kernels as fk
 from ahmp_ompl.collision import _motion_kernels as mk
 from ahmp_ompl.collision.certificate import FreeSpaceCertificate, VertexMargins
 from ahmp_ompl.roadmap import RoadmapBuilder, RoadmapOptions
@@ -62,11 +61,7 @@ def motions(ctx: PlanningContext) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
     verts = np.vstack([np.array(a_list), np.array(b_list)])
     ea = np.arange(N_MOTIONS, dtype=np.int64)
     eb = ea + N_MOTIONS
-    space = ctx.space
-    step = checker.certified_step
-    counts = np.zeros(N_MOTIONS, dtype=np.int64)
-    fk.segment_counts(verts, ea, eb, float(space.getLongestValidSegmentLength()),
-                      int(space.getValidSegmentCountFactor()), float(step) if step else 0.0, counts)
+    counts = ctx.motion_rule.counts(verts[ea], verts[eb])
     return verts, ea, eb, counts
 
 

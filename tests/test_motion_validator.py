@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ahmp_ompl.collision.checker import _bisection_order
+from ahmp_ompl.collision.rule import bisection_order as _bisection_order
 from ahmp_ompl.roadmap import RoadmapOptions, build_roadmap
 
 

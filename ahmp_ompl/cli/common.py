@@ -29,6 +29,7 @@ import numpy as np
 from ompl import util as ou
 
 from ..collision import DEFAULT_PADDING
+from ..collision.rule import DEFAULT_MOTION_RESOLUTION
 from ..errors import InputError
 from ..scene import Scene
 from ..space import Problem, check_text_file, load_problem
@@ -474,9 +475,9 @@ def add_robot_args(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--resolution",
         type=float,
-        default=0.02,
+        default=DEFAULT_MOTION_RESOLUTION,
         metavar="RAD",
-        help="joint-space step between validity checks along motions (default 0.02)",
+        help=f"joint-space step between validity checks along motions (default {DEFAULT_MOTION_RESOLUTION:g})",
     )
 
 

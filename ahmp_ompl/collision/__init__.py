@@ -4,7 +4,8 @@ Modules: ``checker`` (:class:`CollisionChecker`, :class:`CollisionOptions`, :cla
 ``fcl_backend`` (the python-fcl backend; kernels in ``_fcl_kernels``), ``selfcollision`` (MoveIt
 Setup Assistant's self-collision matrix), ``certificate`` (the compiled free-space certificate;
 kernels in ``_fk_kernels`` and ``_motion_kernels``), ``motions`` (:class:`CertifiedMotions`, motion
-checks through the certificate).
+checks through the certificate), ``rule`` (:class:`MotionRule`: the one code that turns a
+motion into the checked states).
 
 Importing this package is light: the names below are loaded on first use (PEP 562), so
 ``import ahmp_ompl.collision`` loads neither coal, pinocchio nor numba.
@@ -28,6 +29,9 @@ _LAZY: dict[str, str] = {
     "MotionBounds": "checker",
     "is_octree": "fcl_backend",
     "CertifiedMotions": "motions",
+    "COUNT_EPSILON": "rule",
+    "DEFAULT_MOTION_RESOLUTION": "rule",
+    "MotionRule": "rule",
     "FreeSpaceCertificate": "certificate",
 }
 
@@ -46,6 +50,7 @@ if TYPE_CHECKING:
     )
     from .fcl_backend import is_octree
     from .motions import CertifiedMotions
+    from .rule import COUNT_EPSILON, DEFAULT_MOTION_RESOLUTION, MotionRule
 
 
 def __getattr__(name: str) -> Any:
@@ -65,6 +70,8 @@ __all__ = [
     "BACKENDS",
     "BOUND_SKIP_TOLERANCE",
     "CERTIFIED_STEP_SAFETY",
+    "COUNT_EPSILON",
+    "DEFAULT_MOTION_RESOLUTION",
     "DEFAULT_PADDING",
     "DEFAULT_SELF_PADDING",
     "SELF_PAIR_MODES",
@@ -73,5 +80,6 @@ __all__ = [
     "CollisionOptions",
     "FreeSpaceCertificate",
     "MotionBounds",
+    "MotionRule",
     "is_octree",
 ]

@@ -339,21 +339,6 @@ def ompl_distance(a: Any, b: Any) -> float:
 
 
 @_jit
-def segment_counts(verts: Any, ea: Any, eb: Any, longest: float, factor: int, cert_step: float, out: Any) -> None:
-    """States checked on each motion ``verts[ea[e]] -> verts[eb[e]]``: OMPL's
-    ``validSegmentCount`` (``factor * ceil(d / longest)``) raised to the certified count
-    (``ceil(d / cert_step - 1e-9)``), as :class:`~ahmp_ompl.space.BatchMotionValidator` does."""
-    for e in range(ea.shape[0]):
-        d = ompl_distance(verts[ea[e]], verts[eb[e]])
-        n = factor * int(math.ceil(d / longest))
-        if cert_step > 0.0 and d > 0.0:
-            c = int(math.ceil(d / cert_step - 1e-9))
-            if c > n:
-                n = c
-        out[e] = max(1, n)
-
-
-@_jit
 def states_clearance_bound(qs: Any, need: float, pair_on: Any, m: Any, scratch: Any, out: Any,
                            pair_out: Any) -> None:
     """``out[i]``: a lower bound on the smallest distance between the robot geometries and the

@@ -2,8 +2,9 @@
 (:meth:`~ahmp_ompl.collision.certificate.FreeSpaceCertificate.motions`), the per-pair margins of the
 motions' endpoints, and the k nearest earlier milestones inside a block.
 
-The motion certificate. A motion a -> b is checked at the states ``q_k = a + (k / n)(b - a)``,
-k = 1..n, joint-space step ``h = |b - a| / n``. Pair p (a robot geometry and an obstacle, or a
+The motion certificate. A motion a -> b is checked at the states of
+:class:`~ahmp_ompl.collision.rule.MotionRule` (``n`` given per motion by the rule, the states
+``q_k`` for k = 1..n evaluated here in compiled form), joint-space step ``h = |b - a| / n``. Pair p (a robot geometry and an obstacle, or a
 self pair) has a speed bound ``s_p`` along the motion's direction (no point of the pair moves
 faster, per unit joint motion) and, at an evaluated state, a *margin* m_p: its distance lower
 bound minus what the checker needs (the tolerance; for self pairs the self padding too). With

@@ -79,6 +79,7 @@ from ..errors import OptionsError, UnknownNameError
 from ..robot import RobotModel
 from ..scene import Obstacle, Scene
 from .fcl_backend import FclBroadphase, is_octree, needs_distance_margin, padded_dims
+from .rule import MotionRule, certified_count
 from .selfcollision import (
     DEFAULT_MATRIX_SAMPLES,
     CollisionMatrix,
@@ -445,12 +446,7 @@ class CollisionChecker:
         """
         if self._scene_version != self.scene.version:
             self._build_scene()
-        q0 = np.asarray(q0, dtype=float)
-        d = np.asarray(q1, dtype=float) - q0
-        n = max(int(n), self.certified_count(float(np.linalg.norm(d))))
-        order = _bisection_order(n)
-        t = np.asarray(order, dtype=float) / n
-        qs = q0[None, :] + t[:, None] * d[None, :]
+        qs = self.motion_rule().states(np.asarray(q0, dtype=float), np.asarray(q1, dtype=float), n)
         if self.options.backend == "fcl":
             return self._fcl_states_free(qs)
         if not self.robot._simple:
@@ -571,26 +567,27 @@ class CollisionChecker:
             best = min(best, float(pin.computeDistance(gm, gd, int(k)).min_distance))
         return best
 
+    def motion_rule(self, resolution: float | None = None) -> MotionRule:
+        """The :class:`~ahmp_ompl.collision.rule.MotionRule` of this checker: steps of at most
+        ``resolution`` (joint-space; ``None``: the count is given per motion) and never longer
+        than :attr:`certified_step`."""
+        return MotionRule.of(math.inf if resolution is None else resolution, 1, self.certified_step)
+
     def certified_count(self, distance: float) -> int:
         """Number of equal steps a motion of joint-space length ``distance`` needs so that each
         is at most :attr:`certified_step` (1 when there is no certified step)."""
-        step = self.certified_step
-        if step is None or not math.isfinite(step) or distance <= 0.0:
-            return 1
-        return max(1, math.ceil(distance / step - 1e-9))
+        return certified_count(distance, self.certified_step)
 
     def check_motion(self, q0: np.ndarray, q1: np.ndarray, resolution: float) -> bool:
-        """True when the straight joint-space segment q0 → q1, sampled every ``resolution``
-        (joint-space Euclidean step; never coarser than :attr:`certified_step`) including both
-        ends, is collision-free."""
+        """True when the straight joint-space segment q0 → q1 is collision-free at ``q0`` and at
+        the states of :meth:`motion_rule` (steps of at most ``resolution``, never coarser than
+        :attr:`certified_step`)."""
         q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
-        dist = float(np.linalg.norm(q1 - q0))
-        n = max(1, math.ceil(dist / resolution), self.certified_count(dist))
+        qs = np.vstack([q0[None, :], self.motion_rule(resolution).states(q0, q1)])
         if self.options.backend == "fcl":
             self.sync()
-            qs = q0[None, :] + (q1 - q0)[None, :] * (np.arange(n + 1, dtype=float) / n)[:, None]
             return self._fcl_states_free(qs)
-        return all(not self.in_collision(q0 + (q1 - q0) * (k / n)) for k in range(n + 1))
+        return all(not self.in_collision(q) for q in qs)
 
     def _fcl_states_free(self, qs: np.ndarray) -> bool:
         """fcl: all of ``qs`` collision-free, checked in order by chunks (counts the states
@@ -611,24 +608,6 @@ class CollisionChecker:
             if not self.check_motion(path[i], path[i + 1], resolution):
                 return i
         return None
-
-
-@functools.lru_cache(maxsize=4096)
-def _bisection_order(n: int) -> tuple[int, ...]:
-    """1..n in DiscreteMotionValidator order: n first, then midpoints of the open intervals."""
-    out = [n]
-    queue = [(1, n - 1)]
-    head = 0
-    while head < len(queue):
-        lo, hi = queue[head]
-        head += 1
-        if lo > hi:
-            continue
-        mid = (lo + hi) // 2
-        out.append(mid)
-        queue.append((lo, mid - 1))
-        queue.append((mid + 1, hi))
-    return tuple(out)
 
 
 class _DisplacedModel:

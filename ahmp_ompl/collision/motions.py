@@ -36,13 +36,13 @@ next batch rebuilds it.
 from __future__ import annotations
 
 import logging
-import math
 import threading
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .checker import CollisionChecker, _bisection_order
+from .checker import CollisionChecker
+from .rule import MotionRule, bisection_order, interpolate
 
 if TYPE_CHECKING:  # the certificate imports numba (~0.5 s): only where it is built
     from .certificate import FreeSpaceCertificate
@@ -137,17 +137,9 @@ class CertifiedMotions:
 
     # ------------------------------------------------------------------ checks
     def counts(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
-        """States checked on each motion: OMPL's ``validSegmentCount`` (``factor * ceil(d /
-        longest)``) raised to the checker's certified count."""
-        space = self._space
-        longest = float(space.getLongestValidSegmentLength())
-        factor = int(space.getValidSegmentCountFactor())
-        dist = np.linalg.norm(ends - starts, axis=1)
-        n = factor * np.ceil(dist / longest)
-        step = self.checker.certified_step
-        if step is not None and math.isfinite(step):
-            n = np.maximum(n, np.where(dist > 0.0, np.ceil(dist / step - 1e-9), 1.0))
-        return np.maximum(n, 1.0).astype(np.int64)
+        """States checked on each motion (:class:`~ahmp_ompl.collision.rule.MotionRule` of the
+        space and the checker's certified step)."""
+        return MotionRule.for_space(self._space, self.checker.certified_step).counts(starts, ends)
 
     def valid(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
         """Validity of the straight motions ``starts[i] -> ends[i]`` ((m, d) arrays; the start
@@ -166,9 +158,8 @@ class CertifiedMotions:
         pre = np.where(counts > PRECHECK_MIN_STATES, PRECHECK_STATES, 0)
         for e in np.flatnonzero(pre).tolist():  # 1. the first states of long motions in bisection order, exactly
             n = int(counts[e])
-            d = b[e] - a[e]
-            for k in _bisection_order(n)[:PRECHECK_STATES]:
-                if collide(a[e] + (k / n) * d):
+            for q in interpolate(a[e], b[e], n, bisection_order(n)[:PRECHECK_STATES]):
+                if collide(q):
                     out[e] = False
                     break
         rest = np.flatnonzero(out & (counts > pre))
@@ -181,12 +172,11 @@ class CertifiedMotions:
         for j in np.flatnonzero(n_unc):  # 3. what it cannot clear, exactly
             e = int(rest[j])
             n = int(counts[e])
-            done = set(_bisection_order(n)[:int(pre[e])])
+            done = set(bisection_order(n)[:int(pre[e])])
             unc = ks[first[j]:first[j] + n_unc[j]]
-            d = b[e] - a[e]
-            for i in _bisection_order(len(unc)):
-                k = int(unc[i - 1])
-                if k not in done and collide(a[e] + (k / n) * d):
+            todo = [k for k in (int(unc[i - 1]) for i in bisection_order(len(unc))) if k not in done]
+            for q in interpolate(a[e], b[e], n, todo):
+                if collide(q):
                     out[e] = False
                     break
         return out

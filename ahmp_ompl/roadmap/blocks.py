@@ -10,14 +10,11 @@ executor. Importing this module loads numba (the kernels).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from ..collision import _fk_kernels as fk
 from ..collision import _motion_kernels as mk
 from ..collision.certificate import FreeSpaceCertificate, VertexMargins
-from ..collision.checker import _bisection_order
+from ..collision.rule import bisection_order, interpolate
 from ..space import PlanningContext
 
 
@@ -52,20 +49,16 @@ class BlockValidator:
 
     def __init__(self, ctx: PlanningContext, cert: FreeSpaceCertificate, verts: np.ndarray, k: int) -> None:
         self.ctx, self.cert, self.verts, self.k = ctx, cert, verts, k
-        space = ctx.space
-        self.longest = float(space.getLongestValidSegmentLength())
-        self.factor = int(space.getValidSegmentCountFactor())
-        step = ctx.checker.certified_step
-        self.cert_step = float(step) if step is not None and math.isfinite(step) else 0.0
+        self.rule = ctx.motion_rule
+        self.cert_step = self.rule.cert_step
 
     def __call__(self, span: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int, int]]:
         lo, hi = span
         ea, eb = candidate_motions(self.verts, lo, hi, self.k)
-        counts = np.zeros(len(ea), dtype=np.int64)
-        fk.segment_counts(self.verts, ea, eb, self.longest, self.factor, self.cert_step, counts)
+        counts = self.rule.counts(self.verts[ea], self.verts[eb])
         ends = self.__dict__.get("_ends")  # the milestones' pair margins, shared by the blocks
         if ends is None:
-            step = min(self.longest, self.cert_step) if self.cert_step > 0.0 else self.longest
+            step = min(self.rule.longest, self.cert_step) if self.cert_step > 0.0 else self.rule.longest
             ends = self._ends = VertexMargins(self.cert, self.verts, step)
         starts, ks, n_unc, evaluated = self.cert.motions(self.verts, ea, eb, counts, ends)
         valid = np.ones(len(ea), dtype=bool)
@@ -73,13 +66,10 @@ class BlockValidator:
         checker = self.ctx.checker
         for e in np.flatnonzero(n_unc):
             unc = ks[starts[e]:starts[e] + n_unc[e]]
-            order = np.asarray(_bisection_order(len(unc)), dtype=np.int64) - 1
-            q0 = self.verts[ea[e]]
-            d = self.verts[eb[e]] - q0
-            n = counts[e]
-            for k in unc[order]:
+            order = np.asarray(bisection_order(len(unc)), dtype=np.int64) - 1
+            for q in interpolate(self.verts[ea[e]], self.verts[eb[e]], int(counts[e]), unc[order]):
                 exact += 1
-                if checker.in_collision(q0 + (k / n) * d):
+                if checker.in_collision(q):
                     valid[e] = False
                     break
         return ea, eb, valid, (int(counts.sum()), evaluated, exact)

@@ -113,7 +113,7 @@ def context_digest(ctx: PlanningContext) -> str:
     """SHA-256 over what a block's answers depend on, as ``ctx`` computes it: the robot file and
     joints, the checker's pairs, margins, certified step and scene, the motion step and OMPL's
     segment settings. Equal digests: a worker's context answers as the caller's does."""
-    robot, checker, space = ctx.robot, ctx.checker, ctx.space
+    robot, checker = ctx.robot, ctx.checker
     opts = checker.options
     parts = (
         robot.urdf_hash, robot.joint_names, sorted(robot.fixed_values.items()),
@@ -122,7 +122,7 @@ def context_digest(ctx: PlanningContext) -> str:
         sorted(map(tuple, checker.self_pairs)), sorted(map(tuple, checker.scene_pairs)),
         ctx.scene.fingerprint(), repr(checker.certified_step), repr(ctx.motion_step),
         np.asarray(checker.reference, dtype=float).tolist(),
-        repr(float(space.getLongestValidSegmentLength())), int(space.getValidSegmentCountFactor()),
+        ctx.motion_rule.kernel_args,
     )
     return _sha256(repr(parts).encode())
 
