@@ -69,14 +69,14 @@ class AHMPOptions:
     """
 
     max_samples: int = RoadmapOptions.max_samples
-    k_neighbors: int = 10
-    connect_k: int = 10
+    k_neighbors: int = RoadmapOptions.k_neighbors
+    connect_k: int = RoadmapOptions.connect_k
     tau: float = 0.5
     lam: float = 2.0
     alpha: float = 0.05
     success_floor: float = 0.5
     goal_tolerance: float = 1e-6
-    seed: int | None = 0
+    seed: int | None = RoadmapOptions.seed
     store: str | Path | None = None
     use_hms: bool = True
     use_belief: bool = True

@@ -88,7 +88,7 @@ class BenchConfig:
     seeds_at: tuple[tuple[int, int], ...] = ()
     train_cycles: int = 2
     goal_radius: tuple[float, float] = (0.3, 0.5)
-    k_neighbors: int = 10
+    k_neighbors: int = AHMP_BENCH_OPTIONS.k_neighbors
     connect_k: int = AHMP_BENCH_OPTIONS.connect_k
     ompl_query_time_limit_s: float = 10.0
     tree_time_cap_s: float = 10.0

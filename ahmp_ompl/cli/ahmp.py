@@ -98,10 +98,11 @@ def add_store_subcommands(sub: Any) -> None:
     add_robot_args(b)
     b.add_argument("--samples", type=int, default=DEFAULT_SAMPLES, metavar="N",
                    help=f"milestones (default {DEFAULT_SAMPLES})")
-    b.add_argument("--k", type=int, default=10, metavar="K", help="PRM neighbours per milestone (default 10)")
+    b.add_argument("--k", type=int, default=AHMPOptions.k_neighbors, metavar="K",
+                   help=f"PRM neighbours per milestone (default {AHMPOptions.k_neighbors})")
     b.add_argument("--store", metavar="FILE", help="experience store file (SQLite; created if absent; required, "
                    "here or as 'store:' in --config)")
-    b.add_argument("--seed", type=int, default=0, help="seed of the roadmap sampler (default 0)")
+    b.add_argument("--seed", type=int, default=AHMPOptions.seed, help=f"seed of the roadmap sampler (default {AHMPOptions.seed})")
     b.add_argument("--force", action="store_true", help="replace a roadmap already in the store")
     b.add_argument("--export-ompl", metavar="FILE", help="also write the roadmap as an OMPL PlannerDataStorage file")
     add_json_arg(b, "a summary")

@@ -66,7 +66,9 @@ class RoadmapOptions:
     Attributes:
         max_samples: milestones to grow (> 0); the paper uses 1,000 / 5,000 / 10,000 / 30,000.
         k_neighbors: k of PRM's KStrategy, the neighbours each new milestone tries to join (>= 1;
-            OMPL's default is 10).
+            OMPL's default is 10). This class owns the default of ``k_neighbors``, ``connect_k``,
+            ``max_samples`` and ``seed``: :class:`~ahmp_ompl.ahmp.AHMPOptions`, the benchmarks and
+            the CLI read them from here.
         seed: seed of the roadmap's sampler; ``None`` draws one from OS entropy (it is logged and
             recorded in :attr:`Roadmap.seed`, so the run can be repeated).
         connect_k: nearest roadmap vertices tried when connecting a start or goal (>= 1).
