@@ -6,6 +6,7 @@ exact geometry by the other backend."""
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -145,3 +146,19 @@ def test_batched_roadmap_edges_are_free_on_the_exact_geometry_by_fcl() -> None:
     for k in rng.choice(len(pairs), size=min(60, len(pairs)), replace=False):
         a, b = pairs[int(k)]
         assert verifier.check_motion(rm.vertices[a], rm.vertices[b], step)
+
+
+def test_certificate_model_is_read_by_name(uvms_context) -> None:  # type: ignore[no-untyped-def]
+    """The certificate's model is a named tuple of contiguous arrays and no kernel reads it by
+    position (inserting a field shifts no reader)."""
+    import re
+
+    from ahmp_ompl.collision import _fk_kernels, _motion_kernels
+    from ahmp_ompl.collision.cert_model import CertificateModel
+
+    cert = FreeSpaceCertificate.build(uvms_context.checker)
+    assert cert is not None and isinstance(cert._m, CertificateModel)
+    assert all(a.flags.c_contiguous for a in cert._m)
+    for module in (_fk_kernels, _motion_kernels):
+        source = Path(module.__file__).read_text(encoding="utf-8")
+        assert not re.search(r"\bm\[\d+\]|\) = m\n", source), module.__name__

@@ -68,9 +68,8 @@ def test_an_inflated_bound_is_caught(uvms_robot, _shared_tank_scene, uvms_home) 
     coal_c = _checker(uvms_robot, _shared_tank_scene, uvms_home, "coal", 0.0)
     cert = FreeSpaceCertificate.build(coal_c)
     assert cert is not None
-    m = list(cert._m)
-    m[23], m[24] = m[23] * 0.7, m[24] * 0.7  # obstacle half extents, radii
-    shrunk = FreeSpaceCertificate(coal_c, tuple(np.ascontiguousarray(a) for a in m), cert.scene_version)
+    m = cert._m._replace(o_half=cert._m.o_half * 0.7, o_rad=cert._m.o_rad * 0.7)  # obstacle half extents, radii
+    shrunk = FreeSpaceCertificate(coal_c, m.contiguous(), cert.scene_version)
     qs = _samples(uvms_robot, 60, seed=11)
     exact = np.array([coal_c.clearance(q) for q in qs])
     assert _violations(shrunk.clearance_bound(qs), exact) > 0

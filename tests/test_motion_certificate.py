@@ -83,12 +83,8 @@ def _colliding(checker: CollisionChecker, qs: np.ndarray) -> int:
 
 
 def _broken(cert: FreeSpaceCertificate, **arrays: np.ndarray) -> FreeSpaceCertificate:
-    """A copy of ``cert`` with model arrays replaced (by index name: ``sp_r``, ``pp_r``, ``g_trans``)."""
-    index = {"sp_r": 33, "pp_r": 34, "g_trans": 35}
-    m = list(cert._m)
-    for name, value in arrays.items():
-        m[index[name]] = np.ascontiguousarray(value)
-    return FreeSpaceCertificate(cert.checker, tuple(m), cert.scene_version)
+    """A copy of ``cert`` with model arrays replaced by name (``sp_r``, ``pp_r``, ``g_trans``)."""
+    return FreeSpaceCertificate(cert.checker, cert._m._replace(**arrays).contiguous(), cert.scene_version)
 
 
 def test_motions_cross_obstacles(ctx: PlanningContext, motions: tuple[np.ndarray, ...]) -> None:
@@ -119,7 +115,7 @@ def test_a_broken_bound_is_caught(ctx: PlanningContext, cert: FreeSpaceCertifica
     margins inflated by 5 cm."""
     m = cert._m
     if broken == "speeds":
-        bad = _broken(cert, sp_r=m[33] / 20.0, pp_r=m[34] / 20.0)
+        bad = _broken(cert, sp_r=m.sp_r / 20.0, pp_r=m.pp_r / 20.0)
     else:
         bad = cert
         real = VertexMargins.ensure
@@ -191,6 +187,6 @@ def test_swept_boxes_clear_translating_pairs(ctx: PlanningContext, cert: FreeSpa
     heave = np.flatnonzero(np.all(verts[eb][:, 1:] == verts[ea][:, 1:], axis=1))
     assert len(heave) > 50
     sub = (verts, ea[heave], eb[heave], counts[heave])
-    without = _broken(cert, g_trans=np.zeros_like(cert._m[35]))
+    without = _broken(cert, g_trans=np.zeros_like(cert._m.g_trans))
     assert cert.motions(*sub)[3] < without.motions(*sub)[3]
     assert _colliding(ctx.checker, _cleared_states(cert, sub)) == 0

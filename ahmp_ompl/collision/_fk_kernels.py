@@ -293,9 +293,39 @@ def state_radius(q: Any, m: Any, scratch: Any) -> float:
     every configuration within r of ``q`` keeps every checked pair strictly apart by its margin
     (obstacles inflated by the padding; self pairs farther than the self padding), or -1 when
     the bounding volumes cannot show that at ``q`` (the exact check decides)."""
-    (src, mult, off, parent, kind, axis, jrot, jpos, g_joint, g_rot, g_pos, g_centre, g_rad, g_kind, g_half,
-     s_geom, s_local, s_rad, s_lo, s_hi, o_kind, o_rot, o_pos, o_half, o_rad, sp_g, sp_o, sp_l, pp_g, pp_h,
-     pp_l, margins, cap, sp_r, pp_r, _g_trans) = m
+    src = m.src
+    mult = m.mult
+    off = m.off
+    parent = m.parent
+    kind = m.kind
+    axis = m.axis
+    jrot = m.jrot
+    jpos = m.jpos
+    g_joint = m.g_joint
+    g_rot = m.g_rot
+    g_pos = m.g_pos
+    g_centre = m.g_centre
+    g_rad = m.g_rad
+    g_kind = m.g_kind
+    g_half = m.g_half
+    s_geom = m.s_geom
+    s_local = m.s_local
+    s_rad = m.s_rad
+    s_lo = m.s_lo
+    s_hi = m.s_hi
+    o_kind = m.o_kind
+    o_rot = m.o_rot
+    o_pos = m.o_pos
+    o_half = m.o_half
+    o_rad = m.o_rad
+    sp_g = m.sp_g
+    sp_o = m.sp_o
+    sp_l = m.sp_l
+    pp_g = m.pp_g
+    pp_h = m.pp_h
+    pp_l = m.pp_l
+    margins = m.margins
+    cap = m.cap
     vals, orot, opos, w_rot, w_pos, w_centre, w_sph = scratch
     tol, self_margin = margins[0], margins[1]
     for j in range(src.shape[0]):
@@ -347,9 +377,33 @@ def states_clearance_bound(qs: Any, need: float, pair_on: Any, m: Any, scratch: 
     than the volumes tell), ``inf`` when no pair is on. Each pair's bound is refined until it
     exceeds ``need`` (``inf``: fully refined); every value is a valid lower bound either way.
     ``pair_out[i, p]`` (when ``pair_out`` has rows): pair p's own bound (``inf`` when off)."""
-    (src, mult, off, parent, kind, axis, jrot, jpos, g_joint, g_rot, g_pos, g_centre, g_rad, g_kind, g_half,
-     s_geom, s_local, s_rad, s_lo, s_hi, o_kind, o_rot, o_pos, o_half, o_rad, sp_g, sp_o, _sp_l, _pp_g, _pp_h,
-     _pp_l, _margins, _cap, _sp_r, _pp_r, _g_trans) = m
+    src = m.src
+    mult = m.mult
+    off = m.off
+    parent = m.parent
+    kind = m.kind
+    axis = m.axis
+    jrot = m.jrot
+    jpos = m.jpos
+    g_joint = m.g_joint
+    g_rot = m.g_rot
+    g_pos = m.g_pos
+    g_centre = m.g_centre
+    g_rad = m.g_rad
+    g_kind = m.g_kind
+    g_half = m.g_half
+    s_geom = m.s_geom
+    s_local = m.s_local
+    s_rad = m.s_rad
+    s_lo = m.s_lo
+    s_hi = m.s_hi
+    o_kind = m.o_kind
+    o_rot = m.o_rot
+    o_pos = m.o_pos
+    o_half = m.o_half
+    o_rad = m.o_rad
+    sp_g = m.sp_g
+    sp_o = m.sp_o
     vals, orot, opos, w_rot, w_pos, w_centre, w_sph = scratch
     for i in range(qs.shape[0]):
         q = qs[i]

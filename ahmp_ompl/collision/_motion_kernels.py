@@ -75,19 +75,19 @@ _FAR = 1 << 40
 @_jit
 def place(q: Any, m: Any, scratch: Any) -> None:
     """Forward kinematics and root-frame volumes of planning configuration ``q`` into ``scratch``."""
-    src, mult, off, parent, kind, axis, jrot, jpos = m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7]
+    src, mult, off, parent, kind, axis, jrot, jpos = m.src, m.mult, m.off, m.parent, m.kind, m.axis, m.jrot, m.jpos
     vals, orot, opos, w_rot, w_pos, w_centre, w_sph = scratch
     for j in range(src.shape[0]):
         vals[j] = off[j] if src[j] < 0 else off[j] + mult[j] * q[src[j]]
     forward(vals, parent, kind, axis, jrot, jpos, orot, opos)
-    place_volumes(orot, opos, m[8], m[9], m[10], m[11], m[15], m[16], w_rot, w_pos, w_centre, w_sph)
+    place_volumes(orot, opos, m.g_joint, m.g_rot, m.g_pos, m.g_centre, m.s_geom, m.s_local, w_rot, w_pos, w_centre, w_sph)
 
 
 @_tuple_inline
 def place_joints(q: Any, m: Any, scratch: Any) -> None:
     """Forward kinematics of planning configuration ``q`` into ``scratch`` (joints only: the
     volumes are placed by :func:`place_geometry` as pairs need them)."""
-    src, mult, off, parent, kind, axis, jrot, jpos = m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7]
+    src, mult, off, parent, kind, axis, jrot, jpos = m.src, m.mult, m.off, m.parent, m.kind, m.axis, m.jrot, m.jpos
     vals, orot, opos = scratch[0], scratch[1], scratch[2]
     for j in range(src.shape[0]):
         vals[j] = off[j] if src[j] < 0 else off[j] + mult[j] * q[src[j]]
@@ -98,7 +98,7 @@ def place_joints(q: Any, m: Any, scratch: Any) -> None:
 def place_geometry(g: int, m: Any, scratch: Any) -> None:
     """Root-frame placement of robot geometry ``g``'s volumes (its box, bounding sphere centre and
     fine spheres) from the joint placements in ``scratch``; as :func:`place_volumes` for one."""
-    g_joint, g_rot, g_pos, g_centre, s_local, s_lo, s_hi = m[8], m[9], m[10], m[11], m[16], m[18], m[19]
+    g_joint, g_rot, g_pos, g_centre, s_local, s_lo, s_hi = m.g_joint, m.g_rot, m.g_pos, m.g_centre, m.s_local, m.s_lo, m.s_hi
     orot, opos, w_rot, w_pos, w_centre, w_sph = scratch[1], scratch[2], scratch[3], scratch[4], scratch[5], scratch[6]
     j = g_joint[g]
     for r in range(3):
@@ -129,9 +129,23 @@ def pair_margin(p: int, want: float, m: Any, scratch: Any) -> float:
     """Margin of pair ``p`` (scene pairs first, then self pairs) at the configuration placed in
     ``scratch``: its distance lower bound minus what the checker needs, refined until it exceeds
     ``want`` (or cannot be refined further). <= 0 means "not certified"."""
-    (_src, _mult, _off, _parent, _kind, _axis, _jrot, _jpos, _g_joint, _g_rot, _g_pos, _g_centre, g_rad, g_kind,
-     g_half, _s_geom, _s_local, s_rad, s_lo, s_hi, o_kind, o_rot, o_pos, o_half, o_rad, sp_g, sp_o, _sp_l, pp_g,
-     pp_h, _pp_l, margins, cap, _sp_r, _pp_r, _g_trans) = m
+    g_rad = m.g_rad
+    g_kind = m.g_kind
+    g_half = m.g_half
+    s_rad = m.s_rad
+    s_lo = m.s_lo
+    s_hi = m.s_hi
+    o_kind = m.o_kind
+    o_rot = m.o_rot
+    o_pos = m.o_pos
+    o_half = m.o_half
+    o_rad = m.o_rad
+    sp_g = m.sp_g
+    sp_o = m.sp_o
+    pp_g = m.pp_g
+    pp_h = m.pp_h
+    margins = m.margins
+    cap = m.cap
     _vals, _orot, _opos, w_rot, w_pos, w_centre, w_sph = scratch
     tol = margins[0]
     ns = sp_g.shape[0]
@@ -147,8 +161,8 @@ def pair_margin(p: int, want: float, m: Any, scratch: Any) -> float:
 def state_margins(qs: Any, want: Any, m: Any, scratch: Any, out: Any) -> None:
     """``out[i, p]``: margin of pair p at configuration ``qs[i]``, refined until it exceeds
     ``want[p]`` (``inf``: fully refined)."""
-    g_rad, o_kind, o_rot, o_pos, o_half, o_rad = m[12], m[20], m[21], m[22], m[23], m[24]
-    sp_g, sp_o, pp_g, pp_h, margins = m[25], m[26], m[28], m[29], m[31]
+    g_rad, o_kind, o_rot, o_pos, o_half, o_rad = m.g_rad, m.o_kind, m.o_rot, m.o_pos, m.o_half, m.o_rad
+    sp_g, sp_o, pp_g, pp_h, margins = m.sp_g, m.sp_o, m.pp_g, m.pp_h, m.margins
     w_centre = scratch[5]
     tol, need = margins[0], margins[1] + margins[0]
     ns = sp_g.shape[0]
@@ -177,8 +191,8 @@ def _swept_pairs(a: Any, b: Any, lo: Any, hi: Any, m: Any, scratch: Any, swept: 
     stretched along the motion, contained in the box of the same rotation centred halfway with
     half extents ``half + |R^T (p_b - p_a)| / 2``. A pair is cleared when that box is apart from
     the obstacle by more than the tolerance (the obstacle is inflated as in every test)."""
-    g_half, o_kind, o_rot, o_pos, o_half, o_rad = m[14], m[20], m[21], m[22], m[23], m[24]
-    sp_g, sp_o, tol, g_trans = m[25], m[26], m[31][0], m[35]
+    g_half, o_kind, o_rot, o_pos, o_half, o_rad = m.g_half, m.o_kind, m.o_rot, m.o_pos, m.o_half, m.o_rad
+    sp_g, sp_o, tol, g_trans = m.sp_g, m.sp_o, m.margins[0], m.g_trans
     w_rot, w_pos = scratch[3], scratch[4]
     pa, rot, centre, half = swept
     ns = sp_g.shape[0]
@@ -249,7 +263,7 @@ def motions_uncertified(verts: Any, ea: Any, eb: Any, counts: Any, ends: Any, ia
     dim = verts.shape[1]
     q = np.empty(dim)
     u = np.empty(dim)
-    sp_r, pp_r, margins = m[33], m[34], m[31]
+    sp_r, pp_r, margins = m.sp_r, m.pp_r, m.margins
     horizon_steps, ahead = margins[2], int(margins[3])
     jump_fraction, jump_ahead, skip_fraction = margins[4], int(margins[5]), margins[6]
     ns = sp_r.shape[0]
@@ -259,16 +273,16 @@ def motions_uncertified(verts: Any, ea: Any, eb: Any, counts: Any, ends: Any, ia
     isl_lo = np.empty(n_pairs, dtype=np.int64)  # coverage island ahead of lo (empty: isl_lo > isl_hi)
     isl_hi = np.empty(n_pairs, dtype=np.int64)
     last = np.empty(n_pairs, dtype=np.int64)  # radius of p at its last evaluation
-    sp_g, sp_o, pp_g, pp_h = m[25], m[26], m[28], m[29]
-    g_rad, o_kind, o_rot, o_pos, o_half, o_rad = m[12], m[20], m[21], m[22], m[23], m[24]
+    sp_g, sp_o, pp_g, pp_h = m.sp_g, m.sp_o, m.pp_g, m.pp_h
+    g_rad, o_kind, o_rot, o_pos, o_half, o_rad = m.g_rad, m.o_kind, m.o_rot, m.o_pos, m.o_half, m.o_rad
     w_centre = scratch[5]
     tol, need = margins[0], margins[1] + margins[0]
-    placed = np.full(m[8].shape[0], -1, dtype=np.int64)  # evaluation at which geometry g was placed
-    g_trans = m[35]
+    placed = np.full(m.g_joint.shape[0], -1, dtype=np.int64)  # evaluation at which geometry g was placed
+    g_trans = m.g_trans
     n_trans = 0
     for p in range(ns):
         n_trans += g_trans[sp_g[p]]
-    swept = (np.empty((m[8].shape[0], 3)), np.empty((3, 3)), np.empty(3), np.empty(3))
+    swept = (np.empty((m.g_joint.shape[0], 3)), np.empty((3, 3)), np.empty(3), np.empty(3))
     speeds = np.empty(n_pairs)
     evaluated = 0
     for e in range(ea.shape[0]):

@@ -47,6 +47,7 @@ import numpy as np
 from ..errors import OptionsError, UnknownNameError
 from . import _fk_kernels as fk
 from . import _motion_kernels as mk
+from .cert_model import CertificateModel
 from .checker import CollisionChecker, _joint_motions
 
 logger = logging.getLogger(__name__)
@@ -184,17 +185,17 @@ class FreeSpaceCertificate:
     """The certificate of one :class:`~ahmp_ompl.collision.CollisionChecker` in one scene
     version (see the module docstring). Build it with :meth:`build`."""
 
-    def __init__(self, checker: CollisionChecker, model: tuple[np.ndarray, ...], scene_version: int) -> None:
+    def __init__(self, checker: CollisionChecker, model: CertificateModel, scene_version: int) -> None:
         self.checker = checker
         self._m = model
         self.scene_version = scene_version
-        n_joints = model[0].shape[0]
-        n_geoms = model[8].shape[0]
-        n_spheres = model[15].shape[0]
+        n_joints = model.src.shape[0]
+        n_geoms = model.g_joint.shape[0]
+        n_spheres = model.s_geom.shape[0]
         self._sizes = (n_joints, n_geoms, max(n_spheres, 1))
         self._scratch = self._new_scratch()
         # largest speed of each pair along any unit joint direction (Cauchy-Schwarz on sp_r, pp_r)
-        self._speed_norms = np.concatenate([np.linalg.norm(model[33], axis=1), np.linalg.norm(model[34], axis=1)])
+        self._speed_norms = np.concatenate([np.linalg.norm(model.sp_r, axis=1), np.linalg.norm(model.pp_r, axis=1)])
 
     def _new_scratch(self) -> tuple[np.ndarray, ...]:
         """Work arrays of the kernels (one set per concurrent call: the kernels release the GIL)."""
@@ -317,16 +318,18 @@ class FreeSpaceCertificate:
         sp_r, pp_r = _speed_vectors(checker)
         margins = np.array([CERTIFY_TOLERANCE, float(opts.self_padding) if pp else 0.0, HORIZON_STEPS,
                             REFRESH_AHEAD, mk.JUMP_FRACTION, mk.JUMP_AHEAD, mk.SKIP_FRACTION], dtype=float)
-        arrays = (
-            src, mult, off, parent, kind, axis, jrot, jpos, g_joint, g_rot, g_pos, g_centre, g_rad, g_kind, g_half,
-            np.array(s_geom, dtype=np.int64), np.array(s_local, dtype=float).reshape(-1, 3),
-            np.array(s_rad, dtype=float), s_lo, s_hi, o_kind, o_rot, o_pos, o_half, o_rad, sp_g, sp_o, sp_l,
-            pp_g, pp_h, pp_l, margins, cap, sp_r, pp_r, g_trans,
-        )
-        model_arrays = tuple(np.ascontiguousarray(a) for a in arrays)
+        model = CertificateModel(
+            src=src, mult=mult, off=off, parent=parent, kind=kind, axis=axis, jrot=jrot, jpos=jpos,
+            g_joint=g_joint, g_rot=g_rot, g_pos=g_pos, g_centre=g_centre, g_rad=g_rad, g_kind=g_kind, g_half=g_half,
+            s_geom=np.array(s_geom, dtype=np.int64), s_local=np.array(s_local, dtype=float).reshape(-1, 3),
+            s_rad=np.array(s_rad, dtype=float), s_lo=s_lo, s_hi=s_hi,
+            o_kind=o_kind, o_rot=o_rot, o_pos=o_pos, o_half=o_half, o_rad=o_rad,
+            sp_g=sp_g, sp_o=sp_o, sp_l=sp_l, pp_g=pp_g, pp_h=pp_h, pp_l=pp_l,
+            margins=margins, cap=cap, sp_r=sp_r, pp_r=pp_r, g_trans=g_trans,
+        ).contiguous()
         logger.debug("free-space certificate: %d geometries (%d spheres), %d obstacles, %d + %d pairs",
                      ng, len(s_geom), no, len(sp), len(pp))
-        return cls(checker, model_arrays, checker.scene.version)
+        return cls(checker, model, checker.scene.version)
 
     @property
     def current(self) -> bool:
@@ -351,11 +354,11 @@ class FreeSpaceCertificate:
         pinocchio)."""
         m, s = self._m, self._scratch
         vals, orot, opos = s[0], s[1], s[2]
-        src, mult, off = m[0], m[1], m[2]
+        src, mult, off = m.src, m.mult, m.off
         qa = np.asarray(q, dtype=float)
         for j in range(len(src)):
             vals[j] = off[j] if src[j] < 0 else off[j] + mult[j] * qa[src[j]]
-        fk.forward(vals, m[3], m[4], m[5], m[6], m[7], orot, opos)
+        fk.forward(vals, m.parent, m.kind, m.axis, m.jrot, m.jpos, orot, opos)
         return orot.copy(), opos.copy()
 
     def motions(self, verts: np.ndarray, ea: np.ndarray, eb: np.ndarray, counts: np.ndarray,
@@ -394,7 +397,7 @@ class FreeSpaceCertificate:
         exceeds ``want`` (per pair; default: fully refined); <= 0 means the pair is not
         certified there."""
         arr = np.ascontiguousarray(np.atleast_2d(qs), dtype=float)
-        n_pairs = self._m[25].shape[0] + self._m[28].shape[0]
+        n_pairs = self._m.sp_g.shape[0] + self._m.pp_g.shape[0]
         w = np.full(n_pairs, np.inf) if want is None else np.ascontiguousarray(want, dtype=float)
         out = np.zeros((len(arr), n_pairs))
         mk.state_margins(arr, w, self._m, self._new_scratch(), out)
@@ -406,9 +409,9 @@ class FreeSpaceCertificate:
         whose robot geometry belongs to one of ``links`` (all pairs when ``None``): the pairs
         :meth:`CollisionChecker.clearance` measures with those ``links``."""
         if links is None:
-            return np.ones(self._m[25].shape[0], dtype=np.bool_)
+            return np.ones(self._m.sp_g.shape[0], dtype=np.bool_)
         key = frozenset(links)
-        return np.array([self.checker._link_of(int(g)) in key for g in self._m[25]], dtype=np.bool_)
+        return np.array([self.checker._link_of(int(g)) in key for g in self._m.sp_g], dtype=np.bool_)
 
     def clearance_bound(self, qs: np.ndarray, links: Sequence[str] | None = None,
                         need: float = math.inf) -> np.ndarray:
