@@ -159,3 +159,14 @@ def test_collision_and_roadmap_packages_import_light() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=PACKAGE.parent, timeout=120).stdout.split()
     assert out == ["[]", "False"], out
+
+
+@pytest.mark.parametrize("path", [p for p in MODULES if p.name != "__init__.py"],
+                         ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_every_module_is_named_in_the_architecture_doc(path: Path) -> None:
+    """docs/architecture.md names every module (its file name without ``.py``)."""
+    import re
+
+    doc = (PACKAGE.parent / "docs" / "architecture.md").read_text(encoding="utf-8")
+    assert re.search(rf"(?<![\w]){re.escape(path.stem)}(?![\w])", doc), \
+        f"docs/architecture.md does not name {path.relative_to(PACKAGE)}"
