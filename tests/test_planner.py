@@ -389,3 +389,23 @@ def test_new_query_without_clear_query_uses_the_new_states(setup_and_planner: tu
     path = solution_array(ss)
     np.testing.assert_allclose(path[0], (0.2, 0.9))
     np.testing.assert_allclose(path[-1], (0.8, 0.9))
+
+
+def test_history_is_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``AHMP.history`` keeps only the newest HISTORY_LIMIT queries (it does not grow without bound)."""
+    from ahmp_ompl.ahmp import planner as planner_module
+
+    monkeypatch.setattr(planner_module, "HISTORY_LIMIT", 2)
+    ss = make_setup()
+    planner = AHMP(ss.getSpaceInformation(), AHMPOptions(max_samples=200, seed=1))
+    ss.setPlanner(planner)
+    goals = [(0.9, 0.2), (0.1, 0.1), (0.9, 0.3), (0.2, 0.1)]
+    start = (0.1, 0.2)
+    for goal in goals:
+        ss.getProblemDefinition().clearSolutionPaths()
+        planner.clearQuery()
+        set_query(ss, start, goal)
+        assert ss.solve(10.0) == ob.PlannerStatus.EXACT_SOLUTION
+        start = goal
+    assert len(planner.history) == 2
+    assert planner.history[-1] is planner.last_result

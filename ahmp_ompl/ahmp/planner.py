@@ -44,6 +44,7 @@ roadmap export is :meth:`AHMP.export_planner_data`.
 from __future__ import annotations
 
 import bisect
+import collections
 import contextlib
 import logging
 import math
@@ -79,7 +80,7 @@ from .persistence import (
     scene_fingerprint,
 )
 from .repair import MapRepair
-from .result import QueryResult
+from .result import HISTORY_LIMIT, QueryResult
 from .world import TaggedCache, WorldTracker
 
 if TYPE_CHECKING:
@@ -161,7 +162,7 @@ class AHMP(ob.Planner):
         self._motions = _motion_checks(context, si)
         self._edge_costs: tuple[Any, np.ndarray | None] | None = None
         self.last_result: QueryResult | None = None
-        self.history: list[QueryResult] = []
+        self.history: collections.deque[QueryResult] = collections.deque(maxlen=HISTORY_LIMIT)
         self._start: np.ndarray | None = None
         self._goal: np.ndarray | None = None
         self._weights = self._cost_weights(context)

@@ -10,6 +10,10 @@ import numpy as np
 
 from ..results import Source, Status
 
+#: Queries :attr:`AHMP.history <ahmp_ompl.ahmp.AHMP.history>` keeps (the newest; older ones are
+#: dropped): a long-running planner answers millions of queries, ~1 kB each.
+HISTORY_LIMIT = 1000
+
 
 @dataclass(frozen=True)
 class QueryResult:
@@ -69,4 +73,4 @@ class QueryResult:
         }
 
 
-__all__ = ["QueryResult"]
+__all__ = ["HISTORY_LIMIT", "QueryResult"]
