@@ -28,10 +28,17 @@ SOLVE_BUDGET_S = 1.0
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--store", type=Path, required=True, help="store holding the roadmap (ahmp roadmap build)")
+    ap.add_argument("--store", type=Path, default=None, help="store holding the roadmap (ahmp roadmap build)")
     ap.add_argument("--samples", type=int, default=30000, help="max_samples the store's roadmap was built with")
     ap.add_argument("--calls", type=int, default=400, help="timed calls per way (default 400)")
+    ap.add_argument("--smoke", action="store_true", help="a run of seconds with tiny sizes (CI: the script works; no figures)")
     args = ap.parse_args(argv)
+    if args.smoke:
+        from _smoke import SMOKE_SAMPLES, smoke_store  # noqa: PLC0415 - scripts/ helper
+
+        args.store, args.samples, args.calls = smoke_store(), SMOKE_SAMPLES, 5
+    if args.store is None:
+        ap.error("--store is required (or --smoke)")
 
     import numpy as np  # noqa: PLC0415 - after argument parsing
     from ompl import base as ob  # noqa: PLC0415

@@ -64,7 +64,10 @@ def main() -> None:
     ap.add_argument("--motions", type=int, default=10_000, help="accepted motions to re-check (default 10000)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--progress", type=int, default=1000, help="print a partial table every N accepted motions")
+    ap.add_argument("--smoke", action="store_true", help="a run of seconds with tiny sizes (CI: the script works; no figures)")
     args = ap.parse_args()
+    if args.smoke:
+        args.motions, args.progress = 30, 10**9
     cert = _context(0.005, 0.005)
     prev = _context(0.005, 0.0)
     verifier = CollisionChecker(cert.robot, cert.scene, CollisionOptions(srdf=None).verifier("fcl"))

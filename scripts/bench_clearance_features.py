@@ -24,7 +24,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=3000)
     ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--smoke", action="store_true", help="a run of seconds with tiny sizes (CI: the script works; no figures)")
     args = ap.parse_args()
+    if args.smoke:
+        args.samples, args.reps = 300, 1
     ctx = load_uvms_problem()
     doc = yaml.safe_load((data_dir() / "scenes" / "tank_goals.yaml").read_text())
     planner = AHMP(ctx.si, AHMPOptions(max_samples=args.samples, seed=0), context=ctx)

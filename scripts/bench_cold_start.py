@@ -169,7 +169,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--samples", type=int, default=30000, help="roadmap milestones (default 30000)")
     ap.add_argument("--runs", type=int, default=5, help="fresh processes measured (default 5)")
     ap.add_argument("--no-cli", action="store_true", help="skip the 'ahmp plan' wall time")
+    ap.add_argument("--smoke", action="store_true", help="a run of seconds with tiny sizes (CI: the script works; no figures)")
     args = ap.parse_args(argv)
+    if args.smoke:
+        from _smoke import SMOKE_SAMPLES, smoke_dir  # noqa: PLC0415 - scripts/ helper
+
+        args.store, args.samples, args.runs, args.no_cli = smoke_dir() / "cold.ahmp", SMOKE_SAMPLES, 1, True
     os.environ.setdefault("PYTHONWARNINGS", "ignore")
     far = prepare(args.store, args.samples)
     runs = [child(args.store, args.samples, far) for _ in range(args.runs)]

@@ -59,6 +59,7 @@ from ompl import util as ou
 
 from ahmp_ompl.collision import CollisionChecker, CollisionOptions
 from ahmp_ompl.collision.fcl_backend import FclPairLoop
+from ahmp_ompl.collision.rule import DEFAULT_MOTION_RESOLUTION
 from ahmp_ompl.octomap import pose_from_xyz_quat
 from ahmp_ompl.resources import data_dir
 from ahmp_ompl.robot import RobotModel
@@ -96,7 +97,7 @@ CLEARANCE_STATES = {"tank": 500, "map": 30}
 #: checked at the CLI's default resolution (raised to the certified step).
 MOTIONS = 200
 MOTION_SIGMA = 0.1
-MOTION_RESOLUTION = 0.02
+MOTION_RESOLUTION = DEFAULT_MOTION_RESOLUTION
 #: Map scene: octree cell size (m), as in scripts/make_tank_cloud.py's scene YAML.
 MAP_RESOLUTION = 0.02
 
@@ -229,9 +230,9 @@ def _motions(coal_c: CollisionChecker, fcl_c: CollisionChecker, loop: FclPairLoo
     motions: list[tuple[np.ndarray, np.ndarray, int]] = []
     for a in free:
         b = np.clip(a + rng.normal(0.0, MOTION_SIGMA, robot.dof), robot.lower, robot.upper)
-        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / MOTION_RESOLUTION))
+        n = coal_c.motion_rule(MOTION_RESOLUTION).count(float(np.linalg.norm(b - a)))
         if coal_c.segment_free(a, b, n):
-            motions.append((a, b, max(n, coal_c.certified_count(float(np.linalg.norm(b - a))))))
+            motions.append((a, b, n))
         if len(motions) >= MOTIONS:
             break
     fns: dict[str, Callable[[tuple[np.ndarray, np.ndarray, int]], object]] = {
@@ -507,7 +508,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument(
         "--prm-time", type=float, default=2.0, help="seconds of PRM growth per checker (default 2)"
     )
+    ap.add_argument("--smoke", action="store_true", help="a run of seconds with tiny sizes (CI: the script works; no figures)")
     args = ap.parse_args(argv)
+    if args.smoke:  # every table once, on a handful of states and motions
+        global PER_CHECK_DRAWS, CLEARANCE_STATES, MOTIONS  # noqa: PLW0603
+        args.checks_only, args.per_check = True, 20
+        PER_CHECK_DRAWS, CLEARANCE_STATES, MOTIONS = 600, {"tank": 20, "map": 5}, 10
     ou.setLogLevel(ou.LOG_WARN)
     seed_ompl(args.seed)
 

@@ -211,7 +211,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--time", type=float, default=2.0, help="time limit per replanned leg, s (default 2)")
     ap.add_argument("--verify", action="store_true", help="re-check every replanned path (fcl, exact)")
     ap.add_argument("--json", type=Path, default=None, help="write the result here")
+    ap.add_argument("--smoke", action="store_true", help="a run of seconds with tiny sizes (CI: the script works; no figures)")
     args = ap.parse_args(argv)
+    if args.smoke:
+        from _smoke import SMOKE_SAMPLES, smoke_dir  # noqa: PLC0415 - scripts/ helper
+
+        args.samples, args.trials, args.points, args.blob = SMOKE_SAMPLES, 1, 5000, 200
+        args.store = smoke_dir() / "bench_map.db"
     from ompl import util as ou
 
     ou.setLogLevel(ou.LOG_WARN)

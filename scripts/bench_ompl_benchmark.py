@@ -67,7 +67,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", type=int, default=10, help="Benchmark runs per planner")
     ap.add_argument("--store", type=Path, default=Path(tempfile.gettempdir()) / "ahmp_ompl_benchmark.ahmp",
                     help="store file (a roadmap is grown into it if absent)")
+    ap.add_argument("--smoke", action="store_true", help="a run of seconds with tiny sizes (CI: the script works; no figures)")
     args = ap.parse_args(argv)
+    if args.smoke:
+        from _smoke import SMOKE_SAMPLES, smoke_dir  # noqa: PLC0415 - scripts/ helper
+
+        args.samples, args.regrow_samples, args.runs = SMOKE_SAMPLES, 100, 1
+        args.store = smoke_dir() / "ompl_benchmark.ahmp"
 
     from ompl import geometric as og  # noqa: PLC0415 - after argument parsing
     from ompl import tools as ot  # noqa: PLC0415

@@ -111,7 +111,11 @@ def main(argv: list[str] | None = None) -> int:
                          "--store FILE`) instead of growing it")
     ap.add_argument("--no-bn", action="store_true", help="skip the Bayesian-network experiment")
     ap.add_argument("-v", "--verbose", action="store_true")
+    ap.add_argument("--smoke", action="store_true",
+                    help="a run of seconds: --quick with 300 samples, no network experiment (CI: the script works)")
     args = ap.parse_args(argv)
+    if args.smoke:
+        args.quick, args.samples, args.no_bn, args.trials = True, 300, True, 2
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     ou.setLogLevel(ou.LOG_WARN)

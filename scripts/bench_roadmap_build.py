@@ -136,7 +136,10 @@ def main() -> None:
                     help="where more than one worker runs (default threads)")
     ap.add_argument("--skip-old-above", type=int, default=None,
                     help="do not run the old path above this many milestones (it takes minutes)")
+    ap.add_argument("--smoke", action="store_true", help="a run of seconds with tiny sizes (CI: the script works; no figures)")
     args = ap.parse_args()
+    if args.smoke:
+        args.sizes = [300]
     if args.executor == "ray":
         from ahmp_ompl.bench.executors import import_ray  # noqa: PLC0415
 

@@ -83,7 +83,10 @@ def main() -> None:
     parser.add_argument("--pairs", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--verbose", action="store_true")
+    parser.add_argument("--smoke", action="store_true", help="a run of seconds with tiny sizes (CI: the script works; no figures)")
     args = parser.parse_args()
+    if args.smoke:
+        args.samples, args.overhead_samples, args.pairs = 300, 300, 3
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING)
     ou.setLogLevel(ou.LogLevel.LOG_WARN)
 

@@ -33,11 +33,18 @@ def _best(f: Callable[[], Any], repeat: int) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--store", type=Path, required=True, help="store holding the roadmap")
+    ap.add_argument("--store", type=Path, default=None, help="store holding the roadmap")
     ap.add_argument("--pairs", type=int, default=20, help="random vertex pairs (default 20)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the pairs (default 0)")
     ap.add_argument("--repeat", type=int, default=3, help="calls per timing, best kept (default 3)")
+    ap.add_argument("--smoke", action="store_true", help="a run of seconds with tiny sizes (CI: the script works; no figures)")
     args = ap.parse_args(argv)
+    if args.smoke:
+        from _smoke import smoke_store  # noqa: PLC0415 - scripts/ helper
+
+        args.store, args.pairs, args.repeat = smoke_store(), 3, 1
+    if args.store is None:
+        ap.error("--store is required (or --smoke)")
 
     import numpy as np  # noqa: PLC0415 - after argument parsing
     from scipy.sparse.csgraph import dijkstra  # noqa: PLC0415

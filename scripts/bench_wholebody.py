@@ -30,11 +30,18 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="bench-wholebody-subset")
+    ap.add_argument("--smoke", action="store_true", help="a run of seconds with tiny sizes (CI: the script works; no figures)")
     args = ap.parse_args()
+    if args.smoke:
+        from _smoke import smoke_dir  # noqa: PLC0415 - scripts/ helper
+
+        args.samples, args.small, args.out = "300", 300, str(smoke_dir() / "wholebody")
     samples = tuple(int(s) for s in args.samples.split(","))
     cfg = replace(WHOLEBODY, name="wholebody-subset", samples=samples, seeds=args.seeds, seeds_at=(),
                   table_samples=args.small, table_tests=1, disturbance_samples=args.small,
                   currents=(("high", 0.6),), disturbance_train_legs=4, disturbance_test_legs=4, disturbance_trials=5)
+    if args.smoke:
+        cfg = replace(cfg, goal_counts=(1, 2), disturbance_train_legs=1, disturbance_test_legs=1, disturbance_trials=1)
     command = f"python scripts/bench_wholebody.py --samples {args.samples} --seeds {args.seeds} --small {args.small} " \
               f"--jobs {args.jobs} --seed {args.seed} --out {args.out}"
     result = run_bench(cfg, seed=args.seed, jobs=args.jobs, command=command)

@@ -214,7 +214,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--check", action="store_true", help="plan the tank legs on the cloud and on the primitives")
     ap.add_argument("--time", type=float, default=1.0, help="--check: time limit per leg, s")
     ap.add_argument("--repeats", type=int, default=2, help="--check: runs of every leg")
+    ap.add_argument("--smoke", action="store_true", help="a run of seconds with tiny sizes (CI: the script works; no figures)")
     args = ap.parse_args(argv)
+    if args.smoke:
+        from _smoke import smoke_dir  # noqa: PLC0415 - scripts/ helper
+
+        args.spacing, args.out, args.check = 0.05, smoke_dir() / "tank_cloud.ply", False
     frame = _floats(args.sensor, 7, "--sensor")
     sensor = pose_from_xyz_quat(frame)
     scene = Scene.from_yaml(args.scene or default_scene())

@@ -46,7 +46,12 @@ def main() -> None:
     ap.add_argument("--goals", type=int, default=10)
     ap.add_argument("--min-horizontal", type=float, default=0.8)
     ap.add_argument("--out", default=str(data_dir() / "scenes" / "tank_wholebody_goals.yaml"))
+    ap.add_argument("--smoke", action="store_true", help="a run of seconds with tiny sizes (CI: the script works; no figures)")
     args = ap.parse_args()
+    if args.smoke:
+        from _smoke import smoke_dir  # noqa: PLC0415 - scripts/ helper
+
+        args.goals, args.out = 2, str(smoke_dir() / "goals.yaml")
     problem = load_problem(wholebody_robot())
     ctx = problem.context
     robot, home = ctx.robot, problem.home

@@ -26,7 +26,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--time", type=float, default=2.0, help="budget of each query (s)")
     p.add_argument("--recheck-mm", type=float, default=1.0)
     p.add_argument("--json", help="write the report here")
+    p.add_argument("--smoke", action="store_true", help="a run of seconds with tiny sizes (CI: the script works; no figures)")
     args = p.parse_args(argv)
+    if args.smoke:
+        args.queries, args.samples, args.time = 5, 300, 1.0
     logging.basicConfig(level=logging.ERROR, format="%(levelname)s %(name)s: %(message)s")
     from ompl import util as ou
 
