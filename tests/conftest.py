@@ -7,6 +7,9 @@ Session-scoped objects are read-only. A test that mutates a scene must use ``fre
 
 from __future__ import annotations
 
+import atexit
+import contextlib
+import os
 import sys
 import sysconfig
 from collections.abc import Iterator
@@ -35,6 +38,27 @@ _ERD_RELATIVE = Path("cmeel.prefix") / "share" / "example-robot-data" / "robots"
 def pytest_configure(config: pytest.Config) -> None:
     """Seed OMPL once, before any test draws from its RNG, so planner runs repeat."""
     seed_ompl(OMPL_TEST_SEED)
+
+
+def _quiet_interpreter_teardown() -> None:
+    """Point fd 2 at /dev/null once everything else has been said.
+
+    nanobind checks for live OMPL objects after the interpreter has torn down and prints a
+    screen of "nanobind: leaked N instances/types/functions" lines (objects held by C++ callbacks
+    into Python, e.g. a validity function closing over its SimpleSetup, are never collected).
+    The report is about OMPL's bindings, not about a test, and it comes after pytest's summary:
+    this handler runs last among Python's exit handlers, just before that check. The `ahmp`
+    command does the same with ``os._exit`` (ahmp_ompl.cli.main)."""
+    with contextlib.suppress(OSError, ValueError):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, 2)
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    """Silence nanobind's leak screen at exit (registered now: after the summary is printed)."""
+    atexit.register(_quiet_interpreter_teardown)
 
 
 def find_erd_dir() -> Path | None:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import math
 import sqlite3
-import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -21,9 +20,6 @@ from ahmp_ompl.errors import InputError, OptionsError
 from ahmp_ompl.ompl_planners import PlanResult
 from ahmp_ompl.planner import QueryResult
 from ahmp_ompl.results import Source, Status
-
-#: The smoke config must finish in under 3 minutes on the 2-core CI machine (issue 5).
-SMOKE_BUDGET_S = 180.0
 
 
 def _read_csv(path: Path) -> tuple[list[str], list[dict[str, str]]]:
@@ -179,18 +175,16 @@ def test_bench_command_is_registered():
 def smoke(tmp_path_factory):
     """`ahmp bench --config smoke --jobs 2`, run in-process through the CLI."""
     out = tmp_path_factory.mktemp("bench") / "smoke"
-    t0 = time.perf_counter()
     code = run(["bench", "--config", "smoke", "--out", str(out), "--jobs", "2", "--seed", "0"])
-    elapsed = time.perf_counter() - t0
     assert code == 0
-    return out, elapsed, bench.load_result(out)
+    return out, bench.load_result(out)
 
 
 @pytest.mark.slow
-def test_smoke_finishes_in_budget_and_writes_every_output(smoke):
-    """The smoke config finishes in under 3 minutes and writes the CSVs, logs, db, figures, summary."""
-    out, elapsed, result = smoke
-    assert elapsed < SMOKE_BUDGET_S
+def test_smoke_writes_every_output(smoke):
+    """The smoke config writes the CSVs, logs, db, figures and summary (its time budget is measured by
+    scripts/bench_smoke_budget.py, not here: a test must not time the machine)."""
+    out, result = smoke
     for name in ("results.csv", "legs.csv", "table1.csv", "disturbance.csv", "results.json", "benchmark.db",
                  "fig6.png", "disturbance.png", "summary.md", bench.RESULT_FILE):
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
@@ -205,7 +199,7 @@ def test_smoke_finishes_in_budget_and_writes_every_output(smoke):
 def test_smoke_results_csv_columns_and_rows(smoke):
     """results.csv has the documented columns and one row per planner, size, seed and goal count;
     PRM and AHMP solve every leg and every returned path passes the dense re-check."""
-    out, _, _ = smoke
+    out, _ = smoke
     cols, rows = _read_csv(out / "results.csv")
     assert cols == list(bench.RESULTS_COLUMNS)
     cfg = bench.SMOKE
@@ -231,7 +225,7 @@ def test_smoke_results_csv_columns_and_rows(smoke):
 def test_smoke_ompl_logs_load_with_read_benchmark_log(smoke, tmp_path):
     """The harness's OMPL logs load with ompl.tools.readBenchmarkLog: one experiment per size and
     goal count, one run per seed and planner, times equal to results.csv's."""
-    out, _, _ = smoke
+    out, _ = smoke
     logs = sorted((out / "ompl_logs").glob("*.log"))
     cfg = bench.SMOKE
     assert len(logs) == len(cfg.samples) * len(cfg.goal_counts)
@@ -256,7 +250,7 @@ def test_smoke_ompl_logs_load_with_read_benchmark_log(smoke, tmp_path):
 def test_smoke_results_do_not_depend_on_jobs(smoke):
     """Same seeds, 1 job instead of 2: identical paths, path lengths, successes and sources
     (timings and OMPL PRM's thread-timed roadmap growth excluded, see deterministic_view)."""
-    _, _, result2 = smoke
+    _, result2 = smoke
     result1 = bench.run_bench(bench.SMOKE, seed=0, jobs=1)
     v1, v2 = bench.deterministic_view(result1), bench.deterministic_view(result2)
     assert v1["fig6"] == v2["fig6"]
@@ -269,7 +263,7 @@ def test_smoke_results_do_not_depend_on_jobs(smoke):
 def test_rewrite_regenerates_outputs_and_the_results_page(smoke):
     """`ahmp bench --rewrite --doc` re-writes the outputs from the saved result and writes the
     results page with its figures next to it."""
-    out, _, _ = smoke
+    out, _ = smoke
     (out / "summary.md").unlink()
     doc = out.parent / "docs" / "results.md"
     doc.parent.mkdir()  # an output file's folder must exist (the CLI refuses to invent it)

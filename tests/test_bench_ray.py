@@ -8,7 +8,6 @@ import csv
 import ipaddress
 import os
 import sys
-import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -41,11 +40,9 @@ def ray_session():
     """One local Ray instance for the module (Ray takes seconds to start)."""
     # the workers cannot import this test module: ship its helpers by value
     ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
-    t0 = time.perf_counter()
     ray.init(num_cpus=2, include_dashboard=False, configure_logging=False, log_to_driver=False)
-    started = time.perf_counter() - t0
     try:
-        yield started
+        yield
     finally:
         ray.shutdown()
 
@@ -192,12 +189,9 @@ def test_ray_bench_gives_the_results_of_jobs_1(ray_session, tmp_path, monkeypatc
     """`ahmp bench --executor ray` gives the results.csv (timings aside) and the same paths,
     lengths, successes and sources as `--jobs 1` on the local pool, for the same seed."""
     monkeypatch.setitem(CONFIGS, TINY.name, TINY)
-    t0 = time.perf_counter()
     assert run(["bench", "--config", TINY.name, "--out", str(tmp_path / "ray"), "--executor", "ray",
                 "--jobs", "2", "--seed", "3"]) == 0
-    t_ray = time.perf_counter() - t0
     assert run(["bench", "--config", TINY.name, "--out", str(tmp_path / "local"), "--jobs", "1", "--seed", "3"]) == 0
-    t_local = time.perf_counter() - t0 - t_ray
     on_ray, local = bench.load_result(tmp_path / "ray"), bench.load_result(tmp_path / "local")
     assert on_ray.executor == "ray" and local.executor == "local" and on_ray.jobs == 2 and local.jobs == 1
     rows = _results_rows(tmp_path / "ray")
@@ -206,5 +200,4 @@ def test_ray_bench_gives_the_results_of_jobs_1(ray_session, tmp_path, monkeypatc
     assert all(leg.digest for r in on_ray.fig6 for leg in r.legs[bench.AHMP])
     assert len(set(on_ray.task_workers.values())) == len(on_ray.task_times)  # a fresh process per task
     assert ray.is_initialized()  # the CLI used this session and left it running
-    print(f"ray start {ray_session:.1f} s, tiny bench on ray {t_ray:.1f} s, local --jobs 1 {t_local:.1f} s")
 

@@ -22,8 +22,8 @@ from ahmp_ompl.errors import InputError
 #: A collision-free UVMS goal (tank_goals.yaml goals[0]); reached in one straight motion.
 GOAL = "1.332,3.063,0.917,0.78,2.533"
 
-#: Time limit (s) of a subprocess ``ahmp`` run (start-up imports pinocchio and OMPL).
-SUBPROCESS_TIMEOUT = 60
+#: Hang guard (s) of a subprocess ``ahmp`` run (a first run may compile kernels; the machine may be loaded).
+SUBPROCESS_TIMEOUT = 600  # a hang guard, not a budget: a loaded machine may take minutes
 
 #: A URDF cut short: yourdfpy logs two ERROR lines, recovers, and finds no joints.
 TRUNCATED_URDF = '<robot name="x"><link name="a"/>'

@@ -10,8 +10,8 @@ from pathlib import Path
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
-#: Time limit (s) of the example run (it grows a 500-milestone roadmap on the UVMS).
-EXAMPLE_TIMEOUT_S = 180
+#: Hang guard (s) of the example run (it grows a 500-milestone roadmap on the UVMS).
+EXAMPLE_TIMEOUT_S = 900  # a hang guard, not a budget: a loaded machine may take minutes
 
 
 def _python_blocks(text: str) -> list[str]:
