@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 import ruckig
 
+from ahmp_ompl import ompl_planners
 from ahmp_ompl.cli import plan as cli_plan
 from ahmp_ompl.cli import run
 from ahmp_ompl.cli import trajectory as cli_trajectory
@@ -329,7 +330,7 @@ class _ScriptedPlanner:
 def _legs(monkeypatch: pytest.MonkeyPatch, statuses: list[str], start: np.ndarray,
           goals: list[np.ndarray]) -> tuple[list[PlanResult], _ScriptedPlanner]:
     scripted = _ScriptedPlanner(statuses)
-    monkeypatch.setattr(cli_plan, "plan_with_ompl", scripted)
+    monkeypatch.setattr(ompl_planners, "plan_with_ompl", scripted)  # the CLI imports it when it plans
     legs = cli_plan.plan_legs_ompl(object(), start, goals, planner="rrtconnect", time_limit=1.0)  # type: ignore[arg-type]
     return legs, scripted
 

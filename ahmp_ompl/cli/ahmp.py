@@ -11,23 +11,11 @@ import os
 import sys
 import time
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from ..ahmp.options import ROADMAP_MODES
-from ..belief import NODES, PARENTS, STATES, BayesianNetwork, Observation
 from ..errors import InputError
-from ..evidence import READING_DEFAULTS, Outcome, evidence_from_log, read_outcomes
-from ..jsonutil import jsonable
-from ..ompl_planners import PlanResult
-from ..planner import AHMP, AHMPOptions
-from ..results import Status
-from ..roadmap.shard import ProcessBlockExecutor
-from ..space import Problem
-from ..store import ExperienceStore
+from . import facts
 from .common import (
     JSON_OUT,
     ROBOT_PATHS,
@@ -43,13 +31,22 @@ from .common import (
 )
 from .config import add_config_arg
 
+if TYPE_CHECKING:  # imported where a command runs: `ahmp --help` and the parser load none of these
+    import numpy as np
+
+    from ..belief import Observation
+    from ..evidence import Outcome
+    from ..ompl_planners import PlanResult
+    from ..planner import AHMP, AHMPOptions
+    from ..space import Problem
+
 if TYPE_CHECKING:
     from ..roadmap.batch import Executor
 
 #: ``ahmp roadmap build --executor``: where the validation blocks run (with ``--workers``).
 ROADMAP_EXECUTORS = ("threads", "processes", "ray")
 #: Roadmap milestones when the command builds one: the planner's own default, stated there once.
-DEFAULT_SAMPLES = AHMPOptions.max_samples
+DEFAULT_SAMPLES = facts.DEFAULT_SAMPLES  # a copy checked by tests/test_startup.py: the parser imports no planner
 
 #: The path arguments of ``roadmap build``.
 ROADMAP_BUILD_PATHS = (
@@ -76,7 +73,7 @@ RECORD_PATHS = (
     JSON_OUT,
 )
 #: Statuses of an AHMP query reported as they are (a search without a path reads ``timeout``).
-AHMP_REPORTED = (Status.EXACT_SOLUTION, Status.TIMEOUT, Status.INVALID_START, Status.INVALID_GOAL)
+AHMP_REPORTED = ("exact_solution", "timeout", "invalid_start", "invalid_goal")
 
 
 def add_store_subcommands(sub: Any) -> None:
@@ -146,7 +143,7 @@ def add_store_subcommands(sub: Any) -> None:
 
 
 def _add_roadmap_mode_arg(p: Any) -> None:
-    p.add_argument("--roadmap", dest="roadmap_mode", choices=ROADMAP_MODES,
+    p.add_argument("--roadmap", dest="roadmap_mode", choices=facts.ROADMAP_MODES,
                    help="how a new roadmap's edges are checked: eager (default; every edge at build, as OMPL's "
                    "PRM) or lazy (milestones at build, each edge when a search first uses it: builds ~5-10x "
                    "faster, first searches slower); a stored roadmap keeps the mode it was built in")
@@ -198,6 +195,8 @@ def _progress_bar(total: int, label: str) -> tuple[Callable[[int, int], None], C
 def ahmp_options(args: argparse.Namespace, problem: Problem) -> AHMPOptions:
     """AHMP's options from the command line (clearance links: ``--clearance-links``, else the
     problem's SRDF group)."""
+    from ..planner import AHMPOptions
+
     kwargs: dict[str, Any] = {
         "max_samples": int(getattr(args, "samples", DEFAULT_SAMPLES)),
         "seed": int(args.seed),
@@ -226,6 +225,8 @@ def verify_store(path: str | os.PathLike[str] | None) -> dict[str, Any] | None:
     store before a command uses it: a store ``inspect`` calls damaged is refused by every
     command with the same :class:`~ahmp_ompl.errors.StoreDamagedError` (exit 2). Returns the
     check's report, ``None`` when there is no file yet (or an empty one: it is created)."""
+    from ..store import ExperienceStore
+
     if path is None:
         return None
     p = Path(path)
@@ -238,6 +239,8 @@ def verify_store(path: str | os.PathLike[str] | None) -> dict[str, Any] | None:
 def make_planner(problem: Problem, args: argparse.Namespace) -> AHMP:
     """An AHMP planner on the problem's context, opened on ``--store`` if given (the path was
     checked before any work, the file as ``ahmp inspect`` checks it: :func:`verify_store`)."""
+    from ..planner import AHMP
+
     ctx = problem.context
     verify_store(args.store)
     return AHMP(ctx.si, ahmp_options(args, problem), context=ctx)
@@ -246,6 +249,8 @@ def make_planner(problem: Problem, args: argparse.Namespace) -> AHMP:
 def _roadmap_executor(args: argparse.Namespace, stack: contextlib.ExitStack) -> tuple[Executor | None, str, int | None]:
     """The block executor ``--workers``, ``--executor`` and ``--ray-address`` ask for (checked
     before any work: a missing ray exits 2 with the install hint), its name and worker count."""
+    from ..roadmap.shard import ProcessBlockExecutor
+
     workers = getattr(args, "workers", None)
     kind = getattr(args, "executor", None)
     address = getattr(args, "ray_address", None)
@@ -258,6 +263,8 @@ def _roadmap_executor(args: argparse.Namespace, stack: contextlib.ExitStack) -> 
     if kind == "serial":
         return None, kind, 1
     if kind == "threads":
+        from concurrent.futures import ThreadPoolExecutor
+
         pool = stack.enter_context(ThreadPoolExecutor(workers or 1))
         return pool.map, kind, workers or 1
     if kind == "processes":
@@ -329,6 +336,12 @@ def _roadmap_build(args: argparse.Namespace, executor: Executor | None, kind: st
 def cmd_inspect(args: argparse.Namespace) -> int:
     """``ahmp inspect``: the store's content after a full integrity check (a damaged store
     raises :class:`StoreDamagedError`, exit 2 with one line naming the file and the damage)."""
+    import numpy as np
+
+    from ..belief import BayesianNetwork
+    from ..jsonutil import jsonable
+    from ..store import ExperienceStore
+
     path = Path(args.store)
     with ExperienceStore.open_existing(path) as store:
         checked = store.check()
@@ -383,6 +396,10 @@ def _roadmap_line(summary: dict[str, Any], path: Path) -> str:
 
 def _success_table(bn: Any) -> str:
     """P(Success = yes | TrackingError, Clearance, Length) as a small text table."""
+    import numpy as np
+
+    from ..belief import PARENTS, STATES
+
     cpd = np.asarray(bn.cpd("Success"))
     parents = PARENTS["Success"]
     yes = STATES["Success"].index("success")
@@ -398,6 +415,9 @@ def _success_table(bn: Any) -> str:
 def cmd_record(args: argparse.Namespace) -> int:
     """``ahmp record``: check every outcome row and the store (read-only: a refused record
     changes nothing in it), then learn the outcomes in the store's network."""
+    from ..evidence import READING_DEFAULTS, read_outcomes
+    from ..store import ExperienceStore
+
     outcomes = read_outcomes(args.outcomes)
     with ExperienceStore.open_existing(args.store) as store:  # read-only; make_planner checks it whole
         state = store.load_hms()
@@ -440,6 +460,8 @@ def cmd_record(args: argparse.Namespace) -> int:
 def _reading_defaults(outcomes: list[Outcome]) -> str:
     """A sentence naming the readings some outcome rows did not give and the value each took
     (``""`` when every row gave all three)."""
+    from ..evidence import READING_DEFAULTS
+
     parts = []
     for key, value in READING_DEFAULTS.items():
         rows = sum(key in o.defaulted for o in outcomes)
@@ -454,6 +476,9 @@ def _reading_defaults(outcomes: list[Outcome]) -> str:
 
 def evidence_from_args(args: argparse.Namespace) -> Observation | None:
     """The evidence of ``ahmp plan``: ``--evidence`` or ``--evidence-file`` (with its window), or ``None``."""
+    from ..belief import Observation
+    from ..evidence import evidence_from_log
+
     if args.evidence and args.evidence_file:
         raise InputError("give either --evidence or --evidence-file, not both")
     if args.evidence_window is not None and not args.evidence_file:
@@ -464,6 +489,8 @@ def evidence_from_args(args: argparse.Namespace) -> Observation | None:
 
 
 def _bn_nodes() -> tuple[str, ...]:
+    from ..belief import NODES
+
     return tuple(NODES)
 
 
@@ -513,6 +540,9 @@ def plan_legs_ahmp(
 def _ahmp_leg(planner: AHMP, ctx: Any, start: np.ndarray, goal: np.ndarray, time_limit: float) -> PlanResult:
     """One AHMP query as a :class:`PlanResult`, its path re-checked densely. A search that finds
     no path reads ``timeout``, as :meth:`AHMP.solve` reports it to OMPL."""
+    from ..ompl_planners import PlanResult
+    from ..results import Status
+
     deadline = time.perf_counter() + time_limit
     res = planner.query(start, goal, ptc=lambda: time.perf_counter() >= deadline)
     path = res.path

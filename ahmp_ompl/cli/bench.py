@@ -9,34 +9,9 @@ import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ..bench import (
-    ASTAR,
-    CONFIGS,
-    DIST_PLANNERS,
-    DIST_TITLES,
-    PAPER_RATIO_30K,
-    RESULT_FILE,
-    BenchResult,
-    EventCallback,
-    disturbance_rows,
-    fig6_rows,
-    get_config,
-    load_result,
-    make_tasks,
-    ratio_prm_ahmp,
-    ratio_to_ahmp,
-    run_bench,
-    table1_rows,
-    write_outputs,
-    write_results_doc,
-)
-from ..bench.bn import BN_CONFIGS, BN_PLANNERS, get_bn_config, run_bn, summarize
-from ..bench.bn_report import write_bn_outputs
-from ..bench.executors import EXECUTORS, RAY_INSTALL_HINT, LocalExecutor, RayExecutor, RayOptions
 from ..errors import InputError, OptionsError
-from ..jsonutil import jsonable
 from .common import (
     JSON_OUT,
     MARKDOWN_SUFFIXES,
@@ -48,6 +23,17 @@ from .common import (
     check_path,
     emit_json,
 )
+from .facts import BENCH_CONFIG_NAMES, BENCH_EXECUTORS, BENCH_RESULT_FILE, RAY_INSTALL_HINT
+
+if TYPE_CHECKING:  # imported where a command runs: `ahmp --help` and the parser load none of these
+    from ..bench import (
+        BenchResult,
+        EventCallback,
+    )
+    from ..bench.executors import (
+        LocalExecutor,
+        RayExecutor,
+    )
 
 #: The path arguments of ``bench`` (``--out`` is checked once its default is known).
 BENCH_PATHS = (
@@ -70,7 +56,7 @@ def add_bench_subcommand(sub: Any) -> None:
         "disturbance experiment (AHMP with and without the Bayesian network vs PRM) in a process pool, and "
         "writes results.csv, OMPL benchmark logs (+ benchmark.db for Planner Arena), figures and summary.md.",
     )
-    b.add_argument("--config", choices=sorted(CONFIGS) + sorted(BN_CONFIGS), default="smoke",
+    b.add_argument("--config", metavar="{" + ",".join(BENCH_CONFIG_NAMES) + "}", default="smoke",
                    help="'paper' (the full protocol), 'smoke' (a small CI run), 'wholebody' (the paper's protocol in 8-D on the whole-body UVMS: vehicle x, y, heave, yaw + arm; 5k/10k/30k), 'wholebody-smoke' (its small run), 'bn' (does the Bayesian network "
                    "change outcomes: the gap scene at three currents, bn_legs.csv + bn_summary.json) or "
                    "'bn-smoke' (a small bn run); default smoke")
@@ -78,7 +64,7 @@ def add_bench_subcommand(sub: Any) -> None:
     b.add_argument("--jobs", type=int, default=None, metavar="N",
                    help=f"tasks at once (default: min(2, cores) = {DEFAULT_JOBS} here; with --executor ray and "
                    "--ray-address: as many as the cluster's CPUs); results do not depend on it")
-    b.add_argument("--executor", choices=EXECUTORS, default="local",
+    b.add_argument("--executor", choices=BENCH_EXECUTORS, default="local",
                    help="where the tasks run: 'local' (a pool of fresh processes on this machine, default) or "
                    "'ray' (Ray tasks: a private local Ray instance, or the cluster named by --ray-address; "
                    f"{RAY_INSTALL_HINT}); results do not depend on it")
@@ -93,7 +79,7 @@ def add_bench_subcommand(sub: Any) -> None:
     b.add_argument("--doc", metavar="RESULTS.md",
                    help="also write a results page (docs/results.md) with the figures copied next to it")
     b.add_argument("--rewrite", action="store_true",
-                   help=f"do not run: re-write the outputs in --out from its {RESULT_FILE} (plain JSON: safe to "
+                   help=f"do not run: re-write the outputs in --out from its {BENCH_RESULT_FILE} (plain JSON: safe to "
                    "open from anyone)")
     b.set_defaults(func=cmd_bench, paths=BENCH_PATHS)
 
@@ -128,11 +114,17 @@ def _progress(total: int) -> tuple[EventCallback, Callable[[], None]]:
 def _load_saved(out: Path) -> BenchResult:
     """The result saved in ``out`` by an earlier run (JSON, no code run), or :class:`InputError`
     naming the file."""
+    from ..bench import load_result
+
     return load_result(out)
 
 
 def cmd_bench_bn(args: argparse.Namespace) -> int:
     """``ahmp bench --config bn|bn-smoke``: the Bayesian-network experiment (:mod:`ahmp_ompl.bench.bn`)."""
+    from ..bench.bn import BN_PLANNERS, get_bn_config, run_bn, summarize
+    from ..bench.bn_report import write_bn_outputs
+    from ..jsonutil import jsonable
+
     cfg = get_bn_config(args.config)
     if args.rewrite or args.doc:
         raise InputError(f"--rewrite and --doc apply to the paper/smoke configs, not {cfg.name!r} "
@@ -164,6 +156,8 @@ def cmd_bench_bn(args: argparse.Namespace) -> int:
 
 def _executor(args: argparse.Namespace) -> LocalExecutor | RayExecutor:
     """The executor ``--executor``, ``--ray-address``, ``--ray-retries`` and ``--jobs`` ask for."""
+    from ..bench.executors import LocalExecutor, RayExecutor, RayOptions
+
     if args.executor == "local":
         if args.ray_address is not None:
             raise InputError("--ray-address applies to --executor ray")
@@ -193,12 +187,36 @@ def _command(args: argparse.Namespace, cfg_name: str, out: Path) -> str:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """``ahmp bench``: run, write the outputs, print where they are and the headline numbers."""
+    from ..bench import (
+        ASTAR,
+        CONFIGS,
+        DIST_PLANNERS,
+        DIST_TITLES,
+        PAPER_RATIO_30K,
+        disturbance_rows,
+        fig6_rows,
+        get_config,
+        make_tasks,
+        ratio_prm_ahmp,
+        ratio_to_ahmp,
+        run_bench,
+        table1_rows,
+        write_outputs,
+        write_results_doc,
+    )
+    from ..bench.bn import BN_CONFIGS
+    from ..bench.executors import RayExecutor
+    from ..jsonutil import jsonable
+
     if args.jobs is not None and args.jobs < 1:
         raise InputError(f"--jobs must be >= 1, got {args.jobs}")
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0, got {args.seed}")
     if args.ray_retries < 0:
         raise InputError(f"--ray-retries must be >= 0, got {args.ray_retries}")
+    if args.config not in CONFIGS and args.config not in BN_CONFIGS:
+        raise InputError(f"unknown bench config {args.config!r}; available: "
+                         f"{', '.join([*sorted(CONFIGS), *sorted(BN_CONFIGS)])}")
     if args.config in BN_CONFIGS:
         args.jobs = args.jobs or DEFAULT_JOBS
         return cmd_bench_bn(args)

@@ -23,15 +23,15 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NoReturn, TextIO
+from typing import TYPE_CHECKING, Any, NoReturn, TextIO
 
-import numpy as np
-from ompl import util as ou
-
-from ..collision import DEFAULT_PADDING
 from ..errors import InputError
-from ..scene import Scene
-from ..space import Problem, check_text_file, load_problem
+from .facts import DEFAULT_PADDING
+
+if TYPE_CHECKING:  # the parser imports this module: numpy, OMPL and the robot load when a command runs
+    import numpy as np
+
+    from ..space import Problem
 
 #: Exit code: every goal was reached (and a requested trajectory verified).
 EXIT_SOLVED = 0
@@ -101,6 +101,8 @@ def floats(text: str, what: str) -> np.ndarray:
     bad = [v for v in vals if not math.isfinite(v)]
     if bad:
         raise InputError(f"{what} contains a non-finite value ({bad[0]}): {text!r}")
+    import numpy as np
+
     return np.array(vals)
 
 
@@ -215,6 +217,8 @@ def check_path(path: Path, spec: PathArg) -> None:
     used as ``spec`` says."""
     kind = spec.kind
     if kind is PathKind.TEXT_INPUT:
+        from ..space import check_text_file
+
         check_text_file(path, spec.what)
     elif kind is PathKind.FILE_INPUT:
         _readable_file(path, spec)
@@ -328,6 +332,8 @@ def quiet_third_party_logs(quiet: bool = True) -> Iterator[None]:
     if not quiet:
         yield
         return
+    from ompl import util as ou
+
     loggers = [logging.getLogger(name) for name in THIRD_PARTY_LOGGERS]
     levels = [lg.level for lg in loggers]
     ompl_level = ou.getLogLevel()
@@ -483,6 +489,9 @@ def add_robot_args(p: argparse.ArgumentParser) -> None:
 def problem_from_args(args: argparse.Namespace) -> Problem:
     """The :class:`Problem` of the robot and scene arguments (third-party parser logs silenced
     unless ``-v``)."""
+    from ..scene import Scene
+    from ..space import load_problem
+
     scene: str | Scene | None = Scene(name="empty") if args.scene == "none" else args.scene
     with quiet_third_party_logs(getattr(args, "verbose", 0) == 0):
         return load_problem(
@@ -501,6 +510,8 @@ def problem_from_args(args: argparse.Namespace) -> Problem:
 
 def world_to_root(problem: Problem, xyz: np.ndarray) -> np.ndarray:
     """A world-frame point in the robot's root frame (the scene's ``robot_pose`` inverted)."""
+    import numpy as np
+
     m = np.linalg.inv(problem.context.scene.robot_pose.matrix())
     return np.asarray(m[:3, :3] @ xyz + m[:3, 3])
 

@@ -19,12 +19,12 @@ import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
-
-import yaml
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError, OptionsError
-from ..planner import AHMPOptions
+
+if TYPE_CHECKING:  # the parser imports this module; the planner loads when a file is read
+    from ..planner import AHMPOptions
 
 #: Keys whose values are file or folder paths (made absolute against the file's folder).
 PATH_KEYS = frozenset({"robot", "scene", "srdf", "store", "goals", "evidence_file", "trajectory", "json",
@@ -92,6 +92,8 @@ def _absolute(value: Any, folder: Path) -> Any:
 
 
 def _ahmp_fields() -> dict[str, dataclasses.Field[Any]]:
+    from ..planner import AHMPOptions
+
     return {f.name: f for f in dataclasses.fields(AHMPOptions) if f.name not in AHMP_NOT_IN_FILE}
 
 
@@ -111,6 +113,8 @@ def load_config(path: str | Path, parser: argparse.ArgumentParser) -> PlanningCo
             config-reading command has, or gives a value of the wrong form.
         OptionsError: an ``ahmp:`` value is refused by :class:`AHMPOptions`.
     """
+    import yaml
+
     where = Path(path)
     try:
         data = yaml.safe_load(where.read_text(encoding="utf-8"))
@@ -170,6 +174,8 @@ def load_config(path: str | Path, parser: argparse.ArgumentParser) -> PlanningCo
                              f"got {value!r}")
         defaults[key] = value
     if ahmp:
+        from ..planner import AHMPOptions
+
         try:
             AHMPOptions(**ahmp)
         except TypeError as exc:

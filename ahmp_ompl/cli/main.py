@@ -19,18 +19,9 @@ import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
-
-import numpy as np
-import yaml
-from ompl import util as ou
+from typing import TYPE_CHECKING, Any
 
 from ..errors import AHMPError, InputError, StoreError
-from ..ompl_planners import PlanResult
-from ..planner import AHMP, AHMPOptions
-from ..resources import data_dir, wholebody_robot
-from ..space import Problem, load_problem, seed_ompl
-from ..trajectory import TrajectoryOptions
 from .ahmp import AHMP_PLAN_PATHS, add_ahmp_plan_args, add_store_subcommands, evidence_from_args
 from .bench import add_bench_subcommand
 from .common import (
@@ -74,6 +65,13 @@ from .trajectory import (
     write_trajectory,
 )
 from .view import add_view_subcommand
+
+if TYPE_CHECKING:  # imported where a command runs: `ahmp --help` and the parser load none of these
+    import numpy as np
+
+    from ..ompl_planners import PlanResult
+    from ..planner import AHMP
+    from ..space import Problem
 
 logger = logging.getLogger("ahmp_ompl.cli")
 
@@ -246,6 +244,8 @@ def _print_plan(res: PlanResult, n_goals: int, n_legs: int, extras: dict[str, An
 
 def cmd_plan(args: argparse.Namespace) -> int:
     """``ahmp plan``: every input checked, then plan, then the outputs."""
+    from ..space import seed_ompl
+
     _check_plan_flags(args)
     seed_ompl(args.seed)
     problem = problem_from_args(args)
@@ -279,6 +279,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------------- ahmp demo
 def _demo_goals(folder: Path, wholebody: bool = False) -> list[np.ndarray]:
+    import numpy as np
+    import yaml
+
     name = "tank_wholebody_goals.yaml" if wholebody else "tank_goals.yaml"
     doc = yaml.safe_load((folder / "scenes" / name).read_text())
     return [np.asarray(g, dtype=float) for g in doc["goals"]]
@@ -325,6 +328,13 @@ def run_demo(
     other collision backend. ``wholebody``: the whole-body UVMS (vehicle x, y, heave, yaw + arm)
     through goals across the tank that the arm cannot reach from home, the trajectory with the
     vehicle's acceleration and jerk limits. Returns the exit code."""
+    import numpy as np
+
+    from ..planner import AHMP, AHMPOptions
+    from ..resources import data_dir, wholebody_robot
+    from ..space import load_problem, seed_ompl
+    from ..trajectory import TrajectoryOptions
+
     seed_ompl(seed)
     with quiet_third_party_logs():
         problem = load_problem(wholebody_robot() if wholebody else None)
@@ -392,6 +402,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------------- entry points
 def _configure_logging(verbose: int) -> None:
+    from ompl import util as ou
+
     level = logging.WARNING if verbose == 0 else logging.INFO if verbose == 1 else logging.DEBUG
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     ou.setLogLevel(ou.LOG_ERROR if verbose == 0 else ou.LOG_INFO if verbose == 1 else ou.LOG_DEBUG)

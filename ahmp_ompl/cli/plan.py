@@ -9,20 +9,19 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-
-import numpy as np
-import yaml
+from typing import TYPE_CHECKING
 
 from ..errors import InputError
-from ..ik import solve_position_ik
-from ..octomap import DEFAULT_RESOLUTION, pose_from_xyz_quat, read_point_cloud
-from ..ompl_planners import PlanResult, plan_with_ompl
-from ..reach import check_reach
-from ..results import Status
-from ..space import PlanningContext, Problem, check_text_file
-from ..wholebody_ik import WholeBodyIKOptions, solve_wholebody_ik
 from .ahmp import plan_legs_ahmp
 from .common import PathArg, PathKind, floats, world_to_root
+from .facts import DEFAULT_MAP_RESOLUTION
+
+if TYPE_CHECKING:  # imported where a command runs: `ahmp --help` and the parser load none of these
+    import numpy as np
+
+    from ..ompl_planners import PlanResult
+    from ..space import PlanningContext, Problem
+    from ..wholebody_ik import WholeBodyIKOptions
 
 #: The path arguments of :func:`add_map_args`.
 MAP_PATHS = (PathArg("map", "--map", PathKind.FILE_INPUT, "point cloud"),)
@@ -36,12 +35,14 @@ def add_map_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--map-frame", metavar="X,Y,Z,QX,QY,QZ,QW", help="pose of the cloud's (sensor) frame in the "
                    "world (default: the points are in the world frame)")
     g.add_argument("--map-resolution", type=float, default=None, metavar="M",
-                   help=f"octree cell size, m (default {DEFAULT_RESOLUTION:g})")
+                   help=f"octree cell size, m (default {DEFAULT_MAP_RESOLUTION:g})")
 
 
 def flag_pose(text: str, flag: str) -> np.ndarray:
     """The 4x4 pose of ``--goal-pose`` / ``--map-frame`` text ``x,y,z,qx,qy,qz,qw`` (a unit
     quaternion, see :func:`~ahmp_ompl.octomap.pose_from_xyz_quat`); errors name the flag."""
+    from ..octomap import pose_from_xyz_quat
+
     values = floats(text, flag)
     try:
         return pose_from_xyz_quat(values)
@@ -54,6 +55,8 @@ def apply_map_args(problem: Problem, args: argparse.Namespace) -> dict[str, obje
     read (file, points, rows, non-finite rows dropped) for the JSON, ``None`` without ``--map``.
     Dropped rows are counted in a warning on stderr; a malformed or empty cloud is an
     :class:`InputError` naming the file."""
+    from ..octomap import DEFAULT_RESOLUTION, read_point_cloud
+
     path = getattr(args, "map", None)
     if path is None:
         if getattr(args, "map_frame", None) is not None or getattr(args, "map_resolution", None) is not None:
@@ -73,6 +76,11 @@ def apply_map_args(problem: Problem, args: argparse.Namespace) -> dict[str, obje
 
 def load_goals_file(path: str, dof: int) -> list[np.ndarray]:
     """Goals from a YAML/JSON file: a list of configurations, or a mapping with a ``goals`` list."""
+    import numpy as np
+    import yaml
+
+    from ..space import check_text_file
+
     p: Path = check_text_file(path, "goals")
     try:
         doc = yaml.safe_load(p.read_text(encoding="utf-8"))
@@ -93,6 +101,8 @@ def named_or_values(problem: Problem, text: str, flag: str) -> tuple[np.ndarray,
     """``--start``/``--goal`` text as a configuration: an SRDF group state's name or comma-separated
     joint values; returns the (unvalidated) configuration and the state's name (``None`` for
     values)."""
+    import numpy as np
+
     name = text.strip()
     if name in problem.named_states:
         return np.asarray(problem.named_states[name], dtype=float), name
@@ -120,6 +130,8 @@ def start_from_args(problem: Problem, args: argparse.Namespace) -> tuple[np.ndar
     :func:`~ahmp_ompl.srdf.choose_home` is used, else the zero configuration, which must lie
     within the limits: a start outside them is an error naming the joint, never clipped.
     """
+    import numpy as np
+
     ctx = problem.context
     if args.start:
         q, name = named_or_values(problem, args.start, "--start")
@@ -142,6 +154,11 @@ def goals_from_args(problem: Problem, args: argparse.Namespace, start: np.ndarra
     """The goal sequence of ``ahmp plan`` (repeated --goal, --goals FILE, or repeated --goal-xyz),
     each validated. Position goals are solved by IK from the previous goal (the start for the
     first one)."""
+    import numpy as np
+
+    from ..ik import solve_position_ik
+    from ..wholebody_ik import solve_wholebody_ik
+
     ctx = problem.context
     joint_goals = list(args.goal or [])
     xyz_goals = list(args.goal_xyz or [])
@@ -179,6 +196,10 @@ def position_targets(problem: Problem, link: str, xyz_goals: Sequence[str], pose
     """The IK targets of ``--goal-xyz`` ((3,) positions) and ``--goal-pose`` ((4, 4) poses), in
     the robot's root frame, each parsed and checked against the link's reach
     (:func:`~ahmp_ompl.reach.check_reach`) before any IK runs."""
+    import numpy as np
+
+    from ..reach import check_reach
+
     robot = problem.context.robot
     robot.frame_id(link)  # an unknown --ee-link: the error lists the links
     targets: list[np.ndarray] = []
@@ -198,6 +219,8 @@ def position_targets(problem: Problem, link: str, xyz_goals: Sequence[str], pose
 
 def _ik_options(args: argparse.Namespace) -> WholeBodyIKOptions:
     """Whole-body IK options of ``--goal-tolerance POS,ANG`` (default 1 mm, 0.01 rad)."""
+    from ..wholebody_ik import WholeBodyIKOptions
+
     text = getattr(args, "goal_tolerance", None)
     if text is None:
         return WholeBodyIKOptions()
@@ -214,6 +237,8 @@ def plan_legs_ompl(
     """Plan start → goals[0] → goals[1] → ... with an OMPL planner, each leg with the full
     ``time_limit`` and starting at the previous goal. Stops after the first leg that is not
     solved, so the list can be shorter than ``goals``."""
+    from ..ompl_planners import plan_with_ompl
+
     legs = []
     current = start
     for goal in goals:
@@ -240,6 +265,11 @@ def plan_legs(
 def sequence_result(legs: Sequence[PlanResult], n_goals: int) -> PlanResult:
     """One PlanResult for a goal sequence: the legs' paths joined (the junction waypoint once),
     exact_solution only if every goal was reached, the planning times summed."""
+    import numpy as np
+
+    from ..ompl_planners import PlanResult
+    from ..results import Status
+
     if n_goals == 1:
         return legs[0]
     status = Status.EXACT_SOLUTION

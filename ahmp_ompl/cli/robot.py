@@ -16,14 +16,9 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ..collision.selfcollision import compute_collision_matrix, geometry_links
 from ..errors import InputError
-from ..robot import RobotModel
-from ..scene import Scene
-from ..space import Problem, load_problem
-from ..srdf import read_disabled_collisions
 from .common import (
     EXIT_SOLVED,
     JSON_OUT,
@@ -36,6 +31,9 @@ from .common import (
     emit_json,
     quiet_third_party_logs,
 )
+
+if TYPE_CHECKING:  # imported where a command runs: `ahmp --help` and the parser load none of these
+    from ..space import Problem
 
 #: Path arguments of ``ahmp robot info``, checked before any work.
 ROBOT_INFO_PATHS = (
@@ -90,6 +88,9 @@ def add_robot_subcommand(sub: argparse._SubParsersAction) -> None:  # type: igno
 
 def cmd_robot_srdf(args: argparse.Namespace) -> int:
     """``ahmp robot srdf``: compute the matrix and write it."""
+    from ..collision.selfcollision import compute_collision_matrix
+    from ..robot import RobotModel
+
     if args.samples < 1:
         raise InputError(f"--samples must be >= 1, got {args.samples}")
     with quiet_third_party_logs(args.verbose == 0):
@@ -113,6 +114,9 @@ def _limits_text(lo: float, hi: float, unit: str) -> str:
 
 def robot_info(problem: Problem) -> dict[str, Any]:
     """The ``ahmp robot info`` document of a loaded problem (see the module docstring)."""
+    from ..collision.selfcollision import geometry_links
+    from ..srdf import read_disabled_collisions
+
     ctx = problem.context
     robot = ctx.robot
     joints = []
@@ -208,6 +212,8 @@ def _print_info(doc: dict[str, Any]) -> None:
 
 def cmd_robot_info(args: argparse.Namespace) -> int:
     """``ahmp robot info``: load the robot as ``ahmp plan`` would (empty scene) and describe it."""
+    from ..scene import Scene
+    from ..space import load_problem
     from .common import names
 
     with quiet_third_party_logs(args.verbose == 0):

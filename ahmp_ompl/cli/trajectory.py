@@ -19,29 +19,9 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Literal, TextIO
+from typing import TYPE_CHECKING, Any, Literal, TextIO
 
-import numpy as np
-
-from ..collision import CollisionChecker
 from ..errors import InputError, LimitsError
-from ..joint_limits import joint_limits_file, read_joint_limits
-from ..robot import RobotModel
-from ..space import PlanningContext
-from ..trajectory import (
-    PlotMarkers,
-    Trajectory,
-    TrajectoryOptions,
-    VerificationReport,
-    concatenate_trajectories,
-    plot_trajectories,
-    rosbags_available,
-    time_parameterize,
-    verify_trajectory,
-    write_rosbag,
-)
-from ..trajectory.options import DEFAULT_ACCEL_TIME_S, DEFAULT_JERK_TIME_S, MODES, default_limits
-from ..trajectory.ros import INSTALL_HINT
 from .common import (
     CSV_SUFFIXES,
     JSON_SUFFIXES,
@@ -52,6 +32,19 @@ from .common import (
     atomic_write,
     floats,
 )
+
+if TYPE_CHECKING:  # imported where a command runs: `ahmp --help` and the parser load none of these
+    import numpy as np
+
+    from ..collision import CollisionChecker
+    from ..robot import RobotModel
+    from ..space import PlanningContext
+    from ..trajectory import (
+        PlotMarkers,
+        Trajectory,
+        TrajectoryOptions,
+        VerificationReport,
+    )
 
 #: The trajectory mode without ``--mode``: pass through the waypoints where checked blends exist.
 DEFAULT_MODE = "blend"
@@ -109,6 +102,8 @@ class TrajectoryRequest:
 
 def add_trajectory_args(p: argparse.ArgumentParser) -> None:
     """The trajectory flags of ``ahmp plan`` (``--trajectory``, ``--mode``, ``--verify``...)."""
+    from ..trajectory.options import DEFAULT_ACCEL_TIME_S, DEFAULT_JERK_TIME_S, MODES
+
     t = p.add_argument_group(
         "trajectory",
         "Ruckig time parameterization of the path (velocity limits from the URDF); through a goal "
@@ -162,6 +157,9 @@ def trajectory_limits(robot: RobotModel) -> tuple[tuple[float, ...], tuple[float
     reaches its URDF velocity limit from rest in :data:`DEFAULT_ACCEL_TIME_S` and its acceleration
     limit in :data:`DEFAULT_JERK_TIME_S`. ``source`` says where the limits came from, for output.
     """
+    from ..joint_limits import joint_limits_file, read_joint_limits
+    from ..trajectory.options import DEFAULT_ACCEL_TIME_S, DEFAULT_JERK_TIME_S
+
     vmax = [float(v) for v in robot.velocity_limits]
     acc = [v / DEFAULT_ACCEL_TIME_S for v in vmax]
     jerk = [a / DEFAULT_JERK_TIME_S for a in acc]
@@ -187,6 +185,8 @@ def trajectory_limits(robot: RobotModel) -> tuple[tuple[float, ...], tuple[float
 
 def check_velocity_limits(robot: RobotModel) -> None:
     """Raise :class:`LimitsError` naming the first planning joint without a positive velocity limit."""
+    import numpy as np
+
     vlim = np.asarray(robot.velocity_limits, dtype=float)
     bad = [(n, float(v)) for n, v in zip(robot.joint_names, vlim, strict=True) if not (math.isfinite(v) and v > 0)]
     if not bad:
@@ -219,6 +219,9 @@ def request_from_args(robot: RobotModel, args: argparse.Namespace) -> Trajectory
 
     Checks the flags and the URDF velocity limits (exit 2, naming the joint) before planning.
     """
+    from ..trajectory import TrajectoryOptions, rosbags_available
+    from ..trajectory.ros import INSTALL_HINT
+
     wanted = bool(args.trajectory or args.rosbag or args.plot or args.csv or args.verify)
     tuning = {"--mode": args.mode, "--rate": args.rate, "--accel": args.accel, "--jerk": args.jerk}
     if not wanted:
@@ -261,6 +264,8 @@ def request_from_args(robot: RobotModel, args: argparse.Namespace) -> Trajectory
 def other_backend_checker(ctx: PlanningContext) -> CollisionChecker:
     """A checker of the same robot and scene with the other collision backend, the exact geometry
     (no safety margins) and every non-adjacent self pair enabled, for ``--verify``."""
+    from ..collision import CollisionChecker
+
     other: Literal["coal", "fcl"] = "fcl" if ctx.checker.backend == "coal" else "coal"
     return CollisionChecker(ctx.robot, ctx.scene, ctx.checker.options.verifier(other), reference=ctx.checker.reference)
 
@@ -270,6 +275,8 @@ def _parameterize(ctx: PlanningContext, legs: Sequence[np.ndarray], opts: Trajec
 
     Blends are checked at most the context's certified motion step apart (as planned motions are),
     so the margins that certify a planned motion certify the blend between two checked samples."""
+    from ..trajectory import time_parameterize
+
     robot, checker = ctx.robot, ctx.checker
     names, limits = list(robot.joint_names), (robot.lower, robot.upper)
     if ctx.motion_step < opts.check_resolution:
@@ -287,6 +294,11 @@ def _parameterize(ctx: PlanningContext, legs: Sequence[np.ndarray], opts: Trajec
 def _markers(ctx: PlanningContext, legs: Sequence[np.ndarray], stop_times: Sequence[float],
              opts: TrajectoryOptions) -> PlotMarkers:
     """The limits and goals drawn on the plot."""
+    import numpy as np
+
+    from ..trajectory import PlotMarkers
+    from ..trajectory.options import default_limits
+
     robot = ctx.robot
     units = ["m" if robot.joints[n].type == "prismatic" else "rad" for n in robot.joint_names]
     acc, _ = default_limits(robot.velocity_limits, opts, robot.joint_names)
@@ -300,6 +312,8 @@ def _markers(ctx: PlanningContext, legs: Sequence[np.ndarray], stop_times: Seque
 
 
 def _write_files(ctx: PlanningContext, traj: Trajectory, request: TrajectoryRequest, markers: PlotMarkers) -> None:
+    from ..trajectory import plot_trajectories, write_rosbag
+
     rate = request.rate_hz
     frame = request.frame_id or (ctx.robot.link_names[0] if ctx.robot.link_names else "")
     csv_rate = rate if rate is not None else SAMPLE_RATE_HZ
@@ -331,6 +345,9 @@ def _verify(
     opts: TrajectoryOptions,
 ) -> tuple[VerificationReport, str]:
     """The 1 kHz verification with the other backend; returns the report and its backend."""
+    from ..trajectory import verify_trajectory
+    from ..trajectory.options import default_limits
+
     other = other_backend_checker(ctx)
     robot = ctx.robot
     acc, jerk = default_limits(robot.velocity_limits, opts, robot.joint_names)
@@ -377,6 +394,10 @@ def write_trajectory(
     trajectory, the legs are parameterized again in ``exact`` mode (on the planned path) and
     checked again; the summary's ``fallback`` says why (None otherwise).
     """
+    import numpy as np
+
+    from ..trajectory import concatenate_trajectories
+
     opts = request.options
     one = isinstance(path, np.ndarray) and path.ndim == 2
     legs = [np.asarray(path, dtype=float)] if one else [np.asarray(p, dtype=float) for p in path]

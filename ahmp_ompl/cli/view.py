@@ -13,9 +13,8 @@ import argparse
 import signal
 import sys
 import threading
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ..belief import Observation
 from ..errors import InputError, ViewerError
 from .common import (
     EXIT_SOLVED,
@@ -28,6 +27,10 @@ from .common import (
     problem_from_args,
     quiet_third_party_logs,
 )
+from .facts import VIEW_EDGE_CAP, VIEW_HOST, VIEW_PORT
+
+if TYPE_CHECKING:  # imported where a command runs: `ahmp --help` and the parser load none of these
+    pass
 
 #: Path arguments of ``ahmp view``, checked before any work.
 VIEW_PATHS = (
@@ -42,9 +45,6 @@ SERVE_POLL_S = 0.5
 
 def add_view_subcommand(sub: Any) -> None:
     """Register ``ahmp view``."""
-    from ..viewer.layers import DEFAULT_EDGE_CAP
-    from ..viewer.server import DEFAULT_HOST, DEFAULT_PORT
-
     p = sub.add_parser(
         "view",
         help="show the robot, scene, roadmap, highways and a trajectory in 3D (browser)",
@@ -63,13 +63,13 @@ def add_view_subcommand(sub: Any) -> None:
                    "point wins)")
     v.add_argument("--evidence", metavar="K=V,..", help="evidence for the highways' uncertainty, e.g. "
                    "current=0.4,visibility=0.8,skerr=0.05 (default calm, clear water)")
-    v.add_argument("--edges", type=int, default=DEFAULT_EDGE_CAP, metavar="N",
-                   help=f"roadmap edges drawn at most (default {DEFAULT_EDGE_CAP}): with --trajectory the ones nearest "
+    v.add_argument("--edges", type=int, default=VIEW_EDGE_CAP, metavar="N",
+                   help=f"roadmap edges drawn at most (default {VIEW_EDGE_CAP}): with --trajectory the ones nearest "
                    "to its end-effector path, else a seeded uniform subsample; 0 hides the roadmap")
     v.add_argument("--ee-link", metavar="LINK", help="link drawn for edges, highways and the trajectory (default tcp)")
-    v.add_argument("--host", default=DEFAULT_HOST, help=f"address to serve on (default {DEFAULT_HOST}: this machine only)")
+    v.add_argument("--host", default=VIEW_HOST, help=f"address to serve on (default {VIEW_HOST}: this machine only)")
     v.add_argument("--port", type=int, default=None, metavar="N",
-                   help=f"port (default {DEFAULT_PORT}; with --screenshot any free port)")
+                   help=f"port (default {VIEW_PORT}; with --screenshot any free port)")
     v.add_argument("--screenshot", metavar="OUT.png", help="render headless (Chromium) and write a PNG, then exit")
     p.set_defaults(func=cmd_view, paths=VIEW_PATHS)
 
@@ -108,6 +108,7 @@ def _serve(viewer: Any) -> int:
 
 def cmd_view(args: argparse.Namespace) -> int:
     """``ahmp view``: every input checked, the scene graph built, then serve or screenshot."""
+    from ..belief import Observation
     from ..viewer import Viewer, ViewerOptions, build_scene_graph, read_store
     from ..viewer.server import DEFAULT_PORT, check_bindable
 
