@@ -65,6 +65,7 @@ from .trajectory import (
     write_trajectory,
 )
 from .view import add_view_subcommand
+from .warmup import add_warmup_subcommand, announce_and_compile, uses_kernels
 
 if TYPE_CHECKING:  # imported where a command runs: `ahmp --help` and the parser load none of these
     import numpy as np
@@ -194,6 +195,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_bench_subcommand(sub)
     add_robot_subcommand(sub)
     add_view_subcommand(sub)
+    add_warmup_subcommand(sub)
     return parser
 
 
@@ -413,6 +415,8 @@ def dispatch(args: argparse.Namespace) -> int:
     """Check every path argument, run the command; a failed command's new outputs are removed."""
     fresh = check_paths(args, getattr(args, "paths", ()))
     try:
+        if uses_kernels(args):
+            announce_and_compile()  # a first run says it compiles, with progress, not a silent minute
         return int(args.func(args))
     except BaseException:
         remove_new_outputs(fresh)
