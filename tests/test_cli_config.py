@@ -96,3 +96,59 @@ def test_store_from_the_file_builds_and_plans(tmp_path: Path) -> None:
     assert report["ahmp"]["roadmap_milestones"] == 150  # the file's samples, from the store
     assert report["ahmp"]["roadmap_build_s"] is None  # loaded, not regrown
     assert run(["roadmap", "build", "--samples", "10"]) == 2  # no store anywhere
+
+
+#: A team's one file for every command: plan's, roadmap build's, view's and bench's keys together.
+TEAM = ("planner: rrtconnect\ntime: 4\nseed: 1\nsamples: 150\nstore: team.ahmp\nmode: blend\naccel: 3.0\n"
+        "jerk: [20, 20, 20, 20, 20]\nedges: 500\njobs: 1\nbench: smoke\nahmp:\n  tau: 0.9\n")
+
+
+def test_numbers_and_lists_reach_string_options_as_the_command_line_writes_them(tmp_path: Path) -> None:
+    """`accel: 3.0` and `jerk: [20, ...]` become the text "3.0" and "20,20,..": no internal error."""
+    cfg = _write(tmp_path, "accel: 3.0\njerk: [20, 20, 20, 20, 20]\n")
+    args = _args(["plan", "--config", str(cfg), "--goal", GOAL])
+    assert (args.accel, args.jerk) == ("3.0", "20,20,20,20,20")
+    out = tmp_path / "plan.json"
+    assert run(["plan", "--config", str(cfg), "--goal", GOAL, "--trajectory", str(tmp_path / "t.json"),
+                "--json", str(out)]) == 0
+    assert json.loads(out.read_text(encoding="utf-8"))["trajectory"]["verified"] in (True, None)
+
+
+def test_file_settings_wait_for_the_run_that_uses_them(tmp_path: Path) -> None:
+    """mode/accel/jerk and AHMP keys in the file do not break a plain OMPL `plan`; the same flags on
+    the command line still need --trajectory / --planner ahmp (exit 2)."""
+    cfg = _write(tmp_path, TEAM)
+    assert run(["plan", "--config", str(cfg), "--goal", GOAL]) == 0
+    args = _args(["plan", "--config", str(cfg), "--goal", GOAL])
+    assert {"mode", "accel", "jerk", "store"} <= args.config_keys
+    assert run(["plan", "--config", str(cfg), "--goal", GOAL, "--accel", "2"]) == 2
+    assert run(["plan", "--config", str(cfg), "--goal", GOAL, "--tau", "0.5"]) == 2
+
+
+def test_one_file_serves_view_and_bench(tmp_path: Path) -> None:
+    """`ahmp view --config` reads the team file (its edges key), `ahmp bench --config FILE` takes the
+    protocol from `bench:` and its jobs; a bad protocol in the file is exit 2."""
+    from ahmp_ompl.cli.config import config_parser, read_team_file
+
+    cfg = _write(tmp_path, TEAM)
+    view = _args(["view", "--config", str(cfg)])
+    assert view.edges == 500 and view.store == str((cfg.parent / "team.ahmp").resolve())
+    argv = ["bench", "--config", str(cfg)]
+    bench = build_parser().parse_args(argv)
+    read_team_file(bench, argv, config_parser(" bench"))
+    assert (bench.config, bench.jobs, bench.seed) == ("smoke", 1, 1)
+    argv = ["bench", "--config", str(cfg), "--jobs", "2"]
+    bench = build_parser().parse_args(argv)
+    read_team_file(bench, argv, config_parser(" bench"))
+    assert bench.jobs == 2  # the command line wins
+    bad = _write(tmp_path, "bench: nope\n")
+    assert run(["bench", "--config", str(bad), "--out", str(tmp_path / "b")]) == 2
+
+
+def test_keys_a_command_does_not_use_are_listed_at_verbose(tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
+    """`ahmp view -v --config team.yaml` logs the keys view ignores (plan's time, bench's jobs)."""
+    cfg = _write(tmp_path, TEAM)
+    with caplog.at_level("INFO", logger="ahmp_ompl.cli.config"):
+        _args(["view", "--config", str(cfg)])
+    text = " ".join(r.getMessage() for r in caplog.records)
+    assert "not used by `ahmp view`" in text and "time" in text and "jobs" in text and "bench" in text

@@ -23,6 +23,7 @@ from .common import (
     check_path,
     emit_json,
 )
+from .config import register_config_keys
 from .facts import BENCH_CONFIG_NAMES, BENCH_EXECUTORS, BENCH_RESULT_FILE, RAY_INSTALL_HINT
 
 if TYPE_CHECKING:  # imported where a command runs: `ahmp --help` and the parser load none of these
@@ -56,8 +57,10 @@ def add_bench_subcommand(sub: Any) -> None:
         "disturbance experiment (AHMP with and without the Bayesian network vs PRM) in a process pool, and "
         "writes results.csv, OMPL benchmark logs (+ benchmark.db for Planner Arena), figures and summary.md.",
     )
-    b.add_argument("--config", metavar="{" + ",".join(BENCH_CONFIG_NAMES) + "}", default="smoke",
-                   help="'paper' (the full protocol), 'smoke' (a small CI run), 'wholebody' (the paper's protocol in 8-D on the whole-body UVMS: vehicle x, y, heave, yaw + arm; 5k/10k/30k), 'wholebody-smoke' (its small run), 'bn' (does the Bayesian network "
+    b.add_argument("--config", metavar="{" + ",".join(BENCH_CONFIG_NAMES) + "}|FILE.yaml", default="smoke",
+                   help="a team's configuration file (its 'bench:' key names the protocol, default smoke; its "
+                   "jobs, executor, seed, out... keys apply; the other commands' keys are ignored), or the protocol: "
+                   "'paper' (the full protocol), 'smoke' (a small CI run), 'wholebody' (the paper's protocol in 8-D on the whole-body UVMS: vehicle x, y, heave, yaw + arm; 5k/10k/30k), 'wholebody-smoke' (its small run), 'bn' (does the Bayesian network "
                    "change outcomes: the gap scene at three currents, bn_legs.csv + bn_summary.json) or "
                    "'bn-smoke' (a small bn run); default smoke")
     b.add_argument("--out", metavar="DIR", default=None, help="output folder (default: bench-<config>)")
@@ -82,6 +85,7 @@ def add_bench_subcommand(sub: Any) -> None:
                    help=f"do not run: re-write the outputs in --out from its {BENCH_RESULT_FILE} (plain JSON: safe to "
                    "open from anyone)")
     b.set_defaults(func=cmd_bench, paths=BENCH_PATHS)
+    register_config_keys(b)
 
 
 def _progress(total: int) -> tuple[EventCallback, Callable[[], None]]:

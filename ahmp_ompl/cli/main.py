@@ -44,7 +44,7 @@ from .common import (
     quiet_third_party_logs,
     remove_new_outputs,
 )
-from .config import add_config_arg, apply_config
+from .config import TEAM_FILE_SUFFIXES, add_config_arg, apply_config, config_parser, read_team_file
 from .plan import (
     MAP_PATHS,
     add_map_args,
@@ -204,8 +204,9 @@ def _check_plan_flags(args: argparse.Namespace) -> None:
     """Flags that need no robot: checked first."""
     if not (math.isfinite(args.time) and args.time > 0):
         raise InputError(f"--time must be a positive number of seconds, got {args.time}")
-    if args.planner != "ahmp":
-        used = [flag for flag, dest in AHMP_ONLY if getattr(args, dest) not in (None, False)]
+    if args.planner != "ahmp":  # a team file's AHMP settings wait for a run with --planner ahmp
+        from_file: frozenset[str] = getattr(args, "config_keys", frozenset())
+        used = [flag for flag, dest in AHMP_ONLY if getattr(args, dest) not in (None, False) and dest not in from_file]
         if used:
             raise InputError(f"{', '.join(used)} only apply to --planner ahmp")
     else:
@@ -437,6 +438,8 @@ def run(argv: Sequence[str] | None = None) -> int:
                 args = apply_config(argv, parser, args)
             except SystemExit as exc:  # a usage error once the file's values are in
                 return int(exc.code or 0)
+        elif getattr(args, "command", None) == "bench" and str(args.config).endswith(TEAM_FILE_SUFFIXES):
+            read_team_file(args, sys.argv[1:] if argv is None else argv, config_parser(" bench"))
         return dispatch(args)
     except (InputError, StoreError) as exc:
         print(f"ahmp: error: {one_line(exc)}", file=sys.stderr)

@@ -224,8 +224,9 @@ def request_from_args(robot: RobotModel, args: argparse.Namespace) -> Trajectory
 
     wanted = bool(args.trajectory or args.rosbag or args.plot or args.csv or args.verify)
     tuning = {"--mode": args.mode, "--rate": args.rate, "--accel": args.accel, "--jerk": args.jerk}
-    if not wanted:
-        given = [flag for flag, value in tuning.items() if value is not None]
+    if not wanted:  # a team file's trajectory settings wait for a run that asks for a trajectory
+        file_keys: frozenset[str] = getattr(args, "config_keys", frozenset())
+        given = [flag for flag, value in tuning.items() if value is not None and flag[2:] not in file_keys]
         if given:
             raise InputError(f"{', '.join(given)} need(s) --trajectory, --rosbag, --csv, --plot or --verify")
         return None

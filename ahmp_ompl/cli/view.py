@@ -27,6 +27,7 @@ from .common import (
     problem_from_args,
     quiet_third_party_logs,
 )
+from .config import add_config_arg
 from .facts import VIEW_EDGE_CAP, VIEW_HOST, VIEW_PORT
 
 if TYPE_CHECKING:  # imported where a command runs: `ahmp --help` and the parser load none of these
@@ -54,6 +55,7 @@ def add_view_subcommand(sub: Any) -> None:
         "says otherwise; or, with --screenshot, render it in headless Chromium and write a PNG. Needs "
         "pip install 'ahmp_ompl[viewer]'. Exit 0 served/written, 1 rendering failed, 2 bad input.",
     )
+    add_config_arg(p)
     add_robot_args(p)
     v = p.add_argument_group("view")
     v.add_argument("--store", metavar="FILE", help="experience store: draw its roadmap and highways")
