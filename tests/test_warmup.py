@@ -29,24 +29,34 @@ def test_empty_cache_reads_every_entry_kernel_cold(tmp_path: Path) -> None:
     assert not list((tmp_path / "numba").rglob("*.nbc"))  # nothing was compiled into the cache
 
 
-def test_cold_cache_is_announced_with_named_stages(monkeypatch: pytest.MonkeyPatch) -> None:
-    """A cold cache prints "compiling kernels (first run only" and one [i/n] line per stage."""
-    ran: list[str] = []
+def test_cold_cache_is_announced_before_the_compilation(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A cold cache prints "compiling kernels (first run only" first, then the compilation's
+    output, then how long it took."""
     monkeypatch.setattr(warmup, "cold_kernels", lambda: ["_search_kernels.kernel"])
+    monkeypatch.setattr(warmup, "_compile_in_child", lambda out: out.write("[stages]\n") and 3.0)
+    out = io.StringIO()
+    warmup.announce_and_compile(out)
+    lines = out.getvalue().splitlines()
+    assert lines[0].startswith("ahmp: compiling kernels (first run only") and "`ahmp warmup`" in lines[0]
+    assert lines[1] == "[stages]" and lines[2].startswith("ahmp: kernels compiled in 3 s")
+
+
+def test_compilation_names_each_stage(monkeypatch: pytest.MonkeyPatch) -> None:
+    """compile_kernels prints one "[i/n] stage ... s" line per stage, in order."""
+    ran: list[str] = []
     monkeypatch.setattr(warmup, "_stages", lambda: [("stage a", lambda s: ran.append("a")),
                                                      ("stage b", lambda s: ran.append("b"))])
     out = io.StringIO()
-    warmup.announce_and_compile(out)
-    text = out.getvalue()
-    assert "compiling kernels (first run only" in text and "`ahmp warmup`" in text
-    assert "[1/2] stage a ..." in text and "[2/2] stage b ..." in text and ran == ["a", "b"]
-    assert "kernels compiled in" in text
+    warmup.compile_kernels(out, prefix="")
+    lines = out.getvalue().splitlines()
+    assert lines[0].startswith("[1/2] stage a ... ") and lines[1].startswith("[2/2] stage b ... ")
+    assert ran == ["a", "b"]
 
 
 def test_warm_cache_says_nothing(monkeypatch: pytest.MonkeyPatch) -> None:
     """A warm cache adds no line and runs no stage."""
     monkeypatch.setattr(warmup, "cold_kernels", lambda: [])
-    monkeypatch.setattr(warmup, "_stages", lambda: pytest.fail("a stage ran on a warm cache"))
+    monkeypatch.setattr(warmup, "_compile_in_child", lambda out: pytest.fail("compiled on a warm cache"))
     out = io.StringIO()
     warmup.announce_and_compile(out)
     assert out.getvalue() == ""

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import subprocess
 import sys
 import time
 from collections.abc import Callable
@@ -113,6 +114,30 @@ def compile_kernels(stream: TextIO | None = None, prefix: str = "ahmp:   ") -> f
     return time.perf_counter() - t_all
 
 
+def _compile_in_child(stream: TextIO) -> float:
+    """:func:`compile_kernels` in a fresh Python process (the kernels land in numba's on-disk
+    cache, which this process then loads): the warm-up's planning draws nothing from this
+    process's OMPL random stream and leaves no state behind. Returns the seconds."""
+    code = "import sys; from ahmp_ompl.cli.warmup import compile_kernels; compile_kernels(sys.stderr)"
+    t0 = time.perf_counter()
+    try:
+        stream.flush()
+        target: Any = stream.fileno()  # the stage lines appear as they happen
+    except (AttributeError, OSError, ValueError):  # io.UnsupportedOperation: a captured stream
+        target = None
+    if target is not None:
+        returncode = subprocess.run([sys.executable, "-c", code], stdout=target, stderr=target,
+                                    check=False).returncode
+    else:
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+        stream.write(proc.stdout + proc.stderr)
+        returncode = proc.returncode
+    if returncode != 0:  # the command compiles what it needs itself, as before
+        print(f"ahmp: warning: the kernel warm-up failed (exit {returncode}); the command compiles "
+              "them as it goes", file=stream, flush=True)
+    return time.perf_counter() - t0
+
+
 def announce_and_compile(stream: TextIO | None = None) -> None:
     """Before a command that uses the kernels: when numba's cache lacks them, say so and compile
     them with progress (once per machine), instead of a silent minute inside the command."""
@@ -122,7 +147,7 @@ def announce_and_compile(stream: TextIO | None = None) -> None:
         return
     print(f"ahmp: compiling kernels (first run only, about a minute; {len(cold)} of {len(ENTRY_KERNELS)} "
           "not in numba's cache; `ahmp warmup` does this ahead):", file=out, flush=True)
-    seconds = compile_kernels(out)
+    seconds = _compile_in_child(out)
     print(f"ahmp: kernels compiled in {seconds:.0f} s and cached; later runs load them", file=out, flush=True)
 
 
