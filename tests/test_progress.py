@@ -78,3 +78,40 @@ def test_plan_summary_says_how_long_the_roadmap_build_took(tmp_path, tank_goals,
     build = json.loads(out.read_text())["ahmp"]["roadmap_build_s"]
     assert build > 0
     assert f"after building the roadmap in {build:.1f} s" in captured.out
+
+
+def test_a_count_that_starts_again_is_a_labelled_phase():
+    """A build that reports 20,000/20,000 and then counts from zero again (the batched build, then
+    OMPL's PRM replay) prints the second count under its own label, never backwards under one."""
+    out = io.StringIO()
+    update, stop = progress_reporter("growing roadmap", 20000, unit="milestones", stream=out, interval=0.0,
+                                     phases=common.ROADMAP_PHASES)
+    for done in (10000, 20000, 6300, 12600, 20000):
+        update(done, 20000)
+    stop()
+    lines = out.getvalue().splitlines()
+    assert [line.split(": ")[1] for line in lines] == ["growing roadmap"] * 2 + [
+        "growing roadmap, phase 2 (loading it into OMPL's PRM)"] * 3
+    for label in {line.split(": ")[1] for line in lines}:  # within a label the count only grows
+        counts = [int(line.split(": ")[2].split("/")[0].replace(",", "")) for line in lines
+                  if line.split(": ")[1] == label]
+        assert counts == sorted(counts)
+
+
+def test_the_demo_writes_under_the_current_folder():
+    """`ahmp demo`'s default picture is under the folder it runs in, not a shared temporary folder."""
+    import tempfile
+
+    from ahmp_ompl.cli.main import DEMO_PLOT
+
+    assert not DEMO_PLOT.is_absolute() and tempfile.gettempdir() not in str(DEMO_PLOT)
+
+
+def test_a_slow_first_ahmp_answer_explains_the_one_off_work():
+    """An AHMP plan whose first answer took over 0.5 s says that later answers in one process take
+    milliseconds; a fast one and an OMPL planner's say nothing."""
+    from ahmp_ompl.cli.main import first_use_note
+
+    note = first_use_note("ahmp", [2.8, 0.017])
+    assert note is not None and "one-off work" in note and "milliseconds" in note
+    assert first_use_note("ahmp", [0.004]) is None and first_use_note("rrtconnect", [2.8]) is None

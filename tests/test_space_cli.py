@@ -467,7 +467,8 @@ def test_ahmp_demo_runs(tmp_path: Path) -> None:
     assert "verify (1000 Hz, fcl): ok" in proc.stdout
     from ahmp_ompl.cli.main import DEMO_PLOT
 
-    assert f"picture: {DEMO_PLOT}" in proc.stdout and DEMO_PLOT.read_bytes()[:4] == b"\x89PNG"
+    picture = (tmp_path / DEMO_PLOT).resolve()  # under the folder it ran in, never a shared temp folder
+    assert f"picture: {picture}" in proc.stdout and picture.read_bytes()[:4] == b"\x89PNG"
     assert "docs/guide.md" in proc.stdout  # the terms of the summary are explained there
     doc = json.loads((tmp_path / "demo.json").read_text())
     assert doc["trajectory"]["verified"] is True

@@ -18,6 +18,7 @@ from ..errors import InputError
 from . import facts
 from .common import (
     JSON_OUT,
+    ROADMAP_PHASES,
     ROBOT_PATHS,
     PathArg,
     PathKind,
@@ -189,7 +190,7 @@ def add_ahmp_plan_args(p: argparse.ArgumentParser) -> None:
 
 def _progress_bar(total: int, label: str) -> tuple[Callable[[int, int], None], Callable[[], None]]:
     """Roadmap progress on stderr: a bar on a terminal, timed lines (percent, rate, ETA) elsewhere."""
-    return progress_reporter(label, total, unit="milestones")
+    return progress_reporter(label, total, unit="milestones", phases=ROADMAP_PHASES)
 
 
 def ahmp_options(args: argparse.Namespace, problem: Problem) -> AHMPOptions:

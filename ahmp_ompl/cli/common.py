@@ -20,7 +20,7 @@ import re
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn, TextIO
@@ -406,16 +406,50 @@ class ProgressLines:
         print(self.line(done, tot) + (f"; {note}" if note else ""), file=self.stream, flush=True)
 
 
+#: The phases after the first of a roadmap build's progress: a batched build validates the
+#: milestones and motions, then loads the roadmap into OMPL's PRM (its count starts again).
+ROADMAP_PHASES = ("loading it into OMPL's PRM",)
+
+
+def phase_label(label: str, phases: Sequence[str], index: int) -> str:
+    """The label of phase ``index`` (0: ``label`` itself; later: ``label, phase N (what)``)."""
+    if index == 0 or not phases:
+        return label
+    what = phases[min(index, len(phases)) - 1]
+    return f"{label}, phase {index + 1} ({what})"
+
+
 def progress_reporter(label: str, total: int, *, unit: str = "", stream: TextIO | None = None,
-                      interval: float | None = None) -> tuple[Callable[[int, int], None], Callable[[], None]]:
+                      interval: float | None = None, phases: Sequence[str] = ()
+                      ) -> tuple[Callable[[int, int], None], Callable[[], None]]:
     """``(update(done, total), stop())`` for long work: a transient rich bar on a terminal,
     :class:`ProgressLines` every ``interval`` s (default :data:`PROGRESS_INTERVAL_S`) on any other
-    stream (default: stderr)."""
+    stream (default: stderr).
+
+    Work that counts again from zero (the library's ``progress(done, total)`` callbacks report each
+    phase of a build from its start) is a new phase: its lines carry ``phases[i - 1]`` as a label,
+    so that a count never runs backwards under one label."""
     out = sys.stderr if stream is None else stream
+    state = {"phase": 0, "last": -1}
+
+    def new_phase(done: int) -> bool:
+        restarted = done < state["last"]
+        state["last"] = done
+        if restarted:
+            state["phase"] += 1
+        return restarted
+
     if not out.isatty():
         every = PROGRESS_INTERVAL_S if interval is None else interval
-        lines = ProgressLines(label, total, out, unit=unit, interval=every)
-        return (lambda done, tot: lines.update(done, tot)), (lambda: None)
+        lines = [ProgressLines(label, total, out, unit=unit, interval=every)]
+
+        def update_lines(done: int, tot: int) -> None:
+            if new_phase(done):
+                lines[0] = ProgressLines(phase_label(label, phases, state["phase"]), tot, out, unit=unit,
+                                         interval=every)
+            lines[0].update(done, tot)
+
+        return update_lines, (lambda: None)
     from rich.console import Console
     from rich.progress import (
         BarColumn,
@@ -427,13 +461,15 @@ def progress_reporter(label: str, total: int, *, unit: str = "", stream: TextIO 
     )
 
     progress = Progress(
-        TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn(),
+        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn(),
         console=Console(file=out), transient=True,
     )
     task = progress.add_task(label, total=total)
     progress.start()
 
     def update(done: int, tot: int) -> None:
+        if new_phase(done):
+            progress.reset(task, total=tot, description=phase_label(label, phases, state["phase"]))
         progress.update(task, completed=done, total=tot)
 
     return update, progress.stop
@@ -518,6 +554,8 @@ def world_to_root(problem: Problem, xyz: np.ndarray) -> np.ndarray:
 
 __all__ = [
     "PROGRESS_INTERVAL_S",
+    "ROADMAP_PHASES",
+    "phase_label",
     "ProgressLines",
     "progress_reporter",
     "EXIT_BAD_INPUT",

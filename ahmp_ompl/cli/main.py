@@ -15,7 +15,6 @@ import logging
 import math
 import os
 import sys
-import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -30,6 +29,7 @@ from .common import (
     EXIT_NOT_SOLVED,
     EXIT_SOLVED,
     JSON_OUT,
+    ROADMAP_PHASES,
     ROBOT_PATHS,
     Parser,
     PathArg,
@@ -93,8 +93,17 @@ AHMP_ONLY = (("--store", "store"), ("--evidence", "evidence"), ("--evidence-file
              ("--w-uncertainty", "w_uncertainty"), ("--clearance-links", "clearance_links"))
 #: Sampling rate (Hz) of the demo's trajectory.
 DEMO_RATE_HZ = 100.0
-#: Where ``ahmp demo`` writes its picture unless ``--plot`` says otherwise.
-DEMO_PLOT = Path(tempfile.gettempdir()) / "ahmp-demo" / "trajectory.png"
+#: Where ``ahmp demo`` writes its picture unless ``--plot`` says otherwise: under the current
+#: folder (the user's own; a fixed folder in the shared temporary directory is another user's
+#: too), printed as an absolute path.
+DEMO_PLOT = Path("ahmp-demo") / "trajectory.png"
+#: An AHMP answer slower than this (s) in a new process gets the note on one-off work: a warm
+#: answer from memory takes milliseconds, the first one in a process also loads what it needs.
+FIRST_USE_NOTE_S = 0.5
+#: The note printed then.
+FIRST_USE_NOTE = ("note: the first answer in a process includes one-off work (numba and the compiled kernels "
+                  "load, the store's models open); later answers in the same process take milliseconds: plan "
+                  "several goals in one command (repeat --goal) or keep one Python process (the API)")
 #: The user's guide (scene format, stores, evidence keys, the demo's terms).
 GUIDE = "docs/guide.md"
 
@@ -171,7 +180,7 @@ def _add_demo_parser(sub: Any) -> None:
     d.add_argument("--time", type=float, default=2.0, metavar="SECONDS", help="time limit per goal (default 2)")
     d.add_argument("--samples", type=int, default=3000, metavar="N", help="AHMP roadmap milestones (default 3000)")
     d.add_argument("--trajectory", metavar="OUT.json", help="write AHMP's trajectory (JointTrajectory JSON)")
-    d.add_argument("--plot", metavar="OUT.png", help=f"plot AHMP's joint trajectory (default {DEMO_PLOT})")
+    d.add_argument("--plot", metavar="OUT.png", help=f"plot AHMP's joint trajectory (default ./{DEMO_PLOT}, under the current folder)")
     d.add_argument("--json", metavar="OUT.json", help="write the results as JSON")  # the demo also prints
     d.add_argument("--wholebody", action="store_true", help="the whole-body UVMS (vehicle x, y, heave, yaw + arm) "
                    "through goals across the tank that need vehicle motion")
@@ -245,6 +254,13 @@ def _print_plan(res: PlanResult, n_goals: int, n_legs: int, extras: dict[str, An
         print(f"{res.status}: {res.planner} found no path{through} in {res.planning_time_s:.3f} s")
 
 
+def first_use_note(planner: str, leg_times_s: Sequence[float]) -> str | None:
+    """The note on one-off work for an AHMP plan whose first answer took long (else ``None``)."""
+    if planner == "ahmp" and leg_times_s and leg_times_s[0] > FIRST_USE_NOTE_S:
+        return FIRST_USE_NOTE
+    return None
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     """``ahmp plan``: every input checked, then plan, then the outputs."""
     from ..space import seed_ompl
@@ -268,6 +284,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
         out["map"] = map_info
     if args.json != "-":
         _print_plan(res, len(goals), len(legs), extras)
+        note = first_use_note(args.planner, [leg.planning_time_s for leg in legs])
+        if note:
+            print(note)
     verified = None
     if request is not None and solved:
         summary = write_trajectory(ctx, [leg.path for leg in legs if leg.path is not None], request)
@@ -357,7 +376,7 @@ def run_demo(
 
     planner = AHMP(ctx.si, AHMPOptions(max_samples=samples, seed=seed), context=ctx)
     t0 = time.perf_counter()
-    update, stop = progress_reporter("growing roadmap", samples, unit="milestones")
+    update, stop = progress_reporter("growing roadmap", samples, unit="milestones", phases=ROADMAP_PHASES)
     try:
         rm = planner.ensure_roadmap(progress=update)
     finally:
@@ -374,9 +393,10 @@ def run_demo(
         moved = max(float(np.abs(np.diff(p[:, :2], axis=0)).sum()) for p in last_paths)
         print(f"  vehicle: largest horizontal travel of a leg {moved:.2f} m")
     if ok:
+        default_plot = Path.cwd() / DEMO_PLOT
         if plot is None:
-            DEMO_PLOT.parent.mkdir(parents=True, exist_ok=True)
-        picture = str(DEMO_PLOT) if plot is None else plot
+            default_plot.parent.mkdir(parents=True, exist_ok=True)
+        picture = str(default_plot) if plot is None else plot
         acc, jerk, source = trajectory_limits(ctx.robot)  # the vehicle's own limits on the whole-body UVMS
         request = TrajectoryRequest(TrajectoryOptions(mode="blend", control_rate_hz=DEMO_RATE_HZ, max_acceleration=acc,
                                                       max_jerk=jerk),
