@@ -110,3 +110,10 @@ def test_guide_walkthrough_runs_as_written(tmp_path: Path, monkeypatch: pytest.M
         argv = [str(tmp_path / a) if a == "uvms.ahmp" else a for a in argv]
         assert run(argv) == 0, command
     assert (tmp_path / "a5_bag").is_dir() and (tmp_path / "a5.png").is_file()
+
+
+def test_guide_says_what_read_rosbag_returns_and_names_the_ros_extra() -> None:
+    """The guide's read_rosbag sentence matches the function (a list of message dicts) and says
+    which extra it needs."""
+    assert 'read_rosbag("/tmp/a5_bag")[0]' in TEXT and "the list of the bag's messages" in TEXT
+    assert "the `ros` extra" in TEXT and "pip install 'ahmp_ompl[ros]'" in TEXT

@@ -392,7 +392,7 @@ def results_markdown(result: BenchResult, *, figures: str = "results/") -> str:
                    f"{100 * d.success_rate(DIST_BN):.1f}%, without BN {100 * d.success_rate(DIST_NOBN):.1f}%, PRM "
                    f"{100 * d.success_rate(DIST_PRM):.1f}%; the BN's paths are "
                    f"{100 * (ls.get(DIST_BN, math.nan) / ls.get(DIST_PRM, math.nan) - 1):+.0f}% longer: {verdict} "
-                   "(all levels in the table below). shared/DESIGN.md lists no paper numbers for this experiment.")
+                   "(all levels in the table below). The paper reports no numbers for this experiment.")
     out.append("")
     body = summary_markdown(result, figures=figures, title="## The run in full")
     out.append(body.replace("\n## ", "\n### "))

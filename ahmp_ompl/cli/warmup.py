@@ -3,7 +3,7 @@
 The compiled kernels (forward kinematics, the free-space certificate of motions, the fcl broad
 phase, A*, the map-repair sweep) are stored by numba's on-disk cache (``cache=True``, in the
 package's ``__pycache__`` folders, or under ``NUMBA_CACHE_DIR``). A first run compiles them: about
-a minute on a 2-core machine, silent inside numba. :func:`cold_kernels` reads numba's cache index
+a minute on a quiet 2-core machine (minutes under load), silent inside numba. :func:`cold_kernels` reads numba's cache index
 (no compilation) to tell whether that is still to come; :func:`compile_kernels` runs a tiny job
 on the shipped UVMS through every kernel the commands use, one named stage at a time, so that a
 user sees what is being compiled, and later runs only load the kernels.
@@ -145,7 +145,7 @@ def announce_and_compile(stream: TextIO | None = None) -> None:
     cold = cold_kernels()
     if not cold:
         return
-    print(f"ahmp: compiling kernels (first run only, about a minute; {len(cold)} of {len(ENTRY_KERNELS)} "
+    print(f"ahmp: compiling kernels (first run only, a minute or more; {len(cold)} of {len(ENTRY_KERNELS)} "
           "not in numba's cache; `ahmp warmup` does this ahead):", file=out, flush=True)
     seconds = _compile_in_child(out)
     print(f"ahmp: kernels compiled in {seconds:.0f} s and cached; later runs load them", file=out, flush=True)
@@ -172,7 +172,7 @@ def add_warmup_subcommand(sub: Any) -> None:
         description="Compiles the numba kernels every command uses (forward kinematics, the motion "
         "certificate, the fcl broad phase, A*) by running a tiny job on the shipped UVMS, and stores "
         "them in numba's on-disk cache; later runs load them. Run once after installing (or after "
-        "upgrading ahmp_ompl or numba). Takes about a minute the first time, seconds after.",
+        "upgrading ahmp_ompl or numba). Takes a minute or more the first time (2 cores), seconds after.",
     )
     w.set_defaults(func=cmd_warmup, paths=())
 
