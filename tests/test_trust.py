@@ -121,7 +121,7 @@ def test_invalid_goal_state_is_reported_at_once() -> None:
     planner = AHMP(ss.getSpaceInformation(), AHMPOptions(max_samples=100, seed=0))
     ss.setPlanner(planner)
     set_query(ss, (0.1, 0.1), (0.5, 0.3))  # inside the wall
-    end = time.perf_counter() + 5.0
+    end = time.perf_counter() + HANG_GUARD_S  # a planner that waits for the condition fails here
     fired = [False]
 
     def budget() -> bool:
