@@ -67,6 +67,7 @@ def test_parser_values_equal_the_librarys() -> None:
     from ahmp_ompl.collision import DEFAULT_PADDING
     from ahmp_ompl.octomap import DEFAULT_RESOLUTION
     from ahmp_ompl.planner import AHMPOptions
+    from ahmp_ompl.trajectory.options import DEFAULT_ACCEL_TIME_S, DEFAULT_JERK_TIME_S, MODES
     from ahmp_ompl.viewer.layers import DEFAULT_EDGE_CAP
     from ahmp_ompl.viewer.server import DEFAULT_HOST, DEFAULT_PORT
 
@@ -77,4 +78,6 @@ def test_parser_values_equal_the_librarys() -> None:
     assert (*sorted(CONFIGS), *sorted(BN_CONFIGS)) == facts.BENCH_CONFIG_NAMES
     assert facts.BENCH_EXECUTORS == EXECUTORS and facts.RAY_INSTALL_HINT == RAY_INSTALL_HINT
     assert facts.BENCH_RESULT_FILE == RESULT_FILE
+    assert (facts.TRAJECTORY_MODES, facts.DEFAULT_ACCEL_TIME_S, facts.DEFAULT_JERK_TIME_S) == (
+        MODES, DEFAULT_ACCEL_TIME_S, DEFAULT_JERK_TIME_S)
     assert (facts.VIEW_EDGE_CAP, facts.VIEW_HOST, facts.VIEW_PORT) == (DEFAULT_EDGE_CAP, DEFAULT_HOST, DEFAULT_PORT)

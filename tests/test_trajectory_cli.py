@@ -19,6 +19,7 @@ import pytest
 import ruckig
 
 from ahmp_ompl import ompl_planners
+from ahmp_ompl import trajectory as ahmp_trajectory
 from ahmp_ompl.cli import plan as cli_plan
 from ahmp_ompl.cli import run
 from ahmp_ompl.cli import trajectory as cli_trajectory
@@ -466,7 +467,7 @@ def test_blends_are_checked_at_the_certified_motion_step(monkeypatch):
         seen.append(opts.check_resolution)
         return None
 
-    monkeypatch.setattr(cli_trajectory, "time_parameterize", record)
+    monkeypatch.setattr(ahmp_trajectory, "time_parameterize", record)  # the CLI imports it when it runs
     cli_trajectory._parameterize(ctx, [np.stack([problem.home, problem.home])], TrajectoryOptions())
     assert seen and seen[0] <= ctx.motion_step + 1e-15
     assert ctx.motion_step < TrajectoryOptions().check_resolution  # the case that needs the clamp

@@ -30,3 +30,9 @@ VIEW_EDGE_CAP = 300
 VIEW_HOST = "127.0.0.1"
 #: ``ahmp_ompl.viewer.server.DEFAULT_PORT``: the viewer's first port to try.
 VIEW_PORT = 8080
+#: ``ahmp_ompl.trajectory.options.MODES``: the trajectory modes of ``--mode``.
+TRAJECTORY_MODES = ("exact", "blend")
+#: ``ahmp_ompl.trajectory.options.DEFAULT_ACCEL_TIME_S``: default acceleration = velocity limit / this (s).
+DEFAULT_ACCEL_TIME_S = 0.5
+#: ``ahmp_ompl.trajectory.options.DEFAULT_JERK_TIME_S``: default jerk = acceleration limit / this (s).
+DEFAULT_JERK_TIME_S = 0.2

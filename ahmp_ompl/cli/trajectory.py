@@ -32,6 +32,7 @@ from .common import (
     atomic_write,
     floats,
 )
+from .facts import DEFAULT_ACCEL_TIME_S, DEFAULT_JERK_TIME_S, TRAJECTORY_MODES
 
 if TYPE_CHECKING:  # imported where a command runs: `ahmp --help` and the parser load none of these
     import numpy as np
@@ -102,8 +103,6 @@ class TrajectoryRequest:
 
 def add_trajectory_args(p: argparse.ArgumentParser) -> None:
     """The trajectory flags of ``ahmp plan`` (``--trajectory``, ``--mode``, ``--verify``...)."""
-    from ..trajectory.options import DEFAULT_ACCEL_TIME_S, DEFAULT_JERK_TIME_S, MODES
-
     t = p.add_argument_group(
         "trajectory",
         "Ruckig time parameterization of the path (velocity limits from the URDF); through a goal "
@@ -123,7 +122,7 @@ def add_trajectory_args(p: argparse.ArgumentParser) -> None:
     )
     t.add_argument(
         "--mode",
-        choices=MODES,
+        choices=TRAJECTORY_MODES,
         help="blend (default): pass through the waypoints without stopping, each corner cut by a "
         "jerk-limited blend at most 0.1 rad off the path and collision-checked (with the safety margins) at "
         "1 kHz, stopping exactly where no blend passes the check (why: in the summary, and at -v); "
