@@ -20,19 +20,18 @@ import re
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, NoReturn, TextIO
+from typing import TYPE_CHECKING, Any, NoReturn, TextIO
 
-import numpy as np
-from ompl import util as ou
-
-from ..collision import DEFAULT_PADDING
-from ..collision.rule import DEFAULT_MOTION_RESOLUTION
 from ..errors import InputError
-from ..scene import Scene
-from ..space import Problem, check_text_file, load_problem
+from .facts import DEFAULT_MOTION_RESOLUTION, DEFAULT_PADDING
+
+if TYPE_CHECKING:  # the parser imports this module: numpy, OMPL and the robot load when a command runs
+    import numpy as np
+
+    from ..space import Problem
 
 #: Exit code: every goal was reached (and a requested trajectory verified).
 EXIT_SOLVED = 0
@@ -102,6 +101,8 @@ def floats(text: str, what: str) -> np.ndarray:
     bad = [v for v in vals if not math.isfinite(v)]
     if bad:
         raise InputError(f"{what} contains a non-finite value ({bad[0]}): {text!r}")
+    import numpy as np
+
     return np.array(vals)
 
 
@@ -216,6 +217,8 @@ def check_path(path: Path, spec: PathArg) -> None:
     used as ``spec`` says."""
     kind = spec.kind
     if kind is PathKind.TEXT_INPUT:
+        from ..space import check_text_file
+
         check_text_file(path, spec.what)
     elif kind is PathKind.FILE_INPUT:
         _readable_file(path, spec)
@@ -329,6 +332,8 @@ def quiet_third_party_logs(quiet: bool = True) -> Iterator[None]:
     if not quiet:
         yield
         return
+    from ompl import util as ou
+
     loggers = [logging.getLogger(name) for name in THIRD_PARTY_LOGGERS]
     levels = [lg.level for lg in loggers]
     ompl_level = ou.getLogLevel()
@@ -401,16 +406,50 @@ class ProgressLines:
         print(self.line(done, tot) + (f"; {note}" if note else ""), file=self.stream, flush=True)
 
 
+#: The phases after the first of a roadmap build's progress: a batched build validates the
+#: milestones and motions, then loads the roadmap into OMPL's PRM (its count starts again).
+ROADMAP_PHASES = ("loading it into OMPL's PRM",)
+
+
+def phase_label(label: str, phases: Sequence[str], index: int) -> str:
+    """The label of phase ``index`` (0: ``label`` itself; later: ``label, phase N (what)``)."""
+    if index == 0 or not phases:
+        return label
+    what = phases[min(index, len(phases)) - 1]
+    return f"{label}, phase {index + 1} ({what})"
+
+
 def progress_reporter(label: str, total: int, *, unit: str = "", stream: TextIO | None = None,
-                      interval: float | None = None) -> tuple[Callable[[int, int], None], Callable[[], None]]:
+                      interval: float | None = None, phases: Sequence[str] = ()
+                      ) -> tuple[Callable[[int, int], None], Callable[[], None]]:
     """``(update(done, total), stop())`` for long work: a transient rich bar on a terminal,
     :class:`ProgressLines` every ``interval`` s (default :data:`PROGRESS_INTERVAL_S`) on any other
-    stream (default: stderr)."""
+    stream (default: stderr).
+
+    Work that counts again from zero (the library's ``progress(done, total)`` callbacks report each
+    phase of a build from its start) is a new phase: its lines carry ``phases[i - 1]`` as a label,
+    so that a count never runs backwards under one label."""
     out = sys.stderr if stream is None else stream
+    state = {"phase": 0, "last": -1}
+
+    def new_phase(done: int) -> bool:
+        restarted = done < state["last"]
+        state["last"] = done
+        if restarted:
+            state["phase"] += 1
+        return restarted
+
     if not out.isatty():
         every = PROGRESS_INTERVAL_S if interval is None else interval
-        lines = ProgressLines(label, total, out, unit=unit, interval=every)
-        return (lambda done, tot: lines.update(done, tot)), (lambda: None)
+        lines = [ProgressLines(label, total, out, unit=unit, interval=every)]
+
+        def update_lines(done: int, tot: int) -> None:
+            if new_phase(done):
+                lines[0] = ProgressLines(phase_label(label, phases, state["phase"]), tot, out, unit=unit,
+                                         interval=every)
+            lines[0].update(done, tot)
+
+        return update_lines, (lambda: None)
     from rich.console import Console
     from rich.progress import (
         BarColumn,
@@ -422,13 +461,15 @@ def progress_reporter(label: str, total: int, *, unit: str = "", stream: TextIO 
     )
 
     progress = Progress(
-        TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn(),
+        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn(),
         console=Console(file=out), transient=True,
     )
     task = progress.add_task(label, total=total)
     progress.start()
 
     def update(done: int, tot: int) -> None:
+        if new_phase(done):
+            progress.reset(task, total=tot, description=phase_label(label, phases, state["phase"]))
         progress.update(task, completed=done, total=tot)
 
     return update, progress.stop
@@ -484,6 +525,9 @@ def add_robot_args(p: argparse.ArgumentParser) -> None:
 def problem_from_args(args: argparse.Namespace) -> Problem:
     """The :class:`Problem` of the robot and scene arguments (third-party parser logs silenced
     unless ``-v``)."""
+    from ..scene import Scene
+    from ..space import load_problem
+
     scene: str | Scene | None = Scene(name="empty") if args.scene == "none" else args.scene
     with quiet_third_party_logs(getattr(args, "verbose", 0) == 0):
         return load_problem(
@@ -502,12 +546,16 @@ def problem_from_args(args: argparse.Namespace) -> Problem:
 
 def world_to_root(problem: Problem, xyz: np.ndarray) -> np.ndarray:
     """A world-frame point in the robot's root frame (the scene's ``robot_pose`` inverted)."""
+    import numpy as np
+
     m = np.linalg.inv(problem.context.scene.robot_pose.matrix())
     return np.asarray(m[:3, :3] @ xyz + m[:3, 3])
 
 
 __all__ = [
     "PROGRESS_INTERVAL_S",
+    "ROADMAP_PHASES",
+    "phase_label",
     "ProgressLines",
     "progress_reporter",
     "EXIT_BAD_INPUT",

@@ -15,22 +15,12 @@ import logging
 import math
 import os
 import sys
-import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
-
-import numpy as np
-import yaml
-from ompl import util as ou
+from typing import TYPE_CHECKING, Any
 
 from ..errors import AHMPError, InputError, StoreError
-from ..ompl_planners import PlanResult
-from ..planner import AHMP, AHMPOptions
-from ..resources import data_dir, wholebody_robot
-from ..space import Problem, load_problem, seed_ompl
-from ..trajectory import TrajectoryOptions
 from .ahmp import AHMP_PLAN_PATHS, add_ahmp_plan_args, add_store_subcommands, evidence_from_args
 from .bench import add_bench_subcommand
 from .common import (
@@ -39,6 +29,7 @@ from .common import (
     EXIT_NOT_SOLVED,
     EXIT_SOLVED,
     JSON_OUT,
+    ROADMAP_PHASES,
     ROBOT_PATHS,
     Parser,
     PathArg,
@@ -53,7 +44,7 @@ from .common import (
     quiet_third_party_logs,
     remove_new_outputs,
 )
-from .config import add_config_arg, apply_config
+from .config import TEAM_FILE_SUFFIXES, add_config_arg, apply_config, config_parser, read_team_file
 from .plan import (
     MAP_PATHS,
     add_map_args,
@@ -74,6 +65,14 @@ from .trajectory import (
     write_trajectory,
 )
 from .view import add_view_subcommand
+from .warmup import add_warmup_subcommand, announce_and_compile, uses_kernels
+
+if TYPE_CHECKING:  # imported where a command runs: `ahmp --help` and the parser load none of these
+    import numpy as np
+
+    from ..ompl_planners import PlanResult
+    from ..planner import AHMP
+    from ..space import Problem
 
 logger = logging.getLogger("ahmp_ompl.cli")
 
@@ -94,8 +93,17 @@ AHMP_ONLY = (("--store", "store"), ("--evidence", "evidence"), ("--evidence-file
              ("--w-uncertainty", "w_uncertainty"), ("--clearance-links", "clearance_links"))
 #: Sampling rate (Hz) of the demo's trajectory.
 DEMO_RATE_HZ = 100.0
-#: Where ``ahmp demo`` writes its picture unless ``--plot`` says otherwise.
-DEMO_PLOT = Path(tempfile.gettempdir()) / "ahmp-demo" / "trajectory.png"
+#: Where ``ahmp demo`` writes its picture unless ``--plot`` says otherwise: under the current
+#: folder (the user's own; a fixed folder in the shared temporary directory is another user's
+#: too), printed as an absolute path.
+DEMO_PLOT = Path("ahmp-demo") / "trajectory.png"
+#: An AHMP answer slower than this (s) in a new process gets the note on one-off work: a warm
+#: answer from memory takes milliseconds, the first one in a process also loads what it needs.
+FIRST_USE_NOTE_S = 0.5
+#: The note printed then.
+FIRST_USE_NOTE = ("note: the first answer in a process includes one-off work (numba and the compiled kernels "
+                  "load, the store's models open); later answers in the same process take milliseconds: plan "
+                  "several goals in one command (repeat --goal) or keep one Python process (the API)")
 #: The user's guide (scene format, stores, evidence keys, the demo's terms).
 GUIDE = "docs/guide.md"
 
@@ -172,7 +180,7 @@ def _add_demo_parser(sub: Any) -> None:
     d.add_argument("--time", type=float, default=2.0, metavar="SECONDS", help="time limit per goal (default 2)")
     d.add_argument("--samples", type=int, default=3000, metavar="N", help="AHMP roadmap milestones (default 3000)")
     d.add_argument("--trajectory", metavar="OUT.json", help="write AHMP's trajectory (JointTrajectory JSON)")
-    d.add_argument("--plot", metavar="OUT.png", help=f"plot AHMP's joint trajectory (default {DEMO_PLOT})")
+    d.add_argument("--plot", metavar="OUT.png", help=f"plot AHMP's joint trajectory (default ./{DEMO_PLOT}, under the current folder)")
     d.add_argument("--json", metavar="OUT.json", help="write the results as JSON")  # the demo also prints
     d.add_argument("--wholebody", action="store_true", help="the whole-body UVMS (vehicle x, y, heave, yaw + arm) "
                    "through goals across the tank that need vehicle motion")
@@ -196,6 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_bench_subcommand(sub)
     add_robot_subcommand(sub)
     add_view_subcommand(sub)
+    add_warmup_subcommand(sub)
     return parser
 
 
@@ -204,8 +213,9 @@ def _check_plan_flags(args: argparse.Namespace) -> None:
     """Flags that need no robot: checked first."""
     if not (math.isfinite(args.time) and args.time > 0):
         raise InputError(f"--time must be a positive number of seconds, got {args.time}")
-    if args.planner != "ahmp":
-        used = [flag for flag, dest in AHMP_ONLY if getattr(args, dest) not in (None, False)]
+    if args.planner != "ahmp":  # a team file's AHMP settings wait for a run with --planner ahmp
+        from_file: frozenset[str] = getattr(args, "config_keys", frozenset())
+        used = [flag for flag, dest in AHMP_ONLY if getattr(args, dest) not in (None, False) and dest not in from_file]
         if used:
             raise InputError(f"{', '.join(used)} only apply to --planner ahmp")
     else:
@@ -244,8 +254,17 @@ def _print_plan(res: PlanResult, n_goals: int, n_legs: int, extras: dict[str, An
         print(f"{res.status}: {res.planner} found no path{through} in {res.planning_time_s:.3f} s")
 
 
+def first_use_note(planner: str, leg_times_s: Sequence[float]) -> str | None:
+    """The note on one-off work for an AHMP plan whose first answer took long (else ``None``)."""
+    if planner == "ahmp" and leg_times_s and leg_times_s[0] > FIRST_USE_NOTE_S:
+        return FIRST_USE_NOTE
+    return None
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     """``ahmp plan``: every input checked, then plan, then the outputs."""
+    from ..space import seed_ompl
+
     _check_plan_flags(args)
     seed_ompl(args.seed)
     problem = problem_from_args(args)
@@ -265,6 +284,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
         out["map"] = map_info
     if args.json != "-":
         _print_plan(res, len(goals), len(legs), extras)
+        note = first_use_note(args.planner, [leg.planning_time_s for leg in legs])
+        if note:
+            print(note)
     verified = None
     if request is not None and solved:
         summary = write_trajectory(ctx, [leg.path for leg in legs if leg.path is not None], request)
@@ -279,6 +301,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------------- ahmp demo
 def _demo_goals(folder: Path, wholebody: bool = False) -> list[np.ndarray]:
+    import numpy as np
+    import yaml
+
     name = "tank_wholebody_goals.yaml" if wholebody else "tank_goals.yaml"
     doc = yaml.safe_load((folder / "scenes" / name).read_text())
     return [np.asarray(g, dtype=float) for g in doc["goals"]]
@@ -325,6 +350,13 @@ def run_demo(
     other collision backend. ``wholebody``: the whole-body UVMS (vehicle x, y, heave, yaw + arm)
     through goals across the tank that the arm cannot reach from home, the trajectory with the
     vehicle's acceleration and jerk limits. Returns the exit code."""
+    import numpy as np
+
+    from ..planner import AHMP, AHMPOptions
+    from ..resources import data_dir, wholebody_robot
+    from ..space import load_problem, seed_ompl
+    from ..trajectory import TrajectoryOptions
+
     seed_ompl(seed)
     with quiet_third_party_logs():
         problem = load_problem(wholebody_robot() if wholebody else None)
@@ -344,7 +376,7 @@ def run_demo(
 
     planner = AHMP(ctx.si, AHMPOptions(max_samples=samples, seed=seed), context=ctx)
     t0 = time.perf_counter()
-    update, stop = progress_reporter("growing roadmap", samples, unit="milestones")
+    update, stop = progress_reporter("growing roadmap", samples, unit="milestones", phases=ROADMAP_PHASES)
     try:
         rm = planner.ensure_roadmap(progress=update)
     finally:
@@ -361,9 +393,10 @@ def run_demo(
         moved = max(float(np.abs(np.diff(p[:, :2], axis=0)).sum()) for p in last_paths)
         print(f"  vehicle: largest horizontal travel of a leg {moved:.2f} m")
     if ok:
+        default_plot = Path.cwd() / DEMO_PLOT
         if plot is None:
-            DEMO_PLOT.parent.mkdir(parents=True, exist_ok=True)
-        picture = str(DEMO_PLOT) if plot is None else plot
+            default_plot.parent.mkdir(parents=True, exist_ok=True)
+        picture = str(default_plot) if plot is None else plot
         acc, jerk, source = trajectory_limits(ctx.robot)  # the vehicle's own limits on the whole-body UVMS
         request = TrajectoryRequest(TrajectoryOptions(mode="blend", control_rate_hz=DEMO_RATE_HZ, max_acceleration=acc,
                                                       max_jerk=jerk),
@@ -392,6 +425,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------------- entry points
 def _configure_logging(verbose: int) -> None:
+    from ompl import util as ou
+
     level = logging.WARNING if verbose == 0 else logging.INFO if verbose == 1 else logging.DEBUG
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     ou.setLogLevel(ou.LOG_ERROR if verbose == 0 else ou.LOG_INFO if verbose == 1 else ou.LOG_DEBUG)
@@ -401,6 +436,8 @@ def dispatch(args: argparse.Namespace) -> int:
     """Check every path argument, run the command; a failed command's new outputs are removed."""
     fresh = check_paths(args, getattr(args, "paths", ()))
     try:
+        if uses_kernels(args):
+            announce_and_compile()  # a first run says it compiles, with progress, not a silent minute
         return int(args.func(args))
     except BaseException:
         remove_new_outputs(fresh)
@@ -421,6 +458,8 @@ def run(argv: Sequence[str] | None = None) -> int:
                 args = apply_config(argv, parser, args)
             except SystemExit as exc:  # a usage error once the file's values are in
                 return int(exc.code or 0)
+        elif getattr(args, "command", None) == "bench" and str(args.config).endswith(TEAM_FILE_SUFFIXES):
+            read_team_file(args, sys.argv[1:] if argv is None else argv, config_parser(" bench"))
         return dispatch(args)
     except (InputError, StoreError) as exc:
         print(f"ahmp: error: {one_line(exc)}", file=sys.stderr)
