@@ -66,6 +66,7 @@ from .plan import (
     start_from_args,
 )
 from .robot import add_robot_subcommand
+from .simulate import add_simulate_subcommand
 from .trajectory import (
     TRAJECTORY_PATHS,
     TrajectoryRequest,
@@ -196,6 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_bench_subcommand(sub)
     add_robot_subcommand(sub)
     add_view_subcommand(sub)
+    add_simulate_subcommand(sub)
     return parser
 
 
