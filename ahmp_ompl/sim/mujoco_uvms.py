@@ -233,7 +233,10 @@ def parse_current(text: str) -> Current:
 
 @dataclass(frozen=True)
 class MujocoOptions:
-    """Execution settings (defaults: the module's named constants)."""
+    """Execution settings (defaults: the module's named constants).
+
+    ``stop_at_contact``: end the execution at the first robot-scene contact. ``station_keeping``:
+    False leaves the thrusters off (the vehicle drifts with buoyancy and the current)."""
 
     timestep: float = TIMESTEP_S
     control_rate_hz: float = CONTROL_RATE_HZ
@@ -241,6 +244,7 @@ class MujocoOptions:
     settle_s: float = SETTLE_S
     goal_tolerance: float = GOAL_TOLERANCE_M
     stop_at_contact: bool = True
+    station_keeping: bool = True
 
     def __post_init__(self) -> None:
         for name in ("timestep", "control_rate_hz", "goal_tolerance"):
@@ -279,6 +283,7 @@ class MujocoOutcome:
             point over the end of the warm-up, m (what the controller reads).
         saturation_fraction: fraction of control steps where a thruster saturated.
         duration_s: the trajectory's duration, s.
+        final_vehicle_offset: vehicle position minus its set position at the end (world x, y, z), m.
     """
 
     success: bool
@@ -290,6 +295,7 @@ class MujocoOutcome:
     station_keeping_error_m: float
     saturation_fraction: float
     duration_s: float
+    final_vehicle_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -297,7 +303,8 @@ class MujocoOutcome:
                 "first_contact_time_s": self.first_contact_time, "tcp_error_m": self.tcp_error_m,
                 "max_vehicle_offset_m": self.max_vehicle_offset_m,
                 "station_keeping_error_m": self.station_keeping_error_m,
-                "saturation_fraction": self.saturation_fraction, "duration_s": self.duration_s}
+                "saturation_fraction": self.saturation_fraction, "duration_s": self.duration_s,
+                "final_vehicle_offset_m": list(self.final_vehicle_offset)}
 
 
 # --- URDF ---------------------------------------------------------------------------------------
@@ -762,6 +769,7 @@ class MujocoUVMS:
         lim_hi, lim_lo = T200_MAX_FORWARD_N, -T200_MAX_REVERSE_N
         rot9 = np.empty(9)
         wind = m.opt.wind
+        sp = start
         for k in range(total):
             row = noise[k + 1]
             if k < n_warm:
@@ -807,7 +815,7 @@ class MujocoUVMS:
                 saturated += 1
                 u = u / over
                 integ -= err * dt_c  # anti-windup: no integration while saturated
-            d.ctrl[self._thruster_act] = u
+            d.ctrl[self._thruster_act] = u if opts.station_keeping else 0.0
             if n_warm - n_skerr <= k < n_warm:
                 sk_sq.append(float(e_world[0] ** 2 + e_world[1] ** 2))
             for _ in range(sub):
@@ -831,11 +839,13 @@ class MujocoUVMS:
         planned_tool = self.tool_position(goal_pose, arm_cmd[-1])
         tool_err = float(np.linalg.norm(d.xpos[self._tool_id] - planned_tool))
         contact = bool(contacts)
+        final_off = d.qpos[:3] - sp[:3, 3]
         return MujocoOutcome(
             success=not contact and tool_err <= opts.goal_tolerance, contact=contact,
             contact_pairs=tuple(sorted(contacts)), first_contact_time=first_contact, tcp_error_m=tool_err,
             max_vehicle_offset_m=max_off, station_keeping_error_m=math.sqrt(float(np.mean(sk_sq))) if sk_sq else 0.0,
-            saturation_fraction=saturated / max(1, total), duration_s=float(t[-1] - t[0]))
+            saturation_fraction=saturated / max(1, total), duration_s=float(t[-1] - t[0]),
+            final_vehicle_offset=(float(final_off[0]), float(final_off[1]), float(final_off[2])))
 
     def _robot_scene_contacts(self, d: Any) -> set[str]:
         out = set()
