@@ -134,3 +134,33 @@ def test_cli_exit_codes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys:
     assert cli_run(["simulate", "--trajectory", str(traj), "--scene", "none"]) == 2
     err = capsys.readouterr().err
     assert "pip install 'ahmp_ompl[sim]'" in err and len(err.strip().splitlines()) == 1
+
+
+def test_bn_mujoco_scenes_are_disjoint_and_load() -> None:
+    """The MuJoCo experiment's training, validation and test scenes are disjoint and every one
+    loads into the MuJoCo model (its structures become scene geoms)."""
+    from ahmp_ompl.bench.bn_mujoco import SCENES
+
+    names = [s for split in SCENES.values() for s in split]
+    assert len(names) == len(set(names))
+    for name in names:
+        sim = MujocoUVMS(URDF, data_dir() / "scenes" / f"{name}.yaml")
+        assert sim.model.ngeom > len(sim.scene)  # scene geoms plus the robot's
+
+
+def test_bn_mujoco_rules_and_weight_tuning() -> None:
+    """The fixed-rule baselines answer by clearance bin and never learn; the margin grows with the
+    current; the penalty weight is the validation winner (ties: the smaller weight)."""
+    from ahmp_ompl.belief import Observation, PathFeatures
+    from ahmp_ompl.bench.bn_mujoco import RuleBelief, required_margin, tune_penalty_weight
+
+    rule = RuleBelief((0.1, 0.5, 1.0), (0.05, 0.10))
+    obs = Observation(current_speed=0.8)
+    assert [rule.p_success_at_clearance(obs, c) for c in (0.01, 0.07, 0.2)] == [0.1, 0.5, 1.0]
+    rule.update(obs, PathFeatures(1.0, 0.01), False)
+    assert rule.p_success(obs, PathFeatures(1.0, 0.01)) == 0.1
+    assert required_margin(0.8) > required_margin(0.0) > 0.0
+    rows = [{"weight": 1.0, "solved": True, "successes": 3, "executions": 10},
+            {"weight": 3.0, "solved": True, "successes": 7, "executions": 10},
+            {"weight": 10.0, "solved": True, "successes": 7, "executions": 10}]
+    assert tune_penalty_weight(rows, (1.0, 3.0, 10.0)) == 3.0

@@ -32,6 +32,8 @@ from ..bench import (
     write_results_doc,
 )
 from ..bench.bn import BN_CONFIGS, BN_PLANNERS, get_bn_config, run_bn, summarize
+from ..bench.bn_mujoco import BN_MUJOCO_CONFIGS, get_bn_mujoco_config, run_bn_mujoco
+from ..bench.bn_mujoco import summarize as summarize_mujoco
 from ..bench.bn_report import write_bn_outputs
 from ..bench.executors import EXECUTORS, RAY_INSTALL_HINT, LocalExecutor, RayExecutor, RayOptions
 from ..errors import InputError, OptionsError
@@ -69,10 +71,11 @@ def add_bench_subcommand(sub: Any) -> None:
         "disturbance experiment (AHMP with and without the Bayesian network vs PRM) in a process pool, and "
         "writes results.csv, OMPL benchmark logs (+ benchmark.db for Planner Arena), figures and summary.md.",
     )
-    b.add_argument("--config", choices=sorted(CONFIGS) + sorted(BN_CONFIGS), default="smoke",
+    b.add_argument("--config", choices=sorted(CONFIGS) + sorted(BN_CONFIGS) + sorted(BN_MUJOCO_CONFIGS), default="smoke",
                    help="'paper' (the full protocol), 'smoke' (a small CI run), 'wholebody' (the paper's protocol in 8-D on the whole-body UVMS: vehicle x, y, heave, yaw + arm; 5k/10k/30k), 'wholebody-smoke' (its small run), 'bn' (does the Bayesian network "
                    "change outcomes: the gap scene at three currents, bn_legs.csv + bn_summary.json) or "
-                   "'bn-smoke' (a small bn run); default smoke")
+                   "'bn-smoke' (a small bn run), 'bn-mujoco' (the bn protocol executed in MuJoCo on held-out scenes; "
+                   "needs pip install 'ahmp_ompl[sim]') or 'bn-mujoco-smoke'; default smoke")
     b.add_argument("--out", metavar="DIR", default=None, help="output folder (default: bench-<config>)")
     b.add_argument("--jobs", type=int, default=None, metavar="N",
                    help=f"tasks at once (default: min(2, cores) = {DEFAULT_JOBS} here; with --executor ray and "
@@ -167,6 +170,39 @@ def cmd_bench_bn(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_bn_mujoco(args: argparse.Namespace) -> int:
+    """``ahmp bench --config bn-mujoco|bn-mujoco-smoke`` (:mod:`ahmp_ompl.bench.bn_mujoco`)."""
+    from ..bench.bn_mujoco_report import write_bn_mujoco_outputs
+    from ..sim.mujoco_uvms import INSTALL_HINT, mujoco_available
+
+    cfg = get_bn_mujoco_config(args.config)
+    if args.rewrite or args.doc or args.executor != "local":
+        raise InputError(f"--rewrite, --doc and --executor apply to the paper/smoke configs, not {cfg.name!r}")
+    if not mujoco_available():
+        raise InputError(f"--config {cfg.name} needs the mujoco package: {INSTALL_HINT}")
+    out = Path(args.out) if args.out else Path(f"bench-{cfg.name}")
+    check_path(out, OUT_DIR)
+    command = f"ahmp bench --config {cfg.name} --out {out} --jobs {args.jobs} --seed {args.seed}"
+
+    def done(name: str, n: int, total: int) -> None:
+        print(f"[{n}/{total}] done {name}", file=sys.stderr, flush=True)
+
+    result = run_bn_mujoco(cfg, seed=args.seed, jobs=args.jobs, command=command, on_done=done)
+    files = write_bn_mujoco_outputs(result, out)
+    summary = summarize_mujoco(result)
+    print(f"bench '{cfg.name}': {result.wall_time_s:.1f} s wall, {args.jobs} jobs, "
+          f"{summary['executions_total']} MuJoCo executions")
+    for lv, e in summary["levels"].items():
+        pair = e["paired"]["ahmp_bn-prm_shortest"]
+        rates = ", ".join(f"{p} {100 * e['planners'][p]['success_rate']:.1f}%" for p in e["planners"])
+        print(f"{lv} ({e['current_mps']:g} m/s, {e['legs']} legs): {rates}; ahmp_bn - prm_shortest "
+              f"{pair['success_diff_pp']:+.1f} pp [{pair['ci_low_pp']:+.1f}, {pair['ci_high_pp']:+.1f}]")
+    print(f"wrote {', '.join(files)} to {out}/")
+    if args.json:
+        emit_json(args.json, jsonable(summary))
+    return 0
+
+
 def _executor(args: argparse.Namespace) -> LocalExecutor | RayExecutor:
     """The executor ``--executor``, ``--ray-address``, ``--ray-retries`` and ``--jobs`` ask for."""
     if args.executor == "local":
@@ -207,6 +243,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.config in BN_CONFIGS:
         args.jobs = args.jobs or DEFAULT_JOBS
         return cmd_bench_bn(args)
+    if args.config in BN_MUJOCO_CONFIGS:
+        args.jobs = args.jobs or DEFAULT_JOBS
+        return cmd_bench_bn_mujoco(args)
     cfg = get_config(args.config)
     out = Path(args.out) if args.out else Path(f"bench-{cfg.name}")
     check_path(out, OUT_DIR)
