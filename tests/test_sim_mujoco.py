@@ -164,3 +164,11 @@ def test_bn_mujoco_rules_and_weight_tuning() -> None:
             {"weight": 3.0, "solved": True, "successes": 7, "executions": 10},
             {"weight": 10.0, "solved": True, "successes": 7, "executions": 10}]
     assert tune_penalty_weight(rows, (1.0, 3.0, 10.0)) == 3.0
+
+
+def test_bench_bn_mujoco_without_mujoco_is_bad_input(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    """ahmp bench --config bn-mujoco-smoke exits 2 with the install hint when mujoco is missing."""
+    monkeypatch.setattr(mujoco_uvms, "mujoco_available", lambda: False)
+    assert cli_run(["bench", "--config", "bn-mujoco-smoke", "--out", str(tmp_path / "out")]) == 2
+    assert "pip install 'ahmp_ompl[sim]'" in capsys.readouterr().err

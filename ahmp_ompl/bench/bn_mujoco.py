@@ -184,11 +184,13 @@ class BnMujocoConfig:
 #: The issue's >= 30 executions per leg would take ~3x that.
 BN_MUJOCO = BnMujocoConfig("bn-mujoco", samples=1000, levels=(("calm", 0.0), ("strong", 0.8)), test_legs=34,
                            executions=10)
-#: The run of docs/results_mujoco.md (sized to <= 25-35 min with --jobs 2 at load ~15): three
-#: currents, 10 legs per test scene (30 test legs), 6 executions.
-BN_MUJOCO_MEDIUM = BnMujocoConfig("bn-mujoco-medium", samples=1000, test_legs=10, executions=6, train_legs=12,
-                                  train_executions=4, validation_legs=8, validation_executions=4,
-                                  learning_points=(0, 24, 48, 96))
+#: The run of docs/results_mujoco.md, sized to what this shared machine gave on the day (load
+#: 13-17 on 2 cores: each process got ~13 % of a core): three currents, 4 legs per test scene
+#: (12 test legs, 2 pose pairs per scene), 4 executions. A pipeline check with numbers, not a test
+#: of the issue's targets.
+BN_MUJOCO_MEDIUM = BnMujocoConfig("bn-mujoco-medium", samples=800, test_legs=4, executions=4, train_legs=6,
+                                  train_executions=2, validation_legs=2, validation_executions=2,
+                                  penalty_weights=(1.0, 3.0, 10.0), bn_weights=(10.0,), learning_points=(0, 12, 24))
 #: The CI run: every code path, one execution each.
 BN_MUJOCO_SMOKE = BnMujocoConfig(
     "bn-mujoco-smoke", samples=600, levels=(("calm", 0.0), ("strong", 0.8)), test_legs=1, executions=1,
