@@ -1,5 +1,7 @@
-"""Simulated execution: the disturbance simulator (a floating base pushed around by the current,
-plus arm tracking error) and the helpers that run a planned path in it."""
+"""Simulated execution: the disturbance *model* (a floating base pushed around by the current,
+plus arm tracking error; ``ahmp simulate --engine model``) and the helpers that run a planned path
+in it. The physical simulator, a MuJoCo UVMS (``ahmp simulate --engine mujoco``), is
+:mod:`ahmp_ompl.sim.mujoco_uvms`; it is not imported here (it needs the optional ``mujoco``)."""
 
 from __future__ import annotations
 

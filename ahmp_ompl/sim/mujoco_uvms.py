@@ -170,7 +170,7 @@ TURBULENCE_TIME_S = 2.0
 _SCENE_CONTYPE, _ROBOT_CONAFFINITY = 1, 1
 
 
-def INTEGRATOR_CHOICE(mj: Any) -> Any:  # noqa: N802
+def _integrator(mj: Any) -> Any:
     """The integrator: semi-implicit Euler (``implicitfast`` also differentiates the fluid forces
     and costs 3-4x as much per step for the same trajectories at this time step)."""
     return mj.mjtIntegrator.mjINT_EULER
@@ -501,7 +501,7 @@ class MujocoUVMS:
         opt.timestep = self.options.timestep
         opt.density, opt.viscosity = WATER_DENSITY, WATER_VISCOSITY
         opt.gravity = [0.0, 0.0, -GRAVITY]
-        opt.integrator = INTEGRATOR_CHOICE(mj)
+        opt.integrator = _integrator(mj)
         world = spec.worldbody
         for ob in self.scene:
             g = world.add_geom()
