@@ -62,6 +62,7 @@ def test_parser_values_equal_the_librarys() -> None:
     from ahmp_ompl.ahmp.options import ROADMAP_MODES
     from ahmp_ompl.bench import CONFIGS
     from ahmp_ompl.bench.bn import BN_CONFIGS
+    from ahmp_ompl.bench.bn_mujoco import BN_MUJOCO_CONFIGS
     from ahmp_ompl.bench.executors import EXECUTORS, RAY_INSTALL_HINT
     from ahmp_ompl.bench.result_file import RESULT_FILE
     from ahmp_ompl.collision import DEFAULT_PADDING
@@ -78,7 +79,7 @@ def test_parser_values_equal_the_librarys() -> None:
     assert facts.DEFAULT_MAP_RESOLUTION == DEFAULT_RESOLUTION
     assert AHMPOptions.max_samples == facts.DEFAULT_SAMPLES
     assert (AHMPOptions.k_neighbors, AHMPOptions.seed) == (facts.DEFAULT_K_NEIGHBORS, facts.DEFAULT_SEED)
-    assert (*sorted(CONFIGS), *sorted(BN_CONFIGS)) == facts.BENCH_CONFIG_NAMES
+    assert (*sorted(CONFIGS), *sorted(BN_CONFIGS), *sorted(BN_MUJOCO_CONFIGS)) == facts.BENCH_CONFIG_NAMES
     assert facts.BENCH_EXECUTORS == EXECUTORS and facts.RAY_INSTALL_HINT == RAY_INSTALL_HINT
     assert facts.BENCH_RESULT_FILE == RESULT_FILE
     assert (facts.TRAJECTORY_MODES, facts.DEFAULT_ACCEL_TIME_S, facts.DEFAULT_JERK_TIME_S) == (

@@ -24,7 +24,8 @@ DEFAULT_SEED = 0
 #: ``ahmp_ompl.ahmp.options.ROADMAP_MODES``: how a new roadmap's edges are checked (``--roadmap``).
 ROADMAP_MODES = ("eager", "lazy")
 #: ``sorted(ahmp_ompl.bench.CONFIGS) + sorted(ahmp_ompl.bench.bn.BN_CONFIGS)``: ``ahmp bench --config``.
-BENCH_CONFIG_NAMES = ("paper", "smoke", "wholebody", "wholebody-smoke", "bn", "bn-smoke")
+BENCH_CONFIG_NAMES = ("paper", "smoke", "wholebody", "wholebody-smoke", "bn", "bn-smoke",
+                      "bn-mujoco", "bn-mujoco-medium", "bn-mujoco-smoke")
 #: ``ahmp_ompl.bench.executors.EXECUTORS``: where ``ahmp bench`` runs its tasks.
 BENCH_EXECUTORS = ("local", "ray")
 #: ``ahmp_ompl.bench.result_file.RESULT_FILE``: the saved result ``ahmp bench --rewrite`` reads.

@@ -56,6 +56,7 @@ from .plan import (
     start_from_args,
 )
 from .robot import add_robot_subcommand
+from .simulate import add_simulate_subcommand
 from .trajectory import (
     TRAJECTORY_PATHS,
     TrajectoryRequest,
@@ -205,6 +206,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_robot_subcommand(sub)
     add_view_subcommand(sub)
     add_warmup_subcommand(sub)
+    add_simulate_subcommand(sub)
     return parser
 
 
