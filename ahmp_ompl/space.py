@@ -47,6 +47,7 @@ from .scene import Scene
 from .srdf import (
     HOME_STATE_NAMES,
     choose_home,
+    default_arm_group,
     find_srdf,
     group_names,
     read_group_joints,
@@ -319,6 +320,8 @@ class Problem:
         home_name: the name of the group state ``home`` is, ``None`` for the rest configuration.
         named_states: every SRDF group state by name (planning configurations, not yet validated).
         group: the SRDF planning group the joints came from, ``None`` when not given.
+        hand_joints: the hand's joints when ``group`` was chosen by default (the SRDF's arm group
+            of a robot with a hand, :func:`~ahmp_ompl.srdf.default_arm_group`): they are held.
     """
 
     context: PlanningContext
@@ -328,6 +331,7 @@ class Problem:
     home_name: str | None = None
     named_states: Mapping[str, np.ndarray] = dataclasses.field(default_factory=dict)
     group: str | None = None
+    hand_joints: tuple[str, ...] = ()
 
 
 def check_text_file(path: str | os.PathLike[str], what: str, error: type[InputError] = InputError) -> Path:
@@ -374,9 +378,12 @@ def load_problem(
             default robot and the shipped whole-body UVMS, an empty scene with any other.
         srdf: disabled collision pairs, the group states and the ``clearance`` group; ``None``:
             the SRDF :func:`~ahmp_ompl.srdf.find_srdf` finds (next to the URDF, ``../srdf/``...).
-        joints: planning joints (default: every movable joint).
+        joints: planning joints (default: the SRDF's arm group on a robot with a hand, else every
+            movable joint).
         group: an SRDF planning group whose joints are planned (``<group>`` of joints and
             subgroups, e.g. ``arm``, ``vehicle``, ``uvms`` of the whole-body UVMS); not with ``joints``.
+            Neither given: on a robot with a hand (a Panda's finger, a Z1's gripper) the SRDF's
+            arm group (:func:`~ahmp_ompl.srdf.default_arm_group`), so the hand moves only when asked.
         hold: values at which non-planning joints are held; joints it does not name are held at
             the SRDF default start state's values (``home``, ``ready``, ``default``) (else 0 clipped into their limits).
         package_dirs: folders in which ``package://`` URIs are resolved.
@@ -403,6 +410,14 @@ def load_problem(
                 known, where = (), f"no SRDF found for {robot_path.name} (give one)"
             raise UnknownNameError(f"planning group (with joints) in {where}", group, known)
         joints = found
+    hand: tuple[str, ...] = ()
+    if group is None and joints is None and has_srdf:
+        assert srdf_path is not None
+        arm = default_arm_group(srdf_path, robot_path)
+        if arm is not None:
+            group, joints, hand = arm.name, arm.joints, arm.hand_joints
+            logger.info("planning group %r of %s by default: the hand joint(s) %s are held",
+                        group, srdf_path.name, ", ".join(hand))
     robot = RobotModel.from_urdf(
         robot_path, joints=joints, fixed_values=_held_values(robot_path, srdf_path if has_srdf else None, joints, hold),
         package_dirs=package_dirs,
@@ -446,6 +461,7 @@ def load_problem(
         home_name=home_name,
         named_states=states,
         group=group,
+        hand_joints=hand,
     )
 
 

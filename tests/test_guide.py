@@ -14,8 +14,11 @@ import yaml
 from ahmp_ompl.belief import BeliefOptions, Observation
 from ahmp_ompl.cli.main import GUIDE, build_parser
 from ahmp_ompl.scene import Scene
+from conftest import find_erd_dir
 
 ROOT = Path(__file__).resolve().parents[1]
+#: How the guide names example-robot-data's robots folder in its commands.
+ERD_VAR = "$R"
 TEXT = (ROOT / "docs" / "guide.md").read_text(encoding="utf-8")
 
 
@@ -38,6 +41,11 @@ def test_guide_is_where_the_cli_says() -> None:
 @pytest.mark.parametrize("command", _commands())
 def test_every_guide_command_parses(command: str) -> None:
     """Each command of the guide is accepted by the parser, and its input files exist."""
+    if ERD_VAR in command:  # example-robot-data's robots: resolve $R where the package is installed
+        erd = find_erd_dir()
+        if erd is None:
+            pytest.skip("example-robot-data is not installed (pip install 'ahmp_ompl[test]')")
+        command = command.replace(ERD_VAR, str(erd))
     args = build_parser().parse_args(shlex.split(command)[1:])
     for attr in ("robot", "scene", "urdf"):
         value = getattr(args, attr, None)
@@ -99,11 +107,11 @@ def test_plan_help_points_to_the_guide(capsys) -> None:
 def test_guide_walkthrough_runs_as_written(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Every command of the guide runs as written, in the guide's order (its /tmp outputs and the
     store it names moved into a temporary folder), and exits 0; ``ahmp demo`` is run by
-    tests/test_space_cli.py."""
+    tests/test_space_cli.py and the example-robot-data flow (``$R``) by tests/test_guide_robots.py."""
     from ahmp_ompl.cli import run
 
     monkeypatch.chdir(ROOT)
-    commands = [c for c in _commands() if c != "ahmp demo"]
+    commands = [c for c in _commands() if c != "ahmp demo" and ERD_VAR not in c]
     assert len(commands) >= 8
     for command in commands:
         argv = [a.replace("/tmp/", f"{tmp_path}/") for a in shlex.split(command)[1:]]

@@ -59,6 +59,7 @@ from .plan import (
     add_map_args,
     apply_map_args,
     goals_from_args,
+    group_note,
     plan_legs,
     plan_legs_ompl,
     sequence_result,
@@ -253,6 +254,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
     ctx = problem.context
     start, start_label = start_from_args(problem, args)
     if args.json != "-":
+        note = group_note(problem)
+        if note is not None:
+            print(note)
         print(f"start: {start_label}", flush=True)
     with quiet_third_party_logs(args.verbose == 0):
         goals = goals_from_args(problem, args, start)

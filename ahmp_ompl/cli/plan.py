@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..errors import InputError
+from ..errors import ConfigurationError, InputError
 from ..ik import solve_position_ik
 from ..octomap import DEFAULT_RESOLUTION, pose_from_xyz_quat, read_point_cloud
 from ..ompl_planners import PlanResult, plan_with_ompl
@@ -127,7 +127,14 @@ def start_from_args(problem: Problem, args: argparse.Namespace) -> tuple[np.ndar
         return ctx.validate(q, what), f"group_state {name!r} of {problem.srdf.name}" if name and problem.srdf else "--start values"
     if problem.home_name is not None and problem.srdf is not None:
         label = f"group_state {problem.home_name!r} of {problem.srdf.name}"
-        return ctx.validate(problem.home, f"start ({label})"), label
+        try:
+            return ctx.validate(problem.home, f"start ({label})"), label
+        except ConfigurationError as exc:
+            valid = [n for n, q in problem.named_states.items() if n != problem.home_name and state_problem(ctx, q) is None]
+            hint = (f"--start NAME with a valid named state ({', '.join(valid)})" if valid
+                    else "--start (no named state is valid)")
+            raise ConfigurationError(f"{exc}; the default start cannot be used: give {hint} or "
+                                     "--start Q1,Q2,..") from exc
     zero = np.zeros(ctx.dof)
     outside = _first_outside(problem, zero)
     if outside is not None:
@@ -136,6 +143,27 @@ def start_from_args(problem: Problem, args: argparse.Namespace) -> tuple[np.ndar
             "give --start Q1,Q2,.. or an SRDF with a group_state (--srdf)"
         )
     return ctx.validate(zero, "start (zero configuration)"), "the zero configuration (no SRDF group_state)"
+
+
+def state_problem(ctx: PlanningContext, q: np.ndarray) -> str | None:
+    """Why planning configuration ``q`` cannot be a start or goal (outside the limits, in
+    collision, within the safety margins), ``None`` when it can."""
+    try:
+        ctx.validate(q, "state")
+    except ConfigurationError as exc:
+        return str(exc).removeprefix("state: ").removeprefix("state configuration is ")
+    return None
+
+
+def group_note(problem: Problem) -> str | None:
+    """The line ``ahmp plan`` prints when the planning group was chosen by default (a robot with
+    a hand plans its arm), ``None`` otherwise."""
+    if not problem.hand_joints or problem.srdf is None:
+        return None
+    held = problem.context.robot.fixed_values
+    hand = ", ".join(f"{j} held at {held.get(j, 0.0):g}" for j in problem.hand_joints)
+    return (f"planning group {problem.group!r} of {problem.srdf.name} (the default on a robot with a hand: "
+            f"{hand}; --group NAME or --joints J1,J2,.. to move it)")
 
 
 def goals_from_args(problem: Problem, args: argparse.Namespace, start: np.ndarray) -> list[np.ndarray]:
@@ -262,6 +290,8 @@ __all__ = [
     "apply_map_args",
     "flag_pose",
     "goals_from_args",
+    "group_note",
+    "state_problem",
     "load_goals_file",
     "named_or_values",
     "plan_legs",
