@@ -6,7 +6,8 @@ Damped least squares on the position error of a link origin:
 
 from several seeds (the reference configuration first, then uniform random ones), keeping the
 solutions that converge within tolerance, respect the joint limits and are collision-free. They are
-returned nearest to the reference first; if none exists the position is reported unreachable.
+returned nearest to the reference first; if none is found the error says how many seeds were
+tried and the smallest error reached (a failed search does not prove the position unreachable).
 """
 
 from __future__ import annotations
@@ -115,12 +116,12 @@ def solve_position_ik(
         where = f"position ({x_star[0]:.3f}, {x_star[1]:.3f}, {x_star[2]:.3f}) of link {link!r}"
         if best_err < opts.tolerance:
             raise UnreachableGoalError(
-                f"{where} is unreachable: the arm reaches it within limits, but every solution found "
-                f"from {len(seeds)} seeds is in collision"
+                f"{where}: no collision-free solution found in {len(seeds)} tries: the arm reaches it within "
+                "the limits, but every solution found from these seeds is in collision"
             )
         raise UnreachableGoalError(
-            f"{where} is unreachable: no solution within limits from {len(seeds)} seeds "
-            f"(smallest position error reached {best_err:.3f} m)"
+            f"{where}: no solution within the limits found in {len(seeds)} tries "
+            f"(smallest position error reached {best_err:.3f} m): the target is likely unreachable"
         )
     solutions.sort(key=lambda s: float(np.linalg.norm(s - ref)))
     logger.debug("IK for %s at %s: %d solutions", link, x_star, len(solutions))

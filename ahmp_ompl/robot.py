@@ -372,6 +372,19 @@ class RobotModel:
             out[:, midx] += mult * jac[:, self.model.idx_vs[jid]]
         return out
 
+    def frame_pose_and_jacobian(self, q: np.ndarray, link: str) -> tuple[np.ndarray, np.ndarray]:
+        """``(link_pose(q, link), frame_jacobian(q, link))`` from one kinematics pass (IK loops)."""
+        fid = self.frame_id(link)
+        pin.computeJointJacobians(self.model, self.data, self.full_configuration(q))
+        pin.updateFramePlacement(self.model, self.data, fid)
+        pose = np.array(self.data.oMf[fid].homogeneous)
+        jac = pin.getFrameJacobian(self.model, self.data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        out = np.array(jac[:, self._plan_v_idx])
+        for (idx_q, _nq), midx, mult, _off, _ in self._mimics:
+            if midx is not None:
+                out[:, midx] += mult * jac[:, self.model.idx_vs[self._joint_id_from_q(idx_q)]]
+        return pose, out
+
     def _joint_id_from_q(self, idx_q: int) -> int:
         for jid in range(1, self.model.njoints):
             if self.model.idx_qs[jid] == idx_q:

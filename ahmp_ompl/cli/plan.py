@@ -166,10 +166,30 @@ def group_note(problem: Problem) -> str | None:
             f"{hand}; --group NAME or --joints J1,J2,.. to move it)")
 
 
+def roadmap_seed_pool(problem: Problem, args: argparse.Namespace) -> np.ndarray | None:
+    """The milestones of the ``--store`` roadmap (valid configurations: IK seeds near a pose
+    goal), ``None`` without a store, a roadmap, or one of this robot's planning joints."""
+    from ..store import ExperienceStore  # noqa: PLC0415 - only for pose goals with a store
+
+    store = getattr(args, "store", None)
+    if args.planner != "ahmp" or not store or not Path(store).is_file():
+        return None
+    try:
+        with ExperienceStore.open_existing(store) as st:
+            if tuple(st.fingerprint.joint_names) != problem.context.robot.joint_names:
+                return None  # the planner names the mismatch when it opens the store
+            found = st.load_roadmap()
+    except InputError:
+        return None  # the planner reports what is wrong with the store when it opens it
+    if found is None or "vertices" not in found[0]:
+        return None
+    return np.asarray(found[0]["vertices"], dtype=float)
+
+
 def goals_from_args(problem: Problem, args: argparse.Namespace, start: np.ndarray) -> list[np.ndarray]:
     """The goal sequence of ``ahmp plan`` (repeated --goal, --goals FILE, or repeated --goal-xyz),
     each validated. Position goals are solved by IK from the previous goal (the start for the
-    first one)."""
+    first one); with a ``--store`` roadmap its milestones nearest to the target seed the IK."""
     ctx = problem.context
     joint_goals = list(args.goal or [])
     xyz_goals = list(args.goal_xyz or [])
@@ -191,13 +211,15 @@ def goals_from_args(problem: Problem, args: argparse.Namespace, start: np.ndarra
         goals.append(np.asarray(ctx.validate(q, f"goal {len(joint_goals) + n + 1} of {args.goals}")))
     link = args.ee_link or ctx.robot.default_ee_link()
     targets = position_targets(problem, link, xyz_goals, pose_goals)  # every target checked before any IK
+    pool = roadmap_seed_pool(problem, args) if (xyz_goals and ctx.vehicle_joints) or pose_goals else None
     reference = start
     for target in targets:
         if target.shape == (3,) and not ctx.vehicle_joints:
             sols = solve_position_ik(ctx.checker, link, target, reference=reference, rng=args.seed)
         else:  # a pose, or a vehicle: whole-body IK, arm first, vehicle near its hover point
             sols = solve_wholebody_ik(ctx.checker, link, target, reference=reference,
-                                      vehicle_joints=ctx.vehicle_joints, options=ik_options, rng=args.seed)
+                                      vehicle_joints=ctx.vehicle_joints, options=ik_options, rng=args.seed,
+                                      seed_pool=pool)
         reference = np.asarray(sols[0])
         goals.append(reference)
     return goals
