@@ -20,7 +20,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("robot", "scene"),
     ("srdf", "dofcost", "joint_limits", "reach"),
     ("collision",),
-    ("space", "ik", "wholebody_ik"),
+    ("space", "ik", "wholebody_ik", "shortening"),
     ("ompl_planners",),
     ("roadmap",),
     ("hms", "belief", "evidence"),

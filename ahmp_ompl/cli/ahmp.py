@@ -195,9 +195,17 @@ def _progress_bar(total: int, label: str) -> tuple[Callable[[int, int], None], C
     return progress_reporter(label, total, unit="milestones")
 
 
+#: ``w_energy`` of the search on a robot with vehicle joints when neither the command line nor the
+#: config file sets it: with the energy weights of :mod:`ahmp_ompl.dofcost` (a vehicle metre ~42,
+#: an arm radian 1-1.7) a metre of vehicle travel then costs about 5 times a radian of arm motion
+#: (1 + 0.1 x 42 against 1 + 0.1 x 1), so the search moves the arm where it can instead of the vehicle.
+VEHICLE_W_ENERGY = 0.1
+
+
 def ahmp_options(args: argparse.Namespace, problem: Problem) -> AHMPOptions:
     """AHMP's options from the command line (clearance links: ``--clearance-links``, else the
-    problem's SRDF group)."""
+    problem's SRDF group; on a robot with vehicle joints ``w_energy`` defaults to
+    :data:`VEHICLE_W_ENERGY`)."""
     kwargs: dict[str, Any] = {
         "max_samples": int(getattr(args, "samples", DEFAULT_SAMPLES)),
         "seed": int(args.seed),
@@ -218,6 +226,8 @@ def ahmp_options(args: argparse.Namespace, problem: Problem) -> AHMPOptions:
     config = getattr(args, "planning_config", None)
     if config is not None:  # the file's ahmp: fields; a flag given above wins
         kwargs = {**dict(config.ahmp), **kwargs}
+    if problem.context.vehicle_joints and "w_energy" not in kwargs:
+        kwargs["w_energy"] = VEHICLE_W_ENERGY
     return AHMPOptions(**kwargs)
 
 

@@ -6,7 +6,9 @@ positions solved by IK) and its legs planned with an OMPL planner or AHMP, joine
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -19,6 +21,7 @@ from ..octomap import DEFAULT_RESOLUTION, pose_from_xyz_quat, read_point_cloud
 from ..ompl_planners import PlanResult, plan_with_ompl
 from ..reach import check_reach
 from ..results import Status
+from ..shortening import ShortenOptions, shorten_path
 from ..space import PlanningContext, Problem, check_text_file
 from ..wholebody_ik import WholeBodyIKOptions, solve_wholebody_ik
 from .ahmp import plan_legs_ahmp
@@ -278,13 +281,33 @@ def plan_legs_ompl(
 def plan_legs(
     problem: Problem, start: np.ndarray, goals: Sequence[np.ndarray], args: argparse.Namespace
 ) -> tuple[list[PlanResult], dict[str, object] | None]:
-    """The legs of ``ahmp plan`` with ``--planner``; the extras of an AHMP run (else ``None``)."""
+    """The legs of ``ahmp plan`` with ``--planner``; the extras of an AHMP run (else ``None``).
+    Each solved leg's path is shortened (:func:`shorten_legs`) unless ``--no-simplify``."""
     if args.planner == "ahmp":
-        return plan_legs_ahmp(problem, start, list(goals), args)
-    legs = plan_legs_ompl(
-        problem.context, start, goals, planner=args.planner, time_limit=args.time, simplify=not args.no_simplify
-    )
-    return legs, None
+        legs, extras = plan_legs_ahmp(problem, start, list(goals), args)
+    else:
+        legs, extras = plan_legs_ompl(
+            problem.context, start, goals, planner=args.planner, time_limit=args.time, simplify=not args.no_simplify
+        ), None
+    if not getattr(args, "no_simplify", False):
+        legs = shorten_legs(problem.context, legs, seed=int(args.seed))
+    return legs, extras
+
+
+def shorten_legs(ctx: PlanningContext, legs: Sequence[PlanResult], *, seed: int = 0) -> list[PlanResult]:
+    """Each solved leg with its path shortened (:func:`ahmp_ompl.shortening.shorten_path`:
+    collision-checked at the certified motion step, the vehicle's travel weighed more than the
+    arm's); the planning time includes the shortening."""
+    out = []
+    for leg in legs:
+        if not leg.solved or leg.path is None or len(leg.path) <= 2:
+            out.append(leg)
+            continue
+        t0 = time.perf_counter()
+        path = shorten_path(ctx, leg.path, options=ShortenOptions(seed=seed))
+        out.append(dataclasses.replace(leg, path=path,
+                                       planning_time_s=leg.planning_time_s + time.perf_counter() - t0))
+    return out
 
 
 def sequence_result(legs: Sequence[PlanResult], n_goals: int) -> PlanResult:
@@ -320,5 +343,6 @@ __all__ = [
     "plan_legs_ompl",
     "position_targets",
     "sequence_result",
+    "shorten_legs",
     "start_from_args",
 ]
