@@ -226,7 +226,8 @@ def ahmp_options(args: argparse.Namespace, problem: Problem) -> AHMPOptions:
     config = getattr(args, "planning_config", None)
     if config is not None:  # the file's ahmp: fields; a flag given above wins
         kwargs = {**dict(config.ahmp), **kwargs}
-    if problem.context.vehicle_joints and "w_energy" not in kwargs:
+    context = getattr(problem, "context", None)  # a problem stand-in without one plans no vehicle
+    if context is not None and context.vehicle_joints and "w_energy" not in kwargs:
         kwargs["w_energy"] = VEHICLE_W_ENERGY
     return AHMPOptions(**kwargs)
 
