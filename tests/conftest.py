@@ -36,7 +36,12 @@ _ERD_RELATIVE = Path("cmeel.prefix") / "share" / "example-robot-data" / "robots"
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    """Seed OMPL once, before any test draws from its RNG, so planner runs repeat."""
+    """Compile the numba kernels once if their cache is cold (a fresh clone in CI: as ``ahmp
+    warmup`` does, in a child process), so no test's output carries the first-run notice; then
+    seed OMPL once, before any test draws from its RNG, so planner runs repeat."""
+    from ahmp_ompl.cli.warmup import announce_and_compile
+
+    announce_and_compile()
     seed_ompl(OMPL_TEST_SEED)
 
 

@@ -168,8 +168,10 @@ def test_every_comma_list_option_takes_a_leading_negative_number() -> None:
 
 
 def _no_ik(monkeypatch: pytest.MonkeyPatch) -> list[str]:
-    """Replace the IK solvers the plan command calls by a recorder that refuses to run."""
-    import ahmp_ompl.cli.plan as plan_mod
+    """Replace the IK solvers the plan command calls by a recorder that refuses to run (the
+    command imports them from their modules when it runs, so those are patched)."""
+    import ahmp_ompl.ik as ik_mod
+    import ahmp_ompl.wholebody_ik as wb_mod
 
     calls: list[str] = []
 
@@ -177,8 +179,8 @@ def _no_ik(monkeypatch: pytest.MonkeyPatch) -> list[str]:
         calls.append("ik")
         raise AssertionError("IK ran")
 
-    monkeypatch.setattr(plan_mod, "solve_position_ik", refuse)
-    monkeypatch.setattr(plan_mod, "solve_wholebody_ik", refuse)
+    monkeypatch.setattr(ik_mod, "solve_position_ik", refuse)
+    monkeypatch.setattr(wb_mod, "solve_wholebody_ik", refuse)
     return calls
 
 

@@ -6,12 +6,14 @@ positions solved by IK) and its legs planned with an OMPL planner or AHMP, joine
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..errors import InputError
+from ..errors import ConfigurationError, InputError
 from .ahmp import plan_legs_ahmp
 from .common import PathArg, PathKind, floats, world_to_root
 from .facts import DEFAULT_MAP_RESOLUTION
@@ -139,7 +141,14 @@ def start_from_args(problem: Problem, args: argparse.Namespace) -> tuple[np.ndar
         return ctx.validate(q, what), f"group_state {name!r} of {problem.srdf.name}" if name and problem.srdf else "--start values"
     if problem.home_name is not None and problem.srdf is not None:
         label = f"group_state {problem.home_name!r} of {problem.srdf.name}"
-        return ctx.validate(problem.home, f"start ({label})"), label
+        try:
+            return ctx.validate(problem.home, f"start ({label})"), label
+        except ConfigurationError as exc:
+            valid = [n for n, q in problem.named_states.items() if n != problem.home_name and state_problem(ctx, q) is None]
+            hint = (f"--start NAME with a valid named state ({', '.join(valid)})" if valid
+                    else "--start (no named state is valid)")
+            raise ConfigurationError(f"{exc}; the default start cannot be used: give {hint} or "
+                                     "--start Q1,Q2,..") from exc
     zero = np.zeros(ctx.dof)
     outside = _first_outside(problem, zero)
     if outside is not None:
@@ -150,10 +159,51 @@ def start_from_args(problem: Problem, args: argparse.Namespace) -> tuple[np.ndar
     return ctx.validate(zero, "start (zero configuration)"), "the zero configuration (no SRDF group_state)"
 
 
+def state_problem(ctx: PlanningContext, q: np.ndarray) -> str | None:
+    """Why planning configuration ``q`` cannot be a start or goal (outside the limits, in
+    collision, within the safety margins), ``None`` when it can."""
+    try:
+        ctx.validate(q, "state")
+    except ConfigurationError as exc:
+        return str(exc).removeprefix("state: ").removeprefix("state configuration is ")
+    return None
+
+
+def group_note(problem: Problem) -> str | None:
+    """The line ``ahmp plan`` prints when the planning group was chosen by default (a robot with
+    a hand plans its arm), ``None`` otherwise."""
+    if not problem.hand_joints or problem.srdf is None:
+        return None
+    held = problem.context.robot.fixed_values
+    hand = ", ".join(f"{j} held at {held.get(j, 0.0):g}" for j in problem.hand_joints)
+    return (f"planning group {problem.group!r} of {problem.srdf.name} (the default on a robot with a hand: "
+            f"{hand}; --group NAME or --joints J1,J2,.. to move it)")
+
+
+def roadmap_seed_pool(problem: Problem, args: argparse.Namespace) -> np.ndarray | None:
+    """The milestones of the ``--store`` roadmap (valid configurations: IK seeds near a pose
+    goal), ``None`` without a store, a roadmap, or one of this robot's planning joints."""
+    from ..store import ExperienceStore  # noqa: PLC0415 - only for pose goals with a store
+
+    store = getattr(args, "store", None)
+    if args.planner != "ahmp" or not store or not Path(store).is_file():
+        return None
+    try:
+        with ExperienceStore.open_existing(store) as st:
+            if tuple(st.fingerprint.joint_names) != problem.context.robot.joint_names:
+                return None  # the planner names the mismatch when it opens the store
+            found = st.load_roadmap()
+    except InputError:
+        return None  # the planner reports what is wrong with the store when it opens it
+    if found is None or "vertices" not in found[0]:
+        return None
+    return np.asarray(found[0]["vertices"], dtype=float)
+
+
 def goals_from_args(problem: Problem, args: argparse.Namespace, start: np.ndarray) -> list[np.ndarray]:
     """The goal sequence of ``ahmp plan`` (repeated --goal, --goals FILE, or repeated --goal-xyz),
     each validated. Position goals are solved by IK from the previous goal (the start for the
-    first one)."""
+    first one); with a ``--store`` roadmap its milestones nearest to the target seed the IK."""
     import numpy as np
 
     from ..ik import solve_position_ik
@@ -180,13 +230,15 @@ def goals_from_args(problem: Problem, args: argparse.Namespace, start: np.ndarra
         goals.append(np.asarray(ctx.validate(q, f"goal {len(joint_goals) + n + 1} of {args.goals}")))
     link = args.ee_link or ctx.robot.default_ee_link()
     targets = position_targets(problem, link, xyz_goals, pose_goals)  # every target checked before any IK
+    pool = roadmap_seed_pool(problem, args) if (xyz_goals and ctx.vehicle_joints) or pose_goals else None
     reference = start
     for target in targets:
         if target.shape == (3,) and not ctx.vehicle_joints:
             sols = solve_position_ik(ctx.checker, link, target, reference=reference, rng=args.seed)
         else:  # a pose, or a vehicle: whole-body IK, arm first, vehicle near its hover point
             sols = solve_wholebody_ik(ctx.checker, link, target, reference=reference,
-                                      vehicle_joints=ctx.vehicle_joints, options=ik_options, rng=args.seed)
+                                      vehicle_joints=ctx.vehicle_joints, options=ik_options, rng=args.seed,
+                                      seed_pool=pool)
         reference = np.asarray(sols[0])
         goals.append(reference)
     return goals
@@ -253,13 +305,35 @@ def plan_legs_ompl(
 def plan_legs(
     problem: Problem, start: np.ndarray, goals: Sequence[np.ndarray], args: argparse.Namespace
 ) -> tuple[list[PlanResult], dict[str, object] | None]:
-    """The legs of ``ahmp plan`` with ``--planner``; the extras of an AHMP run (else ``None``)."""
+    """The legs of ``ahmp plan`` with ``--planner``; the extras of an AHMP run (else ``None``).
+    Each solved leg's path is shortened (:func:`shorten_legs`) unless ``--no-simplify``."""
     if args.planner == "ahmp":
-        return plan_legs_ahmp(problem, start, list(goals), args)
-    legs = plan_legs_ompl(
-        problem.context, start, goals, planner=args.planner, time_limit=args.time, simplify=not args.no_simplify
-    )
-    return legs, None
+        legs, extras = plan_legs_ahmp(problem, start, list(goals), args)
+    else:
+        legs, extras = plan_legs_ompl(
+            problem.context, start, goals, planner=args.planner, time_limit=args.time, simplify=not args.no_simplify
+        ), None
+    if not getattr(args, "no_simplify", False):
+        legs = shorten_legs(problem.context, legs, seed=int(args.seed))
+    return legs, extras
+
+
+def shorten_legs(ctx: PlanningContext, legs: Sequence[PlanResult], *, seed: int = 0) -> list[PlanResult]:
+    """Each solved leg with its path shortened (:func:`ahmp_ompl.shortening.shorten_path`:
+    collision-checked at the certified motion step, the vehicle's travel weighed more than the
+    arm's); the planning time includes the shortening."""
+    from ..shortening import ShortenOptions, shorten_path
+
+    out = []
+    for leg in legs:
+        if not leg.solved or leg.path is None or len(leg.path) <= 2:
+            out.append(leg)
+            continue
+        t0 = time.perf_counter()
+        path = shorten_path(ctx, leg.path, options=ShortenOptions(seed=seed))
+        out.append(dataclasses.replace(leg, path=path,
+                                       planning_time_s=leg.planning_time_s + time.perf_counter() - t0))
+    return out
 
 
 def sequence_result(legs: Sequence[PlanResult], n_goals: int) -> PlanResult:
@@ -292,11 +366,14 @@ __all__ = [
     "apply_map_args",
     "flag_pose",
     "goals_from_args",
+    "group_note",
+    "state_problem",
     "load_goals_file",
     "named_or_values",
     "plan_legs",
     "plan_legs_ompl",
     "position_targets",
     "sequence_result",
+    "shorten_legs",
     "start_from_args",
 ]

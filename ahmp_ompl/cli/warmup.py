@@ -25,7 +25,6 @@ from .common import EXIT_SOLVED
 #: inlined into these, or used only on rare paths, are not listed (their index may stay empty).
 ENTRY_KERNELS: tuple[tuple[str, str], ...] = (
     ("ahmp_ompl.collision._fk_kernels", "forward"),
-    ("ahmp_ompl.collision._fk_kernels", "states_certified"),
     ("ahmp_ompl.collision._motion_kernels", "motions_uncertified"),
     ("ahmp_ompl.collision._motion_kernels", "block_knn"),
     ("ahmp_ompl.collision._fcl_kernels", "fk_broadphase_many"),
