@@ -37,7 +37,7 @@ import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import ModuleType
 from typing import Any, Protocol
 
@@ -50,6 +50,7 @@ logger = logging.getLogger(__name__)
 
 __all__ = [
     "EXECUTORS",
+    "RAY_ADDRESS_ENV",
     "RAY_INSTALL_HINT",
     "EventSink",
     "LocalExecutor",
@@ -57,6 +58,7 @@ __all__ = [
     "RayBlockExecutor",
     "RayExecutor",
     "RayOptions",
+    "RayTarget",
     "TaskEvent",
     "TaskExecutor",
     "import_ray",
@@ -72,6 +74,14 @@ RAY_INSTALL_HINT = "install it with: pip install 'ahmp_ompl[ray]' (or: pip insta
 #: Ray's switch (read when ``ray`` is imported) that makes a local instance use the loopback
 #: address as its node address, so every server of the instance listens on 127.0.0.1 only.
 RAY_LOOPBACK_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+#: Ray's own variable naming the cluster a driver joins (honoured when ``--ray-address`` is not given).
+RAY_ADDRESS_ENV = "RAY_ADDRESS"
+#: Address that joins the cluster this machine belongs to (``ray start``), as in Ray.
+AUTO_ADDRESS = "auto"
+#: Address that starts a private local instance even with ``RAY_ADDRESS`` set, as in Ray.
+LOCAL_ADDRESS = "local"
+#: The address forms accepted, for messages.
+ADDRESS_FORMS = "'auto', 'local' or 'HOST:PORT' (ray://HOST:PORT for Ray Client)"
 
 
 @dataclass(frozen=True)
@@ -262,9 +272,13 @@ class RayOptions:
     """How to reach Ray and how to run tasks on it.
 
     Attributes:
-        address: ``None`` starts a private local instance (``num_cpus=jobs``, no dashboard,
-            loopback only); ``"auto"`` joins the cluster this machine belongs to (``ray start``);
-            ``"HOST:PORT"`` joins the cluster whose head (GCS) listens there.
+        address: ``None`` follows Ray's convention: the cluster named by the ``RAY_ADDRESS``
+            environment variable when it is set, else a private local instance started
+            explicitly (``num_cpus=jobs``, no dashboard, loopback only; a ``ray start`` cluster
+            on this machine is not joined unless asked for); ``"local"`` always starts the
+            private instance; ``"auto"`` joins the cluster this machine belongs to
+            (``ray start``); ``"HOST:PORT"`` (``ray://HOST:PORT`` for Ray Client) joins the
+            cluster whose head (GCS) listens there.
         jobs: tasks in flight at once; ``None`` = every task at once (the cluster's CPUs limit
             them). Also the CPUs of a local instance (default 1 then).
         max_retries: re-runs of a task whose worker process or node died (Ray's ``max_retries``).
@@ -277,11 +291,8 @@ class RayOptions:
     cpus_per_task: float = 1.0
 
     def __post_init__(self) -> None:
-        if self.address is not None and (not isinstance(self.address, str) or not self.address.strip()):
-            raise OptionsError(f"RayOptions.address must be None, 'auto' or 'HOST:PORT', got {self.address!r}")
-        if self.address not in (None, "auto") and not _host_port(self.address):
-            raise OptionsError(f"RayOptions.address must be None, 'auto' or 'HOST:PORT' (ray://HOST:PORT for "
-                               f"Ray Client), got {self.address!r}")
+        if self.address is not None and (not isinstance(self.address, str) or not _address_ok(self.address)):
+            raise OptionsError(f"RayOptions.address must be None, {ADDRESS_FORMS}, got {self.address!r}")
         if self.jobs is not None and (isinstance(self.jobs, bool) or not isinstance(self.jobs, int) or self.jobs < 1):
             raise OptionsError(f"RayOptions.jobs must be None or an int >= 1, got {self.jobs!r}")
         if isinstance(self.max_retries, bool) or not isinstance(self.max_retries, int) or self.max_retries < 0:
@@ -289,22 +300,70 @@ class RayOptions:
         if not (isinstance(self.cpus_per_task, int | float) and 0 < self.cpus_per_task <= 1024):
             raise OptionsError(f"RayOptions.cpus_per_task must be in (0, 1024], got {self.cpus_per_task!r}")
 
+    def target(self) -> RayTarget:
+        """Where this run goes: :attr:`address` if given, else ``RAY_ADDRESS`` if set, else a
+        private local instance.
+
+        Raises:
+            InputError: ``RAY_ADDRESS`` is set to something that is not an address.
+        """
+        if self.address is not None:
+            join = None if self.address == LOCAL_ADDRESS else self.address
+            return RayTarget(join, "--ray-address" if join is not None else "")
+        env = os.environ.get(RAY_ADDRESS_ENV, "").strip()
+        if not env:
+            return RayTarget(None, "")
+        if not _address_ok(env):
+            raise InputError(f"{RAY_ADDRESS_ENV}={env!r} (environment) is not {ADDRESS_FORMS}; set it to the "
+                             f"cluster's head, or unset it to start a private local Ray instance")
+        if env == LOCAL_ADDRESS:
+            return RayTarget(None, "")
+        return RayTarget(env, RAY_ADDRESS_ENV)
+
+
+@dataclass(frozen=True)
+class RayTarget:
+    """The cluster a run joins (``address``: ``"auto"`` or ``HOST:PORT``) and who named it
+    (``source``: ``--ray-address`` or ``RAY_ADDRESS``); ``address`` ``None``: a private local
+    instance started here."""
+
+    address: str | None
+    source: str
+
+    @property
+    def joins(self) -> bool:
+        """True when an existing cluster is joined (its CPUs are not ours to set)."""
+        return self.address is not None
+
+    def describe(self) -> str:
+        """``RAY_ADDRESS=127.0.0.1:6379``, ``--ray-address auto`` or ``a private local instance``."""
+        if self.address is None:
+            return "a private local instance"
+        sep = "=" if self.source == RAY_ADDRESS_ENV else " "
+        return f"{self.source}{sep}{self.address}"
+
 
 #: Seconds to wait for a TCP connection to a cluster's head before giving up (``ray.init``
 #: itself retries an unreachable address for minutes).
 CONNECT_TIMEOUT_S = 5.0
 
 
-def _check_reachable(address: str) -> None:
+def _check_reachable(address: str, named: str = "") -> None:
     """:class:`InputError` unless a TCP connection to ``HOST:PORT`` opens within
-    :data:`CONNECT_TIMEOUT_S`."""
+    :data:`CONNECT_TIMEOUT_S` (``named``: where the address came from, for the message)."""
     host, _, port = address.removeprefix("ray://").rpartition(":")
     try:
         with socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT_S):
             pass
     except OSError as exc:
-        raise InputError(f"cannot reach the Ray head at {address} ({exc.strerror or exc}); is 'ray start --head' "
-                         "running there, and is the port open from this machine?") from exc
+        src = f" ({named})" if named and named != address else ""
+        raise InputError(f"cannot reach the Ray head at {address}{src}: {exc.strerror or exc}; is 'ray start "
+                         "--head' running there, and is the port open from this machine?") from exc
+
+
+def _address_ok(address: str) -> bool:
+    """``auto``, ``local``, ``HOST:PORT`` or ``ray://HOST:PORT``."""
+    return address in (AUTO_ADDRESS, LOCAL_ADDRESS) or _host_port(address)
 
 
 def _host_port(address: str) -> bool:
@@ -348,25 +407,26 @@ class RayExecutor:
         self._owns = False
 
     def __enter__(self) -> RayExecutor:
-        if self.options.address not in (None, "auto"):
-            _check_reachable(self.options.address)  # before importing ray (seconds, not minutes)
-        ray = import_ray(loopback_only=self.options.address is None)
+        target = self.options.target()  # InputError for a malformed RAY_ADDRESS, before any work
+        if target.address not in (None, AUTO_ADDRESS):
+            _check_reachable(target.address, target.describe())  # before importing ray (seconds, not minutes)
+        ray = import_ray(loopback_only=not target.joins)
         self._ray = ray
         if ray.is_initialized():
             return self
         kwargs: dict[str, Any] = {"configure_logging": False, "log_to_driver": True}
-        if self.options.address is None:
-            kwargs.update(num_cpus=self.options.jobs or 1, include_dashboard=False)
+        if target.address is None:  # explicitly local: neither RAY_ADDRESS nor a `ray start` cluster is joined
+            kwargs.update(address=LOCAL_ADDRESS, num_cpus=self.options.jobs or 1, include_dashboard=False)
         else:
-            kwargs["address"] = self.options.address
+            kwargs["address"] = target.address
         try:
             ray.init(**kwargs)
-        except ConnectionError as exc:
-            raise InputError(f"cannot reach a Ray cluster at {self.options.address!r} ({exc}); start one with "
-                             "'ray start --head' (or pass the head's HOST:PORT with --ray-address)") from exc
+        except (ConnectionError, ValueError, RuntimeError) as exc:
+            hint = ("start one with 'ray start --head', or leave out --ray-address (and RAY_ADDRESS) to start "
+                    "a private local instance") if target.joins else "see Ray's message above"
+            raise InputError(f"cannot start or join Ray ({target.describe()}): {_one_line(exc)}; {hint}") from exc
         self._owns = True
-        logger.info("ray: connected (%s), %s CPUs", self.options.address or "local instance",
-                    ray.cluster_resources().get("CPU", 0))
+        logger.info("ray: connected (%s), %s CPUs", target.describe(), ray.cluster_resources().get("CPU", 0))
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -465,12 +525,21 @@ class RayBlockExecutor:
     planning set-up once from the spec; the vertices go into Ray's object store once
     (``ray.put``, shared by the actors of a node). Results in span order.
 
+    A lost actor (its process or node died) is replaced by a new one, placed wherever Ray finds
+    a free CPU, and the blocks it held are validated again there, up to
+    ``options.max_retries`` times per block (the answers do not depend on the actor). A block
+    that fails by itself (an exception in the validation) is not retried: it would fail again.
+
     Attributes:
-        options: how to reach Ray (:class:`RayOptions`; ``None``: a private local instance with
-            ``workers`` CPUs, loopback only). ``options.jobs`` is ignored: see ``workers``.
+        options: how to reach Ray (:class:`RayOptions`; ``None``: ``RAY_ADDRESS`` if set, else a
+            private local instance with ``workers`` CPUs, loopback only). ``options.jobs`` is
+            ignored: see ``workers``.
         workers: actors; ``None``: one per CPU of the cluster (over ``options.cpus_per_task``).
         in_flight: blocks queued ahead per actor.
     """
+
+    #: The actor class (a subclass of :class:`~ahmp_ompl.roadmap.shard.BlockWorker`).
+    worker_cls: type[BlockWorker] = _RayBlockWorker
 
     def __init__(self, options: RayOptions | None = None, workers: int | None = None, in_flight: int = 2) -> None:
         if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
@@ -478,9 +547,8 @@ class RayBlockExecutor:
         if isinstance(in_flight, bool) or not isinstance(in_flight, int) or in_flight < 1:
             raise OptionsError(f"RayBlockExecutor.in_flight must be an int >= 1, got {in_flight!r}")
         opts = options if options is not None else RayOptions()
-        if opts.address is None and workers is not None and opts.jobs is None:
-            opts = RayOptions(address=None, jobs=workers, max_retries=opts.max_retries,
-                              cpus_per_task=opts.cpus_per_task)  # a local instance with one CPU per actor
+        if workers is not None and opts.jobs is None:
+            opts = replace(opts, jobs=workers)  # a local instance gets one CPU per actor
         self.options = opts
         self.workers_ = workers
         self.in_flight = in_flight
@@ -493,7 +561,8 @@ class RayBlockExecutor:
     def validate_blocks(self, spec: ValidationSpec, vertices: np.ndarray,
                         spans: Sequence[tuple[int, int]]) -> Iterator[BlockResult]:
         """See :meth:`~ahmp_ompl.roadmap.shard.BlockExecutor.validate_blocks`; a failed block
-        (or a lost actor) raises :class:`~ahmp_ompl.errors.RoadmapBuildError` naming it."""
+        (or one whose actors were lost more than ``options.max_retries`` times) raises
+        :class:`~ahmp_ompl.errors.RoadmapBuildError` naming it."""
         with RayExecutor(self.options) as ex:
             ray = ex._require()
             n = self.workers_ if self.workers_ is not None else ex.workers
@@ -502,38 +571,52 @@ class RayBlockExecutor:
                 raise InputError(f"{n} Ray actors of {self.options.cpus_per_task:g} CPU each do not fit the "
                                  f"cluster's {cpus:g} CPUs; ask for at most {int(cpus / self.options.cpus_per_task)} "
                                  "workers (or add machines)")
-            actor_cls = ray.remote(num_cpus=self.options.cpus_per_task, max_restarts=0)(_RayBlockWorker)
+            actor_cls = ray.remote(num_cpus=self.options.cpus_per_task, max_restarts=0)(self.worker_cls)
             verts_ref = ray.put(np.asarray(vertices, dtype=float))
             log_level = logging.getLogger().getEffectiveLevel()
-            actors = [actor_cls.remote(spec, verts_ref, log_level) for _ in range(n)]
+            pool = _ActorPool(ray, lambda: actor_cls.remote(spec, verts_ref, log_level), n)
             try:
-                yield from self._run(ray, actors, spans)
+                yield from self._run(ray, pool, spans)
             finally:
-                for a in actors:
-                    with contextlib.suppress(Exception):
-                        ray.kill(a)
+                pool.kill_all()
 
-    def _run(self, ray: ModuleType, actors: list[Any], spans: Sequence[tuple[int, int]]) -> Iterator[BlockResult]:
-        """Hand the spans to free actors (at most ``in_flight`` queued on each), yield in order."""
+    def _run(self, ray: ModuleType, pool: _ActorPool, spans: Sequence[tuple[int, int]]) -> Iterator[BlockResult]:
+        """Hand the spans to free actors (at most ``in_flight`` queued on each), yield in order;
+        the blocks of a lost actor go back to the front of the queue, on a new actor."""
         todo = list(enumerate(spans))
         todo.reverse()
-        load = {i: 0 for i in range(len(actors))}
-        pending: dict[Any, tuple[int, int, tuple[int, int]]] = {}  # ref -> (actor, block, span)
+        lost = ray.exceptions.RayActorError
+        tries: dict[int, int] = {}
+        pending: dict[Any, tuple[int, int, int, tuple[int, int]]] = {}  # ref -> (actor, generation, block, span)
         done: dict[int, BlockResult] = {}
         nxt = 0
         while nxt < len(spans):
-            while todo and min(load.values()) < self.in_flight:
-                a = min(load, key=lambda k: load[k])
+            while todo and min(pool.load) < self.in_flight:
+                a = pool.load.index(min(pool.load))
                 i, span = todo.pop()
-                pending[actors[a].validate.remote(i, span)] = (a, i, span)
-                load[a] += 1
+                pending[pool.actors[a].validate.remote(i, span)] = (a, pool.generation[a], i, span)
+                pool.load[a] += 1
             ready, _ = ray.wait(list(pending), num_returns=1)
             for ref in ready:
-                a, i, span = pending.pop(ref)
-                load[a] -= 1
+                a, gen, i, span = pending.pop(ref)
+                if gen == pool.generation[a]:
+                    pool.load[a] -= 1
                 try:
                     done[i] = ray.get(ref)
-                except Exception as exc:  # RayTaskError (the block's own error) or RayActorError (lost)
+                except lost as exc:  # the actor's process or node is gone: the block goes elsewhere
+                    tries[i] = tries.get(i, 0) + 1
+                    if tries[i] > self.options.max_retries:
+                        raise RoadmapBuildError(
+                            f"{block_name(i, span)}: its Ray actor was lost {tries[i]} time{'s' if tries[i] > 1 else ''} "
+                            f"({_one_line(exc)}); "
+                            "out of memory, or killed? (retries: RayOptions.max_retries)") from exc
+                    if gen == pool.generation[a]:
+                        pool.replace(a)
+                    logger.warning("%s: its Ray actor was lost (%s); validating it again on a new actor "
+                                   "(retry %d of %d)", block_name(i, span), type(exc).__name__, tries[i],
+                                   self.options.max_retries)
+                    todo.append((i, span))
+                except Exception as exc:  # RayTaskError: the block's own error
                     cause = getattr(exc, "cause", None)
                     if isinstance(cause, RoadmapBuildError):
                         raise RoadmapBuildError(str(cause)) from exc
@@ -542,3 +625,28 @@ class RayBlockExecutor:
             while nxt in done:
                 yield done.pop(nxt)
                 nxt += 1
+
+
+class _ActorPool:
+    """The actors of one sharded build, with the blocks queued on each (``load``) and how often
+    each slot's actor was replaced (``generation``: answers of a replaced actor are stale)."""
+
+    def __init__(self, ray: ModuleType, make: Callable[[], Any], n: int) -> None:
+        self.ray, self.make = ray, make
+        self.actors = [make() for _ in range(n)]
+        self.load = [0] * n
+        self.generation = [0] * n
+
+    def replace(self, a: int) -> None:
+        """A new actor in slot ``a`` (the lost one is killed, freeing its CPU for the new one)."""
+        with contextlib.suppress(Exception):
+            self.ray.kill(self.actors[a])
+        self.actors[a] = self.make()
+        self.load[a] = 0
+        self.generation[a] += 1
+
+    def kill_all(self) -> None:
+        """End every actor (the build is over, or stopped)."""
+        for actor in self.actors:
+            with contextlib.suppress(Exception):
+                self.ray.kill(actor)

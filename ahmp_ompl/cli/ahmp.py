@@ -19,7 +19,7 @@ import numpy as np
 
 from ..ahmp.options import ROADMAP_MODES
 from ..belief import NODES, PARENTS, STATES, BayesianNetwork, Observation
-from ..errors import InputError
+from ..errors import InputError, OptionsError
 from ..evidence import READING_DEFAULTS, Outcome, evidence_from_log, read_outcomes
 from ..jsonutil import jsonable
 from ..ompl_planners import PlanResult
@@ -113,9 +113,10 @@ def add_store_subcommands(sub: Any) -> None:
     b.add_argument("--executor", choices=ROADMAP_EXECUTORS,
                    help="where the workers run: threads, processes (default with --workers > 1) or ray "
                    "(Ray actors; pip install 'ahmp_ompl[ray]'; docs/cluster.md)")
-    b.add_argument("--ray-address", metavar="auto|HOST:PORT",
+    b.add_argument("--ray-address", metavar="auto|local|HOST:PORT",
                    help="with --executor ray: join a running cluster ('auto': the one this machine joined with "
-                   "'ray start'); default: a private local instance (loopback only)")
+                   "'ray start'; 'local': a private instance even with RAY_ADDRESS set); default: the cluster "
+                   "named by RAY_ADDRESS if set, else a private local instance (loopback only)")
     b.set_defaults(func=cmd_roadmap_build, paths=ROADMAP_BUILD_PATHS)
 
     i = sub.add_parser(
@@ -264,10 +265,15 @@ def _roadmap_executor(args: argparse.Namespace, stack: contextlib.ExitStack) -> 
         return ProcessBlockExecutor(workers or 1), kind, workers or 1
     from ..bench.executors import RayBlockExecutor, RayOptions, import_ray  # noqa: PLC0415 - ray: only here
 
-    import_ray(loopback_only=address is None)  # InputError with the install hint
-    if address is None and workers is None:
+    try:
+        options = RayOptions(address=address)
+    except OptionsError as exc:
+        raise InputError(str(exc).replace("RayOptions.address", "--ray-address")) from exc
+    target = options.target()  # RAY_ADDRESS honoured (a malformed one exits 2 here)
+    import_ray(loopback_only=not target.joins)  # InputError with the install hint
+    if not target.joins and workers is None:
         workers = os.cpu_count() or 1
-    return RayBlockExecutor(RayOptions(address=address), workers=workers), kind, workers
+    return RayBlockExecutor(options, workers=workers), kind, workers
 
 
 def cmd_roadmap_build(args: argparse.Namespace) -> int:

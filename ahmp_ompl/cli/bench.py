@@ -8,6 +8,7 @@ import contextlib
 import os
 import sys
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -82,10 +83,11 @@ def add_bench_subcommand(sub: Any) -> None:
                    help="where the tasks run: 'local' (a pool of fresh processes on this machine, default) or "
                    "'ray' (Ray tasks: a private local Ray instance, or the cluster named by --ray-address; "
                    f"{RAY_INSTALL_HINT}); results do not depend on it")
-    b.add_argument("--ray-address", metavar="auto|HOST:PORT", default=None,
+    b.add_argument("--ray-address", metavar="auto|local|HOST:PORT", default=None,
                    help="with --executor ray: join a running cluster ('auto': the one this machine joined with "
-                   "'ray start'; HOST:PORT: the head's GCS address, as printed by 'ray start --head'); default: "
-                   "start a private local instance with --jobs CPUs, listening on 127.0.0.1 only")
+                   "'ray start'; HOST:PORT: the head's GCS address, as printed by 'ray start --head'; 'local': a "
+                   "private instance even with RAY_ADDRESS set); default: the cluster named by RAY_ADDRESS if set, "
+                   "else start a private local instance with --jobs CPUs, listening on 127.0.0.1 only")
     b.add_argument("--ray-retries", type=int, default=3, metavar="N",
                    help="with --executor ray: re-runs of a task whose worker process or node was lost (default 3)")
     b.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
@@ -168,13 +170,14 @@ def _executor(args: argparse.Namespace) -> LocalExecutor | RayExecutor:
         if args.ray_address is not None:
             raise InputError("--ray-address applies to --executor ray")
         return LocalExecutor(args.jobs or DEFAULT_JOBS)
-    jobs = args.jobs if args.jobs is not None or args.ray_address is not None else DEFAULT_JOBS
     try:
-        options = RayOptions(address=args.ray_address, jobs=jobs, max_retries=args.ray_retries)
+        options = RayOptions(address=args.ray_address, max_retries=args.ray_retries)
     except OptionsError as exc:
         raise InputError(str(exc).replace("RayOptions.address", "--ray-address")
                          .replace("RayOptions.max_retries", "--ray-retries")) from exc
-    return RayExecutor(options)
+    joins = options.target().joins  # --ray-address, else RAY_ADDRESS (a malformed one exits 2 here)
+    jobs = args.jobs if args.jobs is not None or joins else DEFAULT_JOBS
+    return RayExecutor(replace(options, jobs=jobs))
 
 
 def _command(args: argparse.Namespace, cfg_name: str, out: Path) -> str:
