@@ -8,6 +8,7 @@ choices (joints, links, backends), list them.
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import Any
 
 
 def _listing(items: Iterable[str], limit: int = 40) -> str:
@@ -97,4 +98,10 @@ class ViewerError(AHMPError):
 
 class BenchTaskError(AHMPError):
     """One or more benchmark tasks failed (raised, on a worker or by losing it); the message
-    names each failed task and its error. The other tasks' results were still collected."""
+    names each failed task and its error. The other tasks' results were still collected:
+    ``result`` holds them (a :class:`~ahmp_ompl.bench.runner.BenchResult` whose ``failed``
+    names the failed tasks), to be written out and completed with ``ahmp bench --resume``."""
+
+    def __init__(self, message: str, result: Any = None) -> None:
+        super().__init__(message)
+        self.result = result

@@ -127,6 +127,8 @@ class BenchResult:
     task_times: dict[str, float] = field(default_factory=dict)
     executor: str = "local"
     task_workers: dict[str, str] = field(default_factory=dict)
+    #: Tasks that failed (key -> their error on one line); ``ahmp bench --resume`` runs them.
+    failed: dict[str, str] = field(default_factory=dict)
 
 
 def _source_digest() -> str:
@@ -167,11 +169,20 @@ EventCallback = Callable[[str, str, int, int, list[str]], None]
 
 
 def run_bench(cfg: BenchConfig, *, seed: int = 0, jobs: int = 1, on_event: EventCallback | None = None,
-              command: str = "", executor: TaskExecutor | None = None) -> BenchResult:
+              command: str = "", executor: TaskExecutor | None = None,
+              resume: BenchResult | None = None) -> BenchResult:
     """Run every task of ``cfg`` on ``executor`` (default: a local pool of ``jobs`` fresh
     ``spawn`` processes, one task per process, also for ``jobs=1``); the results depend on
     neither. A failed task is reported (``on_event("failed", ...)``, a logged error) and the
-    others go on; then :class:`~ahmp_ompl.errors.BenchTaskError` names every failed task."""
+    others go on; then :class:`~ahmp_ompl.errors.BenchTaskError` names every failed task and
+    carries the result of the others (``failed`` names the failed ones).
+
+    ``resume``: an earlier result of the same configuration and seed; its finished tasks are
+    taken from it, and only the others run (the result is the one of a run without failures).
+
+    Raises:
+        OptionsError: bad ``jobs`` or ``seed``, or ``resume`` of another configuration or seed.
+    """
     if executor is None:
         pos_int("jobs", jobs)
     ex: TaskExecutor = executor if executor is not None else LocalExecutor(jobs)
@@ -183,7 +194,12 @@ def run_bench(cfg: BenchConfig, *, seed: int = 0, jobs: int = 1, on_event: Event
     result = BenchResult(cfg, seed, ex.workers, machine=machine, command=command, executor=ex.name)
     running: set[str] = set()
     done = 0
-    outputs: dict[Task, Any] = {}
+    outputs: dict[Task, Any] = _finished_outputs(resume, cfg, seed, tasks) if resume is not None else {}
+    if resume is not None:
+        result.task_workers.update({t.key: resume.task_workers.get(t.key, "") for t in outputs})
+        logger.info("resuming: %d of %d tasks finished before, %d to run", len(outputs), len(tasks),
+                    len(tasks) - len(outputs))
+    todo = [t for t in tasks if t not in outputs]
     failures: list[str] = []
 
     def event(ev: TaskEvent) -> None:
@@ -199,16 +215,50 @@ def run_bench(cfg: BenchConfig, *, seed: int = 0, jobs: int = 1, on_event: Event
             on_event(ev.kind, ev.key, done, len(tasks), sorted(running))
 
     fn = functools.partial(run_checked_task, cfg=cfg, source_sha1=machine["source_sha1"])
-    for out in ex.run(fn, tasks, key=lambda t: t.key, on_event=event):
+    for out in ex.run(fn, todo, key=lambda t: t.key, on_event=event) if todo else ():
         if out.ok:
             outputs[out.item] = out.value
             result.task_workers[out.key] = out.where
         else:
             lines = str(out.error).strip().splitlines() or [""]
-            failures.append(f"{out.key}: {type(out.error).__name__}: {lines[0]}")
+            result.failed[out.key] = f"{type(out.error).__name__}: {lines[0]}"
+            failures.append(f"{out.key}: {result.failed[out.key]}")
+    _collect(result, cfg, outputs)
+    result.wall_time_s = time.perf_counter() - t0 + (resume.wall_time_s if resume is not None else 0.0)
+    with contextlib.suppress(OSError):
+        result.machine["load_end"] = [round(x, 2) for x in os.getloadavg()]
     if failures:
         raise BenchTaskError(f"{len(failures)} of {len(tasks)} bench tasks failed ({ex.name} executor): "
-                             + "; ".join(failures))
+                             + "; ".join(failures), result=result)
+    return result
+
+
+def _finished_outputs(resume: BenchResult, cfg: BenchConfig, seed: int, tasks: list[Task]) -> dict[Task, Any]:
+    """The outputs of the tasks ``resume`` finished (by task key), checked to be of this run."""
+    if resume.config != cfg or resume.seed != seed:
+        raise OptionsError(f"the saved result is of config {resume.config.name!r} seed {resume.seed}, this run "
+                           f"{cfg.name!r} seed {seed} (or the configuration changed); resume with the same "
+                           "--config and --seed, or run without --resume")
+    out: dict[Task, Any] = {}
+    for task in tasks:
+        if task.key not in resume.task_times or task.key in resume.failed:
+            continue
+        if task.kind == "fig6":
+            run = next((r for r in resume.fig6 if (r.samples, r.seed) == (task.samples, task.seed)), None)
+            if run is not None:
+                out[task] = run
+        elif task.kind == "table1":
+            if resume.table1:
+                out[task] = list(resume.table1)
+        else:
+            dist = next((d for d in resume.disturbance if d.level == task.level), None)
+            if dist is not None:
+                out[task] = dist
+    return out
+
+
+def _collect(result: BenchResult, cfg: BenchConfig, outputs: dict[Task, Any]) -> None:
+    """Put the tasks' outputs into ``result`` (in a fixed order: independent of finishing order)."""
     for task in sorted(outputs, key=lambda t: (t.kind, t.samples, t.seed, t.level)):
         out = outputs[task]
         if task.kind == "fig6":
@@ -222,10 +272,6 @@ def run_bench(cfg: BenchConfig, *, seed: int = 0, jobs: int = 1, on_event: Event
             result.task_times[task.key] = out.task_time_s
     order = {lv: i for i, (lv, _) in enumerate(cfg.currents)}
     result.disturbance.sort(key=lambda d: order[d.level])
-    result.wall_time_s = time.perf_counter() - t0
-    with contextlib.suppress(OSError):
-        result.machine["load_end"] = [round(x, 2) for x in os.getloadavg()]
-    return result
 
 
 def deterministic_view(result: BenchResult) -> dict[str, Any]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import os
 import sys
 from collections.abc import Callable
@@ -36,7 +37,7 @@ from ..bench import (
 from ..bench.bn import BN_CONFIGS, BN_PLANNERS, get_bn_config, run_bn, summarize
 from ..bench.bn_report import write_bn_outputs
 from ..bench.executors import EXECUTORS, RAY_INSTALL_HINT, LocalExecutor, RayExecutor, RayOptions
-from ..errors import InputError, OptionsError
+from ..errors import BenchTaskError, InputError, OptionsError
 from ..jsonutil import jsonable
 from .common import (
     JSON_OUT,
@@ -57,6 +58,8 @@ BENCH_PATHS = (
 )
 #: ``--out`` as a folder to write into.
 OUT_DIR = PathArg("out", "--out", PathKind.OUTPUT_DIR)
+#: Written into ``--out`` when tasks failed: which, with their errors, and the command that resumes.
+FAILED_TASKS = "failed_tasks.json"
 #: Default ``--jobs`` of a local run: this machine's cores, at most 2.
 DEFAULT_JOBS = max(1, min(2, os.cpu_count() or 1))
 
@@ -97,6 +100,9 @@ def add_bench_subcommand(sub: Any) -> None:
     b.add_argument("--rewrite", action="store_true",
                    help=f"do not run: re-write the outputs in --out from its {RESULT_FILE} (plain JSON: safe to "
                    "open from anyone)")
+    b.add_argument("--resume", action="store_true",
+                   help=f"run only the tasks that did not finish in --out (listed in its {FAILED_TASKS} after a "
+                   "run with failed tasks), with the same --config and --seed; the others come from its saved result")
     b.set_defaults(func=cmd_bench, paths=BENCH_PATHS)
 
 
@@ -180,6 +186,25 @@ def _executor(args: argparse.Namespace) -> LocalExecutor | RayExecutor:
     return RayExecutor(replace(options, jobs=jobs))
 
 
+def _write_partial(exc: BenchTaskError, out: Path, command: str) -> int:
+    """Some tasks failed: write what the others gave (the saved result too, for ``--resume``)
+    and :data:`FAILED_TASKS`, say so on stderr; exit code 1."""
+    result = exc.result
+    if not isinstance(result, BenchResult):
+        raise exc
+    n_done, n_failed = len(result.task_times), len(result.failed)
+    write_outputs(result, out)  # the tables and figures hold the finished tasks
+    resume = f"{command} --resume"
+    record = {"failed": result.failed, "finished": sorted(result.task_times), "resume": resume}
+    atomic_write(out / FAILED_TASKS, lambda p: p.write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8"))
+    for key, error in result.failed.items():
+        print(f"ahmp: bench task {key} failed: {error}", file=sys.stderr)
+    print(f"ahmp: {n_failed} of {n_done + n_failed} bench tasks failed; the {n_done} that finished are saved in "
+          f"{out}/, the failed ones listed in {out / FAILED_TASKS}; run them with: {resume}",
+          file=sys.stderr)
+    return 1
+
+
 def _command(args: argparse.Namespace, cfg_name: str, out: Path) -> str:
     """The command line that reproduces this run (recorded in the outputs)."""
     parts = ["ahmp bench", f"--config {cfg_name}", f"--out {out}"]
@@ -209,17 +234,27 @@ def cmd_bench(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path(f"bench-{cfg.name}")
     check_path(out, OUT_DIR)
     command = _command(args, cfg.name, out)
+    if args.rewrite and args.resume:
+        raise InputError("--rewrite and --resume exclude each other (--rewrite runs nothing)")
     if args.rewrite:
         result = _load_saved(out)
         cfg = result.config
     else:
+        earlier = _load_saved(out) if args.resume else None  # before any work: exit 2 if absent or unreadable
         executor = _executor(args)
-        with contextlib.ExitStack() as stack:
-            if isinstance(executor, RayExecutor):
-                stack.enter_context(executor)  # connects (exit 2 if ray is missing) before any work
-            update, stop = _progress(len(make_tasks(cfg, args.seed)))
-            stack.callback(stop)
-            result = run_bench(cfg, seed=args.seed, on_event=update, command=command, executor=executor)
+        try:
+            with contextlib.ExitStack() as stack:
+                if isinstance(executor, RayExecutor):
+                    stack.enter_context(executor)  # connects (exit 2 if ray is missing) before any work
+                update, stop = _progress(len(make_tasks(cfg, args.seed)))
+                stack.callback(stop)
+                result = run_bench(cfg, seed=args.seed, on_event=update, command=command, executor=executor,
+                                   resume=earlier)
+        except OptionsError as exc:  # a saved result of another configuration or seed
+            raise InputError(f"--resume {out}: {exc}") from exc
+        except BenchTaskError as exc:
+            return _write_partial(exc, out, command)
+        (out / FAILED_TASKS).unlink(missing_ok=True)  # every task finished now
     files = write_outputs(result, out)
     if args.doc:
         files[Path(args.doc).name] = atomic_write(args.doc, lambda p: write_results_doc(result, out, p))
