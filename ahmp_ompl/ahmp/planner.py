@@ -520,8 +520,12 @@ class AHMP(ob.Planner):
         direct = self._direct(s, g, cost, world)
         if direct is not None:
             return direct
+        if self.roadmap is None and stop():  # no budget left to grow a first roadmap (e.g. solve(0.0))
+            return QueryResult(status=Status.TIMEOUT)
         if self.roadmap is None or not self.roadmap.complete:
             self.ensure_roadmap(ptc=stop)
+            if stop():  # the budget went into growing the roadmap: kept, the next solve continues it
+                return QueryResult(status=Status.TIMEOUT)
         # a cached motion chosen under other evidence is not repeated as a highway either: plan afresh
         highway, expansions = (None, 0) if stale else self._highway(s, g, obs, cost, stop, world)
         if highway is not None:
@@ -900,6 +904,11 @@ class AHMP(ob.Planner):
         roadmap = None
         if self._builder is None:
             self._builder = self._batched_builder(target, ptc, progress, executor)
+        elif self._builder.replay_pending and self._builder.roadmap is not None and not self._builder.roadmap.complete:
+            # a partial roadmap (stopped, interrupted or killed): continue it in bulk where it stopped
+            resumed = self._batched_builder(target, ptc, progress, executor, resume=self._builder.roadmap)
+            if resumed is not None:
+                self._builder = resumed
         elif executor is not None:
             logger.info("%s: the roadmap continues an earlier build; it grows in this process", self.getName())
             roadmap = self._builder.roadmap if self._builder is not None else None
@@ -949,7 +958,7 @@ class AHMP(ob.Planner):
 
     def _batched_builder(
         self, target: int, ptc: Callable[[], bool] | None, progress: Callable[[int, int], None] | None,
-        executor: Executor | None = None,
+        executor: Executor | None = None, resume: Roadmap | None = None,
     ) -> RoadmapBuilder | None:
         """The first growth in bulk (:mod:`ahmp_ompl.roadmap.batch`: the same roadmap, built
         with the compiled free-space certificate) when the planning context allows it; ``None``
@@ -964,7 +973,21 @@ class AHMP(ob.Planner):
             if executor is not None:
                 logger.warning("%s: no batched build for this problem; the roadmap grows in this process", self.getName())
             return None
-        return build_roadmap_batched(ctx, opts, target=target, ptc=ptc, progress=progress, executor=executor)
+        checkpoint = self._checkpoint if self._store is not None else None
+        try:
+            return build_roadmap_batched(ctx, opts, target=target, ptc=ptc, progress=progress, executor=executor,
+                                         resume=resume, checkpoint=checkpoint)
+        except OptionsError as exc:
+            if resume is None:
+                raise
+            logger.warning("%s: %s; it grows in this process instead", self.getName(), exc)
+            return None
+
+    def _checkpoint(self, roadmap: Roadmap, state: dict[str, Any]) -> None:
+        """Save a partial roadmap of a build in progress (one store transaction): a build
+        interrupted or killed later resumes from it."""
+        assert self._store is not None
+        self._store.save_roadmap(roadmap, self._meta_of(roadmap, state))
 
     def _batched(self) -> contextlib.AbstractContextManager[None]:
         return self.context.batched_motion_validation() if self.context is not None else contextlib.nullcontext()
@@ -1114,8 +1137,10 @@ class AHMP(ob.Planner):
         )
 
     def _roadmap_meta(self) -> dict[str, Any]:
-        rm = self.roadmap
         builder = self._builder
+        return self._meta_of(self.roadmap, builder.resume_state() if builder is not None else None)
+
+    def _meta_of(self, rm: Roadmap | None, resume: dict[str, Any] | None) -> dict[str, Any]:
         return {
             "max_samples": self.options.max_samples,
             "k_neighbors": self.options.k_neighbors,
@@ -1124,7 +1149,7 @@ class AHMP(ob.Planner):
             "n_edges": rm.n_edges if rm is not None else 0,
             "complete": bool(rm is not None and rm.complete),
             "roadmap_mode": "lazy" if self._lazy else "eager",
-            "resume": builder.resume_state() if builder is not None else None,
+            "resume": resume,
         }
 
     def _flush(self, belief: bool = False) -> None:

@@ -8,7 +8,9 @@ import argparse
 import contextlib
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -302,12 +304,18 @@ def _roadmap_build(args: argparse.Namespace, executor: Executor | None, kind: st
         planner.roadmap = None
     update, done = _progress_bar(args.samples, "growing roadmap")
     t0 = time.perf_counter()
-    try:
-        rm = planner.ensure_roadmap(progress=update, executor=executor)
-    finally:
-        done()
+    with _StopOnSignals() as stop:  # SIGINT/SIGTERM: stop after the block in progress, keep what was built
+        try:
+            rm = planner.ensure_roadmap(ptc=stop, progress=update, executor=executor)
+        finally:
+            done()
     elapsed = time.perf_counter() - t0
     planner.save()
+    if stop.signum is not None and not rm.complete:
+        planner.close()
+        print(f"ahmp: interrupted by {signal.Signals(stop.signum).name}: kept {rm.n_vertices} of {args.samples} "
+              f"milestones ({rm.n_edges} edges) in {args.store}; run the same command to continue", file=sys.stderr)
+        return 128 + stop.signum
     if args.export_ompl:
         atomic_write(args.export_ompl, lambda p: rm.export_planner_data_storage(ctx.si, p))
     summary = {
@@ -330,6 +338,40 @@ def _roadmap_build(args: argparse.Namespace, executor: Executor | None, kind: st
               f"built in {elapsed:.1f} s and saved to {args.store}{done_text}")
     planner.close()
     return 0
+
+
+class _StopOnSignals:
+    """While entered, SIGINT and SIGTERM ask the build to stop (``stop()`` turns True, the build
+    ends after the block in progress and is saved); a second one acts as usual (at once)."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._old: dict[int, Any] = {}
+
+    def __call__(self) -> bool:
+        return self.signum is not None
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.signum = signum
+        self._restore()  # the next one stops at once
+        print(f"\nahmp: {signal.Signals(signum).name}: stopping after the block in progress and keeping what was "
+              "built (send it again to stop at once)", file=sys.stderr, flush=True)
+
+    def _restore(self) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old = {}
+
+    def __enter__(self) -> _StopOnSignals:
+        if threading.current_thread() is threading.main_thread():
+            for sig in self.SIGNALS:
+                self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._restore()
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:
