@@ -91,7 +91,7 @@ def test_a_real_sigint_during_a_build_exits_cleanly_keeping_the_blocks(tmp_path:
     """Ctrl-C (SIGINT sent to the running build once it has checkpointed) exits 130 with the line
     saying what was kept; the store holds that partial roadmap."""
     store = tmp_path / "s.ahmp"
-    big = 200_000  # far more than the test waits for
+    big = 50_000  # far more than the test waits for
     proc = subprocess.Popen([sys.executable, "-m", "ahmp_ompl.cli", *_build_args(store, big)], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

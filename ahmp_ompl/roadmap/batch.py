@@ -65,9 +65,13 @@ logger = logging.getLogger(__name__)
 #: Milestones per validation block: the unit of work handed to the executor and the interval at
 #: which the termination condition is polled (~0.1-0.3 s of work each on the UVMS).
 BLOCK_MILESTONES = 1000
-#: Milestones of the first block (a few ms on the UVMS): what a build with an already expired
-#: termination condition still validates, so that a tiny budget grows a tiny roadmap.
-FIRST_BLOCK_MILESTONES = 100
+#: Milestones of the first block: what a build with an already expired termination condition
+#: still validates, so that a tiny budget grows a tiny roadmap (the first milestones' motions are
+#: the longest: ~5 ms of work per milestone on the UVMS, against ~0.5 ms later). Also the
+#: smallest block sized by time.
+FIRST_BLOCK_MILESTONES = 10
+#: Draws checked at once while sampling (~2 ms on the UVMS): a small build checks few.
+_DRAW_CHUNK = 256
 #: Seconds of work per block in this thread while a termination condition is given: the later
 #: blocks are sized from the measured time per milestone, so a build overshoots its condition
 #: by about this much (OMPL's planners check theirs between iterations).
@@ -168,7 +172,21 @@ def _sample(ctx: PlanningContext, sampler: SeededValidStateSampler, n_target: in
         sampler._draw_block()
         after = dict(sampler._rng.bit_generator.state)
         block = np.asarray(sampler._buffer, dtype=float)
-        ok = _exact_free(ctx, block)
+        ok = np.zeros(len(block), dtype=bool)
+        checked = 0
+        stopped = False
+        while checked < len(block):  # in chunks: a small build does not check a whole block of draws
+            end = min(len(block), checked + _DRAW_CHUNK)
+            ok[checked:end] = _exact_free(ctx, block[checked:end])
+            checked = end
+            found = have + int(np.count_nonzero(ok[:checked]))
+            if found >= n_target:
+                break
+            if ptc is not None and found >= at_least and ptc():
+                stopped = True
+                break
+        block = block[:checked]
+        ok = ok[:checked]
         stats.draws += len(block)
         stats.exact_checks += len(block)
         idx = np.flatnonzero(ok)
@@ -186,13 +204,11 @@ def _sample(ctx: PlanningContext, sampler: SeededValidStateSampler, n_target: in
         rows.append(block[idx[:take]])
         trace.add(have, before, after, idx[:take])
         have += take
-        if have >= n_target:
+        if have >= n_target or stopped:
             break
         run = (run + len(block)) if not idx.size else len(block) - 1 - int(idx[-1])
         if run >= limit:
             return np.concatenate(rows), trace, True
-        if ptc is not None and have >= at_least and ptc():
-            break
     return (np.concatenate(rows) if rows else np.zeros((0, dim))), trace, False
 
 
