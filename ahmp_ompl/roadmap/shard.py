@@ -26,6 +26,7 @@ import hashlib
 import logging
 import multiprocessing as mp
 import os
+import signal
 import socket
 import tempfile
 from collections.abc import Iterator, Sequence
@@ -266,8 +267,11 @@ _WORKER: BlockWorker | None = None
 
 
 def _init_process(spec: ValidationSpec, vertices: np.ndarray, log_level: int) -> None:
-    """Pool initializer: build this process's :class:`BlockWorker` once."""
+    """Pool initializer: build this process's :class:`BlockWorker` once. Ctrl-C reaches the
+    whole process group: the workers ignore it, the caller decides (it stops the build after
+    the block in progress and keeps what was validated)."""
     global _WORKER
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     logging.basicConfig(level=log_level, format="%(levelname)s %(name)s [worker]: %(message)s")
     _WORKER = BlockWorker(spec, vertices)
 
