@@ -125,13 +125,13 @@ def test_a_lost_actor_is_replaced_and_its_block_validated_again(cluster: str, tm
     np.testing.assert_array_equal(b.vertices, a.vertices)
     np.testing.assert_array_equal(b.indptr, a.indptr)
     np.testing.assert_array_equal(b.indices, a.indices)
-    assert any("block 1 (milestones 1000-1999): its Ray actor was lost" in r.getMessage() for r in caplog.records)
+    assert any("block 1 (milestones 10-1009): its Ray actor was lost" in r.getMessage() for r in caplog.records)
 
 
 def test_an_actor_lost_on_every_try_names_the_block(cluster: str, tmp_path: Path) -> None:
     """With no retries left, the lost block is a RoadmapBuildError naming it."""
     ctx = load_uvms_problem()
-    ex = executors.RayBlockExecutor(executors.RayOptions(max_retries=0), workers=1)
+    ex = executors.RayBlockExecutor(executors.RayOptions(max_retries=0), workers=1, in_flight=1)
     ex.worker_cls = type("DiesOnce", (_DiesOnBlock1,), {"marker": str(tmp_path / "died")})
-    with pytest.raises(RoadmapBuildError, match=r"block 1 \(milestones 1000-1999\): its Ray actor was lost 1 time "):
+    with pytest.raises(RoadmapBuildError, match=r"block 1 \(milestones 10-1009\): its Ray actor was lost 1 time "):
         build_roadmap_batched(ctx, RoadmapOptions(max_samples=2000, seed=SEED), executor=ex)
