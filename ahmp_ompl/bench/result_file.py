@@ -65,7 +65,7 @@ def result_to_dict(result: BenchResult) -> dict[str, Any]:
         "seed": result.seed, "jobs": result.jobs, "wall_time_s": result.wall_time_s,
         "machine": _plain(result.machine), "command": result.command,
         "task_times": _plain(result.task_times), "executor": result.executor,
-        "task_workers": _plain(result.task_workers),
+        "task_workers": _plain(result.task_workers), "failed": _plain(result.failed),
         "fig6": [{**{f.name: _plain(getattr(r, f.name)) for f in fields(r) if f.name != "legs"},
                   "legs": {p: [_leg_dict(leg) for leg in ls] for p, ls in r.legs.items()}} for r in result.fig6],
         "table1": [_plain(asdict(t)) for t in result.table1],
