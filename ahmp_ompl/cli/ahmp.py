@@ -8,13 +8,15 @@ import argparse
 import contextlib
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ..errors import InputError
+from ..errors import InputError, OptionsError
 from . import facts
 from .common import (
     JSON_OUT,
@@ -112,9 +114,10 @@ def add_store_subcommands(sub: Any) -> None:
     b.add_argument("--executor", choices=ROADMAP_EXECUTORS,
                    help="where the workers run: threads, processes (default with --workers > 1) or ray "
                    "(Ray actors; pip install 'ahmp_ompl[ray]'; docs/cluster.md)")
-    b.add_argument("--ray-address", metavar="auto|HOST:PORT",
+    b.add_argument("--ray-address", metavar="auto|local|HOST:PORT",
                    help="with --executor ray: join a running cluster ('auto': the one this machine joined with "
-                   "'ray start'); default: a private local instance (loopback only)")
+                   "'ray start'; 'local': a private instance even with RAY_ADDRESS set); default: the cluster "
+                   "named by RAY_ADDRESS if set, else a private local instance (loopback only)")
     b.set_defaults(func=cmd_roadmap_build, paths=ROADMAP_BUILD_PATHS)
 
     i = sub.add_parser(
@@ -284,10 +287,15 @@ def _roadmap_executor(args: argparse.Namespace, stack: contextlib.ExitStack) -> 
         return ProcessBlockExecutor(workers or 1), kind, workers or 1
     from ..bench.executors import RayBlockExecutor, RayOptions, import_ray  # noqa: PLC0415 - ray: only here
 
-    import_ray(loopback_only=address is None)  # InputError with the install hint
-    if address is None and workers is None:
+    try:
+        options = RayOptions(address=address)
+    except OptionsError as exc:
+        raise InputError(str(exc).replace("RayOptions.address", "--ray-address")) from exc
+    target = options.target()  # RAY_ADDRESS honoured (a malformed one exits 2 here)
+    import_ray(loopback_only=not target.joins)  # InputError with the install hint
+    if not target.joins and workers is None:
         workers = os.cpu_count() or 1
-    return RayBlockExecutor(RayOptions(address=address), workers=workers), kind, workers
+    return RayBlockExecutor(options, workers=workers), kind, workers
 
 
 def cmd_roadmap_build(args: argparse.Namespace) -> int:
@@ -316,12 +324,18 @@ def _roadmap_build(args: argparse.Namespace, executor: Executor | None, kind: st
         planner.roadmap = None
     update, done = _progress_bar(args.samples, "growing roadmap")
     t0 = time.perf_counter()
-    try:
-        rm = planner.ensure_roadmap(progress=update, executor=executor)
-    finally:
-        done()
+    with _StopOnSignals() as stop:  # SIGINT/SIGTERM: stop after the block in progress, keep what was built
+        try:
+            rm = planner.ensure_roadmap(ptc=stop, progress=update, executor=executor)
+        finally:
+            done()
     elapsed = time.perf_counter() - t0
     planner.save()
+    if stop.signum is not None and not rm.complete:
+        planner.close()
+        print(f"ahmp: interrupted by {signal.Signals(stop.signum).name}: kept {rm.n_vertices} of {args.samples} "
+              f"milestones ({rm.n_edges} edges) in {args.store}; run the same command to continue", file=sys.stderr)
+        return 128 + stop.signum
     if args.export_ompl:
         atomic_write(args.export_ompl, lambda p: rm.export_planner_data_storage(ctx.si, p))
     summary = {
@@ -344,6 +358,41 @@ def _roadmap_build(args: argparse.Namespace, executor: Executor | None, kind: st
               f"built in {elapsed:.1f} s and saved to {args.store}{done_text}")
     planner.close()
     return 0
+
+
+class _StopOnSignals:
+    """While entered, SIGINT and SIGTERM ask the build to stop (``stop()`` turns True, the build
+    ends after the block in progress and is saved); a second one acts as usual (at once)."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self._old: dict[int, Any] = {}
+
+    def __call__(self) -> bool:
+        return self.signum is not None
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.signum = signum
+        self._restore()  # the next one stops at once
+        print(f"\nahmp: {signal.Signals(signum).name}: stopping after the block in progress and keeping what was "
+              "built (send it again to stop at once)", file=sys.stderr, flush=True)
+
+    def _restore(self) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old = {}
+
+    def __enter__(self) -> _StopOnSignals:
+        if threading.current_thread() is threading.main_thread():
+            for sig in self.SIGNALS:
+                if signal.getsignal(sig) is not signal.SIG_IGN:  # an ignored signal stays ignored (nohup, &)
+                    self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._restore()
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:

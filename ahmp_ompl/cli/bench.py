@@ -5,13 +5,15 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import os
 import sys
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ..errors import InputError, OptionsError
+from ..errors import BenchTaskError, InputError, OptionsError
 from .common import (
     JSON_OUT,
     MARKDOWN_SUFFIXES,
@@ -43,6 +45,8 @@ BENCH_PATHS = (
 )
 #: ``--out`` as a folder to write into.
 OUT_DIR = PathArg("out", "--out", PathKind.OUTPUT_DIR)
+#: Written into ``--out`` when tasks failed: which, with their errors, and the command that resumes.
+FAILED_TASKS = "failed_tasks.json"
 #: Default ``--jobs`` of a local run: this machine's cores, at most 2.
 DEFAULT_JOBS = max(1, min(2, os.cpu_count() or 1))
 
@@ -72,10 +76,11 @@ def add_bench_subcommand(sub: Any) -> None:
                    help="where the tasks run: 'local' (a pool of fresh processes on this machine, default) or "
                    "'ray' (Ray tasks: a private local Ray instance, or the cluster named by --ray-address; "
                    f"{RAY_INSTALL_HINT}); results do not depend on it")
-    b.add_argument("--ray-address", metavar="auto|HOST:PORT", default=None,
+    b.add_argument("--ray-address", metavar="auto|local|HOST:PORT", default=None,
                    help="with --executor ray: join a running cluster ('auto': the one this machine joined with "
-                   "'ray start'; HOST:PORT: the head's GCS address, as printed by 'ray start --head'); default: "
-                   "start a private local instance with --jobs CPUs, listening on 127.0.0.1 only")
+                   "'ray start'; HOST:PORT: the head's GCS address, as printed by 'ray start --head'; 'local': a "
+                   "private instance even with RAY_ADDRESS set); default: the cluster named by RAY_ADDRESS if set, "
+                   "else start a private local instance with --jobs CPUs, listening on 127.0.0.1 only")
     b.add_argument("--ray-retries", type=int, default=3, metavar="N",
                    help="with --executor ray: re-runs of a task whose worker process or node was lost (default 3)")
     b.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
@@ -85,6 +90,9 @@ def add_bench_subcommand(sub: Any) -> None:
     b.add_argument("--rewrite", action="store_true",
                    help=f"do not run: re-write the outputs in --out from its {BENCH_RESULT_FILE} (plain JSON: safe to "
                    "open from anyone)")
+    b.add_argument("--resume", action="store_true",
+                   help=f"run only the tasks that did not finish in --out (listed in its {FAILED_TASKS} after a "
+                   "run with failed tasks), with the same --config and --seed; the others come from its saved result")
     b.set_defaults(func=cmd_bench, paths=BENCH_PATHS)
     register_config_keys(b)
 
@@ -203,13 +211,35 @@ def _executor(args: argparse.Namespace) -> LocalExecutor | RayExecutor:
         if args.ray_address is not None:
             raise InputError("--ray-address applies to --executor ray")
         return LocalExecutor(args.jobs or DEFAULT_JOBS)
-    jobs = args.jobs if args.jobs is not None or args.ray_address is not None else DEFAULT_JOBS
     try:
-        options = RayOptions(address=args.ray_address, jobs=jobs, max_retries=args.ray_retries)
+        options = RayOptions(address=args.ray_address, max_retries=args.ray_retries)
     except OptionsError as exc:
         raise InputError(str(exc).replace("RayOptions.address", "--ray-address")
                          .replace("RayOptions.max_retries", "--ray-retries")) from exc
-    return RayExecutor(options)
+    joins = options.target().joins  # --ray-address, else RAY_ADDRESS (a malformed one exits 2 here)
+    jobs = args.jobs if args.jobs is not None or joins else DEFAULT_JOBS
+    return RayExecutor(replace(options, jobs=jobs))
+
+
+def _write_partial(exc: BenchTaskError, out: Path, command: str) -> int:
+    """Some tasks failed: write what the others gave (the saved result too, for ``--resume``)
+    and :data:`FAILED_TASKS`, say so on stderr; exit code 1."""
+    from ..bench import BenchResult, write_outputs
+
+    result = exc.result
+    if not isinstance(result, BenchResult):
+        raise exc
+    n_done, n_failed = len(result.task_times), len(result.failed)
+    write_outputs(result, out)  # the tables and figures hold the finished tasks
+    resume = f"{command} --resume"
+    record = {"failed": result.failed, "finished": sorted(result.task_times), "resume": resume}
+    atomic_write(out / FAILED_TASKS, lambda p: p.write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8"))
+    for key, error in result.failed.items():
+        print(f"ahmp: bench task {key} failed: {error}", file=sys.stderr)
+    print(f"ahmp: {n_failed} of {n_done + n_failed} bench tasks failed; the {n_done} that finished are saved in "
+          f"{out}/, the failed ones listed in {out / FAILED_TASKS}; run them with: {resume}",
+          file=sys.stderr)
+    return 1
 
 
 def _command(args: argparse.Namespace, cfg_name: str, out: Path) -> str:
@@ -269,17 +299,27 @@ def cmd_bench(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path(f"bench-{cfg.name}")
     check_path(out, OUT_DIR)
     command = _command(args, cfg.name, out)
+    if args.rewrite and args.resume:
+        raise InputError("--rewrite and --resume exclude each other (--rewrite runs nothing)")
     if args.rewrite:
         result = _load_saved(out)
         cfg = result.config
     else:
+        earlier = _load_saved(out) if args.resume else None  # before any work: exit 2 if absent or unreadable
         executor = _executor(args)
-        with contextlib.ExitStack() as stack:
-            if isinstance(executor, RayExecutor):
-                stack.enter_context(executor)  # connects (exit 2 if ray is missing) before any work
-            update, stop = _progress(len(make_tasks(cfg, args.seed)))
-            stack.callback(stop)
-            result = run_bench(cfg, seed=args.seed, on_event=update, command=command, executor=executor)
+        try:
+            with contextlib.ExitStack() as stack:
+                if isinstance(executor, RayExecutor):
+                    stack.enter_context(executor)  # connects (exit 2 if ray is missing) before any work
+                update, stop = _progress(len(make_tasks(cfg, args.seed)))
+                stack.callback(stop)
+                result = run_bench(cfg, seed=args.seed, on_event=update, command=command, executor=executor,
+                                   resume=earlier)
+        except OptionsError as exc:  # a saved result of another configuration or seed
+            raise InputError(f"--resume {out}: {exc}") from exc
+        except BenchTaskError as exc:
+            return _write_partial(exc, out, command)
+        (out / FAILED_TASKS).unlink(missing_ok=True)  # every task finished now
     files = write_outputs(result, out)
     if args.doc:
         files[Path(args.doc).name] = atomic_write(args.doc, lambda p: write_results_doc(result, out, p))

@@ -183,6 +183,8 @@ def group_note(problem: Problem) -> str | None:
 def roadmap_seed_pool(problem: Problem, args: argparse.Namespace) -> np.ndarray | None:
     """The milestones of the ``--store`` roadmap (valid configurations: IK seeds near a pose
     goal), ``None`` without a store, a roadmap, or one of this robot's planning joints."""
+    import numpy as np
+
     from ..store import ExperienceStore  # noqa: PLC0415 - only for pose goals with a store
 
     store = getattr(args, "store", None)
