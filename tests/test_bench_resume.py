@@ -51,7 +51,9 @@ def test_a_failed_task_is_kept_apart_and_resume_runs_only_it(tmp_path: Path, mon
     """One failed task: exit 1, the finished tasks written with a record of the failed one;
     --resume runs that task alone and completes the outputs."""
     out = tmp_path / "b"
-    monkeypatch.setattr(cli_bench, "get_config", lambda name: TINY)
+    import ahmp_ompl.bench as bench_pkg  # the command imports get_config from here when it runs
+
+    monkeypatch.setattr(bench_pkg, "get_config", lambda name: TINY)
     first = InProcess(fail="table1")
     monkeypatch.setattr(cli_bench, "_executor", lambda args: first)
     assert run(["bench", "--config", "smoke", "--out", str(out), "--seed", "0"]) == 1
