@@ -17,6 +17,7 @@ from ahmp_ompl.errors import OptionsError
 from ahmp_ompl.planner import AHMP, AHMPOptions
 from ahmp_ompl.roadmap import RoadmapOptions
 from ahmp_ompl.roadmap.batch import build_roadmap_batched
+from ahmp_ompl.roadmap.blocks import EarlierNeighbours, candidate_motions
 from ahmp_ompl.roadmap.lazy_builder import build_lazy_roadmap
 from ahmp_ompl.scene import Obstacle, Pose, Scene
 from ahmp_ompl.space import PlanningContext
@@ -135,3 +136,20 @@ def test_unknown_roadmap_mode_is_refused() -> None:
     """A roadmap mode other than eager / lazy is refused with the valid modes named."""
     with pytest.raises(OptionsError, match="eager, lazy"):
         AHMPOptions(roadmap_mode="sparse")
+
+
+def test_earlier_neighbours_give_the_per_block_candidate_edges() -> None:
+    """The O(n log n) neighbour queries of the lazy build give exactly the candidate motions of
+    the per-block k-d trees (each milestone's k nearest earlier ones) over many blocks."""
+    rng = np.random.default_rng(3)
+    for n, k, block in [(5234, 10, 1000), (3000, 5, 64), (700, 10, 1000), (9, 4, 2)]:
+        verts = rng.uniform(-1.0, 1.0, (n, 5))
+        neighbours = EarlierNeighbours(verts, k, block)
+        new, old = set(), set()
+        for t, lo in enumerate(range(0, n, block)):
+            a, b = neighbours(t)
+            new |= set(zip(a.tolist(), b.tolist(), strict=True))
+            a, b = candidate_motions(verts, lo, min(lo + block, n), k)
+            old |= set(zip(a.tolist(), b.tolist(), strict=True))
+        assert new == old and len(new) == sum(min(i, k) for i in range(n))
+

@@ -44,6 +44,65 @@ def candidate_motions(verts: np.ndarray, lo: int, hi: int, k: int) -> tuple[np.n
     return best_j[keep], ii[keep]
 
 
+#: Neighbours asked of the k-d tree per earlier neighbour wanted (:class:`EarlierNeighbours`):
+#: at least half the tree's milestones are earlier than the query's, so 4 k candidates hold its k
+#: nearest earlier ones but for about 1 in 10,000 milestones (asked again with more).
+_OVERSAMPLE = 4
+
+
+class EarlierNeighbours:
+    """The candidate motions of :func:`candidate_motions` for consecutive blocks of ``block``
+    milestones without a k-d tree per block over every earlier milestone (quadratic in the
+    roadmap size): milestone ``i`` asks one tree over milestones ``0 .. top - 1`` (``top`` the
+    smallest ``block * 2**m`` above its block, so ``i >= top / 2``) for its ``4 k`` nearest and
+    keeps the ``k`` nearest earlier ones among them, asking again with more when fewer came; the
+    tree is rebuilt when ``top`` doubles. A roadmap of ``n`` milestones therefore costs about
+    ``2 n`` milestones of tree building and one query per milestone: O(n log n). The edge set is
+    :func:`candidate_motions`'s (each milestone's ``k`` nearest earlier ones; ties aside, which
+    random draws do not make). The first block is searched by brute force.
+    """
+
+    def __init__(self, verts: np.ndarray, k: int, block: int) -> None:
+        self.verts = np.ascontiguousarray(verts, dtype=np.float64)
+        self.k, self.block = int(k), int(block)
+        self._tree: object = None
+        self._top = 0
+
+    def __call__(self, t: int) -> tuple[np.ndarray, np.ndarray]:
+        """Candidate motions (earlier neighbour j, milestone i) of block ``t`` (milestones
+        ``t * block`` .. ``(t + 1) * block - 1``), in any order of blocks."""
+        from scipy.spatial import cKDTree  # noqa: PLC0415 - deferred (import time)
+
+        verts, k, size = self.verts, self.k, self.block
+        n = len(verts)
+        lo, hi = t * size, min((t + 1) * size, n)
+        if t == 0 or lo >= hi:
+            return candidate_motions(verts, lo, hi, k)
+        top = min(size * (1 << t.bit_length()), n)  # block * 2**m > t * block, so lo >= top / 2
+        if top != self._top:
+            self._tree, self._top = cKDTree(verts[:top]), top
+        tree = self._tree
+        rows = np.arange(lo, hi)
+        want = np.minimum(rows, k)
+        src: list[np.ndarray] = []
+        dst: list[np.ndarray] = []
+        ask = min(_OVERSAMPLE * k, top)
+        while rows.size:
+            _d, j = tree.query(verts[rows], ask)  # type: ignore[attr-defined]
+            j = np.asarray(j).reshape(rows.size, ask)
+            earlier = j < rows[:, None]
+            rank = np.cumsum(earlier, axis=1)
+            got = rank[:, -1] >= want
+            if ask >= top:  # every milestone of the tree came: all earlier ones are there
+                got[:] = True
+            take = earlier & (rank <= k) & got[:, None]
+            src.append(j[take])
+            dst.append(np.broadcast_to(rows[:, None], j.shape)[take])
+            rows, want = rows[~got], want[~got]
+            ask = min(2 * ask, top)
+        return np.concatenate(src), np.concatenate(dst)
+
+
 class BlockValidator:
     """Checks the candidate motions of one block of milestones: the one per-block computation of
     every executor (the context is shared by reference, so in this process use it with ``map``
@@ -85,4 +144,4 @@ class BlockValidator:
         return ea, eb, valid, (int(counts.sum()), evaluated, exact)
 
 
-__all__ = ["BlockValidator", "candidate_motions"]
+__all__ = ["BlockValidator", "EarlierNeighbours", "candidate_motions"]

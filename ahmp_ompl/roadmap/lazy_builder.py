@@ -11,8 +11,9 @@ on the eager roadmap.
 Its edges must never be taken as valid: a planner holding a lazy roadmap searches it with
 :func:`~ahmp_ompl.roadmap.lazy.lazy_astar` (each found path's unchecked edges are checked at the
 certified step, the invalid ones masked, the search repeated; verdicts kept for the world they were
-given in). Build cost: sampling (exact checks of the draws) and the k-nearest-neighbour queries;
-no motion is checked, so it is about ten times faster than the eager build.
+given in). Build cost: sampling (exact checks of the draws) and the k-nearest-neighbour queries
+(:class:`~ahmp_ompl.roadmap.blocks.EarlierNeighbours`: O(n log n), one k-d tree per dyadic run of
+blocks); no motion is checked.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import numpy as np
 from ..errors import OptionsError
 from ..space import PlanningContext
 from .batch import BLOCK_MILESTONES, BatchStats, _csr_roadmap, _sample
-from .blocks import candidate_motions
+from .blocks import EarlierNeighbours
 from .graph import Roadmap, RoadmapOptions
 from .sampler import SeededValidStateSampler
 
@@ -56,9 +57,10 @@ def build_lazy_roadmap(
     srcs: list[np.ndarray] = []
     dsts: list[np.ndarray] = []
     built = 0
-    for lo in range(0, len(verts), BLOCK_MILESTONES):
+    neighbours = EarlierNeighbours(verts, opts.k_neighbors, BLOCK_MILESTONES)
+    for t, lo in enumerate(range(0, len(verts), BLOCK_MILESTONES)):
         hi = min(lo + BLOCK_MILESTONES, len(verts))
-        a, b = candidate_motions(verts, lo, hi, opts.k_neighbors)
+        a, b = neighbours(t)
         srcs.append(a)
         dsts.append(b)
         built = hi
