@@ -15,10 +15,12 @@ import pytest
 from ahmp_ompl.collision import CollisionChecker, CollisionOptions
 from ahmp_ompl.errors import OptionsError
 from ahmp_ompl.planner import AHMP, AHMPOptions
-from ahmp_ompl.roadmap import RoadmapOptions
+from ahmp_ompl.roadmap import Roadmap, RoadmapOptions, astar
 from ahmp_ompl.roadmap.batch import build_roadmap_batched
 from ahmp_ompl.roadmap.blocks import EarlierNeighbours, candidate_motions
+from ahmp_ompl.roadmap.lazy import edge_index, lazy_astar
 from ahmp_ompl.roadmap.lazy_builder import build_lazy_roadmap
+from ahmp_ompl.roadmap.validity import INVALID, VALID, RoadmapValidity
 from ahmp_ompl.scene import Obstacle, Pose, Scene
 from ahmp_ompl.space import PlanningContext
 
@@ -153,3 +155,50 @@ def test_earlier_neighbours_give_the_per_block_candidate_edges() -> None:
             old |= set(zip(a.tolist(), b.tolist(), strict=True))
         assert new == old and len(new) == sum(min(i, k) for i in range(n))
 
+
+def _grid_roadmap(side: int) -> Roadmap:
+    xy = np.array([(x, y) for x in range(side) for y in range(side)], dtype=float)
+    a, b = [], []
+    for v, (x, y) in enumerate(xy):
+        if x + 1 < side:
+            a.append(v), b.append(v + side)
+        if y + 1 < side:
+            a.append(v), b.append(v + 1)
+    src, dst = np.array(a + b), np.array(b + a)
+    order = np.lexsort((dst, src))
+    src, dst = src[order], dst[order]
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=len(xy)))])
+    return Roadmap(xy, indptr, dst, np.linalg.norm(xy[src] - xy[dst], axis=1))
+
+
+def test_lazy_astar_masks_failed_edges_in_place_and_returns_only_valid_edges(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """Lazy A* validates its masked cost array once per world (failed edges go to inf in place,
+    not a new pass over every edge per round) and returns the shortest path of checked-valid edges."""
+    rm = _grid_roadmap(8)
+    validity = RoadmapValidity(rm.n_vertices, rm.indices.size, 1, trusted=False)
+    validity.vertex[:] = VALID
+    made = []
+    real = Roadmap._masked_edge_cost
+
+    def counting(self, edge_cost, removed):  # type: ignore[no-untyped-def]
+        made.append(1)
+        return real(self, edge_cost, removed)
+
+    monkeypatch.setattr(Roadmap, "_masked_edge_cost", counting)
+    checked = []
+
+    def motion_valid(a: np.ndarray, b: np.ndarray) -> bool:
+        checked.append((tuple(a), tuple(b)))
+        crosses = {a[1], b[1]} == {3.0, 4.0}
+        return not (crosses and 1.0 <= a[0] <= 6.0)  # a wall between y 3 and 4, gaps at x 0 and 7
+
+    start, goal = 3 * 8 + 0, 4 * 8 + 7  # (3, 0) below the wall, (4, 7) above it
+    res = lazy_astar(rm, validity, [(start, 0.0)], [(goal, 0.0)], edge_cost=None, heuristic_scale=1.0,
+                     stop=lambda: False, state_valid=lambda q: True, motion_valid=motion_valid, max_rounds=None)
+    assert res.found and res.path is not None and len(made) == 1 and len(checked) > 1
+    for a, b in zip(res.path[:-1], res.path[1:], strict=True):
+        assert validity.edge[edge_index(rm, a, b)] == VALID
+    cost = validity.masked_cost(rm, None)
+    assert len(made) == 1 and np.array_equal(np.isinf(cost), validity.edge == INVALID)
+    reference = astar(rm, [(start, 0.0)], [(goal, 0.0)], edge_cost=np.where(validity.edge == INVALID, np.inf, rm.weights))
+    assert res.cost == pytest.approx(reference.cost)

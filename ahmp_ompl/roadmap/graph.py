@@ -19,6 +19,7 @@ import logging
 import math
 import os
 import threading
+import weakref
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
@@ -169,6 +170,8 @@ class Roadmap:
         self._prepare_lock = threading.Lock()
         self._lists: _SearchLists | None = None
         self._cost_cache: tuple[np.ndarray, list[float] | None, float] | None = None
+        #: masked cost arrays this roadmap validated (:meth:`_masked_edge_cost`): id -> (array, ratio)
+        self._masked_costs: dict[int, tuple[weakref.ref[np.ndarray], float]] = {}
         self._graph: CsrGraph | None = None
 
     # basic sizes
@@ -258,7 +261,7 @@ class Roadmap:
     def __getstate__(self) -> dict[str, Any]:
         # the lock cannot be pickled; the derived structures are rebuilt on demand
         state = dict(self.__dict__)
-        state.update(_kdtree=None, _lists=None, _cost_cache=None, _graph=None, _prepare_lock=None)
+        state.update(_kdtree=None, _lists=None, _cost_cache=None, _masked_costs={}, _graph=None, _prepare_lock=None)
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -385,27 +388,67 @@ class Roadmap:
         return self._graph
 
     def _edge_cost_checked(self, edge_cost: np.ndarray, scale: float) -> np.ndarray:
-        """The validated per-edge cost array (cached while the same values come again)."""
+        """The validated per-edge cost array (cached while the same values come again; an array of
+        :meth:`_masked_edge_cost` is taken as it is, without another pass over it)."""
         ec = np.asarray(edge_cost, dtype=np.float64)
+        masked = self._masked_costs.get(id(ec))
+        if masked is not None and masked[0]() is ec:
+            self._check_admissible(scale, masked[1])
+            return ec
         if ec.shape != self.weights.shape:
             raise InputError(f"edge_cost has shape {ec.shape}; expected {self.weights.shape} "
                              "(aligned with Roadmap.indices)")
         cache = self._cost_cache
         if cache is None or not (cache[0] is ec or np.array_equal(cache[0], ec)):
-            if np.any(np.isnan(ec)) or np.any(ec < 0.0):
-                raise InputError("edge_cost must be >= 0 and not NaN (inf removes an edge)")
-            positive = self.weights > 0.0
-            ratio = float(np.min(ec[positive] / self.weights[positive])) if positive.any() else math.inf
             kept = ec.copy()
             kept.setflags(write=False)
-            cache = (kept, None, ratio)
+            cache = (kept, None, self._cost_ratio(ec))
             self._cost_cache = cache
-        if scale > cache[2] * (1.0 + _ADMISSIBLE_RTOL):
+        self._check_admissible(scale, cache[2])
+        return cache[0]
+
+    def _cost_ratio(self, ec: np.ndarray) -> float:
+        """``min(ec / weights)`` over the positive weights, after checking ``ec`` is >= 0, not NaN."""
+        if np.any(np.isnan(ec)) or np.any(ec < 0.0):
+            raise InputError("edge_cost must be >= 0 and not NaN (inf removes an edge)")
+        positive = self.weights > 0.0
+        return float(np.min(ec[positive] / self.weights[positive])) if positive.any() else math.inf
+
+    @staticmethod
+    def _check_admissible(scale: float, ratio: float) -> None:
+        if scale > ratio * (1.0 + _ADMISSIBLE_RTOL):
             raise InputError(
                 "edge_cost must be >= heuristic_scale * weights for the heuristic to stay "
-                f"admissible; heuristic_scale={scale} but min(edge_cost / weights) = {cache[2]:.6g}"
+                f"admissible; heuristic_scale={scale} but min(edge_cost / weights) = {ratio:.6g}"
             )
-        return cache[0]
+
+    def _masked_edge_cost(self, edge_cost: np.ndarray | None, removed: np.ndarray) -> np.ndarray:
+        """A validated, read-only copy of ``edge_cost`` (``None``: the weights) with the edges where
+        ``removed`` is True set to inf: :meth:`_edge_cost_checked` takes it without another pass,
+        and :meth:`_mask_edges` removes more edges from it in place (O(1) per edge). Validated
+        once here: masking only raises costs to inf, so it stays >= 0, not NaN, and its recorded
+        ``min(cost / weights)`` stays a lower bound."""
+        base = self.weights if edge_cost is None else np.asarray(edge_cost, dtype=np.float64)
+        if base.shape != self.weights.shape:
+            raise InputError(f"edge_cost has shape {base.shape}; expected {self.weights.shape} "
+                             "(aligned with Roadmap.indices)")
+        ratio = self._cost_ratio(base)
+        out = np.where(np.asarray(removed, dtype=bool), np.inf, base)
+        out.setflags(write=False)
+        self._masked_costs = {i: e for i, e in self._masked_costs.items() if e[0]() is not None}
+        self._masked_costs[id(out)] = (weakref.ref(out), ratio)
+        return out
+
+    def _mask_edges(self, cost: np.ndarray, edges: np.ndarray) -> None:
+        """Remove ``edges`` (CSR edge slots) from ``cost``, an array of :meth:`_masked_edge_cost`."""
+        masked = self._masked_costs.get(id(cost))
+        if masked is None or masked[0]() is not cost:
+            raise InputError("only a cost array of Roadmap._masked_edge_cost can be masked in place")
+        cost.setflags(write=True)
+        try:
+            cost[edges] = np.inf
+        finally:
+            cost.setflags(write=False)
 
     def _edge_cost_list(self, edge_cost: np.ndarray, scale: float) -> list[float]:
         """:meth:`_edge_cost_checked` as a Python list (for the reference search), cached."""

@@ -50,10 +50,9 @@ def lazy_astar(
         rounds += 1
         if rounds > 1 and stop():
             return SearchResult(None, math.inf, total, True)
-        ec = edge_cost
-        if validity.has_invalid:
-            base = edge_cost if edge_cost is not None else np.asarray(roadmap.weights)
-            ec = np.where(validity.edge < 0, np.inf, base)
+        # the invalid edges at inf, kept with the flags and updated in place when an edge fails
+        # (no pass over every edge per round)
+        ec = edge_cost if validity.trusted else validity.masked_cost(roadmap, edge_cost)
         res = astar(
             roadmap, starts, goals, heuristic="euclidean" if heuristic_scale > 0 else "zero",
             heuristic_scale=heuristic_scale, edge_cost=ec, ptc=stop,
@@ -84,32 +83,35 @@ def _check_path(
             _invalidate_vertex(roadmap, validity, v)
     if not ok:
         return False
+    pairs = [(a, b, edge_index(roadmap, a, b)) for a, b in zip(path[:-1], path[1:], strict=True)]
     if motions_valid is not None and len(path) > 1:  # every unknown edge of the path in one batch
-        pairs = [(a, b, edge_index(roadmap, a, b)) for a, b in zip(path[:-1], path[1:], strict=True)]
         todo = [(a, b, k) for a, b, k in pairs if validity.edge[k] == UNKNOWN]
         if todo:
             ia = np.array([a for a, _, _ in todo], dtype=np.int64)
             ib = np.array([b for _, b, _ in todo], dtype=np.int64)
             verdicts = motions_valid(roadmap.vertices[ia], roadmap.vertices[ib])
             for (a, b, k), good in zip(todo, verdicts.tolist(), strict=True):
-                validity.edge[k] = validity.edge[edge_index(roadmap, b, a)] = VALID if good else INVALID
-                validity.has_invalid |= not good
-        return all(validity.edge[k] != INVALID for _, _, k in pairs)
-    for a, b in zip(path[:-1], path[1:], strict=True):
-        k = edge_index(roadmap, a, b)
-        if validity.edge[k] == UNKNOWN:
-            good = motion_valid(roadmap.vertices[a], roadmap.vertices[b])
-            validity.edge[k] = validity.edge[edge_index(roadmap, b, a)] = VALID if good else INVALID
-            validity.has_invalid |= not good
-        if validity.edge[k] == INVALID:
-            ok = False
-    return ok
+                if good:
+                    validity.edge[k] = validity.edge[edge_index(roadmap, b, a)] = VALID
+                else:
+                    validity.mark_edges_invalid([k, edge_index(roadmap, b, a)])
+    else:
+        for a, b, k in pairs:
+            if validity.edge[k] == UNKNOWN:
+                if motion_valid(roadmap.vertices[a], roadmap.vertices[b]):
+                    validity.edge[k] = validity.edge[edge_index(roadmap, b, a)] = VALID
+                else:
+                    validity.mark_edges_invalid([k, edge_index(roadmap, b, a)])
+    bad = [(a, b, k) for a, b, k in pairs if validity.edge[k] == INVALID]
+    for a, b, k in bad:  # flagged invalid elsewhere too: out of the search costs as well
+        validity.mark_edges_invalid([k, edge_index(roadmap, b, a)])
+    return not bad
 
 
 def _invalidate_vertex(roadmap: Roadmap, validity: RoadmapValidity, v: int) -> None:
-    for k in range(roadmap.indptr[v], roadmap.indptr[v + 1]):
-        validity.edge[k] = INVALID
-        validity.edge[edge_index(roadmap, int(roadmap.indices[k]), v)] = INVALID
+    ks = np.arange(roadmap.indptr[v], roadmap.indptr[v + 1])
+    back = [edge_index(roadmap, int(roadmap.indices[k]), v) for k in ks]
+    validity.mark_edges_invalid(np.concatenate([ks, np.asarray(back, dtype=np.int64)]))
     validity.has_invalid = True
 
 

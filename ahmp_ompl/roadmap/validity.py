@@ -11,7 +11,12 @@ the changed cells (:mod:`ahmp_ompl.ahmp.sweep`) and resets the rest. The world n
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from .graph import Roadmap
 
 #: Flag values of :class:`RoadmapValidity`.
 UNKNOWN, VALID, INVALID = 0, 1, -1
@@ -34,6 +39,31 @@ class RoadmapValidity:
         self.vertex = np.full(n_vertices, fill, dtype=np.int8)
         #: some edge or vertex is known invalid (the search must mask it)
         self.has_invalid = False
+        # the search's edge costs with the invalid edges at inf (masked_cost), the base costs and
+        # the roadmap they were made from
+        self._cost: np.ndarray | None = None
+        self._cost_key: tuple[Roadmap, np.ndarray | None] | None = None
+
+    def masked_cost(self, roadmap: Roadmap, edge_cost: np.ndarray | None) -> np.ndarray:
+        """``edge_cost`` (``None``: ``roadmap``'s weights) with every edge flagged invalid at inf,
+        validated once (:meth:`Roadmap._masked_edge_cost`) and kept while ``roadmap`` and the
+        ``edge_cost`` array (by identity) stay the same; :meth:`mark_edges_invalid` updates it in
+        place, so a lazy search's rounds do no work proportional to the roadmap."""
+        key = self._cost_key
+        if self._cost is None or key is None or key[0] is not roadmap or key[1] is not edge_cost:
+            self._cost = roadmap._masked_edge_cost(edge_cost, self.edge == INVALID)
+            self._cost_key = (roadmap, edge_cost)
+        return self._cost
+
+    def mark_edges_invalid(self, edges: np.ndarray | list[int]) -> None:
+        """Flag ``edges`` (CSR edge slots) invalid, and remove them from the kept search costs."""
+        ks = np.asarray(edges, dtype=np.int64)
+        if not ks.size:
+            return
+        self.edge[ks] = INVALID
+        self.has_invalid = True
+        if self._cost is not None and self._cost_key is not None:
+            self._cost_key[0]._mask_edges(self._cost, ks)
 
     def for_world(self, world: int) -> RoadmapValidity:
         """These flags if they belong to ``world``, else fresh unknown flags for it."""
