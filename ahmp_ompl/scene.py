@@ -27,8 +27,9 @@ replaces or merges a map's cells from a new scan; the scene records which cells 
 (:meth:`Scene.changes_between`), so caches need to re-check only what lies near them. Every other
 change (adding or moving a primitive, the robot's pose) is recorded as a change of anything.
 
-Every change of the obstacle set (add, remove, move) bumps :attr:`Scene.version`; collision
-checkers and cached paths compare versions to know when to re-validate.
+Every change of the obstacle set (add, remove, move) moves the scene's :class:`~ahmp_ompl.world.World`
+(:attr:`Scene.world`; :attr:`Scene.version` reads it); collision checkers, certificates and the
+planner's caches all ask that one version to know when to re-validate.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ import numpy as np
 
 from .errors import SceneError, UnknownNameError
 from .octomap import DEFAULT_RESOLUTION, MapChange, OccupancyMap, load_points, pose_from_xyz_quat
+from .world import WORLD_HISTORY, World
 
 logger = logging.getLogger(__name__)
 
@@ -53,7 +55,7 @@ OBSTACLE_TYPES = ("box", "sphere", "cylinder", "mesh", "octree")
 #: YAML entry types: the obstacle types, and ``pointcloud`` (an ``octree`` built from points).
 ENTRY_TYPES = (*OBSTACLE_TYPES, "pointcloud")
 #: Scene changes remembered for :meth:`Scene.changes_between` (older ones count as unknown).
-CHANGE_LOG_SIZE = 256
+CHANGE_LOG_SIZE = WORLD_HISTORY
 _MAP_FIELDS = {"name", "type", "file", "pose", "frame", "resolution"}
 _FIELDS = {
     "octree": _MAP_FIELDS,
@@ -158,37 +160,25 @@ class Scene:
         self.source = source
         self.robot_pose = robot_pose or Pose()
         self._obstacles: dict[str, Obstacle] = {}
-        self.version = 0
-        #: (version after the change, the cells it changed or ``None`` for "anything")
-        self._log: list[tuple[int, tuple[MapChange, ...] | None]] = []
+        #: the one owner of this scene's version (every cache of the scene asks it)
+        self.world = World(CHANGE_LOG_SIZE)
         for ob in obstacles:
             self.add(ob)
-        self.version = 0
-        self._log.clear()
+        self.world = World(CHANGE_LOG_SIZE)  # the obstacles it was made with are version 0
+
+    @property
+    def version(self) -> int:
+        """The scene's version (:attr:`World.version` of :attr:`world`): bumped by every change."""
+        return self.world.version
 
     def _bump(self, change: tuple[MapChange, ...] | None) -> None:
-        self.version += 1
-        self._log.append((self.version, change))
-        if len(self._log) > CHANGE_LOG_SIZE:
-            del self._log[: len(self._log) - CHANGE_LOG_SIZE]
+        self.world.changed(change)
 
     def changes_between(self, old: int, new: int) -> list[MapChange] | None:
         """The map cells changed from version ``old`` to ``new`` (``[]``: nothing changed), or
         ``None`` when anything may have changed in between: a change other than a map update, a
         version before the oldest one remembered, or ``new`` not after ``old``."""
-        if old == new:
-            return []
-        if new < old or new > self.version:
-            return None
-        entries = [c for v, c in self._log if old < v <= new]
-        if len(entries) != new - old:  # older than the log remembers
-            return None
-        out: list[MapChange] = []
-        for c in entries:
-            if c is None:
-                return None
-            out.extend(c)
-        return out
+        return self.world.changes(old, new)
 
     def __iter__(self) -> Iterator[Obstacle]:
         return iter(list(self._obstacles.values()))

@@ -12,6 +12,7 @@ from ahmp_ompl.collision import CollisionChecker, CollisionOptions
 from ahmp_ompl.collision.certificate import ClearanceBound, FreeSpaceCertificate
 from ahmp_ompl.planner import AHMP, AHMPOptions
 from ahmp_ompl.space import PlanningContext
+from ahmp_ompl.world import WorldCached
 
 CAP = 0.14  # about the planner's clearance cap (cost.clearance_cap of the default network)
 
@@ -123,7 +124,7 @@ def test_screen_is_off_where_the_certificate_does_not_apply(uvms_robot, _shared_
         assert not ClearanceBound(checker, fixed[:1]).at_cap(qs, CAP).any()
         assert ClearanceBound(checker, fixed[:1]).bounds(qs, CAP)[1] is None
     off = ClearanceBound(checker)
-    off._built_for, off._cert, off._mask = checker.scene.version, None, None
+    off._built = WorldCached(checker.scene.world, lambda: (None, None))
     checker.sync()
     assert not off.at_cap(qs, CAP).any()
 

@@ -14,6 +14,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "ahmp_ompl"
 #: layer (its modules may import each other).
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors", "results", "jsonutil"),
+    ("world",),
     ("ompl_state",),
     ("resources",),
     ("octomap",),

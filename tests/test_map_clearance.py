@@ -12,7 +12,6 @@ import pytest
 
 from ahmp_ompl.ahmp.cost import ClearanceOracle, clearance_cap
 from ahmp_ompl.ahmp.repair import MapRepair
-from ahmp_ompl.ahmp.world import WorldTracker
 from ahmp_ompl.belief import BeliefOptions
 from ahmp_ompl.collision import CollisionChecker, CollisionOptions
 from ahmp_ompl.errors import OptionsError
@@ -66,7 +65,7 @@ def _bin_mismatches(uvms_robot: RobotModel, uvms_srdf: Path, cap_of: object, upd
     scene = Scene.from_yaml(default_scene())
     ctx = PlanningContext(uvms_robot, scene, collision=CollisionOptions(srdf=uvms_srdf))
     checker = ctx.exact_checker
-    tracker = WorldTracker(lambda: scene.version, scene.changes_between)
+    tracker = scene.world
     repair = MapRepair(ctx, tracker)
     rng = np.random.default_rng(3)
     motions = _motions(checker, rng, 12)

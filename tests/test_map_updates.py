@@ -11,7 +11,6 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ahmp_ompl.ahmp.world import WorldTracker
 from ahmp_ompl.belief import (
     BayesianNetwork,
     MapEvidence,
@@ -33,7 +32,7 @@ RECHECK_STEP = 0.002
 
 def test_world_tracker_reports_map_changes_only() -> None:
     scene = Scene(name="s")
-    tracker = WorldTracker(lambda: scene.version, scene.changes_between)
+    tracker = scene.world
     w0 = tracker.version
     scene.update_map(np.array([[0.01, 0.01, 0.01], [0.5, 0.5, 0.5]]))
     w1 = tracker.version

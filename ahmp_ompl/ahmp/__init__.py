@@ -1,8 +1,8 @@
 """The AHMP planner: options, one query's cost model, the world its caches belong to, its store.
 
 ``planner`` (the ``ob.Planner`` subclass and its phases), ``options`` (:class:`AHMPOptions`),
-``cost`` (:class:`CostModel`, one per query), ``world`` (:class:`WorldTracker`, the one world
-version, and the caches tagged with it), ``persistence`` (the planner's side of the experience
+``cost`` (:class:`CostModel`, one per query; the world version and tagged caches are
+:mod:`ahmp_ompl.world`), ``persistence`` (the planner's side of the experience
 store), ``result`` (:class:`QueryResult`), ``ompl_benchmark`` (AHMP's graph size in
 ``ompl.tools.Benchmark`` logs).
 """

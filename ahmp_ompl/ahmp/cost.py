@@ -39,7 +39,7 @@ from ompl import base as ob
 from ..belief import BayesianNetwork, Observation
 from ..errors import OptionsError
 from ..roadmap import Roadmap
-from .world import TaggedCache
+from ..world import TaggedCache
 
 #: Floor of P(success) in the risk -ln P (the risk of one motion is at most ~6.9 per unit length).
 MIN_P_SUCCESS = 1e-3

@@ -29,8 +29,8 @@ our A* over its exported arrays (:mod:`ahmp_ompl.roadmap`). The OMPL multi-query
 ``clearQuery()`` forgets the start and goal and keeps the roadmap and the HMS; ``clear()``
 forgets everything held in memory.
 
-World changes: :class:`~ahmp_ompl.ahmp.world.WorldTracker` owns the world's version (the scene's
-version with a planning context; :meth:`AHMP.invalidate` on a plain OMPL problem, whose validity
+World changes: :class:`~ahmp_ompl.world.World` owns the world's version (the scene's
+:attr:`~ahmp_ompl.scene.Scene.world` with a planning context, which its collision caches ask too; :meth:`AHMP.invalidate` on a plain OMPL problem, whose validity
 checker is otherwise taken as static, as OMPL's PRM does). Every cache is tagged with the world
 (and roadmap) it was computed for; after a change, roadmap edges and vertices are re-validated
 lazily on candidate paths and primitives before use (dropped if they fail).
@@ -69,6 +69,7 @@ from ..roadmap import Roadmap, RoadmapBuilder, SearchResult, connect, search
 from ..roadmap.lazy import MAX_LAZY_ROUNDS, lazy_astar
 from ..roadmap.validity import INVALID, UNKNOWN, VALID, RoadmapValidity
 from ..store import Fingerprint
+from ..world import TaggedCache, World
 from .cost import ClearanceOracle, CostModel, CostWeights, clearance_cap
 from .options import UNBOUNDED_QUERY_GROWTH, AHMPOptions
 from .persistence import (
@@ -81,7 +82,6 @@ from .persistence import (
 )
 from .repair import MapRepair
 from .result import HISTORY_LIMIT, QueryResult
-from .world import TaggedCache, WorldTracker
 
 if TYPE_CHECKING:
     from ..roadmap.batch import Executor
@@ -143,10 +143,9 @@ class AHMP(ob.Planner):
         self.belief = belief if belief is not None else BayesianNetwork()
         self.observation = Observation()
         self.hms = HeuristicMotionSpace(self.dim, self.options.alpha)
-        self.world = WorldTracker(
-            (lambda: int(context.scene.version)) if context is not None else None,
-            (lambda a, b: context.scene.changes_between(a, b)) if context is not None else None,
-        )
+        #: the one world version every cache of this planner asks: the scene's with a planning
+        #: context, else the planner's own (moved only by :meth:`invalidate`)
+        self.world: World = context.scene.world if context is not None else World()
         #: map updates: what lies near changed cells is re-checked, the rest carried forward
         self.map_repair = MapRepair(context, self.world, self.getName())
         self.roadmap: Roadmap | None = None
@@ -313,7 +312,8 @@ class AHMP(ob.Planner):
         self.observation = observation
 
     def invalidate(self) -> None:
-        """Tell the planner the world changed (plain OMPL problems): cached edges, connections
+        """Tell the planner the world changed (plain OMPL problems; with a planning context the
+        scene's world moves, so its collision caches are rebuilt too): cached edges, connections
         and primitives are re-validated before use."""
         self.world.invalidate()
 

@@ -1,13 +1,13 @@
 """Map updates that repair the motion memory instead of resetting it.
 
 After :meth:`~ahmp_ompl.scene.Scene.update_map` (or adding/removing a point-cloud map) the world
-changed only in some cells. :class:`MapRepair` asks the :class:`~ahmp_ompl.ahmp.world.WorldTracker`
+changed only in some cells. :class:`MapRepair` asks the :class:`~ahmp_ompl.world.World`
 for those cells, grows them by the obstacle padding (a verdict depends only on obstacles within
 the padding of the robot), and compares them with swept-volume boxes
 (:mod:`ahmp_ompl.ahmp.sweep`): roadmap edges and vertices, and cached primitives, whose boxes do
 not meet them keep their validity in the new world; the rest is re-checked as after any change
 (lazily on candidate paths; a primitive before reuse). Anything that is not a map update
-(:meth:`WorldTracker.changes` gives ``None``) keeps the full reset: when in doubt, re-check.
+(:meth:`World.changes` gives ``None``) keeps the full reset: when in doubt, re-check.
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ import numpy as np
 from ..belief import MapEvidence, Observation, PathFeatures, apply_map_evidence
 from ..octomap import ChangeRegion
 from ..roadmap.validity import RoadmapValidity
+from ..world import World
 from .sweep import SWEEP_SLACK, RoadmapSweep, RobotSweep
-from .world import WorldTracker
 
 logger = logging.getLogger(__name__)
 
@@ -49,7 +49,7 @@ class MapRepair:
         name: the planner's name for log lines.
     """
 
-    def __init__(self, context: Any, world: WorldTracker, name: str = "AHMP") -> None:
+    def __init__(self, context: Any, world: World, name: str = "AHMP") -> None:
         self.context = context
         self.world = world
         self.name = name
@@ -206,7 +206,7 @@ class MapRepair:
         maps = [o.occupancy for o in self.context.scene if o.type == "octree" and o.occupancy is not None]
         if not maps:
             return observation, features
-        key = (prim.pid, int(self.context.scene.version))
+        key = (prim.pid, self.world.version)
         ev = self._evidence.get(key)
         if ev is None:
             lo, hi = self._boxes(prim)

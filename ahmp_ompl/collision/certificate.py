@@ -45,6 +45,7 @@ import coal
 import numpy as np
 
 from ..errors import OptionsError, UnknownNameError
+from ..world import WorldCached
 from . import _fk_kernels as fk
 from . import _motion_kernels as mk
 from .cert_model import CertificateModel
@@ -189,6 +190,7 @@ class FreeSpaceCertificate:
         self.checker = checker
         self._m = model
         self.scene_version = scene_version
+        self._world = checker.scene.world
         n_joints = model.src.shape[0]
         n_geoms = model.g_joint.shape[0]
         n_spheres = model.s_geom.shape[0]
@@ -334,7 +336,8 @@ class FreeSpaceCertificate:
     @property
     def current(self) -> bool:
         """True while the checker's scene has not changed since the certificate was built."""
-        return self.scene_version == self.checker.scene.version
+        world = self.checker.scene.world
+        return world is self._world and self.scene_version == world.version
 
     def radius(self, q: np.ndarray) -> float:
         """Certified radius (joint-space distance) around planning configuration ``q``; -1 when
@@ -469,22 +472,21 @@ class ClearanceBound:
                 raise UnknownNameError("link", link, checker.robot.link_names)
         self.checker = checker
         self.links = None if links is None else tuple(links)
-        self._cert: FreeSpaceCertificate | None = None
-        self._mask: np.ndarray | None = None
-        self._built_for: int | None = None
+        #: (certificate or None where it does not apply, its scene-pair mask) of the current world
+        self._built: WorldCached[tuple[FreeSpaceCertificate | None, np.ndarray | None]] = WorldCached(
+            lambda: self.checker.scene.world, self._build)
 
-    def _current(self) -> FreeSpaceCertificate | None:
+    def _build(self) -> tuple[FreeSpaceCertificate | None, np.ndarray | None]:
+        try:
+            cert: FreeSpaceCertificate | None = FreeSpaceCertificate.build(self.checker)
+        except Exception:  # a robot or scene it mis-handles: every clearance measured exactly
+            logger.exception("free-space certificate failed to build; clearances are measured exactly")
+            cert = None
+        return cert, None if cert is None else cert.scene_pair_mask(self.links)
+
+    def _current(self) -> tuple[FreeSpaceCertificate | None, np.ndarray | None]:
         self.checker.sync()
-        version = self.checker.scene.version
-        if self._built_for != version:
-            try:
-                self._cert = FreeSpaceCertificate.build(self.checker)
-            except Exception:  # a robot or scene it mis-handles: every clearance measured exactly
-                logger.exception("free-space certificate failed to build; clearances are measured exactly")
-                self._cert = None
-            self._mask = None if self._cert is None else self._cert.scene_pair_mask(self.links)
-            self._built_for = version
-        return self._cert
+        return self._built.get()
 
     def at_cap(self, qs: np.ndarray, cap: float) -> np.ndarray:
         """Boolean mask of the rows of ``qs`` whose clearance bound is at least ``cap`` +
@@ -499,11 +501,11 @@ class ClearanceBound:
         does not apply): the bounds let :meth:`CollisionChecker.clearance` skip the exact
         distance of pairs that cannot be the nearest."""
         arr = np.ascontiguousarray(np.atleast_2d(qs), dtype=float)
-        cert = self._current()
-        if cert is None or self._mask is None or not self._mask.any() or not len(arr):
+        cert, mask = self._current()
+        if cert is None or mask is None or not mask.any() or not len(arr):
             return np.zeros(len(arr), dtype=np.bool_), None
         need = float(cap) + CERTIFY_TOLERANCE
         out = np.zeros(len(arr))
-        pairs = np.zeros((len(arr), len(self._mask)))
-        fk.states_clearance_bound(arr, need, self._mask, cert._m, cert._new_scratch(), out, pairs)
-        return out >= need, pairs[:, self._mask]
+        pairs = np.zeros((len(arr), len(mask)))
+        fk.states_clearance_bound(arr, need, mask, cert._m, cert._new_scratch(), out, pairs)
+        return out >= need, pairs[:, mask]

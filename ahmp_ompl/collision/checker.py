@@ -57,7 +57,7 @@ are never inflated (callers that special-case primitives must defer to the exact
 :func:`is_octree`).
 
 All geometry is expressed in the robot's root frame: obstacles are moved there with the scene's
-``robot_pose``. A checker polls :attr:`Scene.version` and rebuilds its obstacles when it changed.
+``robot_pose``. A checker asks the scene's :class:`~ahmp_ompl.world.World` and rebuilds its obstacles when it moved.
 """
 
 from __future__ import annotations
@@ -78,6 +78,7 @@ import pinocchio as pin
 from ..errors import OptionsError, UnknownNameError
 from ..robot import RobotModel
 from ..scene import Obstacle, Scene
+from ..world import WorldCached
 from .fcl_backend import FclBroadphase, is_octree, needs_distance_margin, padded_dims
 from .rule import MotionRule, certified_count
 from .selfcollision import (
@@ -235,7 +236,9 @@ class CollisionChecker:
         self._build_self_pairs()
         self._bounds = MotionBounds(robot)
         self.certified_step = self._certified_step()
-        self._build_scene()
+        #: the obstacle geometry, rebuilt when the scene's world moved
+        self._geometry: WorldCached[None] = WorldCached(lambda: self.scene.world, self._build_scene)
+        self._geometry.get()
 
     @property
     def backend(self) -> str:
@@ -365,7 +368,6 @@ class CollisionChecker:
         self._dist_subsets: dict[frozenset[str], tuple[list[tuple[int, int]], pin.GeometryModel, pin.GeometryData]] = {}
         self._cap_data: dict[frozenset[str] | None, tuple[pin.GeometryData, float]] = {}
         self._displaced: _DisplacedModel | None = None  # built on the first displaced check
-        self._scene_version = self.scene.version
         if self.options.backend == "fcl":
             self._fcl = FclBroadphase(self)
         logger.debug(
@@ -397,14 +399,12 @@ class CollisionChecker:
 
     def sync(self) -> None:
         """Rebuild the obstacle geometry if the scene changed since the last check."""
-        if self._scene_version != self.scene.version:
-            self._build_scene()
+        self._geometry.get()
 
     # ------------------------------------------------------------------ queries
     def in_collision(self, q: np.ndarray) -> bool:
         """True when planning configuration ``q`` collides with the scene or itself."""
-        if self._scene_version != self.scene.version:
-            self._build_scene()
+        self._geometry.get()
         self.checks += 1
         if self.options.backend == "fcl":
             return self._fcl.in_collision(q)
@@ -444,8 +444,7 @@ class CollisionChecker:
         valid). Configurations are built for the whole segment at once, which makes this about a
         quarter cheaper per state than one OMPL validity callback each.
         """
-        if self._scene_version != self.scene.version:
-            self._build_scene()
+        self._geometry.get()
         qs = self.motion_rule().states(np.asarray(q0, dtype=float), np.asarray(q1, dtype=float), n)
         if self.options.backend == "fcl":
             return self._fcl_states_free(qs)

@@ -118,6 +118,9 @@ class CheckerView(Protocol):
     @property
     def obstacles_root(self) -> Sequence[tuple[Obstacle, np.ndarray]]: ...
 
+    @property
+    def _obstacles_root(self) -> Sequence[tuple[Obstacle, np.ndarray]]: ...  # as just built
+
 
 # ---------------------------------------------------------------------------- shapes
 @functools.lru_cache(maxsize=8)
@@ -271,8 +274,11 @@ class _FclScene:
         self.robot_objs = [fcl.CollisionObject(s) for s, _ in shapes]
         self.robot_aabb = [a for _, a in shapes]
         pad = checker.options.padding
-        self.obstacles = [ob for ob, _ in checker.obstacles_root]
-        self.obst_poses = [np.asarray(m, dtype=float) for _, m in checker.obstacles_root]
+        # made while the checker rebuilds its geometry for the current world: the obstacles just
+        # built (``checker.obstacles_root`` would ask the world again and start the rebuild anew)
+        placed = list(checker._obstacles_root)
+        self.obstacles = [ob for ob, _ in placed]
+        self.obst_poses = [np.asarray(m, dtype=float) for _, m in placed]
         oshapes = [obstacle_shape(ob, pad) for ob in self.obstacles]
         self.obst_objs = [
             fcl.CollisionObject(s, _transform(m)) for (s, _), m in zip(oshapes, self.obst_poses, strict=True)

@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..world import WorldCached
 from .checker import CollisionChecker
 from .rule import MotionRule, bisection_order, interpolate
 
@@ -70,9 +71,9 @@ class CertifiedMotions:
     def __init__(self, checker: CollisionChecker, space: Any) -> None:
         self.checker = checker
         self._space = space
-        self._cert: FreeSpaceCertificate | None = None
-        #: scene version the certificate (or its absence) was decided for; None: not yet
-        self._built_for: int | None = None
+        #: the certificate (None: it does not model this robot or scene) of the current world
+        self._cert: WorldCached[FreeSpaceCertificate | None] = WorldCached(
+            lambda: self.checker.scene.world, self._build_certificate)
         self._loaded = threading.Event()
         self._warm = False
         #: set when the kernels could not be loaded: every state goes to the exact checker
@@ -82,7 +83,7 @@ class CertifiedMotions:
     @property
     def ready(self) -> bool:
         """True when a certificate of the current scene version is built and its kernels loaded."""
-        return self._warm and self._cert is not None and self._built_for == self.checker.scene.version
+        return self._warm and self._cert.peek() is not None
 
     def load(self) -> None:
         """Import the certificate and its compiled kernels (numba); any thread."""
@@ -94,17 +95,16 @@ class CertifiedMotions:
         """The certificate of the current scene version (built now if it is stale; ``None``
         when the certificate does not model this robot or scene). Call it from the thread that
         uses the checker: it reads (and may update) the checker's scene."""
-        version = self.checker.scene.version
-        if self._built_for != version:
-            from .certificate import FreeSpaceCertificate  # noqa: PLC0415 - numba: not at import
+        return self._cert.get()
 
-            try:
-                self._cert = FreeSpaceCertificate.build(self.checker)
-            except Exception:  # a robot or scene it mis-handles: every state to the exact checker
-                logger.exception("free-space certificate failed to build; motions are checked exactly")
-                self._cert = None
-            self._built_for = version
-        return self._cert
+    def _build_certificate(self) -> FreeSpaceCertificate | None:
+        from .certificate import FreeSpaceCertificate  # noqa: PLC0415 - numba: not at import
+
+        try:
+            return FreeSpaceCertificate.build(self.checker)
+        except Exception:  # a robot or scene it mis-handles: every state to the exact checker
+            logger.exception("free-space certificate failed to build; motions are checked exactly")
+            return None
 
     def _warm_kernels(self, cert: FreeSpaceCertificate) -> None:
         """Load (or compile, once per installation) the kernels by running them on ``cert`` once."""

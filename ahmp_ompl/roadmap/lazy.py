@@ -1,7 +1,7 @@
 """A* on a roadmap whose edges may be stale: lazy re-validation, as LazyPRM does.
 
 In the world a roadmap was grown in, its edges are valid and A* runs once. In any other world its
-flags (:class:`~ahmp_ompl.ahmp.world.RoadmapValidity`) start unknown; each round searches, checks
+flags (:class:`~ahmp_ompl.roadmap.validity.RoadmapValidity`) start unknown; each round searches, checks
 the unknown vertices and edges of the path found, masks what failed and searches again, so only
 the edges on candidate paths are ever re-checked.
 """

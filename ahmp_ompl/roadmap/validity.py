@@ -6,7 +6,7 @@ In any other world every flag starts unknown and is re-checked lazily, on the ca
 (LazyPRM-style, :mod:`ahmp_ompl.roadmap.lazy`). After a local map update
 :meth:`RoadmapValidity.carried` keeps the flags of everything whose swept volume does not come near
 the changed cells (:mod:`ahmp_ompl.ahmp.sweep`) and resets the rest. The world numbers come from
-:class:`~ahmp_ompl.ahmp.world.WorldTracker`.
+:class:`~ahmp_ompl.world.World`.
 """
 
 from __future__ import annotations
