@@ -19,6 +19,12 @@ Off-ramp selection (design step 3): among highway nodes u with d(u, g) <= tau,
 U_u the Bayesian-network uncertainty of the best primitive through u. The on-ramp h_s is the vertex
 of that primitive nearest to the start s (it must lie within tau of s too, else the next candidate
 is tried).
+
+Changes: a primitive's fields are changed only through :meth:`HeuristicMotionSpace.update` (and
+:meth:`~HeuristicMotionSpace.use`, :meth:`~HeuristicMotionSpace.record_outcome`, which call it),
+which marks it *dirty*; the experience store writes the dirty primitives
+(:meth:`~HeuristicMotionSpace.dirty`) and marks them clean. Primitives that came from a store
+(:meth:`~HeuristicMotionSpace.from_state`, :meth:`~HeuristicMotionSpace.merge`) start clean.
 """
 
 from __future__ import annotations
@@ -33,7 +39,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import StoreError
+from .errors import StoreError, UnknownNameError
 
 if TYPE_CHECKING:  # imported where the highway index is built (scipy.spatial: ~0.5 s of import time)
     from scipy.spatial import cKDTree
@@ -104,6 +110,11 @@ class Primitive:
         }
 
 
+#: Fields of a :class:`Primitive` that :meth:`HeuristicMotionSpace.update` changes (the rest —
+#: id, waypoints, vertex ids, length, energy, duration — are fixed when it is cached).
+UPDATABLE_FIELDS = ("uses", "successes", "failures", "world_version", "min_clearance", "created", "chosen_under")
+
+
 @dataclass(frozen=True)
 class OffRamp:
     """A chosen highway: primitive ``pid`` entered at waypoint ``i_on`` (vertex ``on_vertex``,
@@ -136,6 +147,8 @@ class HeuristicMotionSpace:
         self._tree: cKDTree | None = None
         self._tree_ids: np.ndarray = np.zeros(0, dtype=np.int64)
         self._ends: tuple[np.ndarray, np.ndarray] | None = None
+        #: ids of the primitives changed (or added) since the store last wrote them
+        self._dirty: set[int] = set()
 
     # ------------------------------------------------------------------ content
     def __len__(self) -> int:
@@ -165,11 +178,14 @@ class HeuristicMotionSpace:
         min_clearance: float = math.inf,
         world_version: int = 0,
         pid: int | None = None,
+        uses: int = 0,
+        created: float | None = None,
     ) -> Primitive:
-        """Cache a validated path as a new primitive and reinforce its highway nodes.
+        """Cache a validated path as a new primitive (dirty) and reinforce its highway nodes.
 
         ``pid``: an id assigned outside (the experience store's, so that processes sharing a
         store never hand out one id twice); ``None`` takes the next id of this HMS's counter.
+        ``created``: UNIX time of creation (``None``: now).
         """
         wp = np.array(waypoints, dtype=np.float64).reshape(-1, self.dim)
         vid = np.array(vertex_ids, dtype=np.int64).reshape(-1)
@@ -180,12 +196,58 @@ class HeuristicMotionSpace:
         elif pid in self.primitives:
             raise ValueError(f"primitive id {pid} is already in use")
         prim = Primitive(
-            int(pid), wp, vid, float(length), float(energy), float(duration), float(min_clearance), world_version
+            int(pid), wp, vid, float(length), float(energy), float(duration), float(min_clearance), world_version,
+            int(uses),
         )
+        if created is not None:
+            prim.created = float(created)
         self._next_pid = max(self._next_pid, prim.pid + 1)
         self._insert(prim)
         self.reinforce(prim)
+        self._dirty.add(prim.pid)
         return prim
+
+    # ------------------------------------------------------------------ changes
+    def update(self, prim: Primitive, **changes: Any) -> Primitive:
+        """Change fields of ``prim`` (names in :data:`UPDATABLE_FIELDS`) and mark it dirty, so
+        the store writes it at its next flush. The one way a primitive changes outside this module."""
+        for name in changes:
+            if name not in UPDATABLE_FIELDS:
+                raise UnknownNameError("primitive field", name, UPDATABLE_FIELDS)
+        if self.primitives.get(prim.pid) is not prim:
+            raise UnknownNameError("primitive", str(prim.pid), (str(p) for p in self.primitives))
+        for name, value in changes.items():
+            setattr(prim, name, value)
+        self._dirty.add(prim.pid)
+        return prim
+
+    def use(self, prim: Primitive, **changes: Any) -> Primitive:
+        """One more use of ``prim`` (its prior reinforced), with further :meth:`update` changes."""
+        self.reinforce(prim)
+        return self.update(prim, uses=prim.uses + 1, **changes)
+
+    def record_outcome(self, prim: Primitive, success: bool) -> Primitive:
+        """One execution outcome of ``prim``: its success or failure counter grows by one."""
+        if success:
+            return self.update(prim, successes=prim.successes + 1)
+        return self.update(prim, failures=prim.failures + 1)
+
+    def assume_world(self, world_version: int) -> None:
+        """Set every primitive's world version without marking it dirty: world versions count
+        within one process, so the stored ones say nothing here (e.g. after loading a store)."""
+        for prim in self.primitives.values():
+            prim.world_version = int(world_version)
+
+    def dirty(self) -> set[int]:
+        """Ids of the primitives changed or added since they were last marked clean."""
+        return set(self._dirty)
+
+    def mark_clean(self, pids: Iterable[int] | None = None) -> None:
+        """The store wrote these primitives (``None``: all of them)."""
+        if pids is None:
+            self._dirty.clear()
+        else:
+            self._dirty.difference_update(pids)
 
     def _insert(self, prim: Primitive) -> None:
         self.primitives[prim.pid] = prim
@@ -204,6 +266,7 @@ class HeuristicMotionSpace:
     def remove(self, pid: int) -> Primitive:
         """Drop a primitive; highway nodes no other primitive uses leave H."""
         prim = self.primitives.pop(pid)
+        self._dirty.discard(pid)
         for idx, u in enumerate(prim.vertex_ids.tolist()):
             if u < 0:
                 continue

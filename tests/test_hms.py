@@ -187,3 +187,59 @@ def test_offramp_scores_lazily_and_chooses_as_scoring_everything() -> None:
             chosen += ramp is not None
     assert chosen > 30
     assert asked_lazy < 0.8 * asked_eager
+
+
+def test_every_primitive_change_goes_through_update_and_marks_it_dirty() -> None:
+    """add/use/record_outcome/update mark a primitive dirty; loading, assume_world and remove do not."""
+    from ahmp_ompl.errors import UnknownNameError
+
+    hms = _hms()
+    prim = hms.add(np.array([[0.0, 1.0], [5.0, 5.0]]), np.array([-1, 3]), length=6.0, uses=1, created=12.5)
+    assert prim.uses == 1 and prim.created == 12.5 and prim.pid in hms.dirty()
+    clean = HeuristicMotionSpace.from_state(hms.to_state())
+    assert clean.dirty() == set()
+    clean.assume_world(7)
+    assert clean.dirty() == set() and all(p.world_version == 7 for p in clean)
+    hms.mark_clean()
+    assert hms.dirty() == set()
+    weight = hms.weights[3]
+    hms.use(prim, world_version=4)
+    assert prim.uses == 2 and prim.world_version == 4 and hms.weights[3] > weight and hms.dirty() == {prim.pid}
+    hms.mark_clean([prim.pid])
+    hms.record_outcome(prim, True)
+    hms.record_outcome(prim, False)
+    assert (prim.successes, prim.failures) == (1, 1) and hms.dirty() == {prim.pid}
+    hms.mark_clean()
+    hms.update(prim, min_clearance=0.25)
+    assert prim.min_clearance == 0.25 and hms.dirty() == {prim.pid}
+    with pytest.raises(UnknownNameError, match="available: .*min_clearance"):
+        hms.update(prim, length=1.0)
+    with pytest.raises(UnknownNameError, match="unknown primitive"):
+        clean.update(prim, uses=9)  # not a primitive of that HMS
+    hms.remove(prim.pid)
+    assert hms.dirty() == set()
+
+
+#: Attributes of a :class:`~ahmp_ompl.hms.Primitive` that only ``hms.py`` may assign.
+_PRIMITIVE_FIELDS = ("uses", "successes", "failures", "world_version", "min_clearance", "created", "chosen_under")
+
+
+def test_no_module_outside_the_hms_assigns_a_primitive_field() -> None:
+    """Primitive changes go through HeuristicMotionSpace.update: no `x.uses = ...` elsewhere."""
+    import ast
+    from pathlib import Path
+
+    package = Path(__file__).resolve().parents[1] / "ahmp_ompl"
+    offenders = []
+    for path in sorted(package.rglob("*.py")):
+        if path.name == "hms.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            targets = node.targets if isinstance(node, ast.Assign) else (
+                [node.target] if isinstance(node, ast.AugAssign) else [])
+            for t in targets:
+                for sub in ast.walk(t):
+                    if (isinstance(sub, ast.Attribute) and sub.attr in _PRIMITIVE_FIELDS
+                            and not (isinstance(sub.value, ast.Name) and sub.value.id == "self")):
+                        offenders.append(f"{path.relative_to(package)}:{sub.lineno} .{sub.attr}")
+    assert offenders == []

@@ -149,3 +149,62 @@ def test_stored_motion_carries_its_clearance(tmp_path: Path, uvms_context, tank_
     again = AHMP(uvms_context.si, AHMPOptions(max_samples=400, store=store), context=uvms_context)
     clearance = again.hms.primitives[res.primitive_id].min_clearance
     assert np.isfinite(clearance) and clearance > 0.0
+
+
+def _stored_primitives(store: Path, fingerprint: object) -> dict[int, dict[str, object]]:
+    """The primitives as a new connection to the store file reads them."""
+    with ExperienceStore(store, fingerprint) as st:  # type: ignore[arg-type]
+        state = st.load_hms()
+    assert state is not None
+    return {int(r["pid"]): r for r in state["primitives"]}
+
+
+def _same(stored: dict[str, object], prim: object) -> bool:
+    """Every changeable field of ``prim`` equals the stored record's (nan equals nan)."""
+    for name in ("uses", "successes", "failures", "world_version", "min_clearance", "created"):
+        a, b = float(stored[name]), float(getattr(prim, name))  # type: ignore[arg-type]
+        if not (a == b or (np.isnan(a) and np.isnan(b))):
+            return False
+    return True
+
+
+def test_every_primitive_change_is_persisted_by_the_store(tmp_path: Path, uvms_robot, uvms_srdf,
+                                                          tank_goals) -> None:  # type: ignore[no-untyped-def]
+    """Cache, reuse, outcomes, re-validation after a change, carry across a far map update: after
+    each, a new ExperienceStore on the file reads the primitive exactly as the planner holds it."""
+    from ahmp_ompl.collision import CollisionOptions
+    from ahmp_ompl.resources import default_scene
+    from ahmp_ompl.scene import Scene
+    from ahmp_ompl.space import PlanningContext
+
+    store = tmp_path / "d.ahmp"
+    home, goal = np.array(tank_goals["home"]), np.array(tank_goals["goals"][0])
+    scene = Scene.from_yaml(default_scene())
+    ctx = PlanningContext(uvms_robot, scene, collision=CollisionOptions(srdf=uvms_srdf), reference=home)
+    pl = AHMP(ctx.si, AHMPOptions(max_samples=400, store=store), context=ctx)
+    fp = pl.fingerprint()
+
+    def persisted(pid: int) -> bool:
+        return _same(_stored_primitives(store, fp)[pid], pl.hms.primitives[pid])
+
+    first = pl.query(home, goal)  # cached (min_clearance measured with a store)
+    pid = first.primitive_id
+    assert pid is not None and persisted(pid) and pl.hms.primitives[pid].uses == 1
+    assert pl.query(home, goal).source == "reuse" and pl.hms.primitives[pid].uses == 2 and persisted(pid)
+    pl.record_outcome(pid, True)
+    pl.record_outcome(pid, False)
+    prim = pl.hms.primitives[pid]
+    assert (prim.successes, prim.failures) == (1, 1) and persisted(pid)
+    pl.invalidate()  # anything may have changed: re-checked before reuse, clearance measured again
+    assert pl._primitive_valid(prim, pl.world.version) and np.isnan(prim.min_clearance)
+    pl._flush()
+    assert persisted(pid)
+    again = pl.query(home, goal)
+    assert again.solved and again.primitive_id == pid and prim.world_version == scene.version and persisted(pid)
+    scene.update_map(np.array([[40.0, 40.0, 40.0]]))  # far away: carried, not re-checked
+    carried = pl.map_repair.stats.get("primitives_carried", 0)
+    last = pl.query(home, goal)
+    assert last.primitive_id == pid and prim.world_version == scene.version and persisted(pid)
+    assert pl.map_repair.stats.get("primitives_carried", 0) == carried + 1
+    assert pl.hms.dirty() == set()  # everything written
+    pl.close()

@@ -66,7 +66,6 @@ class PlannerStore:
         self.path = Path(path)
         self.scene_fingerprint = scene_fingerprint
         self._store = ExperienceStore(self.path, fingerprint)
-        self._dirty: set[int] = set()
         self._removed: set[int] = set()
         self._outcomes: list[dict[str, Any]] = []
 
@@ -100,18 +99,13 @@ class PlannerStore:
         return self._store.has_roadmap()
 
     # ------------------------------------------------------------------ changes of one query
-    def touched(self, prim: Primitive) -> None:
-        """``prim`` was added or its counters changed."""
-        self._dirty.add(prim.pid)
-
     def dropped(self, pid: int) -> None:
         """Primitive ``pid`` was removed from the HMS."""
         self._removed.add(pid)
-        self._dirty.discard(pid)
 
     def outcome(self, prim: Primitive, record: dict[str, Any]) -> None:
-        """An execution outcome of ``prim`` to append to the log."""
-        self._dirty.add(prim.pid)
+        """An execution outcome of ``prim`` (counted with :meth:`HeuristicMotionSpace.record_outcome`,
+        which marks it dirty) to append to the log."""
         self._outcomes.append(record)
 
     # ------------------------------------------------------------------ writing
@@ -145,10 +139,11 @@ class PlannerStore:
         return BayesianNetwork.from_dict(stored) if stored is not None else belief
 
     def flush(self, hms: HeuristicMotionSpace, belief: BayesianNetwork, *, save_belief: bool = False) -> None:
-        """Write the primitives touched or dropped since the last flush, the pending outcomes
-        and (``save_belief``) the network, in one transaction."""
-        if self._dirty or self._removed or save_belief or self._outcomes:
-            self._write(hms, belief, changed=set(self._dirty), save_belief=save_belief)
+        """Write the primitives changed (:meth:`HeuristicMotionSpace.dirty`) or dropped since the
+        last flush, the pending outcomes and (``save_belief``) the network, in one transaction."""
+        changed = hms.dirty()
+        if changed or self._removed or save_belief or self._outcomes:
+            self._write(hms, belief, changed=changed, save_belief=save_belief)
 
     def save_all(self, roadmap: Roadmap | None, meta: dict[str, Any], hms: HeuristicMotionSpace,
                  belief: BayesianNetwork) -> None:
@@ -171,7 +166,7 @@ class PlannerStore:
             if self._outcomes:
                 self._store.append_outcomes(self._outcomes)
             self._save_scene()
-        self._dirty.clear()
+        hms.mark_clean(changed)  # only after the transaction: a failed write keeps them dirty
         self._removed.clear()
         self._outcomes = []
 

@@ -448,10 +448,7 @@ class AHMP(ob.Planner):
         obs = observation if observation is not None else self.observation
         seen, features = self.map_repair.evidence(prim, obs, self._features(prim))  # as it was asked
         self.belief.update(seen, features, bool(success), tracking_error=tracking_error)
-        if success:
-            prim.successes += 1
-        else:
-            prim.failures += 1
+        self.hms.record_outcome(prim, bool(success))
         if self._store is not None:
             self._store.outcome(prim, outcome_record(prim, success, obs, tracking_error))
         self._flush(belief=True)
@@ -581,9 +578,7 @@ class AHMP(ob.Planner):
             if not self._primitive_valid(prim, world):
                 self._drop(prim.pid)
                 continue
-            prim.uses += 1
-            self.hms.reinforce(prim)
-            self._touched(prim)
+            self.hms.use(prim)
             details = {"p_success": p_ok[prim.pid]} if prim.pid in p_ok else {}
             return QueryResult(
                 status=Status.EXACT_SOLUTION, source=Source.REUSE, path=path, cost=path_cost,
@@ -707,7 +702,7 @@ class AHMP(ob.Planner):
         if pid is not None:  # remember under which context this motion was chosen (see _reuse)
             key = self._decision_key(cost.observation)
             prim = self.hms.primitives[pid]
-            prim.chosen_under = {k for k in prim.chosen_under if k[-1:] == key[-1:]} | {key}
+            self.hms.update(prim, chosen_under={k for k in prim.chosen_under if k[-1:] == key[-1:]} | {key})
         return QueryResult(
             status=Status.EXACT_SOLUTION, source=source, path=path, cost=cost.path(path), expansions=expansions,
             primitive_id=pid, details=details or {},
@@ -812,8 +807,10 @@ class AHMP(ob.Planner):
         world = self.world.version
         # computed on first use (when caching with a store); again when carried from a world of a smaller cap
         if math.isnan(prim.min_clearance) or not self._clearance.settled(prim.min_clearance, world):
-            prim.min_clearance = self._clearance.path(prim.waypoints, prim.vertex_ids, self.roadmap, world)
-            self._touched(prim)
+            clear = self._clearance.path(prim.waypoints, prim.vertex_ids, self.roadmap, world)
+            if self.hms.primitives.get(prim.pid) is not prim:  # dropped meanwhile: nothing to keep
+                return PathFeatures(prim.length, clear, prim.duration)
+            self.hms.update(prim, min_clearance=clear)
         return PathFeatures(prim.length, prim.min_clearance, prim.duration)
 
     def _cache(self, path: np.ndarray, vids: np.ndarray, world: int) -> int | None:
@@ -823,10 +820,7 @@ class AHMP(ob.Planner):
         for prim, rev in self.hms.find_exact_all(path[0], path[-1], self.options.goal_tolerance):
             same = prim.waypoints[::-1] if rev else prim.waypoints
             if same.shape == path.shape and np.allclose(same, path, atol=1e-9):
-                prim.uses += 1
-                prim.world_version = world
-                self.hms.reinforce(prim)
-                self._touched(prim)
+                self.hms.use(prim, world_version=world)
                 return prim.pid
         delta = np.abs(np.diff(path, axis=0))
         w = self._weights
@@ -843,14 +837,12 @@ class AHMP(ob.Planner):
                  "uses": 1, "successes": 0, "failures": 0, "created": created},
                 self.dim, self.options.alpha,
             )
-        prim = self.hms.add(path, vids, **metrics, min_clearance=math.nan, world_version=world, pid=pid)
-        prim.created = created
-        prim.uses = 1
+        prim = self.hms.add(path, vids, **metrics, min_clearance=math.nan, world_version=world, pid=pid, uses=1,
+                            created=created)
         if self._store is not None and self.options.use_belief:
             # a stored motion carries its clearance feature: a new process reusing it from the
             # store answers without measuring it (and without loading the clearance kernels)
             self._features(prim)
-        self._touched(prim)
         return prim.pid
 
     def _primitive_valid(self, prim: Primitive, world: int) -> bool:
@@ -858,8 +850,9 @@ class AHMP(ob.Planner):
         Does not change the HMS: the caller drops a primitive that fails."""
         if prim.world_version == world:
             return True
-        if self.map_repair.carry_primitive(prim, world):
-            self._touched(prim)
+        carried = self.map_repair.carry_primitive(prim, world)
+        if carried is not None:
+            self.hms.update(prim, **carried)
             return True
         wp = prim.waypoints
         parts = self.map_repair.stale_parts(prim, world)  # after a map update: only the parts near it
@@ -873,9 +866,7 @@ class AHMP(ob.Planner):
             else:
                 ok = all(self._motion_ok(wp[i], wp[i + 1]) for i in segments.tolist())
         if ok:
-            prim.world_version = world
-            prim.min_clearance = math.nan  # obstacles moved: measure again when needed
-            self._touched(prim)
+            self.hms.update(prim, world_version=world, min_clearance=math.nan)  # obstacles moved: measure again
         return ok
 
     def _drop(self, pid: int) -> None:
@@ -884,10 +875,6 @@ class AHMP(ob.Planner):
             self.hms.remove(pid)
             if self._store is not None:
                 self._store.dropped(pid)
-
-    def _touched(self, prim: Primitive) -> None:
-        if self._store is not None:
-            self._store.touched(prim)
 
     # ------------------------------------------------------------------ roadmap and its world
     def _grow(
@@ -1106,8 +1093,7 @@ class AHMP(ob.Planner):
         if loaded.belief is not None:
             self.belief = loaded.belief
         # motions saved for this scene are valid in the current world; others are re-checked
-        for prim in self.hms:
-            prim.world_version = world if loaded.same_scene else NEVER_VALIDATED
+        self.hms.assume_world(world if loaded.same_scene else NEVER_VALIDATED)
         logger.info(
             "%s: store %s: roadmap %s, %d primitives, %d outcomes learned",
             self.getName(), self.options.store, "loaded" if self.roadmap is not None else "absent",

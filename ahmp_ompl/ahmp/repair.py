@@ -143,23 +143,24 @@ class MapRepair:
         )
         return out
 
-    def carry_primitive(self, prim: Any, world: int) -> bool:
-        """True (and ``prim.world_version`` set to ``world``) when only map cells changed since
-        ``prim`` was validated and none comes near its swept boxes; False: re-check it."""
+    def carry_primitive(self, prim: Any, world: int) -> dict[str, Any] | None:
+        """The field changes (for :meth:`~ahmp_ompl.hms.HeuristicMotionSpace.update`) that carry
+        ``prim`` into ``world`` when only map cells changed since it was validated and none comes
+        near its swept boxes; ``None``: re-check it. ``prim`` itself is not changed."""
         region = self.region(int(prim.world_version), world)
         if region is None:
             self._count("primitives_rechecked")
-            return False
+            return None
         lo, hi = self._boxes(prim)
         if region.hits(lo, hi).any():
             self._count("primitives_rechecked")
-            return False
+            return None
+        changes: dict[str, Any] = {"world_version": world}
         clear = float(prim.min_clearance)
         if math.isfinite(clear) and region.hits(lo - clear, hi + clear).any():
-            prim.min_clearance = math.nan  # a changed cell may now be the nearest obstacle
-        prim.world_version = world
+            changes["min_clearance"] = math.nan  # a changed cell may now be the nearest obstacle
         self._count("primitives_carried")
-        return True
+        return changes
 
     def clearance_carries(self, old: int, new: int, q: np.ndarray, value: float) -> bool:
         """True when a clearance ``value`` (m; or the cap it was capped at) measured at ``q`` in
