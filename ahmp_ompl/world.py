@@ -92,32 +92,32 @@ class WorldCached(Generic[V]):
     """
 
     def __init__(self, world: World | Callable[[], World], build: Callable[[], V]) -> None:
-        self._world = world
+        self._fixed: World | None = world if isinstance(world, World) else None
+        self._world_of: Callable[[], World] | None = None if isinstance(world, World) else world
         self._build = build
         self._value: V | None = None
-        #: (the world object, its version) the value was built for; None: not built
-        self._built_for: tuple[World, int] | None = None
+        #: the world object and its version the value was built for (None: not built)
+        self._built_world: World | None = None
+        self._built_version = -1
 
-    def _current(self) -> tuple[World, int]:
-        world = self._world if isinstance(self._world, World) else self._world()
-        return world, world._version
+    def _world(self) -> World:
+        return self._fixed if self._fixed is not None else self._world_of()  # type: ignore[misc]
 
     @property
     def fresh(self) -> bool:
         """True when a value was built for the current version (of the same world object)."""
-        built = self._built_for
-        if built is None:
-            return False
-        world, version = self._current()
-        return built[0] is world and built[1] == version
+        world = self._world()
+        return world is self._built_world and world._version == self._built_version
 
     def get(self) -> V:
         """The value for the current version (built now when the world moved since)."""
-        current = self._current()  # read before building: a change during the build is seen next time
-        built = self._built_for
-        if built is None or built[0] is not current[0] or built[1] != current[1]:
-            self._value = self._build()
-            self._built_for = current
+        world: World = self._fixed if self._fixed is not None else self._world_of()  # type: ignore[misc]
+        if world is self._built_world and world._version == self._built_version:
+            return self._value  # type: ignore[return-value]
+        version = world._version  # read before building: a change during the build is seen next time
+        self._built_world = None  # a build that raises leaves it stale
+        self._value = self._build()
+        self._built_world, self._built_version = world, version
         return self._value  # type: ignore[return-value]
 
     def peek(self) -> V | None:
@@ -127,7 +127,7 @@ class WorldCached(Generic[V]):
     def reset(self) -> None:
         """Forget the value (the next :meth:`get` builds it)."""
         self._value = None
-        self._built_for = None
+        self._built_world = None
 
 
 class TaggedCache(Generic[V]):
