@@ -23,7 +23,10 @@ from ahmp_ompl.space import load_problem
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--smoke", action="store_true", help="one execution of each engine (seconds)")
     args = ap.parse_args()
+    if args.smoke:
+        args.runs = 1
     scene = data_dir() / "scenes" / "gap.yaml"
     sim = MujocoUVMS(data_dir() / "uvms.urdf", scene)
     ctx = load_problem(str(data_dir() / "uvms.urdf"), scene=str(scene)).context

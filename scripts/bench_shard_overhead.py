@@ -38,7 +38,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[5000, 10000])
     ap.add_argument("--ray", action="store_true", help="also Ray actors (1 and 2) on a private local instance")
+    ap.add_argument("--smoke", action="store_true", help="one 300-milestone size, processes only (seconds)")
     args = ap.parse_args(argv)
+    if args.smoke:
+        args.sizes, args.ray = [300], False
 
     import numpy as np  # noqa: PLC0415
 

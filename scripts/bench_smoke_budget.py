@@ -29,11 +29,15 @@ def main() -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=None, help="output folder (default: a temporary one)")
+    ap.add_argument("--smoke", action="store_true",
+                    help="time 'ahmp bench --help' instead of the smoke bench (checks the harness, in seconds)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="ahmp-smoke-") as tmp:
         out = args.out or Path(tmp) / "smoke"
         cmd = [sys.executable, "-m", "ahmp_ompl.cli", "bench", "--config", "smoke", "--out", str(out),
                "--jobs", str(args.jobs), "--seed", str(args.seed)]
+        if args.smoke:
+            cmd = [sys.executable, "-m", "ahmp_ompl.cli", "bench", "--help"]
         load = os.getloadavg()
         t0 = time.perf_counter()
         code = subprocess.run(cmd, check=False).returncode

@@ -19,7 +19,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--rounds", type=int, default=5, help="solves per budget (default 5)")
     ap.add_argument("--budgets", default="0,1e-6,1e-3,0.01,0.05,0.2", help="comma-separated budgets in seconds")
+    ap.add_argument("--smoke", action="store_true", help="one round of the budgets 0 and 1e-3 (seconds)")
     args = ap.parse_args(argv)
+    if args.smoke:
+        args.rounds, args.budgets = 1, "0,1e-3"
     budgets = [float(b) for b in args.budgets.split(",")]
 
     import numpy as np  # noqa: PLC0415 - after argument parsing

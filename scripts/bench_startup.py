@@ -46,7 +46,10 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=15, help="rounds (default 15)")
     ap.add_argument("--other", metavar="CHECKOUT", help="also time the ahmp commands of this checkout")
+    ap.add_argument("--smoke", action="store_true", help="one round (seconds)")
     args = ap.parse_args()
+    if args.smoke:
+        args.runs = 1
     runs: list[tuple[str, tuple[str, ...], str | None]] = [(name, argv, None) for name, argv in COMMANDS]
     if args.other:
         runs += [(f"{name} [other]", argv, args.other) for name, argv in COMMANDS[1:]]

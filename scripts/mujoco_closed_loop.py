@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import tempfile
 from pathlib import Path
 
 from ahmp_ompl.cli.main import run
@@ -25,11 +26,17 @@ GOAL = "1.420,4.791,2.144,2.219,1.804"  # gap_goals.yaml starboard[0]
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--out", required=True, type=Path)
+    ap.add_argument("--out", type=Path, help="output folder (required unless --smoke: then a temporary one)")
     ap.add_argument("--rounds", type=int, default=6)
     ap.add_argument("--samples", type=int, default=1500)
     ap.add_argument("--strong", type=float, default=0.6, help="current of the rough rounds, m/s")
+    ap.add_argument("--smoke", action="store_true", help="two rounds on a 300-milestone roadmap")
     args = ap.parse_args()
+    if args.smoke:
+        args.rounds, args.samples = 2, 300
+        args.out = args.out or Path(tempfile.mkdtemp(prefix="ahmp-closed-loop-"))
+    if args.out is None:
+        ap.error("--out is required (or --smoke)")
     args.out.mkdir(parents=True, exist_ok=True)
     scene = str(data_dir() / "scenes" / "gap.yaml")
     store = str(args.out / "store.sqlite")

@@ -308,16 +308,18 @@ def plan_legs(
     problem: Problem, start: np.ndarray, goals: Sequence[np.ndarray], args: argparse.Namespace
 ) -> tuple[list[PlanResult], dict[str, object] | None]:
     """The legs of ``ahmp plan`` with ``--planner``; the extras of an AHMP run (else ``None``).
-    Each solved leg's path is shortened (:func:`shorten_legs`) unless ``--no-simplify``."""
+    An OMPL planner's solved legs are shortened (:func:`shorten_legs`) unless ``--no-simplify``.
+    AHMP's legs are returned as its motion memory holds them: each names the cached primitive it
+    is, and the outcome ``ahmp record`` stores against that primitive must be the outcome of the
+    path that was executed."""
     if args.planner == "ahmp":
-        legs, extras = plan_legs_ahmp(problem, start, list(goals), args)
-    else:
-        legs, extras = plan_legs_ompl(
-            problem.context, start, goals, planner=args.planner, time_limit=args.time, simplify=not args.no_simplify
-        ), None
+        return plan_legs_ahmp(problem, start, list(goals), args)
+    legs = plan_legs_ompl(
+        problem.context, start, goals, planner=args.planner, time_limit=args.time, simplify=not args.no_simplify
+    )
     if not getattr(args, "no_simplify", False):
         legs = shorten_legs(problem.context, legs, seed=int(args.seed))
-    return legs, extras
+    return legs, None
 
 
 def shorten_legs(ctx: PlanningContext, legs: Sequence[PlanResult], *, seed: int = 0) -> list[PlanResult]:
