@@ -139,6 +139,10 @@ class BnMujocoConfig:
         w_uncertainty: ``ahmp_bn``'s weight in the main table (frozen).
         learning_points: outcomes learned at each learning-curve point.
         visibilities: visibilities given to the legs in turn.
+        scenes: the scenes of each split, ``((split, (scene, ...)), ...)`` for train, validation
+            and test, disjoint, a subset of :data:`SCENES` (default: all of them).
+        warmup_s, settle_s: MuJoCo's station-keeping warm-up and settling per execution, s
+            (``None``: :data:`~ahmp_ompl.sim.mujoco_uvms.WARMUP_S`, ``SETTLE_S``).
     """
 
     name: str
@@ -155,11 +159,22 @@ class BnMujocoConfig:
     w_uncertainty: float = 3.0
     learning_points: tuple[int, ...] = (0, 24, 48, 96)
     visibilities: tuple[float, ...] = (1.0, 0.6, 0.3)
+    scenes: tuple[tuple[str, tuple[str, ...]], ...] = tuple(SCENES.items())
+    warmup_s: float | None = None
+    settle_s: float | None = None
 
     def __post_init__(self) -> None:
         for n in ("samples", "test_legs", "executions", "train_legs", "train_executions", "validation_legs",
                   "validation_executions"):
             pos_int(n, getattr(self, n))
+        splits = dict(self.scenes)
+        if sorted(splits) != sorted(SCENES) or len(splits) != len(self.scenes):
+            raise OptionsError(f"BnMujocoConfig.scenes needs the splits {', '.join(SCENES)} once each, "
+                               f"got {[k for k, _ in self.scenes]!r}")
+        for split, names in splits.items():
+            if not names or any(n not in SCENES[split] for n in names) or len(set(names)) != len(names):
+                raise OptionsError(f"BnMujocoConfig.scenes[{split!r}] must be distinct scenes of "
+                                   f"{', '.join(SCENES[split])}, got {names!r}")
         if len(self.levels) < 2 or any(not (math.isfinite(c) and c >= 0) for _, c in self.levels):
             raise OptionsError(f"BnMujocoConfig.levels needs >= 2 currents >= 0 m/s, got {self.levels!r}")
         if not self.penalty_weights or any(w <= 0 for w in (*self.penalty_weights, *self.bn_weights)):
@@ -170,11 +185,19 @@ class BnMujocoConfig:
                                f"{self.train_outcomes} outcomes, got {pts!r}")
         if not self.visibilities or any(not 0 <= v <= 1 for v in self.visibilities):
             raise OptionsError("BnMujocoConfig.visibilities must be in [0, 1]")
+        for name in ("warmup_s", "settle_s"):
+            v = getattr(self, name)
+            if v is not None and not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise OptionsError(f"BnMujocoConfig.{name} must be None or a finite number >= 0, got {v!r}")
+
+    def split_scenes(self, split: str) -> tuple[str, ...]:
+        """The scenes of ``split`` (train, validation or test) in this run."""
+        return dict(self.scenes)[split]
 
     @property
     def train_outcomes(self) -> int:
         """Outcomes the trained network learns (every training scene)."""
-        return len(SCENES["train"]) * self.train_legs * self.train_executions
+        return len(self.split_scenes("train")) * self.train_legs * self.train_executions
 
 
 #: The full experiment: 3 test scenes x 34 legs = 102 test legs, calm and strongest current,
@@ -191,11 +214,16 @@ BN_MUJOCO = BnMujocoConfig("bn-mujoco", samples=1000, levels=(("calm", 0.0), ("s
 BN_MUJOCO_MEDIUM = BnMujocoConfig("bn-mujoco-medium", samples=800, test_legs=4, executions=4, train_legs=6,
                                   train_executions=2, validation_legs=2, validation_executions=2,
                                   penalty_weights=(1.0, 3.0, 10.0), bn_weights=(10.0,), learning_points=(0, 12, 24))
-#: The CI run: every code path, one execution each.
+#: The CI run: every stage (train, validate the penalty weight, test every planner, the summary)
+#: on one scene per split, with tiny roadmaps (250 milestones still give the scenes' legs) and
+#: short executions (1 s warm-up, no settling): its cost is three roadmap builds and a few dozen
+#: MuJoCo executions of a few seconds of trajectory. Numbers from it mean nothing.
 BN_MUJOCO_SMOKE = BnMujocoConfig(
-    "bn-mujoco-smoke", samples=600, levels=(("calm", 0.0), ("strong", 0.8)), test_legs=1, executions=1,
-    train_legs=2, train_executions=1, validation_legs=1, validation_executions=1, penalty_weights=(3.0,),
-    bn_weights=(), learning_points=(0, 4), visibilities=(1.0,))
+    "bn-mujoco-smoke", samples=250, levels=(("calm", 0.0), ("strong", 0.8)), test_legs=1, executions=2,
+    train_legs=2, train_executions=2, validation_legs=1, validation_executions=1, penalty_weights=(1.0, 3.0),
+    bn_weights=(), learning_points=(0, 4), visibilities=(1.0,),
+    scenes=(("train", ("mj_gap_12",)), ("validation", ("mj_gap_16",)), ("test", ("mj_gap_20",))),
+    warmup_s=1.0, settle_s=0.0)
 BN_MUJOCO_CONFIGS: dict[str, BnMujocoConfig] = {c.name: c for c in (BN_MUJOCO, BN_MUJOCO_MEDIUM, BN_MUJOCO_SMOKE)}
 
 
@@ -257,7 +285,14 @@ def _load_scene(name: str, cfg: BnMujocoConfig, seed: int, n_legs: int) -> _Scen
             break
     if len(legs) < n_legs:
         logger.warning("bn-mujoco: %s has %d of %d legs", name, len(legs), n_legs)
-    sim = MujocoUVMS(ctx.robot.urdf_path, path)
+    from ..sim.mujoco_uvms import MujocoOptions
+
+    opts = MujocoOptions()
+    if cfg.warmup_s is not None:
+        opts = replace(opts, warmup_s=cfg.warmup_s)
+    if cfg.settle_s is not None:
+        opts = replace(opts, settle_s=cfg.settle_s)
+    sim = MujocoUVMS(ctx.robot.urdf_path, path, options=opts)
     return _Scene(name, _scene_index(name), problem, sim, legs[:n_legs])
 
 
@@ -474,8 +509,10 @@ def run_bn_mujoco(cfg: BnMujocoConfig, *, seed: int = 0, jobs: int = 1, command:
     network and the tuned weight; ``jobs`` spawn processes. Results do not depend on ``jobs``."""
     pos_int("jobs", jobs)
     t0 = time.perf_counter()
-    first = [("train", s) for s in SCENES["train"]] + [("validation", s) for s in SCENES["validation"]]
-    total = len(first) + len(SCENES["test"])
+    first = ([("train", s) for s in cfg.split_scenes("train")]
+             + [("validation", s) for s in cfg.split_scenes("validation")])
+    tests = cfg.split_scenes("test")
+    total = len(first) + len(tests)
     done = 0
     ctx = mp.get_context("spawn")
     with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, max_tasks_per_child=1) as pool:
@@ -496,9 +533,9 @@ def run_bn_mujoco(cfg: BnMujocoConfig, *, seed: int = 0, jobs: int = 1, command:
             legs += res
     weight = tune_penalty_weight([r for r in legs if r["split"] == "validation"], cfg.penalty_weights)
     with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, max_tasks_per_child=1) as pool:
-        futs = [pool.submit(_run, "test", cfg, seed, s, data, weight) for s in SCENES["test"]]
+        futs = [pool.submit(_run, "test", cfg, seed, s, data, weight) for s in tests]
         curves, learning = [], []
-        for s, f in zip(SCENES["test"], futs, strict=True):
+        for s, f in zip(tests, futs, strict=True):
             out = f.result()
             legs += out["rows"]
             curves += out["curves"]
@@ -584,7 +621,7 @@ def summarize(result: BnMujocoResult) -> dict[str, Any]:
                        "length_mean": float(np.mean([r["length"] for r in sel])) if sel else math.nan})
     trained_minus_prior = levels[strong_name]["paired"][f"{AHMP_BN}-{AHMP_PRIOR}"]
     return {"config": cfg.name, "seed": result.seed, "command": result.command, "wall_time_s": result.wall_time_s,
-            "scenes": SCENES, "planners": list(MJ_PLANNERS), "train_outcomes": result.train_outcomes,
+            "scenes": dict(cfg.scenes), "planners": list(MJ_PLANNERS), "train_outcomes": result.train_outcomes,
             "clearance_penalty_weight": result.penalty_weight, "w_uncertainty": cfg.w_uncertainty,
             "levels": levels, "trained_minus_prior_strong": trained_minus_prior, "calibration": calibration,
             "learning_curve": learning, "tradeoff": curves,

@@ -1,0 +1,75 @@
+"""``ahmp bench --config bn-mujoco-smoke`` end to end (every stage on one scene per split) and the
+validation of the MuJoCo experiment's configuration."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("mujoco")
+
+from ahmp_ompl.bench.bn_mujoco import MJ_PLANNERS, SCENES, BnMujocoConfig  # noqa: E402
+from ahmp_ompl.bench.bn_mujoco_report import MJ_LEG_COLUMNS  # noqa: E402
+from ahmp_ompl.cli import run as cli_run  # noqa: E402
+from ahmp_ompl.errors import OptionsError  # noqa: E402
+
+#: The issue's columns of bn_legs.csv.
+ISSUE_COLUMNS = ("scene", "split", "level", "current_mps", "planner", "leg", "executions", "successes", "length")
+
+
+@pytest.mark.slow
+def test_bn_mujoco_smoke_runs_every_stage_on_one_scene_per_split(tmp_path: Path) -> None:
+    """The smoke config trains, tunes clearance_penalty on validation and tests every planner on
+    a held-out scene (one scene per split), writing bn_legs.csv with the issue's columns and the
+    summary."""
+    out = tmp_path / "smoke"
+    summary_json = tmp_path / "summary.json"
+    assert cli_run(["bench", "--config", "bn-mujoco-smoke", "--out", str(out), "--seed", "0", "--jobs", "2",
+                    "--json", str(summary_json)]) == 0
+    with (out / "bn_legs.csv").open(encoding="utf-8") as f:
+        reader = csv.DictReader(f)
+        assert reader.fieldnames is not None and tuple(reader.fieldnames) == MJ_LEG_COLUMNS
+        assert reader.fieldnames[:len(ISSUE_COLUMNS)] == list(ISSUE_COLUMNS)
+        rows = list(reader)
+    scenes = {split: {r["scene"] for r in rows if r["split"] == split} for split in SCENES}
+    assert all(len(s) == 1 for s in scenes.values()), scenes  # one scene per split
+    assert not (scenes["train"] & scenes["validation"] or scenes["train"] & scenes["test"]
+                or scenes["validation"] & scenes["test"])
+    for split, names in scenes.items():
+        assert names <= set(SCENES[split])
+    test = [r for r in rows if r["split"] == "test"]
+    assert {r["planner"] for r in test} == set(MJ_PLANNERS)
+    assert {r["level"] for r in test} == {"calm", "strong"}
+    assert all(r["solved"] == "True" and int(r["executions"]) == 2 for r in test)
+    assert {r["planner"] for r in rows if r["split"] == "validation"} == {"clearance_penalty"}
+    assert {float(r["weight"]) for r in rows if r["split"] == "validation"} == {1.0, 3.0}
+    summary = json.loads((out / "bn_mujoco_summary.json").read_text(encoding="utf-8"))
+    assert summary == json.loads(summary_json.read_text(encoding="utf-8"))
+    assert summary["train_outcomes"] > 0 and summary["clearance_penalty_weight"] in (1.0, 3.0)
+    assert {k: set(v) for k, v in summary["scenes"].items()} == scenes
+    for level in summary["levels"].values():
+        assert set(level["planners"]) == set(MJ_PLANNERS) and level["legs"] >= 1
+    assert [p["outcomes"] for p in summary["learning_curve"]] == [0, 4]
+    for name in ("bn_curves.csv", "bn_learning.csv", "bn_mujoco_summary.md", "tradeoff.png", "calibration.png",
+                 "learning_curve.png"):
+        assert (out / name).is_file()
+
+
+def test_bn_mujoco_config_scenes_are_validated() -> None:
+    """A configuration's scenes must name every split once, with distinct scenes of that split."""
+    ok = BnMujocoConfig("x", scenes=(("train", ("mj_gap_12",)), ("validation", ("mj_frame",)),
+                                     ("test", ("mj_gap_08",))), learning_points=(0, 24))
+    assert ok.split_scenes("test") == ("mj_gap_08",) and ok.train_outcomes == ok.train_legs * ok.train_executions
+    assert BnMujocoConfig("y").split_scenes("train") == SCENES["train"]
+    bad = [(("train", ("mj_gap_12",)), ("validation", ("mj_frame",))),  # a split missing
+           (("train", ("mj_gap_08",)), ("validation", ("mj_frame",)), ("test", ("mj_gap_08",))),  # test in train
+           (("train", ()), ("validation", ("mj_frame",)), ("test", ("mj_gap_08",))),  # empty
+           (("train", ("mj_gap_12", "mj_gap_12")), ("validation", ("mj_frame",)), ("test", ("mj_gap_08",)))]
+    for scenes in bad:
+        with pytest.raises(OptionsError, match="scenes"):
+            BnMujocoConfig("z", scenes=scenes)
+    with pytest.raises(OptionsError, match="warmup_s"):
+        BnMujocoConfig("w", warmup_s=-1.0)
