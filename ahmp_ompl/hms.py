@@ -46,6 +46,20 @@ if TYPE_CHECKING:  # imported where the highway index is built (scipy.spatial: ~
 
 logger = logging.getLogger(__name__)
 
+#: Field of a primitive record (:meth:`HeuristicMotionSpace.to_state`) holding
+#: :attr:`Primitive.chosen_under` as a list of integer lists (stored with the row's extra fields;
+#: absent in stores written before it: unknown conditions).
+CHOSEN_UNDER_KEY = "chosen_under"
+
+
+def _chosen_under(value: Any) -> set[Any]:
+    """:attr:`Primitive.chosen_under` from its stored form (``None``: unknown, the empty set)."""
+    if value is None:
+        return set()
+    if not isinstance(value, list | tuple) or not all(isinstance(k, list | tuple) for k in value):
+        raise ValueError(f"{CHOSEN_UNDER_KEY} must be a list of integer lists, got {value!r}")
+    return {tuple(int(x) for x in k) for k in value}
+
 
 @dataclass
 class Primitive:
@@ -65,8 +79,10 @@ class Primitive:
         created: UNIX time of creation.
         chosen_under: the decision contexts (the planner's discretised evidence and network
             state) under which a fresh plan produced this motion; exact reuse repeats it without
-            search only in one of them. In memory only: a primitive loaded from a store has none
-            (reused by its P(success) alone, as before).
+            search only in one of them. Kept in the store with the primitive (the ``extra``
+            fields of its row, :data:`CHOSEN_UNDER_KEY`); a primitive from a store written before
+            that, or added without a plan, has none: chosen under unknown conditions, it is
+            planned afresh rather than repeated.
     """
 
     pid: int
@@ -469,6 +485,7 @@ class HeuristicMotionSpace:
                     "world_version": p.world_version,
                     "created": p.created,
                     **p.metrics(),
+                    CHOSEN_UNDER_KEY: sorted([int(x) for x in k] for k in p.chosen_under),
                 }
                 for p in self.primitives.values()
             ],
@@ -502,6 +519,7 @@ class HeuristicMotionSpace:
             int(rec["successes"]),
             int(rec["failures"]),
             float(rec["created"]),
+            chosen_under=_chosen_under(rec.get(CHOSEN_UNDER_KEY)),
         )
 
     def merge(

@@ -146,3 +146,4 @@ def test_record_refuses_unknown_primitives_and_records_nothing(cli_store: Path, 
     assert json.loads((tmp_path / "b.json").read_text())["belief"]["learned_outcomes"] == n0
     assert run(["record", "--store", str(tmp_path / "none.ahmp"), "--outcomes", str(outcomes)]) == 2
     assert "store file not found" in capsys.readouterr().err
+

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from ahmp_ompl.hms import HeuristicMotionSpace
+from ahmp_ompl.errors import StoreError
+from ahmp_ompl.hms import CHOSEN_UNDER_KEY, HeuristicMotionSpace
 
 VERTICES = np.array([[0.5, 0.5], [0.3, 0.1], [0.7, 0.1], [5.0, 5.0]])
 
@@ -81,6 +82,21 @@ def test_state_round_trip() -> None:
     assert list(back.primitives) == list(hms.primitives)
     np.testing.assert_array_equal(back.primitives[0].waypoints, hms.primitives[0].waypoints)
     assert back.weights == hms.weights
+
+
+def test_state_keeps_the_decision_contexts_and_a_record_without_them_is_unknown() -> None:
+    """to_state / from_state keep Primitive.chosen_under; a record without the field (a store
+    written before it) gives a primitive chosen under unknown conditions (the empty set)."""
+    hms = _hms()
+    hms.primitives[0].chosen_under = {(2, 0, 1, 6), ()}
+    state = hms.to_state()
+    assert state["primitives"][0][CHOSEN_UNDER_KEY] == [[], [2, 0, 1, 6]]
+    assert HeuristicMotionSpace.from_state(state).primitives[0].chosen_under == {(2, 0, 1, 6), ()}
+    del state["primitives"][0][CHOSEN_UNDER_KEY]
+    assert HeuristicMotionSpace.from_state(state).primitives[0].chosen_under == set()
+    state["primitives"][0][CHOSEN_UNDER_KEY] = "calm"
+    with pytest.raises(StoreError, match="chosen_under"):
+        HeuristicMotionSpace.from_state(state)
 
 
 def test_external_pid_is_used_and_the_local_counter_moves_past_it() -> None:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import shutil
+import sqlite3
 import subprocess
 import sys
 import textwrap
@@ -10,12 +12,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
+from ahmp_ompl.cli import run
 from ahmp_ompl.errors import FingerprintMismatchError
 from ahmp_ompl.planner import AHMP, AHMPOptions
 from ahmp_ompl.store import ExperienceStore
 
 ROOT = Path(__file__).resolve().parents[1]
+GOALS = ROOT / "urdf" / "scenes" / "tank_goals.yaml"
 
 _CHILD = textwrap.dedent(
     """
@@ -208,3 +213,58 @@ def test_every_primitive_change_is_persisted_by_the_store(tmp_path: Path, uvms_r
     assert pl.map_repair.stats.get("primitives_carried", 0) == carried + 1
     assert pl.hms.dirty() == set()  # everything written
     pl.close()
+
+
+def _copy_store(src: Path, dst: Path) -> None:
+    """A copy of an experience store (its file and write-ahead log) that no process has open."""
+    shutil.copy(src, dst)
+    wal = src.with_name(src.name + "-wal")
+    if wal.exists():
+        shutil.copy(wal, dst.with_name(dst.name + "-wal"))
+
+
+def _plan_goal1(store: Path, tmp_path: Path, name: str, current: str, new_process: bool = False
+                ) -> dict:  # type: ignore[type-arg]
+    """``ahmp plan`` of tank goal 1 with ``--w-uncertainty 3`` at a current, in this process or a
+    new Python process (nothing carried over in memory)."""
+    goal = yaml.safe_load(GOALS.read_text())["goals"][1]
+    out = tmp_path / f"{name}.json"
+    argv = ["plan", "--planner", "ahmp", "--store", str(store), "--goal", ",".join(map(str, goal)),
+            "--w-uncertainty", "3", "--evidence", f"current={current}", "--json", str(out)]
+    if new_process:
+        proc = subprocess.run([sys.executable, "-m", "ahmp_ompl.cli", *argv], cwd=ROOT, capture_output=True,
+                              text=True, timeout=300, check=False)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+    else:
+        assert run(argv) == 0
+    return json.loads(out.read_text())  # type: ignore[no-any-return]
+
+
+@pytest.mark.slow
+def test_stored_primitive_is_reused_only_under_the_conditions_it_was_chosen_under(cli_store: Path,
+                                                                                   tmp_path: Path) -> None:
+    """A motion planned at 0.6 m/s and stored is not repeated by a later calm-water plan in a new
+    process (that one plans afresh, as on a store without it); at 0.6 m/s it is still reused. A
+    store written without the decision contexts gives motions chosen under unknown conditions:
+    planned afresh too."""
+    # the only user of this module's cli_store: its network is untaught, so the choices below hold
+    store, fresh, legacy = tmp_path / "s.ahmp", tmp_path / "fresh.ahmp", tmp_path / "legacy.ahmp"
+    _copy_store(cli_store, store)
+    _copy_store(cli_store, fresh)
+    strong = _plan_goal1(store, tmp_path, "strong", "0.6")
+    assert strong["source"] != "reuse"
+    calm_fresh = _plan_goal1(fresh, tmp_path, "calm_fresh", "0")
+    assert calm_fresh["path"] != strong["path"]  # the current changes the choice: the test can fail
+    _copy_store(store, legacy)
+    calm = _plan_goal1(store, tmp_path, "calm", "0", new_process=True)
+    assert calm["source"] != "reuse" and calm["legs"][0]["source"] != "reuse"
+    np.testing.assert_allclose(calm["path"], calm_fresh["path"])  # what a calm plan chooses
+    again = _plan_goal1(store, tmp_path, "again", "0.6", new_process=True)
+    assert (again["source"], again["primitive_id"]) == ("reuse", strong["primitive_id"])
+    np.testing.assert_allclose(again["path"], strong["path"])
+    with sqlite3.connect(legacy) as db:  # as a store written before the contexts were kept
+        db.execute("UPDATE hms_primitive SET extra = '{}'")
+    db.close()
+    old = _plan_goal1(legacy, tmp_path, "old", "0.6")
+    assert old["source"] != "reuse"
+    np.testing.assert_allclose(old["path"], strong["path"])

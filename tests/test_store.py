@@ -243,6 +243,22 @@ def test_hms_round_trip_with_inf_nan_and_extra_fields(store: ExperienceStore) ->
     assert all(isinstance(k, int) for k in got["weights"])
 
 
+def test_hms_keeps_the_conditions_a_primitive_was_chosen_under(store: ExperienceStore) -> None:
+    """Primitive.chosen_under survives the store (a new process sees the decision contexts); a
+    row written without it loads as chosen under unknown conditions."""
+    from ahmp_ompl.hms import HeuristicMotionSpace
+
+    state = make_state(2)
+    state["primitives"][0]["chosen_under"] = [[3, 0, 0, 6]]
+    store.save_hms(state)
+    got = store.load_hms()
+    assert got is not None
+    hms = HeuristicMotionSpace.from_state(got)
+    pids = [int(r["pid"]) for r in state["primitives"]]
+    assert hms.primitives[pids[0]].chosen_under == {(3, 0, 0, 6)}
+    assert hms.primitives[pids[1]].chosen_under == set()
+
+
 def test_hms_empty_state_round_trip(store: ExperienceStore) -> None:
     """An HMS with no primitives and no weights round-trips (and is not None)."""
     state = {"dim": DIM, "alpha": 0.1, "next_pid": 0, "weights": {}, "primitives": []}

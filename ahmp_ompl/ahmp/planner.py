@@ -9,8 +9,8 @@ query (start s, goal g, evidence E), each step a named phase of :class:`AHMP`:
 
 1. the Bayesian network takes the current evidence E (:meth:`AHMP.set_observation`);
 2. **reuse** (:meth:`AHMP._reuse`): a cached primitive joining s and g (either direction), valid
-   in the current world, planned under the same evidence level and network state (or, loaded
-   from a store, whose P(success | E) clears ``success_floor``), is returned without
+   in the current world, planned under the same evidence level and network state (kept in the
+   experience store with the primitive, so this holds across processes), is returned without
    search — and without touching the roadmap, so an answer from memory returns at once;
 3. **direct** (:meth:`AHMP._direct`): under the path-length cost a valid straight motion is
    optimal (triangle inequality);
@@ -545,9 +545,11 @@ class AHMP(ob.Planner):
         discretised evidence and the network's state), so the same cost model preferred it — in
         calm water the short motion, in a strong current the safe detour, each answered from
         memory once seen. A motion chosen under another context is not repeated: the query is
-        planned afresh, under the cost model of the evidence now. Motions without a context
-        (loaded from a store) are reused when their P(success | E) clears ``success_floor``.
-        Among the reusable ones the lowest cost under this query's cost model wins."""
+        planned afresh, under the cost model of the evidence now; so is one without a context
+        (from a store written before contexts were kept: chosen under unknown conditions). The
+        contexts are kept in the experience store, so a new process repeats a motion under the
+        conditions it was chosen under only. Among the reusable ones the lowest cost under this
+        query's cost model wins."""
         opts = self.options
         if not (opts.use_hms and len(self.hms)):
             return None, False, False
@@ -566,14 +568,13 @@ class AHMP(ob.Planner):
             return p_ok[prim.pid]
 
         for prim, rev in matches:
-            if prim.chosen_under and key not in prim.chosen_under:
-                logger.debug("cached primitive %d was chosen under other evidence: planning afresh", prim.pid)
+            # a motion is repeated only under the decision context a search chose it in; one
+            # chosen under other or unknown conditions (a store written before contexts were
+            # kept) is planned afresh, and that plan records its context
+            if key not in prim.chosen_under:
+                logger.debug("cached primitive %d was chosen under %s evidence: planning afresh", prim.pid,
+                             "other" if prim.chosen_under else "unknown")
                 stale = True
-                continue
-            # a motion chosen under this decision context is repeated as the search chose it;
-            # one without a context (from a store) only when its P(success | E) clears the floor
-            if not prim.chosen_under and p_success(prim) < opts.success_floor:
-                logger.debug("cached primitive %d not reused (P(success)=%.2f)", prim.pid, p_success(prim))
                 continue
             path = prim.waypoints[::-1].copy() if rev else prim.waypoints.copy()
             path[0], path[-1] = s, g
@@ -706,7 +707,9 @@ class AHMP(ob.Planner):
         if pid is not None:  # remember under which context this motion was chosen (see _reuse)
             key = self._decision_key(cost.observation)
             prim = self.hms.primitives[pid]
-            self.hms.update(prim, chosen_under={k for k in prim.chosen_under if k[-1:] == key[-1:]} | {key})
+            chosen = {k for k in prim.chosen_under if k[-1:] == key[-1:]} | {key}
+            if chosen != prim.chosen_under:  # the store keeps it: a new process repeats it only here
+                self.hms.update(prim, chosen_under=chosen)
         return QueryResult(
             status=Status.EXACT_SOLUTION, source=source, path=path, cost=cost.path(path), expansions=expansions,
             primitive_id=pid, details=details or {},

@@ -50,6 +50,9 @@ Schema of format version 2::
     hms_primitive(pid INTEGER PRIMARY KEY AUTOINCREMENT, waypoints BLOB, vertex_ids BLOB,
                   crc INTEGER, world_version, created, length, energy, duration, min_clearance,
                   uses, successes, failures, extra TEXT)              -- one row per primitive
+                  -- extra: JSON of the record's other fields, among them chosen_under (the
+                  -- decision contexts the motion was planned under; absent in rows written
+                  -- before it: unknown conditions, so the planner plans such a query afresh)
     hms_node(pid, vertex)                        -- which primitive passes which roadmap vertex
     hms_weight(vertex INTEGER PRIMARY KEY, weight REAL)               -- highway prior w(u)
     belief(id = 0, prior TEXT, num_outcomes INTEGER)  -- JSON network at its priors + outcomes

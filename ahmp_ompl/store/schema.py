@@ -4,7 +4,9 @@ format version 2 (see the package docstring) and the columns of a primitive row.
 from __future__ import annotations
 
 #: Version of the file layout described in the module docstring; bump on incompatible change.
-#: 2: ids from SQLite, increments, per-vertex priors, per-cell CPD counts, CRCs, WAL.
+#: 2: ids from SQLite, increments, per-vertex priors, per-cell CPD counts, CRCs, WAL. Fields
+#: added to a primitive record since (``chosen_under``) live in its ``extra`` JSON: additive, so
+#: version-2 files written before them open unchanged and read the field as absent.
 FORMAT_VERSION: int = 2
 
 #: ``PRAGMA application_id`` of an AHMP store: the ASCII bytes "AHMP" as a big-endian int32.
