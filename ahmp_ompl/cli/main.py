@@ -387,7 +387,7 @@ def run_demo(
         rm = planner.ensure_roadmap(progress=update)
     finally:
         stop()
-    print(f"  AHMP roadmap: {rm.n_vertices} milestones, {rm.n_edges} edges grown by OMPL's PRM in "
+    print(f"  AHMP roadmap: {rm.n_vertices} milestones, {rm.n_edges} edges (PRM's roadmap for the seed, built in batches) in "
           f"{time.perf_counter() - t0:.1f} s")
     passes = []
     for name in ("first pass", "second pass"):
