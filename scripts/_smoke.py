@@ -3,6 +3,8 @@ small roadmap store built with the public ``ahmp roadmap build`` command, in a t
 
 from __future__ import annotations
 
+import atexit
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -13,8 +15,11 @@ SMOKE_SAMPLES = 300
 
 
 def smoke_dir() -> Path:
-    """A fresh temporary folder for a smoke run's files (removed by the OS's temp cleaning)."""
-    return Path(tempfile.mkdtemp(prefix="ahmp-smoke-"))
+    """A fresh temporary folder for a smoke run's files, removed when the script exits (a CI run
+    of every script's smoke would otherwise leave a folder per script in the temp dir)."""
+    path = Path(tempfile.mkdtemp(prefix="ahmp-smoke-"))
+    atexit.register(shutil.rmtree, path, ignore_errors=True)
+    return path
 
 
 def smoke_store(samples: int = SMOKE_SAMPLES, seed: int = 0) -> Path:
