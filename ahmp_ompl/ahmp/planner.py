@@ -5,7 +5,9 @@ Heuristic Motion Memory for Underwater Manipulation", IROS 2025, arXiv:2507.1409
 
 The paper's Algorithm 1 concatenates ``A*(s -> oNode) || HMS[oNode].path || A*(oNode -> g)``, which
 does not chain (the first part already ends at oNode). We build the consistent version. Per
-query (start s, goal g, evidence E), each step a named phase of :class:`AHMP`:
+query (start s, goal g, evidence E), each step a named phase of :class:`AHMP` taking the query's
+:class:`~ahmp_ompl.ahmp.query.QueryContext` (the world version read once, the cost model with its
+clearance oracle, the termination condition):
 
 1. the Bayesian network takes the current evidence E (:meth:`AHMP.set_observation`);
 2. **reuse** (:meth:`AHMP._reuse`): a cached primitive joining s and g (either direction), valid
@@ -80,6 +82,7 @@ from .persistence import (
     resume_builder,
     scene_fingerprint,
 )
+from .query import QueryContext
 from .repair import MapRepair
 from .result import HISTORY_LIMIT, QueryResult
 
@@ -508,14 +511,14 @@ class AHMP(ob.Planner):
         self, s: np.ndarray, g: np.ndarray, obs: Observation, stop: Callable[[], bool], objective: Any,
         growth_cap: int | None,
     ) -> QueryResult:
-        world = self.world.version
-        reused, caution, stale = self._reuse(s, g, obs, objective, world)
+        qc = self._query_context(obs, objective, stop, growth_cap)
+        reused, caution, stale = self._reuse(s, g, qc)
         if reused is not None:
             return reused
         opts = self.options
         wu = max(opts.w_uncertainty, opts.caution_weight) if caution else opts.w_uncertainty
-        cost = self._cost_model(obs, objective, wu, world)
-        direct = self._direct(s, g, cost, world)
+        qc = qc.with_cost(self._cost_model(obs, objective, wu, qc.world))
+        direct = self._direct(s, g, qc)
         if direct is not None:
             return direct
         if self.roadmap is None and stop():  # no budget left to grow a first roadmap (e.g. solve(0.0))
@@ -525,16 +528,23 @@ class AHMP(ob.Planner):
             if stop():  # the budget went into growing the roadmap: kept, the next solve continues it
                 return QueryResult(status=Status.TIMEOUT)
         # a cached motion chosen under other evidence is not repeated as a highway either: plan afresh
-        highway, expansions = (None, 0) if stale else self._highway(s, g, obs, cost, stop, world)
+        highway, expansions = (None, 0) if stale else self._highway(s, g, qc)
         if highway is not None:
             return highway
         if expansions and stop():
             return QueryResult(status=Status.TIMEOUT, expansions=expansions)
-        return self._search_phase(s, g, cost, stop, world, expansions, growth_cap)
+        return self._search_phase(s, g, qc, expansions)
 
-    def _reuse(
-        self, s: np.ndarray, g: np.ndarray, obs: Observation, objective: Any, world: int
-    ) -> tuple[QueryResult | None, bool, bool]:
+    def _query_context(
+        self, obs: Observation, objective: Any, stop: Callable[[], bool], growth_cap: int | None
+    ) -> QueryContext:
+        """The query's context: the world version read once, the cost model under the
+        options' uncertainty weight (the reuse phase's; a cautious query replaces it)."""
+        world = self.world.version
+        cost = self._cost_model(obs, objective, self.options.w_uncertainty, world)
+        return QueryContext(world=world, cost=cost, stop=stop, objective=objective, growth_cap=growth_cap)
+
+    def _reuse(self, s: np.ndarray, g: np.ndarray, qc: QueryContext) -> tuple[QueryResult | None, bool, bool]:
         """Phase 2, exact reuse. Returns the answer (or ``None``), whether no cached motion clears
         the success floor (the next phases then search with caution), and whether cached motions
         were passed over because they were chosen under another decision context (the highway
@@ -556,8 +566,8 @@ class AHMP(ob.Planner):
         matches = self.hms.find_exact_all(s, g, opts.goal_tolerance)
         if not matches:
             return None, False, False
+        obs, world, cost = qc.observation, qc.world, qc.cost
         key = self._decision_key(obs)
-        cost = self._cost_model(obs, objective, opts.w_uncertainty, world)
         candidates = []
         stale = False
         p_ok: dict[int, float] = {}  # asked only where it decides (a path's clearance on first use)
@@ -606,28 +616,26 @@ class AHMP(ob.Planner):
             self.belief.num_outcomes,
         )
 
-    def _direct(self, s: np.ndarray, g: np.ndarray, cost: CostModel, world: int) -> QueryResult | None:
+    def _direct(self, s: np.ndarray, g: np.ndarray, qc: QueryContext) -> QueryResult | None:
         """Phase 3: under the path-length cost a valid straight motion is optimal: no search."""
-        if not cost.is_length or not self._motion_ok(s, g):
+        if not qc.cost.is_length or not self._motion_ok(s, g):
             return None
-        return self._solved(Source.DIRECT, np.vstack([s, g]), np.array([-1, -1], dtype=np.int64), cost, world)
+        return self._solved(Source.DIRECT, np.vstack([s, g]), np.array([-1, -1], dtype=np.int64), qc)
 
-    def _highway(
-        self, s: np.ndarray, g: np.ndarray, obs: Observation, cost: CostModel, stop: Callable[[], bool], world: int
-    ) -> tuple[QueryResult | None, int]:
+    def _highway(self, s: np.ndarray, g: np.ndarray, qc: QueryContext) -> tuple[QueryResult | None, int]:
         """Phase 4: via one cached primitive, entered near s and left near g. Returns the answer
         (or ``None``) and the A* expansions spent."""
         opts = self.options
         if not (opts.use_hms and len(self.hms)) or self.roadmap is None:
             return None, 0
-        ramp = self._select_ramp(s, g, obs, world)
+        ramp = self._select_ramp(s, g, qc)
         if ramp is None:
             return None, 0
         seg_q, seg_v = self.hms.segment(ramp.pid, ramp.i_on, ramp.i_off)
-        first = self._ramp(s, seg_q[0], ramp.on_vertex, True, cost, stop, world)
+        first = self._ramp(s, seg_q[0], ramp.on_vertex, True, qc)
         if first is None:
             return None, 0
-        second = self._ramp(g, seg_q[-1], ramp.off_vertex, False, cost, stop, world)
+        second = self._ramp(g, seg_q[-1], ramp.off_vertex, False, qc)
         if second is None:
             return None, first[2]
         # first ends at the on-ramp waypoint, second starts at the off-ramp waypoint
@@ -635,15 +643,16 @@ class AHMP(ob.Planner):
         vids = np.concatenate([first[1][:-1], seg_v, second[1][1:]]).astype(np.int64)
         path, vids = _dedupe(path, vids)
         details = {"on_ramp": ramp.on_vertex, "off_ramp": ramp.off_vertex, "via_primitive": ramp.pid}
-        return self._solved(Source.HIGHWAY, path, vids, cost, world, first[2] + second[2], details), 0
+        return self._solved(Source.HIGHWAY, path, vids, qc, first[2] + second[2], details), 0
 
-    def _select_ramp(self, s: np.ndarray, g: np.ndarray, obs: Observation, world: int) -> Any:
-        """The off-ramp choice over primitives valid in ``world`` and, with the network on, likely
+    def _select_ramp(self, s: np.ndarray, g: np.ndarray, qc: QueryContext) -> Any:
+        """The off-ramp choice over primitives valid in the query's world and, with the network on, likely
         enough to succeed under ``obs`` (the success floor of exact reuse: a motion refused for
         reuse is not repeated as a highway either). The HMS is not changed while it is scanned:
         primitives that fail re-validation are dropped after the scan."""
         assert self.roadmap is not None
         opts = self.options
+        obs, world = qc.observation, qc.world
         verdicts: dict[int, bool] = {}
 
         def usable(prim: Primitive) -> bool:
@@ -663,19 +672,17 @@ class AHMP(ob.Planner):
                 self._drop(pid)
         return ramp
 
-    def _search_phase(
-        self, s: np.ndarray, g: np.ndarray, cost: CostModel, stop: Callable[[], bool], world: int, expansions: int,
-        growth_cap: int | None,
-    ) -> QueryResult:
+    def _search_phase(self, s: np.ndarray, g: np.ndarray, qc: QueryContext, expansions: int) -> QueryResult:
         """Phase 5: full A* on the roadmap, growing it while start and goal are not connected."""
+        cost, stop = qc.cost, qc.stop
         grown = 0
         while True:
             assert self.roadmap is not None
-            res = self._search(self._conn(s, False, cost, world), self._conn(g, True, cost, world), cost, stop, world)
+            res = self._search(self._conn(s, False, qc), self._conn(g, True, qc), qc)
             expansions += res.expansions
             if res.found or res.stopped or stop():
                 break
-            added = self._grow_past(stop, growth_cap)
+            added = self._grow_past(stop, qc.growth_cap)
             if added == 0:
                 break
             grown += added
@@ -697,13 +704,14 @@ class AHMP(ob.Planner):
         source = Source.SEARCH
         if direct_cost <= path_cost:
             path, vids, source = np.vstack([s, g]), np.array([-1, -1], dtype=np.int64), Source.DIRECT
-        return self._solved(source, path, vids, cost, world, expansions, details)
+        return self._solved(source, path, vids, qc, expansions, details)
 
     def _solved(
-        self, source: Source, path: np.ndarray, vids: np.ndarray, cost: CostModel, world: int,
+        self, source: Source, path: np.ndarray, vids: np.ndarray, qc: QueryContext,
         expansions: int = 0, details: dict[str, Any] | None = None,
     ) -> QueryResult:
-        pid = self._cache(path, vids, world)
+        cost = qc.cost
+        pid = self._cache(path, vids, qc.world)
         if pid is not None:  # remember under which context this motion was chosen (see _reuse)
             key = self._decision_key(cost.observation)
             prim = self.hms.primitives[pid]
@@ -716,8 +724,7 @@ class AHMP(ob.Planner):
         )
 
     def _ramp(
-        self, q: np.ndarray, w: np.ndarray, vertex: int, onto: bool, cost: CostModel, stop: Callable[[], bool],
-        world: int,
+        self, q: np.ndarray, w: np.ndarray, vertex: int, onto: bool, qc: QueryContext
     ) -> tuple[np.ndarray, np.ndarray, int] | None:
         """Join configuration ``q`` to the highway waypoint ``w`` (roadmap vertex ``vertex``, or
         -1 for a primitive's exact end): ``onto`` q -> w, else w -> q. Returns the joining
@@ -729,15 +736,15 @@ class AHMP(ob.Planner):
         """
         assert self.roadmap is not None
         a, b = (q, w) if onto else (w, q)
-        if (cost.is_length or vertex < 0) and self._motion_ok(a, b):
+        if (qc.cost.is_length or vertex < 0) and self._motion_ok(a, b):
             ids = np.array([-1, vertex] if onto else [vertex, -1], dtype=np.int64)
             return np.vstack([a, b]), ids, 0
         if vertex < 0:
             return None
         if onto:
-            res = self._search(self._conn(q, False, cost, world), [(vertex, 0.0)], cost, stop, world)
+            res = self._search(self._conn(q, False, qc), [(vertex, 0.0)], qc)
         else:
-            res = self._search([(vertex, 0.0)], self._conn(q, True, cost, world), cost, stop, world)
+            res = self._search([(vertex, 0.0)], self._conn(q, True, qc), qc)
         if not res.found:
             return None
         assert res.path is not None
@@ -749,14 +756,14 @@ class AHMP(ob.Planner):
 
     # ------------------------------------------------------------------ search
     def _search(
-        self, starts: list[tuple[int, float]], goals: list[tuple[int, float]], cost: CostModel,
-        stop: Callable[[], bool], world: int,
+        self, starts: list[tuple[int, float]], goals: list[tuple[int, float]], qc: QueryContext
     ) -> SearchResult:
-        """A* under ``cost`` with lazy re-validation in a world the roadmap was not grown in."""
+        """A* under the query's cost with lazy re-validation in a world the roadmap was not grown in."""
         assert self.roadmap is not None
+        cost = qc.cost
         return lazy_astar(
-            self.roadmap, self._validity_for(world), starts, goals, edge_cost=self._edge_cost_array(cost),
-            heuristic_scale=cost.heuristic_scale, stop=stop, state_valid=self._valid, motion_valid=self._motion_ok,
+            self.roadmap, self._validity_for(qc.world), starts, goals, edge_cost=self._edge_cost_array(cost),
+            heuristic_scale=cost.heuristic_scale, stop=qc.stop, state_valid=self._valid, motion_valid=self._motion_ok,
             motions_valid=None if self._motions is None else self._motions.valid,
             max_rounds=None if self._lazy else MAX_LAZY_ROUNDS,
         )
@@ -782,10 +789,10 @@ class AHMP(ob.Planner):
             self._edge_costs = (key, cost.edge_costs(self.roadmap))
         return self._edge_costs[1]
 
-    def _conn(self, q: np.ndarray, reverse: bool, cost: CostModel, world: int) -> list[tuple[int, float]]:
+    def _conn(self, q: np.ndarray, reverse: bool, qc: QueryContext) -> list[tuple[int, float]]:
         """Roadmap connections of ``q`` with their cost under the query's cost model."""
         assert self.roadmap is not None
-        return cost.connections(q, self._connections(q, reverse, world), self.roadmap, reverse)
+        return qc.cost.connections(q, self._connections(q, reverse, qc.world), self.roadmap, reverse)
 
     def _clearance_fn(self) -> Callable[[np.ndarray, float | None], float] | None:
         if self.context is None:
