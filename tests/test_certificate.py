@@ -130,6 +130,31 @@ def test_batched_roadmap_grows_on_like_any_builder() -> None:
 
 
 @pytest.mark.slow
+def test_planner_grows_its_roadmap_past_max_samples_in_bulk_without_ompls_prm(monkeypatch: pytest.MonkeyPatch) -> None:
+    """AHMP builds and grows its roadmap past max_samples with the batched builder, creating no
+    og.PRM; the grown roadmap equals OMPL's seeded PRM grown to that size, and AHMP.prm replays it."""
+    from ompl import geometric as og
+
+    from ahmp_ompl.planner import AHMPOptions, make_ahmp
+
+    def no_prm(*_: object) -> None:
+        pytest.fail("an og.PRM was created on the AHMP path")
+
+    ctx = load_uvms_problem()
+    planner = make_ahmp(ctx, AHMPOptions(max_samples=100, seed=5, k_neighbors=10))
+    with monkeypatch.context() as m:
+        m.setattr(og, "PRM", no_prm)
+        assert planner.ensure_roadmap().n_vertices == 100
+        added = planner._grow_past(lambda: False, None)  # start and goal not connected: one growth round
+    assert added == 100 and planner.roadmap is not None
+    _, old = _grown(200, 5)
+    for key, value in old.to_arrays().items():
+        np.testing.assert_array_equal(planner.roadmap.to_arrays()[key], value)
+    assert planner.prm is not None and planner.prm.milestoneCount() == 200
+    assert planner.prm.edgeCount() == planner.roadmap.n_edges
+
+
+@pytest.mark.slow
 def test_batched_roadmap_edges_are_free_on_the_exact_geometry_by_fcl() -> None:
     """Every edge of a batched roadmap, re-checked by python-fcl on the exact geometry with
     every non-adjacent self pair at 2 mm of point displacement, is free."""

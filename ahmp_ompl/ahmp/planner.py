@@ -895,24 +895,29 @@ class AHMP(ob.Planner):
         self, target: int, ptc: Callable[[], bool] | None, progress: Callable[[int, int], None] | None = None,
         executor: Executor | None = None,
     ) -> Roadmap:
-        """Grow the PRM to ``target`` milestones (or until ``ptc``) and install the export."""
+        """Build the roadmap to ``target`` milestones (or until ``ptc``) and install it.
+
+        The batched builder (:mod:`ahmp_ompl.roadmap.batch`) is the one construction path: a
+        first build, a partial roadmap resumed (stopped, interrupted, from the store) and growth
+        past ``max_samples`` all continue in bulk from the current roadmap, and no ``og.PRM`` is
+        created (it is replayed from the roadmap when :attr:`prm` is asked for). Only where the
+        batched builder does not apply (a plain OMPL problem, OMPL's sampler, no fixed seed, a
+        robot or scene the certificate does not model) does OMPL's PRM grow the roadmap."""
         world = self.world.version
         if self.options.roadmap_mode == "lazy":
             return self._build_lazy(target, ptc, progress)
-        roadmap = None
-        if self._builder is None:
-            self._builder = self._batched_builder(target, ptc, progress, executor)
-        elif self._builder.replay_pending and self._builder.roadmap is not None and not self._builder.roadmap.complete:
-            # a partial roadmap (stopped, interrupted or killed): continue it in bulk where it stopped
-            resumed = self._batched_builder(target, ptc, progress, executor, resume=self._builder.roadmap)
-            if resumed is not None:
-                self._builder = resumed
-        elif executor is not None:
-            logger.info("%s: the roadmap continues an earlier build; it grows in this process", self.getName())
-            roadmap = self._builder.roadmap if self._builder is not None else None
-        if self._builder is None:
-            self._builder = RoadmapBuilder(self._si, self.options.roadmap_options())
-        if roadmap is None:
+        current = self._builder.roadmap if self._builder is not None else None
+        resume = current if current is not None and current.n_vertices else None
+        batched = self._batched_builder(target, ptc, progress, executor, resume=resume)
+        if batched is not None:
+            self._builder = batched
+            roadmap = batched.roadmap
+            assert roadmap is not None
+        else:
+            if self._builder is None:
+                self._builder = RoadmapBuilder(self._si, self.options.roadmap_options())
+            elif executor is not None:
+                logger.info("%s: no batched build for this roadmap; it grows in this process", self.getName())
             with self._batched():
                 roadmap = self._builder.grow(ptc=ptc, progress=progress, target=target)
         self._install_roadmap(roadmap, self._builder, trusted_in=world, grown=True)
@@ -958,11 +963,11 @@ class AHMP(ob.Planner):
         self, target: int, ptc: Callable[[], bool] | None, progress: Callable[[int, int], None] | None,
         executor: Executor | None = None, resume: Roadmap | None = None,
     ) -> RoadmapBuilder | None:
-        """The first growth in bulk (:mod:`ahmp_ompl.roadmap.batch`: the same roadmap, built
-        with the compiled free-space certificate) when the planning context allows it; ``None``
+        """The roadmap built in bulk to ``target`` (:mod:`ahmp_ompl.roadmap.batch`: PRM's seeded
+        roadmap, built with the compiled free-space certificate), continuing ``resume`` (its
+        milestones and edges kept) when given, if the planning context allows it; ``None``
         otherwise (a plain OMPL problem, OMPL's sampler, no fixed seed, a robot or scene the
-        certificate does not model)."""
-        from ..roadmap.batch import build_roadmap_batched  # noqa: PLC0415 - numba: not at import
+        certificate does not model, a ``resume`` that is not this seed's roadmap)."""
         from ..space import PlanningContext  # noqa: PLC0415
 
         opts = self.options.roadmap_options()
@@ -971,6 +976,8 @@ class AHMP(ob.Planner):
             if executor is not None:
                 logger.warning("%s: no batched build for this problem; the roadmap grows in this process", self.getName())
             return None
+        from ..roadmap.batch import build_roadmap_batched  # noqa: PLC0415 - numba: not at import
+
         checkpoint = self._checkpoint if self._store is not None else None
         try:
             return build_roadmap_batched(ctx, opts, target=target, ptc=ptc, progress=progress, executor=executor,

@@ -133,9 +133,7 @@ class RoadmapBuilder:
             self._rng = np.random.default_rng(self.seed)
         else:
             self.seed = None
-        self._prm = og.PRM(si)
-        self._prm.setMaxNearestNeighbors(self.options.k_neighbors)
-        self._prm.setProblemDefinition(ob.ProblemDefinition(si))
+        self._prm: og.PRM | None = None  # created when first needed (grow, prm)
         self.roadmap: Roadmap | None = None
         self._resume_from: tuple[Roadmap, Mapping[str, Any]] | None = None
         self._answers: ReplayAnswers | None = None
@@ -187,16 +185,30 @@ class RoadmapBuilder:
             **self._sampler_ref[0].resume_state(),
             "seed": self.seed,
             "k_neighbors": self.options.k_neighbors,
-            "milestones": int(self._prm.milestoneCount()),
+            "milestones": int(self._ompl_prm().milestoneCount()),
         }
 
     @property
     def prm(self) -> og.PRM:
         """OMPL's PRM holding this builder's roadmap. After :meth:`resume` (and a batched build)
         the stored roadmap is replayed into it here on first access: PRM's own growth work, no
-        collision check (~2 s at 30,000 milestones on the UVMS)."""
+        collision check (~2 s at 30,000 milestones on the UVMS). Until then no ``og.PRM``
+        exists (:attr:`has_prm`)."""
         if self._resume_from is not None:
             self.grow(target=self._resume_from[0].n_vertices)
+        return self._ompl_prm()
+
+    @property
+    def has_prm(self) -> bool:
+        """True once this builder has created its ``og.PRM`` (by :meth:`grow` or :attr:`prm`)."""
+        return self._prm is not None
+
+    def _ompl_prm(self) -> og.PRM:
+        if self._prm is None:
+            prm = og.PRM(self.si)
+            prm.setMaxNearestNeighbors(self.options.k_neighbors)
+            prm.setProblemDefinition(ob.ProblemDefinition(self.si))
+            self._prm = prm
         return self._prm
 
     @property
@@ -219,7 +231,7 @@ class RoadmapBuilder:
         """Grow to ``target`` milestones (default ``max_samples``; more grows the roadmap past
         it, as OMPL's PRM keeps growing while a query is unsolved) or until ``ptc`` fires;
         return the roadmap exported so far (``complete`` once it holds ``max_samples``)."""
-        si, prm, opts = self.si, self._prm, self.options
+        si, prm, opts = self.si, self._ompl_prm(), self.options
         sampler_ref = self._sampler_ref
         first = not sampler_ref and opts.sampler == "seeded"
         resume, self._resume_from = self._resume_from, None
