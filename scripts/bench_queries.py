@@ -138,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
         how = f"loaded from {args.store} and replayed into OMPL's PRM in {shared.build_time_s:.1f} s"
     else:
         shared = ex.SharedRoadmap.build(ctx, rm_options)
-        how = f"built once in {shared.build_time_s:.1f} s (OMPL PRM growth + export)"
+        how = f"built once in {shared.build_time_s:.1f} s (PRM's seeded roadmap, in batches)"
     rm = shared.roadmap
     print(f"roadmap: {rm.n_vertices} milestones, {rm.n_edges} edges, {rm.n_components} components, "
           f"{how}, seed {args.seed}")

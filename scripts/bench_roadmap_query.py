@@ -6,7 +6,7 @@ The problem is the one of ``tests/test_roadmap.py``: a 5-D unit box with four sp
 Python validity callback at 1 % resolution.
 
 Measured:
-  * building (OMPL PRM growth to ``--samples`` milestones + export), seeded sampler;
+  * building (PRM's seeded roadmap of ``--samples`` milestones), seeded sampler;
   * the sampler overhead: the same build with OMPL's own sampler (``--overhead-samples``);
   * export alone (PlannerData -> arrays), ``to_arrays`` + ``np.savez``, PlannerDataStorage file;
   * ``--pairs`` random valid start/goal queries: (b) ours = direct-motion check, else

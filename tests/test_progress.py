@@ -81,8 +81,9 @@ def test_plan_summary_says_how_long_the_roadmap_build_took(tmp_path, tank_goals,
 
 
 def test_a_count_that_starts_again_is_a_labelled_phase():
-    """A build that reports 20,000/20,000 and then counts from zero again (the batched build, then
-    OMPL's PRM replay) prints the second count under its own label, never backwards under one."""
+    """A build that reports 20,000/20,000 and then counts from zero again (a resumed roadmap loaded
+    into OMPL's PRM, then grown by it) prints the second count under its own label, never backwards
+    under one."""
     out = io.StringIO()
     update, stop = progress_reporter("growing roadmap", 20000, unit="milestones", stream=out, interval=0.0,
                                      phases=common.ROADMAP_PHASES)

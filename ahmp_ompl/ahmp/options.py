@@ -22,7 +22,8 @@ class AHMPOptions:
     """Options of the AHMP planner (all validated).
 
     Attributes:
-        max_samples: roadmap milestones grown by OMPL's PRM (paper: 1k / 5k / 10k / 30k).
+        max_samples: roadmap milestones: PRM's seeded roadmap, built by the batched builder
+            (:mod:`ahmp_ompl.roadmap.batch`; paper: 1k / 5k / 10k / 30k).
         k_neighbors: PRM's k (neighbours each milestone tries to join).
         connect_k: nearest roadmap vertices tried when connecting a start or goal.
         tau: off-ramp / on-ramp radius (joint-space distance) around goal and start. 0.5 rad

@@ -26,8 +26,10 @@ clearance oracle, the termination condition):
    the highway priors are reinforced; execution outcomes (:meth:`AHMP.record_outcome`) update
    the network's CPDs.
 
-The roadmap is grown by OMPL's ``og.PRM`` on the problem's ``SpaceInformation`` and searched with
-our A* over its exported arrays (:mod:`ahmp_ompl.roadmap`). The OMPL multi-query seam is kept:
+The roadmap is PRM's seeded roadmap (the milestones and edges OMPL's ``og.PRM`` grows for the
+seed), built by the batched builder (:mod:`ahmp_ompl.roadmap.batch`; OMPL's own PRM growth only
+where it does not apply) and searched with our A* over its arrays (:mod:`ahmp_ompl.roadmap`); an
+``og.PRM`` holding it is made only when a caller asks for one (:attr:`AHMP.prm`). The OMPL multi-query seam is kept:
 ``clearQuery()`` forgets the start and goal and keeps the roadmap and the HMS; ``clear()``
 forgets everything held in memory.
 
@@ -324,12 +326,13 @@ class AHMP(ob.Planner):
         self, ptc: Callable[[], bool] | None = None, progress: Callable[[int, int], None] | None = None,
         executor: Executor | None = None,
     ) -> Roadmap:
-        """Grow the roadmap (OMPL PRM growth) to ``max_samples`` unless it is complete or was
-        loaded from the store.
+        """Build the roadmap (the batched builder; OMPL's PRM growth where it does not apply) to
+        ``max_samples`` unless it is complete or was loaded from the store.
 
-        Growth stopped by ``ptc`` resumes on the next call with the same PRM and sampler, so
-        repeated short solves continue the build instead of restarting it; the partial roadmap
-        answers queries meanwhile. ``executor`` validates the blocks of a first, batched build
+        A build stopped by ``ptc`` resumes on the next call where it stopped (its milestones and
+        edges kept, the seeded sampler's stream continued), so repeated short solves continue
+        the build instead of restarting it; the partial roadmap answers queries meanwhile.
+        ``executor`` validates the blocks of a batched build
         (:func:`~ahmp_ompl.roadmap.batch.build_roadmap_batched`: a thread pool's ``map``, or
         worker processes / Ray actors, :mod:`ahmp_ompl.roadmap.shard`); the roadmap is the same.
         """
@@ -354,15 +357,21 @@ class AHMP(ob.Planner):
 
     @property
     def prm(self) -> og.PRM | None:
-        """OMPL's PRM holding the roadmap's graph: the one that grew it (a batched build's is
-        given the roadmap here, on first access), or the one passed to :meth:`use_roadmap`;
-        ``None`` for a roadmap loaded from a store or adopted without one."""
+        """OMPL's PRM holding the roadmap's graph, for callers that want OMPL's own queries on
+        it. AHMP never creates one itself: a roadmap built in batches is replayed into a new
+        ``og.PRM`` here, on first access (no collision check; ~2 s at 30k milestones on the
+        UVMS); the PRM passed to :meth:`use_roadmap` otherwise, or the one that grew the roadmap
+        where OMPL's growth was used. ``None`` for a roadmap loaded from a store or adopted without one."""
         prm = self._prm
         return prm.prm if isinstance(prm, RoadmapBuilder) else prm
 
-    def use_roadmap(self, roadmap: Roadmap, prm: og.PRM | None = None, *, edges_checked: bool = True) -> None:
+    def use_roadmap(
+        self, roadmap: Roadmap, prm: og.PRM | RoadmapBuilder | None = None, *, edges_checked: bool = True
+    ) -> None:
         """Adopt an existing roadmap valid in the current world (e.g. one shared with OMPL's PRM
         in a benchmark, or built by another AHMP instance on the same problem); the HMS is kept.
+        ``prm``: the ``og.PRM`` holding it, or the builder that replays one when :attr:`prm` is
+        first read (``None``: :attr:`prm` is ``None``).
         ``edges_checked=False`` for a lazy roadmap (:func:`~ahmp_ompl.roadmap.lazy_builder.build_lazy_roadmap`:
         valid milestones, unchecked edges, each checked when a search first uses it)."""
         if roadmap.dim != self.dim:

@@ -178,7 +178,7 @@ def fig6_logs(result: BenchResult) -> dict[str, str]:
                 blocks.append(OmplLogPlanner(OMPL_LOG_NAMES[p], tuple(settings), tuple(runs)))
             setup = (f"ahmp bench --config {cfg.name}: Fig. 6 protocol of Buchholz et al. (IROS 2025) on the UVMS "
                      f"tank; {goals} consecutive goals (prefix of a {cfg.n_goals}-goal sequence, start = previous "
-                     f"goal); roadmap of {samples} milestones grown by OMPL PRM; one run per seed; 'time' is the "
+                     f"goal); PRM's seeded roadmap of {samples} milestones; one run per seed; 'time' is the "
                      "total planning time of the sequence (roadmap construction excluded).")
             out[f"fig6_s{samples}_g{goals}.log"] = format_ompl_log(
                 f"ahmp_fig6_samples{samples}_goals{goals}", FIG6_LOG_PROPERTIES, blocks,

@@ -1,11 +1,12 @@
 """The benchmark's problem: the shipped UVMS in the tank, one roadmap shared by every planner, and
 the AHMP options and planner factories the benchmark uses.
 
-:class:`SharedRoadmap` is grown once by OMPL's ``og.PRM``; AHMP, our A* with the HMS off (the
-ablation, which also gives the *roadmap optimum*) and OMPL's PRM all answer from it — OMPL's PRM
-from the very ``og.PRM`` object that grew it (its ``solve`` adds every start and goal as a
-permanent milestone and keeps growing the roadmap in a background thread until the query is
-solved: that is OMPL's behaviour and it is reported, not hidden).
+:class:`SharedRoadmap` is built once: PRM's seeded roadmap, by the batched builder (OMPL's own
+PRM growth where that does not apply). AHMP, our A* with the HMS off (the ablation, which also
+gives the *roadmap optimum*) and OMPL's PRM all answer from it — OMPL's PRM from an ``og.PRM``
+holding exactly that graph, replayed into it when the first OMPL query asks for it (its ``solve``
+adds every start and goal as a permanent milestone and keeps growing the roadmap in a background
+thread until the query is solved: that is OMPL's behaviour and it is reported, not hidden).
 """
 
 from __future__ import annotations
@@ -111,24 +112,46 @@ def load_uvms_problem(resolution: float = SpaceOptions.motion_resolution, robot:
 
 
 class SharedRoadmap:
-    """A roadmap grown once by OMPL's PRM and shared by every planner of an experiment.
+    """A roadmap built once and shared by every planner of an experiment.
+
+    Args:
+        roadmap: the :class:`Roadmap` (fixed: AHMP and the ablation search these arrays).
+        prm: the ``og.PRM`` holding it, or the :class:`RoadmapBuilder` that gives one on first use
+            of :attr:`prm` (a batched build's: replayed then).
+        build_time_s: wall time of the build (or load) of the roadmap.
+        options: the roadmap options (``max_samples``, ``seed``...).
 
     Attributes:
-        roadmap: the exported :class:`Roadmap` (fixed: AHMP and the ablation search these arrays).
-        prm: the ``og.PRM`` that grew it; OMPL's queries run on it and grow it further.
-        build_time_s: wall time of growth + export.
-        options: the roadmap options (``max_samples``, ``seed``...).
-        initial_milestones: OMPL PRM's milestone count right after growth.
+        prm_time_s: wall time spent giving OMPL's PRM the roadmap (replay; 0 until :attr:`prm`
+            is first read, and for a PRM that grew the roadmap itself).
     """
 
-    def __init__(self, roadmap: Roadmap, prm: og.PRM, build_time_s: float, options: RoadmapOptions) -> None:
+    def __init__(self, roadmap: Roadmap, prm: og.PRM | RoadmapBuilder, build_time_s: float,
+                 options: RoadmapOptions) -> None:
         self.roadmap = roadmap
-        self.prm = prm
+        self._prm = prm
         self.build_time_s = float(build_time_s)
+        self.prm_time_s = 0.0
         self.options = options
-        self.initial_milestones = int(prm.milestoneCount())
         self._setup: og.SimpleSetup | None = None
         self._setup_si: ob.SpaceInformation | None = None
+
+    @property
+    def prm(self) -> og.PRM:
+        """OMPL's PRM holding the roadmap; OMPL's queries run on it and grow it further. Replayed
+        from the roadmap on first read when the roadmap was built in bulk (~2 s at 30k on the UVMS,
+        in :attr:`prm_time_s`, outside any timed query)."""
+        if isinstance(self._prm, RoadmapBuilder):
+            t0 = time.perf_counter()
+            self._prm = self._prm.prm
+            self.prm_time_s = time.perf_counter() - t0
+            logger.info("shared roadmap given to OMPL's PRM in %.2f s", self.prm_time_s)
+        return self._prm
+
+    @property
+    def prm_source(self) -> og.PRM | RoadmapBuilder:
+        """What :attr:`prm` comes from, without replaying it (for :meth:`AHMP.use_roadmap`)."""
+        return self._prm
 
     @classmethod
     def build(cls, ctx: PlanningContext, options: RoadmapOptions) -> SharedRoadmap:
@@ -137,8 +160,9 @@ class SharedRoadmap:
 
         t0 = time.perf_counter()
         builder = build_roadmap_batched(ctx, options) if options.sampler == "seeded" and options.seed is not None else None
+        prm: og.PRM | RoadmapBuilder
         if builder is not None and builder.roadmap is not None:  # the same roadmap, in bulk
-            roadmap, prm = builder.roadmap, builder.prm
+            roadmap, prm = builder.roadmap, builder  # OMPL's PRM replayed when first asked for
         else:
             with ctx.batched_motion_validation():
                 roadmap, prm = build_roadmap(ctx.si, options)
@@ -248,7 +272,7 @@ def make_ahmp(ctx: PlanningContext, shared: SharedRoadmap, options: AHMPOptions 
     opts = replace(opts, max_samples=shared.options.max_samples, seed=shared.options.seed,
                    k_neighbors=shared.options.k_neighbors, store=None)
     planner = AHMP(ctx.si, opts, context=ctx, belief=belief)
-    planner.use_roadmap(shared.roadmap, shared.prm)
+    planner.use_roadmap(shared.roadmap, shared.prm_source)
     return planner
 
 

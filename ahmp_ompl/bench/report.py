@@ -186,7 +186,7 @@ def _fig6_section(result: BenchResult, figures: str) -> list[str]:
             f"{_fmt(r['min_per_seed'], 2)}-{_fmt(r['max_per_seed'], 2)}x; PRM {_fmt(r['other_mean_s'], 4)} s, AHMP "
             f"{_fmt(r['ahmp_mean_s'], 4)} s; with AHMP's training legs counted {_fmt(rt['ratio_of_means'], 2)}x "
             "means): OMPL's PRM pays Python validity callbacks and grows its roadmap during queries.", ""]
-    out += ["Roadmap construction (OMPL PRM growth + export, seconds, mean ± std over seeds) and AHMP's "
+    out += ["Roadmap construction (PRM's seeded roadmap built in batches, seconds, mean ± std over seeds) and AHMP's "
             "training phase:", "", "| max_samples | build s | vertices | edges | AHMP training s | OMPL PRM milestones after the sequence |",
             "|---|---|---|---|---|---|"]
     for s in cfg.samples:

@@ -84,16 +84,16 @@ def add_store_subcommands(sub: Any) -> None:
     r = sub.add_parser(
         "roadmap",
         help="build and store the AHMP roadmap",
-        description="Roadmap commands. 'ahmp roadmap build' grows OMPL's PRM to --samples milestones "
-        "and writes it into the experience store.",
+        description="Roadmap commands. 'ahmp roadmap build' builds PRM's roadmap of --samples milestones "
+        "(seeded, its motions checked in batches) and writes it into the experience store.",
     )
     rsub = r.add_subparsers(dest="roadmap_command", metavar="ACTION", parser_class=type(r))
     rsub.required = True
     b = rsub.add_parser(
         "build",
         help="grow the roadmap and save it in a store",
-        description="Grow OMPL's PRM to --samples milestones on the robot + scene and save it (with its "
-        "fingerprint) in --store. Exit 0 on success, 2 on bad input.",
+        description="Build PRM's roadmap of --samples milestones on the robot + scene (seeded, its motions "
+        "checked in batches) and save it (with its fingerprint) in --store. Exit 0 on success, 2 on bad input.",
     )
     add_config_arg(b)
     add_robot_args(b)

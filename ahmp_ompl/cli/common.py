@@ -406,8 +406,9 @@ class ProgressLines:
         print(self.line(done, tot) + (f"; {note}" if note else ""), file=self.stream, flush=True)
 
 
-#: The phases after the first of a roadmap build's progress: a batched build validates the
-#: milestones and motions, then loads the roadmap into OMPL's PRM (its count starts again).
+#: The phases after the first of a roadmap build's progress. A batched build has one; OMPL's PRM
+#: growth (where the batched build does not apply) first loads a resumed roadmap into its PRM,
+#: whose count starts again.
 ROADMAP_PHASES = ("loading it into OMPL's PRM",)
 
 

@@ -351,7 +351,7 @@ def run_demo(
     plot: str | None = None, json_out: str | None = None, wholebody: bool = False,
 ) -> int:
     """The UVMS in the tank: home through the shipped goals with OMPL's RRTConnect, then with
-    AHMP (roadmap grown by OMPL's PRM, first pass by search, second pass from the Heuristic
+    AHMP (PRM's seeded roadmap built in batches, first pass by search, second pass from the Heuristic
     Motion Space), and AHMP's sequence time-parameterized with Ruckig, verified at 1 kHz with the
     other collision backend. ``wholebody``: the whole-body UVMS (vehicle x, y, heave, yaw + arm)
     through goals across the tank that the arm cannot reach from home, the trajectory with the

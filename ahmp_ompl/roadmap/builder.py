@@ -1,10 +1,17 @@
-"""Growing a roadmap with OMPL's own PRM: :func:`build_roadmap`, :class:`RoadmapBuilder` (seeded,
+"""OMPL's own PRM and our roadmap arrays: :func:`build_roadmap`, :class:`RoadmapBuilder` (seeded,
 resumable) and :func:`roadmap_from_prm`.
 
-The roadmap is grown by OMPL's own :class:`ompl.geometric.PRM` (Kavraki, Svestka, Latombe, Overmars,
+The roadmap is the one OMPL's :class:`ompl.geometric.PRM` (Kavraki, Svestka, Latombe, Overmars,
 "Probabilistic roadmaps for path planning in high-dimensional configuration spaces", IEEE T-RA 12(4),
-1996, doi:10.1109/70.508439) to ``max_samples`` milestones, then exported through
-:class:`ompl.base.PlannerData` into arrays that need no OMPL object afterwards:
+1996, doi:10.1109/70.508439) grows to ``max_samples`` milestones with the seeded sampler. The
+library builds it with the batched builder (:mod:`ahmp_ompl.roadmap.batch`, the reference path),
+which hands it to a :class:`RoadmapBuilder` that creates an ``og.PRM`` only when a caller asks for
+one (:attr:`RoadmapBuilder.prm`: the roadmap replayed into it, :mod:`ahmp_ompl.roadmap.replay`).
+Growing with OMPL's PRM itself (:meth:`RoadmapBuilder.grow`, :func:`build_roadmap`: PRM's growth,
+exported through :class:`ompl.base.PlannerData` into arrays that need no OMPL object afterwards)
+is what the batched build is tested against, and the path for problems the batched builder does
+not apply to (a plain OMPL problem, OMPL's own sampler, a robot or scene its certificate does not
+model).
 
 Determinism: OMPL's global ``ou.RNG.setSeed`` only works before the first random number is drawn
 in the process, so :func:`build_roadmap` does not rely on it. It installs a seeded
