@@ -14,7 +14,6 @@ import time
 import numpy as np
 import yaml
 
-from ahmp_ompl.ahmp.cost import ClearanceOracle
 from ahmp_ompl.bench.problem import load_uvms_problem
 from ahmp_ompl.planner import AHMP, AHMPOptions
 from ahmp_ompl.resources import data_dir
@@ -37,16 +36,16 @@ def main() -> None:
         planner.query(current, goal)
         current = goal
     prims = list(planner.hms)
-    base = planner._clearance
+    base = planner.clearance
     cap = base.cap(planner.world.version)
-    assert cap is not None and base._screen is not None
-    base._screen(np.asarray(prims[0].waypoints[:2], dtype=float), cap)  # build + load the kernel
+    assert cap is not None
+    base.variant(cap=cap).path(prims[0].waypoints[:2], prims[0].vertex_ids[:2], None, 0)  # build + load the kernel
     times: dict[str, list[float]] = {"exact": [], "bound": []}
     values: dict[str, list[float]] = {}
     screened = 0
     for _ in range(args.reps):
         for name in times:
-            oracle = ClearanceOracle(base._fn, cap=cap, screen=base._screen if name == "bound" else None)
+            oracle = base.variant(cap=cap, screen=name == "bound")
             t = time.perf_counter()
             v = [oracle.path(p.waypoints, p.vertex_ids, None, 0) for p in prims]
             times[name].append((time.perf_counter() - t) * 1e3)

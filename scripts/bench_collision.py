@@ -390,7 +390,7 @@ def _breakdown(
     fulls = [robot.full_configuration(q) for q in qs]
     buf = np.zeros(dof)
     model, data = robot.model, robot.data
-    bp, gm, gd = checker._bp, checker._gm, checker._gd
+    bp, gm, gd = checker.coal_models
     n = len(states)
 
     def conv() -> None:

@@ -165,7 +165,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             t = time.perf_counter()
             if mode == "full":
                 planner.invalidate()
-            validity = planner._validity_for(planner.world.version)
+            validity = planner.roadmap_validity()
+            assert validity is not None
             unknown = float((validity.edge == UNKNOWN).sum())  # before the queries check any
             reval, clear, paths = time.perf_counter() - t, 0.0, []
             for s, g in legs:

@@ -90,7 +90,7 @@ def test_far_update_keeps_the_memory_and_a_near_one_rechecks(world: dict[str, An
     st = planner.map_repair.stats
     assert str(again.source) == "reuse" and np.array_equal(again.path, first.path)
     assert st.get("primitives_carried", 0) == before.get("primitives_carried", 0) + 1
-    validity = planner._validity_for(planner.world.version)
+    validity = planner.roadmap_validity()
     assert (validity.edge == VALID).mean() > 0.9  # carried forward, not reset to unknown
     # now a blob on the cached path (start and goal stay free): that path is re-checked
     rng = np.random.default_rng(1)
@@ -123,11 +123,11 @@ def test_other_changes_still_reset_everything(world: dict[str, Any]) -> None:
     scene.update_map(np.zeros((0, 3)))  # the tank as the roadmap was grown in it
     planner.use_roadmap(planner.roadmap)  # trusted in this world
     scene.update_map(np.array([[-1.7, 1.2, 2.2]]), mode="merge")
-    local = planner._validity_for(planner.world.version)
+    local = planner.roadmap_validity()
     assert (local.edge != UNKNOWN).mean() > 0.9
     scene.add(Obstacle("far_ball", "sphere", Pose((-1.6, 1.3, 2.3)), radius=0.05))
     try:
-        full = planner._validity_for(planner.world.version)
+        full = planner.roadmap_validity()
         assert not full.trusted and (full.edge == UNKNOWN).all() and (full.vertex == UNKNOWN).all()
     finally:
         scene.remove("far_ball")

@@ -133,6 +133,14 @@ class ClearanceOracle:
         """True when clearances are measured (a planning context with a scene)."""
         return self._fn is not None
 
+    def variant(self, *, cap: float | None = None, screen: bool = True) -> ClearanceOracle:
+        """A new oracle (empty memo) measuring as this one does: the same exact clearance, the
+        cap ``cap`` (``None``: this oracle's), with this oracle's screen or, ``screen=False``,
+        none (every value measured exactly); no carrying across worlds. For comparing the
+        screened and the exact measurements side by side."""
+        return ClearanceOracle(self._fn, cap=self._cap if cap is None else cap,
+                               screen=self._screen if screen else None)
+
     def cap(self, world: int) -> float | None:
         """The cap (m) of the values in ``world`` (``None``: exact values)."""
         if self._cap is None or not callable(self._cap):

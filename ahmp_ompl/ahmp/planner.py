@@ -350,6 +350,19 @@ class AHMP(ob.Planner):
         return roadmap
 
     @property
+    def clearance(self) -> ClearanceOracle:
+        """The clearance oracle of this planner's cost models and path features (memoized per world)."""
+        return self._clearance
+
+    def roadmap_validity(self) -> RoadmapValidity | None:
+        """The roadmap's edge and vertex flags in the current world (carried across a map update,
+        fresh unknown flags after any other change; trusted in the world it was built in), or
+        ``None`` without a roadmap."""
+        if self._validity is None:
+            return None
+        return self._validity_for(self.world.version)
+
+    @property
     def roadmap_mode(self) -> str:
         """``"lazy"`` when the roadmap's edges are checked as searches use them (a lazy build, or
         a lazy roadmap from the store), else ``"eager"``."""

@@ -69,7 +69,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import coal
 import numpy as np
@@ -201,6 +201,18 @@ def _coal_shape(ob: Obstacle, pad: float = 0.0) -> coal.CollisionGeometry:
         return ctor(*padded_dims(ob, pad))
     loader = coal.MeshLoader()
     return loader.load(str(ob.file), np.asarray(ob.scale, dtype=float))
+
+
+class CoalModels(NamedTuple):
+    """The pinocchio/coal objects behind :meth:`CollisionChecker.in_collision` for the current
+    scene, for profiling each stage of a check (read them; changing them changes the checker)."""
+
+    #: the broad-phase manager of the yes/no check (``pin.computeCollisions(model, data, it, q, True)``)
+    broad_phase: Any
+    #: the geometry model of every checked pair (scene pairs first, then self pairs)
+    geometry_model: pin.GeometryModel
+    #: its data (per-pair requests with the pairs' security margins)
+    geometry_data: pin.GeometryData
 
 
 @functools.lru_cache(maxsize=8)
@@ -400,6 +412,12 @@ class CollisionChecker:
     def sync(self) -> None:
         """Rebuild the obstacle geometry if the scene changed since the last check."""
         self._geometry.get()
+
+    @property
+    def coal_models(self) -> CoalModels:
+        """The coal objects of the yes/no check for the current scene (:class:`CoalModels`)."""
+        self.sync()
+        return CoalModels(self._bp, self._gm, self._gd)
 
     # ------------------------------------------------------------------ queries
     def in_collision(self, q: np.ndarray) -> bool:
