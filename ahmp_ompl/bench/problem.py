@@ -58,8 +58,9 @@ TANK_GOALS_FILE = "tank_goals.yaml"
 WHOLEBODY_GOALS_FILE = "tank_wholebody_goals.yaml"
 #: The robots a benchmark can run on: name -> (URDF file in the data folder, goals file).
 BENCH_ROBOTS = {"uvms": ("uvms.urdf", TANK_GOALS_FILE), "wholebody": ("uvms_wholebody.urdf", WHOLEBODY_GOALS_FILE)}
-#: Roadmap vertices tried when checking that a configuration joins the roadmap (as the planners do).
-REACH_CONNECT_K = 10
+#: Roadmap vertices tried when checking that a configuration joins the roadmap (as the planners do:
+#: ``RoadmapOptions.connect_k``, the owner of that default).
+REACH_CONNECT_K = RoadmapOptions.connect_k
 
 #: The AHMP options of every benchmark, stated once. The one value that differs from
 #: :class:`AHMPOptions`' defaults: ``connect_k = 5`` (default 10) — connecting starts and goals to

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from ..collision.rule import DEFAULT_MOTION_RESOLUTION
 from ..jsonutil import jsonable
 from .config import (
     PAPER,
@@ -200,7 +201,8 @@ def _fig6_section(result: BenchResult, figures: str) -> list[str]:
     invalid = {p: sum(not leg.valid for run in result.fig6 for leg in run.legs[p]) for p in FIG6_PLANNERS}
     capped = sum(leg.capped for run in result.fig6 for ls in run.legs.values() for leg in ls)
     per = ", ".join(f"{PLANNER_TITLES[p]} {n}" for p, n in invalid.items())
-    out += ["", f"Returned paths failing the dense re-check (a quarter of the 0.02 rad motion resolution) "
+    out += ["", f"Returned paths failing the dense re-check (a quarter of the {DEFAULT_MOTION_RESOLUTION:g} rad motion "
+            "resolution) "
             f"among the {n_legs} legs: {sum(invalid.values())} ({per}). Tree-planner legs stopped by the "
             f"wall-time cap ({cfg.tree_time_cap_s:g} s): {capped}.", ""]
     return out
