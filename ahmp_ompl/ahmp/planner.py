@@ -965,8 +965,8 @@ class AHMP(ob.Planner):
 
     def _grow_past(self, stop: Callable[[], bool], cap: int | None) -> int:
         """Grow the roadmap past ``max_samples`` by one round (start and goal not connected).
-        Returns the milestones added (0 when it cannot grow: a roadmap adopted or loaded without
-        its PRM, OMPL's unseeded sampler, or the cap ``cap``)."""
+        Returns the milestones added (0 when it cannot grow: a roadmap adopted without its
+        builder, OMPL's unseeded sampler, or the cap ``cap``)."""
         rm = self.roadmap
         if rm is None or self._builder is None or self._builder.options.sampler != "seeded":
             return 0
