@@ -269,42 +269,18 @@ class RoadmapBuilder:
                 si.setMotionValidator(replayer)
                 self._answers = None
         n_target = opts.max_samples if target is None else max(int(target), 1)
-        stopped_by = ""
+        done = _GrowthStop(si, prm, n_target, ptc=ptc, progress=progress, sampler_ref=sampler_ref,
+                           n_replay=n_replay, replay_validator_of=previous_mv)
         try:
             if not si.isSetup():
                 si.setup()
             prm.setup()
-            step = max(1, n_target // _PROGRESS_STEPS)
-            next_report = step
-
-            def done() -> bool:
-                nonlocal next_report, stopped_by, previous_mv
-                count = prm.milestoneCount()
-                if progress is not None and count >= next_report:
-                    progress(count, n_target)
-                    next_report = (count // step + 1) * step
-                if previous_mv is not None:
-                    if count < n_replay:
-                        return False  # replay is cheap and must finish: ptc waits for it
-                    si.setMotionValidator(previous_mv)
-                    previous_mv = None
-                if count >= n_target:
-                    return True
-                if ptc is not None and ptc():
-                    stopped_by = "termination condition"
-                    return True
-                if sampler_ref and sampler_ref[0].consecutive_failures >= _MAX_CONSECUTIVE_SAMPLE_FAILURES:
-                    stopped_by = "sampler failures (free space nearly empty?)"
-                    return True
-                return False
-
             if n_replay or (prm.milestoneCount() < n_target and not (ptc is not None and ptc())):
                 prm.growRoadmapPtc(ob.PlannerTerminationCondition(done))
             elif ptc is not None and prm.milestoneCount() < n_target:
-                stopped_by = "termination condition"
+                done.stopped_by = "termination condition"
         finally:
-            if previous_mv is not None:
-                si.setMotionValidator(previous_mv)
+            done.end_replay()
             if replayer is not None:
                 replayer.release()
             if first:
@@ -320,7 +296,7 @@ class RoadmapBuilder:
                         n_milestones)
         if n_milestones < n_target:
             logger.warning("roadmap growth stopped at %d of %d milestones (%s)",
-                           n_milestones, n_target, stopped_by)
+                           n_milestones, n_target, done.stopped_by)
         if (resume is not None and replayer is not None and answers is not None and n_milestones == n_replay
                 and resume[0].metric == self.metric and _replayed_exactly(prm, resume[0], replayer, answers)):
             roadmap = self._adopt(resume[0], complete)  # PRM's graph is the stored one: no export
@@ -340,6 +316,52 @@ class RoadmapBuilder:
         return Roadmap(stored.vertices, stored.indptr, stored.indices, stored.weights, stored.component,
                        metric=self.metric, complete=complete, seed=self.seed)
 
+
+
+class _GrowthStop:
+    """PRM's termination condition during one :meth:`RoadmapBuilder.grow`, polled by
+    ``growRoadmapPtc`` after every milestone: reports progress, ends a replay (the real motion
+    validator back in place once the ``n_replay`` stored milestones are in; ``ptc`` waits for
+    that, the replay is cheap and must finish), then stops at ``n_target`` milestones, when
+    ``ptc`` fires, or when the seeded sampler keeps failing (:attr:`stopped_by` says which)."""
+
+    def __init__(
+        self, si: ob.SpaceInformation, prm: og.PRM, n_target: int, *, ptc: Callable[[], bool] | None,
+        progress: Callable[[int, int], None] | None, sampler_ref: list[SeededValidStateSampler], n_replay: int,
+        replay_validator_of: ob.MotionValidator | None,
+    ) -> None:
+        self.si, self.prm, self.n_target, self.ptc, self.progress = si, prm, n_target, ptc, progress
+        self.sampler_ref, self.n_replay = sampler_ref, n_replay
+        self._real_validator = replay_validator_of  # set back when the replay ends (None: no replay)
+        self._step = max(1, n_target // _PROGRESS_STEPS)
+        self._next_report = self._step
+        #: why growth stopped short of ``n_target`` ("" if it did not)
+        self.stopped_by = ""
+
+    def end_replay(self) -> None:
+        """Put the real motion validator back (no-op when no replay is running)."""
+        if self._real_validator is not None:
+            self.si.setMotionValidator(self._real_validator)
+            self._real_validator = None
+
+    def __call__(self) -> bool:
+        count = self.prm.milestoneCount()
+        if self.progress is not None and count >= self._next_report:
+            self.progress(count, self.n_target)
+            self._next_report = (count // self._step + 1) * self._step
+        if self._real_validator is not None:
+            if count < self.n_replay:
+                return False
+            self.end_replay()
+        if count >= self.n_target:
+            return True
+        if self.ptc is not None and self.ptc():
+            self.stopped_by = "termination condition"
+            return True
+        if self.sampler_ref and self.sampler_ref[0].consecutive_failures >= _MAX_CONSECUTIVE_SAMPLE_FAILURES:
+            self.stopped_by = "sampler failures (free space nearly empty?)"
+            return True
+        return False
 
 
 def _replayed_exactly(prm: og.PRM, stored: Roadmap, replayer: ReplayMotionValidator, answers: ReplayAnswers) -> bool:
