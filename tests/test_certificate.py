@@ -155,6 +155,32 @@ def test_planner_grows_its_roadmap_past_max_samples_in_bulk_without_ompls_prm(mo
 
 
 @pytest.mark.slow
+def test_shared_benchmark_roadmap_gives_ompls_prm_its_graph_only_when_asked(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The benchmark's shared roadmap is built with no og.PRM; the first read of its prm replays
+    the roadmap into one (timed apart), which an AHMP planner on that roadmap hands out too."""
+    from ompl import geometric as og
+
+    from ahmp_ompl.bench.problem import SharedRoadmap, make_ahmp
+
+    ctx = load_uvms_problem()
+    real_prm = og.PRM
+    made: list[object] = []
+
+    def counted(*args: object) -> object:
+        made.append(args)
+        return real_prm(*args)
+
+    monkeypatch.setattr(og, "PRM", counted)
+    shared = SharedRoadmap.build(ctx, RoadmapOptions(max_samples=120, seed=3))
+    planner = make_ahmp(ctx, shared)
+    assert made == [] and shared.prm_time_s == 0.0
+    prm = shared.prm
+    assert len(made) == 1 and shared.prm_time_s > 0.0
+    assert prm.milestoneCount() == shared.roadmap.n_vertices and prm.edgeCount() == shared.roadmap.n_edges
+    assert planner.prm is prm and len(made) == 1
+
+
+@pytest.mark.slow
 def test_batched_roadmap_edges_are_free_on_the_exact_geometry_by_fcl() -> None:
     """Every edge of a batched roadmap, re-checked by python-fcl on the exact geometry with
     every non-adjacent self pair at 2 mm of point displacement, is free."""
