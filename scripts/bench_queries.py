@@ -1,8 +1,9 @@
 #!/usr/bin/env python
 """Benchmark AHMP's queries against OMPL's PRM on the UVMS tank, on one shared roadmap.
 
-The roadmap (``--samples`` milestones, ``--seed``) is grown ONCE by OMPL's ``og.PRM``
-(:class:`ahmp_ompl.bench.SharedRoadmap`, build time reported). Then, for each workload
+The roadmap (``--samples`` milestones, ``--seed``) is built ONCE: PRM's seeded roadmap, by the
+batched builder (:class:`ahmp_ompl.bench.SharedRoadmap`, build time reported), and given to an
+``og.PRM`` by replay before the first OMPL query (time reported apart). Then, for each workload
 (each leg starts at the previous goal):
 
 * W1 repeated goals: the 10 tank goals cycled 10 times;
@@ -143,6 +144,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"roadmap: {rm.n_vertices} milestones, {rm.n_edges} edges, {rm.n_components} components, "
           f"{how}, seed {args.seed}")
     ex.warm_up(ctx, shared, home, tank_goals[2])
+    if shared.prm_time_s:
+        print(f"OMPL's PRM given the roadmap (replay, untimed warm-up) in {shared.prm_time_s:.1f} s")
     # what OMPL's untimed setup() prepares for AHMP (AHMP.setup): the motion certificate of the
     # scene and its compiled kernels, used by AHMP and the ablation alike
     ctx.motions.prepare()
