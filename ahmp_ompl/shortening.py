@@ -1,29 +1,36 @@
-"""Shortening returned paths, collision-checked: fewer detours, and a vehicle that does not wander.
+"""Shortening paths, collision-checked: fewer detours, and a vehicle that does not wander.
 
 A roadmap path (A* over milestones) or a sampling planner's path zigzags between its waypoints.
-:func:`shorten_path` makes it shorter under a per-joint metric ``sum_j w_j |dq_j|`` whose weights
-make a vehicle's motion cost more than an arm's (by default the energy weights of
-:mod:`ahmp_ompl.dofcost`: a metre of vehicle travel weighs ~40 radians of arm motion on the
-whole-body UVMS), in three moves, each kept only when every new segment is valid:
+:func:`shorten` makes it cheaper under a given path cost (AHMP passes its query's cost model; a
+plain caller the per-joint metric ``sum_j w_j |dq_j|`` of :func:`weighted_length`, whose default
+weights, the energy weights of :mod:`ahmp_ompl.dofcost`, make a metre of vehicle travel weigh ~40
+radians of arm motion on the whole-body UVMS). Its moves, each kept only when every new motion is
+valid and the path's cost goes down (never up):
 
 1. *direct*: the straight motion from the first waypoint to the last;
-2. *shortcuts* (as OMPL's ``PathSimplifier::shortcutPath``): two random waypoints joined straight,
-   the ones between dropped;
-3. *vehicle shortcuts* (as OMPL's ``partialShortcutPath``, on the vehicle's joints together): between
-   two random waypoints the vehicle's coordinates are replaced by a straight line, the arm's kept,
-   when that lowers the weighted length.
+2. *vehicle line* (only with vehicle joints): the vehicle's coordinates along the whole path
+   replaced by the straight line between its end poses, the arm's motion kept;
+3. *waypoint drops* (as OMPL's ``PathSimplifier::reduceVertices``): an interior waypoint dropped
+   when its neighbours join straight;
+4. *shortcuts* (as OMPL's ``shortcutPath``): two random points along the path (not only waypoints)
+   joined straight, alternating, with vehicle joints, with *vehicle shortcuts* (as OMPL's
+   ``partialShortcutPath`` on the vehicle's joints together): between the two points only the
+   vehicle's coordinates follow a straight line, the arm's keep their motion;
+5. waypoint drops once more.
 
-Every new segment is checked with the planning context's checker (its safety margins) at the
-certified motion step (:attr:`PlanningContext.motion_step`, the step with which the planner itself
-checks motions), so the path stays valid over its whole continuous length; the endpoints never
-change, and linear segments between within-limit waypoints stay within the limits. Deterministic for
-a given seed.
+The caller's motion check decides validity: :func:`shorten_path` uses the planning context's
+checker (its safety margins) at the certified motion step (:attr:`PlanningContext.motion_step`,
+the step with which the planner itself checks motions), AHMP its own certified motion check; so
+the path stays valid over its whole continuous length. The endpoints never change, and linear
+segments between within-limit waypoints stay within the limits. Roadmap vertex ids of kept
+waypoints are kept; new waypoints get -1. Deterministic for a given seed.
 """
 
 from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,27 +41,57 @@ from .space import PlanningContext
 
 logger = logging.getLogger(__name__)
 
+#: Random shortcuts tried by default (half of them vehicle shortcuts on a robot with a vehicle).
+#: On the whole-body goal set (``scripts/bench_vehicle_travel.py``, AHMP on 1,500 milestones) the
+#: vehicle's travel over the straight line was 1.23 / 1.09 / 1.04 / 1.04 / 1.03 after 0 / 20 / 40 /
+#: 80 / 160 shortcuts, at a cost that grows linearly with them: 40 is where the gain flattens.
+DEFAULT_SHORTCUTS = 40
+#: A move must lower the path cost by more than this (relative) to be kept: rounding noise of
+#: a cost summed along a path never counts as a gain.
+COST_RELATIVE_TOLERANCE = 1e-9
+
+#: A straight-motion validity check ``valid(a, b)``.
+MotionCheck = Callable[[np.ndarray, np.ndarray], bool]
+#: The cost of an (N, dof) path.
+PathCost = Callable[[np.ndarray], float]
+
 
 @dataclass(frozen=True)
 class ShortenOptions:
-    """Options of :func:`shorten_path`.
+    """Options of :func:`shorten` and :func:`shorten_path`.
 
     Attributes:
-        shortcuts: random full shortcuts tried (OMPL's simplifier tries a similar number per
-            second of budget on paths of this size).
-        vehicle_shortcuts: random vehicle-only shortcuts tried (only with vehicle joints).
-        seed: seed of the random waypoint pairs.
+        shortcuts: random shortcuts tried (>= 0; on a robot with vehicle joints every second
+            one is a vehicle shortcut).
+        seed: seed of the random points (>= 0).
     """
 
-    shortcuts: int = 40
-    vehicle_shortcuts: int = 40
+    shortcuts: int = DEFAULT_SHORTCUTS
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("shortcuts", "vehicle_shortcuts"):
+        for name in ("shortcuts", "seed"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise OptionsError(f"ShortenOptions.{name} must be an int >= 0, got {v!r}")
+
+
+@dataclass(frozen=True)
+class Shortened:
+    """A shortened path.
+
+    Attributes:
+        path: (M, dof) waypoints, same endpoints as the input.
+        vertex_ids: (M,) the input's vertex id of each kept waypoint, -1 for a new one.
+        checks: straight motions checked.
+        cost_before, cost_after: the path cost before and after.
+    """
+
+    path: np.ndarray
+    vertex_ids: np.ndarray
+    checks: int
+    cost_before: float
+    cost_after: float
 
 
 def weighted_length(path: np.ndarray, weights: np.ndarray) -> float:
@@ -73,23 +110,162 @@ def vehicle_travel(path: np.ndarray, vehicle: np.ndarray) -> float:
 
 
 class _Shortener:
-    def __init__(self, ctx: PlanningContext, weights: np.ndarray) -> None:
-        self.ctx = ctx
-        self.weights = weights
-        self.step = ctx.motion_step
-        self.continuous = ctx.robot.continuous
+    """The moves of the module docstring on one path (``pts`` and ``vids`` change in place)."""
+
+    def __init__(self, pts: np.ndarray, vids: np.ndarray, valid: MotionCheck, cost: PathCost,
+                 vehicle: np.ndarray) -> None:
+        self.pts, self.vids = pts, vids
+        self._valid, self.cost, self.vehicle = valid, cost, vehicle
         self.checks = 0
 
     def valid(self, a: np.ndarray, b: np.ndarray) -> bool:
-        """The straight motion a -> b is valid (continuous joints: only when it is the short way
-        round, where the checker's interpolation and OMPL's agree)."""
-        if self.continuous.any() and np.any(np.abs((b - a)[self.continuous]) > math.pi):
-            return False
         self.checks += 1
-        return self.ctx.checker.check_motion(a, b, self.step)
+        return bool(self._valid(a, b))
 
     def chain_valid(self, pts: np.ndarray) -> bool:
         return all(self.valid(pts[k], pts[k + 1]) for k in range(len(pts) - 1))
+
+    def cheaper(self, new: np.ndarray, old: np.ndarray, *, strictly: bool = True) -> bool:
+        """``new`` costs less than ``old`` (``strictly=False``: not more)."""
+        before = self.cost(old)
+        tol = COST_RELATIVE_TOLERANCE * max(abs(before), 1.0)
+        return self.cost(new) < before - tol if strictly else self.cost(new) <= before + tol
+
+    def replace(self, i: int, j: int, new: np.ndarray, new_ids: np.ndarray) -> None:
+        """Waypoints ``i..j`` (inclusive) become ``new`` (consecutive duplicates dropped)."""
+        pts = np.vstack([self.pts[:i], new, self.pts[j + 1 :]])
+        vids = np.concatenate([self.vids[:i], new_ids, self.vids[j + 1 :]]).astype(np.int64)
+        keep = np.ones(len(pts), dtype=bool)
+        keep[1:] = np.any(np.diff(pts, axis=0) != 0.0, axis=1)
+        self.pts, self.vids = pts[keep], vids[keep]
+
+    def vehicle_line(self, pts: np.ndarray) -> np.ndarray:
+        """``pts`` with the vehicle's coordinates on the straight line between its ends, advancing
+        with the motion's joint-space arc length."""
+        steps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        t = np.concatenate([[0.0], np.cumsum(steps)]) / max(float(steps.sum()), 1e-12)
+        out = pts.copy()
+        v = self.vehicle
+        out[:, v] = pts[0, v] + t[:, None] * (pts[-1, v] - pts[0, v])
+        return out
+
+    def direct(self) -> bool:
+        p = self.pts
+        new = p[[0, -1]]
+        if self.cheaper(new, p, strictly=False) and self.valid(p[0], p[-1]):
+            self.replace(0, len(p) - 1, new, self.vids[[0, -1]])
+            return True
+        return False
+
+    def whole_vehicle_line(self) -> None:
+        p = self.pts
+        new = self.vehicle_line(p)
+        if self.cheaper(new, p) and self.chain_valid(new):
+            moved = np.any(new != p, axis=1)
+            self.replace(0, len(p) - 1, new, np.where(moved, -1, self.vids))
+
+    def drop_waypoints(self) -> None:
+        k = 1
+        while k < len(self.pts) - 1:
+            p = self.pts
+            if self.cheaper(p[[k - 1, k + 1]], p[k - 1 : k + 2], strictly=False) and self.valid(p[k - 1], p[k + 1]):
+                self.replace(k - 1, k + 1, p[[k - 1, k + 1]], self.vids[[k - 1, k + 1]])
+            else:
+                k += 1
+
+    def shortcut(self, gen: np.random.Generator, partial: bool) -> None:
+        """One random shortcut between two points along the path (``partial``: the vehicle's
+        coordinates only)."""
+        p = self.pts
+        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        t1, t2 = np.sort(gen.uniform(0.0, cum[-1], size=2))
+        last = len(p) - 2
+        i = min(int(np.searchsorted(cum, t1, side="right")) - 1, last)
+        j = min(int(np.searchsorted(cum, t2, side="right")) - 1, last)
+        if i == j:
+            return  # both points on one straight segment: nothing to gain
+        a = p[i] + (p[i + 1] - p[i]) * ((t1 - cum[i]) / max(cum[i + 1] - cum[i], 1e-12))
+        b = p[j] + (p[j + 1] - p[j]) * ((t2 - cum[j]) / max(cum[j + 1] - cum[j], 1e-12))
+        old = np.vstack([p[i], a, p[i + 1 : j + 1], b, p[j + 1]])
+        if partial:
+            inner = self.vehicle_line(old[1:-1])  # a, the waypoints between, b
+            new = np.vstack([p[i], inner, p[j + 1]])
+            kept = np.where(np.all(inner[1:-1] == old[2:-2], axis=1), self.vids[i + 1 : j + 1], -1)
+            ids = np.concatenate([[self.vids[i], -1], kept, [-1, self.vids[j + 1]]])
+            if self.cheaper(new, old) and self.chain_valid(new[1:-1]):
+                self.replace(i, j + 1, new, ids)
+        else:
+            new = np.vstack([p[i], a, b, p[j + 1]])
+            if self.cheaper(new, old) and self.valid(a, b):
+                self.replace(i, j + 1, new, np.array([self.vids[i], -1, -1, self.vids[j + 1]]))
+
+
+def shorten(
+    path: np.ndarray,
+    valid: MotionCheck,
+    cost: PathCost,
+    *,
+    vehicle: np.ndarray | None = None,
+    vertex_ids: np.ndarray | None = None,
+    options: ShortenOptions | None = None,
+) -> Shortened:
+    """A cheaper valid path with the same endpoints (the moves of the module docstring).
+
+    Args:
+        path: (N, dof) waypoints of a valid path.
+        valid: the straight-motion check (a motion's start is valid; it checks the rest).
+        cost: the path cost the moves must lower.
+        vehicle: (dof,) bool mask of the vehicle's joints (``None``: no vehicle moves).
+        vertex_ids: (N,) roadmap vertex ids of the waypoints (default -1 each).
+        options: how many shortcuts to try, and their seed.
+
+    Raises:
+        OptionsError: the shapes do not match.
+    """
+    opts = options or ShortenOptions()
+    pts = np.array(path, dtype=float)
+    if pts.ndim != 2 or len(pts) < 1:
+        raise OptionsError(f"path must be an (N, dof) array, got shape {pts.shape}")
+    vids = np.full(len(pts), -1, dtype=np.int64) if vertex_ids is None else np.array(vertex_ids, dtype=np.int64)
+    veh = np.zeros(pts.shape[1], dtype=bool) if vehicle is None else np.asarray(vehicle, dtype=bool)
+    if vids.shape != (len(pts),) or veh.shape != (pts.shape[1],):
+        raise OptionsError(f"vertex_ids must be ({len(pts)},) and vehicle ({pts.shape[1]},), "
+                           f"got {vids.shape} and {veh.shape}")
+    before = float(cost(pts)) if len(pts) > 1 else 0.0
+    sh = _Shortener(pts, vids, valid, cost, veh)
+    if len(pts) > 2 and not sh.direct():
+        if veh.any():
+            sh.whole_vehicle_line()
+        sh.drop_waypoints()
+        gen = np.random.default_rng(opts.seed)
+        for r in range(opts.shortcuts):
+            if len(sh.pts) <= 2:
+                break
+            sh.shortcut(gen, partial=bool(veh.any() and r % 2 == 1))
+        sh.drop_waypoints()
+    after = float(cost(sh.pts)) if len(sh.pts) > 1 else 0.0
+    logger.debug("shortened a path of %d waypoints to %d: cost %.4g -> %.4g (%d motion checks)",
+                 len(pts), len(sh.pts), before, after, sh.checks)
+    return Shortened(sh.pts, sh.vids, sh.checks, before, after)
+
+
+def context_motion_check(ctx: PlanningContext) -> MotionCheck:
+    """The planning context's straight-motion check at its certified step (continuous joints:
+    only the short way round, where the checker's interpolation and OMPL's agree)."""
+    continuous = np.asarray(ctx.robot.continuous, dtype=bool)
+    checker, step = ctx.checker, ctx.motion_step
+
+    def valid(a: np.ndarray, b: np.ndarray) -> bool:
+        if continuous.any() and np.any(np.abs((b - a)[continuous]) > math.pi):
+            return False
+        return bool(checker.check_motion(a, b, step))
+
+    return valid
+
+
+def vehicle_mask(ctx: PlanningContext) -> np.ndarray:
+    """(dof,) True for the context's vehicle joints (its SRDF group ``vehicle``)."""
+    return np.array([n in ctx.vehicle_joints for n in ctx.robot.joint_names], dtype=bool)
 
 
 def shorten_path(
@@ -99,7 +275,8 @@ def shorten_path(
     weights: np.ndarray | None = None,
     options: ShortenOptions | None = None,
 ) -> np.ndarray:
-    """A shorter valid path with the same endpoints (see the module docstring).
+    """A shorter valid path with the same endpoints under the metric :func:`weighted_length`
+    (:func:`shorten` with the context's checker at its certified step).
 
     Args:
         ctx: the planning context the path was planned in (its checker and certified step).
@@ -109,44 +286,29 @@ def shorten_path(
         options: how many shortcuts to try, and their seed.
 
     Returns:
-        (M, dof) waypoints, M <= N; weighted length never above the input's.
+        (M, dof) waypoints; weighted length never above the input's.
+
+    Raises:
+        OptionsError: ``path`` is not (N, dof).
     """
-    opts = options or ShortenOptions()
-    pts = np.array(path, dtype=float)
+    pts = np.asarray(path, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != ctx.dof:
         raise OptionsError(f"path must be (N, {ctx.dof}), got shape {pts.shape}")
-    if len(pts) <= 2:
-        return pts
     w = dof_costs(ctx.robot, ctx.vehicle_joints).energy_weights() if weights is None else np.asarray(weights, float)
-    sh = _Shortener(ctx, w)
-    before = weighted_length(pts, w)
-    if sh.valid(pts[0], pts[-1]):
-        return pts[[0, -1]]
-    gen = np.random.default_rng(opts.seed)
-    for _ in range(opts.shortcuts):
-        if len(pts) <= 2:
-            break
-        i, j = sorted(int(x) for x in gen.choice(len(pts), size=2, replace=False))
-        if j - i >= 2 and sh.valid(pts[i], pts[j]):
-            pts = np.vstack([pts[: i + 1], pts[j:]])
-    veh = np.array([n in ctx.vehicle_joints for n in ctx.robot.joint_names], dtype=bool)
-    if veh.any():
-        for _ in range(opts.vehicle_shortcuts):
-            if len(pts) <= 2:
-                break
-            i, j = sorted(int(x) for x in gen.choice(len(pts), size=2, replace=False))
-            if j - i < 2:
-                continue
-            seg = pts[i : j + 1].copy()
-            steps = np.linalg.norm(np.diff(seg, axis=0), axis=1)
-            t = np.concatenate([[0.0], np.cumsum(steps)]) / max(float(steps.sum()), 1e-12)
-            seg[:, veh] = seg[0, veh] + t[:, None] * (seg[-1, veh] - seg[0, veh])
-            if weighted_length(seg, w) < weighted_length(pts[i : j + 1], w) - 1e-9 and sh.chain_valid(seg):
-                pts = np.vstack([pts[:i], seg, pts[j + 1 :]])
-    after = weighted_length(pts, w)
-    logger.debug("shortened a path of %d waypoints to %d: weighted length %.3f -> %.3f (%d motion checks)",
-                 len(path), len(pts), before, after, sh.checks)
-    return pts
+    return shorten(pts, context_motion_check(ctx), lambda p: weighted_length(p, w), vehicle=vehicle_mask(ctx),
+                   options=options).path
 
 
-__all__ = ["ShortenOptions", "shorten_path", "vehicle_travel", "weighted_length"]
+__all__ = [
+    "DEFAULT_SHORTCUTS",
+    "MotionCheck",
+    "PathCost",
+    "ShortenOptions",
+    "Shortened",
+    "context_motion_check",
+    "shorten",
+    "shorten_path",
+    "vehicle_mask",
+    "vehicle_travel",
+    "weighted_length",
+]

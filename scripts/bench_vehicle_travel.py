@@ -1,15 +1,23 @@
 #!/usr/bin/env python
-"""How far the vehicle travels on whole-body paths, against the straight line, before and after
-:func:`ahmp_ompl.shortening.shorten_path`: ``urdf/uvms_wholebody.urdf`` in the tank, from ``home``
-through the ten goals of ``urdf/scenes/tank_wholebody_goals.yaml`` (each leg starts at the
-previous goal), with OMPL's RRTConnect (its own simplifier already applied, as ``ahmp plan``
-does) and with AHMP on a fresh roadmap (``w_energy`` 0, the search cost of the code before, and
-the CLI's vehicle default :data:`ahmp_ompl.cli.ahmp.VEHICLE_W_ENERGY`).
+"""How far the vehicle travels on whole-body paths, against the straight line:
+``urdf/uvms_wholebody.urdf`` in the tank, from ``home`` through the ten goals of
+``urdf/scenes/tank_wholebody_goals.yaml`` (each leg starts at the previous goal).
+
+Planners, on the same goal sequence:
+
+* OMPL's RRTConnect with its own simplifier, then shortened by
+  :func:`ahmp_ompl.shortening.shorten_path` as ``ahmp plan`` returns its legs;
+* AHMP on one roadmap (grown once and shared; each variant a fresh memory), as it returns its
+  paths: with ``AHMPOptions.shorten`` off and ``w_energy`` 0 (no shortening, joint-space
+  length), off with ``w_energy`` 0.1, on with ``w_energy`` 0, and with the defaults (shortening
+  on; ``w_energy`` unset, which on the vehicle is :data:`ahmp_ompl.ahmp.options.VEHICLE_W_ENERGY`).
+  The AHMP variants plan each leg in turn (interleaved), so their time ratio survives the load.
 
 Per planner it prints the vehicle's translation summed over the legs (m), the straight-line sum
-(the distance between each leg's end positions), their ratio, before and after shortening, and
-that every shortened path passes a dense re-check with the other collision backend (fcl, exact
-geometry, every non-adjacent self pair).
+(the distance between each leg's end positions) and their ratio; for AHMP the mean time per leg
+against the unshortened run's, and that every returned path is the cached primitive it names; and
+that every returned path passes the dense re-check and a re-check with the other collision
+backend (fcl, exact geometry, every non-adjacent self pair).
 
     python scripts/bench_vehicle_travel.py            # roadmap of 1,500 milestones
     python scripts/bench_vehicle_travel.py --smoke    # 300 milestones, 4 goals
@@ -20,37 +28,60 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 import yaml
 
 from ahmp_ompl.ahmp import AHMP, AHMPOptions
-from ahmp_ompl.cli.ahmp import VEHICLE_W_ENERGY
-from ahmp_ompl.cli.plan import plan_legs_ompl
+from ahmp_ompl.cli.plan import plan_legs_ompl, shorten_legs
 from ahmp_ompl.collision import CollisionChecker
 from ahmp_ompl.resources import data_dir, wholebody_robot
-from ahmp_ompl.roadmap import Roadmap
-from ahmp_ompl.shortening import ShortenOptions, shorten_path, vehicle_travel
+from ahmp_ompl.shortening import vehicle_travel
 from ahmp_ompl.space import PlanningContext, load_problem, seed_ompl
 
-#: Dense re-check step (rad or m) of the shortened paths with the other backend.
+#: Dense re-check step (rad or m) of the returned paths with the other backend.
 RECHECK_STEP = 0.005
+#: The AHMP variants: label -> (shorten, w_energy; None = the default).
+VARIANTS: dict[str, tuple[bool, float | None]] = {
+    "AHMP shorten off, w_energy 0": (False, 0.0),
+    "AHMP shorten off, w_energy 0.1": (False, 0.1),
+    "AHMP shorten on, w_energy 0": (True, 0.0),
+    "AHMP defaults (shorten on, w_energy 0.1)": (True, None),
+}
 
 
-def _ahmp_legs(ctx: PlanningContext, home: np.ndarray, goals: list[np.ndarray], roadmap: Roadmap | None,
-               samples: int, w_energy: float, time_limit: float) -> tuple[list[np.ndarray | None], Roadmap | None]:
-    """AHMP's legs (a fresh memory; the roadmap grown once and shared), and the roadmap."""
-    planner = AHMP(ctx.si, AHMPOptions(max_samples=samples, seed=0, w_energy=w_energy, roadmap=roadmap), context=ctx)
-    planner.ensure_roadmap()
-    out: list[np.ndarray | None] = []
-    current = home
-    for g in goals:
-        deadline = time.perf_counter() + time_limit
-        res = planner.query(current, g, ptc=lambda d=deadline: time.perf_counter() >= d)
-        path = None if res.path is None else np.asarray(res.path)
-        out.append(path if path is not None and ctx.path_is_valid(path) else None)
-        current = g
-    return out, planner.roadmap
+@dataclass
+class Run:
+    """The legs of one planner: paths (``None`` when not solved), times, cached == returned."""
+
+    paths: list[np.ndarray | None] = field(default_factory=list)
+    times: list[float] = field(default_factory=list)
+    cached: int = 0
+
+
+def _ahmp_runs(ctx: PlanningContext, home: np.ndarray, goals: list[np.ndarray], samples: int,
+               time_limit: float) -> dict[str, Run]:
+    """Every AHMP variant's legs, interleaved leg by leg, on one shared roadmap."""
+    first = AHMP(ctx.si, AHMPOptions(max_samples=samples, seed=0), context=ctx)
+    first.ensure_roadmap()
+    planners = {name: AHMP(ctx.si, AHMPOptions(max_samples=samples, seed=0, shorten=sh, w_energy=w,
+                                                roadmap=first.roadmap), context=ctx)
+                for name, (sh, w) in VARIANTS.items()}
+    runs = {name: Run() for name in planners}
+    starts = [home, *goals[:-1]]
+    for s, g in zip(starts, goals, strict=True):
+        for name, planner in planners.items():
+            deadline = time.perf_counter() + time_limit
+            res = planner.query(s, g, ptc=lambda d=deadline: time.perf_counter() >= d)
+            path = None if res.path is None else np.asarray(res.path)
+            run = runs[name]
+            run.paths.append(path if path is not None and ctx.path_is_valid(path) else None)
+            run.times.append(res.time_s)
+            prim = planner.hms.primitives.get(res.primitive_id) if res.primitive_id is not None else None
+            run.cached += bool(prim is not None and path is not None and prim.waypoints.shape == path.shape
+                               and np.allclose(prim.waypoints, path, atol=1e-9))
+    return runs
 
 
 def main() -> None:
@@ -68,32 +99,33 @@ def main() -> None:
     robot = ctx.robot
     veh = np.array([n in ctx.vehicle_joints and robot.joints[n].type == "prismatic" for n in robot.joint_names])
     verifier = CollisionChecker(robot, ctx.scene, ctx.checker.options.verifier("fcl"))
-    print(f"{len(goals)} whole-body goals from home; load average {', '.join(f'{x:.1f}' for x in os.getloadavg())}")
-    runs: dict[str, list[np.ndarray | None]] = {}
-    t0 = time.perf_counter()
-    runs["RRTConnect"] = [leg.path if leg.solved else None
-                          for leg in plan_legs_ompl(ctx, problem.home, goals, planner="rrtconnect", time_limit=args.time)]
-    roadmap = None
-    for w in (0.0, VEHICLE_W_ENERGY):
-        runs[f"AHMP w_energy {w:g} ({samples} milestones)"], roadmap = _ahmp_legs(
-            ctx, problem.home, goals, roadmap, samples, w, args.time)
-    print(f"planned in {time.perf_counter() - t0:.1f} s")
-    for name, paths in runs.items():
-        starts = [problem.home, *goals[:-1]]
-        straight = before = after = 0.0
+    print(f"{len(goals)} whole-body goals from home, AHMP on {samples} milestones; load average "
+          f"{', '.join(f'{x:.1f}' for x in os.getloadavg())}")
+    legs = plan_legs_ompl(ctx, problem.home, goals, planner="rrtconnect", time_limit=args.time)
+    runs: dict[str, Run] = {
+        "RRTConnect (OMPL's simplifier)": Run([leg.path if leg.solved else None for leg in legs]),
+        "RRTConnect shortened (as ahmp plan returns it)": Run(
+            [leg.path if leg.solved else None for leg in shorten_legs(ctx, legs, seed=0)]),
+    }
+    runs.update(_ahmp_runs(ctx, problem.home, goals, samples, args.time))
+    base = np.mean(runs["AHMP shorten off, w_energy 0"].times)
+    starts = [problem.home, *goals[:-1]]
+    for name, run in runs.items():
+        straight = travel = 0.0
         solved = valid = 0
-        for a, b, p in zip(starts, goals, paths, strict=True):
+        for a, b, p in zip(starts, goals, run.paths, strict=True):
             if p is None:
                 continue
             solved += 1
-            short = shorten_path(ctx, p, options=ShortenOptions(seed=0))
             straight += float(np.linalg.norm((b - a)[veh]))
-            before += vehicle_travel(p, veh)
-            after += vehicle_travel(short, veh)
-            valid += verifier.first_invalid_segment(short, RECHECK_STEP) is None
-        print(f"{name}: {solved}/{len(goals)} legs; vehicle travel {before:.2f} m before, {after:.2f} m after "
-              f"shortening, straight line {straight:.2f} m (ratio {before / straight:.2f} -> {after / straight:.2f}); "
-              f"{valid}/{solved} shortened paths valid on fcl")
+            travel += vehicle_travel(p, veh)
+            valid += verifier.first_invalid_segment(p, RECHECK_STEP) is None
+        line = (f"{name}: {solved}/{len(goals)} legs; vehicle travel {travel:.2f} m, straight line "
+                f"{straight:.2f} m, ratio {travel / max(straight, 1e-12):.2f}; {valid}/{solved} valid on fcl")
+        if run.times:
+            line += (f"; {1e3 * float(np.mean(run.times)):.1f} ms per leg ({float(np.mean(run.times)) / base:.2f}x "
+                     f"the unshortened w_energy-0 run); {run.cached}/{solved} returned == cached")
+        print(line)
 
 
 if __name__ == "__main__":

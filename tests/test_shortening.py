@@ -1,5 +1,6 @@
-"""Returned whole-body paths are shortened without losing validity, and the vehicle's motion costs
-more than the arm's by default."""
+"""Returned whole-body paths are shortened without losing validity (by the CLI for OMPL planners,
+inside AHMP for its own, before they are cached), and the vehicle's motion costs more than the
+arm's by default."""
 
 from __future__ import annotations
 
@@ -9,11 +10,16 @@ import numpy as np
 import pytest
 import yaml
 
-from ahmp_ompl.cli.ahmp import VEHICLE_W_ENERGY, ahmp_options
+from ahmp_ompl.ahmp.options import VEHICLE_W_ENERGY
+from ahmp_ompl.bench import AHMP_BENCH_OPTIONS, ablation_options
+from ahmp_ompl.cli.ahmp import ahmp_options
 from ahmp_ompl.cli.plan import plan_legs_ompl, shorten_legs
 from ahmp_ompl.collision import CollisionChecker
+from ahmp_ompl.errors import OptionsError
+from ahmp_ompl.planner import AHMP, AHMPOptions
 from ahmp_ompl.resources import data_dir, wholebody_robot
-from ahmp_ompl.shortening import shorten_path, vehicle_travel, weighted_length
+from ahmp_ompl.roadmap import Roadmap
+from ahmp_ompl.shortening import shorten, shorten_path, vehicle_travel, weighted_length
 from ahmp_ompl.space import Problem, load_problem
 
 #: Dense re-check step (rad or m) with the other backend.
@@ -73,8 +79,102 @@ def test_planned_legs_are_shortened_and_valid_on_fcl(wb: Problem) -> None:
 
 
 def test_vehicle_motion_costs_more_by_default(wb: Problem) -> None:
-    """`ahmp plan` on a robot with vehicle joints searches with w_energy > 0 (the vehicle's energy
-    weights); the heave-only UVMS (no vehicle group) keeps the path length."""
+    """AHMP on a robot with vehicle joints searches with w_energy > 0 on the vehicle's energy
+    weights by default (the library's default, which `ahmp plan` leaves to it); the heave-only UVMS
+    (no vehicle group) keeps the path length; a w_energy given is kept."""
     args = argparse.Namespace(seed=0, store=None)
-    assert ahmp_options(args, wb).w_energy == VEHICLE_W_ENERGY > 0
-    assert ahmp_options(args, load_problem()).w_energy == 0.0
+    assert ahmp_options(args, wb).w_energy is None  # one owner: the planner resolves it
+    weights = AHMP(wb.context.si, AHMPOptions(max_samples=10), context=wb.context).cost_weights
+    assert weights.w_energy == VEHICLE_W_ENERGY > 0
+    vehicle = np.array([n in wb.context.vehicle_joints for n in wb.context.robot.joint_names])
+    assert weights.energy[vehicle].min() > 10 * weights.energy[~vehicle].max()
+    heave_only = load_problem()
+    assert AHMP(heave_only.context.si, AHMPOptions(max_samples=10), context=heave_only.context).cost_weights.w_energy == 0
+    set_zero = AHMP(wb.context.si, AHMPOptions(max_samples=10, w_energy=0.0), context=wb.context)
+    assert set_zero.cost_weights.w_energy == 0.0
+
+
+# ---------------------------------------------------------------------------- inside AHMP
+#: Whole-body legs of the seeded AHMP case: roadmap milestones and goals of the shipped set.
+AHMP_SAMPLES = 300
+AHMP_GOALS = 4
+
+
+@pytest.fixture(scope="module")
+def wb_roadmap(wb: Problem) -> Roadmap:
+    """A small seeded whole-body roadmap, shared by the AHMP cases."""
+    planner = AHMP(wb.context.si, AHMPOptions(max_samples=AHMP_SAMPLES, seed=0), context=wb.context)
+    planner.ensure_roadmap()
+    assert planner.roadmap is not None
+    return planner.roadmap
+
+
+def _wb_goals() -> list[np.ndarray]:
+    doc = yaml.safe_load((data_dir() / "scenes" / "tank_wholebody_goals.yaml").read_text(encoding="utf-8"))
+    return [np.asarray(g, dtype=float) for g in doc["goals"][:AHMP_GOALS]]
+
+
+def test_ahmp_returns_shortened_whole_body_paths_as_cached(wb: Problem, wb_roadmap: Roadmap) -> None:
+    """AHMP's whole-body legs come back shortened (vehicle travel within 1.2x the straight line and
+    well below the unshortened legs'), valid over their whole length, each the very path its
+    primitive holds (kept roadmap waypoints still name their vertices), and answered from memory
+    as that same path."""
+    ctx, goals = wb.context, _wb_goals()
+    veh = _vehicle_mask(wb)
+    starts = [wb.home, *goals[:-1]]
+    runs = {}
+    for shorten_on in (True, False):
+        planner = AHMP(ctx.si, AHMPOptions(max_samples=AHMP_SAMPLES, seed=0, roadmap=wb_roadmap, shorten=shorten_on),
+                       context=ctx)
+        results = [planner.query(s, g) for s, g in zip(starts, goals, strict=True)]
+        assert all(r.solved and r.path is not None for r in results)
+        runs[shorten_on] = (planner, results)
+    straight = sum(float(np.linalg.norm((g - s)[veh])) for s, g in zip(starts, goals, strict=True))
+    travel = {k: sum(vehicle_travel(r.path, veh) for r in res) for k, (_, res) in runs.items()}
+    assert travel[True] <= 1.2 * straight
+    assert travel[True] < 0.85 * travel[False]
+    planner, results = runs[True]
+    for s, g, res in zip(starts, goals, results, strict=True):
+        assert ctx.path_is_valid(res.path)
+        prim = planner.hms.primitives[res.primitive_id]
+        np.testing.assert_array_equal(prim.waypoints, res.path)
+        on_roadmap = prim.vertex_ids >= 0
+        np.testing.assert_array_equal(wb_roadmap.vertices[prim.vertex_ids[on_roadmap]], prim.waypoints[on_roadmap])
+        again = planner.query(s, g)
+        assert str(again.source) == "reuse" and again.primitive_id == res.primitive_id
+        np.testing.assert_array_equal(again.path, res.path)
+
+
+def test_shortening_keeps_what_the_query_cost_prefers() -> None:
+    """A shortcut that is collision-free but raises the path cost (a detour the cost model chose,
+    e.g. for clearance) is not taken; under plain length the same path is shortened."""
+    path = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 0.0]])
+
+    def valid(a: np.ndarray, b: np.ndarray) -> bool:
+        return True
+
+    def detour_cost(p: np.ndarray) -> float:  # length, plus a penalty for motions near y = 0
+        steps = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        low = np.maximum(p[:-1, 1], p[1:, 1]) < 0.5
+        return float(steps.sum() + 10.0 * (steps * low).sum())
+
+    kept = shorten(path, valid, detour_cost)
+    assert detour_cost(kept.path) <= detour_cost(path) + 1e-12
+    assert np.max(kept.path[:, 1]) >= 0.5  # still goes over the penalised band's edge
+    straight = shorten(path, valid, lambda p: weighted_length(p, np.ones(2)))
+    np.testing.assert_array_equal(straight.path, path[[0, -1]])
+    np.testing.assert_array_equal(straight.vertex_ids, [-1, -1])
+
+
+def test_shorten_options_are_validated_and_the_benchmark_is_fair() -> None:
+    """AHMPOptions refuses a negative shortcut count and a non-boolean switch; the benchmark's AHMP
+    and its ablation share one shortening setting; `--no-simplify` turns AHMP's shortening off."""
+    with pytest.raises(OptionsError, match="shortcuts"):
+        AHMPOptions(shortcuts=-1)
+    with pytest.raises(OptionsError, match="shorten"):
+        AHMPOptions(shorten="yes")  # type: ignore[arg-type]
+    assert ablation_options(AHMP_BENCH_OPTIONS).shorten == AHMP_BENCH_OPTIONS.shorten
+    assert ablation_options(AHMPOptions()).shorten is True
+    args = argparse.Namespace(seed=0, store=None, no_simplify=True)
+    assert ahmp_options(args, load_problem()).shorten is False
+    assert ahmp_options(argparse.Namespace(seed=0, store=None), load_problem()).shorten is True

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..errors import OptionsError
 from ..roadmap import Roadmap, RoadmapOptions
+from ..shortening import DEFAULT_SHORTCUTS
 
 #: Growth cap (x max_samples) for a query given no termination condition: without a deadline a
 #: start and goal in different components of the free space would otherwise grow it forever.
@@ -16,6 +17,14 @@ UNBOUNDED_QUERY_GROWTH = 4
 #: OMPL's PRM does) or ``lazy`` (LazyPRM: milestones checked at build, each edge when a search
 #: first puts it on a path, the verdict kept for the world it was given in).
 ROADMAP_MODES = ("eager", "lazy")
+#: ``w_energy`` on a planning context with vehicle joints (its SRDF group ``vehicle``, as
+#: ``urdf/uvms_wholebody.urdf`` has) when the options leave it unset. With the energy weights of
+#: :mod:`ahmp_ompl.dofcost` (a vehicle metre ~42, an arm radian 1-1.7) a metre of vehicle travel
+#: then costs about 5 times a radian of arm motion (1 + 0.1 x 42 against 1 + 0.1 x 1): moving the
+#: vehicle draws four thrusters' power (~400 W against ~10 W for an arm joint) and disturbs its
+#: station keeping (the base's tracking error, which the arm's motion does not add), so the
+#: search and the shortening move the arm where they can instead of the vehicle.
+VEHICLE_W_ENERGY = 0.1
 
 @dataclass(frozen=True)
 class AHMPOptions:
@@ -43,8 +52,9 @@ class AHMPOptions:
         cache_paths: cache every new path as a primitive.
         w_distance, w_uncertainty, w_energy, w_time: weights of the composite cost of the
             searches (distance, BN uncertainty x length, energy proxy, execution time); the
-            defaults make it path length. An optimization objective set on the problem
-            definition replaces them.
+            defaults make it path length, except on a context with vehicle joints, where
+            ``w_energy`` unset (``None``) is :data:`VEHICLE_W_ENERGY` (elsewhere ``None`` is 0).
+            An optimization objective set on the problem definition replaces them.
         caution_weight: when no cached primitive joining the query's ends has P(success | E)
             at or above ``success_floor``, the replacement search weighs uncertainty by at least this much, so
             it looks for a safer motion instead of finding the same one again.
@@ -71,6 +81,13 @@ class AHMPOptions:
             ``"lazy"`` (:mod:`ahmp_ompl.roadmap.lazy_builder`: milestones checked, edges when a search
             first uses them; builds about ten times faster; the roadmap does not grow past
             ``max_samples``). A store's roadmap is searched in the mode it was built in.
+        shorten: shorten every new path before it is returned and cached
+            (:func:`ahmp_ompl.shortening.shorten`: the straight motion, the vehicle's straight
+            line, dropped waypoints and random shortcuts, each new motion checked as the
+            planner checks its own, each kept only when it lowers the query's cost), so the
+            path returned is the path the motion memory holds (an outcome recorded against its
+            primitive is the outcome of that path). Off: roadmap paths as A* found them.
+        shortcuts: random shortcuts tried per shortened path (>= 0).
         max_milestones: cap on the roadmap's size when it grows past ``max_samples`` because a
             query's start and goal are not connected (``None``: no cap; growth then stops only
             at the query's termination condition, as OMPL's PRM does). A query without a
@@ -92,7 +109,7 @@ class AHMPOptions:
     cache_paths: bool = True
     w_distance: float = 1.0
     w_uncertainty: float = 0.0
-    w_energy: float = 0.0
+    w_energy: float | None = None
     w_time: float = 0.0
     caution_weight: float = 2.0
     energy_weights: tuple[float, ...] | None = None
@@ -102,22 +119,30 @@ class AHMPOptions:
     max_milestones: int | None = None
     roadmap: Roadmap | None = None
     roadmap_mode: str = "eager"
+    shorten: bool = True
+    shortcuts: int = DEFAULT_SHORTCUTS
 
     def __post_init__(self) -> None:
         for name, lo in (("max_samples", 1), ("k_neighbors", 1), ("connect_k", 1)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 raise OptionsError(f"AHMPOptions.{name} must be an int >= {lo}, got {v!r}")
+        if isinstance(self.shortcuts, bool) or not isinstance(self.shortcuts, int) or self.shortcuts < 0:
+            raise OptionsError(f"AHMPOptions.shortcuts must be an int >= 0, got {self.shortcuts!r}")
+        if not isinstance(self.shorten, bool):
+            raise OptionsError(f"AHMPOptions.shorten must be true or false, got {self.shorten!r}")
         for name in ("tau", "lam", "alpha", "goal_tolerance", "w_distance", "w_uncertainty", "w_energy", "w_time",
                      "caution_weight"):
             v = getattr(self, name)
+            if v is None and name == "w_energy":
+                continue  # unset: resolved by the planner (VEHICLE_W_ENERGY with vehicle joints)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise OptionsError(f"AHMPOptions.{name} must be a finite number >= 0, got {v!r}")
         if self.tau <= 0:
             raise OptionsError(f"AHMPOptions.tau must be > 0, got {self.tau}")
         if not 0.0 <= self.success_floor <= 1.0:
             raise OptionsError(f"AHMPOptions.success_floor must lie in [0, 1], got {self.success_floor}")
-        if self.w_distance + self.w_uncertainty + self.w_energy + self.w_time <= 0:
+        if self.w_distance + self.w_uncertainty + (self.w_energy or 0.0) + self.w_time <= 0:
             raise OptionsError("AHMPOptions: at least one cost weight must be > 0")
         if self.seed is not None and (isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0):
             raise OptionsError(f"AHMPOptions.seed must be None or an int >= 0, got {self.seed!r}")
@@ -149,4 +174,4 @@ class AHMPOptions:
         )
 
 
-__all__ = ["ROADMAP_MODES", "UNBOUNDED_QUERY_GROWTH", "AHMPOptions"]
+__all__ = ["ROADMAP_MODES", "UNBOUNDED_QUERY_GROWTH", "VEHICLE_W_ENERGY", "AHMPOptions"]

@@ -72,10 +72,11 @@ from ..results import Source, Status
 from ..roadmap import Roadmap, RoadmapBuilder, SearchResult, connect, search
 from ..roadmap.lazy import MAX_LAZY_ROUNDS, lazy_astar
 from ..roadmap.validity import INVALID, UNKNOWN, VALID, RoadmapValidity
+from ..shortening import ShortenOptions, shorten
 from ..store import Fingerprint
 from ..world import TaggedCache, World
 from .cost import ClearanceOracle, CostModel, CostWeights, clearance_cap
-from .options import UNBOUNDED_QUERY_GROWTH, AHMPOptions
+from .options import UNBOUNDED_QUERY_GROWTH, VEHICLE_W_ENERGY, AHMPOptions
 from .persistence import (
     NEVER_VALIDATED,
     PlannerStore,
@@ -195,14 +196,27 @@ class AHMP(ob.Planner):
             for link in o.clearance_links:
                 context.robot.frame_id(link)  # UnknownNameError listing the links
         energy = np.ones(n) if o.energy_weights is None else np.asarray(o.energy_weights, dtype=float)
-        vehicle = tuple(getattr(context, "vehicle_joints", ()) or ()) if context is not None else ()
-        if o.energy_weights is None and vehicle and context is not None and context.robot.dof == n:
+        vehicle = self._vehicle_joints(context)
+        if o.energy_weights is None and vehicle:
             # a vehicle: its DOFs cost its thrusters' power per unit travel (ahmp_ompl.dofcost)
+            assert context is not None
             energy = dof_costs(context.robot, vehicle).energy_weights()
+        w_energy = o.w_energy if o.w_energy is not None else (VEHICLE_W_ENERGY if vehicle else 0.0)
         return CostWeights(
-            o.w_distance, o.w_energy, o.w_time, energy,
+            o.w_distance, w_energy, o.w_time, energy,
             np.asarray(vl if vl is not None else np.ones(n), dtype=float),
         )
+
+    def _vehicle_joints(self, context: PlannerContext | None) -> tuple[str, ...]:
+        """The context's vehicle joints when it plans this problem's joints (else none)."""
+        if context is None or context.robot.dof != self.dim:
+            return ()
+        return tuple(getattr(context, "vehicle_joints", ()) or ())
+
+    @property
+    def cost_weights(self) -> CostWeights:
+        """The composite cost's weights in use (``AHMPOptions.w_energy`` unset resolved)."""
+        return self._weights
 
     # ================================================================== OMPL contract
     def solve(self, ptc: ob.PlannerTerminationCondition) -> ob.PlannerStatus:
@@ -733,6 +747,7 @@ class AHMP(ob.Planner):
         expansions: int = 0, details: dict[str, Any] | None = None,
     ) -> QueryResult:
         cost = qc.cost
+        path, vids = self._shorten(path, vids, cost)  # returned as cached: a primitive names this path
         pid = self._cache(path, vids, qc.world)
         if pid is not None:  # remember under which context this motion was chosen (see _reuse)
             key = self._decision_key(cost.observation)
@@ -744,6 +759,22 @@ class AHMP(ob.Planner):
             status=Status.EXACT_SOLUTION, source=source, path=path, cost=cost.path(path), expansions=expansions,
             primitive_id=pid, details=details or {},
         )
+
+    def _shorten(self, path: np.ndarray, vids: np.ndarray, cost: CostModel) -> tuple[np.ndarray, np.ndarray]:
+        """``path`` shortened under the query's cost with the planner's own motion check
+        (``AHMPOptions.shorten``; :func:`ahmp_ompl.shortening.shorten`): a shortcut that would
+        raise the cost (a safe detour under the network's uncertainty) is not taken."""
+        opts = self.options
+        if not opts.shorten or len(path) <= 2:
+            return path, vids
+        vehicle = set(self._vehicle_joints(self.context))
+        mask = None
+        if vehicle:
+            assert self.context is not None
+            mask = np.array([n in vehicle for n in self.context.robot.joint_names], dtype=bool)
+        out = shorten(path, self._motion_ok, cost.path, vehicle=mask, vertex_ids=vids,
+                      options=ShortenOptions(shortcuts=opts.shortcuts, seed=opts.seed or 0))
+        return out.path, out.vertex_ids
 
     def _ramp(
         self, q: np.ndarray, w: np.ndarray, vertex: int, onto: bool, qc: QueryContext

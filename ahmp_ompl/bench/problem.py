@@ -62,13 +62,17 @@ BENCH_ROBOTS = {"uvms": ("uvms.urdf", TANK_GOALS_FILE), "wholebody": ("uvms_whol
 #: ``RoadmapOptions.connect_k``, the owner of that default).
 REACH_CONNECT_K = RoadmapOptions.connect_k
 
-#: The AHMP options of every benchmark, stated once. The one value that differs from
+#: The AHMP options of every benchmark, stated once. The values that differ from
 #: :class:`AHMPOptions`' defaults: ``connect_k = 5`` (default 10) — connecting starts and goals to
 #: the 5 nearest roadmap vertices instead of 10 halves the validity checks, which dominate a
 #: query's time, at no cost in path length on W1-W3 (measured on the UVMS tank at 30k milestones,
-#: docs/benchmarks.md). :func:`make_ahmp` binds the roadmap-describing fields (``max_samples``,
+#: docs/benchmarks.md); ``shorten = False`` and ``w_energy = 0`` — the paper's planners return
+#: roadmap paths under joint-space length (PRM + A*), and og.PRM, which the benchmarks time and
+#: compare AHMP against (Table I: AHMP replicates PRM's paths), does not shorten. The ablation
+#: (:func:`ablation_options`) derives from these options, so AHMP and its ablation return
+#: unshortened roadmap paths alike; what shortening costs per query is in docs/benchmarks.md. :func:`make_ahmp` binds the roadmap-describing fields (``max_samples``,
 #: ``seed``, ``k_neighbors``) to the shared roadmap and keeps everything in memory (``store=None``).
-AHMP_BENCH_OPTIONS = AHMPOptions(connect_k=5)
+AHMP_BENCH_OPTIONS = AHMPOptions(connect_k=5, shorten=False, w_energy=0.0)
 
 
 def load_tank_goals(path: str | Path | None = None, robot: str = "uvms") -> tuple[np.ndarray, np.ndarray]:
@@ -279,7 +283,8 @@ def make_ahmp(ctx: PlanningContext, shared: SharedRoadmap, options: AHMPOptions 
 
 def ablation_options(options: AHMPOptions | None = None) -> AHMPOptions:
     """The ablation of ``options``: HMS off, nothing cached, plain path length (the roadmap
-    optimum: A* with start and goal connected exactly as AHMP connects them)."""
+    optimum: A* with start and goal connected exactly as AHMP connects them); shortened or not
+    as ``options`` say (``AHMPOptions.shorten``), as AHMP's own paths are."""
     opts = options if options is not None else AHMP_BENCH_OPTIONS
     return replace(opts, use_hms=False, cache_paths=False, w_distance=1.0, w_uncertainty=0.0,
                    w_energy=0.0, w_time=0.0)

@@ -197,17 +197,10 @@ def _progress_bar(total: int, label: str) -> tuple[Callable[[int, int], None], C
     return progress_reporter(label, total, unit="milestones", phases=ROADMAP_PHASES)
 
 
-#: ``w_energy`` of the search on a robot with vehicle joints when neither the command line nor the
-#: config file sets it: with the energy weights of :mod:`ahmp_ompl.dofcost` (a vehicle metre ~42,
-#: an arm radian 1-1.7) a metre of vehicle travel then costs about 5 times a radian of arm motion
-#: (1 + 0.1 x 42 against 1 + 0.1 x 1), so the search moves the arm where it can instead of the vehicle.
-VEHICLE_W_ENERGY = 0.1
-
-
 def ahmp_options(args: argparse.Namespace, problem: Problem) -> AHMPOptions:
     """AHMP's options from the command line (clearance links: ``--clearance-links``, else the
-    problem's SRDF group; on a robot with vehicle joints ``w_energy`` defaults to
-    :data:`VEHICLE_W_ENERGY`)."""
+    problem's SRDF group; ``--no-simplify``: paths unshortened). On a robot with vehicle joints
+    ``w_energy`` left unset is the library's :data:`~ahmp_ompl.ahmp.options.VEHICLE_W_ENERGY`."""
     from ..planner import AHMPOptions
 
     kwargs: dict[str, Any] = {
@@ -224,15 +217,14 @@ def ahmp_options(args: argparse.Namespace, problem: Problem) -> AHMPOptions:
         kwargs["roadmap_mode"] = str(args.roadmap_mode)
     if getattr(args, "w_uncertainty", None) is not None:
         kwargs["w_uncertainty"] = float(args.w_uncertainty)
+    if getattr(args, "no_simplify", False):
+        kwargs["shorten"] = False
     links = names(getattr(args, "clearance_links", None)) or problem.clearance_links
     if links:
         kwargs["clearance_links"] = links
     config = getattr(args, "planning_config", None)
     if config is not None:  # the file's ahmp: fields; a flag given above wins
         kwargs = {**dict(config.ahmp), **kwargs}
-    context = getattr(problem, "context", None)  # a problem stand-in without one plans no vehicle
-    if context is not None and context.vehicle_joints and "w_energy" not in kwargs:
-        kwargs["w_energy"] = VEHICLE_W_ENERGY
     return AHMPOptions(**kwargs)
 
 
