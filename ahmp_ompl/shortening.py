@@ -146,7 +146,7 @@ class _Shortener:
         t = np.concatenate([[0.0], np.cumsum(steps)]) / max(float(steps.sum()), 1e-12)
         out = pts.copy()
         v = self.vehicle
-        out[:, v] = pts[0, v] + t[:, None] * (pts[-1, v] - pts[0, v])
+        out[1:-1, v] = pts[0, v] + t[1:-1, None] * (pts[-1, v] - pts[0, v])  # the ends exactly as they were
         return out
 
     def direct(self) -> bool:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -316,6 +317,8 @@ def test_uvms_scene_change_never_returns_a_colliding_path(uvms_robot, fresh_tank
     """Cache highways, put an obstacle across them: no returned path crosses it, the cache drops
     what became invalid, and every path re-checks collision-free with the fcl backend."""
     from ahmp_ompl.collision import CollisionChecker, CollisionOptions
+    from ahmp_ompl.resources import default_scene
+    from ahmp_ompl.scene import Scene
     from ahmp_ompl.space import PlanningContext
 
     ctx = PlanningContext(uvms_robot, fresh_tank_scene, reference=uvms_home)
@@ -329,11 +332,23 @@ def test_uvms_scene_change_never_returns_a_colliding_path(uvms_robot, fresh_tank
         current = g
     n_before = len(planner.hms)
     assert n_before >= 3
-    # a sphere at a waypoint in the middle of the longest cached path
-    prim = max(planner.hms, key=lambda p: len(p.waypoints))
-    mid = prim.waypoints[len(prim.waypoints) // 2]
-    tcp = ctx.robot.link_position(mid, "m1_link")
-    ctx.scene.add(Obstacle("intruder", "sphere", Pose(tuple(tcp)), radius=0.05))
+    # a sphere on a cached path, part way along (the longest paths first), leaving home and the
+    # goals free: a query must meet the blocked primitive again
+    def placed(prim: Any, frac: float) -> tuple[np.ndarray, Obstacle]:
+        wp = prim.waypoints
+        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
+        k = min(int(np.searchsorted(cum, frac * cum[-1], side="right")) - 1, len(wp) - 2)
+        q = wp[k] + (wp[k + 1] - wp[k]) * ((frac * cum[-1] - cum[k]) / (cum[k + 1] - cum[k]))
+        return q, Obstacle("intruder", "sphere", Pose(tuple(ctx.robot.link_position(q, "m1_link"))), radius=0.05)
+
+    for prim, frac in ((p, f) for p in sorted(planner.hms, key=lambda p: -len(p.waypoints)) for f in (0.5, 0.4, 0.6)):
+        mid, intruder = placed(prim, frac)
+        probe = Scene.from_yaml(default_scene())
+        probe.add(intruder)
+        probe_checker = CollisionChecker(ctx.robot, probe, CollisionOptions(backend="fcl").exact(), reference=home)
+        if probe_checker.in_collision(mid) and not any(probe_checker.in_collision(q) for q in (home, *goals)):
+            break
+    ctx.scene.add(intruder)
     fcl_checker = CollisionChecker(ctx.robot, ctx.scene, CollisionOptions(backend="fcl").exact(), reference=home)
     assert fcl_checker.in_collision(mid)
     current = home

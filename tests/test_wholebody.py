@@ -241,8 +241,9 @@ def test_composite_cost_prefers_arm_motion(
     roadmap = AHMP(ctx.si, AHMPOptions(max_samples=SAMPLES_8D, seed=0, store=wb_store[0]), context=ctx)
     rm = roadmap.ensure_roadmap()
     roadmap.close()
-    base = {"max_samples": SAMPLES_8D, "seed": 0, "roadmap": rm, "use_hms": False, "cache_paths": False}
-    shortest = AHMP(ctx.si, AHMPOptions(**base), context=ctx)
+    base = {"max_samples": SAMPLES_8D, "seed": 0, "roadmap": rm, "use_hms": False, "cache_paths": False,
+            "shorten": False}  # the searches' roadmap paths, as A* found them
+    shortest = AHMP(ctx.si, AHMPOptions(**base, w_energy=0.0), context=ctx)
     composite = AHMP(ctx.si, AHMPOptions(**base, w_energy=1.0, w_time=1.0), context=ctx)
     w = composite._cost_weights(ctx)
     assert w.energy[:4].min() > 30 * w.energy[4:].max()  # vehicle DOFs vs arm joints

@@ -86,7 +86,9 @@ class AHMPOptions:
             line, dropped waypoints and random shortcuts, each new motion checked as the
             planner checks its own, each kept only when it lowers the query's cost), so the
             path returned is the path the motion memory holds (an outcome recorded against its
-            primitive is the outcome of that path). Off: roadmap paths as A* found them.
+            primitive is the outcome of that path). Off: roadmap paths as A* found them. Only
+            with a planning context whose motion checks are certified (a plain OMPL validity
+            checker's discrete checks can clip an obstacle's corner, where shortcuts run).
         shortcuts: random shortcuts tried per shortened path (>= 0).
         max_milestones: cap on the roadmap's size when it grows past ``max_samples`` because a
             query's start and goal are not connected (``None``: no cap; growth then stops only

@@ -765,7 +765,7 @@ class AHMP(ob.Planner):
         (``AHMPOptions.shorten``; :func:`ahmp_ompl.shortening.shorten`): a shortcut that would
         raise the cost (a safe detour under the network's uncertainty) is not taken."""
         opts = self.options
-        if not opts.shorten or len(path) <= 2:
+        if not opts.shorten or len(path) <= 2 or not self._certified_motions():
             return path, vids
         vehicle = set(self._vehicle_joints(self.context))
         mask = None
@@ -775,6 +775,13 @@ class AHMP(ob.Planner):
         out = shorten(path, self._motion_ok, cost.path, vehicle=mask, vertex_ids=vids,
                       options=ShortenOptions(shortcuts=opts.shortcuts, seed=opts.seed or 0))
         return out.path, out.vertex_ids
+
+    def _certified_motions(self) -> bool:
+        """Motion checks are certified (a planning context whose checker bounds the step by the
+        distance to collision). A plain OMPL problem's checks sample states at the validity
+        resolution and can clip an obstacle's corner between two samples; shortcuts run along
+        obstacles, where that happens, so such paths are not shortened."""
+        return self.context is not None and getattr(self.context.checker, "certified_step", None) is not None
 
     def _ramp(
         self, q: np.ndarray, w: np.ndarray, vertex: int, onto: bool, qc: QueryContext
