@@ -15,7 +15,9 @@ valid and the path's cost goes down (never up):
 4. *shortcuts* (as OMPL's ``shortcutPath``): two random points along the path (not only waypoints)
    joined straight, alternating, with vehicle joints, with *vehicle shortcuts* (as OMPL's
    ``partialShortcutPath`` on the vehicle's joints together): between the two points only the
-   vehicle's coordinates follow a straight line, the arm's keep their motion;
+   vehicle's coordinates follow a straight line, the arm's keep their motion; a shortcut is
+   checked only when it would save at least :data:`MIN_SHORTCUT_GAIN` of the cost, and the
+   rounds stop after :data:`STALL_ROUNDS` in a row kept nothing;
 5. waypoint drops once more.
 
 The caller's motion check decides validity: :func:`shorten_path` uses the planning context's
@@ -49,6 +51,12 @@ DEFAULT_SHORTCUTS = 40
 #: A move must lower the path cost by more than this (relative) to be kept: rounding noise of
 #: a cost summed along a path never counts as a gain.
 COST_RELATIVE_TOLERANCE = 1e-9
+#: A random shortcut is checked only when it would save at least this share of the path's cost:
+#: a motion check costs the same for a shortcut that saves 0.01 % as for one that saves 10 %.
+MIN_SHORTCUT_GAIN = 2e-3
+#: The random shortcuts stop after this many in a row found nothing to keep (the path is then
+#: about as short as the random moves make it; most of the gain comes in the first rounds).
+STALL_ROUNDS = 12
 
 #: A straight-motion validity check ``valid(a, b)``.
 MotionCheck = Callable[[np.ndarray, np.ndarray], bool]
@@ -125,11 +133,12 @@ class _Shortener:
     def chain_valid(self, pts: np.ndarray) -> bool:
         return all(self.valid(pts[k], pts[k + 1]) for k in range(len(pts) - 1))
 
-    def cheaper(self, new: np.ndarray, old: np.ndarray, *, strictly: bool = True) -> bool:
-        """``new`` costs less than ``old`` (``strictly=False``: not more)."""
+    def cheaper(self, new: np.ndarray, old: np.ndarray, *, strictly: bool = True, by: float = 0.0) -> bool:
+        """``new`` costs less than ``old`` (``strictly=False``: not more; ``by``: at least that much less)."""
         before = self.cost(old)
         tol = COST_RELATIVE_TOLERANCE * max(abs(before), 1.0)
-        return self.cost(new) < before - tol if strictly else self.cost(new) <= before + tol
+        after = self.cost(new)
+        return after < before - max(tol, by) if strictly else after <= before + tol
 
     def replace(self, i: int, j: int, new: np.ndarray, new_ids: np.ndarray) -> None:
         """Waypoints ``i..j`` (inclusive) become ``new`` (consecutive duplicates dropped)."""
@@ -173,17 +182,18 @@ class _Shortener:
             else:
                 k += 1
 
-    def shortcut(self, gen: np.random.Generator, partial: bool) -> None:
+    def shortcut(self, gen: np.random.Generator, partial: bool) -> bool:
         """One random shortcut between two points along the path (``partial``: the vehicle's
-        coordinates only)."""
+        coordinates only); True when it was kept."""
         p = self.pts
+        gain = MIN_SHORTCUT_GAIN * self.cost(p)
         cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
         t1, t2 = np.sort(gen.uniform(0.0, cum[-1], size=2))
         last = len(p) - 2
         i = min(int(np.searchsorted(cum, t1, side="right")) - 1, last)
         j = min(int(np.searchsorted(cum, t2, side="right")) - 1, last)
         if i == j:
-            return  # both points on one straight segment: nothing to gain
+            return False  # both points on one straight segment: nothing to gain
         a = p[i] + (p[i + 1] - p[i]) * ((t1 - cum[i]) / max(cum[i + 1] - cum[i], 1e-12))
         b = p[j] + (p[j + 1] - p[j]) * ((t2 - cum[j]) / max(cum[j + 1] - cum[j], 1e-12))
         old = np.vstack([p[i], a, p[i + 1 : j + 1], b, p[j + 1]])
@@ -192,12 +202,15 @@ class _Shortener:
             new = np.vstack([p[i], inner, p[j + 1]])
             kept = np.where(np.all(inner[1:-1] == old[2:-2], axis=1), self.vids[i + 1 : j + 1], -1)
             ids = np.concatenate([[self.vids[i], -1], kept, [-1, self.vids[j + 1]]])
-            if self.cheaper(new, old) and self.chain_valid(new[1:-1]):
+            if self.cheaper(new, old, by=gain) and self.chain_valid(new[1:-1]):
                 self.replace(i, j + 1, new, ids)
+                return True
         else:
             new = np.vstack([p[i], a, b, p[j + 1]])
-            if self.cheaper(new, old) and self.valid(a, b):
+            if self.cheaper(new, old, by=gain) and self.valid(a, b):
                 self.replace(i, j + 1, new, np.array([self.vids[i], -1, -1, self.vids[j + 1]]))
+                return True
+        return False
 
 
 def shorten(
@@ -238,10 +251,11 @@ def shorten(
             sh.whole_vehicle_line()
         sh.drop_waypoints()
         gen = np.random.default_rng(opts.seed)
+        stalled = 0
         for r in range(opts.shortcuts):
-            if len(sh.pts) <= 2:
+            if len(sh.pts) <= 2 or stalled >= STALL_ROUNDS:
                 break
-            sh.shortcut(gen, partial=bool(veh.any() and r % 2 == 1))
+            stalled = 0 if sh.shortcut(gen, partial=bool(veh.any() and r % 2 == 1)) else stalled + 1
         sh.drop_waypoints()
     after = float(cost(sh.pts)) if len(sh.pts) > 1 else 0.0
     logger.debug("shortened a path of %d waypoints to %d: cost %.4g -> %.4g (%d motion checks)",
@@ -301,6 +315,8 @@ def shorten_path(
 
 __all__ = [
     "DEFAULT_SHORTCUTS",
+    "MIN_SHORTCUT_GAIN",
+    "STALL_ROUNDS",
     "MotionCheck",
     "PathCost",
     "ShortenOptions",

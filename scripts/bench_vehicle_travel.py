@@ -19,24 +19,33 @@ against the unshortened run's, and that every returned path is the cached primit
 that every returned path passes the dense re-check and a re-check with the other collision
 backend (fcl, exact geometry, every non-adjacent self pair).
 
-    python scripts/bench_vehicle_travel.py            # roadmap of 1,500 milestones
-    python scripts/bench_vehicle_travel.py --smoke    # 300 milestones, 4 goals
+Then what shortening costs per searched query on the 5-D UVMS (heave + arm) of the paper's
+benchmark: AHMP with its memory off (every query searched, as the ablation does) with and without
+shortening, in turns, over every pair of the tank goals, on a seeded roadmap of ``--uvms-samples``
+milestones (read from the scaling benchmark's cache ``--cache-dir`` when it is there).
+
+    python scripts/bench_vehicle_travel.py                         # 1,500 (8-D) and 30,000 (5-D) milestones
+    python scripts/bench_vehicle_travel.py --smoke                 # 300 milestones, 4 goals
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 import yaml
 
 from ahmp_ompl.ahmp import AHMP, AHMPOptions
+from ahmp_ompl.bench import load_tank_goals, load_uvms_problem
 from ahmp_ompl.cli.plan import plan_legs_ompl, shorten_legs
 from ahmp_ompl.collision import CollisionChecker
 from ahmp_ompl.resources import data_dir, wholebody_robot
+from ahmp_ompl.roadmap import Roadmap, RoadmapOptions
 from ahmp_ompl.shortening import vehicle_travel
 from ahmp_ompl.space import PlanningContext, load_problem, seed_ompl
 
@@ -84,10 +93,56 @@ def _ahmp_runs(ctx: PlanningContext, home: np.ndarray, goals: list[np.ndarray], 
     return runs
 
 
+def _uvms_roadmap(ctx: PlanningContext, samples: int, cache: Path) -> Roadmap:
+    """The seeded 5-D roadmap (k 10), from the scaling benchmark's cache file when present."""
+    file = cache / f"uvms_{samples}_s0_k10.npz"
+    if file.is_file():
+        data = dict(np.load(file))
+        data.pop("build_s", None)
+        return Roadmap.from_arrays(data)
+    from ahmp_ompl.roadmap.batch import build_roadmap_batched  # noqa: PLC0415 - numba: not at import
+
+    builder = build_roadmap_batched(ctx, RoadmapOptions(max_samples=samples, seed=0, k_neighbors=10))
+    assert builder is not None and builder.roadmap is not None
+    return builder.roadmap
+
+
+def shortening_cost(samples: int, cache: Path, n_goals: int | None) -> None:
+    """Per searched query on the 5-D UVMS: time and path length with and without shortening."""
+    ctx = load_uvms_problem()
+    _home, goals = load_tank_goals()
+    rm = _uvms_roadmap(ctx, samples, cache)
+    base = AHMPOptions(max_samples=rm.n_vertices, seed=0, roadmap=rm, use_hms=False, cache_paths=False)
+    planners = {on: AHMP(ctx.si, replace(base, shorten=on), context=ctx) for on in (False, True)}
+    pairs = list(itertools.combinations(range(len(goals) if n_goals is None else n_goals), 2))
+    planners[False].query(goals[0], goals[1])  # untimed: the search structures and kernels
+    times: dict[bool, list[float]] = {False: [], True: []}
+    lengths: dict[bool, float] = {False: 0.0, True: 0.0}
+    valid = 0
+    rng = np.random.default_rng(0)
+    for i, j in pairs:
+        for on in ((False, True) if rng.random() < 0.5 else (True, False)):  # who goes first drawn per pair
+            res = planners[on].query(goals[i], goals[j])
+            assert res.path is not None
+            times[on].append(res.time_s)
+            lengths[on] += float(np.linalg.norm(np.diff(res.path, axis=0), axis=1).sum())
+            valid += on and ctx.path_is_valid(res.path)
+    off, on_ = (1e3 * float(np.median(times[k])) for k in (False, True))
+    print(f"5-D UVMS, {rm.n_vertices} milestones, {len(pairs)} goal pairs, every query searched: median "
+          f"{off:.2f} ms unshortened, {on_:.2f} ms shortened (+{on_ - off:.2f} ms, {on_ / off:.2f}x; means "
+          f"{1e3 * np.mean(times[False]):.2f} / {1e3 * np.mean(times[True]):.2f} ms); joint-space length "
+          f"{lengths[True] / lengths[False]:.2f}x the unshortened; {valid}/{len(pairs)} shortened paths valid "
+          f"(dense re-check); load average {', '.join(f'{x:.1f}' for x in os.getloadavg())}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--samples", type=int, default=1500, help="AHMP roadmap milestones (default 1500)")
     ap.add_argument("--time", type=float, default=5.0, help="planning time per leg, s (default 5)")
+    ap.add_argument("--uvms-samples", type=int, default=30000,
+                    help="5-D roadmap milestones of the shortening-cost part (default 30000; 0 skips it)")
+    ap.add_argument("--cache-dir", type=Path, default=Path("/tmp/ahmp_scaling"),
+                    help="roadmap cache of scripts/bench_scaling.py (default /tmp/ahmp_scaling)")
     ap.add_argument("--smoke", action="store_true", help="300 milestones, the first 4 goals")
     args = ap.parse_args()
     samples = 300 if args.smoke else args.samples
@@ -126,6 +181,8 @@ def main() -> None:
             line += (f"; {1e3 * float(np.mean(run.times)):.1f} ms per leg ({float(np.mean(run.times)) / base:.2f}x "
                      f"the unshortened w_energy-0 run); {run.cached}/{solved} returned == cached")
         print(line)
+    if args.uvms_samples:
+        shortening_cost(300 if args.smoke else args.uvms_samples, args.cache_dir, 4 if args.smoke else None)
 
 
 if __name__ == "__main__":

@@ -95,8 +95,11 @@ def test_far_update_keeps_the_memory_and_a_near_one_rechecks(world: dict[str, An
     # now a blob on the cached path (start and goal stay free): that path is re-checked
     rng = np.random.default_rng(1)
     wp = first.path
+    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
     for _ in range(50):
-        mid = wp[len(wp) // 2 - 1] + rng.random() * (wp[len(wp) // 2] - wp[len(wp) // 2 - 1])
+        t = (0.3 + 0.4 * rng.random()) * cum[-1]  # a point in the middle part of the path's length
+        k = min(int(np.searchsorted(cum, t, side="right")) - 1, len(wp) - 2)
+        mid = wp[k] + (wp[k + 1] - wp[k]) * ((t - cum[k]) / (cum[k + 1] - cum[k]))
         link = ctx.robot.link_names[int(rng.integers(len(ctx.robot.link_names)))]
         scene.update_map(np.vstack([wall, _blob_on(ctx, mid, link, rng)]))
         if ctx.checker.is_valid(s) and ctx.checker.is_valid(g) and not ctx.path_is_valid(first.path):
