@@ -21,9 +21,10 @@ ROADMAP_MODES = ("eager", "lazy")
 #: ``urdf/uvms_wholebody.urdf`` has) when the options leave it unset. With the energy weights of
 #: :mod:`ahmp_ompl.dofcost` (a vehicle metre ~42, an arm radian 1-1.7) a metre of vehicle travel
 #: then costs about 5 times a radian of arm motion (1 + 0.1 x 42 against 1 + 0.1 x 1): moving the
-#: vehicle draws four thrusters' power (~400 W against ~10 W for an arm joint) and disturbs its
-#: station keeping (the base's tracking error, which the arm's motion does not add), so the
-#: search and the shortening move the arm where they can instead of the vehicle.
+#: vehicle draws four thrusters' power (~400 W against ~10 W for an arm joint), and a moving
+#: vehicle tracks a moving set-point against the current instead of holding one (a larger
+#: position error, which carries into the tool's), so the search and the shortening move the arm
+#: where they can instead of the vehicle. Documented in docs/guide.md.
 VEHICLE_W_ENERGY = 0.1
 
 @dataclass(frozen=True)
