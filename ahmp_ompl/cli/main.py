@@ -161,7 +161,7 @@ def _add_plan_parser(sub: Any) -> None:
     )
     s.add_argument("--time", type=float, default=5.0, metavar="SECONDS", help="planning time limit (default 5)")
     s.add_argument("--seed", type=int, default=0, help="seed of OMPL's RNG and of IK (default 0)")
-    s.add_argument("--no-simplify", action="store_true", help="return the planner's raw path")
+    s.add_argument("--no-simplify", action="store_true", help="return the planner's raw path (AHMP: roadmap paths as A* found them)")
     o = p.add_argument_group("output")
     add_json_arg(o, "the result")
     add_trajectory_args(p)

@@ -309,9 +309,10 @@ def plan_legs(
 ) -> tuple[list[PlanResult], dict[str, object] | None]:
     """The legs of ``ahmp plan`` with ``--planner``; the extras of an AHMP run (else ``None``).
     An OMPL planner's solved legs are shortened (:func:`shorten_legs`) unless ``--no-simplify``.
-    AHMP's legs are returned as its motion memory holds them: each names the cached primitive it
-    is, and the outcome ``ahmp record`` stores against that primitive must be the outcome of the
-    path that was executed."""
+    AHMP shortens its paths itself, before it caches them (``AHMPOptions.shorten``; off with
+    ``--no-simplify``), and returns them as its motion memory holds them: each names the cached
+    primitive it is, and the outcome ``ahmp record`` stores against that primitive must be the
+    outcome of the path that was executed."""
     if args.planner == "ahmp":
         return plan_legs_ahmp(problem, start, list(goals), args)
     legs = plan_legs_ompl(
