@@ -5,6 +5,7 @@ arm's by default."""
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 import numpy as np
 import pytest
@@ -178,3 +179,27 @@ def test_shorten_options_are_validated_and_the_benchmark_is_fair() -> None:
     args = argparse.Namespace(seed=0, store=None, no_simplify=True)
     assert ahmp_options(args, load_problem()).shorten is False
     assert ahmp_options(argparse.Namespace(seed=0, store=None), load_problem()).shorten is True
+
+
+def test_plain_ompl_problem_paths_are_not_shortened() -> None:
+    """Without a planning context (a Python validity checker: discrete, uncertified motion checks
+    that can clip a corner where shortcuts run) AHMP returns the roadmap path as A* found it."""
+    from ompl import geometric as og
+
+    from ompl_toys import unit_box
+
+    def valid(state: Any) -> bool:  # a wall at x in (0.45, 0.55) below y = 0.7
+        return not (0.45 < state[0] < 0.55 and state[1] < 0.7)
+
+    paths = {}
+    for on in (True, False):
+        ss = og.SimpleSetup(unit_box(2))
+        ss.setStateValidityChecker(valid)
+        si = ss.getSpaceInformation()
+        si.setStateValidityCheckingResolution(0.005)
+        si.setup()
+        planner = AHMP(si, AHMPOptions(max_samples=300, seed=1, shorten=on))
+        res = planner.query(np.array([0.1, 0.1]), np.array([0.9, 0.1]))
+        assert res.solved and res.path is not None and len(res.path) > 3
+        paths[on] = res.path
+    np.testing.assert_array_equal(paths[True], paths[False])
