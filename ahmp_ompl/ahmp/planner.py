@@ -777,11 +777,13 @@ class AHMP(ob.Planner):
         return out.path, out.vertex_ids
 
     def _certified_motions(self) -> bool:
-        """Motion checks are certified (a planning context whose checker bounds the step by the
-        distance to collision). A plain OMPL problem's checks sample states at the validity
-        resolution and can clip an obstacle's corner between two samples; shortcuts run along
-        obstacles, where that happens, so such paths are not shortened."""
-        return self.context is not None and getattr(self.context.checker, "certified_step", None) is not None
+        """Motion checks are certified (the batched checks of a planning context on this problem,
+        whose checker bounds the step by the distance to collision). A plain OMPL problem's
+        checks sample states at the validity resolution and can clip an obstacle's corner between
+        two samples; shortcuts run along obstacles, where that happens, so such paths are not
+        shortened."""
+        return (self._motions is not None and self.context is not None
+                and getattr(self.context.checker, "certified_step", None) is not None)
 
     def _ramp(
         self, q: np.ndarray, w: np.ndarray, vertex: int, onto: bool, qc: QueryContext
