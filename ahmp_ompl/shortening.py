@@ -144,8 +144,15 @@ class _Shortener:
         """Waypoints ``i..j`` (inclusive) become ``new`` (consecutive duplicates dropped)."""
         pts = np.vstack([self.pts[:i], new, self.pts[j + 1 :]])
         vids = np.concatenate([self.vids[:i], new_ids, self.vids[j + 1 :]]).astype(np.int64)
-        keep = np.ones(len(pts), dtype=bool)
-        keep[1:] = np.any(np.diff(pts, axis=0) != 0.0, axis=1)
+        keep = [0]
+        for k in range(1, len(pts)):
+            if not np.array_equal(pts[k], pts[keep[-1]]):
+                keep.append(k)
+            elif k == len(pts) - 1:  # the end stays: it replaces an equal waypoint before it,
+                if len(keep) > 1:    # or joins an equal start (a path back to where it began)
+                    keep[-1] = k
+                else:
+                    keep.append(k)
         self.pts, self.vids = pts[keep], vids[keep]
 
     def vehicle_line(self, pts: np.ndarray) -> np.ndarray:

@@ -167,6 +167,16 @@ def test_shortening_keeps_what_the_query_cost_prefers() -> None:
     np.testing.assert_array_equal(straight.vertex_ids, [-1, -1])
 
 
+def test_a_path_back_to_its_start_keeps_both_ends() -> None:
+    """A loop (start == goal) shortens to the two end waypoints, not to one (a primitive needs two),
+    with their vertex ids."""
+    loop = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 0.0]])
+    out = shorten(loop, lambda a, b: True, lambda p: weighted_length(p, np.ones(2)),
+                  vertex_ids=np.array([-1, 4, 5, -1]))
+    np.testing.assert_array_equal(out.path, loop[[0, -1]])
+    np.testing.assert_array_equal(out.vertex_ids, [-1, -1])
+
+
 def test_shorten_options_are_validated_and_the_benchmark_is_fair() -> None:
     """AHMPOptions refuses a negative shortcut count and a non-boolean switch; the benchmark's AHMP
     and its ablation share one shortening setting; `--no-simplify` turns AHMP's shortening off."""
