@@ -183,6 +183,19 @@ class HeuristicMotionSpace:
         total = sum(self.weights.values())
         return self.weights.get(u, 0.0) / total if total > 0 else 0.0
 
+    def primitive_arrays(self, waypoints: np.ndarray, vertex_ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The waypoints (``(n, dim)`` float) and vertex ids (``(n,)`` int) of a primitive, or
+        ``ValueError`` when they cannot form one: callers that persist a primitive ask this before
+        they write, so a refused path never reaches the experience store."""
+        wp = np.array(waypoints, dtype=np.float64).reshape(-1, self.dim)
+        vid = np.array(vertex_ids, dtype=np.int64).reshape(-1)
+        if len(wp) < 2 or len(wp) != len(vid):
+            raise ValueError(
+                f"a primitive needs >= 2 waypoints and one vertex id per waypoint, got {len(wp)} waypoint(s) "
+                f"and {len(vid)} vertex id(s)"
+            )
+        return wp, vid
+
     def add(
         self,
         waypoints: np.ndarray,
@@ -203,10 +216,7 @@ class HeuristicMotionSpace:
         store never hand out one id twice); ``None`` takes the next id of this HMS's counter.
         ``created``: UNIX time of creation (``None``: now).
         """
-        wp = np.array(waypoints, dtype=np.float64).reshape(-1, self.dim)
-        vid = np.array(vertex_ids, dtype=np.int64).reshape(-1)
-        if len(wp) < 2 or len(wp) != len(vid):
-            raise ValueError("a primitive needs >= 2 waypoints and one vertex id per waypoint")
+        wp, vid = self.primitive_arrays(waypoints, vertex_ids)
         if pid is None:
             pid = self._next_pid
         elif pid in self.primitives:

@@ -268,3 +268,19 @@ def test_stored_primitive_is_reused_only_under_the_conditions_it_was_chosen_unde
     old = _plan_goal1(legacy, tmp_path, "old", "0.6")
     assert old["source"] != "reuse"
     np.testing.assert_allclose(old["path"], strong["path"])
+
+
+def test_a_path_that_cannot_be_a_primitive_never_reaches_the_store(tmp_path: Path, uvms_context, tank_goals) -> None:  # type: ignore[no-untyped-def]
+    """A path the motion memory refuses (one waypoint) raises before the store is written, so the
+    store stays undamaged and reopens with the primitives it had."""
+    store = tmp_path / "r.ahmp"
+    pl = AHMP(uvms_context.si, AHMPOptions(max_samples=400, store=store), context=uvms_context)
+    res = pl.query(np.array(tank_goals["home"]), np.array(tank_goals["goals"][0]))
+    assert res.primitive_id is not None
+    one = np.array([tank_goals["goals"][1]], dtype=np.float64)
+    with pytest.raises(ValueError, match="1 waypoint"):
+        pl._cache(one, np.array([-1], dtype=np.int64), pl.world.version)
+    pl.close()
+    again = AHMP(uvms_context.si, AHMPOptions(max_samples=400, store=store), context=uvms_context)
+    assert sorted(again.hms.primitives) == [res.primitive_id]
+    again.close()

@@ -898,6 +898,7 @@ class AHMP(ob.Planner):
             if same.shape == path.shape and np.allclose(same, path, atol=1e-9):
                 self.hms.use(prim, world_version=world)
                 return prim.pid
+        path, vids = self.hms.primitive_arrays(path, vids)  # refused before the store is written
         delta = np.abs(np.diff(path, axis=0))
         w = self._weights
         metrics = {
