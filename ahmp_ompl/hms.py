@@ -135,14 +135,29 @@ UPDATABLE_FIELDS = ("uses", "successes", "failures", "world_version", "min_clear
 class OffRamp:
     """A chosen highway: primitive ``pid`` entered at waypoint ``i_on`` (vertex ``on_vertex``,
     nearest to the start) and left at waypoint ``i_off`` (vertex ``off_vertex``, the oNode); a
-    vertex id of -1 marks an exact end configuration of the primitive, not a roadmap vertex."""
+    vertex id of -1 marks an exact end configuration of the primitive, not a roadmap vertex.
+
+    ``score_of`` gives the off-ramp's score (the module docstring's argmax value). It is taken
+    when :attr:`score` is read: the choice itself may not have needed it (bounds on the
+    candidates' uncertainties decided it), and its uncertainty may cost a clearance measurement."""
 
     pid: int
     i_on: int
     i_off: int
     on_vertex: int
     off_vertex: int
-    score: float
+    score_of: Callable[[], float] = field(repr=False, compare=False)
+
+    @property
+    def score(self) -> float:
+        """p(u) exp(-lambda U_u) / (1 + d(u, g)) of the chosen off-ramp."""
+        return self.score_of()
+
+
+#: A score's range ``(low, high)`` without asking the network (see ``select_offramp``).
+_Bounds = Callable[[], tuple[float, float]]
+#: An off-ramp candidate: (score bound, tie-break key, [(pid, waypoint index)], exact score, range).
+_Candidate = tuple[float, tuple[int, int], list[tuple[int, int]], Callable[[], float], "_Bounds | None"]
 
 
 class HeuristicMotionSpace:
@@ -372,6 +387,7 @@ class HeuristicMotionSpace:
         lam: float,
         uncertainty: Callable[[Primitive], float],
         usable: Callable[[Primitive], bool] | None = None,
+        uncertainty_bounds: Callable[[Primitive], tuple[float, float]] | None = None,
     ) -> OffRamp | None:
         """Choose oNode near ``goal`` and the on-ramp near ``start`` (module docstring).
 
@@ -380,26 +396,51 @@ class HeuristicMotionSpace:
         likely reached from; an end is not a roadmap vertex, so it is joined to the goal only by
         a straight motion). An end configuration scores with the prior of the highway node next
         to it on its primitive.
+
+        ``uncertainty_bounds(prim)``: ``(lo, hi)`` with ``lo <= uncertainty(prim) <= hi``, known
+        without the work ``uncertainty`` may do (a path's clearance measured on first use): a
+        candidate whose score is certainly above every other's is chosen without its exact
+        uncertainty, and among the primitives through one node the uncertainty is asked only
+        when more than one can be entered. The choice is the one of scoring everything.
         """
         g = np.asarray(goal, float)
         total = sum(self.weights.values()) or 1.0
         u_cache: dict[int, float] = {}
+        b_cache: dict[int, tuple[float, float]] = {}
 
         def unc(pid: int) -> float:
             if pid not in u_cache:
                 u_cache[pid] = float(uncertainty(self.primitives[pid]))
             return u_cache[pid]
 
-        # candidates: (score bound, tie-break key, [(pid, waypoint index)], exact score or None)
-        cands: list[tuple[float, tuple[int, int], list[tuple[int, int]], Callable[[], float]]] = []
+        def unc_bounds(pid: int) -> tuple[float, float]:
+            if pid in u_cache:
+                return u_cache[pid], u_cache[pid]
+            if pid not in b_cache:
+                assert uncertainty_bounds is not None
+                lo, hi = uncertainty_bounds(self.primitives[pid])
+                b_cache[pid] = (float(lo), float(hi))
+            return b_cache[pid]
+
+        def scored(w: float, d: float, pids: list[int]) -> tuple[Callable[[], float], _Bounds | None]:
+            def score() -> float:
+                return (w / total) * math.exp(-lam * min(unc(p) for p in pids)) / (1.0 + d)
+
+            if uncertainty_bounds is None:
+                return score, None
+
+            def bounds() -> tuple[float, float]:  # monotone in U for lam >= 0: the score's bounds
+                lo = min(unc_bounds(p)[0] for p in pids)
+                hi = min(unc_bounds(p)[1] for p in pids)
+                return (w / total) * math.exp(-lam * hi) / (1.0 + d), (w / total) * math.exp(-lam * lo) / (1.0 + d)
+
+            return score, bounds
+
+        cands: list[_Candidate] = []
         for u, d in self.near_highway(vertices, g, tau):
             through = self._through[u]
-
-            def node_score(w: float = self.weights[u], d: float = d, through: list[tuple[int, int]] = through) -> float:
-                best_u = min(unc(p) for p, _ in through)
-                return (w / total) * math.exp(-lam * best_u) / (1.0 + d)
-
-            cands.append(((self.weights[u] / total) * 1.0 / (1.0 + d), (0, u), list(through), node_score))
+            score, bounds = scored(self.weights[u], d, [p for p, _ in through])
+            cands.append(((self.weights[u] / total) * 1.0 / (1.0 + d), (0, u), list(through), score, bounds))
         for prim in self.primitives.values():
             last = len(prim.waypoints) - 1
             for idx, nxt in ((0, 1), (last, last - 1)):
@@ -409,67 +450,95 @@ class HeuristicMotionSpace:
                 if d > tau:
                     continue
                 w = self.weights.get(int(prim.vertex_ids[nxt]), math.exp(-self.alpha * prim.length))
-
-                def end_score(w: float = w, d: float = d, pid: int = prim.pid) -> float:
-                    return (w / total) * math.exp(-lam * unc(pid)) / (1.0 + d)
-
+                score, bounds = scored(w, d, [prim.pid])
                 cands.append(((w / total) * 1.0 / (1.0 + d), (1, prim.pid * 2 + (idx > 0)), [(prim.pid, idx)],
-                              end_score))
+                              score, bounds))
         s = np.asarray(start, float)
-        for _score, entries in self._by_score(cands, lam):
-            best: tuple[float, float, int, int, int] | None = None
+        for score, entries in self._by_score(cands, lam):
+            enterable: list[tuple[float, int, int, int]] = []
             for pid, i_off in entries:
                 prim = self.primitives[pid]
-                if usable is not None and not usable(prim):
-                    continue
                 dists = np.linalg.norm(prim.waypoints - s, axis=1)
                 k = int(np.argmin(dists))
                 if dists[k] > tau or k == i_off:
                     continue
-                key = (unc(pid), float(dists[k]), pid, k, i_off)
-                if best is None or key < best:
-                    best = key
-            if best is not None:
-                _, _, pid, i_on, i_off = best
-                chosen = self.primitives.get(pid)
-                if chosen is None:  # dropped by ``usable`` while scanning
+                if usable is not None and not usable(prim):
                     continue
-                return OffRamp(pid, i_on, i_off, int(chosen.vertex_ids[i_on]), int(chosen.vertex_ids[i_off]),
-                               _score)
+                enterable.append((float(dists[k]), pid, k, i_off))
+            if not enterable:
+                continue
+            # the least uncertain primitive through the node, then the nearest on-ramp; with
+            # bounds, only the primitives that can be the least uncertain are asked exactly
+            if len(enterable) > 1 and uncertainty_bounds is not None:
+                top = min(unc_bounds(t[1])[1] for t in enterable)
+                enterable = [t for t in enterable if unc_bounds(t[1])[0] <= top]
+            _, pid, i_on, i_off = (enterable[0] if len(enterable) == 1
+                                   else min(enterable, key=lambda t: (unc(t[1]), *t)))
+            chosen = self.primitives.get(pid)
+            if chosen is None:  # dropped by ``usable`` while scanning
+                continue
+            return OffRamp(pid, i_on, i_off, int(chosen.vertex_ids[i_on]), int(chosen.vertex_ids[i_off]), score)
         return None
 
     @staticmethod
-    def _by_score(
-        cands: list[tuple[float, tuple[int, int], list[tuple[int, int]], Callable[[], float]]], lam: float
-    ) -> Iterator[tuple[float, list[tuple[int, int]]]]:
-        """The candidates ``(bound, tie key, entries, score)`` in the order of their scores (highest
-        first, ties by key), each score computed only when its turn may have come.
+    def _by_score(cands: list[_Candidate], lam: float) -> Iterator[tuple[Callable[[], float], list[tuple[int, int]]]]:
+        """The candidates ``(bound, tie key, entries, score, bounds)`` in the order of their
+        scores (highest first, ties by key), as ``(score, entries)``; each score is computed only
+        when its turn may have come, and not at all when bounds decide the turn.
 
         A score is its bound times exp(-lam U) <= 1 (lam >= 0, U in [0, 1]), so a candidate whose
         bound is below the best score still waiting cannot come first: its uncertainty (the
-        network's answer, a cached path's clearance on first use) is not asked until then. On a
+        network's answer, a cached path's clearance on first use) is not asked until then.
+        ``bounds()`` (optional) gives a candidate's score range without that work: one whose low
+        end lies above every other candidate's high end comes next whatever its exact score. On a
         tie of values a bound is refined before a score is taken, so the order is the one of
-        sorting every score. Any score above its bound (lam < 0, U < 0) falls back to exactly that.
+        sorting every score. Any score outside its bounds (lam < 0, U < 0) falls back to exactly that.
         """
+
+        def memo(f: Callable[[], float]) -> Callable[[], float]:
+            box: list[float] = []
+
+            def once() -> float:
+                if not box:
+                    box.append(f())
+                return box[0]
+
+            return once
+
+        scores = [memo(c[3]) for c in cands]
+
+        def everything(taken: set[int]) -> Iterator[tuple[Callable[[], float], list[tuple[int, int]]]]:
+            rest = [(scores[j](), cands[j][1], j) for j in range(len(cands)) if j not in taken]
+            yield from ((scores[j], cands[j][2]) for _, _, j in sorted(rest, key=lambda t: (-t[0], t[1])))
+
         if lam < 0:
-            yield from ((sc, entries) for sc, _, entries in
-                        sorted(((f(), key, e) for _, key, e, f in cands), key=lambda t: (-t[0], t[1])))
+            yield from everything(set())
             return
-        heap = [(-bound, 0, key, i) for i, (bound, key, _, _) in enumerate(cands)]
+        taken: set[int] = set()
+        low: dict[int, float] = {}
+        # states: 0 the candidate's bound, 1 its score's range (low end in ``low``), 2 its exact score
+        heap = [(-bound, 0, key, i) for i, (bound, key, _, _, _) in enumerate(cands)]
         heapq.heapify(heap)
         while heap:
-            neg, exact, key, i = heapq.heappop(heap)
-            bound, _, entries, score = cands[i]
-            if exact:
-                yield -neg, entries
+            neg, state, key, i = heapq.heappop(heap)
+            bound, _, entries, _, bounds = cands[i]
+            if state == 2 or (state == 1 and low[i] > (-heap[0][0] if heap else -math.inf)):
+                taken.add(i)
+                yield scores[i], entries
                 continue
-            value = score()
-            if value > bound:  # not a bound after all: take every score, sorted
-                rest = [(score(), key, entries)] + [(cands[j][3](), k, cands[j][2]) for _, ex, k, j in heap if not ex]
-                rest += [(-n, k, cands[j][2]) for n, ex, k, j in heap if ex]
-                yield from ((sc, e) for sc, _, e in sorted(rest, key=lambda t: (-t[0], t[1])))
+            if state == 0 and bounds is not None:
+                lo, hi = bounds()
+                if hi > bound or lo > hi:  # not bounds after all: take every score, sorted
+                    yield from everything(taken)
+                    return
+                low[i] = lo
+                heapq.heappush(heap, (-hi, 1, key, i))
+                continue
+            value = scores[i]()
+            if value > -neg or (state == 1 and value < low[i]):
+                yield from everything(taken)
                 return
-            heapq.heappush(heap, (-value, 1, key, i))
+            heapq.heappush(heap, (-value, 2, key, i))
 
     def segment(self, pid: int, i: int, j: int) -> tuple[np.ndarray, np.ndarray]:
         """Waypoints and vertex ids of primitive ``pid`` from waypoint ``i`` to ``j`` inclusive

@@ -114,6 +114,35 @@ def test_capped_clearance_is_identical_with_the_bound(uvms_robot, _shared_tank_s
     assert fast.screened > 0 and calls[0] < slow_calls
 
 
+def test_path_clearance_measures_only_samples_that_can_be_its_minimum(uvms_robot, _shared_tank_scene,
+                                                                       uvms_home) -> None:  # type: ignore[no-untyped-def]
+    """A path's clearance is the least of its samples' (as measuring every sample the screen does
+    not clear), but samples whose screen bound lies above the least value found are not measured."""
+    checker = CollisionChecker(uvms_robot, _shared_tank_scene, CollisionOptions().exact(), reference=uvms_home)
+    screen = ClearanceBound(checker).bounds
+    calls = [0]
+
+    def fn(q: np.ndarray, cap: float | None, low: np.ndarray | None = None) -> float:
+        calls[0] += 1
+        return float(checker.clearance(q, None, cap, low))
+
+    free = [q for q in _samples(uvms_robot, 400, seed=9) if not checker.in_collision(q)]
+    every = pruned = 0
+    for i in range(8):
+        path = np.array([free[(7 * i + j) % len(free)] for j in range(4)])
+        ref_oracle = ClearanceOracle(fn, cap=CAP, screen=screen)
+        samples = np.concatenate([ref_oracle._samples(a, b, 0.1) for a, b in zip(path[:-1], path[1:], strict=True)])
+        calls[0] = 0
+        ref_oracle._prefetch(samples, 0)  # the screen clears what it can; every other sample measured
+        ref = min(ref_oracle.at(q, 0) for q in samples)
+        every += calls[0]
+        calls[0] = 0
+        got = ClearanceOracle(fn, cap=CAP, screen=screen).path(path, np.arange(4), None, 0)
+        pruned += calls[0]
+        assert got == ref
+    assert pruned < every
+
+
 def test_screen_is_off_where_the_certificate_does_not_apply(uvms_robot, _shared_tank_scene, uvms_home) -> None:  # type: ignore[no-untyped-def]
     """No clearance pairs (a link subset with no scene pair) or no certificate: nothing is screened."""
     checker = CollisionChecker(uvms_robot, _shared_tank_scene, CollisionOptions().exact(), reference=uvms_home)

@@ -205,6 +205,44 @@ def test_offramp_scores_lazily_and_chooses_as_scoring_everything() -> None:
     assert asked_lazy < 0.8 * asked_eager
 
 
+def test_offramp_with_uncertainty_bounds_chooses_as_scoring_everything_and_asks_less() -> None:
+    """Given bounds on each primitive's uncertainty (its clearance states), the off-ramp choice
+    is the one of scoring every candidate exactly, and asks far fewer exact uncertainties."""
+    rng = np.random.default_rng(7)
+    verts = rng.uniform(0.0, 1.0, size=(300, 3))
+    hms = HeuristicMotionSpace(3, alpha=0.2)
+    for _ in range(40):
+        ids = rng.choice(300, size=int(rng.integers(2, 8)), replace=False)
+        wp = np.vstack([rng.uniform(0, 1, 3), verts[ids], rng.uniform(0, 1, 3)])
+        prim = hms.add(wp, np.concatenate([[-1], ids, [-1]]), length=float(rng.uniform(0.5, 3.0)))
+        for _ in range(int(rng.integers(0, 4))):
+            hms.reinforce(prim)
+    # each primitive's exact uncertainty is one of three states' values (as the network's)
+    states = {p: np.sort(rng.uniform(0.0, 0.3, 3)) for p in hms.primitives}
+    u_of = {p: float(states[p][rng.integers(0, 3)]) for p in hms.primitives}
+    asked_bounded = asked_exact = chosen = 0
+    for _ in range(80):
+        s, g = rng.uniform(0, 1, 3), rng.uniform(0, 1, 3)
+        for lam in (0.0, 2.0, 8.0):
+            calls: list[int] = []
+
+            def unc(p, calls=calls):  # type: ignore[no-untyped-def]
+                calls.append(p.pid)
+                return u_of[p.pid]
+
+            ramp = hms.select_offramp(verts, s, g, tau=0.3, lam=lam, uncertainty=unc,
+                                      uncertainty_bounds=lambda p: (float(states[p.pid][0]), float(states[p.pid][-1])))
+            n_bounded = len(set(calls))
+            got = None if ramp is None else (ramp.pid, ramp.i_on, ramp.i_off, ramp.score)
+            calls.clear()
+            assert got == _offramp_eager(hms, verts, s, g, 0.3, lam, unc, lambda p: True)
+            asked_bounded += n_bounded
+            asked_exact += len(set(calls))
+            chosen += ramp is not None
+    assert chosen > 60
+    assert asked_bounded < 0.5 * asked_exact
+
+
 def test_every_primitive_change_goes_through_update_and_marks_it_dirty() -> None:
     """add/use/record_outcome/update mark a primitive dirty; loading, assume_world and remove do not."""
     from ahmp_ompl.errors import UnknownNameError

@@ -131,3 +131,40 @@ def test_ahmp_answers_the_same_with_and_without_certified_motions(uvms_context, 
             answered += 1
     assert answered >= 8
     assert {r.source.value for r in fast.history if r.source is not None} == {"direct", "search", "reuse", "highway"}
+
+
+def test_endpoint_margins_are_kept_per_certificate_and_answers_stay_ompl(uvms_robot, fresh_tank_scene, uvms_home,
+                                                                         uvms_srdf, tank_goals,
+                                                                         monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """Motion endpoints' pair margins are computed once per certificate (a second batch over the
+    same endpoints computes none), the answers stay si.checkMotion's, and after an obstacle is
+    placed at an endpoint the kept margins are not used: the motion into it is refused."""
+    from ahmp_ompl.collision import certificate
+
+    ctx = PlanningContext(uvms_robot, fresh_tank_scene, collision=CollisionOptions(srdf=uvms_srdf),
+                          reference=uvms_home)
+    ctx.motions.prepare()
+    a, b = _motions(ctx, tank_goals, 60, seed=5)
+    rows: list[int] = []
+    real = certificate.FreeSpaceCertificate.margins
+
+    def counted(self, qs, want=None):  # type: ignore[no-untyped-def]
+        rows.append(len(np.atleast_2d(qs)))
+        return real(self, qs, want)
+
+    monkeypatch.setattr(certificate.FreeSpaceCertificate, "margins", counted)
+    expect = _ompl(ctx, a, b)
+    assert ctx.motions.valid(a, b).tolist() == expect
+    assert sum(rows) > 0
+    rows.clear()
+    assert ctx.motions.valid(a, b).tolist() == expect
+    assert [ctx.motions.motion_valid(x, y) for x, y in zip(b[:10], a[:10], strict=True)] == _ompl(ctx, b[:10], a[:10])
+    assert sum(rows) == 0  # every endpoint's margins were kept
+    free = np.flatnonzero(ctx.motions.valid(a, b))
+    e = int(free[0])
+    root = fresh_tank_scene.robot_pose.matrix()
+    tip = root[:3, :3] @ ctx.robot.link_position(b[e], ctx.robot.link_names[-1]) + root[:3, 3]
+    fresh_tank_scene.add(Obstacle(name="probe", type="sphere", radius=0.05, pose=Pose(tuple(float(x) for x in tip))))
+    assert not bool(ctx.si.checkMotion(ctx.state(a[e]), ctx.state(b[e])))
+    assert not ctx.motions.motion_valid(a[e], b[e])
+    assert ctx.motions.valid(a, b).tolist() == _ompl(ctx, a, b)

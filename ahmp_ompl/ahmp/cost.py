@@ -53,6 +53,10 @@ MOTION_CLEARANCE_STEP = 0.1
 #: Largest step between the clearance samples of a roadmap edge (coarser: every edge of the
 #: roadmap is sampled once per world; 0.25 puts about three interior samples on a median edge).
 EDGE_CLEARANCE_STEP = 0.25
+#: A path's sample whose clearance lower bound (the screen's) exceeds the smallest clearance
+#: measured on the path by more than this (m) cannot be its minimum and is not measured: the
+#: tolerance the capped clearance itself skips pairs with (collision.checker.BOUND_SKIP_TOLERANCE).
+SAMPLE_SKIP_TOLERANCE = 1e-5
 
 CostKind = Literal["length", "composite", "objective"]
 
@@ -220,23 +224,30 @@ class ClearanceOracle:
         cap = self.cap(world)
         limit = math.inf if cap is None else cap
         key = np.asarray(q, dtype=np.float64).tobytes()
-        entry = self._memo.tagged(key)
-        if entry is not None:
-            tag, hit = entry
-            # a value is good for this cap if it is exact (below the cap it was measured under)
-            # or was capped at or above this cap
-            good = hit[0] < hit[1] or hit[1] >= limit
-            if good and tag != world:
-                good = (self._carry is not None and isinstance(tag, int) and tag < world
-                        and self._carry(tag, world, np.asarray(q, dtype=np.float64), hit[0]))
-                if good:
-                    self._memo.put(key, world, hit)
-                    self.carried += 1
-            if good:
-                return min(hit[0], limit)
+        known = self._memoized(key, q, world, limit)
+        if known is not None:
+            return known
         value = self._measure(q, cap)
         self._memo.put(key, world, (value, limit))
         return value
+
+    def _memoized(self, key: bytes, q: np.ndarray, world: int, limit: float) -> float | None:
+        """The memoized clearance of ``q`` (``key`` its bytes) good for ``world`` and its cap
+        ``limit``, or ``None``."""
+        entry = self._memo.tagged(key)
+        if entry is None:
+            return None
+        tag, hit = entry
+        # a value is good for this cap if it is exact (below the cap it was measured under)
+        # or was capped at or above this cap
+        good = hit[0] < hit[1] or hit[1] >= limit
+        if good and tag != world:
+            good = (self._carry is not None and isinstance(tag, int) and tag < world
+                    and self._carry(tag, world, np.asarray(q, dtype=np.float64), hit[0]))
+            if good:
+                self._memo.put(key, world, hit)
+                self.carried += 1
+        return min(hit[0], limit) if good else None
 
     def of_vertices(self, roadmap: Roadmap, world: int) -> np.ndarray:
         """Clearance of every roadmap vertex in ``world`` (computed once per world and size)."""
@@ -301,11 +312,34 @@ class ClearanceOracle:
             return self.at(path[0], world)
         motions = list(zip(np.asarray(path[:-1], dtype=np.float64), np.asarray(path[1:], dtype=np.float64),
                            strict=True))
-        samples = [self._samples(a, b, MOTION_CLEARANCE_STEP) for a, b in motions]
-        self._prefetch(np.concatenate(samples), world)  # one screen call for the whole path
-        value = min(self.at(q, world) for qs in samples for q in qs)
+        samples = np.concatenate([self._samples(a, b, MOTION_CLEARANCE_STEP) for a, b in motions])
+        self._prefetch(samples, world)  # one screen call for the whole path
+        value = self._least(samples, world)
         self._lower.clear()
         return value
+
+    def _least(self, qs: np.ndarray, world: int) -> float:
+        """``min(self.at(q) for q in qs)``, measuring fewer samples: the memoized ones first, then
+        the others in the order of the screen's lower bounds (``_prefetch``), up to the first
+        whose bound exceeds the least value found (it and the rest cannot be the minimum)."""
+        cap = self.cap(world)
+        limit = math.inf if cap is None else cap
+        best = math.inf
+        pending: list[tuple[float, int, bytes]] = []
+        for i, q in enumerate(qs):
+            key = np.asarray(q, dtype=np.float64).tobytes()
+            known = self._memoized(key, q, world, limit)
+            if known is not None:
+                best = min(best, known)
+                continue
+            lower = self._lower.get(key)
+            pending.append((-math.inf if lower is None or not len(lower) else float(np.min(lower)), i, key))
+        pending.sort()
+        for bound, i, _ in pending:
+            if bound > best + SAMPLE_SKIP_TOLERANCE:
+                break
+            best = min(best, self.at(qs[i], world))
+        return best
 
     def clear(self) -> None:
         """Forget every memoized clearance."""

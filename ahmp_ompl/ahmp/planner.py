@@ -668,10 +668,11 @@ class AHMP(ob.Planner):
         if ramp is None:
             return None, 0
         seg_q, seg_v = self.hms.segment(ramp.pid, ramp.i_on, ramp.i_off)
-        first = self._ramp(s, seg_q[0], ramp.on_vertex, True, qc)
+        straight = self._straight_ramps(s, g, seg_q[0], seg_q[-1], ramp, qc.cost)
+        first = self._ramp(s, seg_q[0], ramp.on_vertex, True, qc, straight[0])
         if first is None:
             return None, 0
-        second = self._ramp(g, seg_q[-1], ramp.off_vertex, False, qc)
+        second = self._ramp(g, seg_q[-1], ramp.off_vertex, False, qc, straight[1])
         if second is None:
             return None, first[2]
         # first ends at the on-ramp waypoint, second starts at the off-ramp waypoint
@@ -685,15 +686,30 @@ class AHMP(ob.Planner):
         """The off-ramp choice over primitives valid in the query's world and, with the network on, likely
         enough to succeed under ``obs`` (the success floor of exact reuse: a motion refused for
         reuse is not repeated as a highway either). The HMS is not changed while it is scanned:
-        primitives that fail re-validation are dropped after the scan."""
+        primitives that fail re-validation are dropped after the scan.
+
+        The network is asked a candidate's exact P(success) only where it decides: a path whose
+        clearance is not measured yet has its uncertainty bounded over the clearance states
+        (:meth:`_uncertainty_bounds`), which settles the success floor and most rankings
+        without the measurement."""
         assert self.roadmap is not None
         opts = self.options
         obs, world = qc.observation, qc.world
         verdicts: dict[int, bool] = {}
+        bounds: dict[int, tuple[float, float]] = {}
+
+        def unc_bounds(prim: Primitive) -> tuple[float, float]:
+            if prim.pid not in bounds:
+                bounds[prim.pid] = self._uncertainty_bounds(prim, obs, world)
+            return bounds[prim.pid]
 
         def usable(prim: Primitive) -> bool:
-            if opts.use_belief and 1.0 - self.primitive_uncertainty(prim, obs) < opts.success_floor:
-                return False
+            if opts.use_belief:
+                lo, hi = unc_bounds(prim)
+                if 1.0 - lo < opts.success_floor:  # below the floor in every clearance state
+                    return False
+                if 1.0 - hi < opts.success_floor and 1.0 - self.primitive_uncertainty(prim, obs) < opts.success_floor:
+                    return False
             if prim.pid not in verdicts:
                 verdicts[prim.pid] = self._primitive_valid(prim, world)
             return verdicts[prim.pid]
@@ -701,12 +717,28 @@ class AHMP(ob.Planner):
         ramp = self.hms.select_offramp(
             self.roadmap.vertices, s, g, tau=opts.tau, lam=opts.lam if opts.use_belief else 0.0,
             uncertainty=lambda p: self.primitive_uncertainty(p, obs) if opts.use_belief else 0.0,
-            usable=usable,
+            usable=usable, uncertainty_bounds=unc_bounds if opts.use_belief else None,
         )
         for pid, ok in verdicts.items():
             if not ok:
                 self._drop(pid)
         return ramp
+
+    def _uncertainty_bounds(self, prim: Primitive, obs: Observation, world: int) -> tuple[float, float]:
+        """``(lo, hi)`` around :meth:`primitive_uncertainty` of ``prim`` under ``obs``, without
+        measuring its clearance: exact when the clearance is known, else the extremes over the
+        network's clearance states (what the measurement could give)."""
+        if not self._clearance.available or self._clearance_known(prim, world):
+            u = self.primitive_uncertainty(prim, obs)
+            return u, u
+        seen, features = self.map_repair.evidence(prim, obs, PathFeatures(prim.length, math.inf, prim.duration))
+        us = [float(self.belief.uncertainty(seen, replace(features, min_clearance=c)))
+              for c in _clearance_states(self.belief.options.clearance_thresholds)]
+        return min(us), max(us)
+
+    def _clearance_known(self, prim: Primitive, world: int) -> bool:
+        """True when ``prim``'s clearance feature holds in ``world`` (no measurement needed)."""
+        return not math.isnan(prim.min_clearance) and self._clearance.settled(prim.min_clearance, world)
 
     def _search_phase(self, s: np.ndarray, g: np.ndarray, qc: QueryContext, expansions: int) -> QueryResult:
         """Phase 5: full A* on the roadmap, growing it while start and goal are not connected."""
@@ -785,8 +817,21 @@ class AHMP(ob.Planner):
         return (self._motions is not None and self.context is not None
                 and getattr(self.context.checker, "certified_step", None) is not None)
 
+    def _straight_ramps(
+        self, s: np.ndarray, g: np.ndarray, on: np.ndarray, off: np.ndarray, ramp: Any, cost: CostModel
+    ) -> tuple[bool | None, bool | None]:
+        """Validity of the straight on-ramp s -> ``on`` and off-ramp ``off`` -> g where
+        :meth:`_ramp` would try them, both checked in one batch (one certificate call instead of
+        two); ``None`` where a ramp is not joined straight first or the batch is not available."""
+        tries = [cost.is_length or ramp.on_vertex < 0, cost.is_length or ramp.off_vertex < 0]
+        if self._motions is None or not all(tries):
+            return None, None
+        ok = self._motions.valid(np.vstack([s, off]), np.vstack([on, g]))
+        return bool(ok[0]), bool(ok[1])
+
     def _ramp(
-        self, q: np.ndarray, w: np.ndarray, vertex: int, onto: bool, qc: QueryContext
+        self, q: np.ndarray, w: np.ndarray, vertex: int, onto: bool, qc: QueryContext,
+        straight: bool | None = None,
     ) -> tuple[np.ndarray, np.ndarray, int] | None:
         """Join configuration ``q`` to the highway waypoint ``w`` (roadmap vertex ``vertex``, or
         -1 for a primitive's exact end): ``onto`` q -> w, else w -> q. Returns the joining
@@ -795,10 +840,11 @@ class AHMP(ob.Planner):
 
         For path length a valid straight motion is optimal and costs one motion check instead of
         connecting ``q`` to its roadmap neighbours; an end configuration is joined only that way.
+        ``straight``: that motion's validity when it was checked already (:meth:`_straight_ramps`).
         """
         assert self.roadmap is not None
         a, b = (q, w) if onto else (w, q)
-        if (qc.cost.is_length or vertex < 0) and self._motion_ok(a, b):
+        if (qc.cost.is_length or vertex < 0) and (self._motion_ok(a, b) if straight is None else straight):
             ids = np.array([-1, vertex] if onto else [vertex, -1], dtype=np.int64)
             return np.vstack([a, b]), ids, 0
         if vertex < 0:
@@ -882,7 +928,7 @@ class AHMP(ob.Planner):
     def _features(self, prim: Primitive) -> PathFeatures:
         world = self.world.version
         # computed on first use (when caching with a store); again when carried from a world of a smaller cap
-        if math.isnan(prim.min_clearance) or not self._clearance.settled(prim.min_clearance, world):
+        if not self._clearance_known(prim, world):
             clear = self._clearance.path(prim.waypoints, prim.vertex_ids, self.roadmap, world)
             if self.hms.primitives.get(prim.pid) is not prim:  # dropped meanwhile: nothing to keep
                 return PathFeatures(prim.length, clear, prim.duration)
@@ -1285,6 +1331,13 @@ def _motion_checks(context: Any, si: ob.SpaceInformation) -> CertifiedMotions | 
     if isinstance(motions, CertifiedMotions) and getattr(context, "si", None) is si:
         return motions
     return None
+
+
+def _clearance_states(thresholds: Sequence[float]) -> list[float]:
+    """One clearance (m) in each of the network's clearance states (``bisect_right`` bins of
+    ``thresholds``): just below the first threshold, then each threshold."""
+    ts = sorted(float(t) for t in thresholds)
+    return [ts[0] - 1.0, *ts] if ts else [math.inf]
 
 
 def _dedupe(path: np.ndarray, vids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

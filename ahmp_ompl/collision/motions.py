@@ -41,12 +41,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..world import WorldCached
+from ..world import TaggedCache, WorldCached
 from .checker import CollisionChecker
 from .rule import MotionRule, bisection_order, interpolate
 
 if TYPE_CHECKING:  # the certificate imports numba (~0.5 s): only where it is built
-    from .certificate import FreeSpaceCertificate
+    from .certificate import FreeSpaceCertificate, VertexMargins
 
 logger = logging.getLogger(__name__)
 
@@ -58,6 +58,11 @@ PRECHECK_STATES = 5
 #: a nearby roadmap vertex, 25-50 states on the UVMS) is cleared by the certificate in a few
 #: evaluations and rarely collides; the colliding query motions there had 40-700 states.
 PRECHECK_MIN_STATES = 64
+#: Motion endpoints whose pair margins are kept (per certificate, i.e. per world): a query's
+#: motions share their ends (the start and goal with the direct motion, the connections and
+#: the highway ramps; a goal is the next leg's start), and the margins of one endpoint cost
+#: ~0.2 ms of the ~0.4 ms a short motion's check takes. 125 pairs x 8 B = 1 kB each.
+ENDPOINT_MARGINS_CACHE = 4096
 
 
 class CertifiedMotions:
@@ -78,6 +83,9 @@ class CertifiedMotions:
         self._warm = False
         #: set when the kernels could not be loaded: every state goes to the exact checker
         self._disabled = False
+        #: pair margins of motion endpoints, tagged with the certificate they were computed by
+        self._ends: TaggedCache[np.ndarray] = TaggedCache(ENDPOINT_MARGINS_CACHE)
+        self._ends_cert: FreeSpaceCertificate | None = None  # the certificate they belong to
 
     # ------------------------------------------------------------------ certificate
     @property
@@ -168,7 +176,7 @@ class CertifiedMotions:
         verts = np.ascontiguousarray(np.vstack([a[rest], b[rest]]))
         r = len(rest)
         ea = np.arange(r, dtype=np.int64)
-        first, ks, n_unc, _ = cert.motions(verts, ea, ea + r, counts[rest])  # 2. the certificate
+        first, ks, n_unc, _ = cert.motions(verts, ea, ea + r, counts[rest], self._endpoint_margins(cert, verts))
         for j in np.flatnonzero(n_unc):  # 3. what it cannot clear, exactly
             e = int(rest[j])
             n = int(counts[e])
@@ -180,6 +188,37 @@ class CertifiedMotions:
                     out[e] = False
                     break
         return out
+
+    def _endpoint_margins(self, cert: FreeSpaceCertificate, verts: np.ndarray) -> VertexMargins:
+        """The pair margins of the motion endpoints ``verts``, each endpoint's computed once per
+        certificate (the kernel computes the missing rows, which are kept for the next calls).
+
+        They are refined for the longest step any motion may take (the rule's spacing: no motion
+        is checked at a longer step), so a kept row serves every later motion from that endpoint.
+        A margin refined further is still a lower bound of the pair's distance margin (the
+        certificate's guarantee), so the answers are those computed per call, for less work."""
+        from .certificate import VertexMargins  # noqa: PLC0415 - numba: not at import
+
+        rule = MotionRule.for_space(self._space, self.checker.certified_step)
+        step = rule.longest / rule.factor
+        if rule.cert_step > 0.0:
+            step = min(step, rule.cert_step)
+        if cert is not self._ends_cert:  # a new world's certificate: the kept margins are another scene's
+            self._ends.clear()
+            self._ends_cert = cert
+        ends = VertexMargins(cert, verts, step)
+        tag = step
+        keys = [row.tobytes() for row in ends.verts]
+        for i, key in enumerate(keys):
+            hit = self._ends.get(key, tag)
+            if hit is not None:
+                ends.values[i] = hit
+                ends.done[i] = True
+        fresh = np.flatnonzero(~ends.done).tolist()
+        ends.ensure(np.asarray(fresh, dtype=np.int64))
+        for i in fresh:
+            self._ends.put(keys[i], tag, ends.values[i].copy())
+        return ends
 
     def motion_valid(self, a: np.ndarray, b: np.ndarray) -> bool:
         """Validity of one straight motion ``a -> b`` (:meth:`valid`)."""
