@@ -50,6 +50,10 @@ logger = logging.getLogger(__name__)
 #: :attr:`Primitive.chosen_under` as a list of integer lists (stored with the row's extra fields;
 #: absent in stores written before it: unknown conditions).
 CHOSEN_UNDER_KEY = "chosen_under"
+#: Highway nodes up to which the off-ramp candidates near a goal are found by scanning their
+#: configurations (~10 us per thousand nodes in 5-D) rather than with a k-d tree, whose build
+#: (~0.3-2 ms) is redone after every cached path.
+HIGHWAY_SCAN_MAX = 20_000
 
 
 def _chosen_under(value: Any) -> set[Any]:
@@ -175,7 +179,7 @@ class HeuristicMotionSpace:
         self.weights: dict[int, float] = {}
         self._through: dict[int, list[tuple[int, int]]] = {}
         self._next_pid = 0
-        self._tree: cKDTree | None = None
+        self._tree: cKDTree | np.ndarray | None = None
         self._tree_ids: np.ndarray = np.zeros(0, dtype=np.int64)
         self._ends: tuple[np.ndarray, np.ndarray] | None = None
         #: ids of the primitives changed (or added) since the store last wrote them
@@ -296,7 +300,9 @@ class HeuristicMotionSpace:
             if u >= 0:
                 self._through.setdefault(u, []).append((prim.pid, idx))
         self._tree = None
-        self._ends = None
+        if self._ends is not None:  # one more row (rebuilding it scans every primitive)
+            pids, ends = self._ends
+            self._ends = (np.append(pids, np.int64(prim.pid)), np.concatenate([ends, [[prim.start, prim.goal]]]))
 
     def reinforce(self, prim: Primitive) -> None:
         """Prior update for one use of ``prim``: w(u) += exp(-alpha * length) on its nodes."""
@@ -354,25 +360,35 @@ class HeuristicMotionSpace:
             (self.primitives[int(p)], True) for p in pids[rev]
         ]
 
-    def _index(self, vertices: np.ndarray) -> tuple[cKDTree | None, np.ndarray]:
+    def _index(self, vertices: np.ndarray) -> tuple[cKDTree | np.ndarray | None, np.ndarray]:
+        """The highway nodes' ids and a search structure over their configurations: the
+        configurations themselves (a scan) up to :data:`HIGHWAY_SCAN_MAX` nodes, else a k-d tree.
+        Rebuilt after each change of the primitives (each leg caches one)."""
         if self._tree is None and self._through:
             ids = self.highway_nodes
-            from scipy.spatial import cKDTree  # noqa: PLC0415 - deferred: ~0.5 s of import time
+            if len(ids) <= HIGHWAY_SCAN_MAX:
+                self._tree = np.ascontiguousarray(vertices[ids], dtype=np.float64)
+            else:
+                from scipy.spatial import cKDTree  # noqa: PLC0415 - deferred: ~0.5 s of import time
 
-            self._tree = cKDTree(vertices[ids])
+                self._tree = cKDTree(vertices[ids])
             self._tree_ids = ids
         return self._tree, self._tree_ids
 
     def near_highway(self, vertices: np.ndarray, q: np.ndarray, radius: float) -> list[tuple[int, float]]:
         """Highway nodes within ``radius`` of ``q`` (Euclidean), as ``(vertex id, distance)``."""
-        tree, ids = self._index(vertices)
-        if tree is None:
+        index, ids = self._index(vertices)
+        if index is None:
             return []
-        hits = tree.query_ball_point(np.asarray(q, float), r=radius)
-        if not hits:
+        qa = np.asarray(q, float)
+        if isinstance(index, np.ndarray):
+            near = ids[np.flatnonzero(np.sqrt(((index - qa) ** 2).sum(axis=1)) <= radius)]
+        else:
+            hits = index.query_ball_point(qa, r=radius)
+            near = ids[np.asarray(hits, dtype=np.int64)] if hits else ids[:0]
+        if not len(near):
             return []
-        near = ids[np.asarray(hits, dtype=np.int64)]
-        dist = np.linalg.norm(vertices[near] - np.asarray(q, float), axis=1)  # one call, not one per hit
+        dist = np.linalg.norm(vertices[near] - qa, axis=1)  # one call, not one per hit
         out = [(int(u), float(d)) for u, d in zip(near, dist, strict=True)]
         out.sort(key=lambda t: (t[1], t[0]))
         return out

@@ -48,7 +48,7 @@ from ahmp_ompl.planner import AHMP
 from ahmp_ompl.roadmap import Roadmap, RoadmapOptions, search
 
 #: Planner phases timed with ``--phases`` (methods of :class:`AHMP`; inclusive times).
-PHASES = ("_reuse", "_direct", "_select_ramp", "_ramp", "_cut_ramp_corners", "_search_phase", "_connections",
+PHASES = ("_reuse", "_direct", "_select_ramp", "_straight_ramps", "_ramp", "_cut_ramp_corners", "_search_phase", "_connections",
           "_search", "_solved")
 #: Smoke mode: a small roadmap, short workloads, one run (finishes in well under a minute).
 SMOKE_SAMPLES = 2000
@@ -74,6 +74,7 @@ def make_planner(ctx: Any, shared: _Shared, options: Any, *, ablation: bool = Fa
                    k_neighbors=shared.options.k_neighbors, store=None, roadmap_mode=shared.mode)
     planner = AHMP(ctx.si, opts, context=ctx)
     planner.use_roadmap(shared.roadmap, None, edges_checked=shared.mode == "eager")
+    planner.setup()  # OMPL's untimed configuration step (ompl.tools.Benchmark runs it before timing)
     return planner
 
 
