@@ -111,6 +111,7 @@ def prepare(store: Path, samples: int) -> int:
     home, goals = load_tank_goals()
     t0 = time.perf_counter()
     planner = AHMP(ctx.si, AHMPOptions(store=store, max_samples=samples, connect_k=5), context=ctx)
+    planner.ensure_roadmap()  # the query below may be a direct motion, which needs no roadmap
     res = planner.query(home, goals[0])
     far = next(k for k in range(1, len(goals))
                if not ctx.si.checkMotion(ctx.state(goals[0]), ctx.state(goals[k])))

@@ -168,3 +168,30 @@ def test_endpoint_margins_are_kept_per_certificate_and_answers_stay_ompl(uvms_ro
     assert not bool(ctx.si.checkMotion(ctx.state(a[e]), ctx.state(b[e])))
     assert not ctx.motions.motion_valid(a[e], b[e])
     assert ctx.motions.valid(a, b).tolist() == _ompl(ctx, a, b)
+
+
+def test_certificate_after_a_scene_change_reuses_the_robot_speed_rows(uvms_robot, fresh_tank_scene, uvms_home,
+                                                                     uvms_srdf, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """The speed bounds of the certificate depend on the robot only: a scene change rebuilds the
+    certificate without recomputing them, and it equals one built from scratch."""
+    from ahmp_ompl.collision import certificate
+
+    ctx = PlanningContext(uvms_robot, fresh_tank_scene, collision=CollisionOptions(srdf=uvms_srdf),
+                          reference=uvms_home)
+    ctx.motions.prepare()
+    calls = [0]
+    real = certificate._symmetric_about  # the speed rows' symmetry tests: most of their cost
+
+    def counted(*args, **kwargs):  # type: ignore[no-untyped-def]
+        calls[0] += 1
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(certificate, "_symmetric_about", counted)
+    fresh_tank_scene.add(Obstacle(name="probe", type="sphere", radius=0.05, pose=Pose((1.2, -1.0, -0.8))))
+    rebuilt = ctx.motions.build()
+    assert rebuilt is not None and calls[0] == 0
+    certificate._SPEED_ROWS.clear()
+    scratch = certificate.FreeSpaceCertificate.build(ctx.checker)
+    assert scratch is not None and calls[0] > 0
+    for name in ("sp_r", "pp_r", "sp_g", "sp_o", "o_pos"):
+        assert np.array_equal(getattr(rebuilt._m, name), getattr(scratch._m, name)), name

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import logging
 import math
+import weakref
 from collections.abc import Sequence
 from typing import Any
 
@@ -168,18 +169,34 @@ def _speed_vectors(checker: CollisionChecker) -> tuple[np.ndarray, np.ndarray]:
                     out.add(j)
         return out
 
-    dof = robot.dof
-    sp = np.array([bounds.vector(i, frozenset(sym_own(i))) for i, _ in checker.scene_pairs],
-                  dtype=float).reshape(-1, dof)
-    rows = []
-    for g, h in checker.self_pairs:
+    def scene_row(g: int) -> np.ndarray:
+        return np.asarray(bounds.vector(g, frozenset(sym_own(g))), dtype=float)
+
+    def self_row(g: int, h: int) -> np.ndarray:
         cg, ch = bounds.ancestors(bounds._joint_of(g)), bounds.ancestors(bounds._joint_of(h))
         common = frozenset(cg) & frozenset(ch)
         ex_g = common | sym_own(g) | sym_child(h, [j for j in cg if j not in common])
         ex_h = common | sym_own(h) | sym_child(g, [j for j in ch if j not in common])
-        rows.append(bounds.vector(g, frozenset(ex_g)) + bounds.vector(h, frozenset(ex_h)))
-    pp = np.array(rows, dtype=float).reshape(-1, dof)
+        return np.asarray(bounds.vector(g, frozenset(ex_g)) + bounds.vector(h, frozenset(ex_h)), dtype=float)
+
+    # the rows depend on the robot only (its geometry and joints, in ``bounds``): kept across the
+    # scene versions, so a scene change rebuilds the certificate without them (~0.1 s on the UVMS)
+    memo = _SPEED_ROWS.setdefault(bounds, {})
+    for i, _ in checker.scene_pairs:
+        if ("scene", i) not in memo:
+            memo[("scene", i)] = scene_row(i)
+    for g, h in checker.self_pairs:
+        if ("self", g, h) not in memo:
+            memo[("self", g, h)] = self_row(g, h)
+    dof = robot.dof
+    sp = np.array([memo[("scene", i)] for i, _ in checker.scene_pairs], dtype=float).reshape(-1, dof)
+    pp = np.array([memo[("self", g, h)] for g, h in checker.self_pairs], dtype=float).reshape(-1, dof)
     return sp, pp
+
+
+#: Speed-bound rows of :func:`_speed_vectors` per robot geometry (scene pairs) and self pair,
+#: for each :class:`~ahmp_ompl.collision.checker.MotionBounds` (one per checker's robot).
+_SPEED_ROWS: weakref.WeakKeyDictionary[Any, dict[tuple[Any, ...], np.ndarray]] = weakref.WeakKeyDictionary()
 
 
 class FreeSpaceCertificate:
