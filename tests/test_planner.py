@@ -424,3 +424,42 @@ def test_history_is_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
         start = goal
     assert len(planner.history) == 2
     assert planner.history[-1] is planner.last_result
+
+
+def test_prepare_after_a_scene_change_takes_the_one_off_work_off_the_next_answer(
+    uvms_robot, fresh_tank_scene, uvms_home, uvms_srdf, tank_goals,  # type: ignore[no-untyped-def]
+) -> None:
+    """After a scene change, prepare() rebuilds the certificate and re-validates the cached
+    motions (dropping one that now collides); the next answer is a reuse that checks no motion."""
+    from ahmp_ompl.collision import CollisionOptions
+    from ahmp_ompl.scene import Obstacle, Pose
+    from ahmp_ompl.space import PlanningContext
+
+    ctx = PlanningContext(uvms_robot, fresh_tank_scene, collision=CollisionOptions(srdf=uvms_srdf),
+                          reference=uvms_home)
+    pl = AHMP(ctx.si, AHMPOptions(max_samples=400, seed=3), context=ctx)
+    home, goals = np.array(tank_goals["home"]), np.array(tank_goals["goals"])
+    first = pl.query(home, goals[0])
+    second = pl.query(goals[0], goals[1])
+    assert first.solved and second.solved and len(pl.hms) == 2
+    prim = pl.hms.primitives[second.primitive_id]
+    mid = prim.waypoints[len(prim.waypoints) // 2]
+    root = fresh_tank_scene.robot_pose.matrix()
+    tip = root[:3, :3] @ ctx.robot.link_position(mid, ctx.robot.link_names[-1]) + root[:3, 3]
+    fresh_tank_scene.add(Obstacle(name="probe", type="sphere", radius=0.03, pose=Pose(tuple(float(x) for x in tip))))
+    assert not ctx.motions.ready
+    pl.prepare()
+    assert ctx.motions.ready
+    assert second.primitive_id not in pl.hms.primitives  # it collides with the probe now
+    assert pl.hms.primitives[first.primitive_id].world_version == pl.world.version
+    calls = [0]
+    real = ctx.motions.valid
+
+    def counted(*args, **kwargs):  # type: ignore[no-untyped-def]
+        calls[0] += 1
+        return real(*args, **kwargs)
+
+    ctx.motions.valid = counted  # type: ignore[method-assign]
+    again = pl.query(home, goals[0])
+    assert (again.source, again.primitive_id, calls[0]) == ("reuse", first.primitive_id, 0)
+    assert ctx.path_is_valid(again.path)

@@ -336,6 +336,23 @@ class AHMP(ob.Planner):
         and primitives are re-validated before use."""
         self.world.invalidate()
 
+    def prepare(self) -> None:
+        """Do now, between queries, the one-off work the current world needs, so that the next
+        answer pays none of it: the compiled search and the roadmap's k-d tree, the collision
+        geometry, free-space certificate and clearance bound of the current scene version, and
+        the re-validation of every cached motion (those that collide now are dropped).
+
+        OMPL's ``setup()`` does the first part once; call this after changing the scene (or
+        after :meth:`invalidate`), e.g. while the robot executes the previous motion. Without it
+        the first answer after a change does this work itself (tens of milliseconds)."""
+        self._prepare_now()
+        world = self.world.version
+        if self.options.use_hms:
+            stale = [prim for prim in self.hms if prim.world_version != world]
+            bad = [prim.pid for prim in stale if not self._primitive_valid(prim, world)]
+            for pid in bad:
+                self._drop(pid)
+
     def ensure_roadmap(
         self, ptc: Callable[[], bool] | None = None, progress: Callable[[int, int], None] | None = None,
         executor: Executor | None = None,
