@@ -20,7 +20,11 @@ Then ``--runs`` fresh Python processes each measure, in order:
   compiled search if its background load is not done yet;
 * then, warm, the cached answer home -> goal 0 three ways: ``planner.query`` and
   ``ss.solve(ob.timedPlannerTerminationCondition(1.0))`` (median and p95 of 200 calls each) and
-  ``ss.solve(1.0)`` (median of 25).
+  ``ss.solve(1.0)`` (median of 25);
+* after a scene change (a small sphere added far from the cached path), the same cached query:
+  answered at once (``after_change``: the answer rebuilds the collision geometry, certificate
+  and re-checks the path itself), or after ``planner.prepare()`` (``prepare_after_change``, then
+  ``after_change_prepared``); the fastest of two changes each.
 
 Also the wall time of ``ahmp plan --planner ahmp --store ... --goal ...`` (the whole command).
 
@@ -84,6 +88,18 @@ def med(f, n=25):
 warm_query, warm_query_p95 = med(lambda: planner.query(home, goals[0]), 200)
 warm_ptc, warm_ptc_p95 = med(lambda: ss.solve(ob.timedPlannerTerminationCondition(float(sys.argv[3]))), 200)
 warm_seconds, _ = med(lambda: ss.solve(float(sys.argv[3])))
+# a scene change (a small sphere far from the cached path), then the cached answer again: once
+# answered at once (the first answer rebuilds what the new world needs), once after prepare()
+from ahmp_ompl.scene import Obstacle, Pose
+changed = []
+for k, prepare in enumerate((False, True, False, True)):
+    ctx.scene.add(Obstacle(name=f"far{k}", type="sphere", radius=0.05, pose=Pose((1.5, -1.3 + 0.1 * k, -1.0))))
+    tp = time.perf_counter()
+    if prepare:
+        planner.prepare()
+    tq = time.perf_counter()
+    after = planner.query(home, goals[0])
+    changed.append((prepare, tq - tp, time.perf_counter() - tq, after.source.value if after.source else None))
 from ahmp_ompl.roadmap import search
 print(json.dumps({
     "import": t1 - t0, "query_imports": t2 - t1, "load_problem": t3 - t2, "open_store": t4 - t3,
@@ -94,6 +110,10 @@ print(json.dumps({
     "roadmap": planner.roadmap.n_vertices, "numba_loaded": "numba" in sys.modules,
     "warm_query": warm_query, "warm_solve_ptc": warm_ptc, "warm_solve_seconds": warm_seconds,
     "warm_query_p95": warm_query_p95, "warm_solve_ptc_p95": warm_ptc_p95,
+    "after_change": min(c[2] for c in changed if not c[0]),
+    "prepare_after_change": min(c[1] for c in changed if c[0]),
+    "after_change_prepared": min(c[2] for c in changed if c[0]),
+    "after_change_sources": sorted({str(c[3]) for c in changed}),
 }))
 sys.stdout.flush()
 import os
@@ -180,7 +200,8 @@ def main(argv: list[str] | None = None) -> int:
     far = prepare(args.store, args.samples)
     runs = [child(args.store, args.samples, far) for _ in range(args.runs)]
     keys = ("import", "query_imports", "load_problem", "open_store", "first_query", "ss_solve", "new_query",
-            "warm_query", "warm_query_p95", "warm_solve_ptc", "warm_solve_ptc_p95", "warm_solve_seconds")
+            "warm_query", "warm_query_p95", "warm_solve_ptc", "warm_solve_ptc_p95", "warm_solve_seconds",
+            "after_change", "prepare_after_change", "after_change_prepared")
     print()
     print(f"{args.runs} fresh processes, store of {runs[0]['roadmap']} milestones; median (min, max):")
     print()
@@ -201,6 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_cli:
         walls = [cli_wall(args.store) for _ in range(args.runs)]
         print(f"ahmp plan --planner ahmp --store (whole command, cached leg): {_stats(walls)}")
+    print(f"after a scene change the cached query is answered by: {', '.join(runs[0]['after_change_sources'])}")  # type: ignore[arg-type]
     imp = statistics.median(float(r["import"]) for r in runs)  # type: ignore[arg-type]
     first = statistics.median(past)
     print()

@@ -352,6 +352,7 @@ class AHMP(ob.Planner):
             bad = [prim.pid for prim in stale if not self._primitive_valid(prim, world)]
             for pid in bad:
                 self._drop(pid)
+        self._flush()  # the re-validated motions' new world, in the store now rather than with the next answer
 
     def ensure_roadmap(
         self, ptc: Callable[[], bool] | None = None, progress: Callable[[int, int], None] | None = None,
