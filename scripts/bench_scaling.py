@@ -201,6 +201,10 @@ def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any
             for s, g in legs_of(w.start, w.train_goals):
                 planner.query(s, g)
                 ablation.query(s, g)  # untimed: the same edge verdicts and connections as AHMP's
+            # between the training and the timed legs (as between a robot's tasks), the one-off work
+            # of what was learned: with the network on, the cached paths' clearance features
+            planner.prepare()
+            ablation.prepare()
             # the trained planners live on, as in a long-running planner process: out of the
             # cyclic collector's full passes, which would otherwise land in random timed legs
             gc.collect()

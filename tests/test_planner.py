@@ -429,8 +429,9 @@ def test_history_is_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
 def test_prepare_after_a_scene_change_takes_the_one_off_work_off_the_next_answer(
     uvms_robot, fresh_tank_scene, uvms_home, uvms_srdf, tank_goals,  # type: ignore[no-untyped-def]
 ) -> None:
-    """After a scene change, prepare() rebuilds the certificate and re-validates the cached
-    motions (dropping one that now collides); the next answer is a reuse that checks no motion."""
+    """After a scene change, prepare() rebuilds the certificate, re-validates the cached motions
+    (dropping one that now collides) and measures their clearance feature; the next answer is a
+    reuse that checks no motion."""
     from ahmp_ompl.collision import CollisionOptions
     from ahmp_ompl.scene import Obstacle, Pose
     from ahmp_ompl.space import PlanningContext
@@ -451,7 +452,9 @@ def test_prepare_after_a_scene_change_takes_the_one_off_work_off_the_next_answer
     pl.prepare()
     assert ctx.motions.ready
     assert second.primitive_id not in pl.hms.primitives  # it collides with the probe now
-    assert pl.hms.primitives[first.primitive_id].world_version == pl.world.version
+    kept = pl.hms.primitives[first.primitive_id]
+    assert kept.world_version == pl.world.version
+    assert np.isfinite(kept.min_clearance)  # its clearance feature measured in the new world
     calls = [0]
     real = ctx.motions.valid
 

@@ -342,6 +342,10 @@ class AHMP(ob.Planner):
         geometry, free-space certificate and clearance bound of the current scene version, and
         the re-validation of every cached motion (those that collide now are dropped).
 
+        With the network on, the cached motions whose clearance feature is not measured in this
+        world are measured too (otherwise the first decision that needs one measures it: ~1 ms
+        for a path of ~60 samples).
+
         OMPL's ``setup()`` does the first part once; call this after changing the scene (or
         after :meth:`invalidate`), e.g. while the robot executes the previous motion. Without it
         the first answer after a change does this work itself (tens of milliseconds)."""
@@ -352,6 +356,9 @@ class AHMP(ob.Planner):
             bad = [prim.pid for prim in stale if not self._primitive_valid(prim, world)]
             for pid in bad:
                 self._drop(pid)
+            if self.options.use_belief and self._clearance.available:
+                for prim in self.hms:
+                    self._features(prim)  # measured only where not known in this world
         self._flush()  # the re-validated motions' new world, in the store now rather than with the next answer
 
     def ensure_roadmap(
