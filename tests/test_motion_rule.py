@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from ompl import base as ob
 
-from ahmp_ompl.collision.rule import COUNT_EPSILON, MotionRule, bisection_order, certified_count
+from ahmp_ompl.collision.rule import COUNT_EPSILON, MotionRule, bisection_order, bisection_prefix, certified_count
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -97,3 +97,10 @@ def test_one_place_computes_a_motions_states() -> None:
     out = subprocess.run(["grep", "-rnE", pattern, "ahmp_ompl/collision", "ahmp_ompl/roadmap", "ahmp_ompl/space.py",
                           "--include=*.py"], capture_output=True, text=True, cwd=ROOT).stdout.splitlines()
     assert [line for line in out if not line.startswith("ahmp_ompl/collision/rule.py")] == []
+
+
+def test_bisection_prefix_is_the_start_of_the_bisection_order() -> None:
+    """bisection_prefix(n, k) gives the first k states of bisection_order(n) (all of them when k >= n)."""
+    for n in range(1, 300):
+        for k in (0, 1, 2, 5, 9, n, n + 3):
+            assert bisection_prefix(n, k) == bisection_order(n)[:k], (n, k)

@@ -43,7 +43,7 @@ import numpy as np
 
 from ..world import TaggedCache, WorldCached
 from .checker import CollisionChecker
-from .rule import MotionRule, bisection_order, interpolate
+from .rule import MotionRule, bisection_order, bisection_prefix, interpolate
 
 if TYPE_CHECKING:  # the certificate imports numba (~0.5 s): only where it is built
     from .certificate import FreeSpaceCertificate, VertexMargins
@@ -166,7 +166,7 @@ class CertifiedMotions:
         pre = np.where(counts > PRECHECK_MIN_STATES, PRECHECK_STATES, 0)
         for e in np.flatnonzero(pre).tolist():  # 1. the first states of long motions in bisection order, exactly
             n = int(counts[e])
-            for q in interpolate(a[e], b[e], n, bisection_order(n)[:PRECHECK_STATES]):
+            for q in interpolate(a[e], b[e], n, bisection_prefix(n, PRECHECK_STATES)):
                 if collide(q):
                     out[e] = False
                     break
@@ -180,7 +180,7 @@ class CertifiedMotions:
         for j in np.flatnonzero(n_unc):  # 3. what it cannot clear, exactly
             e = int(rest[j])
             n = int(counts[e])
-            done = set(bisection_order(n)[:int(pre[e])])
+            done = set(bisection_prefix(n, int(pre[e])))
             unc = ks[first[j]:first[j] + n_unc[j]]
             todo = [k for k in (int(unc[i - 1]) for i in bisection_order(len(unc))) if k not in done]
             for q in interpolate(a[e], b[e], n, todo):

@@ -53,6 +53,25 @@ def bisection_order(n: int) -> tuple[int, ...]:
     return tuple(out)
 
 
+@functools.lru_cache(maxsize=4096)
+def bisection_prefix(n: int, k: int) -> tuple[int, ...]:
+    """The first ``k`` entries of :func:`bisection_order` ``(n)``, without building the rest (a
+    long motion's first states in that order cost a few steps, its whole order ~0.5 us per state)."""
+    out = [n]
+    queue = [(1, n - 1)]
+    head = 0
+    while head < len(queue) and len(out) < k:
+        lo, hi = queue[head]
+        head += 1
+        if lo > hi:
+            continue
+        mid = (lo + hi) // 2
+        out.append(mid)
+        queue.append((lo, mid - 1))
+        queue.append((mid + 1, hi))
+    return tuple(out[:k])
+
+
 def certified_count(distance: float, cert_step: float | None) -> int:
     """Steps a motion of joint-space length ``distance`` needs so that none is longer than
     ``cert_step`` (1 when there is no certified step or no motion)."""
@@ -154,6 +173,7 @@ __all__ = [
     "DEFAULT_MOTION_RESOLUTION",
     "MotionRule",
     "bisection_order",
+    "bisection_prefix",
     "certified_count",
     "interpolate",
     "motion_lengths",
