@@ -9,7 +9,13 @@ from pathlib import Path
 import numpy as np
 from ompl import base as ob
 
-from ahmp_ompl.collision.rule import COUNT_EPSILON, MotionRule, bisection_order, bisection_prefix, certified_count
+from ahmp_ompl.collision.rule import (
+    COUNT_EPSILON,
+    MotionRule,
+    bisection_order,
+    bisection_prefix,
+    certified_count,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 
