@@ -54,6 +54,9 @@ CHOSEN_UNDER_KEY = "chosen_under"
 #: configurations (~10 us per thousand nodes in 5-D) rather than with a k-d tree, whose build
 #: (~0.3-2 ms) is redone after every cached path.
 HIGHWAY_SCAN_MAX = 20_000
+#: Slack (rad) of the one-pass distance test of the primitives' ends against ``tau``: the exact
+#: per-end distance (``math.dist``) then decides, so the candidates are those of a per-end loop.
+END_SCAN_SLACK = 1e-9
 
 
 def _chosen_under(value: Any) -> set[Any]:
@@ -345,11 +348,7 @@ class HeuristicMotionSpace:
         either direction, as ``(primitive, reversed)`` pairs."""
         if not self.primitives:
             return []
-        if self._ends is None:
-            pids = np.array(list(self.primitives), dtype=np.int64)
-            ends = np.array([[self.primitives[p].start, self.primitives[p].goal] for p in pids])  # (n, 2, d)
-            self._ends = (pids, ends)
-        pids, ends = self._ends
+        pids, ends = self._end_index()
         q = np.array([start, goal], dtype=float)  # (2, d)
         # squared distances of each end to the query's start and goal: (n, 2 ends, 2 query points)
         d2 = ((ends[:, :, None, :] - q[None, None, :, :]) ** 2).sum(axis=-1)
@@ -359,6 +358,14 @@ class HeuristicMotionSpace:
         return [(self.primitives[int(p)], False) for p in pids[fwd]] + [
             (self.primitives[int(p)], True) for p in pids[rev]
         ]
+
+    def _end_index(self) -> tuple[np.ndarray, np.ndarray]:
+        """The primitives' ids and their ``(start, goal)`` configurations, ``(n, 2, dim)``."""
+        if self._ends is None:
+            pids = np.array(list(self.primitives), dtype=np.int64)
+            ends = np.array([[self.primitives[p].start, self.primitives[p].goal] for p in pids])
+            self._ends = (pids, ends.reshape(len(pids), 2, self.dim))
+        return self._ends
 
     def _index(self, vertices: np.ndarray) -> tuple[cKDTree | np.ndarray | None, np.ndarray]:
         """The highway nodes' ids and a search structure over their configurations: the
@@ -457,9 +464,14 @@ class HeuristicMotionSpace:
             through = self._through[u]
             score, bounds = scored(self.weights[u], d, [p for p, _ in through])
             cands.append(((self.weights[u] / total) * 1.0 / (1.0 + d), (0, u), list(through), score, bounds))
-        for prim in self.primitives.values():
+        pids, ends = self._end_index()
+        near_ends = np.zeros((0, 2), dtype=np.int64)
+        if len(pids):  # one distance pass over every end; the exact test below decides
+            near_ends = np.argwhere(np.sqrt(((ends - g) ** 2).sum(axis=-1)) <= tau + END_SCAN_SLACK)
+        for row, end in near_ends.tolist():
+            prim = self.primitives[int(pids[row])]
             last = len(prim.waypoints) - 1
-            for idx, nxt in ((0, 1), (last, last - 1)):
+            for idx, nxt in ((0, 1), (last, last - 1))[end:end + 1]:
                 if prim.vertex_ids[idx] >= 0:
                     continue  # a vertex end is already a highway candidate
                 d = math.dist(prim.waypoints[idx], g)  # ~1 us; np.linalg.norm of one row is ~4 us
