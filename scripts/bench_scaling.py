@@ -64,6 +64,7 @@ class _Shared:
         self.options = options
         self.mode = mode
         self.prm = None
+        self.prm_source = None  # what make_ahmp hands to AHMP.use_roadmap: no og.PRM here
 
 
 def make_planner(ctx: Any, shared: _Shared, options: Any, *, ablation: bool = False) -> AHMP:
