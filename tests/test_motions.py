@@ -113,7 +113,8 @@ def test_ahmp_answers_the_same_with_and_without_certified_motions(uvms_context, 
 
     ctx = uvms_context
     ctx.motions.prepare()
-    opts = AHMPOptions(max_samples=400, seed=2, connect_k=5)
+    # shortening runs only through certified checks (it is off where motions are discrete): compare searches
+    opts = AHMPOptions(max_samples=400, seed=2, connect_k=5, shorten=False)
     fast = AHMP(ctx.si, opts, context=ctx)
     roadmap = fast.ensure_roadmap()
     plain = AHMP(ctx.si, opts, context=ctx)

@@ -128,18 +128,26 @@ def test_store_reopened_in_a_changed_scene_revalidates(tmp_path: Path, uvms_robo
     first = pl.query(home, goal)
     assert first.solved and first.path is not None and len(first.path) >= 3
     pl.close()
-    mid = first.path[len(first.path) // 2]
-    changed = Scene.from_yaml(default_scene())
-    changed.add(Obstacle("intruder", "sphere", Pose(tuple(uvms_robot.link_position(mid, "m1_link"))), radius=0.04))
+    # a sphere part way along the cached path's length (not at a waypoint: a shortened path's
+    # middle waypoint may sit next to home), leaving home and the goal free
+    wp = first.path
+    cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
+    for frac in (0.5, 0.4, 0.6, 0.3, 0.7):
+        k = min(int(np.searchsorted(cum, frac * cum[-1], side="right")) - 1, len(wp) - 2)
+        mid = wp[k] + (wp[k + 1] - wp[k]) * ((frac * cum[-1] - cum[k]) / (cum[k + 1] - cum[k]))
+        changed = Scene.from_yaml(default_scene())
+        changed.add(Obstacle("intruder", "sphere", Pose(tuple(uvms_robot.link_position(mid, "m1_link"))), radius=0.04))
+        probe = CollisionChecker(uvms_robot, changed, CollisionOptions(backend="fcl").exact(), reference=home)
+        if not (probe.in_collision(home) or probe.in_collision(goal)):
+            break
     ctx2 = PlanningContext(uvms_robot, changed, reference=home)
     fcl = CollisionChecker(uvms_robot, changed, CollisionOptions(backend="fcl").exact(), reference=home)
     assert fcl.in_collision(mid)
     pl2 = AHMP(ctx2.si, AHMPOptions(max_samples=1500, store=store), context=ctx2)
     assert pl2.roadmap is not None and len(pl2.hms) == 1
     again = pl2.query(home, goal)
-    assert again.source != "reuse"
-    if again.path is not None:
-        assert fcl.first_invalid_segment(again.path, 0.005) is None
+    assert again.solved and again.source != "reuse" and again.path is not None
+    assert fcl.first_invalid_segment(again.path, 0.005) is None
     assert first.primitive_id not in pl2.hms.primitives
 
 
