@@ -19,5 +19,8 @@ def test_soak_no_invalid_path_no_crash_no_wrong_status() -> None:
     rep = run_soak(SoakOptions(queries=200, seed=1, max_samples=800, time_limit=1.0))
     assert rep.ok, rep.failures[:10]
     assert rep.queries >= 190 and rep.scene_changes >= 15
-    assert rep.solved >= 0.7 * rep.queries
+    # the floor is over the queries posed with a valid start and goal (an obstacle dropped on a
+    # goal makes it unsolvable by design)
+    posed = rep.queries - rep.invalid_start - rep.invalid_goal
+    assert posed >= 0.5 * rep.queries and rep.solved >= 0.7 * posed, rep
     assert rep.sources.get("reuse", 0) > 0 and rep.sources.get("search", 0) + rep.sources.get("highway", 0) > 0
