@@ -147,13 +147,15 @@ def test_earlier_neighbours_give_the_per_block_candidate_edges() -> None:
     for n, k, block in [(5234, 10, 1000), (3000, 5, 64), (700, 10, 1000), (9, 4, 2)]:
         verts = rng.uniform(-1.0, 1.0, (n, 5))
         neighbours = EarlierNeighbours(verts, k, block)
-        new, old = set(), set()
-        for t, lo in enumerate(range(0, n, block)):
-            a, b = neighbours(t)
-            new |= set(zip(a.tolist(), b.tolist(), strict=True))
+        new: list[tuple[int, int]] = []
+        old: set[tuple[int, int]] = set()
+        for lo, hi in neighbours.runs():
+            for a, b, _rows in neighbours.run(lo, hi):
+                new += zip(a.tolist(), b.tolist(), strict=True)
+        for lo in range(0, n, block):
             a, b = candidate_motions(verts, lo, min(lo + block, n), k)
             old |= set(zip(a.tolist(), b.tolist(), strict=True))
-        assert new == old and len(new) == sum(min(i, k) for i in range(n))
+        assert set(new) == old and len(new) == len(old) == sum(min(i, k) for i in range(n))
 
 
 def _grid_roadmap(side: int) -> Roadmap:
@@ -202,3 +204,28 @@ def test_lazy_astar_masks_failed_edges_in_place_and_returns_only_valid_edges(mon
     assert len(made) == 1 and np.array_equal(np.isinf(cost), validity.edge == INVALID)
     reference = astar(rm, [(start, 0.0)], [(goal, 0.0)], edge_cost=np.where(validity.edge == INVALID, np.inf, rm.weights))
     assert res.cost == pytest.approx(reference.cost)
+
+
+def test_a_stopped_lazy_build_keeps_the_completed_runs(uvms_context) -> None:  # type: ignore[no-untyped-def]
+    """A lazy build stopped by its termination condition in the middle of a run of neighbour
+    queries holds the milestones of the runs completed (a prefix of the stream) and exactly
+    their candidate edges; it is marked incomplete."""
+    from ahmp_ompl.roadmap.blocks import milestone_runs
+
+    opts = RoadmapOptions(max_samples=6300, seed=0)
+    full = build_lazy_roadmap(uvms_context, opts)
+    ends = [hi for _lo, hi in milestone_runs(6300, 1000)]
+    assert ends == [1000, 2000, 3000, 4000, 5000, 6250, 6300]  # [5000, 6250): two chunks of queries
+    polls = []
+
+    def ptc() -> bool:
+        polls.append(1)
+        return len(polls) >= 6  # polled after each of the 5 first runs, then inside [5000, 6250)
+
+    seen: list[int] = []
+    part = build_lazy_roadmap(uvms_context, opts, ptc=ptc, progress=lambda done, _n: seen.append(done))
+    assert not part.complete and part.n_vertices == 5000 and seen[-1] == 6000
+    np.testing.assert_array_equal(part.vertices, full.vertices[: part.n_vertices])
+    n = part.n_vertices
+    assert _edges(part) == {(a, b) for a, b in _edges(full) if b < n}
+    assert seen == sorted(seen)

@@ -184,3 +184,29 @@ def test_warm_covers_the_types_searches_use() -> None:
     astar(rm, [(0, 0.0)], [(9, 0.0)], goal_q=rm.vertices[9])
     after = (len(_search_kernels.kernel.signatures), len(_search_kernels.heuristic.signatures))
     assert after == before
+
+
+def test_symmetry_check_past_65536_milestones_accepts_and_refuses() -> None:
+    """Above 65,536 milestones (the two-pass 16-bit radix sort) the symmetry check accepts a
+    symmetric roadmap and refuses one with an edge stored one way or with two weights."""
+    from ahmp_ompl.roadmap.graph import csr_is_symmetric
+
+    n = 70_000
+    rng = np.random.default_rng(4)
+    a = rng.integers(0, n, 50_000)
+    b = (a + rng.integers(1, n, a.size)) % n
+    e = np.unique(np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1), axis=0)
+    w = rng.uniform(0.1, 1.0, len(e))
+    src, dst, ww = np.concatenate([e[:, 0], e[:, 1]]), np.concatenate([e[:, 1], e[:, 0]]), np.concatenate([w, w])
+    order = np.lexsort((dst, src))
+    src, dst, ww = src[order], dst[order], ww[order]
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=n))])
+    assert csr_is_symmetric(indptr, dst, ww)
+    heavier = ww.copy()
+    heavier[dst.size // 2] += 1e-3
+    assert not csr_is_symmetric(indptr, dst, heavier)
+    k = dst.size // 3  # drop one direction of one edge
+    row = int(np.searchsorted(indptr, k, side="right")) - 1
+    one_way = indptr.copy()
+    one_way[row + 1:] -= 1
+    assert not csr_is_symmetric(one_way, np.delete(dst, k), np.delete(ww, k))

@@ -907,3 +907,72 @@ def test_another_roadmap_detaches_primitives_a_longer_one_keeps_them(tmp_path: P
     assert all(np.all(p["vertex_ids"] == -1) for p in after["primitives"])
     for old, new in zip(before["primitives"], after["primitives"], strict=True):
         assert np.array_equal(old["waypoints"], new["waypoints"])
+
+
+# --------------------------------------------------------------------------------------------
+# The planner's roadmap in the store: symmetry checked once, when written
+# --------------------------------------------------------------------------------------------
+
+
+def _planner_roadmap(n: int = 300) -> Any:
+    from ahmp_ompl.roadmap import Roadmap
+
+    rng = np.random.default_rng(8)
+    v = rng.uniform(-1.0, 1.0, (n, DIM))
+    a = np.arange(n - 1)
+    src, dst = np.concatenate([a, a + 1]), np.concatenate([a + 1, a])  # a chain
+    order = np.lexsort((dst, src))
+    src, dst = src[order], dst[order]
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=n))])
+    return Roadmap(v, indptr, dst, np.linalg.norm(v[src] - v[dst], axis=1))
+
+
+def test_planner_store_checks_symmetry_when_writing_not_when_loading(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """A roadmap the planner stores is checked for symmetry once, at the write; loading it runs
+    no second check (0.1-0.4 s at 100k milestones) and hands back the same roadmap, read-only."""
+    from ahmp_ompl.ahmp.persistence import PlannerStore
+    from ahmp_ompl.roadmap import graph
+
+    rm = _planner_roadmap()
+    calls: list[int] = []
+    real = graph._symmetric
+    monkeypatch.setattr(graph, "_symmetric", lambda *a: calls.append(1) or real(*a))
+    store = PlannerStore(tmp_path / "sym.ahmp", make_fingerprint(), None)
+    store.save_roadmap(rm, {"n_vertices": rm.n_vertices, "complete": True})
+    store.close()
+    assert calls == [1]
+    loaded = PlannerStore(tmp_path / "sym.ahmp", make_fingerprint(), None).load().roadmap
+    assert calls == [1] and loaded is not None
+    np.testing.assert_array_equal(loaded.indices, rm.indices)
+    np.testing.assert_array_equal(loaded.weights, rm.weights)
+    assert not loaded.indices.flags.writeable and not loaded.vertices.flags.writeable
+
+
+def test_planner_store_refuses_an_asymmetric_roadmap(tmp_path: Path) -> None:
+    """A roadmap whose edge weights differ by direction is not written (the load would trust it)."""
+    from ahmp_ompl.ahmp.persistence import PlannerStore
+    from ahmp_ompl.roadmap import Roadmap
+
+    rm = _planner_roadmap()
+    w = np.array(rm.weights)
+    w[0] += 0.5
+    bad = Roadmap(rm.vertices, rm.indptr, rm.indices, w)
+    store = PlannerStore(tmp_path / "bad.ahmp", make_fingerprint(), None)
+    with pytest.raises(StoreError, match="not symmetric"):
+        store.save_roadmap(bad, {"n_vertices": bad.n_vertices, "complete": True})
+    assert not store.has_roadmap
+
+
+def test_roadmap_stored_without_the_flag_is_checked_at_load(tmp_path: Path) -> None:
+    """A roadmap written without the write-time check (an older store) is still checked when
+    loaded: an asymmetric one is reported as damage."""
+    from ahmp_ompl.ahmp.persistence import PlannerStore
+    from ahmp_ompl.errors import StoreDamagedError as Damaged
+
+    arrays = _planner_roadmap().to_arrays()
+    arrays["weights"] = arrays["weights"].copy()
+    arrays["weights"][0] += 0.5
+    with ExperienceStore(tmp_path / "old.ahmp", make_fingerprint()) as raw:
+        raw.save_roadmap(arrays, {"n_vertices": 300, "complete": True})
+    with pytest.raises(Damaged, match="symmetric"):
+        PlannerStore(tmp_path / "old.ahmp", make_fingerprint(), None).load()

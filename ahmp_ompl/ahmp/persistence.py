@@ -18,12 +18,14 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from ompl import base as ob
 
 from ..belief import BayesianNetwork
-from ..errors import InputError, OptionsError, StoreDamagedError
+from ..errors import InputError, OptionsError, StoreDamagedError, StoreError
 from ..hms import HeuristicMotionSpace, Primitive
 from ..roadmap import Roadmap, RoadmapBuilder, RoadmapOptions
+from ..roadmap.graph import csr_is_symmetric
 from ..store import FORMAT_VERSION, ExperienceStore, Fingerprint
 
 logger = logging.getLogger(__name__)
@@ -31,6 +33,9 @@ logger = logging.getLogger(__name__)
 #: World tag of a primitive that was never validated in this process (loaded for another scene,
 #: or added by another process): it is re-checked before its first use.
 NEVER_VALIDATED = -1
+#: Roadmap meta key: the roadmap's edge symmetry was checked when it was written (a load skips
+#: the check; stores written before the flag existed are checked at load).
+SYMMETRIC_CHECKED = "symmetric_checked"
 
 
 @dataclass(frozen=True)
@@ -76,8 +81,9 @@ class PlannerStore:
         stored = self._store.load_roadmap()
         if stored is not None:
             arrays, meta = stored
-            try:
-                roadmap = Roadmap.from_arrays(arrays)
+            try:  # symmetry checked when this package wrote it (the flag); the blobs by their CRC-32
+                roadmap = Roadmap.from_arrays(arrays, symmetric_checked=bool(meta.get(SYMMETRIC_CHECKED)),
+                                              copy=False)
             except InputError as exc:
                 raise StoreDamagedError(
                     f"experience store {self.path} is damaged: {exc}; delete it and rebuild it with "
@@ -112,7 +118,7 @@ class PlannerStore:
     def save_roadmap(self, roadmap: Roadmap, meta: dict[str, Any]) -> None:
         """Store the roadmap, complete or partial (and the scene it is valid for)."""
         with self._store.transaction():
-            self._store.save_roadmap(roadmap.to_arrays(), meta)
+            self._store.save_roadmap(*_roadmap_record(roadmap, meta))
             self._save_scene()
 
     def roadmap_stored_complete(self) -> bool:
@@ -159,7 +165,7 @@ class PlannerStore:
         the dropped ones, the network (``save_belief``), the pending outcomes and the scene."""
         with self._store.transaction():
             if roadmap is not None:
-                self._store.save_roadmap(roadmap.to_arrays(), meta or {})
+                self._store.save_roadmap(*_roadmap_record(roadmap, meta or {}))
             self._store.save_hms(hms.to_state(), changed=changed, removed=set(self._removed))
             if save_belief:
                 self._store.save_belief(belief.to_dict())
@@ -184,6 +190,19 @@ def _package_version() -> str:
         return version("ahmp_ompl")
     except PackageNotFoundError:  # a source tree on sys.path without an install
         return "0+unknown"
+
+
+def _roadmap_record(roadmap: Roadmap, meta: dict[str, Any]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """The arrays and metadata of ``roadmap`` to store, its edge symmetry checked now (once, at
+    write time; the flag :data:`SYMMETRIC_CHECKED` lets a load skip the check: 0.1-0.4 s at 100k).
+
+    Raises:
+        StoreError: the roadmap's edges are not stored both ways with one weight (a build bug).
+    """
+    if not csr_is_symmetric(roadmap.indptr, roadmap.indices, roadmap.weights):
+        raise StoreError(f"refusing to store a roadmap whose edges are not symmetric ({roadmap!r}): "
+                         "every edge must be stored both ways with one weight")
+    return roadmap.to_arrays(), {**meta, SYMMETRIC_CHECKED: True}
 
 
 def problem_fingerprint(si: ob.SpaceInformation, context: Any | None) -> Fingerprint:

@@ -10,6 +10,10 @@ executor. Importing this module loads numba (the kernels).
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterator
+from typing import Any
+
 import numpy as np
 
 from ..collision import _motion_kernels as mk
@@ -41,52 +45,88 @@ def candidate_motions(verts: np.ndarray, lo: int, hi: int, k: int) -> tuple[np.n
     return best_j[keep], ii[keep]
 
 
-#: Neighbours asked of the k-d tree per earlier neighbour wanted (:class:`EarlierNeighbours`):
-#: at least half the tree's milestones are earlier than the query's, so 3 k candidates hold its k
-#: nearest earlier ones but for about 2 in 100 milestones (asked again with twice as many). Measured
-#: on 100k UVMS milestones: 3 k is 15 % faster than 4 k (fewer candidates per query), 2 k no faster.
-_OVERSAMPLE = 3
+#: Growth of the milestone runs of :class:`EarlierNeighbours`: run ``[lo, top)`` has
+#: ``top = 1.25 lo``, so at least 80 % of a query's tree is earlier than the query. Smaller runs
+#: mean more trees (each about 0.1 s per 100k milestones to build) but fewer candidates per query;
+#: measured (CPU seconds, 8-D 100k / 5-D 300k, same edge sets): runs doubling with 3 k candidates
+#: 5.6 / 5.9 s, growth 1.25 with 2 k candidates 4.4-5.4 / 4.7-4.9 s.
+_RUN_GROWTH = 1.25
+#: Neighbours asked of the k-d tree per earlier neighbour wanted: with >= 80 % of the tree
+#: earlier, 2 k candidates hold the k nearest earlier ones for all but ~1 in 1,000 milestones
+#: (asked again with twice as many).
+_OVERSAMPLE = 2
+#: Threads of each k-d tree query (``cKDTree.query(workers=...)``): the query releases the GIL, so
+#: on the 2-core machines the build is sized for both cores answer it.
+QUERY_WORKERS = 2
+
+
+def milestone_runs(n: int, block: int) -> list[tuple[int, int]]:
+    """The runs of milestones :class:`EarlierNeighbours` answers with one k-d tree each:
+    ``[0, block)``, then ``[lo, top)`` with ``top`` the larger of ``1.25 lo`` and ``lo + block``
+    (:data:`_RUN_GROWTH`), clipped to ``n``: O(log n) runs, each tree at most 2x its earlier part."""
+    runs = [(0, min(block, n))] if n > 0 else []
+    lo = block
+    while lo < n:
+        top = min(max(math.ceil(_RUN_GROWTH * lo), lo + block), n)
+        runs.append((lo, top))
+        lo = top
+    return runs
 
 
 class EarlierNeighbours:
-    """The candidate motions of :func:`candidate_motions` for consecutive blocks of ``block``
-    milestones without a k-d tree per block over every earlier milestone (quadratic in the
-    roadmap size): milestone ``i`` asks one tree over milestones ``0 .. top - 1`` (``top`` the
-    smallest ``block * 2**m`` above its block, so ``i >= top / 2``) for its ``3 k`` nearest and
-    keeps the ``k`` nearest earlier ones among them, asking again with more when fewer came; the
-    tree is rebuilt when ``top`` doubles. A roadmap of ``n`` milestones therefore costs about
-    ``2 n`` milestones of tree building and one query per milestone: O(n log n). The edge set is
-    :func:`candidate_motions`'s (each milestone's ``k`` nearest earlier ones; ties aside, which
-    random draws do not make). The first block is searched by brute force.
+    """The candidate motions of :func:`candidate_motions` (each milestone's ``k`` nearest earlier
+    milestones) for a whole roadmap in O(n log n), without a k-d tree per block over every earlier
+    milestone (quadratic in the roadmap size).
+
+    The milestones are split into the :func:`milestone_runs` of ``block``: the first run is searched
+    by brute force; run ``[lo, top)`` asks one tree over milestones ``0 .. top - 1`` (``top`` at
+    most ``1.25 lo`` past the first runs, so most of a query's tree is earlier than it) for each
+    milestone's ``2 k`` nearest and keeps the ``k`` nearest earlier ones among them, asking again
+    with more when fewer came. A roadmap of ``n`` milestones therefore costs about ``5 n``
+    milestones of tree building and one query per milestone. The queries of a run go to the tree in the tree's own order of its points (chunks
+    of ``block`` milestones neighbouring in space, not in the stream), so consecutive queries walk
+    the same leaves: 2-3x faster than the stream's order on 100k milestones in 5-D and 8-D. The
+    edge set is :func:`candidate_motions`'s (ties aside, which random draws do not make).
     """
 
-    def __init__(self, verts: np.ndarray, k: int, block: int) -> None:
+    def __init__(self, verts: np.ndarray, k: int, block: int, *, workers: int = QUERY_WORKERS) -> None:
         self.verts = np.ascontiguousarray(verts, dtype=np.float64)
-        self.k, self.block = int(k), int(block)
-        self._tree: object = None
-        self._top = 0
+        self.k, self.block, self.workers = int(k), int(block), int(workers)
 
-    def __call__(self, t: int) -> tuple[np.ndarray, np.ndarray]:
-        """Candidate motions (earlier neighbour j, milestone i) of block ``t`` (milestones
-        ``t * block`` .. ``(t + 1) * block - 1``), in any order of blocks."""
+    def runs(self) -> list[tuple[int, int]]:
+        """The runs (first milestone, end) answered by :meth:`run`, in order."""
+        return milestone_runs(len(self.verts), self.block)
+
+    def run(self, lo: int, hi: int) -> Iterator[tuple[np.ndarray, np.ndarray, int]]:
+        """Candidate motions (earlier neighbour j, milestone i) of the milestones of the run
+        ``lo .. hi - 1`` (one of :meth:`runs`), in chunks: yields ``(j, i, rows)`` with ``rows``
+        the run's milestones answered so far (the run is complete when ``rows == hi - lo``)."""
         from scipy.spatial import cKDTree  # noqa: PLC0415 - deferred (import time)
 
         verts, k, size = self.verts, self.k, self.block
-        n = len(verts)
-        lo, hi = t * size, min((t + 1) * size, n)
-        if t == 0 or lo >= hi:
-            return candidate_motions(verts, lo, hi, k)
-        top = min(size * (1 << t.bit_length()), n)  # block * 2**m > t * block, so lo >= top / 2
-        if top != self._top:
-            self._tree, self._top = cKDTree(verts[:top]), top
-        tree = self._tree
-        rows = np.arange(lo, hi)
+        if lo == 0:
+            a, b = candidate_motions(verts, 0, hi, k)
+            yield a, b, hi
+            return
+        top = hi  # a run ends where its tree ends: lo >= top / 2
+        tree = cKDTree(verts[:top])
+        pos = np.empty(top, dtype=np.int64)
+        pos[tree.indices] = np.arange(top)
+        rows_all = lo + np.argsort(pos[lo:hi], kind="stable")  # the run in the tree's order
+        for c in range(0, rows_all.size, size):
+            rows = rows_all[c:c + size]
+            a, b = self._earlier(tree, rows, top)
+            yield a, b, min(c + size, rows_all.size)
+
+    def _earlier(self, tree: Any, rows: np.ndarray, top: int) -> tuple[np.ndarray, np.ndarray]:
+        """The ``k`` nearest earlier milestones of each of ``rows`` (all below ``top``, the tree's size)."""
+        verts, k = self.verts, self.k
         want = np.minimum(rows, k)
         src: list[np.ndarray] = []
         dst: list[np.ndarray] = []
         ask = min(_OVERSAMPLE * k, top)
         while rows.size:
-            _d, j = tree.query(verts[rows], ask)  # type: ignore[attr-defined]
+            _d, j = tree.query(verts[rows], ask, workers=self.workers)
             j = np.asarray(j).reshape(rows.size, ask)
             earlier = j < rows[:, None]
             rank = np.cumsum(earlier, axis=1)
@@ -135,4 +175,4 @@ class BlockValidator:
         return ea, eb, valid, (int(counts.sum()), evaluated, exact)
 
 
-__all__ = ["BlockValidator", "EarlierNeighbours", "candidate_motions"]
+__all__ = ["QUERY_WORKERS", "BlockValidator", "EarlierNeighbours", "candidate_motions", "milestone_runs"]

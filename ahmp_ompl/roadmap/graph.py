@@ -44,6 +44,7 @@ __all__ = [
     "ROADMAP_FORMAT_VERSION",
     "Roadmap",
     "RoadmapOptions",
+    "csr_is_symmetric",
 ]
 
 logger = logging.getLogger(__name__)
@@ -119,7 +120,8 @@ class Roadmap:
         complete: False if growth stopped before ``max_samples`` (termination condition).
         seed: seed of the sampler that grew it (None if unknown or OMPL's own sampler).
 
-    All arrays are read-only. Derived structures (k-d tree, Python adjacency lists for A*) are
+    All arrays are read-only (``copy=False``: arrays of the right dtype are kept as given and made
+    read-only, not copied). Derived structures (k-d tree, Python adjacency lists for A*) are
     built lazily on first use and cached.
     """
 
@@ -134,14 +136,16 @@ class Roadmap:
         metric: SpaceMetric | None = None,
         complete: bool = True,
         seed: int | None = None,
+        copy: bool = True,
     ) -> None:
-        v = np.array(vertices, dtype=np.float64, copy=True)
+        own = None if not copy else True  # copy=False: no copy where the dtype already fits
+        v = np.array(vertices, dtype=np.float64, copy=own)
         if v.ndim != 2:
             raise InputError(f"roadmap vertices must be (n, d), got shape {v.shape}")
         n, d = v.shape
-        ip = np.array(indptr, dtype=np.int64, copy=True)
-        ix = np.array(indices, dtype=np.int64, copy=True)
-        w = np.array(weights, dtype=np.float64, copy=True)
+        ip = np.array(indptr, dtype=np.int64, copy=own)
+        ix = np.array(indices, dtype=np.int64, copy=own)
+        w = np.array(weights, dtype=np.float64, copy=own)
         if ip.shape != (n + 1,) or ip[0] != 0 or np.any(np.diff(ip) < 0) or ip[-1] != ix.size:
             raise InputError(f"roadmap indptr must be a non-decreasing (n + 1,) = ({n + 1},) array "
                              f"from 0 to len(indices) = {ix.size}")
@@ -157,7 +161,7 @@ class Roadmap:
             raise InputError(f"roadmap metric has {metric.dim} coordinates, vertices have {d}")
         if component is None:
             component = _components(n, ip, ix, w)
-        c = np.array(component, dtype=np.int64, copy=True)
+        c = np.array(component, dtype=np.int64, copy=own)
         if c.shape != (n,):
             raise InputError(f"roadmap component must be ({n},), got {c.shape}")
         self.vertices = _ro(v)
@@ -296,8 +300,14 @@ class Roadmap:
         }
 
     @classmethod
-    def from_arrays(cls, arrays: Mapping[str, np.ndarray]) -> Roadmap:
-        """Rebuild a roadmap from :meth:`to_arrays` output (validates shapes and symmetry)."""
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray], *, symmetric_checked: bool = False,
+                    copy: bool = True) -> Roadmap:
+        """Rebuild a roadmap from :meth:`to_arrays` output (validates shapes and symmetry).
+
+        ``symmetric_checked`` skips the symmetry check (0.1-0.4 s at 100k milestones): for arrays
+        checked when they were written and checksummed since (the experience store's).
+        ``copy=False`` keeps the given arrays (made read-only) instead of copying them: for arrays
+        nobody else holds (freshly decoded)."""
         required = ("format_version", "vertices", "indptr", "indices", "weights")
         missing = [k for k in required if k not in arrays]
         if missing:
@@ -324,8 +334,9 @@ class Roadmap:
             metric=metric,
             complete=bool(np.asarray(arrays.get("complete", True))),
             seed=None if seed < 0 else seed,
+            copy=copy,
         )
-        if not _symmetric(rm.n_vertices, rm.indptr, rm.indices, rm.weights):
+        if not symmetric_checked and not _symmetric(rm.n_vertices, rm.indptr, rm.indices, rm.weights):
             raise InputError("roadmap arrays are not symmetric (each edge must be stored both ways)")
         return rm
 
@@ -482,17 +493,31 @@ def _symmetric(n: int, indptr: np.ndarray, indices: np.ndarray, weights: np.ndar
 
     In numpy, not scipy.sparse (whose import alone costs a store-opening process 0.2 s): with
     rows sorted by neighbour id (as the roadmap stores them), a stable sort of the entries by
-    neighbour id lists the transpose in CSR order (radix sort on 16-bit ids: ~30 ms at 30k
-    milestones), and the graph is symmetric iff that equals the original entry by entry."""
+    neighbour id lists the transpose in CSR order, and the graph is symmetric iff that equals the
+    original entry by entry. The stable sort is numpy's radix sort on 16-bit keys: one pass below
+    65,536 milestones (~30 ms at 30k), two passes (low then high half) above (a 32-bit key would
+    take numpy's merge sort, ~2x slower at 100k)."""
     src = np.repeat(np.arange(n, dtype=np.int64), np.diff(indptr))
     if indices.size > 1 and not np.all((src[1:] > src[:-1]) | (indices[1:] > indices[:-1])):
         fwd, rev = src * n + indices, indices * n + src  # unsorted rows: sort both ways
         of, orv = np.argsort(fwd, kind="stable"), np.argsort(rev, kind="stable")
         return bool(np.array_equal(fwd[of], rev[orv]) and np.array_equal(weights[of], weights[orv]))
-    key = indices.astype(np.uint16 if n <= 1 << 16 else np.uint32)
-    order = np.argsort(key, kind="stable")
+    if n <= 1 << 16:
+        order = np.argsort(indices.astype(np.uint16), kind="stable")
+    elif n <= 1 << 32:
+        order = np.argsort((indices & 0xFFFF).astype(np.uint16), kind="stable")
+        order = order[np.argsort((indices[order] >> 16).astype(np.uint16), kind="stable")]
+    else:
+        order = np.argsort(indices, kind="stable")
     return bool(np.array_equal(indices[order], src) and np.array_equal(src[order], indices)
                 and np.array_equal(weights[order], weights))
+
+
+def csr_is_symmetric(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray) -> bool:
+    """Whether the CSR arrays of a roadmap store each edge both ways with one weight (what
+    :meth:`Roadmap.from_arrays` checks; the experience store checks it when it writes a roadmap)."""
+    ip, ix, w = np.asarray(indptr), np.asarray(indices), np.asarray(weights)
+    return _symmetric(int(ip.size) - 1, ip, ix, w)
 
 
 

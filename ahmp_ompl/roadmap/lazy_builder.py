@@ -12,8 +12,8 @@ Its edges must never be taken as valid: a planner holding a lazy roadmap searche
 :func:`~ahmp_ompl.roadmap.lazy.lazy_astar` (each found path's unchecked edges are checked at the
 certified step, the invalid ones masked, the search repeated; verdicts kept for the world they were
 given in). Build cost: sampling (exact checks of the draws) and the k-nearest-neighbour queries
-(:class:`~ahmp_ompl.roadmap.blocks.EarlierNeighbours`: O(n log n), one k-d tree per dyadic run of
-blocks); no motion is checked.
+(:class:`~ahmp_ompl.roadmap.blocks.EarlierNeighbours`: O(n log n), one k-d tree per run of
+milestones growing by 1.25x, queried in the tree's order); no motion is checked.
 """
 
 from __future__ import annotations
@@ -43,8 +43,10 @@ def build_lazy_roadmap(
 ) -> Roadmap:
     """The lazy roadmap of ``options`` on ``ctx`` (module docstring): ``target`` (default
     ``options.max_samples``) validated milestones of the seeded stream and their candidate edges,
-    unchecked. ``ptc`` is polled between blocks of neighbour queries (the roadmap then holds the
-    milestones done, ``complete=False``); ``progress(milestones, target)`` after each block."""
+    unchecked. ``ptc`` is polled between chunks of neighbour queries; when it fires the roadmap
+    holds the milestones of the completed runs (:func:`~ahmp_ompl.roadmap.blocks.milestone_runs`:
+    a prefix of the stream, ``complete=False``). ``progress(milestones, target)`` after each chunk
+    (milestones whose neighbours are known, in any order within a run)."""
     opts = options if options is not None else RoadmapOptions()
     if opts.sampler != "seeded" or opts.seed is None:
         raise OptionsError("a lazy roadmap build needs the seeded sampler with a fixed seed "
@@ -58,15 +60,24 @@ def build_lazy_roadmap(
     dsts: list[np.ndarray] = []
     built = 0
     neighbours = EarlierNeighbours(verts, opts.k_neighbors, BLOCK_MILESTONES)
-    for t, lo in enumerate(range(0, len(verts), BLOCK_MILESTONES)):
-        hi = min(lo + BLOCK_MILESTONES, len(verts))
-        a, b = neighbours(t)
-        srcs.append(a)
-        dsts.append(b)
+    stopped = False
+    for lo, hi in neighbours.runs():
+        run_src: list[np.ndarray] = []
+        run_dst: list[np.ndarray] = []
+        for a, b, rows in neighbours.run(lo, hi):
+            run_src.append(a)
+            run_dst.append(b)
+            if progress is not None:
+                progress(lo + rows, n_target)
+            if ptc is not None and rows < hi - lo and ptc():
+                stopped = True  # the run is not complete: the roadmap ends where it began
+                break
+        if stopped:
+            break
+        srcs += run_src
+        dsts += run_dst
         built = hi
-        if progress is not None:
-            progress(built, n_target)
-        if ptc is not None and ptc() and built < len(verts):
+        if ptc is not None and built < len(verts) and ptc():
             break
     verts = verts[:built]
     a = np.concatenate(srcs) if srcs else np.zeros(0, dtype=np.int64)

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import StoreDamagedError, StoreError
-from .encoding import _dumps
+from .encoding import _dumps, _npy_view
 from .fingerprint import Fingerprint
 from .schema import REBUILD_ADVICE
 from .sqlfile import _damage_error
@@ -148,12 +148,14 @@ class StoreConnection:
         except (TypeError, ValueError) as exc:
             raise self._damaged(f"{what} is not valid JSON ({exc})") from exc
 
-    def _array(self, data: bytes, crc: int | None, what: str) -> np.ndarray:
+    def _array(self, data: bytes, crc: int | None, what: str, *, view: bool = False) -> np.ndarray:
+        """The array of a ``.npy`` blob (checksum first); ``view``: a read-only view of the blob's
+        bytes instead of a copy (the roadmap's arrays: ~35 MB at 100k milestones)."""
         if crc is not None and zlib.crc32(data) != int(crc):
             raise self._damaged(f"{what} fails its checksum (CRC-32 {zlib.crc32(data):#010x}, "
                                 f"stored {int(crc):#010x})")
         try:
-            return np.load(io.BytesIO(data), allow_pickle=False)
+            return _npy_view(data) if view else np.load(io.BytesIO(data), allow_pickle=False)
         except (OSError, ValueError, EOFError) as exc:
             raise self._damaged(f"{what} is not a valid .npy array ({exc})") from exc
 

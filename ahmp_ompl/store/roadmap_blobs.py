@@ -121,7 +121,8 @@ class RoadmapArrays(StoreConnection):
         self._after_commit(self._seen_weights.clear)
 
     def load_roadmap(self) -> tuple[dict[str, np.ndarray], dict[str, Any]] | None:
-        """The saved roadmap arrays and metadata, or ``None`` when no roadmap was saved.
+        """The saved roadmap arrays (read-only views of the stored bytes) and metadata, or
+        ``None`` when no roadmap was saved.
 
         Raises:
             StoreDamagedError: an array fails its checksum or the roadmap checks of :meth:`check`.
@@ -142,7 +143,7 @@ class RoadmapArrays(StoreConnection):
         for name, dtype, shape, crc, data in conn.execute(
             "SELECT name, dtype, shape, crc, data FROM roadmap_array ORDER BY name"
         ):
-            a = self._array(data, crc, f"roadmap array {name!r}")
+            a = self._array(data, crc, f"roadmap array {name!r}", view=True)
             if a.dtype.str != dtype or list(a.shape) != self._json(shape, f"shape of {name!r}"):
                 raise self._damaged(f"roadmap array {name!r} is {a.dtype.str}{list(a.shape)}, "
                                     f"its row says {dtype}{shape}")
