@@ -1,8 +1,9 @@
 #!/usr/bin/env python
 """The motion memory against its ablation, per roadmap size: W1/W2/W3 with a phase table.
 
-For each roadmap size (``--samples``, 5-D UVMS tank; one roadmap per size, built once with the
-batched builder and cached in ``--cache-dir``), the three query workloads of
+For each roadmap size (``--samples``; ``--robot uvms``: the 5-D UVMS in the tank, ``--robot
+wholebody``: the 8-D whole-body UVMS, vehicle x, y, heave, yaw + arm; one roadmap per size and mode,
+built once and cached in ``--cache-dir``), the three query workloads of
 ``scripts/bench_queries.py`` (W1 repeated goals, W2 the paper's protocol, W3 far goals) are
 answered by AHMP and by its ablation (the same planner, roadmap, compiled search and motion
 checks with the HMS off: ``ahmp_ompl.bench.make_ablation``), taking turns leg by leg (the order
@@ -10,15 +11,28 @@ alternates, so machine load hits both alike). The ablation is the paper's "PRM +
 ``connect_k`` (``--ablation-connect-k``) should be the one that makes it fastest at 100 %
 success (``--tune`` measures W2 for several values first and takes the fastest).
 
-Reported per size and workload: build time, peak RSS, mean query times, ablation / AHMP ratio of
+On the whole body the ten shipped goals (``urdf/scenes/tank_wholebody_goals.yaml``, out of the
+arm's reach from home, two beside the pipe and the block) are visited in an order in which each
+goal's straight motion from the one before collides where one exists (:func:`search_order`), and
+W2's new goals are drawn so that every straight motion between them collides
+(:func:`workload_w2_search`): the legs need the roadmap, not the direct motion (the sources column
+counts them).
+
+Builds (``--builds``): each size and mode is built in a fresh process that reports its wall and
+CPU time, its peak RSS above the process's start (``ru_maxrss``; per milestone), and the time to
+save the roadmap to an experience store and to load it back in another fresh process (``PlannerStore.load``:
+what a planner opening the store pays).
+
+Reported per size and workload: build time, mean query times, ablation / AHMP ratio of
 the means with a 90 % paired-bootstrap interval (``ahmp_ompl.bench.time_ratios``), success and
 invalid paths (every path re-checked densely with ``PlanningContext.path_is_valid``), and with
 ``--phases`` the mean time per leg of each planner phase (reuse lookup, direct motion, off-ramp
 choice, highway ramps, corner shortcuts, search: connections + A*, caching) — phases nest
 (``ramp`` includes the searches it runs), so they do not sum to the total.
 
-Usage: PYTHONPATH=$PWD python scripts/bench_scaling.py [--samples 10000,30000] [--smoke] [--phases]
-       [--runs 3] [--ablation-connect-k 5] [--connect-k 5] [--tune 3,5,10] [--json OUT]
+Usage: PYTHONPATH=$PWD python scripts/bench_scaling.py [--samples 10000,30000] [--roadmap eager,lazy]
+       [--robot uvms|wholebody] [--builds] [--smoke] [--phases] [--runs 3] [--ablation-connect-k 5]
+       [--connect-k 5] [--tune 3,5,10] [--json OUT]
 """
 
 from __future__ import annotations
@@ -28,8 +42,11 @@ import gc
 import json
 import logging
 import math
+import os
 import resource
+import subprocess
 import sys
+import tempfile
 import time
 from collections import defaultdict
 from collections.abc import Callable
@@ -103,33 +120,148 @@ class PhaseClock:
         return run
 
 
-def load_roadmap(ctx: Any, samples: int, seed: int, k: int, cache: Path | None, mode: str = "eager"
-                 ) -> tuple[Roadmap, float]:
+def _cache_file(cache: Path | None, robot: str, samples: int, seed: int, k: int, mode: str) -> Path | None:
+    tag = "" if mode == "eager" else f"_{mode}"
+    name = "uvms" if robot == "uvms" else robot  # the 5-D caches keep their names
+    return None if cache is None else cache / f"{name}_{samples}_s{seed}_k{k}{tag}.npz"
+
+
+def build_roadmap(ctx: Any, samples: int, seed: int, k: int, mode: str) -> Roadmap:
     """The seeded roadmap of ``samples`` milestones (eager: the batched build, every edge checked;
-    lazy: :func:`~ahmp_ompl.roadmap.lazy_builder.build_lazy_roadmap`), cached as ``.npz`` in
-    ``cache``; returns it and its build time (s; measured when it was built)."""
+    lazy: :func:`~ahmp_ompl.roadmap.lazy_builder.build_lazy_roadmap`)."""
     from ahmp_ompl.roadmap.batch import build_roadmap_batched  # noqa: PLC0415 - numba: not at import
     from ahmp_ompl.roadmap.lazy_builder import build_lazy_roadmap  # noqa: PLC0415
 
-    tag = "" if mode == "eager" else f"_{mode}"
-    file = None if cache is None else cache / f"uvms_{samples}_s{seed}_k{k}{tag}.npz"
+    options = RoadmapOptions(max_samples=samples, seed=seed, k_neighbors=k)
+    if mode == "lazy":
+        return build_lazy_roadmap(ctx, options)
+    builder = build_roadmap_batched(ctx, options)
+    assert builder is not None and builder.roadmap is not None
+    return builder.roadmap
+
+
+def load_roadmap(ctx: Any, samples: int, seed: int, k: int, cache: Path | None, mode: str = "eager",
+                 robot: str = "uvms") -> tuple[Roadmap, float]:
+    """The roadmap of :func:`build_roadmap`, cached as ``.npz`` in ``cache``; returns it and its
+    build time (s; measured when it was built)."""
+    file = _cache_file(cache, robot, samples, seed, k, mode)
     if file is not None and file.is_file():
         data = dict(np.load(file))
         build_s = float(data.pop("build_s"))
         return Roadmap.from_arrays(data), build_s
     t0 = time.perf_counter()
-    options = RoadmapOptions(max_samples=samples, seed=seed, k_neighbors=k)
-    if mode == "lazy":
-        rm = build_lazy_roadmap(ctx, options)
-    else:
-        builder = build_roadmap_batched(ctx, options)
-        assert builder is not None and builder.roadmap is not None
-        rm = builder.roadmap
+    rm = build_roadmap(ctx, samples, seed, k, mode)
     build_s = time.perf_counter() - t0
     if file is not None:
         file.parent.mkdir(parents=True, exist_ok=True)
         np.savez(file, build_s=np.float64(build_s), **rm.to_arrays())
     return rm, build_s
+
+
+def _rss_kb() -> int:
+    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+
+
+def build_child(robot: str, samples: int, seed: int, k: int, mode: str, store_dir: str) -> dict[str, Any]:
+    """In this (fresh) process: build the roadmap (warm-up build of 200 milestones first: the
+    kernels load), measure it, save it to a store in ``store_dir``; the store's load is timed by
+    :func:`load_child` in another process."""
+    from ahmp_ompl.ahmp.persistence import PlannerStore, problem_fingerprint  # noqa: PLC0415
+
+    ctx = ex.load_uvms_problem(robot=robot)
+    build_roadmap(ctx, 200, seed, k, mode)
+    rss0 = _rss_kb()
+    c0, t0 = time.process_time(), time.perf_counter()
+    rm = build_roadmap(ctx, samples, seed, k, mode)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    peak = _rss_kb()
+    arrays_bytes = sum(a.nbytes for a in rm.to_arrays().values())
+    path = Path(store_dir) / f"{robot}_{samples}_{mode}.ahmp"
+    store = PlannerStore(path, problem_fingerprint(ctx.si, ctx), None)
+    t1 = time.perf_counter()
+    store.save_roadmap(rm, {"max_samples": samples, "k_neighbors": k, "seed": seed, "n_vertices": rm.n_vertices,
+                            "n_edges": rm.n_edges, "complete": rm.complete, "roadmap_mode": mode, "resume": None})
+    save_s = time.perf_counter() - t1
+    store.close()
+    return {"robot": robot, "samples": samples, "mode": mode, "n_vertices": rm.n_vertices, "n_edges": rm.n_edges,
+            "build_s": wall, "build_cpu_s": cpu, "peak_rss_mb": (peak - rss0) / 1024.0,
+            "rss_bytes_per_milestone": 1024.0 * (peak - rss0) / rm.n_vertices,
+            "array_bytes_per_milestone": arrays_bytes / rm.n_vertices, "store_save_s": save_s,
+            "store_mb": path.stat().st_size / 1e6, "store": str(path), "load": os.getloadavg()[0]}
+
+
+def load_child(robot: str, store: str) -> dict[str, Any]:
+    """In this (fresh) process: open the store and load its roadmap as a planner does (timed)."""
+    from ahmp_ompl.ahmp.persistence import PlannerStore, problem_fingerprint  # noqa: PLC0415
+
+    ctx = ex.load_uvms_problem(robot=robot)
+    fp = problem_fingerprint(ctx.si, ctx)
+    t0 = time.perf_counter()
+    loaded = PlannerStore(store, fp, None).load()
+    dt = time.perf_counter() - t0
+    assert loaded.roadmap is not None
+    return {"store_load_s": dt, "n_vertices": loaded.roadmap.n_vertices}
+
+
+def _child(*argv: str) -> dict[str, Any]:
+    proc = subprocess.run([sys.executable, __file__, *argv], capture_output=True, text=True, check=False,
+                          env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    if proc.returncode != 0:
+        raise RuntimeError(f"child {' '.join(argv)} failed: {proc.stderr[-2000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])  # type: ignore[no-any-return]
+
+
+def measure_builds(args: argparse.Namespace, sizes: list[int], modes: list[str]) -> list[dict[str, Any]]:
+    """Build time, CPU time, peak RSS and store save / load times per size and mode, each build
+    in a fresh process and each load in another one; prints one table row per build."""
+    print("| robot | milestones | mode | edges | build wall s | build CPU s | peak RSS MB (B / milestone) "
+          "| arrays B / milestone | store save s | store MB | store load s (new process) | load avg |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
+    out = []
+    with tempfile.TemporaryDirectory(prefix="ahmp_scaling_store_") as tmp:
+        for n in sizes:
+            for mode in modes:
+                b = _child("--build-child", args.robot, str(n), str(args.seed), str(args.k), mode, tmp)
+                loads = [_child("--load-child", args.robot, b["store"])["store_load_s"] for _ in range(args.runs)]
+                b["store_load_s"] = loads
+                Path(b["store"]).unlink()
+                out.append(b)
+                print(f"| {args.robot} | {n} | {mode} | {b['n_edges']} | {b['build_s']:.2f} | {b['build_cpu_s']:.2f} "
+                      f"| {b['peak_rss_mb']:.0f} ({b['rss_bytes_per_milestone']:.0f}) | {b['array_bytes_per_milestone']:.0f} "
+                      f"| {b['store_save_s']:.2f} | {b['store_mb']:.0f} | "
+                      + ", ".join(f"{x:.3f}" for x in loads) + f" | {b['load']:.1f} |", flush=True)
+    return out
+
+
+def workload_w2_search(ctx: Any, shared: _Shared, start: np.ndarray, train_goals: np.ndarray, seed: int,
+                       rounds: int) -> Any:
+    """W2 (:func:`ahmp_ompl.bench.workload_w2`: train on ``train_goals`` x 2, then ``rounds``
+    rounds of new goals 0.3-0.5 from the trained ones, same order) with every new goal's straight
+    motion from the one before in collision (``sample_goals(detour_from=...)``): the whole-body
+    goal set on which a direct motion answers no scored leg."""
+    train = np.tile(train_goals, (2, 1))
+    new = ex.sample_goals(ctx, rounds * len(train_goals), seed, near=train_goals, radius=(0.3, 0.5),
+                          roadmap=shared.roadmap, home=start, detour_from=train[-1])
+    return ex.Workload("W2", start, train, new, f"W2 with every straight motion between goals in collision "
+                       f"({len(new)} new goals)", seed)
+
+
+def search_order(ctx: Any, start: np.ndarray, goals: np.ndarray) -> np.ndarray:
+    """``goals`` reordered so that each goal's straight motion from the one before (the first:
+    from ``start``) collides wherever an unvisited goal allows it (the nearest such goal next;
+    otherwise the nearest goal): legs that need a roadmap search, not the direct motion."""
+    left = list(range(len(goals)))
+    order: list[int] = []
+    here = np.asarray(start, dtype=float)
+    while left:
+        dist = [float(np.linalg.norm(goals[i] - here)) for i in left]
+        by_dist = [left[j] for j in np.argsort(dist)]
+        blocked = [i for i in by_dist if not ctx.path_is_valid(np.stack([here, goals[i]]))]
+        nxt = blocked[0] if blocked else by_dist[0]
+        order.append(nxt)
+        left.remove(nxt)
+        here = goals[nxt]
+    return goals[order]
 
 
 def interleave(ahmp: AHMP, ablation: AHMP, start: np.ndarray, goals: np.ndarray, clocks: tuple[PhaseClock, PhaseClock]
@@ -151,11 +283,13 @@ def interleave(ahmp: AHMP, ablation: AHMP, start: np.ndarray, goals: np.ndarray,
 
 def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any]:
     """Every workload and run at one roadmap size and mode."""
-    ctx = ex.load_uvms_problem()
-    home, tank_goals = ex.load_tank_goals()
+    ctx = ex.load_uvms_problem(robot=args.robot)
+    home, tank_goals = ex.load_tank_goals(robot=args.robot)
     n_goals, w1_cycles, w2_rounds, w3_n = (5, 3, 1, 5) if args.smoke else (10, 10, 3, 10)
     goals = tank_goals[:n_goals]
-    rm, build_s = load_roadmap(ctx, samples, args.seed, args.k, args.cache_dir, mode)
+    if args.robot != "uvms":
+        goals = search_order(ctx, home, goals)
+    rm, build_s = load_roadmap(ctx, samples, args.seed, args.k, args.cache_dir, mode, args.robot)
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     rm_opts = RoadmapOptions(max_samples=samples, seed=args.seed, k_neighbors=args.k)
     shared = _Shared(rm, rm_opts, mode)
@@ -167,9 +301,13 @@ def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any
     rm.prepare()
     ctx.motions.prepare()
     make_planner(ctx, shared, opts, ablation=True).query(home, tank_goals[2])
-    out: dict[str, Any] = {"samples": samples, "mode": mode, "n_vertices": rm.n_vertices, "n_edges": rm.n_edges,
+    out: dict[str, Any] = {"robot": args.robot, "samples": samples, "mode": mode, "n_vertices": rm.n_vertices,
+                           "n_edges": rm.n_edges,
                            "build_s": build_s, "rss_mb": rss_mb, "workloads": {}, "tune": {}}
-    w2 = ex.workload_w2(ctx, shared, home, goals, args.seed, rounds=w2_rounds)  # type: ignore[arg-type]
+    if args.robot == "uvms":
+        w2 = ex.workload_w2(ctx, shared, home, goals, args.seed, rounds=w2_rounds)  # type: ignore[arg-type]
+    else:  # the whole body: a goal set that needs search (no scored leg a direct motion)
+        w2 = workload_w2_search(ctx, shared, home, goals, args.seed, w2_rounds)
     if args.tune:
         out["tune"] = tune_ablation(ctx, shared, opts, w2, args.tune)
         abl_k = min(out["tune"], key=lambda k: out["tune"][k]["mean_s"] if out["tune"][k]["success"] == 1 else math.inf)
@@ -282,19 +420,35 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cache-dir", type=Path, default=Path("/tmp/ahmp_scaling"), help="roadmap cache (.npz)")
     ap.add_argument("--smoke", action="store_true", help=f"{SMOKE_SAMPLES} samples, short workloads, seconds")
     ap.add_argument("--workloads", default="W1,W2,W3", help="workloads to run (default W1,W2,W3)")
+    ap.add_argument("--robot", default="uvms", choices=("uvms", "wholebody"),
+                    help="uvms: the 5-D UVMS (heave + arm); wholebody: 8-D (vehicle x, y, heave, yaw + arm)")
+    ap.add_argument("--builds", action="store_true",
+                    help="measure the builds (fresh process each: time, peak RSS, store save/load) and stop")
     ap.add_argument("--json", type=Path, default=None)
-    args = ap.parse_args(argv)
+    raw = list(sys.argv[1:] if argv is None else argv)
+    if raw and raw[0] in ("--build-child", "--load-child"):  # the fresh processes of --builds
+        fn = build_child if raw[0] == "--build-child" else load_child
+        conv = [int(raw[2]), int(raw[3]), int(raw[4]), raw[5], raw[6]] if fn is build_child else [raw[2]]
+        print(json.dumps(fn(raw[1], *conv), default=float))  # type: ignore[operator]
+        return 0
+    args = ap.parse_args(raw)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     ou.setLogLevel(ou.LOG_WARN)
     sizes = [SMOKE_SAMPLES] if args.smoke else [int(x) for x in args.samples.split(",") if x]
     args.tune = [int(x) for x in args.tune.split(",") if x]
     args.workloads = [x.strip() for x in args.workloads.split(",") if x.strip()]
-    print(f"load: {' '.join(Path('/proc/loadavg').read_text().split()[:3])}; AHMP connect_k {args.connect_k}", flush=True)
+    print(f"load: {' '.join(Path('/proc/loadavg').read_text().split()[:3])}; AHMP connect_k {args.connect_k}; "
+          f"robot {args.robot}", flush=True)
+    modes = [m.strip() for m in args.roadmap.split(",") if m.strip()]
+    if args.builds:
+        builds = measure_builds(args, sizes, modes)
+        if args.json is not None:
+            args.json.write_text(json.dumps({"command": " ".join(sys.argv), "builds": builds}, indent=1, default=float))
+        return 0
     results = []
     print("| milestones | workload | legs | AHMP mean ms | ablation mean ms | ablation / AHMP mean [90% CI] | median "
           "| success AHMP / abl. | invalid | AHMP cost / optimum median, max | AHMP reuse/direct/highway/search |")
     print("|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
-    modes = [m.strip() for m in args.roadmap.split(",") if m.strip()]
     for n, mode in ((n, m) for n in sizes for m in modes):
         r = run_size(args, n, mode)
         results.append(r)
