@@ -196,11 +196,11 @@ def load_child(robot: str, store: str) -> dict[str, Any]:
 
     ctx = ex.load_uvms_problem(robot=robot)
     fp = problem_fingerprint(ctx.si, ctx)
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     loaded = PlannerStore(store, fp, None).load()
-    dt = time.perf_counter() - t0
+    dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     assert loaded.roadmap is not None
-    return {"store_load_s": dt, "n_vertices": loaded.roadmap.n_vertices}
+    return {"store_load_s": dt, "store_load_cpu_s": cpu, "n_vertices": loaded.roadmap.n_vertices}
 
 
 def _child(*argv: str) -> dict[str, Any]:
@@ -215,21 +215,23 @@ def measure_builds(args: argparse.Namespace, sizes: list[int], modes: list[str])
     """Build time, CPU time, peak RSS and store save / load times per size and mode, each build
     in a fresh process and each load in another one; prints one table row per build."""
     print("| robot | milestones | mode | edges | build wall s | build CPU s | peak RSS MB (B / milestone) "
-          "| arrays B / milestone | store save s | store MB | store load s (new process) | load avg |")
+          "| arrays B / milestone | store save s | store MB | store load s, wall (CPU), new process | load avg |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
     out = []
     with tempfile.TemporaryDirectory(prefix="ahmp_scaling_store_") as tmp:
         for n in sizes:
             for mode in modes:
                 b = _child("--build-child", args.robot, str(n), str(args.seed), str(args.k), mode, tmp)
-                loads = [_child("--load-child", args.robot, b["store"])["store_load_s"] for _ in range(args.runs)]
-                b["store_load_s"] = loads
+                got = [_child("--load-child", args.robot, b["store"]) for _ in range(args.runs)]
+                loads = [x["store_load_s"] for x in got]
+                b["store_load_s"], b["store_load_cpu_s"] = loads, [x["store_load_cpu_s"] for x in got]
                 Path(b["store"]).unlink()
                 out.append(b)
                 print(f"| {args.robot} | {n} | {mode} | {b['n_edges']} | {b['build_s']:.2f} | {b['build_cpu_s']:.2f} "
                       f"| {b['peak_rss_mb']:.0f} ({b['rss_bytes_per_milestone']:.0f}) | {b['array_bytes_per_milestone']:.0f} "
                       f"| {b['store_save_s']:.2f} | {b['store_mb']:.0f} | "
-                      + ", ".join(f"{x:.3f}" for x in loads) + f" | {b['load']:.1f} |", flush=True)
+                      + ", ".join(f"{x:.3f} ({c:.3f})" for x, c in zip(loads, b["store_load_cpu_s"], strict=True))
+                      + f" | {b['load']:.1f} |", flush=True)
     return out
 
 

@@ -18,8 +18,10 @@ import argparse
 from dataclasses import replace
 from pathlib import Path
 
-from ahmp_ompl.bench import fig6_rows, ratio_prm_ahmp, run_bench, write_outputs
+from ahmp_ompl.bench import fig6_rows, ratio_prm_ahmp, ratio_to_ahmp, run_bench, write_outputs
 from ahmp_ompl.bench.config import WHOLEBODY
+from ahmp_ompl.bench.records import ASTAR
+from ahmp_ompl.bench.report import leg_sources
 
 
 def main() -> None:
@@ -47,10 +49,12 @@ def main() -> None:
     result = run_bench(cfg, seed=args.seed, jobs=args.jobs, command=command)
     write_outputs(result, Path(args.out))
     rows = fig6_rows(result.fig6, cfg)
-    for s in samples:
+    for s in samples:  # the paper's comparison (AHMP's ablation) first, OMPL's og.PRM second
+        a = ratio_to_ahmp(rows, s, cfg.n_goals, ASTAR)
         r = ratio_prm_ahmp(rows, s, cfg.n_goals)
-        print(f"{s:,} samples, {cfg.n_goals} goals: OMPL PRM {r['prm_mean_s']:.3f} s / AHMP {r['ahmp_mean_s']:.3f} s "
-              f"= {r['ratio_of_means']:.2f}x")
+        print(f"{s:,} samples, {cfg.n_goals} goals: ablation (PRM + A*, HMS off) / AHMP {a['ratio_of_means']:.2f}x "
+              f"({leg_sources(result, s, cfg.n_goals)}); second baseline OMPL og.PRM {r['prm_mean_s']:.3f} s / "
+              f"AHMP {r['ahmp_mean_s']:.3f} s = {r['ratio_of_means']:.2f}x")
     print(f"outputs in {args.out}/")
 
 

@@ -272,3 +272,22 @@ def test_rewrite_regenerates_outputs_and_the_results_page(smoke):
     text = doc.read_text()
     assert "2.56x" in text and "ONE run" in text and "](results/fig6.png)" in text
     assert (doc.parent / "results" / "fig6.png").is_file() and (doc.parent / "results" / "disturbance.png").is_file()
+
+
+def test_fig6_names_the_ablation_as_the_papers_prm_and_counts_direct_legs() -> None:
+    """Fig. 6 draws the ablation as the paper's PRM + A* curve (first in the legend) and OMPL's
+    og.PRM as its own second baseline; the headline counts AHMP's direct-motion legs."""
+    from types import SimpleNamespace
+
+    from ahmp_ompl.bench.records import AHMP as AHMP_KEY
+    from ahmp_ompl.bench.records import ASTAR, OMPL_PRM
+    from ahmp_ompl.bench.report import FIG6_CURVES, leg_sources
+    from ahmp_ompl.bench.tables import PLANNER_TITLES
+
+    assert FIG6_CURVES[:2] == (ASTAR, AHMP_KEY)
+    assert PLANNER_TITLES[ASTAR].startswith("PRM + A*") and "ablation" in PLANNER_TITLES[ASTAR]
+    assert "og.PRM" in PLANNER_TITLES[OMPL_PRM] and "baseline" in PLANNER_TITLES[OMPL_PRM]
+    legs = [SimpleNamespace(source=s) for s in ("direct", "direct", "search", "highway", "direct", None)]
+    runs = [SimpleNamespace(samples=30, legs={AHMP_KEY: legs}), SimpleNamespace(samples=10, legs={AHMP_KEY: legs})]
+    text = leg_sources(SimpleNamespace(fig6=runs), 30, 5)  # type: ignore[arg-type]
+    assert text == "3 of 5 AHMP legs direct motions (highway 1, search 1)"

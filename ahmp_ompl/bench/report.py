@@ -63,6 +63,7 @@ __all__ = [
     "RESULT_FILE",
     "load_result",
     "plot_disturbance",
+    "leg_sources",
     "plot_fig6",
     "results_markdown",
     "summary_markdown",
@@ -70,6 +71,11 @@ __all__ = [
     "write_results_doc",
 ]
 
+
+
+#: Fig. 6's curves in legend order: the paper's PRM + A* (AHMP's ablation) and AHMP, then the
+#: second baseline OMPL og.PRM and the tree planners.
+FIG6_CURVES = (ASTAR, AHMP_KEY, OMPL_PRM, OMPL_RRT, OMPL_RRTCONNECT)
 
 
 def plot_fig6(rows: Sequence[Mapping[str, Any]], cfg: BenchConfig, path: Path) -> None:
@@ -85,10 +91,12 @@ def _draw_fig6(ax: Any, table: Mapping[tuple[str, int, int], Mapping[str, float]
     from matplotlib.lines import Line2D
 
     colours = plt.get_cmap("viridis")(np.linspace(0.0, 0.85, len(cfg.samples)))
-    markers = {OMPL_PRM: "o", AHMP_KEY: "s", ASTAR: "D", OMPL_RRT: "^", OMPL_RRTCONNECT: "v"}
-    styles: dict[str, Any] = {OMPL_PRM: "-", AHMP_KEY: "--", ASTAR: (0, (1, 1)), OMPL_RRT: ":", OMPL_RRTCONNECT: "-."}
+    # the paper's two curves first, as in its figure: "PRM" (PRM + A*: AHMP's ablation) solid, AHMP
+    # dashed; OMPL's og.PRM is a curve of its own (a second baseline), then the tree planners
+    markers = {ASTAR: "o", AHMP_KEY: "s", OMPL_PRM: "D", OMPL_RRT: "^", OMPL_RRTCONNECT: "v"}
+    styles: dict[str, Any] = {ASTAR: "-", AHMP_KEY: "--", OMPL_PRM: (0, (1, 1)), OMPL_RRT: ":", OMPL_RRTCONNECT: "-."}
     for ci, s in enumerate(cfg.samples):
-        for p in FIG6_PLANNERS:
+        for p in FIG6_CURVES:
             xs = list(cfg.goal_counts)
             m = np.array([table[(p, s, g)]["mean"] for g in xs])
             sd = np.array([table[(p, s, g)]["std"] for g in xs])
@@ -105,7 +113,7 @@ def _draw_fig6(ax: Any, table: Mapping[tuple[str, int, int], Mapping[str, float]
     size_handles = [Line2D([], [], color=colours[i], linewidth=3, label=f"{s:,} samples")
                     for i, s in enumerate(cfg.samples)]
     planner_handles = [Line2D([], [], color="k", marker=markers[p], linestyle=styles[p], label=PLANNER_TITLES[p])
-                       for p in FIG6_PLANNERS]
+                       for p in FIG6_CURVES]
     leg1 = ax.legend(handles=size_handles, loc="upper left", fontsize=8, title="max_samples")
     ax.add_artist(leg1)
     ax.legend(handles=planner_handles, loc="lower right", fontsize=8, title="planner")
@@ -153,25 +161,25 @@ def _fig6_section(result: BenchResult, figures: str) -> list[str]:
             "`ob.timedPlannerTerminationCondition` (`solve(seconds)` adds about 0.9 ms per call). Mean ± std "
             "over seeds, seconds; roadmap construction is not included (table below).", "",
             f"![Fig. 6]({figures}fig6.png)", ""]
-    head = ("| max_samples | goals | " + " | ".join(PLANNER_TITLES[p] for p in FIG6_PLANNERS)
-            + " | PRM / AHMP (means, medians) | HMS off / AHMP (means, medians) |")
-    out += [head, "|" + "---|" * (4 + len(FIG6_PLANNERS))]
+    head = ("| max_samples | goals | " + " | ".join(PLANNER_TITLES[p] for p in FIG6_CURVES)
+            + " | ablation (PRM + A*) / AHMP (means, medians) | OMPL og.PRM / AHMP (means, medians) |")
+    out += [head, "|" + "---|" * (4 + len(FIG6_CURVES))]
     for s in cfg.samples:
         for g in cfg.goal_counts:
             cells = []
-            for p in FIG6_PLANNERS:
+            for p in FIG6_CURVES:
                 v = table[(p, s, g)]
                 fail = "" if v["success"] == 1.0 else f" ({100 * v['success']:.0f}% solved)"
                 cells.append(f"{_fmt(v['mean'], 4)} ± {_fmt(v['std'], 4)}{fail}")
             r = ratio_to_ahmp(rows, s, g, OMPL_PRM)
             a = ratio_to_ahmp(rows, s, g, ASTAR)
             out.append(f"| {s:,} | {g} | " + " | ".join(cells)
-                       + f" | {_fmt(r['ratio_of_means'], 2)}x, {_fmt(r['ratio_of_medians'], 2)}x"
-                       + f" | {_fmt(a['ratio_of_means'], 2)}x, {_fmt(a['ratio_of_medians'], 2)}x |")
+                       + f" | {_fmt(a['ratio_of_means'], 2)}x, {_fmt(a['ratio_of_medians'], 2)}x"
+                       + f" | {_fmt(r['ratio_of_means'], 2)}x, {_fmt(r['ratio_of_medians'], 2)}x |")
         runs = [x for x in result.fig6 if x.samples == s]
         tm, ts = mean_std(x.train_time_s for x in runs)
         legs = runs[0].train_legs if runs else 0
-        cells = [f"{tm:.4f} ± {ts:.4f}" if p == AHMP_KEY else "-" for p in FIG6_PLANNERS]
+        cells = [f"{tm:.4f} ± {ts:.4f}" if p == AHMP_KEY else "-" for p in FIG6_CURVES]
         out.append(f"| {s:,} | AHMP training ({legs} legs, not in the totals above) | " + " | ".join(cells) + " | | |")
     out.append("")
     s_top, g_top = cfg.samples[-1], cfg.n_goals
@@ -180,7 +188,8 @@ def _fig6_section(result: BenchResult, figures: str) -> list[str]:
     rt = ratio_to_ahmp(rows, s_top, g_top, OMPL_PRM, with_training=True)
     out += [f"**AHMP vs its ablation (PRM+A*, HMS off) at {s_top:,} samples, {g_top} goals: "
             f"{_fmt(a['ratio_of_means'], 2)}x** (ablation / AHMP, ratio of the means over seeds; of the medians "
-            f"{_fmt(a['ratio_of_medians'], 2)}x): the paper's comparison, whose PRM + A* / AHMP at 30,000 samples "
+            f"{_fmt(a['ratio_of_medians'], 2)}x; {leg_sources(result, s_top, g_top)}): the paper's comparison, "
+            f"whose PRM + A* / AHMP at 30,000 samples "
             f"is {PAPER_RATIO_30K}x (PRM {PAPER_PRM_30K_S} s, AHMP {PAPER_AHMP_30K_S} s; PRM {PAPER_PRM_5K_S} s "
             f"at 5,000). Second baseline, OMPL's og.PRM / AHMP: {_fmt(r['ratio_of_means'], 2)}x (means; of the "
             f"medians {_fmt(r['ratio_of_medians'], 2)}x; per seed median {_fmt(r['median_per_seed'], 2)}x, range "
@@ -280,6 +289,21 @@ def _unsolved(result: BenchResult, planner: str, samples: int) -> int:
     return sum(not leg.solved for run in result.fig6 if run.samples == samples for leg in run.legs[planner])
 
 
+def leg_sources(result: BenchResult, samples: int, goals: int) -> str:
+    """How AHMP answered the first ``goals`` legs of every run at ``samples``: ``"N of M legs
+    direct motions (reuse a, highway b, search c)"`` (a direct motion needs neither memory nor
+    search, so it adds to both planners alike and dilutes the ratio)."""
+    src: dict[str, int] = {}
+    for run in result.fig6:
+        if run.samples == samples:
+            for leg in run.legs[AHMP_KEY][:goals]:
+                k = leg.source or "unsolved"
+                src[k] = src.get(k, 0) + 1
+    total = sum(src.values())
+    rest = ", ".join(f"{k} {v}" for k, v in sorted(src.items()) if k != "direct")
+    return f"{src.get('direct', 0)} of {total} AHMP legs direct motions" + (f" ({rest})" if rest else "")
+
+
 def _first_sources(result: BenchResult, samples: int) -> str:
     src: dict[str, int] = {}
     for run in result.fig6:
@@ -356,7 +380,8 @@ def results_markdown(result: BenchResult, *, figures: str = "results/") -> str:
            "## Against the paper", "",
            f"- **AHMP vs its ablation (PRM+A*, HMS off) at {s_hi:,} samples, {g_hi} goals: "
            f"{_fmt(r_abl['ratio_of_means'], 2)}x** (ablation / AHMP, ratio of the means over seeds; of the medians "
-           f"{_fmt(r_abl['ratio_of_medians'], 2)}x) vs the paper's PRM + A* / AHMP **{PAPER_RATIO_30K}x** "
+           f"{_fmt(r_abl['ratio_of_medians'], 2)}x; {leg_sources(result, s_hi, g_hi)}) vs the paper's PRM + A* / "
+           f"AHMP **{PAPER_RATIO_30K}x** "
            f"({PAPER_PRM_30K_S} s / {PAPER_AHMP_30K_S} s). Second baseline, OMPL's og.PRM / AHMP: "
            f"{_fmt(r_top['ratio_of_means'], 2)}x (means; of the medians {_fmt(r_top['ratio_of_medians'], 2)}x; per "
            f"seed {_fmt(r_top['min_per_seed'], 2)}-{_fmt(r_top['max_per_seed'], 2)}x; with AHMP's training legs "

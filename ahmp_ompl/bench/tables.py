@@ -36,7 +36,11 @@ __all__ = [
 ]
 
 #: Display names of the Fig. 6 planners.
-PLANNER_TITLES = {OMPL_PRM: "OMPL PRM + A*", AHMP_KEY: "AHMP", ASTAR: "AHMP, HMS off (A*)", OMPL_RRT: "OMPL RRT",
+#: What each planner is called in tables and figures: the paper's "PRM" (PRM + A*) is AHMP's
+#: ablation (the same planner, roadmap, search and motion checks, the HMS off); OMPL's og.PRM is a
+#: second baseline, named as what it is.
+PLANNER_TITLES = {OMPL_PRM: "OMPL og.PRM (2nd baseline)", AHMP_KEY: "AHMP",
+                  ASTAR: "PRM + A* (AHMP's ablation, HMS off)", OMPL_RRT: "OMPL RRT",
                   OMPL_RRTCONNECT: "OMPL RRTConnect"}
 #: Columns of results.csv (Fig. 6; one row per planner, max_samples, seed and goal count).
 RESULTS_COLUMNS = (

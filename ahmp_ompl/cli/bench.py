@@ -278,6 +278,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from ..bench.bn import BN_CONFIGS
     from ..bench.bn_mujoco import BN_MUJOCO_CONFIGS
     from ..bench.executors import RayExecutor
+    from ..bench.report import leg_sources
     from ..jsonutil import jsonable
 
     if args.jobs is not None and args.jobs < 1:
@@ -332,7 +333,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     # the paper's comparison first: AHMP against its own ablation (the same planner and roadmap,
     # the HMS off); OMPL's PRM (Python validity callbacks, a roadmap grown during queries) second
     print(f"AHMP vs its ablation (PRM+A*, HMS off) at {cfg.samples[-1]:,} samples, {cfg.n_goals} goals: "
-          f"{abl['ratio_of_means']:.2f}x (ratio of means; paper's PRM+A* / AHMP at 30,000: {PAPER_RATIO_30K}x)")
+          f"{abl['ratio_of_means']:.2f}x (ratio of means; {leg_sources(result, cfg.samples[-1], cfg.n_goals)}; "
+          f"paper's PRM+A* / AHMP at 30,000: {PAPER_RATIO_30K}x)")
     print(f"second baseline, OMPL's og.PRM / AHMP: {r['ratio_of_means']:.2f}x (ratio of means)")
     for t in result.table1:
         a, b = t.pairs["prm_vs_ahmp"], t.pairs["prm_vs_rrt"]
