@@ -23,6 +23,9 @@ CPU time, its peak RSS above the process's start (``ru_maxrss``; per milestone),
 save the roadmap to an experience store and to load it back in another fresh process (``PlannerStore.load``:
 what a planner opening the store pays).
 
+``--ompl-prm`` adds OMPL's ``og.PRM`` as a second baseline (interleaved with the other two at a
+drawn place per leg; on the eager roadmap of the seed, made by replay, untimed).
+
 Reported per size and workload: build time, mean query times, ablation / AHMP ratio of
 the means with a 90 % paired-bootstrap interval (``ahmp_ompl.bench.time_ratios``), success and
 invalid paths (every path re-checked densely with ``PlanningContext.path_is_valid``), and with
@@ -31,7 +34,7 @@ choice, highway ramps, corner shortcuts, search: connections + A*, caching) — 
 (``ramp`` includes the searches it runs), so they do not sum to the total.
 
 Usage: PYTHONPATH=$PWD python scripts/bench_scaling.py [--samples 10000,30000] [--roadmap eager,lazy]
-       [--robot uvms|wholebody] [--builds] [--smoke] [--phases] [--runs 3] [--ablation-connect-k 5]
+       [--robot uvms|wholebody] [--builds] [--ompl-prm] [--smoke] [--phases] [--runs 3] [--ablation-connect-k 5]
        [--connect-k 5] [--tune 3,5,10] [--json OUT]
 """
 
@@ -58,7 +61,7 @@ import numpy as np
 from ompl import util as ou
 
 from ahmp_ompl import bench as ex
-from ahmp_ompl.bench.planners import ahmp_leg, legs_of
+from ahmp_ompl.bench.planners import ahmp_leg, legs_of, ompl_prm_leg
 from ahmp_ompl.bench.records import AHMP as AHMP_LABEL
 from ahmp_ompl.bench.records import ASTAR, Leg
 from ahmp_ompl.planner import AHMP
@@ -266,21 +269,40 @@ def search_order(ctx: Any, start: np.ndarray, goals: np.ndarray) -> np.ndarray:
     return goals[order]
 
 
-def interleave(ahmp: AHMP, ablation: AHMP, start: np.ndarray, goals: np.ndarray, clocks: tuple[PhaseClock, PhaseClock]
-               ) -> tuple[list[Leg], list[Leg]]:
+def interleave(ahmp: AHMP, ablation: AHMP, start: np.ndarray, goals: np.ndarray, clocks: tuple[PhaseClock, PhaseClock],
+               ompl: tuple[Any, Any] | None = None) -> tuple[list[Leg], list[Leg], list[Leg]]:
     """AHMP and the ablation answer the same legs in turn; which goes first is drawn per leg
     (seeded): a fixed alternation lines up with workloads whose legs alternate in kind (W2's
-    direct and highway legs), and the second planner on a leg finds shared caches warm."""
+    direct and highway legs), and the second planner on a leg finds shared caches warm. With
+    ``ompl`` (the shared roadmap holding OMPL's ``og.PRM``, the context) OMPL's PRM answers each
+    leg too, at a drawn place among the three. Returns the (AHMP, ablation, OMPL PRM) legs."""
     a: list[Leg] = []
     b: list[Leg] = []
+    c: list[Leg] = []
     rng = np.random.default_rng(ORDER_SEED)
     for i, (s, g) in enumerate(legs_of(start, goals)):
-        turns = [(ahmp, AHMP_LABEL, a, clocks[0]), (ablation, ASTAR, b, clocks[1])]
-        for planner, label, out, clock in (turns if rng.random() < 0.5 else turns[::-1]):
-            clock.active = True
-            out.append(ahmp_leg(planner, label, i, s, g))
-            clock.active = False
-    return a, b
+        turns: list[Callable[[], None]] = []
+        for planner, label, out, clock in ((ahmp, AHMP_LABEL, a, clocks[0]), (ablation, ASTAR, b, clocks[1])):
+            def run(planner: AHMP = planner, label: str = label, out: list[Leg] = out, clock: PhaseClock = clock,
+                    i: int = i, s: np.ndarray = s, g: np.ndarray = g) -> None:
+                clock.active = True
+                out.append(ahmp_leg(planner, label, i, s, g))
+                clock.active = False
+            turns.append(run)
+        if ompl is not None:
+            turns.append(lambda i=i, s=s, g=g: c.append(ompl_prm_leg(ompl[0], ompl[1], i, s, g)))
+        for k in rng.permutation(len(turns)):
+            turns[int(k)]()
+    return a, b, c
+
+
+def ompl_shared(ctx: Any, samples: int, seed: int, k: int) -> Any:
+    """OMPL's ``og.PRM`` on the eager roadmap of the seed (``SharedRoadmap.build``: the batched
+    build, OMPL's PRM made from it by replay when first used; OMPL 2.0.1's wheel has no LazyPRM,
+    so on a lazy run OMPL's PRM answers from the eager roadmap of the same milestones)."""
+    shared = ex.SharedRoadmap.build(ctx, RoadmapOptions(max_samples=samples, seed=seed, k_neighbors=k))
+    _ = shared.prm  # the replay into og.PRM now, untimed
+    return shared
 
 
 def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any]:
@@ -303,6 +325,10 @@ def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any
     rm.prepare()
     ctx.motions.prepare()
     make_planner(ctx, shared, opts, ablation=True).query(home, tank_goals[2])
+    ompl = None
+    if args.ompl_prm:  # the second baseline: OMPL's og.PRM (one untimed query first)
+        ompl = (ompl_shared(ctx, samples, args.seed, args.k), ctx)
+        ompl_prm_leg(ompl[0], ctx, 0, home, tank_goals[2])
     out: dict[str, Any] = {"robot": args.robot, "samples": samples, "mode": mode, "n_vertices": rm.n_vertices,
                            "n_edges": rm.n_edges,
                            "build_s": build_s, "rss_mb": rss_mb, "workloads": {}, "tune": {}}
@@ -329,6 +355,7 @@ def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any
             continue
         legs_a: list[Leg] = []
         legs_b: list[Leg] = []
+        legs_c: list[Leg] = []
         clocks = (PhaseClock(), PhaseClock())
         invalid = 0
         for _run in range(args.runs):
@@ -344,10 +371,11 @@ def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any
             # cyclic collector's full passes, which would otherwise land in random timed legs
             gc.collect()
             gc.freeze()
-            a, b = interleave(planner, ablation, w.test_start, w.goals, clocks)
+            a, b, c = interleave(planner, ablation, w.test_start, w.goals, clocks, ompl)
             legs_a += a
             legs_b += b
-            invalid += sum(1 for r in a + b if r.path is not None and not ctx.path_is_valid(r.path))
+            legs_c += c
+            invalid += sum(1 for r in a + b + c if r.path is not None and not ctx.path_is_valid(r.path))
         n = len(legs_a)
         ratio = ex.time_ratios(legs_b, legs_a)
         out["workloads"][w.name] = {
@@ -361,6 +389,9 @@ def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any
             "rel_cost_median": ex.summarize_legs(legs_a, legs_b)["rel_cost_median"],
             "rel_cost_max": ex.summarize_legs(legs_a, legs_b)["rel_cost_max"],
             "sources": dict(_count(r.source.value if r.source else "unsolved" for r in legs_a)),
+            "ompl_prm": None if not legs_c else {
+                "mean_s": float(np.mean([r.time_s for r in legs_c])), "ratio": ex.time_ratios(legs_c, legs_a),
+                "success": sum(r.status.solved for r in legs_c) / n},
             "phases_ms": {"ahmp": {k: 1e3 * v / n for k, v in clocks[0].totals.items()},
                           "ablation": {k: 1e3 * v / n for k, v in clocks[1].totals.items()}},
         }
@@ -399,6 +430,13 @@ def print_size(r: dict[str, Any], phases: bool) -> None:
               f"| {100 * w['success_ahmp']:.0f}% / {100 * w['success_ablation']:.0f}% | {w['invalid']} "
               f"| {w['rel_cost_median']:.3f}, {w['rel_cost_max']:.3f} "
               f"| {'/'.join(str(w['sources'].get(k, 0)) for k in ('reuse', 'direct', 'highway', 'search'))} |")
+    for name, w in r["workloads"].items():
+        o = w.get("ompl_prm")
+        if o:
+            q = o["ratio"]
+            print(f"    second baseline {r['samples']} {name}: OMPL og.PRM {1e3 * o['mean_s']:.2f} ms / AHMP "
+                  f"{1e3 * w['ahmp_mean_s']:.2f} ms = {q['mean']:.2f}x [{q['mean_lo']:.2f}, {q['mean_hi']:.2f}] "
+                  f"(success {100 * o['success']:.0f}%)", flush=True)
     if phases:
         for name, w in r["workloads"].items():
             for who in ("ahmp", "ablation"):
@@ -424,6 +462,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workloads", default="W1,W2,W3", help="workloads to run (default W1,W2,W3)")
     ap.add_argument("--robot", default="uvms", choices=("uvms", "wholebody"),
                     help="uvms: the 5-D UVMS (heave + arm); wholebody: 8-D (vehicle x, y, heave, yaw + arm)")
+    ap.add_argument("--ompl-prm", action="store_true",
+                    help="OMPL's og.PRM as a second baseline, interleaved (on the eager roadmap of the seed)")
     ap.add_argument("--builds", action="store_true",
                     help="measure the builds (fresh process each: time, peak RSS, store save/load) and stop")
     ap.add_argument("--json", type=Path, default=None)
