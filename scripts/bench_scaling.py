@@ -238,17 +238,33 @@ def measure_builds(args: argparse.Namespace, sizes: list[int], modes: list[str])
     return out
 
 
+#: Reachable candidates drawn per W2 goal of the whole body while looking for one whose straight
+#: motion from the previous goal collides (:func:`workload_w2_search`); past it the last one is taken.
+W2_DETOUR_TRIES = 20
+
+
 def workload_w2_search(ctx: Any, shared: _Shared, start: np.ndarray, train_goals: np.ndarray, seed: int,
                        rounds: int) -> Any:
     """W2 (:func:`ahmp_ompl.bench.workload_w2`: train on ``train_goals`` x 2, then ``rounds``
-    rounds of new goals 0.3-0.5 from the trained ones, same order) with every new goal's straight
-    motion from the one before in collision (``sample_goals(detour_from=...)``): the whole-body
-    goal set on which a direct motion answers no scored leg."""
+    rounds of new goals 0.3-0.5 from the trained ones, same order) with each new goal's straight
+    motion from the one before in collision where one of :data:`W2_DETOUR_TRIES` reachable
+    candidates near its trained goal allows it (near some trained goals every free one is
+    reached straight): the whole-body goal set on which the legs need the roadmap (the sources
+    column counts the direct ones that remain)."""
     train = np.tile(train_goals, (2, 1))
-    new = ex.sample_goals(ctx, rounds * len(train_goals), seed, near=train_goals, radius=(0.3, 0.5),
-                          roadmap=shared.roadmap, home=start, detour_from=train[-1])
-    return ex.Workload("W2", start, train, new, f"W2 with every straight motion between goals in collision "
-                       f"({len(new)} new goals)", seed)
+    prev = train[-1]
+    new = []
+    for i in range(rounds * len(train_goals)):
+        q = prev
+        for t in range(W2_DETOUR_TRIES):
+            q = ex.sample_goals(ctx, 1, seed * 100_003 + i * W2_DETOUR_TRIES + t, near=train_goals[i % len(train_goals)][None, :],
+                                radius=(0.3, 0.5), roadmap=shared.roadmap, home=start)[0]
+            if not ctx.si.checkMotion(ctx.state(prev), ctx.state(q)):
+                break
+        new.append(q)
+        prev = q
+    return ex.Workload("W2", start, train, np.array(new), f"W2 with straight motions between goals in collision "
+                       f"where found ({len(new)} new goals)", seed)
 
 
 def search_order(ctx: Any, start: np.ndarray, goals: np.ndarray) -> np.ndarray:
