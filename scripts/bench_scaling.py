@@ -14,9 +14,9 @@ success (``--tune`` measures W2 for several values first and takes the fastest).
 On the whole body the ten shipped goals (``urdf/scenes/tank_wholebody_goals.yaml``, out of the
 arm's reach from home, two beside the pipe and the block) are visited in an order in which each
 goal's straight motion from the one before collides where one exists (:func:`search_order`), and
-W2's new goals are drawn so that every straight motion between them collides
-(:func:`workload_w2_search`): the legs need the roadmap, not the direct motion (the sources column
-counts them).
+W2's new goals are drawn so that the straight motion from the goal before collides where a few
+tries find one (:func:`workload_w2_search`): the legs need the roadmap, not the direct motion (the
+sources column counts those that remain direct).
 
 Builds (``--builds``): each size and mode is built in a fresh process that reports its wall and
 CPU time, its peak RSS above the process's start (``ru_maxrss``; per milestone), and the time to
