@@ -84,6 +84,7 @@ class _Shared:
         self.options = options
         self.mode = mode
         self.prm = None
+        self.prm_source = None  # what make_ahmp hands AHMP.use_roadmap: no OMPL PRM here
 
 
 def make_planner(ctx: Any, shared: _Shared, options: Any, *, ablation: bool = False) -> AHMP:
