@@ -55,8 +55,8 @@ _RUN_GROWTH = 1.25
 #: earlier, 2 k candidates hold the k nearest earlier ones for all but ~1 in 1,000 milestones
 #: (asked again with twice as many).
 _OVERSAMPLE = 2
-#: Threads of each k-d tree query (``cKDTree.query(workers=...)``): the query releases the GIL, so
-#: on the 2-core machines the build is sized for both cores answer it.
+#: Threads of each k-d tree query (``cKDTree.query(workers=...)``): the query releases the GIL and
+#: splits its rows over this many threads (the 2 cores the builds are sized for).
 QUERY_WORKERS = 2
 
 
@@ -83,10 +83,11 @@ class EarlierNeighbours:
     most ``1.25 lo`` past the first runs, so most of a query's tree is earlier than it) for each
     milestone's ``2 k`` nearest and keeps the ``k`` nearest earlier ones among them, asking again
     with more when fewer came. A roadmap of ``n`` milestones therefore costs about ``5 n``
-    milestones of tree building and one query per milestone. The queries of a run go to the tree in the tree's own order of its points (chunks
-    of ``block`` milestones neighbouring in space, not in the stream), so consecutive queries walk
-    the same leaves: 2-3x faster than the stream's order on 100k milestones in 5-D and 8-D. The
-    edge set is :func:`candidate_motions`'s (ties aside, which random draws do not make).
+    milestones of tree building and one query per milestone. The queries of a run go to the tree
+    in the tree's own order of its points (chunks of ``block`` milestones neighbouring in space,
+    not in the stream), so consecutive queries walk the same leaves: about 2x faster than the
+    stream's order on 100k milestones in 5-D and 8-D. The edge set is :func:`candidate_motions`'s
+    (ties aside, which random draws do not make).
     """
 
     def __init__(self, verts: np.ndarray, k: int, block: int, *, workers: int = QUERY_WORKERS) -> None:
