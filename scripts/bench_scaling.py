@@ -1,8 +1,9 @@
 #!/usr/bin/env python
 """The motion memory against its ablation, per roadmap size: W1/W2/W3 with a phase table.
 
-For each roadmap size (``--samples``, 5-D UVMS tank; one roadmap per size, built once with the
-batched builder and cached in ``--cache-dir``), the three query workloads of
+For each roadmap size (``--samples``; ``--robot uvms``: the 5-D UVMS in the tank, ``--robot
+wholebody``: the 8-D whole-body UVMS, vehicle x, y, heave, yaw + arm; one roadmap per size and mode,
+built once and cached in ``--cache-dir``), the three query workloads of
 ``scripts/bench_queries.py`` (W1 repeated goals, W2 the paper's protocol, W3 far goals) are
 answered by AHMP and by its ablation (the same planner, roadmap, compiled search and motion
 checks with the HMS off: ``ahmp_ompl.bench.make_ablation``), taking turns leg by leg (the order
@@ -10,15 +11,31 @@ alternates, so machine load hits both alike). The ablation is the paper's "PRM +
 ``connect_k`` (``--ablation-connect-k``) should be the one that makes it fastest at 100 %
 success (``--tune`` measures W2 for several values first and takes the fastest).
 
-Reported per size and workload: build time, peak RSS, mean query times, ablation / AHMP ratio of
+On the whole body the ten shipped goals (``urdf/scenes/tank_wholebody_goals.yaml``, out of the
+arm's reach from home, two beside the pipe and the block) are visited in an order in which each
+goal's straight motion from the one before collides where one exists (:func:`search_order`), and
+W2's new goals are drawn so that the straight motion from the goal before collides where a few
+tries find one (:func:`workload_w2_search`): the legs need the roadmap, not the direct motion (the
+sources column counts those that remain direct).
+
+Builds (``--builds``): each size and mode is built in a fresh process that reports its wall and
+CPU time, its peak RSS above the process's start (``ru_maxrss``; per milestone), and the time to
+save the roadmap to an experience store and to load it back in another fresh process (``PlannerStore.load``:
+what a planner opening the store pays).
+
+``--ompl-prm`` adds OMPL's ``og.PRM`` as a second baseline (interleaved with the other two at a
+drawn place per leg; on the eager roadmap of the seed, made by replay, untimed).
+
+Reported per size and workload: build time, mean query times, ablation / AHMP ratio of
 the means with a 90 % paired-bootstrap interval (``ahmp_ompl.bench.time_ratios``), success and
 invalid paths (every path re-checked densely with ``PlanningContext.path_is_valid``), and with
 ``--phases`` the mean time per leg of each planner phase (reuse lookup, direct motion, off-ramp
 choice, highway ramps, corner shortcuts, search: connections + A*, caching) — phases nest
 (``ramp`` includes the searches it runs), so they do not sum to the total.
 
-Usage: PYTHONPATH=$PWD python scripts/bench_scaling.py [--samples 10000,30000] [--smoke] [--phases]
-       [--runs 3] [--ablation-connect-k 5] [--connect-k 5] [--tune 3,5,10] [--json OUT]
+Usage: PYTHONPATH=$PWD python scripts/bench_scaling.py [--samples 10000,30000] [--roadmap eager,lazy]
+       [--robot uvms|wholebody] [--builds] [--ompl-prm] [--smoke] [--phases] [--runs 3] [--ablation-connect-k 5]
+       [--connect-k 5] [--tune 3,5,10] [--json OUT]
 """
 
 from __future__ import annotations
@@ -28,8 +45,11 @@ import gc
 import json
 import logging
 import math
+import os
 import resource
+import subprocess
 import sys
+import tempfile
 import time
 from collections import defaultdict
 from collections.abc import Callable
@@ -41,7 +61,7 @@ import numpy as np
 from ompl import util as ou
 
 from ahmp_ompl import bench as ex
-from ahmp_ompl.bench.planners import ahmp_leg, legs_of
+from ahmp_ompl.bench.planners import ahmp_leg, legs_of, ompl_prm_leg
 from ahmp_ompl.bench.records import AHMP as AHMP_LABEL
 from ahmp_ompl.bench.records import ASTAR, Leg
 from ahmp_ompl.planner import AHMP
@@ -105,28 +125,37 @@ class PhaseClock:
         return run
 
 
-def load_roadmap(ctx: Any, samples: int, seed: int, k: int, cache: Path | None, mode: str = "eager"
-                 ) -> tuple[Roadmap, float]:
+def _cache_file(cache: Path | None, robot: str, samples: int, seed: int, k: int, mode: str) -> Path | None:
+    tag = "" if mode == "eager" else f"_{mode}"
+    name = "uvms" if robot == "uvms" else robot  # the 5-D caches keep their names
+    return None if cache is None else cache / f"{name}_{samples}_s{seed}_k{k}{tag}.npz"
+
+
+def build_roadmap(ctx: Any, samples: int, seed: int, k: int, mode: str) -> Roadmap:
     """The seeded roadmap of ``samples`` milestones (eager: the batched build, every edge checked;
-    lazy: :func:`~ahmp_ompl.roadmap.lazy_builder.build_lazy_roadmap`), cached as ``.npz`` in
-    ``cache``; returns it and its build time (s; measured when it was built)."""
+    lazy: :func:`~ahmp_ompl.roadmap.lazy_builder.build_lazy_roadmap`)."""
     from ahmp_ompl.roadmap.batch import build_roadmap_batched  # noqa: PLC0415 - numba: not at import
     from ahmp_ompl.roadmap.lazy_builder import build_lazy_roadmap  # noqa: PLC0415
 
-    tag = "" if mode == "eager" else f"_{mode}"
-    file = None if cache is None else cache / f"uvms_{samples}_s{seed}_k{k}{tag}.npz"
+    options = RoadmapOptions(max_samples=samples, seed=seed, k_neighbors=k)
+    if mode == "lazy":
+        return build_lazy_roadmap(ctx, options)
+    builder = build_roadmap_batched(ctx, options)
+    assert builder is not None and builder.roadmap is not None
+    return builder.roadmap
+
+
+def load_roadmap(ctx: Any, samples: int, seed: int, k: int, cache: Path | None, mode: str = "eager",
+                 robot: str = "uvms") -> tuple[Roadmap, float]:
+    """The roadmap of :func:`build_roadmap`, cached as ``.npz`` in ``cache``; returns it and its
+    build time (s; measured when it was built)."""
+    file = _cache_file(cache, robot, samples, seed, k, mode)
     if file is not None and file.is_file():
         data = dict(np.load(file))
         build_s = float(data.pop("build_s"))
         return Roadmap.from_arrays(data), build_s
     t0 = time.perf_counter()
-    options = RoadmapOptions(max_samples=samples, seed=seed, k_neighbors=k)
-    if mode == "lazy":
-        rm = build_lazy_roadmap(ctx, options)
-    else:
-        builder = build_roadmap_batched(ctx, options)
-        assert builder is not None and builder.roadmap is not None
-        rm = builder.roadmap
+    rm = build_roadmap(ctx, samples, seed, k, mode)
     build_s = time.perf_counter() - t0
     if file is not None:
         file.parent.mkdir(parents=True, exist_ok=True)
@@ -134,30 +163,175 @@ def load_roadmap(ctx: Any, samples: int, seed: int, k: int, cache: Path | None, 
     return rm, build_s
 
 
-def interleave(ahmp: AHMP, ablation: AHMP, start: np.ndarray, goals: np.ndarray, clocks: tuple[PhaseClock, PhaseClock]
-               ) -> tuple[list[Leg], list[Leg]]:
+def _rss_kb() -> int:
+    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+
+
+def build_child(robot: str, samples: int, seed: int, k: int, mode: str, store_dir: str) -> dict[str, Any]:
+    """In this (fresh) process: build the roadmap (warm-up build of 200 milestones first: the
+    kernels load), measure it, save it to a store in ``store_dir``; the store's load is timed by
+    :func:`load_child` in another process."""
+    from ahmp_ompl.ahmp.persistence import PlannerStore, problem_fingerprint  # noqa: PLC0415
+
+    ctx = ex.load_uvms_problem(robot=robot)
+    build_roadmap(ctx, 200, seed, k, mode)
+    rss0 = _rss_kb()
+    c0, t0 = time.process_time(), time.perf_counter()
+    rm = build_roadmap(ctx, samples, seed, k, mode)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    peak = _rss_kb()
+    arrays_bytes = sum(a.nbytes for a in rm.to_arrays().values())
+    path = Path(store_dir) / f"{robot}_{samples}_{mode}.ahmp"
+    store = PlannerStore(path, problem_fingerprint(ctx.si, ctx), None)
+    t1 = time.perf_counter()
+    store.save_roadmap(rm, {"max_samples": samples, "k_neighbors": k, "seed": seed, "n_vertices": rm.n_vertices,
+                            "n_edges": rm.n_edges, "complete": rm.complete, "roadmap_mode": mode, "resume": None})
+    save_s = time.perf_counter() - t1
+    store.close()
+    return {"robot": robot, "samples": samples, "mode": mode, "n_vertices": rm.n_vertices, "n_edges": rm.n_edges,
+            "build_s": wall, "build_cpu_s": cpu, "peak_rss_mb": (peak - rss0) / 1024.0,
+            "rss_bytes_per_milestone": 1024.0 * (peak - rss0) / rm.n_vertices,
+            "array_bytes_per_milestone": arrays_bytes / rm.n_vertices, "store_save_s": save_s,
+            "store_mb": path.stat().st_size / 1e6, "store": str(path), "load": os.getloadavg()[0]}
+
+
+def load_child(robot: str, store: str) -> dict[str, Any]:
+    """In this (fresh) process: open the store and load its roadmap as a planner does (timed)."""
+    from ahmp_ompl.ahmp.persistence import PlannerStore, problem_fingerprint  # noqa: PLC0415
+
+    ctx = ex.load_uvms_problem(robot=robot)
+    fp = problem_fingerprint(ctx.si, ctx)
+    c0, t0 = time.process_time(), time.perf_counter()
+    loaded = PlannerStore(store, fp, None).load()
+    dt, cpu = time.perf_counter() - t0, time.process_time() - c0
+    assert loaded.roadmap is not None
+    return {"store_load_s": dt, "store_load_cpu_s": cpu, "n_vertices": loaded.roadmap.n_vertices}
+
+
+def _child(*argv: str) -> dict[str, Any]:
+    proc = subprocess.run([sys.executable, __file__, *argv], capture_output=True, text=True, check=False,
+                          env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    if proc.returncode != 0:
+        raise RuntimeError(f"child {' '.join(argv)} failed: {proc.stderr[-2000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])  # type: ignore[no-any-return]
+
+
+def measure_builds(args: argparse.Namespace, sizes: list[int], modes: list[str]) -> list[dict[str, Any]]:
+    """Build time, CPU time, peak RSS and store save / load times per size and mode, each build
+    in a fresh process and each load in another one; prints one table row per build."""
+    print("| robot | milestones | mode | edges | build wall s | build CPU s | peak RSS MB (B / milestone) "
+          "| arrays B / milestone | store save s | store MB | store load s, wall (CPU), new process | load avg |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
+    out = []
+    with tempfile.TemporaryDirectory(prefix="ahmp_scaling_store_") as tmp:
+        for n in sizes:
+            for mode in modes:
+                b = _child("--build-child", args.robot, str(n), str(args.seed), str(args.k), mode, tmp)
+                got = [_child("--load-child", args.robot, b["store"]) for _ in range(args.runs)]
+                loads = [x["store_load_s"] for x in got]
+                b["store_load_s"], b["store_load_cpu_s"] = loads, [x["store_load_cpu_s"] for x in got]
+                Path(b["store"]).unlink()
+                out.append(b)
+                print(f"| {args.robot} | {n} | {mode} | {b['n_edges']} | {b['build_s']:.2f} | {b['build_cpu_s']:.2f} "
+                      f"| {b['peak_rss_mb']:.0f} ({b['rss_bytes_per_milestone']:.0f}) | {b['array_bytes_per_milestone']:.0f} "
+                      f"| {b['store_save_s']:.2f} | {b['store_mb']:.0f} | "
+                      + ", ".join(f"{x:.3f} ({c:.3f})" for x, c in zip(loads, b["store_load_cpu_s"], strict=True))
+                      + f" | {b['load']:.1f} |", flush=True)
+    return out
+
+
+#: Reachable candidates drawn per W2 goal of the whole body while looking for one whose straight
+#: motion from the previous goal collides (:func:`workload_w2_search`); past it the last one is taken.
+W2_DETOUR_TRIES = 20
+
+
+def workload_w2_search(ctx: Any, shared: _Shared, start: np.ndarray, train_goals: np.ndarray, seed: int,
+                       rounds: int) -> Any:
+    """W2 (:func:`ahmp_ompl.bench.workload_w2`: train on ``train_goals`` x 2, then ``rounds``
+    rounds of new goals 0.3-0.5 from the trained ones, same order) with each new goal's straight
+    motion from the one before in collision where one of :data:`W2_DETOUR_TRIES` reachable
+    candidates near its trained goal allows it (near some trained goals every free one is
+    reached straight): the whole-body goal set on which the legs need the roadmap (the sources
+    column counts the direct ones that remain)."""
+    train = np.tile(train_goals, (2, 1))
+    prev = train[-1]
+    new = []
+    for i in range(rounds * len(train_goals)):
+        q = prev
+        for t in range(W2_DETOUR_TRIES):
+            q = ex.sample_goals(ctx, 1, seed * 100_003 + i * W2_DETOUR_TRIES + t, near=train_goals[i % len(train_goals)][None, :],
+                                radius=(0.3, 0.5), roadmap=shared.roadmap, home=start)[0]
+            if not ctx.si.checkMotion(ctx.state(prev), ctx.state(q)):
+                break
+        new.append(q)
+        prev = q
+    return ex.Workload("W2", start, train, np.array(new), f"W2 with straight motions between goals in collision "
+                       f"where found ({len(new)} new goals)", seed)
+
+
+def search_order(ctx: Any, start: np.ndarray, goals: np.ndarray) -> np.ndarray:
+    """``goals`` reordered so that each goal's straight motion from the one before (the first:
+    from ``start``) collides wherever an unvisited goal allows it (the nearest such goal next;
+    otherwise the nearest goal): legs that need a roadmap search, not the direct motion."""
+    left = list(range(len(goals)))
+    order: list[int] = []
+    here = np.asarray(start, dtype=float)
+    while left:
+        dist = [float(np.linalg.norm(goals[i] - here)) for i in left]
+        by_dist = [left[j] for j in np.argsort(dist)]
+        blocked = [i for i in by_dist if not ctx.path_is_valid(np.stack([here, goals[i]]))]
+        nxt = blocked[0] if blocked else by_dist[0]
+        order.append(nxt)
+        left.remove(nxt)
+        here = goals[nxt]
+    return goals[order]
+
+
+def interleave(ahmp: AHMP, ablation: AHMP, start: np.ndarray, goals: np.ndarray, clocks: tuple[PhaseClock, PhaseClock],
+               ompl: tuple[Any, Any] | None = None) -> tuple[list[Leg], list[Leg], list[Leg]]:
     """AHMP and the ablation answer the same legs in turn; which goes first is drawn per leg
     (seeded): a fixed alternation lines up with workloads whose legs alternate in kind (W2's
-    direct and highway legs), and the second planner on a leg finds shared caches warm."""
+    direct and highway legs), and the second planner on a leg finds shared caches warm. With
+    ``ompl`` (the shared roadmap holding OMPL's ``og.PRM``, the context) OMPL's PRM answers each
+    leg too, at a drawn place among the three. Returns the (AHMP, ablation, OMPL PRM) legs."""
     a: list[Leg] = []
     b: list[Leg] = []
+    c: list[Leg] = []
     rng = np.random.default_rng(ORDER_SEED)
     for i, (s, g) in enumerate(legs_of(start, goals)):
-        turns = [(ahmp, AHMP_LABEL, a, clocks[0]), (ablation, ASTAR, b, clocks[1])]
-        for planner, label, out, clock in (turns if rng.random() < 0.5 else turns[::-1]):
-            clock.active = True
-            out.append(ahmp_leg(planner, label, i, s, g))
-            clock.active = False
-    return a, b
+        turns: list[Callable[[], None]] = []
+        for planner, label, out, clock in ((ahmp, AHMP_LABEL, a, clocks[0]), (ablation, ASTAR, b, clocks[1])):
+            def run(planner: AHMP = planner, label: str = label, out: list[Leg] = out, clock: PhaseClock = clock,
+                    i: int = i, s: np.ndarray = s, g: np.ndarray = g) -> None:
+                clock.active = True
+                out.append(ahmp_leg(planner, label, i, s, g))
+                clock.active = False
+            turns.append(run)
+        if ompl is not None:
+            turns.append(lambda i=i, s=s, g=g: c.append(ompl_prm_leg(ompl[0], ompl[1], i, s, g)))
+        for k in rng.permutation(len(turns)):
+            turns[int(k)]()
+    return a, b, c
+
+
+def ompl_shared(ctx: Any, samples: int, seed: int, k: int) -> Any:
+    """OMPL's ``og.PRM`` on the eager roadmap of the seed (``SharedRoadmap.build``: the batched
+    build, OMPL's PRM made from it by replay when first used; OMPL 2.0.1's wheel has no LazyPRM,
+    so on a lazy run OMPL's PRM answers from the eager roadmap of the same milestones)."""
+    shared = ex.SharedRoadmap.build(ctx, RoadmapOptions(max_samples=samples, seed=seed, k_neighbors=k))
+    _ = shared.prm  # the replay into og.PRM now, untimed
+    return shared
 
 
 def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any]:
     """Every workload and run at one roadmap size and mode."""
-    ctx = ex.load_uvms_problem()
-    home, tank_goals = ex.load_tank_goals()
+    ctx = ex.load_uvms_problem(robot=args.robot)
+    home, tank_goals = ex.load_tank_goals(robot=args.robot)
     n_goals, w1_cycles, w2_rounds, w3_n = (5, 3, 1, 5) if args.smoke else (10, 10, 3, 10)
     goals = tank_goals[:n_goals]
-    rm, build_s = load_roadmap(ctx, samples, args.seed, args.k, args.cache_dir, mode)
+    if args.robot != "uvms":
+        goals = search_order(ctx, home, goals)
+    rm, build_s = load_roadmap(ctx, samples, args.seed, args.k, args.cache_dir, mode, args.robot)
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     rm_opts = RoadmapOptions(max_samples=samples, seed=args.seed, k_neighbors=args.k)
     shared = _Shared(rm, rm_opts, mode)
@@ -169,9 +343,17 @@ def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any
     rm.prepare()
     ctx.motions.prepare()
     make_planner(ctx, shared, opts, ablation=True).query(home, tank_goals[2])
-    out: dict[str, Any] = {"samples": samples, "mode": mode, "n_vertices": rm.n_vertices, "n_edges": rm.n_edges,
+    ompl = None
+    if args.ompl_prm:  # the second baseline: OMPL's og.PRM (one untimed query first)
+        ompl = (ompl_shared(ctx, samples, args.seed, args.k), ctx)
+        ompl_prm_leg(ompl[0], ctx, 0, home, tank_goals[2])
+    out: dict[str, Any] = {"robot": args.robot, "samples": samples, "mode": mode, "n_vertices": rm.n_vertices,
+                           "n_edges": rm.n_edges,
                            "build_s": build_s, "rss_mb": rss_mb, "workloads": {}, "tune": {}}
-    w2 = ex.workload_w2(ctx, shared, home, goals, args.seed, rounds=w2_rounds)  # type: ignore[arg-type]
+    if args.robot == "uvms":
+        w2 = ex.workload_w2(ctx, shared, home, goals, args.seed, rounds=w2_rounds)  # type: ignore[arg-type]
+    else:  # the whole body: a goal set that needs search (no scored leg a direct motion)
+        w2 = workload_w2_search(ctx, shared, home, goals, args.seed, w2_rounds)
     if args.tune:
         out["tune"] = tune_ablation(ctx, shared, opts, w2, args.tune)
         abl_k = min(out["tune"], key=lambda k: out["tune"][k]["mean_s"] if out["tune"][k]["success"] == 1 else math.inf)
@@ -191,6 +373,7 @@ def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any
             continue
         legs_a: list[Leg] = []
         legs_b: list[Leg] = []
+        legs_c: list[Leg] = []
         clocks = (PhaseClock(), PhaseClock())
         invalid = 0
         for _run in range(args.runs):
@@ -210,10 +393,11 @@ def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any
             # cyclic collector's full passes, which would otherwise land in random timed legs
             gc.collect()
             gc.freeze()
-            a, b = interleave(planner, ablation, w.test_start, w.goals, clocks)
+            a, b, c = interleave(planner, ablation, w.test_start, w.goals, clocks, ompl)
             legs_a += a
             legs_b += b
-            invalid += sum(1 for r in a + b if r.path is not None and not ctx.path_is_valid(r.path))
+            legs_c += c
+            invalid += sum(1 for r in a + b + c if r.path is not None and not ctx.path_is_valid(r.path))
         n = len(legs_a)
         ratio = ex.time_ratios(legs_b, legs_a)
         out["workloads"][w.name] = {
@@ -227,6 +411,9 @@ def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any
             "rel_cost_median": ex.summarize_legs(legs_a, legs_b)["rel_cost_median"],
             "rel_cost_max": ex.summarize_legs(legs_a, legs_b)["rel_cost_max"],
             "sources": dict(_count(r.source.value if r.source else "unsolved" for r in legs_a)),
+            "ompl_prm": None if not legs_c else {
+                "mean_s": float(np.mean([r.time_s for r in legs_c])), "ratio": ex.time_ratios(legs_c, legs_a),
+                "success": sum(r.status.solved for r in legs_c) / n},
             "phases_ms": {"ahmp": {k: 1e3 * v / n for k, v in clocks[0].totals.items()},
                           "ablation": {k: 1e3 * v / n for k, v in clocks[1].totals.items()}},
         }
@@ -265,6 +452,13 @@ def print_size(r: dict[str, Any], phases: bool) -> None:
               f"| {100 * w['success_ahmp']:.0f}% / {100 * w['success_ablation']:.0f}% | {w['invalid']} "
               f"| {w['rel_cost_median']:.3f}, {w['rel_cost_max']:.3f} "
               f"| {'/'.join(str(w['sources'].get(k, 0)) for k in ('reuse', 'direct', 'highway', 'search'))} |")
+    for name, w in r["workloads"].items():
+        o = w.get("ompl_prm")
+        if o:
+            q = o["ratio"]
+            print(f"    second baseline {r['samples']} {name}: OMPL og.PRM {1e3 * o['mean_s']:.2f} ms / AHMP "
+                  f"{1e3 * w['ahmp_mean_s']:.2f} ms = {q['mean']:.2f}x [{q['mean_lo']:.2f}, {q['mean_hi']:.2f}] "
+                  f"(success {100 * o['success']:.0f}%)", flush=True)
     if phases:
         for name, w in r["workloads"].items():
             for who in ("ahmp", "ablation"):
@@ -288,19 +482,37 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cache-dir", type=Path, default=Path("/tmp/ahmp_scaling"), help="roadmap cache (.npz)")
     ap.add_argument("--smoke", action="store_true", help=f"{SMOKE_SAMPLES} samples, short workloads, seconds")
     ap.add_argument("--workloads", default="W1,W2,W3", help="workloads to run (default W1,W2,W3)")
+    ap.add_argument("--robot", default="uvms", choices=("uvms", "wholebody"),
+                    help="uvms: the 5-D UVMS (heave + arm); wholebody: 8-D (vehicle x, y, heave, yaw + arm)")
+    ap.add_argument("--ompl-prm", action="store_true",
+                    help="OMPL's og.PRM as a second baseline, interleaved (on the eager roadmap of the seed)")
+    ap.add_argument("--builds", action="store_true",
+                    help="measure the builds (fresh process each: time, peak RSS, store save/load) and stop")
     ap.add_argument("--json", type=Path, default=None)
-    args = ap.parse_args(argv)
+    raw = list(sys.argv[1:] if argv is None else argv)
+    if raw and raw[0] in ("--build-child", "--load-child"):  # the fresh processes of --builds
+        fn = build_child if raw[0] == "--build-child" else load_child
+        conv = [int(raw[2]), int(raw[3]), int(raw[4]), raw[5], raw[6]] if fn is build_child else [raw[2]]
+        print(json.dumps(fn(raw[1], *conv), default=float))  # type: ignore[operator]
+        return 0
+    args = ap.parse_args(raw)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     ou.setLogLevel(ou.LOG_WARN)
     sizes = [SMOKE_SAMPLES] if args.smoke else [int(x) for x in args.samples.split(",") if x]
     args.tune = [int(x) for x in args.tune.split(",") if x]
     args.workloads = [x.strip() for x in args.workloads.split(",") if x.strip()]
-    print(f"load: {' '.join(Path('/proc/loadavg').read_text().split()[:3])}; AHMP connect_k {args.connect_k}", flush=True)
+    print(f"load: {' '.join(Path('/proc/loadavg').read_text().split()[:3])}; AHMP connect_k {args.connect_k}; "
+          f"robot {args.robot}", flush=True)
+    modes = [m.strip() for m in args.roadmap.split(",") if m.strip()]
+    if args.builds:
+        builds = measure_builds(args, sizes, modes)
+        if args.json is not None:
+            args.json.write_text(json.dumps({"command": " ".join(sys.argv), "builds": builds}, indent=1, default=float))
+        return 0
     results = []
     print("| milestones | workload | legs | AHMP mean ms | ablation mean ms | ablation / AHMP mean [90% CI] | median "
           "| success AHMP / abl. | invalid | AHMP cost / optimum median, max | AHMP reuse/direct/highway/search |")
     print("|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
-    modes = [m.strip() for m in args.roadmap.split(",") if m.strip()]
     for n, mode in ((n, m) for n in sizes for m in modes):
         r = run_size(args, n, mode)
         results.append(r)
