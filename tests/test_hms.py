@@ -167,10 +167,9 @@ def _offramp_eager(hms: HeuristicMotionSpace, vertices, start, goal, tau, lam, u
     return None
 
 
-def test_offramp_scores_lazily_and_chooses_as_scoring_everything() -> None:
-    """The off-ramp scores candidates only while they can still win (their bound exp(-lam U) <= 1),
-    asks fewer uncertainties than scoring every candidate, and chooses the same ramp."""
-    rng = np.random.default_rng(4)
+def _random_motion_space(seed: int) -> tuple[np.random.Generator, np.ndarray, HeuristicMotionSpace]:
+    """300 random 3-D vertices and 40 random primitives through them, some reinforced."""
+    rng = np.random.default_rng(seed)
     verts = rng.uniform(0.0, 1.0, size=(300, 3))
     hms = HeuristicMotionSpace(3, alpha=0.2)
     for _ in range(40):
@@ -179,6 +178,13 @@ def test_offramp_scores_lazily_and_chooses_as_scoring_everything() -> None:
         prim = hms.add(wp, np.concatenate([[-1], ids, [-1]]), length=float(rng.uniform(0.5, 3.0)))
         for _ in range(int(rng.integers(0, 4))):
             hms.reinforce(prim)
+    return rng, verts, hms
+
+
+def test_offramp_scores_lazily_and_chooses_as_scoring_everything() -> None:
+    """The off-ramp scores candidates only while they can still win (their bound exp(-lam U) <= 1),
+    asks fewer uncertainties than scoring every candidate, and chooses the same ramp."""
+    rng, verts, hms = _random_motion_space(4)
     u_of = {p: float(rng.uniform(0.0, 1.0)) for p in hms.primitives}
     bad = set(rng.choice(list(hms.primitives), size=8, replace=False).tolist())
     asked_lazy = asked_eager = chosen = 0
@@ -208,15 +214,7 @@ def test_offramp_scores_lazily_and_chooses_as_scoring_everything() -> None:
 def test_offramp_with_uncertainty_bounds_chooses_as_scoring_everything_and_asks_less() -> None:
     """Given bounds on each primitive's uncertainty (its clearance states), the off-ramp choice
     is the one of scoring every candidate exactly, and asks far fewer exact uncertainties."""
-    rng = np.random.default_rng(7)
-    verts = rng.uniform(0.0, 1.0, size=(300, 3))
-    hms = HeuristicMotionSpace(3, alpha=0.2)
-    for _ in range(40):
-        ids = rng.choice(300, size=int(rng.integers(2, 8)), replace=False)
-        wp = np.vstack([rng.uniform(0, 1, 3), verts[ids], rng.uniform(0, 1, 3)])
-        prim = hms.add(wp, np.concatenate([[-1], ids, [-1]]), length=float(rng.uniform(0.5, 3.0)))
-        for _ in range(int(rng.integers(0, 4))):
-            hms.reinforce(prim)
+    rng, verts, hms = _random_motion_space(7)
     # each primitive's exact uncertainty is one of three states' values (as the network's)
     states = {p: np.sort(rng.uniform(0.0, 0.3, 3)) for p in hms.primitives}
     u_of = {p: float(states[p][rng.integers(0, 3)]) for p in hms.primitives}

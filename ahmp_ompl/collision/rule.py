@@ -19,8 +19,9 @@ batched roadmap build (the compiled certificate gets the counts as arguments).
 from __future__ import annotations
 
 import functools
+import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -35,10 +36,9 @@ DEFAULT_MOTION_RESOLUTION = 0.02
 COUNT_EPSILON = 1e-9
 
 
-@functools.lru_cache(maxsize=4096)
-def bisection_order(n: int) -> tuple[int, ...]:
-    """1..n in DiscreteMotionValidator order: n first, then midpoints of the open intervals."""
-    out = [n]
+def _bisection(n: int) -> Iterator[int]:
+    """1..n in DiscreteMotionValidator order, lazily: n first, then midpoints of the open intervals."""
+    yield n
     queue = [(1, n - 1)]
     head = 0
     while head < len(queue):
@@ -47,29 +47,22 @@ def bisection_order(n: int) -> tuple[int, ...]:
         if lo > hi:
             continue
         mid = (lo + hi) // 2
-        out.append(mid)
+        yield mid
         queue.append((lo, mid - 1))
         queue.append((mid + 1, hi))
-    return tuple(out)
+
+
+@functools.lru_cache(maxsize=4096)
+def bisection_order(n: int) -> tuple[int, ...]:
+    """1..n in DiscreteMotionValidator order: n first, then midpoints of the open intervals."""
+    return tuple(_bisection(n))
 
 
 @functools.lru_cache(maxsize=4096)
 def bisection_prefix(n: int, k: int) -> tuple[int, ...]:
     """The first ``k`` entries of :func:`bisection_order` ``(n)``, without building the rest (a
     long motion's first states in that order cost a few steps, its whole order ~0.5 us per state)."""
-    out = [n]
-    queue = [(1, n - 1)]
-    head = 0
-    while head < len(queue) and len(out) < k:
-        lo, hi = queue[head]
-        head += 1
-        if lo > hi:
-            continue
-        mid = (lo + hi) // 2
-        out.append(mid)
-        queue.append((lo, mid - 1))
-        queue.append((mid + 1, hi))
-    return tuple(out[:k])
+    return tuple(itertools.islice(_bisection(n), max(k, 0)))
 
 
 def certified_count(distance: float, cert_step: float | None) -> int:
