@@ -76,6 +76,24 @@ def test_current_pushes_the_vehicle_downstream() -> None:
     assert out.max_vehicle_offset_m > calm.max_vehicle_offset_m
 
 
+def test_a_restored_warm_up_gives_the_outcome_of_a_fresh_one() -> None:
+    """Two paths from one start with one seed: the second, whose warm-up is restored from the
+    saved state, has bit-for-bit the outcome it has in a simulator that warms up afresh."""
+    t = np.arange(0.0, 3.0 + 1e-9, 0.02)
+    s = np.clip(t / 2.5, 0.0, 1.0)[:, None]
+    q1 = HOME + (np.array([1.1, 2.5, 1.0, 0.8, 1.5]) - HOME) * s
+    q2 = HOME + (np.array([1.3, 2.8, 1.4, 1.0, 1.8]) - HOME) * s
+    cur = Current(0.6, 30.0)
+    shared = MujocoUVMS(URDF, options=FAST)
+    shared.execute(t, q1, NAMES, current=cur, visibility=0.5, seed=[3, 1])
+    restored = shared.execute(t, q2, NAMES, current=cur, visibility=0.5, seed=[3, 1])
+    assert shared.warmup_hits == 1
+    fresh = MujocoUVMS(URDF, options=FAST).execute(t, q2, NAMES, current=cur, visibility=0.5, seed=[3, 1])
+    assert restored == fresh
+    other_seed = shared.execute(t, q2, NAMES, current=cur, visibility=0.5, seed=[3, 2])
+    assert shared.warmup_hits == 1 and other_seed != fresh  # another seed is another warm-up
+
+
 def _box_at_tool(sim: MujocoUVMS, q: np.ndarray) -> Scene:
     tool = sim.tool_position(sim.set_pose({"heave": float(q[0])}), q[1:])
     return Scene([Obstacle("target_box", "box", Pose(tuple(float(v) for v in tool)), size=(0.05, 0.05, 0.05))])

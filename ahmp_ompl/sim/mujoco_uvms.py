@@ -44,6 +44,7 @@ from __future__ import annotations
 import logging
 import math
 import xml.etree.ElementTree as ET
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -307,6 +308,27 @@ class MujocoOutcome:
                 "final_vehicle_offset_m": list(self.final_vehicle_offset)}
 
 
+# --- warm-up reuse ------------------------------------------------------------------------------
+@dataclass
+class _WarmState:
+    """Everything an execution carries out of its warm-up: the MuJoCo state (a copy of the
+    ``MjData``) and the controller's, the noise processes', and what the warm-up measured."""
+
+    data: Any
+    turb: np.ndarray
+    est: np.ndarray
+    integ: np.ndarray
+    sk_sq: list[float]
+    saturated: int
+    contacts: set[str]
+    first_contact: float | None
+
+
+#: Warm-ups kept by :meth:`MujocoUVMS.execute` (least recently used dropped first): the
+#: executions k = 0..K-1 of one leg, shared by every planner's path of the leg.
+WARMUP_CACHE_SIZE = 64
+
+
 # --- URDF ---------------------------------------------------------------------------------------
 @dataclass
 class _Link:
@@ -477,6 +499,9 @@ class MujocoUVMS:
         self.model = self._build()
         self._data = self._mj.MjData(self.model)
         self._prepare()
+        # warm-ups by their inputs (start, current, visibility, seed): see :meth:`execute`
+        self._warm: OrderedDict[tuple[Any, ...], _WarmState] = OrderedDict()
+        self.warmup_hits = 0
 
     # -- building --
     def _root_to_vehicle(self, values: dict[str, float]) -> np.ndarray:
@@ -705,7 +730,15 @@ class MujocoUVMS:
         """Execute ``positions`` (T, d) sampled at ``times`` (T,) s (a Ruckig trajectory; sampled
         at the control rate, held between samples), under ``current`` and ``visibility`` in [0, 1].
         ``trace``, when given, receives one dict per control step (time, vehicle position and set
-        position, thrust, current)."""
+        position, thrust, current).
+
+        The warm-up depends only on the start, the current, the visibility, the seed and the
+        options (its random numbers are the first rows of the execution's noise, drawn in time
+        order), so it is simulated once per such inputs and restored from a saved state
+        (``mj_copyData``) for every other trajectory from the same start with the same seed: the
+        outcome is bit-for-bit the one of a fresh warm-up (common random numbers make this the
+        usual case: every planner's path of a leg starts at the leg's start with execution k's
+        seed). Not with ``trace`` or a ``numpy`` generator as ``seed``."""
         mj, m = self._mj, self.model
         opts = self.options
         t = np.asarray(times, dtype=float)
@@ -718,6 +751,8 @@ class MujocoUVMS:
             raise InputError(f"visibility must be in [0, 1], got {visibility!r}")
         cur = current if current is not None else Current()
         rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+        seed_key = None if isinstance(seed, np.random.Generator) else (
+            (int(seed),) if isinstance(seed, int | np.integer) else tuple(int(v) for v in seed))
         veh_vals, arm_q = self._split(joint_names, q)
         dt_c = 1.0 / opts.control_rate_hz
         ctl_t = np.arange(0.0, t[-1] - t[0] + 1e-9, dt_c)
@@ -770,7 +805,27 @@ class MujocoUVMS:
         rot9 = np.empty(9)
         wind = m.opt.wind
         sp = start
-        for k in range(total):
+        warm_key = None
+        if seed_key is not None and trace is None and n_warm > 0:
+            warm_key = (start.tobytes(), np.asarray(arm_cmd[0], dtype=float).tobytes(), cur, vis, seed_key, n_warm)
+        k0 = 0
+        saved = self._warm.get(warm_key) if warm_key is not None else None
+        if saved is not None:
+            self._warm.move_to_end(warm_key)
+            self.warmup_hits += 1
+            mj.mj_copyData(d, m, saved.data)
+            turb, est, integ = saved.turb.copy(), saved.est.copy(), saved.integ.copy()
+            sk_sq, saturated = list(saved.sk_sq), saved.saturated
+            contacts, first_contact = set(saved.contacts), saved.first_contact
+            k0 = n_warm
+        for k in range(k0, total):
+            if k == n_warm and warm_key is not None and saved is None:
+                snap = mj.MjData(m)
+                mj.mj_copyData(snap, m, d)
+                self._warm[warm_key] = _WarmState(snap, turb.copy(), est.copy(), integ.copy(), list(sk_sq), saturated,
+                                                  set(contacts), first_contact)
+                while len(self._warm) > WARMUP_CACHE_SIZE:
+                    self._warm.popitem(last=False)
             row = noise[k + 1]
             if k < n_warm:
                 sp = start
