@@ -136,6 +136,28 @@ def test_choices_switch_both_ways_calm_rough_calm(setup, floor):
         assert all(r.source == Source.REUSE and r.expansions == 0 for r in again)
 
 
+def test_reuse_survives_an_unrelated_record_and_calm_water_still_plans_afresh(setup):
+    """An outcome recorded in calm water does not stop the exact reuse of the motions chosen in
+    the current (the choice there is unchanged); back in calm water the current's detours are
+    still not repeated; outcomes that move the current's risk make it decide again."""
+    problem, ends = setup
+    pl = _bn_planner(problem)
+    legs = ends[:LEGS]
+    calm = [pl.query(s, g, observation=LOW) for s, g in legs]
+    rough = [pl.query(s, g, observation=HIGH) for s, g in legs]
+    assert all(r.solved and r.primitive_id is not None for r in calm + rough)
+    changed = [i for i in range(LEGS) if not _same(calm[i], rough[i])]
+    assert changed  # the current changes the choice: the calm-water check below can fail
+    pl.record_outcome(calm[0].primitive_id, True, observation=LOW)  # unrelated to the current's choice
+    again = [pl.query(s, g, observation=HIGH) for s, g in legs]
+    assert all(r.source == Source.REUSE and _same(r, first) for r, first in zip(again, rough, strict=True))
+    calm2 = [pl.query(*legs[i], observation=LOW) for i in changed]
+    assert not any(_same(r, rough[i]) for r, i in zip(calm2, changed, strict=True))
+    for _ in range(20):  # the current's motion fails again and again: its risk moves
+        pl.record_outcome(rough[changed[0]].primitive_id, False, observation=HIGH)
+    assert pl.query(*legs[changed[0]], observation=HIGH).source != Source.REUSE
+
+
 @pytest.mark.slow
 def test_recorded_outcomes_teach_the_search(setup):
     """Learning reaches the search: a network whose Success CPD starts uniform plans PRM's

@@ -72,7 +72,7 @@ from ..roadmap.lazy import MAX_LAZY_ROUNDS, lazy_astar
 from ..roadmap.validity import INVALID, UNKNOWN, VALID, RoadmapValidity
 from ..store import Fingerprint
 from ..world import TaggedCache, World
-from .cost import ClearanceOracle, CostModel, CostWeights, clearance_cap
+from .cost import MIN_P_SUCCESS, ClearanceOracle, CostModel, CostWeights, clearance_cap
 from .options import UNBOUNDED_QUERY_GROWTH, AHMPOptions
 from .persistence import (
     NEVER_VALIDATED,
@@ -99,6 +99,11 @@ VALIDITY_CACHE_SIZE = 1024
 #: fraction of the current milestones (at least GROWTH_MIN_MILESTONES), then searches again.
 GROWTH_FRACTION = 0.1
 GROWTH_MIN_MILESTONES = 100
+#: Step of the search cost's risk -ln P(success) per clearance bin in a motion's decision context
+#: (:meth:`AHMP._decision_key`): a recorded outcome re-decides the cached motions of an evidence
+#: once it moves a bin's P(success) by about 10 % (a risk step of 0.1, 0.3 per unit of length at
+#: the benches' w_uncertainty 3); smaller moves keep the choice (and exact reuse).
+DECISION_RISK_STEP = 0.1
 
 
 class PlannerContext(Protocol):
@@ -604,16 +609,27 @@ class AHMP(ob.Planner):
 
     def _decision_key(self, obs: Observation) -> tuple[int, ...]:
         """What a fresh plan's choice depends on besides the query and the world: the network's
-        discretised evidence (current, visibility, station-keeping states) and the number of
-        outcomes it has learned; ``()`` when the network takes no part in the planning."""
+        discretised evidence (current, visibility, station-keeping states) and, under it, the
+        search cost's risk per clearance bin, -ln P(success | evidence, clearance) (what
+        :meth:`CostModel.risk_at_clearance` weighs), in steps of :data:`DECISION_RISK_STEP`;
+        ``()`` when the network takes no part in the planning.
+
+        An outcome recorded under other evidence, or one that leaves these three numbers where
+        they were, does not change what a search would choose here, so it does not stop the
+        exact reuse of the motions chosen under this evidence; an outcome that moves them does
+        (the choice is then made again). A motion chosen in a strong current keeps another key
+        than calm water's (the evidence differs), so it is never repeated in calm water."""
         if not (self.options.use_belief or self.options.w_uncertainty):
             return ()
         o = self.belief.options
+        lo, hi = o.clearance_thresholds
+        risk = [-math.log(max(self.belief.p_success_at_clearance(obs, c), MIN_P_SUCCESS))
+                for c in (lo / 2, (lo + hi) / 2, 2 * hi)]
         return (
             bisect.bisect_right(o.current_thresholds, obs.current_speed),
             bisect.bisect_right(o.visibility_thresholds, obs.visibility),
             bisect.bisect_right(o.skerr_thresholds, obs.station_keeping_error),
-            self.belief.num_outcomes,
+            *(int(round(r / DECISION_RISK_STEP)) for r in risk),
         )
 
     def _direct(self, s: np.ndarray, g: np.ndarray, qc: QueryContext) -> QueryResult | None:
@@ -715,7 +731,7 @@ class AHMP(ob.Planner):
         if pid is not None:  # remember under which context this motion was chosen (see _reuse)
             key = self._decision_key(cost.observation)
             prim = self.hms.primitives[pid]
-            chosen = {k for k in prim.chosen_under if k[-1:] == key[-1:]} | {key}
+            chosen = {k for k in prim.chosen_under if k[:3] != key[:3]} | {key}  # the latest per evidence
             if chosen != prim.chosen_under:  # the store keeps it: a new process repeats it only here
                 self.hms.update(prim, chosen_under=chosen)
         return QueryResult(

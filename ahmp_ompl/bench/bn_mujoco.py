@@ -143,6 +143,10 @@ class BnMujocoConfig:
             and test, disjoint, a subset of :data:`SCENES` (default: all of them).
         warmup_s, settle_s: MuJoCo's station-keeping warm-up and settling per execution, s
             (``None``: :data:`~ahmp_ompl.sim.mujoco_uvms.WARMUP_S`, ``SETTLE_S``).
+        test_chunks: each test scene's pose pairs are dealt into this many tasks (pair j into
+            chunk j mod test_chunks), each building the scene's roadmap again (the same one, same
+            seed): more tasks than processes keep ``--jobs`` busy. Part of the protocol (the
+            planners' memories are per task), not of ``--jobs``.
     """
 
     name: str
@@ -162,9 +166,10 @@ class BnMujocoConfig:
     scenes: tuple[tuple[str, tuple[str, ...]], ...] = tuple(SCENES.items())
     warmup_s: float | None = None
     settle_s: float | None = None
+    test_chunks: int = 1
 
     def __post_init__(self) -> None:
-        for n in ("samples", "test_legs", "executions", "train_legs", "train_executions", "validation_legs",
+        for n in ("samples", "test_chunks", "test_legs", "executions", "train_legs", "train_executions", "validation_legs",
                   "validation_executions"):
             pos_int(n, getattr(self, n))
         splits = dict(self.scenes)
@@ -367,6 +372,15 @@ def _row(sc: _Scene, ex: _Executor, planner: AHMP, name: str, split: str, level:
 Sample = tuple[Observation, PathFeatures, bool]
 
 
+def train_schedule(n_legs: int, n_levels: int) -> list[tuple[int, int]]:
+    """(level, explorer) of each training leg: the levels in turn, the explorer (0 on length, 1
+    cautious) switching after every round of levels, so that every explorer meets every level
+    (with ``i % 2`` for the explorer and an even number of levels the cautious explorer only
+    ever saw the strong current and the length one only calm water: the network then learned
+    nothing about tight paths in a current)."""
+    return [(i % n_levels, (i // n_levels) % 2) for i in range(n_legs)]
+
+
 def train_task(cfg: BnMujocoConfig, seed: int, name: str) -> tuple[list[Sample], list[dict[str, Any]]]:
     """MuJoCo outcomes in a training scene from bn.py's fixed exploration policy (two networks at
     the stated priors, one on length, one cautious, never updated), levels in turn."""
@@ -377,10 +391,9 @@ def train_task(cfg: BnMujocoConfig, seed: int, name: str) -> tuple[list[Sample],
     ex = _Executor(sc)
     data: list[Sample] = []
     rows = []
-    for i in range(len(sc.legs)):
-        level = i % len(cfg.levels)
+    for i, (level, e) in enumerate(train_schedule(len(sc.legs), len(cfg.levels))):
         obs, current, key = _conditions(sc, cfg, seed, level, i)
-        row = _row(sc, ex, explorers[i % 2], f"explorer_{'length' if i % 2 == 0 else 'cautious'}", "train",
+        row = _row(sc, ex, explorers[e], f"explorer_{'length' if e == 0 else 'cautious'}", "train",
                    cfg.levels[level], i, obs, current, key, cfg.train_executions)
         rows.append(row)
         if row["solved"]:
@@ -421,10 +434,10 @@ def _learn(data: Sequence[Sample], upto: int | None = None) -> BayesianNetwork:
     return net
 
 
-def test_task(cfg: BnMujocoConfig, seed: int, name: str, data: list[Sample], penalty_w: float
+def test_task(cfg: BnMujocoConfig, seed: int, name: str, data: list[Sample], penalty_w: float, chunk: int = 0
               ) -> dict[str, list[dict[str, Any]]]:
-    """The test of one held-out scene: every planner at every level; the trade-off curves and the
-    learning curve at the strongest level."""
+    """The test of one held-out scene (its pose pairs of ``chunk``, :attr:`BnMujocoConfig.test_chunks`):
+    every planner at every level; the trade-off curves and the learning curve at the strongest level."""
     sc = _load_scene(name, cfg, seed, cfg.test_legs)
     ctx, shared = sc.problem.ctx, sc.problem.shared
     ex = _Executor(sc)
@@ -443,6 +456,8 @@ def test_task(cfg: BnMujocoConfig, seed: int, name: str, data: list[Sample], pen
                            WORST_EVIDENCE),
         }
         for i in range(len(sc.legs)):
+            if (i // 2) % cfg.test_chunks != chunk:  # legs 2j and 2j + 1 are pose pair j
+                continue
             obs, current, key = _conditions(sc, cfg, seed, lv, i)
             for p in MJ_PLANNERS:
                 planner, pred, evidence = arms[p]
@@ -512,7 +527,7 @@ def run_bn_mujoco(cfg: BnMujocoConfig, *, seed: int = 0, jobs: int = 1, command:
     first = ([("train", s) for s in cfg.split_scenes("train")]
              + [("validation", s) for s in cfg.split_scenes("validation")])
     tests = cfg.split_scenes("test")
-    total = len(first) + len(tests)
+    total = len(first) + len(tests) * cfg.test_chunks
     done = 0
     ctx = mp.get_context("spawn")
     with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, max_tasks_per_child=1) as pool:
@@ -532,17 +547,19 @@ def run_bn_mujoco(cfg: BnMujocoConfig, *, seed: int = 0, jobs: int = 1, command:
         else:
             legs += res
     weight = tune_penalty_weight([r for r in legs if r["split"] == "validation"], cfg.penalty_weights)
+    chunks = [(s, c) for s in tests for c in range(cfg.test_chunks)]
     with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, max_tasks_per_child=1) as pool:
-        futs = [pool.submit(_run, "test", cfg, seed, s, data, weight) for s in tests]
+        futs = [pool.submit(_run, "test", cfg, seed, s, data, weight, c) for s, c in chunks]
         curves, learning = [], []
-        for s, f in zip(tests, futs, strict=True):
+        for (s, c), f in zip(chunks, futs, strict=True):
             out = f.result()
             legs += out["rows"]
             curves += out["curves"]
             learning += out["learning"]
             done += 1
             if on_done is not None:
-                on_done(f"test {s}", done, total)
+                on_done(f"test {s}" + (f" part {c + 1}/{cfg.test_chunks}" if cfg.test_chunks > 1 else ""), done,
+                        total)
     return BnMujocoResult(cfg, seed, legs, curves, learning, weight, len(data),
                           wall_time_s=time.perf_counter() - t0, command=command)
 
@@ -555,9 +572,25 @@ def _rates(rows: Sequence[dict[str, Any]], planners: Sequence[str]) -> tuple[lis
     return keys, by
 
 
+def pose_pair(scene: str, label: str) -> tuple[str, str]:
+    """The pose pair of a leg (``p3-s5`` and ``s5-p3`` are one pair, in its scene)."""
+    return scene, "-".join(sorted(str(label).split("-")))
+
+
+def pair_means(keys: Sequence[tuple[str, int]], rows: dict[tuple[str, int], dict[str, Any]],
+               values: np.ndarray) -> np.ndarray:
+    """``values`` (one per leg of ``keys``) averaged over the legs of each pose pair, in a fixed
+    order: the unit the bootstrap resamples (the two directions of a pair share poses, scene and
+    structure, so they are not independent)."""
+    groups: dict[tuple[str, str], list[float]] = {}
+    for k, v in zip(keys, values, strict=True):
+        groups.setdefault(pose_pair(k[0], rows[k]["pair"]), []).append(float(v))
+    return np.array([np.mean(groups[g]) for g in sorted(groups)])
+
+
 def summarize(result: BnMujocoResult) -> dict[str, Any]:
     """Per level: success rate and mean length per planner on the test scenes; paired
-    differences (95 % bootstrap CI over legs) of ``ahmp_bn`` against every other planner; the
+    differences (95 % bootstrap CI over pose pairs, :func:`pair_means`) of ``ahmp_bn`` against every other planner; the
     calibration of ``ahmp_bn`` and ``ahmp_prior``; the learning curve; the trade-off points."""
     cfg = result.config
     test = [r for r in result.legs if r["split"] == "test"]
@@ -567,14 +600,15 @@ def summarize(result: BnMujocoResult) -> dict[str, Any]:
         keys, by = _rates(rows, MJ_PLANNERS)
         rate = {p: np.array([by[p][k]["successes"] / by[p][k]["executions"] for k in keys]) for p in MJ_PLANNERS}
         length = {p: np.array([by[p][k]["length"] for k in keys]) for p in MJ_PLANNERS}
-        entry: dict[str, Any] = {"current_mps": current, "legs": len(keys), "executions_per_leg": cfg.executions,
-                                 "planners": {}, "paired": {}}
+        pairs = {p: pair_means(keys, by[AHMP_BN], rate[p]) for p in MJ_PLANNERS}
+        entry: dict[str, Any] = {"current_mps": current, "legs": len(keys), "pose_pairs": len(pairs[AHMP_BN]),
+                                 "executions_per_leg": cfg.executions, "planners": {}, "paired": {}}
         for p in MJ_PLANNERS:
             entry["planners"][p] = {"success_rate": float(rate[p].mean()) if keys else math.nan,
                                     "length_mean": float(length[p].mean()) if keys else math.nan,
                                     "contacts": int(sum(by[p][k]["contacts"] for k in keys))}
         for other in MJ_PLANNERS[1:]:
-            st = paired_stats(rate[AHMP_BN], rate[other], result.seed)
+            st = paired_stats(pairs[AHMP_BN], pairs[other], result.seed)
             ratio = float(length[AHMP_BN].sum() / length[other].sum()) if keys else math.nan
             entry["paired"][f"{AHMP_BN}-{other}"] = {
                 "success_diff_pp": 100 * st["mean"], "ci_low_pp": 100 * st["ci_low"], "ci_high_pp": 100 * st["ci_high"],
@@ -590,6 +624,7 @@ def summarize(result: BnMujocoResult) -> dict[str, Any]:
             sel = [r for r in rows if lo <= r["p_pred"] < hi]
             if sel:
                 bins.append({"p_low": lo, "p_high": min(hi, 1.0), "legs": len(sel),
+                             "executions": int(sum(r["executions"] for r in sel)),
                              "predicted": float(np.mean([r["p_pred"] for r in sel])),
                              "observed": sum(r["successes"] for r in sel) / sum(r["executions"] for r in sel)})
         calibration[p] = bins
@@ -602,7 +637,7 @@ def summarize(result: BnMujocoResult) -> dict[str, Any]:
         mine = {(r["scene"], r["leg"]): r for r in rows}
         a = np.array([mine[k]["successes"] / mine[k]["executions"] for k in keys])
         b = np.array([ref[k]["successes"] / ref[k]["executions"] for k in keys])
-        st = paired_stats(a, b, result.seed)
+        st = paired_stats(pair_means(keys, mine, a), pair_means(keys, mine, b), result.seed)
         learning.append({"outcomes": n, "legs": len(keys), "success_rate": float(a.mean()) if keys else math.nan,
                          "diff_vs_prm_pp": 100 * st["mean"], "ci_low_pp": 100 * st["ci_low"],
                          "ci_high_pp": 100 * st["ci_high"],

@@ -33,13 +33,15 @@ def mujoco_markdown(s: Mapping[str, Any]) -> str:
     lines = [f"Command: `{s['command']}` ({s['wall_time_s'] / 60:.1f} min wall); {s['train_outcomes']} training "
              f"outcomes; clearance_penalty weight {s['clearance_penalty_weight']:g} (chosen on validation); "
              f"{s['executions_total']} MuJoCo executions.", "",
-             "| level | current (m/s) | legs | " + " | ".join(MJ_PLANNERS) + " |",
+             "| level | current (m/s) | legs (pose pairs) | " + " | ".join(MJ_PLANNERS) + " |",
              "|---|---|---|" + "---|" * len(MJ_PLANNERS)]
     for lv, e in s["levels"].items():
         cells = [f"{_fmt(e['planners'][p]['success_rate'])} % / {_fmt(e['planners'][p]['length_mean'], False)}"
                  for p in MJ_PLANNERS]
-        lines.append(f"| {lv} | {e['current_mps']:g} | {e['legs']} | " + " | ".join(cells) + " |")
-    lines += ["", "Cells: success rate / mean path length (joint space).", "",
+        lines.append(f"| {lv} | {e['current_mps']:g} | {e['legs']} ({e.get('pose_pairs', '–')}) | " + " | ".join(cells) + " |")
+    lines += ["", f"Cells: success rate / mean path length (joint space); {s['levels'][next(iter(s['levels']))]['executions_per_leg']} "
+              "executions per path. Differences: `ahmp_bn` minus the other planner, 95 % bootstrap CI over "
+              "pose pairs (both directions of a pair averaged), sign-flip p-value.", "",
               "| level | pair | difference (pp) | 95 % CI | p | length ratio | legs with another path |",
               "|---|---|---|---|---|---|---|"]
     for lv, e in s["levels"].items():
@@ -47,10 +49,10 @@ def mujoco_markdown(s: Mapping[str, Any]) -> str:
             lines.append(f"| {lv} | {pair} | {d['success_diff_pp']:+.1f} | [{d['ci_low_pp']:+.1f}, {d['ci_high_pp']:+.1f}] "
                          f"| {d['p_value']:.3g} | {d['length_ratio_of_totals']:.3f} | {d['legs_with_other_path']} |")
     lines += ["", "Calibration (test, all levels): predicted vs observed success per bin of the prediction.", "",
-              "| network | bin | legs | predicted | observed |", "|---|---|---|---|---|"]
+              "| network | bin | legs | executions | predicted | observed |", "|---|---|---|---|---|---|"]
     for p, bins in s["calibration"].items():
         for b in bins:
-            lines.append(f"| {p} | [{b['p_low']:.2f}, {b['p_high']:.2f}) | {b['legs']} | {b['predicted']:.3f} | "
+            lines.append(f"| {p} | [{b['p_low']:.2f}, {b['p_high']:.2f}) | {b['legs']} | {b.get('executions', '–')} | {b['predicted']:.3f} | "
                          f"{b['observed']:.3f} |")
     lines += ["", "Learning curve (test scenes, strongest current): ahmp_bn after n training outcomes.", "",
               "| outcomes | legs | success | vs prm_shortest (pp) | 95 % CI | mean length |", "|---|---|---|---|---|---|"]

@@ -810,7 +810,7 @@ class MujocoUVMS:
             warm_key = (start.tobytes(), np.asarray(arm_cmd[0], dtype=float).tobytes(), cur, vis, seed_key, n_warm)
         k0 = 0
         saved = self._warm.get(warm_key) if warm_key is not None else None
-        if saved is not None:
+        if saved is not None and warm_key is not None:
             self._warm.move_to_end(warm_key)
             self.warmup_hits += 1
             mj.mj_copyData(d, m, saved.data)
