@@ -11,7 +11,9 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from ahmp_ompl.bench.bn_mujoco import MJ_PLANNERS, SCENES, BnMujocoConfig  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ahmp_ompl.bench.bn_mujoco import MJ_PLANNERS, SCENES, BnMujocoConfig, pair_means, train_schedule  # noqa: E402
 from ahmp_ompl.bench.bn_mujoco_report import MJ_LEG_COLUMNS  # noqa: E402
 from ahmp_ompl.cli import run as cli_run  # noqa: E402
 from ahmp_ompl.errors import OptionsError  # noqa: E402
@@ -73,3 +75,23 @@ def test_bn_mujoco_config_scenes_are_validated() -> None:
             BnMujocoConfig("z", scenes=scenes)
     with pytest.raises(OptionsError, match="warmup_s"):
         BnMujocoConfig("w", warmup_s=-1.0)
+
+
+@pytest.mark.parametrize("levels", [2, 3])
+def test_training_meets_every_level_with_both_explorers(levels: int) -> None:
+    """Within two rounds of levels, the training legs give every (level, explorer) combination
+    (with the explorer as leg index mod 2 and two levels, the cautious explorer only ever saw
+    the strong current)."""
+    sched = train_schedule(2 * levels, levels)
+    assert sorted(sched) == [(lv, e) for lv in range(levels) for e in (0, 1)]
+    assert [lv for lv, _ in train_schedule(5, levels)] == [i % levels for i in range(5)]
+
+
+def test_pair_means_average_both_directions_of_a_pose_pair() -> None:
+    """The bootstrap unit is the pose pair: p1-s2 and s2-p1 of one scene are one unit, the same
+    labels in another scene another."""
+    keys = [("a", 0), ("a", 1), ("a", 2), ("b", 0)]
+    rows = {("a", 0): {"pair": "p1-s2"}, ("a", 1): {"pair": "s2-p1"}, ("a", 2): {"pair": "p3-s2"},
+            ("b", 0): {"pair": "p1-s2"}}
+    out = pair_means(keys, rows, np.array([1.0, 0.0, 0.25, 0.75]))
+    assert sorted(out.tolist()) == [0.25, 0.5, 0.75]

@@ -501,6 +501,7 @@ class MujocoUVMS:
         self._prepare()
         # warm-ups by their inputs (start, current, visibility, seed): see :meth:`execute`
         self._warm: OrderedDict[tuple[Any, ...], _WarmState] = OrderedDict()
+        self._last_plan: tuple[Any, list[np.ndarray], np.ndarray, np.ndarray] | None = None
         self.warmup_hits = 0
 
     # -- building --
@@ -753,13 +754,21 @@ class MujocoUVMS:
         rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
         seed_key = None if isinstance(seed, np.random.Generator) else (
             (int(seed),) if isinstance(seed, int | np.integer) else tuple(int(v) for v in seed))
-        veh_vals, arm_q = self._split(joint_names, q)
         dt_c = 1.0 / opts.control_rate_hz
         ctl_t = np.arange(0.0, t[-1] - t[0] + 1e-9, dt_c)
-        # zero-order hold of the nearest sample at or before each control time
-        idx = np.clip(np.searchsorted(t - t[0], ctl_t + 1e-9, side="right") - 1, 0, t.size - 1)
-        set_poses = [self.set_pose(veh_vals[i]) for i in idx]
-        arm_cmd = arm_q[idx]
+        # the set points of the last trajectory are kept: the executions of one path differ
+        # only in their random numbers
+        plan_key = (tuple(joint_names), t.tobytes(), q.tobytes())
+        if self._last_plan is not None and self._last_plan[0] == plan_key:
+            set_poses, arm_cmd, planned_tool = self._last_plan[1], self._last_plan[2], self._last_plan[3]
+        else:
+            veh_vals, arm_q = self._split(joint_names, q)
+            # zero-order hold of the nearest sample at or before each control time
+            idx = np.clip(np.searchsorted(t - t[0], ctl_t + 1e-9, side="right") - 1, 0, t.size - 1)
+            set_poses = [self.set_pose(veh_vals[i]) for i in idx]
+            arm_cmd = arm_q[idx]
+            planned_tool = self.tool_position(set_poses[-1], arm_cmd[-1])
+            self._last_plan = (plan_key, set_poses, arm_cmd, planned_tool)
         n_warm = int(round(opts.warmup_s / dt_c))
         n_settle = int(round(opts.settle_s / dt_c))
         n_ramp = max(1, n_warm // 2)
@@ -890,8 +899,6 @@ class MujocoUVMS:
                 max_off = max(max_off, math.sqrt(float(off @ off)))
             if contacts and opts.stop_at_contact:
                 break
-        goal_pose = set_poses[-1]
-        planned_tool = self.tool_position(goal_pose, arm_cmd[-1])
         tool_err = float(np.linalg.norm(d.xpos[self._tool_id] - planned_tool))
         contact = bool(contacts)
         final_off = d.qpos[:3] - sp[:3, 3]
