@@ -205,13 +205,23 @@ class BnMujocoConfig:
         return len(self.split_scenes("train")) * self.train_legs * self.train_executions
 
 
-#: The full experiment: 3 test scenes x 34 legs = 102 test legs, calm and strongest current,
-#: 10 executions per path. Sized to the measured cost (scripts/bench_mujoco_cost.py: 0.5-0.9 s per
-#: execution of a 10 s trajectory at load 7-14 on this 2-core machine; identical paths of a leg
-#: are executed once): about 25k executions, which is ~90 min with --jobs 2 at 0.45 s each.
-#: The issue's >= 30 executions per leg would take ~3x that.
-BN_MUJOCO = BnMujocoConfig("bn-mujoco", samples=1000, levels=(("calm", 0.0), ("strong", 0.8)), test_legs=34,
-                           executions=10)
+#: The strongest current of the protocol, m/s, chosen on the TRAINING and VALIDATION scenes only
+#: (``scripts/mujoco_current_pilot.py``, seed 0, 8 legs per scene, 6 executions; the test scenes
+#: were never loaded): the strongest of 0.2-0.7 m/s at which the better of prm_shortest and
+#: clearance_penalty still succeeds half the time (0.5 m/s: 45 % / 52 %, with +11 pp for the
+#: clearance-keeping path on the legs where the paths differ; at 0.6 m/s 39 % / 38 % and no
+#: difference left: nearly everything fails whatever the path, as 0.8 m/s did).
+STRONG_CURRENT_MPS = 0.5
+#: The full experiment: calm water and the strongest current, 3 test scenes x 12 legs (6 pose
+#: pairs each: 36 legs, 18 pairs), 30 executions per path, 288 training outcomes. Sized to the
+#: measured cost (scripts/bench_mujoco_cost.py and the pilot: ~0.3 s wall per execution with
+#: --jobs 2 at load 6-7 on this 2-core machine; identical paths of a leg are executed once and
+#: share their warm-ups): ~60 min with --jobs 2. The issue's 100 legs x 30 executions would take
+#: about three times that.
+BN_MUJOCO = BnMujocoConfig("bn-mujoco", samples=1000, levels=(("calm", 0.0), ("strong", STRONG_CURRENT_MPS)),
+                           test_legs=12, executions=30, train_legs=24, train_executions=6, validation_legs=6,
+                           validation_executions=10, penalty_weights=(1.0, 3.0, 10.0, 30.0), bn_weights=(1.0, 10.0),
+                           learning_points=(0, 48, 144, 288), test_chunks=2)
 #: The run of docs/results_mujoco.md, sized to what this shared machine gave on the day (load
 #: 13-17 on 2 cores: each process got ~13 % of a core): three currents, 4 legs per test scene
 #: (12 test legs, 2 pose pairs per scene), 4 executions. A pipeline check with numbers, not a test
