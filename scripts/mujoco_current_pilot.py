@@ -21,6 +21,7 @@ import csv
 import json
 import multiprocessing as mp
 import os
+import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
@@ -83,7 +84,7 @@ def choose(rows: list[dict[str, Any]]) -> tuple[float, dict[float, dict[str, flo
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--out", type=Path, help="output directory (required, except with --smoke)")
     ap.add_argument("--currents", default="0.2,0.3,0.4,0.5,0.6")
     ap.add_argument("--legs", type=int, default=6, help="legs per scene")
     ap.add_argument("--executions", type=int, default=6)
@@ -98,6 +99,10 @@ def main() -> None:
     scenes = [(s, "train") for s in SCENES["train"]] + [(s, "validation") for s in SCENES["validation"]]
     if args.smoke:
         currents, scenes, args.legs, args.executions, args.samples = [0.0, 0.3], scenes[:1], 2, 1, 250
+        if args.out is None:
+            args.out = Path(tempfile.mkdtemp(prefix="mj_pilot_"))
+    if args.out is None:
+        ap.error("--out DIR is required")
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.jobs, mp_context=mp.get_context("spawn")) as pool:
         futs = [pool.submit(_scene_rows, s, split, currents, args.legs, args.executions, args.samples, args.seed)
