@@ -212,17 +212,17 @@ class BnMujocoConfig:
 #: clearance-keeping path on the legs where the paths differ; at 0.6 m/s 39 % / 38 % and no
 #: difference left: nearly everything fails whatever the path, as 0.8 m/s did).
 STRONG_CURRENT_MPS = 0.5
-#: The full experiment: calm water and the strongest current, 3 test scenes x 12 legs (6 pose
-#: pairs each: 36 legs, 18 pairs), 20 executions per path, 288 training outcomes. Sized to the
-#: measured cost (the pilot: ~0.7 s of a core per execution at load 6-7 on this 2-core machine,
-#: roadmap builds included; identical paths of a leg are executed once and share their
-#: warm-ups; ~10 distinct paths per test leg over the table, the curves and the learning
-#: points): ~55 min with --jobs 2. 30 executions would take ~75 min, the issue's 100 legs x 30
-#: executions about 3.5 h.
+#: The full experiment as run in docs/results_mujoco.md: calm water and the strongest current, 3
+#: test scenes x 12 legs (6 pose pairs each: 36 legs, 18 pairs), 10 executions per path, 192
+#: training outcomes. Sized to the measured cost on the day (load 6-9 on this 2-core machine: a
+#: training scene of 144 executions took 5.5 min, ~1.4 s wall per execution per process;
+#: identical paths of a leg are executed once and share their warm-ups; ~10 distinct paths per
+#: test leg over the table, the curves and the learning points): ~60 min with --jobs 2. The
+#: issue's 100 legs x 30 executions would take ~8x that on such a day.
 BN_MUJOCO = BnMujocoConfig("bn-mujoco", samples=1000, levels=(("calm", 0.0), ("strong", STRONG_CURRENT_MPS)),
-                           test_legs=12, executions=20, train_legs=24, train_executions=6, validation_legs=6,
+                           test_legs=12, executions=10, train_legs=16, train_executions=6, validation_legs=6,
                            validation_executions=10, penalty_weights=(1.0, 3.0, 10.0, 30.0), bn_weights=(1.0, 10.0),
-                           learning_points=(0, 96, 288), test_chunks=2)
+                           learning_points=(0, 96, 192), test_chunks=2)
 #: The run of docs/results_mujoco.md, sized to what this shared machine gave on the day (load
 #: 13-17 on 2 cores: each process got ~13 % of a core): three currents, 4 legs per test scene
 #: (12 test legs, 2 pose pairs per scene), 4 executions. A pipeline check with numbers, not a test
