@@ -13,7 +13,13 @@ pytest.importorskip("mujoco")
 
 import numpy as np  # noqa: E402
 
-from ahmp_ompl.bench.bn_mujoco import MJ_PLANNERS, SCENES, BnMujocoConfig, pair_means, train_schedule  # noqa: E402
+from ahmp_ompl.bench.bn_mujoco import (  # noqa: E402
+    MJ_PLANNERS,
+    SCENES,
+    BnMujocoConfig,
+    pair_means,
+    train_schedule,
+)
 from ahmp_ompl.bench.bn_mujoco_report import MJ_LEG_COLUMNS  # noqa: E402
 from ahmp_ompl.cli import run as cli_run  # noqa: E402
 from ahmp_ompl.errors import OptionsError  # noqa: E402
