@@ -212,24 +212,26 @@ class BnMujocoConfig:
 #: clearance-keeping path on the legs where the paths differ; at 0.6 m/s 39 % / 38 % and no
 #: difference left: nearly everything fails whatever the path, as 0.8 m/s did).
 STRONG_CURRENT_MPS = 0.5
-#: The full experiment as run in docs/results_mujoco.md: calm water and the strongest current, 3
-#: test scenes x 12 legs (6 pose pairs each: 36 legs, 18 pairs), 10 executions per path, 192
-#: training outcomes. Sized to the measured cost on the day (load 6-9 on this 2-core machine: a
-#: training scene of 144 executions took 5.5 min, ~1.4 s wall per execution per process;
-#: identical paths of a leg are executed once and share their warm-ups; ~10 distinct paths per
-#: test leg over the table, the curves and the learning points): ~60 min with --jobs 2. The
-#: issue's 100 legs x 30 executions would take ~8x that on such a day.
+#: The full experiment: calm water and the strongest current, 3 test scenes x 12 legs (6 pose
+#: pairs each: 36 legs, 18 pairs), 10 executions per path, 192 training outcomes (identical paths
+#: of a leg are executed once and share their warm-ups; ~10 distinct paths per test leg over the
+#: table, the curves and the learning points). Not run to the end here: at the day's load (9-10
+#: on 2 cores, each process getting 15-25 % of a core) its validation stage alone took over 20
+#: min; on a quiet machine an execution costs ~4x less (0.10 s vs 0.41 s at load 1.4 vs 5.9).
+#: The issue's 100 legs x 30 executions is ~8x this.
 BN_MUJOCO = BnMujocoConfig("bn-mujoco", samples=1000, levels=(("calm", 0.0), ("strong", STRONG_CURRENT_MPS)),
                            test_legs=12, executions=10, train_legs=16, train_executions=6, validation_legs=6,
                            validation_executions=10, penalty_weights=(1.0, 3.0, 10.0, 30.0), bn_weights=(1.0, 10.0),
                            learning_points=(0, 96, 192), test_chunks=2)
-#: The run of docs/results_mujoco.md, sized to what this shared machine gave on the day (load
-#: 13-17 on 2 cores: each process got ~13 % of a core): three currents, 4 legs per test scene
-#: (12 test legs, 2 pose pairs per scene), 4 executions. A pipeline check with numbers, not a test
-#: of the issue's targets.
-BN_MUJOCO_MEDIUM = BnMujocoConfig("bn-mujoco-medium", samples=800, test_legs=4, executions=4, train_legs=6,
-                                  train_executions=2, validation_legs=2, validation_executions=2,
-                                  penalty_weights=(1.0, 3.0, 10.0), bn_weights=(10.0,), learning_points=(0, 12, 24))
+#: The run of docs/results_mujoco.md, sized to what this shared machine gave in the session (load
+#: 9-10 on 2 cores): the same protocol with smaller roadmaps (600 milestones), 8 legs per test
+#: scene (4 pose pairs: 24 legs, 12 pairs), 10 executions per path, 96 training outcomes, 4
+#: validation legs per scene. Its CIs are wide; it is not the issue's target size.
+BN_MUJOCO_MEDIUM = BnMujocoConfig("bn-mujoco-medium", samples=600,
+                                  levels=(("calm", 0.0), ("strong", STRONG_CURRENT_MPS)), test_legs=8, executions=10,
+                                  train_legs=8, train_executions=6, validation_legs=4, validation_executions=6,
+                                  penalty_weights=(1.0, 3.0, 10.0, 30.0), bn_weights=(1.0, 10.0),
+                                  learning_points=(0, 48, 96), test_chunks=2)
 #: The CI run: every stage (train, validate the penalty weight, test every planner, the summary)
 #: on one scene per split, with tiny roadmaps (250 milestones still give the scenes' legs) and
 #: short executions (1 s warm-up, no settling): its cost is three roadmap builds and a few dozen
