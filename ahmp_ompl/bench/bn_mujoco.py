@@ -216,9 +216,9 @@ STRONG_CURRENT_MPS = 0.5
 #: pairs each: 36 legs, 18 pairs), 10 executions per path, 192 training outcomes (identical paths
 #: of a leg are executed once and share their warm-ups; ~10 distinct paths per test leg over the
 #: table, the curves and the learning points). Not run to the end here: at the day's load (9-10
-#: on 2 cores, each process getting 15-25 % of a core) its training and validation stage had not
-#: ended after 20 min; on a quiet machine an execution costs ~4x less (0.10 s at load 1.4, 0.41 s
-#: at load 5.9).
+#: on 2 cores, each process getting 15-25 % of a core) its first two of six test tasks were still
+#: running 12 min after they started (21 min into the run); on a quiet machine an execution
+#: costs ~4x less (0.10 s at load 1.4, 0.41 s at load 5.9).
 #: The issue's 100 legs x 30 executions is ~8x this.
 BN_MUJOCO = BnMujocoConfig("bn-mujoco", samples=1000, levels=(("calm", 0.0), ("strong", STRONG_CURRENT_MPS)),
                            test_legs=12, executions=10, train_legs=16, train_executions=6, validation_legs=6,
