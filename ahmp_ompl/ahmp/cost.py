@@ -409,6 +409,20 @@ class CostModel:
         return self.kind == "length"
 
     @property
+    def straight_is_optimal(self) -> bool:
+        """True when a valid straight motion is the cheapest path between its ends: under the path
+        length, and under a composite cost without the uncertainty term, whose distance, energy
+        (weighted L1) and time (weighted L-inf) terms are each a norm of the motion, so their sum
+        obeys the triangle inequality. The uncertainty term depends on where the motion runs."""
+        if self.kind == "length":
+            return True
+        w = self.weights
+        return (
+            self.kind == "composite" and self.w_uncertainty == 0 and w.w_distance >= 0 and w.w_energy >= 0
+            and w.w_time >= 0 and bool(np.all(w.energy >= 0)) and bool(np.all(w.velocity > 0))
+        )
+
+    @property
     def heuristic_scale(self) -> float:
         """Scale of the Euclidean A* heuristic that stays admissible (0: no heuristic)."""
         if self.kind == "objective":

@@ -694,8 +694,9 @@ class AHMP(ob.Planner):
         )
 
     def _direct(self, s: np.ndarray, g: np.ndarray, qc: QueryContext) -> QueryResult | None:
-        """Phase 3: under the path-length cost a valid straight motion is optimal: no search."""
-        if not qc.cost.is_length or not self._motion_ok(s, g):
+        """Phase 3: where a valid straight motion is optimal (path length, or a composite cost of
+        norms without the uncertainty term: :attr:`CostModel.straight_is_optimal`): no search."""
+        if not qc.cost.straight_is_optimal or not self._motion_ok(s, g):
             return None
         return self._solved(Source.DIRECT, np.vstack([s, g]), np.array([-1, -1], dtype=np.int64), qc)
 
@@ -864,7 +865,7 @@ class AHMP(ob.Planner):
         """Validity of the straight on-ramp s -> ``on`` and off-ramp ``off`` -> g where
         :meth:`_ramp` would try them, both checked in one batch (one certificate call instead of
         two); ``None`` where a ramp is not joined straight first or the batch is not available."""
-        tries = [cost.is_length or ramp.on_vertex < 0, cost.is_length or ramp.off_vertex < 0]
+        tries = [cost.straight_is_optimal or ramp.on_vertex < 0, cost.straight_is_optimal or ramp.off_vertex < 0]
         if self._motions is None or not all(tries):
             return None, None
         ok = self._motions.valid(np.vstack([s, off]), np.vstack([on, g]))
@@ -885,7 +886,7 @@ class AHMP(ob.Planner):
         """
         assert self.roadmap is not None
         a, b = (q, w) if onto else (w, q)
-        if (qc.cost.is_length or vertex < 0) and (self._motion_ok(a, b) if straight is None else straight):
+        if (qc.cost.straight_is_optimal or vertex < 0) and (self._motion_ok(a, b) if straight is None else straight):
             ids = np.array([-1, vertex] if onto else [vertex, -1], dtype=np.int64)
             return np.vstack([a, b]), ids, 0
         if vertex < 0:
