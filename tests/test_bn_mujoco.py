@@ -29,14 +29,16 @@ ISSUE_COLUMNS = ("scene", "split", "level", "current_mps", "planner", "leg", "ex
 
 
 @pytest.mark.slow
-def test_bn_mujoco_smoke_runs_every_stage_on_one_scene_per_split(tmp_path: Path) -> None:
+def test_bn_mujoco_smoke_runs_every_stage_on_one_scene_per_split(tmp_path: Path,
+                                                                  capfd: pytest.CaptureFixture[str]) -> None:
     """The smoke config trains, tunes clearance_penalty on validation and tests every planner on
     a held-out scene (one scene per split), writing bn_legs.csv with the issue's columns and the
-    summary."""
+    summary; its worker processes exit without nanobind's leak screen."""
     out = tmp_path / "smoke"
     summary_json = tmp_path / "summary.json"
     assert cli_run(["bench", "--config", "bn-mujoco-smoke", "--out", str(out), "--seed", "0", "--jobs", "2",
                     "--json", str(summary_json)]) == 0
+    assert "leaked" not in capfd.readouterr().err
     with (out / "bn_legs.csv").open(encoding="utf-8") as f:
         reader = csv.DictReader(f)
         assert reader.fieldnames is not None and tuple(reader.fieldnames) == MJ_LEG_COLUMNS

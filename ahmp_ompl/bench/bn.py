@@ -78,6 +78,7 @@ from ..sim import (
 )
 from ..space import seed_ompl
 from .config import pos_int
+from .executors import prepare_worker
 from .problem import AHMP_BENCH_OPTIONS, Problem, build_problem, make_ablation, make_ahmp
 from .records import path_digest
 
@@ -523,7 +524,8 @@ def run_bn(cfg: BnConfig, *, seed: int = 0, jobs: int = 1, command: str = "",
     t0 = time.perf_counter()
     tasks = [("learning", -1), ("adaptation", -1)] + [("level", k) for k in range(len(cfg.levels))]
     out: dict[tuple[str, int], Any] = {}
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"), max_tasks_per_child=1) as pool:
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"), max_tasks_per_child=1,
+                             initializer=prepare_worker, initargs=(logging.getLogger().level,)) as pool:
         futures = {pool.submit(_run_task, kind, cfg, seed, lv): (kind, lv) for kind, lv in tasks}
         for n, fut in enumerate(as_completed(futures), 1):
             out[futures[fut]] = fut.result()

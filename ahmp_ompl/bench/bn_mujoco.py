@@ -59,6 +59,7 @@ from .bn import (
     paired_stats,
 )
 from .config import pos_int
+from .executors import prepare_worker
 from .problem import AHMP_BENCH_OPTIONS, Problem, build_problem, make_ablation, make_ahmp
 from .records import path_digest
 
@@ -544,7 +545,8 @@ def run_bn_mujoco(cfg: BnMujocoConfig, *, seed: int = 0, jobs: int = 1, command:
     total = len(first) + len(tests) * cfg.test_chunks
     done = 0
     ctx = mp.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, max_tasks_per_child=1) as pool:
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, max_tasks_per_child=1,
+                             initializer=prepare_worker, initargs=(logging.getLogger().level,)) as pool:
         futs = [pool.submit(_run, kind, cfg, seed, s) for kind, s in first]
         results = []
         for (kind, s), f in zip(first, futs, strict=True):
@@ -562,7 +564,8 @@ def run_bn_mujoco(cfg: BnMujocoConfig, *, seed: int = 0, jobs: int = 1, command:
             legs += res
     weight = tune_penalty_weight([r for r in legs if r["split"] == "validation"], cfg.penalty_weights)
     chunks = [(s, c) for s in tests for c in range(cfg.test_chunks)]
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, max_tasks_per_child=1) as pool:
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, max_tasks_per_child=1,
+                             initializer=prepare_worker, initargs=(logging.getLogger().level,)) as pool:
         futs = [pool.submit(_run, "test", cfg, seed, s, data, weight, c) for s, c in chunks]
         curves, learning = [], []
         for (s, c), f in zip(chunks, futs, strict=True):

@@ -171,8 +171,9 @@ def _silence_stderr_at_exit() -> None:
 _PREPARED = False
 
 
-def _prepare_worker(log_level: int) -> None:
-    """Logging at the caller's level; a quiet exit (once per worker process)."""
+def prepare_worker(log_level: int) -> None:
+    """Logging at the caller's level; a quiet exit (once per worker process). A process pool's
+    ``initializer`` (with ``initargs=(logging.getLogger().level,)``)."""
     global _PREPARED
     if _PREPARED:
         return
@@ -188,7 +189,7 @@ _EVENTS: Any = None
 def _init_local_worker(events: Any, log_level: int) -> None:
     global _EVENTS
     _EVENTS = events
-    _prepare_worker(log_level)
+    prepare_worker(log_level)
 
 
 def _local_call(fn: Callable[[Any], Any], key: str, item: Any) -> tuple[Any, str]:
@@ -385,7 +386,7 @@ def _exit_without_teardown() -> None:
 def _ray_call(fn: Callable[[Any], Any], item: Any, log_level: int, fresh: bool) -> tuple[Any, str]:
     """The body of a Ray task (with ``fresh``, in a worker process that exits after it:
     ``max_calls=1``)."""
-    _prepare_worker(log_level)
+    prepare_worker(log_level)
     if fresh:
         atexit.register(_exit_without_teardown)  # runs before Ray's own exit handlers (LIFO)
     return fn(item), _here()
@@ -515,7 +516,7 @@ class _RayBlockWorker(BlockWorker):
     """:class:`~ahmp_ompl.roadmap.shard.BlockWorker` as a Ray actor (logging set up on the worker)."""
 
     def __init__(self, spec: ValidationSpec, vertices: np.ndarray, log_level: int) -> None:
-        _prepare_worker(log_level)
+        prepare_worker(log_level)
         super().__init__(spec, vertices)
 
 
