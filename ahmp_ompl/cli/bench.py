@@ -8,7 +8,7 @@ import contextlib
 import json
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -132,6 +132,31 @@ def _load_saved(out: Path) -> BenchResult:
     return load_result(out)
 
 
+def _bn_out_and_command(args: argparse.Namespace, name: str) -> tuple[Path, str]:
+    """The output folder of a bn/bn-mujoco run (checked) and the command that reproduces it."""
+    out = Path(args.out) if args.out else Path(f"bench-{name}")
+    check_path(out, OUT_DIR)
+    return out, f"ahmp bench --config {name} --out {out} --jobs {args.jobs} --seed {args.seed}"
+
+
+def _print_done(name: str, n: int, total: int) -> None:
+    """Progress of a bn/bn-mujoco run: one line per finished task on stderr."""
+    print(f"[{n}/{total}] done {name}", file=sys.stderr, flush=True)
+
+
+def _print_bn_levels(summary: dict[str, Any], planners: Sequence[str] | None, *, legs: bool, length: bool) -> None:
+    """One line per level of a bn/bn-mujoco summary: every planner's success rate (``planners``, or
+    the summary's own order) and ahmp_bn - prm_shortest with its CI (plus the legs and the length
+    ratio where asked)."""
+    for lv, e in summary["levels"].items():
+        pair = e["paired"]["ahmp_bn-prm_shortest"]
+        rates = ", ".join(f"{p} {100 * e['planners'][p]['success_rate']:.1f}%" for p in planners or e["planners"])
+        where = f"{e['current_mps']:g} m/s, {e['legs']} legs" if legs else f"{e['current_mps']:g} m/s"
+        tail = f", length x{pair['length_ratio_mean']:.3f}" if length else ""
+        print(f"{lv} ({where}): {rates}; ahmp_bn - prm_shortest {pair['success_diff_pp']:+.1f} pp "
+              f"[{pair['ci_low_pp']:+.1f}, {pair['ci_high_pp']:+.1f}]{tail}")
+
+
 def cmd_bench_bn(args: argparse.Namespace) -> int:
     """``ahmp bench --config bn|bn-smoke``: the Bayesian-network experiment (:mod:`ahmp_ompl.bench.bn`)."""
     from ..bench.bn import BN_PLANNERS, get_bn_config, run_bn, summarize
@@ -145,22 +170,12 @@ def cmd_bench_bn(args: argparse.Namespace) -> int:
     if args.executor != "local":
         raise InputError(f"--executor {args.executor} applies to the paper/smoke configs, not {cfg.name!r} "
                          "(it runs on a local process pool)")
-    out = Path(args.out) if args.out else Path(f"bench-{cfg.name}")
-    check_path(out, OUT_DIR)
-    command = f"ahmp bench --config {cfg.name} --out {out} --jobs {args.jobs} --seed {args.seed}"
-
-    def done(name: str, n: int, total: int) -> None:
-        print(f"[{n}/{total}] done {name}", file=sys.stderr, flush=True)
-
-    result = run_bn(cfg, seed=args.seed, jobs=args.jobs, command=command, on_done=done)
+    out, command = _bn_out_and_command(args, cfg.name)
+    result = run_bn(cfg, seed=args.seed, jobs=args.jobs, command=command, on_done=_print_done)
     files = write_bn_outputs(result, out)
     summary = summarize(result)
     print(f"bench '{cfg.name}': {result.wall_time_s:.1f} s wall, {args.jobs} jobs")
-    for lv, e in summary["levels"].items():
-        pair = e["paired"]["ahmp_bn-prm_shortest"]
-        rates = ", ".join(f"{p} {100 * e['planners'][p]['success_rate']:.1f}%" for p in BN_PLANNERS)
-        print(f"{lv} ({e['current_mps']:g} m/s): {rates}; ahmp_bn - prm_shortest {pair['success_diff_pp']:+.1f} pp "
-              f"[{pair['ci_low_pp']:+.1f}, {pair['ci_high_pp']:+.1f}], length x{pair['length_ratio_mean']:.3f}")
+    _print_bn_levels(summary, BN_PLANNERS, legs=False, length=True)
     print(f"wrote {', '.join(sorted(files))} to {out}/")
     if args.json:
         emit_json(args.json, jsonable(summary))
@@ -180,23 +195,13 @@ def cmd_bench_bn_mujoco(args: argparse.Namespace) -> int:
         raise InputError(f"--rewrite, --doc and --executor apply to the paper/smoke configs, not {cfg.name!r}")
     if not mujoco_available():
         raise InputError(f"--config {cfg.name} needs the mujoco package: {INSTALL_HINT}")
-    out = Path(args.out) if args.out else Path(f"bench-{cfg.name}")
-    check_path(out, OUT_DIR)
-    command = f"ahmp bench --config {cfg.name} --out {out} --jobs {args.jobs} --seed {args.seed}"
-
-    def done(name: str, n: int, total: int) -> None:
-        print(f"[{n}/{total}] done {name}", file=sys.stderr, flush=True)
-
-    result = run_bn_mujoco(cfg, seed=args.seed, jobs=args.jobs, command=command, on_done=done)
+    out, command = _bn_out_and_command(args, cfg.name)
+    result = run_bn_mujoco(cfg, seed=args.seed, jobs=args.jobs, command=command, on_done=_print_done)
     files = write_bn_mujoco_outputs(result, out)
     summary = summarize_mujoco(result)
     print(f"bench '{cfg.name}': {result.wall_time_s:.1f} s wall, {args.jobs} jobs, "
           f"{summary['executions_total']} MuJoCo executions")
-    for lv, e in summary["levels"].items():
-        pair = e["paired"]["ahmp_bn-prm_shortest"]
-        rates = ", ".join(f"{p} {100 * e['planners'][p]['success_rate']:.1f}%" for p in e["planners"])
-        print(f"{lv} ({e['current_mps']:g} m/s, {e['legs']} legs): {rates}; ahmp_bn - prm_shortest "
-              f"{pair['success_diff_pp']:+.1f} pp [{pair['ci_low_pp']:+.1f}, {pair['ci_high_pp']:+.1f}]")
+    _print_bn_levels(summary, None, legs=True, length=False)
     print(f"wrote {', '.join(files)} to {out}/")
     if args.json:
         emit_json(args.json, jsonable(summary))
