@@ -443,7 +443,9 @@ class CostModel:
         return ("composite", self.observation, outcomes, self.world, self.w_uncertainty, id(roadmap))
 
     # ------------------------------------------------------------------ costs
-    def _uncertainty_table(self) -> np.ndarray:
+    def risk_table(self) -> np.ndarray:
+        """The network's risk -ln P(success | E, clearance) under this query's evidence at each of
+        its three clearance states (tight, moderate, wide), computed once per cost model."""
         if self._table is None:
             lo, hi = self.belief.options.clearance_thresholds
             reps = np.array([lo / 2, (lo + hi) / 2, 2 * hi])
@@ -455,7 +457,7 @@ class CostModel:
         """The network's risk -ln P(success | E, clearance) of motions at these clearances
         (binned as the network's; module docstring)."""
         lo, hi = self.belief.options.clearance_thresholds
-        return np.asarray(self._uncertainty_table()[np.digitize(clearance, [lo, hi])])
+        return np.asarray(self.risk_table()[np.digitize(clearance, [lo, hi])])
 
     def motion(self, a: np.ndarray, b: np.ndarray, length: float) -> float:
         """Cost of the straight motion a -> b of joint-space length ``length``."""

@@ -75,7 +75,7 @@ from ..roadmap.validity import INVALID, UNKNOWN, VALID, RoadmapValidity
 from ..shortening import ShortenOptions, shorten
 from ..store import Fingerprint
 from ..world import TaggedCache, World
-from .cost import MIN_P_SUCCESS, ClearanceOracle, CostModel, CostWeights, clearance_cap
+from .cost import ClearanceOracle, CostModel, CostWeights, clearance_cap
 from .options import UNBOUNDED_QUERY_GROWTH, VEHICLE_W_ENERGY, AHMPOptions
 from .persistence import (
     NEVER_VALIDATED,
@@ -633,7 +633,7 @@ class AHMP(ob.Planner):
         if not matches:
             return None, False, False
         obs, world, cost = qc.observation, qc.world, qc.cost
-        key = self._decision_key(obs)
+        key = self._decision_key(cost)
         candidates = []
         stale = False
         p_ok: dict[int, float] = {}  # asked only where it decides (a path's clearance on first use)
@@ -668,11 +668,11 @@ class AHMP(ob.Planner):
         likely = any(p_success(prim) >= opts.success_floor for prim, _ in matches)
         return None, not likely, stale
 
-    def _decision_key(self, obs: Observation) -> tuple[int, ...]:
+    def _decision_key(self, cost: CostModel) -> tuple[int, ...]:
         """What a fresh plan's choice depends on besides the query and the world: the network's
         discretised evidence (current, visibility, station-keeping states) and, under it, the
-        search cost's risk per clearance bin, -ln P(success | evidence, clearance) (what
-        :meth:`CostModel.risk_at_clearance` weighs), in steps of :data:`DECISION_RISK_STEP`;
+        search cost's risk per clearance bin, -ln P(success | evidence, clearance)
+        (:meth:`CostModel.risk_table`, what the search weighs), in steps of :data:`DECISION_RISK_STEP`;
         ``()`` when the network takes no part in the planning.
 
         An outcome recorded under other evidence, or one that leaves these three numbers where
@@ -683,14 +683,12 @@ class AHMP(ob.Planner):
         if not (self.options.use_belief or self.options.w_uncertainty):
             return ()
         o = self.belief.options
-        lo, hi = o.clearance_thresholds
-        risk = [-math.log(max(self.belief.p_success_at_clearance(obs, c), MIN_P_SUCCESS))
-                for c in (lo / 2, (lo + hi) / 2, 2 * hi)]
+        obs = cost.observation
         return (
             bisect.bisect_right(o.current_thresholds, obs.current_speed),
             bisect.bisect_right(o.visibility_thresholds, obs.visibility),
             bisect.bisect_right(o.skerr_thresholds, obs.station_keeping_error),
-            *(int(round(r / DECISION_RISK_STEP)) for r in risk),
+            *(int(round(float(r) / DECISION_RISK_STEP)) for r in cost.risk_table()),
         )
 
     def _direct(self, s: np.ndarray, g: np.ndarray, qc: QueryContext) -> QueryResult | None:
@@ -824,7 +822,7 @@ class AHMP(ob.Planner):
         path, vids = self._shorten(path, vids, cost)  # returned as cached: a primitive names this path
         pid = self._cache(path, vids, qc.world)
         if pid is not None:  # remember under which context this motion was chosen (see _reuse)
-            key = self._decision_key(cost.observation)
+            key = self._decision_key(cost)
             prim = self.hms.primitives[pid]
             chosen = {k for k in prim.chosen_under if k[:3] != key[:3]} | {key}  # the latest per evidence
             if chosen != prim.chosen_under:  # the store keeps it: a new process repeats it only here
