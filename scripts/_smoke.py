@@ -4,6 +4,7 @@ small roadmap store built with the public ``ahmp roadmap build`` command, in a t
 from __future__ import annotations
 
 import atexit
+import os
 import shutil
 import subprocess
 import sys
@@ -14,12 +15,33 @@ from pathlib import Path
 SMOKE_SAMPLES = 300
 
 
+#: The smoke folders of this process, removed at exit (by ``atexit``, or by :func:`hard_exit`).
+_SMOKE_DIRS: list[Path] = []
+
+
+def _remove_smoke_dirs() -> None:
+    while _SMOKE_DIRS:
+        shutil.rmtree(_SMOKE_DIRS.pop(), ignore_errors=True)
+
+
+atexit.register(_remove_smoke_dirs)
+
+
 def smoke_dir() -> Path:
     """A fresh temporary folder for a smoke run's files, removed when the script exits (a CI run
     of every script's smoke would otherwise leave a folder per script in the temp dir)."""
     path = Path(tempfile.mkdtemp(prefix="ahmp-smoke-"))
-    atexit.register(shutil.rmtree, path, ignore_errors=True)
+    _SMOKE_DIRS.append(path)
     return path
+
+
+def hard_exit(code: int = 0) -> None:
+    """``os._exit(code)`` (skipping the interpreter teardown, whose nanobind leak report for OMPL
+    objects is noise) after removing this process's smoke folders, which ``atexit`` would not."""
+    _remove_smoke_dirs()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def smoke_store(samples: int = SMOKE_SAMPLES, seed: int = 0) -> Path:

@@ -105,8 +105,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"| {name} | {label} | {v.mean():.3f} | {np.median(v):.3f} | {np.percentile(v, 95):.3f} |")
         for planner in planners.values():
             planner.close()
-    sys.stdout.flush()
-    os._exit(0)  # skip nanobind's leak report at interpreter exit
+    from _smoke import hard_exit  # noqa: PLC0415 - scripts/ helper
+    hard_exit(0)  # removes a smoke run's folder, then skips nanobind's leak report
 
 
 if __name__ == "__main__":

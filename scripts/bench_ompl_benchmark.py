@@ -25,7 +25,6 @@ Usage: python scripts/bench_ompl_benchmark.py [--samples 30000] [--runs 10] [--s
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import sys
 import tempfile
@@ -152,8 +151,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"clear() of the store planner (re-open, roadmap reloaded): median {1e3 * statistics.median(clears):.0f} ms "
           f"(not in Benchmark's times)")
     stored.close()
-    sys.stdout.flush()
-    os._exit(0)  # skip nanobind's leak report at interpreter exit
+    from _smoke import hard_exit  # noqa: PLC0415 - scripts/ helper
+    hard_exit(0)  # removes a smoke run's folder, then skips nanobind's leak report
 
 
 if __name__ == "__main__":

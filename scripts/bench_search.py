@@ -13,7 +13,6 @@ Usage: python scripts/bench_search.py --store FILE [--pairs 20] [--seed 0] [--re
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import sys
 import time
@@ -94,8 +93,8 @@ def main(argv: list[str] | None = None) -> int:
     per = [t / max(e, 1) for t, e in zip(times["compiled A*"], expansions, strict=True)]
     print()
     print(f"compiled A*: {1e6 * statistics.median(per):.2f} us per expansion (median over the pairs)")
-    sys.stdout.flush()
-    os._exit(0)  # skip nanobind's leak report at interpreter exit
+    from _smoke import hard_exit  # noqa: PLC0415 - scripts/ helper
+    hard_exit(0)  # removes a smoke run's folder, then skips nanobind's leak report
 
 
 if __name__ == "__main__":

@@ -23,11 +23,13 @@ def test_every_script_offers_a_smoke_run(script: Path) -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.name)
-def test_script_smoke_run_passes(script: Path) -> None:
-    """``python scripts/X.py --smoke`` exits 0 with some output."""
+def test_script_smoke_run_passes(script: Path, tmp_path: Path) -> None:
+    """``python scripts/X.py --smoke`` exits 0 with some output and removes its smoke folder."""
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
-           "MPLBACKEND": "Agg"}
+           "MPLBACKEND": "Agg", "TMPDIR": str(tmp_path)}
     run = subprocess.run([sys.executable, str(script), "--smoke"], capture_output=True, text=True, cwd=ROOT,
                          env=env, timeout=SMOKE_TIMEOUT_S)
     assert run.returncode == 0, f"{script.name} --smoke exit {run.returncode}:\n{run.stderr[-3000:]}"
     assert run.stdout.strip() or run.stderr.strip(), f"{script.name} --smoke printed nothing"
+    left = sorted(p.name for p in tmp_path.glob("ahmp-smoke-*"))
+    assert not left, f"{script.name} --smoke left its smoke folders behind: {left}"
