@@ -109,6 +109,17 @@ def place_volumes(orot: Any, opos: Any, g_joint: Any, g_rot: Any, g_pos: Any, g_
 
 
 @_inline
+def place(q: Any, m: Any, scratch: Any) -> None:
+    """Forward kinematics and root-frame volumes of planning configuration ``q`` into ``scratch``."""
+    src, mult, off, parent, kind, axis, jrot, jpos = m.src, m.mult, m.off, m.parent, m.kind, m.axis, m.jrot, m.jpos
+    vals, orot, opos, w_rot, w_pos, w_centre, w_sph = scratch
+    for j in range(src.shape[0]):
+        vals[j] = off[j] if src[j] < 0 else off[j] + mult[j] * q[src[j]]
+    forward(vals, parent, kind, axis, jrot, jpos, orot, opos)
+    place_volumes(orot, opos, m.g_joint, m.g_rot, m.g_pos, m.g_centre, m.s_geom, m.s_local, w_rot, w_pos, w_centre, w_sph)
+
+
+@_inline
 def sphere_box(cx: float, cy: float, cz: float, r: float, brot: Any, bpos: Any, bhalf: Any) -> float:
     """Distance between a sphere and an oriented box (negative when they overlap: then a lower
     bound of 0 minus the radius)."""
@@ -293,45 +304,12 @@ def state_radius(q: Any, m: Any, scratch: Any) -> float:
     every configuration within r of ``q`` keeps every checked pair strictly apart by its margin
     (obstacles inflated by the padding; self pairs farther than the self padding), or -1 when
     the bounding volumes cannot show that at ``q`` (the exact check decides)."""
-    src = m.src
-    mult = m.mult
-    off = m.off
-    parent = m.parent
-    kind = m.kind
-    axis = m.axis
-    jrot = m.jrot
-    jpos = m.jpos
-    g_joint = m.g_joint
-    g_rot = m.g_rot
-    g_pos = m.g_pos
-    g_centre = m.g_centre
-    g_rad = m.g_rad
-    g_kind = m.g_kind
-    g_half = m.g_half
-    s_geom = m.s_geom
-    s_local = m.s_local
-    s_rad = m.s_rad
-    s_lo = m.s_lo
-    s_hi = m.s_hi
-    o_kind = m.o_kind
-    o_rot = m.o_rot
-    o_pos = m.o_pos
-    o_half = m.o_half
-    o_rad = m.o_rad
-    sp_g = m.sp_g
-    sp_o = m.sp_o
-    sp_l = m.sp_l
-    pp_g = m.pp_g
-    pp_h = m.pp_h
-    pp_l = m.pp_l
-    margins = m.margins
-    cap = m.cap
-    vals, orot, opos, w_rot, w_pos, w_centre, w_sph = scratch
+    g_kind, g_rad, g_half, s_rad, s_lo, s_hi = m.g_kind, m.g_rad, m.g_half, m.s_rad, m.s_lo, m.s_hi
+    o_kind, o_rot, o_pos, o_half, o_rad = m.o_kind, m.o_rot, m.o_pos, m.o_half, m.o_rad
+    sp_g, sp_o, sp_l, pp_g, pp_h, pp_l, margins, cap = m.sp_g, m.sp_o, m.sp_l, m.pp_g, m.pp_h, m.pp_l, m.margins, m.cap
+    w_rot, w_pos, w_centre, w_sph = scratch[3], scratch[4], scratch[5], scratch[6]
     tol, self_margin = margins[0], margins[1]
-    for j in range(src.shape[0]):
-        vals[j] = off[j] if src[j] < 0 else off[j] + mult[j] * q[src[j]]
-    forward(vals, parent, kind, axis, jrot, jpos, orot, opos)
-    place_volumes(orot, opos, g_joint, g_rot, g_pos, g_centre, s_geom, s_local, w_rot, w_pos, w_centre, w_sph)
+    place(q, m, scratch)
     rho = math.inf
     for p in range(sp_g.shape[0]):
         lb = geom_obstacle_lb(sp_g[p], sp_o[p], tol, tol, g_kind, g_rad, g_half, s_lo, s_hi, s_rad, w_rot, w_pos,
@@ -377,40 +355,11 @@ def states_clearance_bound(qs: Any, need: float, pair_on: Any, m: Any, scratch: 
     than the volumes tell), ``inf`` when no pair is on. Each pair's bound is refined until it
     exceeds ``need`` (``inf``: fully refined); every value is a valid lower bound either way.
     ``pair_out[i, p]`` (when ``pair_out`` has rows): pair p's own bound (``inf`` when off)."""
-    src = m.src
-    mult = m.mult
-    off = m.off
-    parent = m.parent
-    kind = m.kind
-    axis = m.axis
-    jrot = m.jrot
-    jpos = m.jpos
-    g_joint = m.g_joint
-    g_rot = m.g_rot
-    g_pos = m.g_pos
-    g_centre = m.g_centre
-    g_rad = m.g_rad
-    g_kind = m.g_kind
-    g_half = m.g_half
-    s_geom = m.s_geom
-    s_local = m.s_local
-    s_rad = m.s_rad
-    s_lo = m.s_lo
-    s_hi = m.s_hi
-    o_kind = m.o_kind
-    o_rot = m.o_rot
-    o_pos = m.o_pos
-    o_half = m.o_half
-    o_rad = m.o_rad
-    sp_g = m.sp_g
-    sp_o = m.sp_o
-    vals, orot, opos, w_rot, w_pos, w_centre, w_sph = scratch
+    g_kind, g_rad, g_half, s_rad, s_lo, s_hi = m.g_kind, m.g_rad, m.g_half, m.s_rad, m.s_lo, m.s_hi
+    o_kind, o_rot, o_pos, o_half, o_rad, sp_g, sp_o = m.o_kind, m.o_rot, m.o_pos, m.o_half, m.o_rad, m.sp_g, m.sp_o
+    w_rot, w_pos, w_centre, w_sph = scratch[3], scratch[4], scratch[5], scratch[6]
     for i in range(qs.shape[0]):
-        q = qs[i]
-        for j in range(src.shape[0]):
-            vals[j] = off[j] if src[j] < 0 else off[j] + mult[j] * q[src[j]]
-        forward(vals, parent, kind, axis, jrot, jpos, orot, opos)
-        place_volumes(orot, opos, g_joint, g_rot, g_pos, g_centre, s_geom, s_local, w_rot, w_pos, w_centre, w_sph)
+        place(qs[i], m, scratch)
         best = math.inf
         keep = pair_out.shape[0] > 0
         for p in range(sp_g.shape[0]):

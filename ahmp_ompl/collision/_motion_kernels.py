@@ -46,7 +46,7 @@ from ._fk_kernels import (
     geom_geom_lb,
     geom_obstacle_lb,
     ompl_distance,
-    place_volumes,
+    place,
     sphere_box,
 )
 
@@ -70,17 +70,6 @@ SKIP_FRACTION = 1.0
 JUMP_AHEAD = 0
 #: Coverage radius (states) standing for "the whole motion" (a pair that cannot move).
 _FAR = 1 << 40
-
-
-@_jit
-def place(q: Any, m: Any, scratch: Any) -> None:
-    """Forward kinematics and root-frame volumes of planning configuration ``q`` into ``scratch``."""
-    src, mult, off, parent, kind, axis, jrot, jpos = m.src, m.mult, m.off, m.parent, m.kind, m.axis, m.jrot, m.jpos
-    vals, orot, opos, w_rot, w_pos, w_centre, w_sph = scratch
-    for j in range(src.shape[0]):
-        vals[j] = off[j] if src[j] < 0 else off[j] + mult[j] * q[src[j]]
-    forward(vals, parent, kind, axis, jrot, jpos, orot, opos)
-    place_volumes(orot, opos, m.g_joint, m.g_rot, m.g_pos, m.g_centre, m.s_geom, m.s_local, w_rot, w_pos, w_centre, w_sph)
 
 
 @_tuple_inline
