@@ -29,6 +29,7 @@ which marks it *dirty*; the experience store writes the dirty primitives
 
 from __future__ import annotations
 
+import bisect
 import heapq
 import logging
 import math
@@ -57,6 +58,15 @@ HIGHWAY_SCAN_MAX = 20_000
 #: Slack (rad) of the one-pass distance test of the primitives' ends against ``tau``: the exact
 #: per-end distance (``math.dist``) then decides, so the candidates are those of a per-end loop.
 END_SCAN_SLACK = 1e-9
+
+
+def _dist(a: list[float], b: list[float]) -> float:
+    """Euclidean distance of two configurations given as lists, summed term by term in order
+    (as numpy sums a short row: the reuse lookup's answers are those of its former array pass)."""
+    total = 0.0
+    for x, y in zip(a, b, strict=True):
+        total += (x - y) * (x - y)
+    return math.sqrt(total)
 
 
 def _chosen_under(value: Any) -> set[Any]:
@@ -185,6 +195,12 @@ class HeuristicMotionSpace:
         self._tree: cKDTree | np.ndarray | None = None
         self._tree_ids: np.ndarray = np.zeros(0, dtype=np.int64)
         self._ends: tuple[np.ndarray, np.ndarray] | None = None
+        #: the primitives' ends sorted by their first coordinate (the reuse lookup's bound):
+        #: keys, and per key (insertion rank, pid, is-goal-end, the end's coordinates); None: rebuild
+        self._end_keys: tuple[list[float], list[tuple[int, int, bool, list[float]]]] | None = None
+        self._end_rank = 0
+        #: each primitive's distinct highway nodes (what one use reinforces), per id
+        self._nodes: dict[int, list[int]] = {}
         #: ids of the primitives changed (or added) since the store last wrote them
         self._dirty: set[int] = set()
 
@@ -302,7 +318,10 @@ class HeuristicMotionSpace:
         for idx, u in enumerate(prim.vertex_ids.tolist()):
             if u >= 0:
                 self._through.setdefault(u, []).append((prim.pid, idx))
+        self._nodes[prim.pid] = sorted(set(prim.highway_vertices().tolist()))
         self._tree = None
+        if self._end_keys is not None:  # two more keys (rebuilding them sorts every end)
+            self._add_end_keys(prim)
         if self._ends is not None:  # one more row (rebuilding it scans every primitive)
             pids, ends = self._ends
             self._ends = (np.append(pids, np.int64(prim.pid)), np.concatenate([ends, [[prim.start, prim.goal]]]))
@@ -310,12 +329,14 @@ class HeuristicMotionSpace:
     def reinforce(self, prim: Primitive) -> None:
         """Prior update for one use of ``prim``: w(u) += exp(-alpha * length) on its nodes."""
         gain = math.exp(-self.alpha * prim.length)
-        for u in set(prim.highway_vertices().tolist()):
+        nodes = self._nodes.get(prim.pid) if self.primitives.get(prim.pid) is prim else None
+        for u in nodes if nodes is not None else set(prim.highway_vertices().tolist()):
             self.weights[u] = self.weights.get(u, 0.0) + gain
 
     def remove(self, pid: int) -> Primitive:
         """Drop a primitive; highway nodes no other primitive uses leave H."""
         prim = self.primitives.pop(pid)
+        self._nodes.pop(pid, None)
         self._dirty.discard(pid)
         for idx, u in enumerate(prim.vertex_ids.tolist()):
             if u < 0:
@@ -328,6 +349,7 @@ class HeuristicMotionSpace:
                 self.weights.pop(u, None)
         self._tree = None
         self._ends = None
+        self._end_keys = None
         return prim
 
     def clear(self) -> None:
@@ -348,16 +370,44 @@ class HeuristicMotionSpace:
         either direction, as ``(primitive, reversed)`` pairs."""
         if not self.primitives:
             return []
-        pids, ends = self._end_index()
-        q = np.array([start, goal], dtype=float)  # (2, d)
-        # squared distances of each end to the query's start and goal: (n, 2 ends, 2 query points)
-        d2 = ((ends[:, :, None, :] - q[None, None, :, :]) ** 2).sum(axis=-1)
-        near = np.sqrt(d2) <= tol
-        fwd = near[:, 0, 0] & near[:, 1, 1]
-        rev = near[:, 0, 1] & near[:, 1, 0]
-        return [(self.primitives[int(p)], False) for p in pids[fwd]] + [
-            (self.primitives[int(p)], True) for p in pids[rev]
-        ]
+        keys, items = self._end_keys_sorted()
+        s = np.asarray(start, dtype=float).tolist()
+        # the cheap bound: an end within tol of the start lies within tol of it in the first
+        # coordinate, so only the ends in that slice of the sorted keys are measured (none where
+        # nothing cached starts or ends at the query's start: the usual case of a new goal)
+        lo = bisect.bisect_left(keys, s[0] - tol - END_SCAN_SLACK)
+        hi = bisect.bisect_right(keys, s[0] + tol + END_SCAN_SLACK, lo=lo)
+        if lo == hi:
+            return []
+        g = np.asarray(goal, dtype=float).tolist()
+        hits = []
+        for rank, pid, at_goal, q in items[lo:hi]:
+            if _dist(q, s) <= tol:
+                prim = self.primitives[pid]
+                other = prim.start if at_goal else prim.goal
+                if _dist(other.tolist(), g) <= tol:
+                    hits.append((at_goal, rank, prim))
+        hits.sort(key=lambda h: (h[0], h[1]))  # forward matches first, each in insertion order
+        return [(prim, at_goal) for at_goal, _, prim in hits]
+
+    def _end_keys_sorted(self) -> tuple[list[float], list[tuple[int, int, bool, list[float]]]]:
+        """The sorted end keys of :meth:`find_exact_all` (built once, then kept up to date)."""
+        if self._end_keys is None:
+            self._end_keys = ([], [])
+            self._end_rank = 0
+            for prim in self.primitives.values():
+                self._add_end_keys(prim)
+        return self._end_keys
+
+    def _add_end_keys(self, prim: Primitive) -> None:
+        assert self._end_keys is not None
+        keys, items = self._end_keys
+        for at_goal, q in ((False, prim.start), (True, prim.goal)):
+            coords = q.tolist()
+            i = bisect.bisect_right(keys, coords[0])
+            keys.insert(i, coords[0])
+            items.insert(i, (self._end_rank, prim.pid, at_goal, coords))
+        self._end_rank += 1
 
     def _end_index(self) -> tuple[np.ndarray, np.ndarray]:
         """The primitives' ids and their ``(start, goal)`` configurations, ``(n, 2, dim)``."""

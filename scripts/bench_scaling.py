@@ -9,7 +9,11 @@ answered by AHMP and by its ablation (the same planner, roadmap, compiled search
 checks with the HMS off: ``ahmp_ompl.bench.make_ablation``), taking turns leg by leg (the order
 alternates, so machine load hits both alike). The ablation is the paper's "PRM + A*"; its
 ``connect_k`` (``--ablation-connect-k``) should be the one that makes it fastest at 100 %
-success (``--tune`` measures W2 for several values first and takes the fastest).
+success (``--tune`` measures W2 for several values first and takes the fastest); ``--tune``
+tunes AHMP the same way on the same grid and legs (after its training legs), unless
+``--no-tune-ahmp`` keeps it at ``--connect-k``. On W1 the first visits (each goal's first leg,
+and the first leg from the last goal back to the first) are reported apart, with the cap they
+put on the ratio of the means if every other leg cost AHMP nothing.
 
 On the whole body the ten shipped goals (``urdf/scenes/tank_wholebody_goals.yaml``, out of the
 arm's reach from home, two beside the pipe and the block) are visited in an order in which each
@@ -335,7 +339,7 @@ def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     rm_opts = RoadmapOptions(max_samples=samples, seed=args.seed, k_neighbors=args.k)
     shared = _Shared(rm, rm_opts, mode)
-    opts = replace(ex.AHMP_BENCH_OPTIONS, connect_k=args.connect_k)
+    opts = base_opts = replace(ex.AHMP_BENCH_OPTIONS, connect_k=args.connect_k)  # base_opts: W3's goal draw
     abl_k = args.ablation_connect_k
     # what OMPL's untimed setup() prepares (AHMP.setup): the compiled search, the k-d tree, the
     # motion certificate; then one untimed query of the ablation
@@ -356,15 +360,18 @@ def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any
         w2 = workload_w2_search(ctx, shared, home, goals, args.seed, w2_rounds)
     if args.tune:
         out["tune"] = tune_ablation(ctx, shared, opts, w2, args.tune)
-        abl_k = min(out["tune"], key=lambda k: out["tune"][k]["mean_s"] if out["tune"][k]["success"] == 1 else math.inf)
-        print(f"  {samples}: ablation fastest at connect_k {abl_k} (W2 means: "
-              + ", ".join(f"k {k} {1e3 * v['mean_s']:.2f} ms ({100 * v['success']:.0f}%)" for k, v in out["tune"].items())
-              + ")", flush=True)
+        abl_k = _fastest(out["tune"])
+        print(_tune_line("ablation", samples, abl_k, out["tune"]), flush=True)
+        if not args.no_tune_ahmp:  # AHMP tuned for itself on the same grid and legs
+            out["tune_ahmp"] = tune_ahmp(ctx, shared, opts, w2, args.tune)
+            opts = replace(opts, connect_k=_fastest(out["tune_ahmp"]))
+            print(_tune_line("AHMP", samples, opts.connect_k, out["tune_ahmp"]), flush=True)
     out["ablation_connect_k"] = abl_k
+    out["ahmp_connect_k"] = opts.connect_k
     workloads = [
         ex.workload_w1(home, goals, cycles=w1_cycles),
         w2,
-        ex.workload_w3(ctx, shared, home, goals, args.seed + 1, n=w3_n, options=opts),  # type: ignore[arg-type]
+        ex.workload_w3(ctx, shared, home, goals, args.seed + 1, n=w3_n, options=base_opts),  # type: ignore[arg-type]
     ]
     gc.collect()
     gc.freeze()
@@ -400,6 +407,10 @@ def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any
             invalid += sum(1 for r in a + b + c if r.path is not None and not ctx.path_is_valid(r.path))
         n = len(legs_a)
         ratio = ex.time_ratios(legs_b, legs_a)
+        # W1: the first visits (each goal's first leg and the first leg back from the last goal
+        # to the first) against the legs a memory can answer
+        first = [i for i, r in enumerate(legs_a) if r.index <= len(goals)] if w.name == "W1" else []
+        rest = [i for i in range(n) if i not in set(first)]
         out["workloads"][w.name] = {
             "legs": n,
             "ahmp_mean_s": float(np.mean([r.time_s for r in legs_a])),
@@ -414,6 +425,13 @@ def run_size(args: argparse.Namespace, samples: int, mode: str) -> dict[str, Any
             "ompl_prm": None if not legs_c else {
                 "mean_s": float(np.mean([r.time_s for r in legs_c])), "ratio": ex.time_ratios(legs_c, legs_a),
                 "success": sum(r.status.solved for r in legs_c) / n},
+            "first_visits": None if not first else {
+                "legs": len(first),
+                "ahmp_mean_s": float(np.mean([legs_a[i].time_s for i in first])),
+                "ablation_mean_s": float(np.mean([legs_b[i].time_s for i in first])),
+                "ahmp_rest_mean_s": float(np.mean([legs_a[i].time_s for i in rest])) if rest else math.nan,
+                "ablation_rest_mean_s": float(np.mean([legs_b[i].time_s for i in rest])) if rest else math.nan,
+            },
             "phases_ms": {"ahmp": {k: 1e3 * v / n for k, v in clocks[0].totals.items()},
                           "ablation": {k: 1e3 * v / n for k, v in clocks[1].totals.items()}},
         }
@@ -430,17 +448,45 @@ def _count(items: Any) -> dict[str, int]:
 
 def tune_ablation(ctx: Any, shared: _Shared, opts: Any, w2: Any, ks: list[int]) -> dict[int, dict[str, float]]:
     """Mean W2 leg time and success of the ablation for each ``connect_k`` in ``ks`` (interleaved)."""
+    planners = {k: make_planner(ctx, shared, replace(opts, connect_k=k), ablation=True) for k in ks}
+    return _tune(planners, w2, ASTAR)
+
+
+def tune_ahmp(ctx: Any, shared: _Shared, opts: Any, w2: Any, ks: list[int]) -> dict[int, dict[str, float]]:
+    """Mean W2 leg time and success of AHMP for each ``connect_k`` in ``ks``: each planner is
+    trained on W2's training legs first (untimed, then ``prepare()``), as in the timed runs;
+    the test legs are interleaved across the values."""
+    planners = {k: make_planner(ctx, shared, replace(opts, connect_k=k)) for k in ks}
+    for planner in planners.values():
+        for s, g in legs_of(w2.start, w2.train_goals):
+            planner.query(s, g)
+        planner.prepare()
+    return _tune(planners, w2, AHMP_LABEL)
+
+
+def _tune(planners: dict[int, AHMP], w2: Any, label: str) -> dict[int, dict[str, float]]:
+    ks = list(planners)
     times: dict[int, list[float]] = {k: [] for k in ks}
     ok: dict[int, int] = {k: 0 for k in ks}
-    planners = {k: make_planner(ctx, shared, replace(opts, connect_k=k), ablation=True) for k in ks}
     for i, (s, g) in enumerate(legs_of(w2.test_start, w2.goals)):
         order = ks if i % 2 == 0 else ks[::-1]
         for k in order:
-            leg = ahmp_leg(planners[k], ASTAR, i, s, g)
+            leg = ahmp_leg(planners[k], label, i, s, g)
             times[k].append(leg.time_s)
             ok[k] += int(leg.status.solved)
     n = len(w2.goals)
     return {k: {"mean_s": float(np.mean(times[k])), "success": ok[k] / n} for k in ks}
+
+
+def _fastest(tuned: dict[int, dict[str, float]]) -> int:
+    """The ``connect_k`` of the lowest mean leg time among those with 100 % success."""
+    return min(tuned, key=lambda k: tuned[k]["mean_s"] if tuned[k]["success"] == 1 else math.inf)
+
+
+def _tune_line(who: str, samples: int, k: int, tuned: dict[int, dict[str, float]]) -> str:
+    return (f"  {samples}: {who} fastest at connect_k {k} (W2 means: "
+            + ", ".join(f"k {kk} {1e3 * v['mean_s']:.2f} ms ({100 * v['success']:.0f}%)" for kk, v in tuned.items())
+            + ")")
 
 
 def print_size(r: dict[str, Any], phases: bool) -> None:
@@ -452,6 +498,14 @@ def print_size(r: dict[str, Any], phases: bool) -> None:
               f"| {100 * w['success_ahmp']:.0f}% / {100 * w['success_ablation']:.0f}% | {w['invalid']} "
               f"| {w['rel_cost_median']:.3f}, {w['rel_cost_max']:.3f} "
               f"| {'/'.join(str(w['sources'].get(k, 0)) for k in ('reuse', 'direct', 'highway', 'search'))} |")
+    for name, w in r["workloads"].items():
+        f = w.get("first_visits")
+        if f:
+            abl_total = f["ablation_mean_s"] * f["legs"] + f["ablation_rest_mean_s"] * (w["legs"] - f["legs"])
+            print(f"    {r['samples']} {name}: {f['legs']} first visits of {w['legs']} legs: AHMP {1e3 * f['ahmp_mean_s']:.2f} ms "
+                  f"/ ablation {1e3 * f['ablation_mean_s']:.2f} ms per leg; the other legs AHMP "
+                  f"{1e3 * f['ahmp_rest_mean_s']:.3f} ms / ablation {1e3 * f['ablation_rest_mean_s']:.2f} ms; "
+                  f"cap of the ratio of means with free reuse {abl_total / (f['ahmp_mean_s'] * f['legs']):.2f}x", flush=True)
     for name, w in r["workloads"].items():
         o = w.get("ompl_prm")
         if o:
@@ -477,6 +531,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ablation-connect-k", type=int, default=ex.AHMP_BENCH_OPTIONS.connect_k,
                     help="the ablation's connect_k (see --tune)")
     ap.add_argument("--tune", default="", help="connect_k values to try for the ablation on W2 first (e.g. 3,5,10)")
+    ap.add_argument("--no-tune-ahmp", action="store_true",
+                    help="with --tune: keep AHMP at --connect-k (default: tune AHMP on the same grid too)")
     ap.add_argument("--runs", type=int, default=1, help="fresh planners per workload (legs pooled; default 1)")
     ap.add_argument("--phases", action="store_true", help="time the planner phases")
     ap.add_argument("--cache-dir", type=Path, default=Path("/tmp/ahmp_scaling"), help="roadmap cache (.npz)")
@@ -518,7 +574,8 @@ def main(argv: list[str] | None = None) -> int:
         results.append(r)
         print_size(r, args.phases)
         print(f"    {n} {mode}: {r['n_vertices']} milestones, {r['n_edges']} edges, build {r['build_s']:.1f} s, "
-              f"peak RSS {r['rss_mb']:.0f} MB, ablation connect_k {r['ablation_connect_k']}", flush=True)
+              f"peak RSS {r['rss_mb']:.0f} MB, ablation connect_k {r['ablation_connect_k']}, "
+              f"AHMP connect_k {r['ahmp_connect_k']}", flush=True)
     if args.json is not None:
         args.json.write_text(json.dumps({"command": " ".join(sys.argv), "results": results}, indent=1, default=float))
     return 0

@@ -466,3 +466,45 @@ def test_prepare_after_a_scene_change_takes_the_one_off_work_off_the_next_answer
     again = pl.query(home, goals[0])
     assert (again.source, again.primitive_id, calls[0]) == ("reuse", first.primitive_id, 0)
     assert ctx.path_is_valid(again.path)
+
+
+def _chain_roadmap() -> Roadmap:
+    """A hand-made roadmap around the wall: left column, over the top, right column, and a
+    vertex W just left of the wall (joined to the left column only)."""
+    verts = np.array([[0.2, 0.2], [0.2, 0.85], [0.5, 0.85], [0.8, 0.85], [0.8, 0.2], [0.42, 0.3]])
+    edges = [(0, 1), (1, 2), (2, 3), (3, 4), (0, 5)]
+    nbrs: list[list[int]] = [[] for _ in verts]
+    for a, b in edges:
+        nbrs[a].append(b)
+        nbrs[b].append(a)
+    indptr = np.cumsum([0, *(len(n) for n in nbrs)]).astype(np.int64)
+    indices = np.array([v for n in nbrs for v in sorted(n)], dtype=np.int64)
+    rows = np.repeat(np.arange(len(verts)), np.diff(indptr))
+    weights = np.linalg.norm(verts[rows] - verts[indices], axis=1)
+    return Roadmap(verts, indptr, indices, weights)
+
+
+@pytest.mark.parametrize("fallback", [10, None])
+def test_single_blocked_connection_falls_back_to_more_neighbours(fallback: int | None) -> None:
+    """connect_k 1: a goal whose nearest vertex lies behind the wall is joined through the
+    connect_fallback_k nearest instead (no fallback: not solved on a roadmap that cannot grow)."""
+    ss = make_setup()
+    ss.getSpaceInformation().setup()
+    rm = _chain_roadmap()
+    planner = AHMP(ss.getSpaceInformation(), AHMPOptions(roadmap=rm, connect_k=1, connect_fallback_k=fallback,
+                                                         max_samples=rm.n_vertices, max_milestones=rm.n_vertices))
+    goal = np.array([0.58, 0.3])  # nearest vertex: W (0.42, 0.3), across the wall
+    res = planner.query([0.2, 0.15], goal, ptc=lambda: False)
+    if fallback is None:
+        assert not res.solved
+        return
+    assert res.solved and res.path is not None
+    assert not crosses_wall(res.path)
+    assert res.path[-2][0] > WALL_X[1]  # joined through a vertex of the right column
+
+
+def test_connect_fallback_k_is_validated() -> None:
+    """AHMPOptions.connect_fallback_k must be None or an int >= 1."""
+    for bad in (0, 2.5, True):
+        with pytest.raises(OptionsError, match="connect_fallback_k"):
+            AHMPOptions(connect_fallback_k=bad)  # type: ignore[arg-type]

@@ -26,6 +26,11 @@ ROADMAP_MODES = ("eager", "lazy")
 #: position error, which carries into the tool's), so the search and the shortening move the arm
 #: where they can instead of the vehicle. Documented in docs/guide.md.
 VEHICLE_W_ENERGY = 0.1
+#: ``AHMPOptions.connect_fallback_k``: roadmap vertices a search's start and goal are joined to
+#: when the ``connect_k`` nearest give no valid connection or no path (OMPL PRM's default k of
+#: 10): a narrow first try is fast where it works, and the wider one rescues the legs where one
+#: connection leads into a pocket (measured: docs/benchmarks.md, "Scaling").
+CONNECT_FALLBACK_K = 10
 
 @dataclass(frozen=True)
 class AHMPOptions:
@@ -36,6 +41,11 @@ class AHMPOptions:
             (:mod:`ahmp_ompl.roadmap.batch`; paper: 1k / 5k / 10k / 30k).
         k_neighbors: PRM's k (neighbours each milestone tries to join).
         connect_k: nearest roadmap vertices tried when connecting a start or goal.
+        connect_fallback_k: nearest roadmap vertices tried when the ``connect_k`` nearest give
+            a search no valid connection or no path (the search is then run once more with
+            these before the roadmap grows; on a lazy roadmap the first try gets
+            ``LAZY_NARROW_ROUNDS`` re-validation rounds); ``None``, or a value ``<= connect_k``:
+            no second try.
         tau: off-ramp / on-ramp radius (joint-space distance) around goal and start. 0.5 rad
             keeps highway detours short on the UVMS (at 0.75 and 1.5 the W2 benchmark's highway
             paths reached 1.6x and 2.1x the roadmap optimum; below 0.35 no highway was used).
@@ -100,6 +110,7 @@ class AHMPOptions:
     max_samples: int = RoadmapOptions.max_samples
     k_neighbors: int = RoadmapOptions.k_neighbors
     connect_k: int = RoadmapOptions.connect_k
+    connect_fallback_k: int | None = CONNECT_FALLBACK_K
     tau: float = 0.5
     lam: float = 2.0
     alpha: float = 0.05
@@ -130,6 +141,9 @@ class AHMPOptions:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 raise OptionsError(f"AHMPOptions.{name} must be an int >= {lo}, got {v!r}")
+        fb = self.connect_fallback_k
+        if fb is not None and (isinstance(fb, bool) or not isinstance(fb, int) or fb < 1):
+            raise OptionsError(f"AHMPOptions.connect_fallback_k must be None or an int >= 1, got {fb!r}")
         if isinstance(self.shortcuts, bool) or not isinstance(self.shortcuts, int) or self.shortcuts < 0:
             raise OptionsError(f"AHMPOptions.shortcuts must be an int >= 0, got {self.shortcuts!r}")
         if not isinstance(self.shorten, bool):
@@ -177,4 +191,4 @@ class AHMPOptions:
         )
 
 
-__all__ = ["ROADMAP_MODES", "UNBOUNDED_QUERY_GROWTH", "VEHICLE_W_ENERGY", "AHMPOptions"]
+__all__ = ["CONNECT_FALLBACK_K", "ROADMAP_MODES", "UNBOUNDED_QUERY_GROWTH", "VEHICLE_W_ENERGY", "AHMPOptions"]

@@ -107,6 +107,12 @@ GROWTH_MIN_MILESTONES = 100
 #: once it moves a bin's P(success) by about 10 % (a risk step of 0.1, 0.3 per unit of length at
 #: the benches' w_uncertainty 3); smaller moves keep the choice (and exact reuse).
 DECISION_RISK_STEP = 0.1
+#: Re-validation rounds of a lazy roadmap's first search through the ``connect_k`` nearest
+#: vertices when a wider try follows (``AHMPOptions.connect_fallback_k``): a first visit's
+#: single connection can lead a lazy search into a pocket whose candidate edges fail one by
+#: one (each round masks at least one); past this many rounds the wider connections are
+#: tried, with every verdict learned so far kept.
+LAZY_NARROW_ROUNDS = 8
 
 
 class PlannerContext(Protocol):
@@ -180,6 +186,8 @@ class AHMP(ob.Planner):
         self._clearance = ClearanceOracle(self._clearance_fn(), cap=self._clearance_cap,
                                           carry=self.map_repair.clearance_carries, screen=self._screen)
         self._store: PlannerStore | None = None
+        #: the last decision key (see _decision_key): network, its outcome count, evidence, key
+        self._decision_memo: tuple[BayesianNetwork, int, Observation, tuple[int, ...]] | None = None
         #: a roadmap whose search structures are not being prepared yet (see _install_roadmap)
         self._unprepared: Roadmap | None = None
         if self.options.store is not None:
@@ -682,14 +690,23 @@ class AHMP(ob.Planner):
         than calm water's (the evidence differs), so it is never repeated in calm water."""
         if not (self.options.use_belief or self.options.w_uncertainty):
             return ()
-        o = self.belief.options
         obs = cost.observation
-        return (
+        # the network changes only by recorded outcomes (BayesianNetwork.update counts them), so
+        # the key is kept per evidence, network object and outcome count: a repeated query's
+        # reuse and caching do not ask the network for the same three risks again
+        memo = self._decision_memo
+        if (memo is not None and memo[0] is self.belief and memo[1] == self.belief.num_outcomes
+                and memo[2] == obs):
+            return memo[3]
+        o = self.belief.options
+        key = (
             bisect.bisect_right(o.current_thresholds, obs.current_speed),
             bisect.bisect_right(o.visibility_thresholds, obs.visibility),
             bisect.bisect_right(o.skerr_thresholds, obs.station_keeping_error),
             *(int(round(float(r) / DECISION_RISK_STEP)) for r in cost.risk_table()),
         )
+        self._decision_memo = (self.belief, self.belief.num_outcomes, obs, key)
+        return key
 
     def _direct(self, s: np.ndarray, g: np.ndarray, qc: QueryContext) -> QueryResult | None:
         """Phase 3: where a valid straight motion is optimal (path length, or a composite cost of
@@ -786,7 +803,7 @@ class AHMP(ob.Planner):
         grown = 0
         while True:
             assert self.roadmap is not None
-            res = self._search(self._conn(s, False, qc), self._conn(g, True, qc), qc)
+            res = self._search_widening(s, g, qc)
             expansions += res.expansions
             if res.found or res.stopped or stop():
                 break
@@ -813,6 +830,26 @@ class AHMP(ob.Planner):
         if direct_cost <= path_cost:
             path, vids, source = np.vstack([s, g]), np.array([-1, -1], dtype=np.int64), Source.DIRECT
         return self._solved(source, path, vids, qc, expansions, details)
+
+    def _search_widening(self, s: np.ndarray, g: np.ndarray, qc: QueryContext) -> SearchResult:
+        """A* from ``s`` to ``g`` through their ``connect_k`` nearest vertices; where that gives
+        no valid connection or no path (on a lazy roadmap: none within
+        :data:`LAZY_NARROW_ROUNDS` re-validation rounds), once more through their
+        ``connect_fallback_k`` nearest (the verdicts of the first try are kept)."""
+        k = self.options.connect_k
+        wide = self.options.connect_fallback_k
+        if wide is None or wide <= k:
+            return self._search(self._conn(s, False, qc), self._conn(g, True, qc), qc)
+        starts, goals = self._conn(s, False, qc), self._conn(g, True, qc)
+        if starts and goals:
+            res = self._search(starts, goals, qc, narrow=True)
+            if res.found or res.stopped or qc.stop():
+                return res
+        else:
+            res = SearchResult(None, math.inf, 0, False)
+        logger.debug("%s: %d nearest connections gave no path; trying %d", self.getName(), k, wide)
+        again = self._search(self._conn(s, False, qc, wide), self._conn(g, True, qc, wide), qc)
+        return replace(again, expansions=again.expansions + res.expansions)
 
     def _solved(
         self, source: Source, path: np.ndarray, vids: np.ndarray, qc: QueryContext,
@@ -904,16 +941,20 @@ class AHMP(ob.Planner):
 
     # ------------------------------------------------------------------ search
     def _search(
-        self, starts: list[tuple[int, float]], goals: list[tuple[int, float]], qc: QueryContext
+        self, starts: list[tuple[int, float]], goals: list[tuple[int, float]], qc: QueryContext,
+        narrow: bool = False,
     ) -> SearchResult:
-        """A* under the query's cost with lazy re-validation in a world the roadmap was not grown in."""
+        """A* under the query's cost with lazy re-validation in a world the roadmap was not grown
+        in. ``narrow``: a first try that a wider one follows if it fails (on a lazy roadmap it
+        gets :data:`LAZY_NARROW_ROUNDS` rounds instead of as many as it needs)."""
         assert self.roadmap is not None
         cost = qc.cost
+        rounds = (LAZY_NARROW_ROUNDS if narrow else None) if self._lazy else MAX_LAZY_ROUNDS
         return lazy_astar(
             self.roadmap, self._validity_for(qc.world), starts, goals, edge_cost=self._edge_cost_array(cost),
             heuristic_scale=cost.heuristic_scale, stop=qc.stop, state_valid=self._valid, motion_valid=self._motion_ok,
             motions_valid=None if self._motions is None else self._motions.valid,
-            max_rounds=None if self._lazy else MAX_LAZY_ROUNDS,
+            max_rounds=rounds,
         )
 
     # ------------------------------------------------------------------ costs
@@ -937,10 +978,11 @@ class AHMP(ob.Planner):
             self._edge_costs = (key, cost.edge_costs(self.roadmap))
         return self._edge_costs[1]
 
-    def _conn(self, q: np.ndarray, reverse: bool, qc: QueryContext) -> list[tuple[int, float]]:
-        """Roadmap connections of ``q`` with their cost under the query's cost model."""
+    def _conn(self, q: np.ndarray, reverse: bool, qc: QueryContext, k: int | None = None) -> list[tuple[int, float]]:
+        """Roadmap connections of ``q`` (to its ``k`` nearest vertices; ``None``: ``connect_k``)
+        with their cost under the query's cost model."""
         assert self.roadmap is not None
-        return qc.cost.connections(q, self._connections(q, reverse, qc.world), self.roadmap, reverse)
+        return qc.cost.connections(q, self._connections(q, reverse, qc.world, k), self.roadmap, reverse)
 
     def _clearance_fn(self) -> Callable[[np.ndarray, float | None], float] | None:
         if self.context is None:
@@ -1179,18 +1221,19 @@ class AHMP(ob.Planner):
             self._validity = carried if carried is not None else self._validity.for_world(world)
         return self._validity
 
-    def _connections(self, q: np.ndarray, reverse: bool, world: int) -> list[tuple[int, float]]:
-        """Valid straight connections of ``q`` to its nearest roadmap vertices (cached per world
-        and roadmap: real-vector motions are symmetric, so a goal's connections serve as the next
-        leg's start connections)."""
+    def _connections(self, q: np.ndarray, reverse: bool, world: int, k: int | None = None) -> list[tuple[int, float]]:
+        """Valid straight connections of ``q`` to its ``k`` (``None``: ``connect_k``) nearest
+        roadmap vertices (cached per world and roadmap: real-vector motions are symmetric, so a
+        goal's connections serve as the next leg's start connections)."""
         assert self.roadmap is not None
         rm = self.roadmap
-        key = np.asarray(q, dtype=np.float64).tobytes()
+        k = self.options.connect_k if k is None else k
+        key = np.asarray(q, dtype=np.float64).tobytes() + k.to_bytes(4, "little")
         tag = (world, id(rm), rm.n_vertices)
         hit = self._connection_cache.get(key, tag)
         if hit is not None:
             return hit
-        conns = self._connect(q, reverse)
+        conns = self._connect(q, reverse, k)
         validity = self._validity_for(world)
         if not validity.trusted:
             for v, _ in conns:
@@ -1200,18 +1243,18 @@ class AHMP(ob.Planner):
         self._connection_cache.put(key, tag, conns)
         return conns
 
-    def _connect(self, q: np.ndarray, reverse: bool) -> list[tuple[int, float]]:
-        """:func:`~ahmp_ompl.roadmap.connect` (the ``connect_k`` nearest vertices joined to ``q``
-        by a valid straight motion, nearest first), its motions checked in one batch when the
+    def _connect(self, q: np.ndarray, reverse: bool, k: int) -> list[tuple[int, float]]:
+        """:func:`~ahmp_ompl.roadmap.connect` (the ``k`` nearest vertices joined to ``q`` by a
+        valid straight motion, nearest first), its motions checked in one batch when the
         planning context's certified motion checks answer for this problem."""
         assert self.roadmap is not None
         rm = self.roadmap
         if self._motions is None or rm.n_vertices == 0:
-            return connect(rm, self._si, q, self.options.connect_k, reverse=reverse)
+            return connect(rm, self._si, q, k, reverse=reverse)
         qa = np.asarray(q, dtype=np.float64)
         if not self._valid(qa):
             return []
-        ids, _ = rm.nearest(qa, self.options.connect_k)
+        ids, _ = rm.nearest(qa, k)
         verts = rm.vertices[ids]
         here = np.broadcast_to(qa, verts.shape)
         ok = self._motions.valid(verts, here) if reverse else self._motions.valid(here, verts)
