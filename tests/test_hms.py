@@ -295,3 +295,50 @@ def test_no_module_outside_the_hms_assigns_a_primitive_field() -> None:
                             and not (isinstance(sub.value, ast.Name) and sub.value.id == "self")):
                         offenders.append(f"{path.relative_to(package)}:{sub.lineno} .{sub.attr}")
     assert offenders == []
+
+
+def _find_exact_all_by_array(hms: HeuristicMotionSpace, start: np.ndarray, goal: np.ndarray,
+                             tol: float) -> list[tuple[int, bool]]:
+    """The reuse lookup as one array pass over every primitive's ends (the former code)."""
+    pids = list(hms.primitives)
+    if not pids:
+        return []
+    ends = np.array([[hms.primitives[p].start, hms.primitives[p].goal] for p in pids])
+    q = np.array([start, goal], dtype=float)
+    near = np.sqrt(((ends[:, :, None, :] - q[None, None, :, :]) ** 2).sum(axis=-1)) <= tol
+    fwd = near[:, 0, 0] & near[:, 1, 1]
+    rev = near[:, 0, 1] & near[:, 1, 0]
+    return [(p, False) for p, f in zip(pids, fwd, strict=True) if f] + [
+        (p, True) for p, r in zip(pids, rev, strict=True) if r]
+
+
+def test_reuse_lookup_matches_a_scan_of_every_end() -> None:
+    """find_exact_all (sorted first-coordinate bound) returns what a full array pass over every
+    end returns, in the same order, as primitives are added and removed (seeded random HMS:
+    cycled goals, duplicates, queries at, near, just outside and far from the ends)."""
+    rng = np.random.default_rng(7)
+    tol = 1e-3
+    for trial in range(10):
+        dim = int(rng.integers(2, 6))
+        hms = HeuristicMotionSpace(dim)
+        goals = rng.uniform(-1, 1, size=(6, dim))
+        goals[1, 0] = goals[0, 0]  # ends sharing the bounded coordinate
+        goals[2] = goals[0] + tol * 0.5 / math.sqrt(dim)  # an end within tol of another
+        for step in range(20):
+            a, b = rng.choice(len(goals), size=2, replace=False)
+            wp = np.vstack([goals[a], rng.uniform(-1, 1, size=(int(rng.integers(0, 3)), dim)), goals[b]])
+            hms.add(wp, np.full(len(wp), -1), length=1.0)
+            if step % 7 == 6:
+                hms.remove(int(rng.choice(list(hms.primitives))))
+            for _ in range(6):
+                s, g = goals[rng.choice(len(goals), size=2, replace=False)]
+                kind = int(rng.integers(0, 4))
+                if kind == 1:  # near: inside tol
+                    s = s + rng.normal(size=dim) * tol * 0.3 / math.sqrt(dim)
+                elif kind == 2:  # just outside tol in the first coordinate only
+                    s = s.copy()
+                    s[0] += tol * 1.001
+                elif kind == 3:
+                    s = rng.uniform(-1, 1, size=dim)
+                got = [(p.pid, r) for p, r in hms.find_exact_all(s, g, tol)]
+                assert got == _find_exact_all_by_array(hms, s, g, tol), (trial, step)
