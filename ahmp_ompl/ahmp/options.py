@@ -31,6 +31,13 @@ VEHICLE_W_ENERGY = 0.1
 #: 10): a narrow first try is fast where it works, and the wider one rescues the legs where one
 #: connection leads into a pocket (measured: docs/benchmarks.md, "Scaling").
 CONNECT_FALLBACK_K = 10
+#: ``AHMPOptions.connect_k``: AHMP joins a search's start and goal to their single nearest
+#: roadmap vertex first (``CONNECT_FALLBACK_K`` when that gives no path). Measured on the UVMS
+#: tank (``scripts/bench_scaling.py --tune 1,3,5``, W2 legs, 100 % success at every value):
+#: AHMP is fastest at 1 at 30,000 milestones eager and 100,000 lazy (7-35 % faster than at 3
+#: or 5), and so is its ablation with the same fallback; the roadmap's own default
+#: (``RoadmapOptions.connect_k`` 10, OMPL PRM's k) stays what the other roadmap users take.
+DEFAULT_CONNECT_K = 1
 
 @dataclass(frozen=True)
 class AHMPOptions:
@@ -40,7 +47,8 @@ class AHMPOptions:
         max_samples: roadmap milestones: PRM's seeded roadmap, built by the batched builder
             (:mod:`ahmp_ompl.roadmap.batch`; paper: 1k / 5k / 10k / 30k).
         k_neighbors: PRM's k (neighbours each milestone tries to join).
-        connect_k: nearest roadmap vertices tried when connecting a start or goal.
+        connect_k: nearest roadmap vertices tried first when connecting a search's start or
+            goal (:data:`DEFAULT_CONNECT_K`, measured).
         connect_fallback_k: nearest roadmap vertices tried when the ``connect_k`` nearest give
             a search no valid connection or no path (the search is then run once more with
             these before the roadmap grows; on a lazy roadmap the first try gets
@@ -109,7 +117,7 @@ class AHMPOptions:
 
     max_samples: int = RoadmapOptions.max_samples
     k_neighbors: int = RoadmapOptions.k_neighbors
-    connect_k: int = RoadmapOptions.connect_k
+    connect_k: int = DEFAULT_CONNECT_K
     connect_fallback_k: int | None = CONNECT_FALLBACK_K
     tau: float = 0.5
     lam: float = 2.0
@@ -191,4 +199,4 @@ class AHMPOptions:
         )
 
 
-__all__ = ["CONNECT_FALLBACK_K", "ROADMAP_MODES", "UNBOUNDED_QUERY_GROWTH", "VEHICLE_W_ENERGY", "AHMPOptions"]
+__all__ = ["CONNECT_FALLBACK_K", "DEFAULT_CONNECT_K", "ROADMAP_MODES", "UNBOUNDED_QUERY_GROWTH", "VEHICLE_W_ENERGY", "AHMPOptions"]
