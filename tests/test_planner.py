@@ -508,3 +508,19 @@ def test_connect_fallback_k_is_validated() -> None:
     for bad in (0, 2.5, True):
         with pytest.raises(OptionsError, match="connect_fallback_k"):
             AHMPOptions(connect_fallback_k=bad)  # type: ignore[arg-type]
+
+
+def test_reused_answers_cost_their_own_path_length(setup_and_planner: tuple[og.SimpleSetup, AHMP]) -> None:
+    """An exact reuse reports its path's length, also when the query's ends move within the
+    goal tolerance (the kept cost is per query ends, not per cached motion)."""
+    ss, _ = setup_and_planner
+    ss.getSpaceInformation().setup()
+    planner = AHMP(ss.getSpaceInformation(), AHMPOptions(max_samples=300, seed=1, goal_tolerance=1e-3))
+    s, g = np.array([0.1, 0.1]), np.array([0.9, 0.1])
+    first = planner.query(s, g, ptc=lambda: False)
+    assert first.solved and first.source is not None and first.source.value != "reuse"
+    for start, goal in ((s, g), (g, s), (s + 4e-4, g), (s, g - 4e-4), (s, g)):
+        res = planner.query(start, goal, ptc=lambda: False)
+        assert res.source is not None and res.source.value == "reuse" and res.path is not None
+        assert np.array_equal(res.path[0], start) and np.array_equal(res.path[-1], goal)
+        assert res.cost == float(np.linalg.norm(np.diff(res.path, axis=0), axis=1).sum())

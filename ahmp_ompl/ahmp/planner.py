@@ -113,6 +113,9 @@ DECISION_RISK_STEP = 0.1
 #: one (each round masks at least one); past this many rounds the wider connections are
 #: tried, with every verdict learned so far kept.
 LAZY_NARROW_ROUNDS = 8
+#: Path-length costs of repeated motions kept for exact reuse (AHMP._reuse_cost): more than the
+#: queries a session repeats; past it the kept values are forgotten (recomputed in ~15 us each).
+REUSE_COSTS_KEPT = 4096
 
 
 class PlannerContext(Protocol):
@@ -188,6 +191,9 @@ class AHMP(ob.Planner):
         self._store: PlannerStore | None = None
         #: the last decision key (see _decision_key): network, its outcome count, evidence, key
         self._decision_memo: tuple[BayesianNetwork, int, Observation, tuple[int, ...]] | None = None
+        #: path-length costs of repeated motions (see _reuse_cost): (pid, reversed) ->
+        #: (the primitive, w_distance, the query's ends as bytes, cost)
+        self._reuse_costs: dict[tuple[int, bool], tuple[Primitive, float, bytes, float]] = {}
         #: a roadmap whose search structures are not being prepared yet (see _install_roadmap)
         self._unprepared: Roadmap | None = None
         if self.options.store is not None:
@@ -295,6 +301,7 @@ class AHMP(ob.Planner):
         self._clearance.clear()
         self._connection_cache.clear()
         self._validity_cache.clear()
+        self._reuse_costs.clear()
         self.map_repair.clear()
         self._edge_costs = None
         self._start = self._goal = None
@@ -662,7 +669,7 @@ class AHMP(ob.Planner):
                 continue
             path = prim.waypoints[::-1].copy() if rev else prim.waypoints.copy()
             path[0], path[-1] = s, g
-            candidates.append((cost.path(path), prim.pid, prim, path))
+            candidates.append((self._reuse_cost(prim, rev, path, cost), prim.pid, prim, path))
         for path_cost, _, prim, path in sorted(candidates, key=lambda t: (t[0], t[1])):
             if not self._primitive_valid(prim, world):
                 self._drop(prim.pid)
@@ -675,6 +682,23 @@ class AHMP(ob.Planner):
             ), False, False
         likely = any(p_success(prim) >= opts.success_floor for prim, _ in matches)
         return None, not likely, stale
+
+    def _reuse_cost(self, prim: Primitive, rev: bool, path: np.ndarray, cost: CostModel) -> float:
+        """``cost.path(path)`` of a cached motion repeated as ``path``; under path length it is
+        kept per motion and direction for the query ends it was computed for (a repeated query
+        asks it again with the same ends and the same weight)."""
+        if cost.kind != "length":
+            return cost.path(path)
+        ends = path[0].tobytes() + path[-1].tobytes()
+        key = (prim.pid, rev)
+        hit = self._reuse_costs.get(key)
+        if hit is not None and hit[0] is prim and hit[1] == cost.weights.w_distance and hit[2] == ends:
+            return hit[3]
+        value = cost.path(path)
+        if len(self._reuse_costs) >= REUSE_COSTS_KEPT:
+            self._reuse_costs.clear()
+        self._reuse_costs[key] = (prim, cost.weights.w_distance, ends, value)
+        return value
 
     def _decision_key(self, cost: CostModel) -> tuple[int, ...]:
         """What a fresh plan's choice depends on besides the query and the world: the network's
