@@ -33,9 +33,11 @@ VEHICLE_W_ENERGY = 0.1
 CONNECT_FALLBACK_K = 10
 #: ``AHMPOptions.connect_k``: AHMP joins a search's start and goal to their single nearest
 #: roadmap vertex first (``CONNECT_FALLBACK_K`` when that gives no path). Measured on the UVMS
-#: tank (``scripts/bench_scaling.py --tune 1,3,5``, W2 legs, 100 % success at every value):
-#: AHMP is fastest at 1 at 30,000 milestones eager and 100,000 lazy (7-35 % faster than at 3
-#: or 5), and so is its ablation with the same fallback; the roadmap's own default
+#: tank (``scripts/bench_scaling.py --tune 1,3,5``: W2 legs, 100 % success at every value):
+#: AHMP was fastest at 1 in 5 of 7 tuning runs (30,000 eager, 100,000 lazy and eager), 9-33 %
+#: ahead of 3 and 5 at 100,000 lazy; where 3 won, by 3-11 %. Its ablation with the same
+#: fallback was fastest at 1 in 5 of 6. The price: paths 0-5 % longer at the median where a
+#: search runs (docs/benchmarks.md, "Scaling"). The roadmap's own default
 #: (``RoadmapOptions.connect_k`` 10, OMPL PRM's k) stays what the other roadmap users take.
 DEFAULT_CONNECT_K = 1
 
