@@ -524,3 +524,17 @@ def test_reused_answers_cost_their_own_path_length(setup_and_planner: tuple[og.S
         assert res.source is not None and res.source.value == "reuse" and res.path is not None
         assert np.array_equal(res.path[0], start) and np.array_equal(res.path[-1], goal)
         assert res.cost == float(np.linalg.norm(np.diff(res.path, axis=0), axis=1).sum())
+
+
+def test_query_without_si_setup_never_returns_a_motion_through_the_wall() -> None:
+    """A planner queried on space information nobody set up sets it up first (as OMPL's
+    Planner::setup does): the straight motion through the wall is refused, the path goes over it."""
+    ss = make_setup()
+    si = ss.getSpaceInformation()
+    assert not si.isSetup()
+    planner = AHMP(si, AHMPOptions(max_samples=200, seed=1))
+    res = planner.query([0.2, 0.15], [0.8, 0.15])
+    assert si.isSetup()
+    assert res.solved and res.path is not None
+    assert res.source != "direct"
+    assert not crosses_wall(res.path)

@@ -397,6 +397,7 @@ class AHMP(ob.Planner):
         """
         if self.roadmap is not None and (self.roadmap.complete or self.roadmap is self.options.roadmap):
             return self.roadmap
+        self._require_si_setup()
         t0 = time.perf_counter()
         roadmap = self._grow(self.options.max_samples, ptc, progress, executor)
         logger.info(
@@ -464,6 +465,7 @@ class AHMP(ob.Planner):
         'not solved' — see :attr:`QueryResult.status`. Without ``ptc`` the roadmap grows past
         ``max_samples`` at most to ``max_milestones``."""
         t0 = time.perf_counter()
+        self._require_si_setup()
         obs = observation if observation is not None else self.observation
         s = self._check_config(start, "start")
         g = self._check_config(goal, "goal")
@@ -549,6 +551,7 @@ class AHMP(ob.Planner):
         and goal are added as start/goal vertices joined to their roadmap connections."""
         if self.roadmap is None:
             return
+        self._require_si_setup()
         rm = self.roadmap
         highway = set(self.hms.highway_nodes.tolist())
         keep: list[ob.State] = []  # PlannerData keeps state pointers until it copies them
@@ -1293,6 +1296,14 @@ class AHMP(ob.Planner):
 
     def _to_array(self, state: ob.State) -> np.ndarray:
         return state_to_array(self._space, state)
+
+    def _require_si_setup(self) -> None:
+        """Set the space information up if nobody has (as OMPL's ``Planner::setup`` does): before
+        ``si.setup()`` its motion validator and validity-checking resolution are not in place, and
+        ``si.checkMotion`` would accept a motion through an obstacle without checking a state."""
+        if not self._si.isSetup():
+            logger.info("%s: the space information was not set up; calling si.setup() now", self.getName())
+            self._si.setup()
 
     def _check_config(self, q: Sequence[float] | np.ndarray, what: str) -> np.ndarray:
         arr = np.asarray(q, dtype=float).reshape(-1)
