@@ -201,6 +201,9 @@ class HeuristicMotionSpace:
         self._end_rank = 0
         #: each primitive's distinct highway nodes (what one use reinforces), per id
         self._nodes: dict[int, list[int]] = {}
+        #: every primitive's waypoints stacked (rows, pids, each one's first row, each row's
+        #: primitive slot): the nearest-waypoint index, rebuilt after each change of the primitives
+        self._stack: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         #: ids of the primitives changed (or added) since the store last wrote them
         self._dirty: set[int] = set()
 
@@ -322,6 +325,7 @@ class HeuristicMotionSpace:
         self._tree = None
         if self._end_keys is not None:  # two more keys (rebuilding them sorts every end)
             self._add_end_keys(prim)
+        self._stack = None
         if self._ends is not None:  # one more row (rebuilding it scans every primitive)
             pids, ends = self._ends
             self._ends = (np.append(pids, np.int64(prim.pid)), np.concatenate([ends, [[prim.start, prim.goal]]]))
@@ -350,6 +354,7 @@ class HeuristicMotionSpace:
         self._tree = None
         self._ends = None
         self._end_keys = None
+        self._stack = None
         return prim
 
     def clear(self) -> None:
@@ -531,18 +536,19 @@ class HeuristicMotionSpace:
                 score, bounds = scored(w, d, [prim.pid])
                 cands.append(((w / total) * 1.0 / (1.0 + d), (1, prim.pid * 2 + (idx > 0)), [(prim.pid, idx)],
                               score, bounds))
-        s = np.asarray(start, float)
+        near_start: dict[int, tuple[int, float]] | None = None  # the on-ramp of each primitive
         for score, entries in self._by_score(cands, lam):
             enterable: list[tuple[float, int, int, int]] = []
             for pid, i_off in entries:
                 prim = self.primitives[pid]
-                dists = np.linalg.norm(prim.waypoints - s, axis=1)
-                k = int(np.argmin(dists))
-                if dists[k] > tau or k == i_off:
+                if near_start is None:
+                    near_start = self.nearest_waypoints(start)
+                k, dist = near_start[pid]
+                if dist > tau or k == i_off:
                     continue
                 if usable is not None and not usable(prim):
                     continue
-                enterable.append((float(dists[k]), pid, k, i_off))
+                enterable.append((dist, pid, k, i_off))
             if not enterable:
                 continue
             # the least uncertain primitive through the node, then the nearest on-ramp; with
@@ -557,6 +563,26 @@ class HeuristicMotionSpace:
                 continue
             return OffRamp(pid, i_on, i_off, int(chosen.vertex_ids[i_on]), int(chosen.vertex_ids[i_off]), score)
         return None
+
+    def nearest_waypoints(self, q: np.ndarray) -> dict[int, tuple[int, float]]:
+        """For every primitive, ``pid -> (index, distance)`` of its waypoint nearest to ``q``
+        (Euclidean; the first of equally near ones): one distance pass over all cached
+        waypoints (an index kept until the primitives change) instead of one per primitive."""
+        if not self.primitives:
+            return {}
+        if self._stack is None:
+            pids = np.array(list(self.primitives), dtype=np.int64)
+            counts = np.array([len(self.primitives[int(p)].waypoints) for p in pids], dtype=np.int64)
+            firsts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+            rows = np.concatenate([self.primitives[int(p)].waypoints for p in pids])
+            self._stack = (rows, pids, firsts, np.repeat(np.arange(len(pids)), counts))
+        rows, pids, firsts, owner = self._stack
+        dists = np.linalg.norm(rows - np.asarray(q, float), axis=1)  # row by row as per primitive
+        least = np.minimum.reduceat(dists, firsts)
+        at_least = np.flatnonzero(dists == least[owner])
+        _, first_hit = np.unique(owner[at_least], return_index=True)  # the first nearest per primitive
+        ks = at_least[first_hit] - firsts
+        return {int(p): (int(k), float(d)) for p, k, d in zip(pids.tolist(), ks.tolist(), least.tolist(), strict=True)}
 
     @staticmethod
     def _by_score(cands: list[_Candidate], lam: float) -> Iterator[tuple[Callable[[], float], list[tuple[int, int]]]]:

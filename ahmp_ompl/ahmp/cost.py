@@ -341,12 +341,48 @@ class ClearanceOracle:
             best = min(best, self.at(qs[i], world))
         return best
 
+    def known_upper(self, path: np.ndarray, world: int, enough: float = -math.inf) -> float:
+        """An upper bound (m) of :meth:`path` from the samples of ``path`` already memoized in
+        ``world``, measuring none: the path's minimum is at most any of its samples' values.
+        ``inf`` when none is known (or without a clearance function). A path that runs along a
+        measured one (a highway leg over a cached path's segment) shares that path's samples.
+        The scan stops at the first value below ``enough`` (a bound the caller needs no tighter)."""
+        if self._fn is None or not len(path):
+            return math.inf
+        cap = self.cap(world)
+        limit = math.inf if cap is None else cap
+        pts = np.asarray(path, dtype=np.float64)
+        best = math.inf
+        for q in pts if len(pts) == 1 else _motion_samples(pts, MOTION_CLEARANCE_STEP):
+            known = self._memoized(q.tobytes(), q, world, limit)
+            if known is not None and known < best:
+                best = known
+                if best < enough:
+                    break
+        return best
+
     def clear(self) -> None:
         """Forget every memoized clearance."""
         self._memo.clear()
         self._lower.clear()
         self._vertices = None
         self._edges = None
+
+
+def _motion_samples(pts: np.ndarray, step: float) -> np.ndarray:
+    """The samples :meth:`ClearanceOracle.path` takes along the motions of the path ``pts``
+    (:meth:`ClearanceOracle._samples` of each motion, the same values bit for bit: the same
+    operations on the same numbers), the waypoints first, then each motion's interior samples."""
+    a, b = pts[:-1], pts[1:]
+    # counted as _samples counts (np.linalg.norm of each row: the same rounding)
+    n = np.array([max(1, math.ceil(float(np.linalg.norm(d)) / step)) for d in b - a], dtype=np.int64)
+    inner = n - 1
+    if not inner.sum():
+        return pts
+    motion = np.repeat(np.arange(len(a)), inner)
+    k = np.arange(int(inner.sum())) - np.repeat(np.cumsum(inner) - inner, inner) + 1
+    frac = k / n[motion]
+    return np.concatenate([pts, a[motion] + (b[motion] - a[motion]) * frac[:, None]])
 
 
 @dataclass(frozen=True)

@@ -116,6 +116,9 @@ LAZY_NARROW_ROUNDS = 8
 #: Path-length costs of repeated motions kept for exact reuse (AHMP._reuse_cost): more than the
 #: queries a session repeats; past it the kept values are forgotten (recomputed in ~15 us each).
 REUSE_COSTS_KEPT = 4096
+#: Cached paths whose clearance upper bound (AHMP._clearance_upper) is kept: more than an HMS
+#: of a long session holds; past it the kept values are forgotten (recomputed in ~0.1 ms each).
+CLEARANCE_UPPER_KEPT = 4096
 
 
 class PlannerContext(Protocol):
@@ -180,6 +183,8 @@ class AHMP(ob.Planner):
         #: batched certified motion checks (a planning context on this problem's si), else None
         self._motions = _motion_checks(context, si)
         self._edge_costs: tuple[Any, np.ndarray | None] | None = None
+        #: per cached path: (world, the primitive, an upper bound of its clearance there, m)
+        self._clearance_uppers: dict[int, tuple[int, Primitive, float]] = {}
         self.last_result: QueryResult | None = None
         self.history: collections.deque[QueryResult] = collections.deque(maxlen=HISTORY_LIMIT)
         self._start: np.ndarray | None = None
@@ -772,10 +777,11 @@ class AHMP(ob.Planner):
         reuse is not repeated as a highway either). The HMS is not changed while it is scanned:
         primitives that fail re-validation are dropped after the scan.
 
-        The network is asked a candidate's exact P(success) only where it decides: a path whose
-        clearance is not measured yet has its uncertainty bounded over the clearance states
-        (:meth:`_uncertainty_bounds`), which settles the success floor and most rankings
-        without the measurement."""
+        The network is asked a candidate's exact P(success) only where it decides, and a path's
+        clearance is measured only where the network's answer depends on it: the uncertainty of
+        a path whose clearance is not measured yet is bounded over the clearance states it can
+        still be in (:meth:`_uncertainty_bounds`); where that leaves one value (most highway
+        paths: they run along a measured path's tight segment), it is the exact uncertainty."""
         assert self.roadmap is not None
         opts = self.options
         obs, world = qc.observation, qc.world
@@ -787,12 +793,18 @@ class AHMP(ob.Planner):
                 bounds[prim.pid] = self._uncertainty_bounds(prim, obs, world)
             return bounds[prim.pid]
 
+        def unc(prim: Primitive) -> float:
+            if not opts.use_belief:
+                return 0.0
+            lo, hi = unc_bounds(prim)
+            return lo if lo == hi else self.primitive_uncertainty(prim, obs)
+
         def usable(prim: Primitive) -> bool:
             if opts.use_belief:
                 lo, hi = unc_bounds(prim)
                 if 1.0 - lo < opts.success_floor:  # below the floor in every clearance state
                     return False
-                if 1.0 - hi < opts.success_floor and 1.0 - self.primitive_uncertainty(prim, obs) < opts.success_floor:
+                if 1.0 - hi < opts.success_floor and 1.0 - unc(prim) < opts.success_floor:
                     return False
             if prim.pid not in verdicts:
                 verdicts[prim.pid] = self._primitive_valid(prim, world)
@@ -800,8 +812,7 @@ class AHMP(ob.Planner):
 
         ramp = self.hms.select_offramp(
             self.roadmap.vertices, s, g, tau=opts.tau, lam=opts.lam if opts.use_belief else 0.0,
-            uncertainty=lambda p: self.primitive_uncertainty(p, obs) if opts.use_belief else 0.0,
-            usable=usable, uncertainty_bounds=unc_bounds if opts.use_belief else None,
+            uncertainty=unc, usable=usable, uncertainty_bounds=unc_bounds if opts.use_belief else None,
         )
         for pid, ok in verdicts.items():
             if not ok:
@@ -811,14 +822,36 @@ class AHMP(ob.Planner):
     def _uncertainty_bounds(self, prim: Primitive, obs: Observation, world: int) -> tuple[float, float]:
         """``(lo, hi)`` around :meth:`primitive_uncertainty` of ``prim`` under ``obs``, without
         measuring its clearance: exact when the clearance is known, else the extremes over the
-        network's clearance states (what the measurement could give)."""
+        network's clearance states the path can be in (what the measurement could give). The
+        path's clearance is at most that of any of its samples measured already (a highway path
+        shares the samples of the path it runs along: :meth:`ClearanceOracle.known_upper`), so
+        the states above that value's are left out; the network sees the clearance only through
+        its state, so one state left is the exact answer."""
         if not self._clearance.available or self._clearance_known(prim, world):
             u = self.primitive_uncertainty(prim, obs)
             return u, u
+        thresholds = self.belief.options.clearance_thresholds
+        top = bisect.bisect_right(thresholds, self._clearance_upper(prim, world))
         seen, features = self.map_repair.evidence(prim, obs, PathFeatures(prim.length, math.inf, prim.duration))
         us = [float(self.belief.uncertainty(seen, replace(features, min_clearance=c)))
-              for c in _clearance_states(self.belief.options.clearance_thresholds)]
+              for c in _clearance_states(thresholds) if bisect.bisect_right(thresholds, c) <= top]
         return min(us), max(us)
+
+    def _clearance_upper(self, prim: Primitive, world: int) -> float:
+        """:meth:`ClearanceOracle.known_upper` of ``prim``'s path in ``world`` (m), kept per path
+        and world once finite (it only tightens as more samples are measured: a kept value stays
+        an upper bound)."""
+        hit = self._clearance_uppers.get(prim.pid)
+        if hit is not None and hit[0] == world and hit[1] is prim:
+            return hit[2]
+        # below the network's lowest clearance threshold the state is settled: no tighter bound needed
+        value = self._clearance.known_upper(prim.waypoints, world,
+                                            min(self.belief.options.clearance_thresholds, default=-math.inf))
+        if math.isfinite(value):
+            if len(self._clearance_uppers) >= CLEARANCE_UPPER_KEPT:
+                self._clearance_uppers.clear()
+            self._clearance_uppers[prim.pid] = (world, prim, value)
+        return value
 
     def _clearance_known(self, prim: Primitive, world: int) -> bool:
         """True when ``prim``'s clearance feature holds in ``world`` (no measurement needed)."""
