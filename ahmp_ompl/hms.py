@@ -579,8 +579,9 @@ class HeuristicMotionSpace:
         rows, pids, firsts, owner = self._stack
         dists = np.linalg.norm(rows - np.asarray(q, float), axis=1)  # row by row as per primitive
         least = np.minimum.reduceat(dists, firsts)
-        at_least = np.flatnonzero(dists == least[owner])
-        _, first_hit = np.unique(owner[at_least], return_index=True)  # the first nearest per primitive
+        at_least = np.flatnonzero(dists == least[owner])  # sorted, so by primitive slot too
+        slots = owner[at_least]
+        first_hit = np.flatnonzero(np.concatenate([[True], slots[1:] != slots[:-1]]))  # the first per primitive
         ks = at_least[first_hit] - firsts
         return {int(p): (int(k), float(d)) for p, k, d in zip(pids.tolist(), ks.tolist(), least.tolist(), strict=True)}
 

@@ -117,8 +117,11 @@ def test_known_upper_reads_the_samples_a_path_measurement_takes() -> None:
     measures (bit for bit), so a measured path bounds itself at its measured value, and a path
     extending it is bounded by that value without a measurement."""
     rng = np.random.default_rng(5)
-    for _ in range(50):
+    for trial in range(60):
         pts = rng.uniform(-2.0, 2.0, (int(rng.integers(2, 12)), 5))
+        if trial % 3 == 0:  # motions whose lengths are (nearly) multiples of the sample step
+            pts[1:, 1:] = pts[0, 1:]
+            pts[:, 0] = pts[0, 0] + MOTION_CLEARANCE_STEP * np.cumsum(np.r_[0, rng.integers(1, 6, len(pts) - 1)])
         ref = np.concatenate([ClearanceOracle._samples(a, b, MOTION_CLEARANCE_STEP)
                               for a, b in zip(pts[:-1], pts[1:], strict=True)])
         assert {r.tobytes() for r in ref} == {r.tobytes() for r in _motion_samples(pts, MOTION_CLEARANCE_STEP)}

@@ -374,8 +374,13 @@ def _motion_samples(pts: np.ndarray, step: float) -> np.ndarray:
     (:meth:`ClearanceOracle._samples` of each motion, the same values bit for bit: the same
     operations on the same numbers), the waypoints first, then each motion's interior samples."""
     a, b = pts[:-1], pts[1:]
-    # counted as _samples counts (np.linalg.norm of each row: the same rounding)
-    n = np.array([max(1, math.ceil(float(np.linalg.norm(d)) / step)) for d in b - a], dtype=np.int64)
+    d = b - a
+    ratio = np.sqrt(np.einsum("ij,ij->i", d, d)) / step
+    n = np.maximum(1, np.ceil(ratio)).astype(np.int64)
+    # counted as _samples counts: where a rounding difference of the vectorised norm could move
+    # the count (a length within 1e-9 of a multiple of the step), with its own formula
+    for i in np.flatnonzero(np.abs(ratio - np.round(ratio)) <= 1e-9 * np.maximum(1.0, ratio)).tolist():
+        n[i] = max(1, math.ceil(float(np.linalg.norm(d[i])) / step))
     inner = n - 1
     if not inner.sum():
         return pts

@@ -833,7 +833,7 @@ class AHMP(ob.Planner):
         thresholds = self.belief.options.clearance_thresholds
         top = bisect.bisect_right(thresholds, self._clearance_upper(prim, world))
         seen, features = self.map_repair.evidence(prim, obs, PathFeatures(prim.length, math.inf, prim.duration))
-        us = [float(self.belief.uncertainty(seen, replace(features, min_clearance=c)))
+        us = [float(self.belief.uncertainty(seen, PathFeatures(features.length, c, features.duration)))
               for c in _clearance_states(thresholds) if bisect.bisect_right(thresholds, c) <= top]
         return min(us), max(us)
 
