@@ -185,3 +185,67 @@ def test_highway_answers_are_valid_for_python_fcl(w2_runs, uvms_robot, tank_goal
     assert all(r.solved for r in legs)
     for r in legs:
         assert r.path is not None and fcl.first_invalid_segment(r.path, FCL_STEP) is None
+
+
+def test_highway_answers_are_shortened_at_their_corners_only(uvms_context, uvms_robot, tank_goals) -> None:  # type: ignore[no-untyped-def]
+    """With shortening on (the default), a highway answer is shortened by cutting its corners
+    (straight cuts, dropped waypoints) without random shortcuts: fewer motion checks than a
+    full shortening of the same paths, never a costlier path, and valid for python-fcl."""
+    from ahmp_ompl.shortening import ShortenOptions, shorten
+
+    home = np.asarray(tank_goals["home"])
+    pl = AHMP(uvms_context.si, AHMPOptions(max_samples=SAMPLES, seed=0, connect_k=5), context=uvms_context)
+    pl.ensure_roadmap()
+    assert pl.roadmap is not None and pl.options.shorten
+    w2 = workload_w2(uvms_context, SimpleNamespace(roadmap=pl.roadmap), home,  # type: ignore[arg-type]
+                     np.asarray(tank_goals["goals"])[:6], 0, rounds=2)
+    prev = w2.start
+    for g in w2.train_goals:
+        pl.query(prev, g)
+        prev = g
+    checks: list[int] = []
+    inputs: list[tuple[np.ndarray, Any]] = []
+    motion_ok, shorten_of = pl._motion_ok, pl._shorten
+
+    inside = [False]
+
+    def counted(a: np.ndarray, b: np.ndarray) -> bool:
+        if inside[0]:
+            checks[-1] += 1
+        return motion_ok(a, b)
+
+    def recorded(path: np.ndarray, vids: np.ndarray, cost: Any, *rest: Any) -> Any:
+        checks.append(0)
+        inputs.append((path.copy(), cost))
+        inside[0] = True
+        try:
+            return shorten_of(path, vids, cost, *rest)
+        finally:
+            inside[0] = False
+
+    pl._motion_ok = counted  # type: ignore[method-assign]
+    pl._shorten = recorded  # type: ignore[method-assign]
+    fcl = CollisionChecker(uvms_robot, uvms_context.scene, CollisionOptions(backend="fcl").exact(), reference=home)
+    mine = full = highway = 0
+    prev = w2.test_start
+    for g in w2.goals:
+        n = len(checks)
+        res = pl.query(prev, g)
+        prev = g
+        assert res.solved and res.path is not None and fcl.first_invalid_segment(res.path, FCL_STEP) is None
+        if res.source != "highway":
+            continue
+        highway += 1
+        path, cost = inputs[n]
+        assert cost.path(res.path) <= cost.path(path) + 1e-12
+        mine += checks[n]
+        ref = [0]
+
+        def valid(a: np.ndarray, b: np.ndarray, ref: list[int] = ref) -> bool:
+            ref[0] += 1
+            return motion_ok(a, b)
+
+        shorten(path, valid, cost.path, options=ShortenOptions(shortcuts=pl.options.shortcuts, seed=0))
+        full += ref[0]
+    assert highway >= 3
+    assert mine < full

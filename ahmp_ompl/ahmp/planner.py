@@ -119,6 +119,11 @@ REUSE_COSTS_KEPT = 4096
 #: Cached paths whose clearance upper bound (AHMP._clearance_upper) is kept: more than an HMS
 #: of a long session holds; past it the kept values are forgotten (recomputed in ~0.1 ms each).
 CLEARANCE_UPPER_KEPT = 4096
+#: Waypoints of the cached segment that a highway path's corner shortening reaches into from
+#: each ramp (AHMP._shorten): the segment was shortened when it was cached, so what a new
+#: highway path adds to shorten are its two ramps' corners; a shortcut from a ramp's end
+#: skips up to this many segment waypoints.
+CORNER_WAYPOINTS = 3
 
 
 class PlannerContext(Protocol):
@@ -769,7 +774,9 @@ class AHMP(ob.Planner):
         vids = np.concatenate([first[1][:-1], seg_v, second[1][1:]]).astype(np.int64)
         path, vids = _dedupe(path, vids)
         details = {"on_ramp": ramp.on_vertex, "off_ramp": ramp.off_vertex, "via_primitive": ramp.pid}
-        return self._solved(Source.HIGHWAY, path, vids, qc, first[2] + second[2], details), 0
+        # shortened at its two corners only: the motions of each ramp and a few segment waypoints
+        corners = (len(first[0]) - 1 + CORNER_WAYPOINTS, len(second[0]) - 1 + CORNER_WAYPOINTS)
+        return self._solved(Source.HIGHWAY, path, vids, qc, first[2] + second[2], details, corners), 0
 
     def _select_ramp(self, s: np.ndarray, g: np.ndarray, qc: QueryContext) -> Any:
         """The off-ramp choice over primitives valid in the query's world and, with the network on, likely
@@ -913,10 +920,10 @@ class AHMP(ob.Planner):
 
     def _solved(
         self, source: Source, path: np.ndarray, vids: np.ndarray, qc: QueryContext,
-        expansions: int = 0, details: dict[str, Any] | None = None,
+        expansions: int = 0, details: dict[str, Any] | None = None, corners: tuple[int, int] | None = None,
     ) -> QueryResult:
         cost = qc.cost
-        path, vids = self._shorten(path, vids, cost)  # returned as cached: a primitive names this path
+        path, vids = self._shorten(path, vids, cost, corners)  # returned as cached: a primitive names this path
         pid = self._cache(path, vids, qc.world)
         if pid is not None:  # remember under which context this motion was chosen (see _reuse)
             key = self._decision_key(cost)
@@ -929,10 +936,17 @@ class AHMP(ob.Planner):
             primitive_id=pid, details=details or {},
         )
 
-    def _shorten(self, path: np.ndarray, vids: np.ndarray, cost: CostModel) -> tuple[np.ndarray, np.ndarray]:
+    def _shorten(
+        self, path: np.ndarray, vids: np.ndarray, cost: CostModel, corners: tuple[int, int] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """``path`` shortened under the query's cost with the planner's own motion check
         (``AHMPOptions.shorten``; :func:`ahmp_ompl.shortening.shorten`): a shortcut that would
-        raise the cost (a safe detour under the network's uncertainty) is not taken."""
+        raise the cost (a safe detour under the network's uncertainty) is not taken.
+
+        ``corners``: ``(head, tail)`` motions at the path's start and end that are new (a highway
+        path's ramps and the first segment waypoints, :data:`CORNER_WAYPOINTS`): only those two
+        stretches are shortened, the cached segment between them (shortened when it was cached)
+        is kept; the whole path when the stretches meet."""
         opts = self.options
         if not opts.shorten or len(path) <= 2 or not self._certified_motions():
             return path, vids
@@ -941,9 +955,25 @@ class AHMP(ob.Planner):
         if vehicle:
             assert self.context is not None
             mask = np.array([n in vehicle for n in self.context.robot.joint_names], dtype=bool)
-        out = shorten(path, self._motion_ok, cost.path, vehicle=mask, vertex_ids=vids,
-                      options=ShortenOptions(shortcuts=opts.shortcuts, seed=opts.seed or 0))
-        return out.path, out.vertex_ids
+        sopts = ShortenOptions(shortcuts=opts.shortcuts, seed=opts.seed or 0)
+
+        def run(pts: np.ndarray, ids: np.ndarray, how: ShortenOptions) -> tuple[np.ndarray, np.ndarray]:
+            out = shorten(pts, self._motion_ok, cost.path, vehicle=mask, vertex_ids=ids, options=how)
+            return out.path, out.vertex_ids
+
+        if corners is None:
+            return run(path, vids, sopts)
+        # a corner: its straight cut and its dropped waypoints (no random shortcuts: in a few
+        # waypoints those mostly retry what dropping one waypoint tried)
+        cut = ShortenOptions(shortcuts=0, seed=sopts.seed)
+        if corners[0] + corners[1] >= len(path) - 1:
+            return run(path, vids, cut)
+        h, m = corners[0], len(path) - 1 - corners[1]  # head path[:h + 1], tail path[m:]
+        head, head_ids = run(path[:h + 1], vids[:h + 1], cut)
+        tail, tail_ids = run(path[m:], vids[m:], cut)
+        new = np.vstack([head, path[h + 1:m], tail])
+        new_ids = np.concatenate([head_ids, vids[h + 1:m], tail_ids]).astype(np.int64)
+        return (new, new_ids) if cost.path(new) <= cost.path(path) else (path, vids)
 
     def _certified_motions(self) -> bool:
         """Motion checks are certified (the batched checks of a planning context on this problem,
