@@ -57,6 +57,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="the ablation's connect_k (bench_scaling.py --tune finds its fastest)")
     ap.add_argument("--runs", type=int, default=3, help="fresh planner pairs (legs pooled; default 3)")
     ap.add_argument("--cache-dir", type=Path, default=Path("/tmp/ahmp_scaling"), help="roadmap cache (.npz)")
+    ap.add_argument("--shorten", action="store_true",
+                    help="both planners shorten their paths (AHMPOptions.shorten, the library's default; the "
+                         "benchmark options leave it off)")
     ap.add_argument("--smoke", action="store_true", help=f"{SMOKE_SAMPLES} samples, a short workload, seconds")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
@@ -72,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         goals = search_order(ctx, home, goals)
     rm, _ = load_roadmap(ctx, samples, args.seed, args.k, args.cache_dir, args.roadmap, args.robot)
     shared = _Shared(rm, RoadmapOptions(max_samples=samples, seed=args.seed, k_neighbors=args.k), args.roadmap)
-    opts = replace(ex.AHMP_BENCH_OPTIONS, connect_k=args.connect_k)
+    opts = replace(ex.AHMP_BENCH_OPTIONS, connect_k=args.connect_k, shorten=args.shorten)
     search.warm()
     rm.prepare()
     ctx.motions.prepare()
@@ -83,6 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     make_planner(ctx, shared, opts, ablation=True).query(home, tank_goals[2])  # untimed first query
 
     times: dict[str, tuple[list[float], list[float]]] = defaultdict(lambda: ([], []))
+    lengths: dict[str, tuple[list[float], list[float]]] = defaultdict(lambda: ([], []))
     rng = np.random.default_rng(ORDER_SEED)
     for _ in range(runs):
         pair = (make_planner(ctx, shared, opts),
@@ -96,23 +100,30 @@ def main(argv: list[str] | None = None) -> int:
         gc.freeze()
         for s, g in legs_of(w2.test_start, w2.goals):
             spent = [0.0, 0.0]
+            length = [0.0, 0.0]
             source = ""
             for who in rng.permutation(2).tolist():
                 t0 = time.thread_time()
                 res = pair[who].query(s, g)
                 spent[who] = time.thread_time() - t0
+                length[who] = res.length if res.solved else float("nan")
                 if who == 0:
                     source = res.source.value if res.source else "unsolved"
-            times[source][0].append(spent[0])
-            times[source][1].append(spent[1])
+            for who in (0, 1):
+                times[source][who].append(spent[who])
+                lengths[source][who].append(length[who])
         gc.unfreeze()
 
     print(f"load: {' '.join(Path('/proc/loadavg').read_text().split()[:3])}; {args.robot} {samples} {args.roadmap}; "
-          f"AHMP connect_k {args.connect_k}, ablation connect_k {args.ablation_connect_k}; {runs} run(s)")
-    print("| AHMP's answer | legs | AHMP mean CPU ms | ablation mean CPU ms | ablation / AHMP |")
-    print("|---|---|---|---|---|")
+          f"AHMP connect_k {args.connect_k}, ablation connect_k {args.ablation_connect_k}; {runs} run(s); "
+          f"shortening {'on' if args.shorten else 'off'}")
+    print("| AHMP's answer | legs | AHMP mean CPU ms | ablation mean CPU ms | ablation / AHMP | "
+          "mean path length AHMP / ablation |")
+    print("|---|---|---|---|---|---|")
     for source, (a, b) in sorted(times.items()):
-        print(f"| {source} | {len(a)} | {1e3 * np.mean(a):.2f} | {1e3 * np.mean(b):.2f} | {np.mean(b) / np.mean(a):.2f}x |")
+        la, lb = lengths[source]
+        print(f"| {source} | {len(a)} | {1e3 * np.mean(a):.2f} | {1e3 * np.mean(b):.2f} | {np.mean(b) / np.mean(a):.2f}x | "
+              f"{np.mean(la):.3f} / {np.mean(lb):.3f} |")
     return 0
 
 
