@@ -194,7 +194,11 @@ class HeuristicMotionSpace:
         self._next_pid = 0
         self._tree: cKDTree | np.ndarray | None = None
         self._tree_ids: np.ndarray = np.zeros(0, dtype=np.int64)
-        self._ends: tuple[np.ndarray, np.ndarray] | None = None
+        #: the primitives' ids, their ``(start, goal)`` configurations and their waypoints'
+        #: bounding boxes (the off-ramp scan's index), and the ids of the primitives added since
+        #: it was built (appended when it is next read)
+        self._ends: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._ends_pending: list[int] = []
         #: the primitives' ends sorted by their first coordinate (the reuse lookup's bound):
         #: keys, and per key (insertion rank, pid, is-goal-end, the end's coordinates); None: rebuild
         self._end_keys: tuple[list[float], list[tuple[int, int, bool, list[float]]]] | None = None
@@ -202,8 +206,10 @@ class HeuristicMotionSpace:
         #: each primitive's distinct highway nodes (what one use reinforces), per id
         self._nodes: dict[int, list[int]] = {}
         #: every primitive's waypoints stacked (rows, pids, each one's first row, each row's
-        #: primitive slot): the nearest-waypoint index, rebuilt after each change of the primitives
+        #: primitive slot): the nearest-waypoint index, rebuilt after a removal, extended by the
+        #: primitives added since it was read (their ids pending)
         self._stack: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._stack_pending: list[int] = []
         #: ids of the primitives changed (or added) since the store last wrote them
         self._dirty: set[int] = set()
 
@@ -325,10 +331,10 @@ class HeuristicMotionSpace:
         self._tree = None
         if self._end_keys is not None:  # two more keys (rebuilding them sorts every end)
             self._add_end_keys(prim)
-        self._stack = None
-        if self._ends is not None:  # one more row (rebuilding it scans every primitive)
-            pids, ends = self._ends
-            self._ends = (np.append(pids, np.int64(prim.pid)), np.concatenate([ends, [[prim.start, prim.goal]]]))
+        if self._stack is not None:
+            self._stack_pending.append(prim.pid)
+        if self._ends is not None:  # one more row, appended when the index is next read
+            self._ends_pending.append(prim.pid)
 
     def reinforce(self, prim: Primitive) -> None:
         """Prior update for one use of ``prim``: w(u) += exp(-alpha * length) on its nodes."""
@@ -353,8 +359,10 @@ class HeuristicMotionSpace:
                 self.weights.pop(u, None)
         self._tree = None
         self._ends = None
+        self._ends_pending.clear()
         self._end_keys = None
         self._stack = None
+        self._stack_pending.clear()
         return prim
 
     def clear(self) -> None:
@@ -414,13 +422,52 @@ class HeuristicMotionSpace:
             items.insert(i, (self._end_rank, prim.pid, at_goal, coords))
         self._end_rank += 1
 
-    def _end_index(self) -> tuple[np.ndarray, np.ndarray]:
-        """The primitives' ids and their ``(start, goal)`` configurations, ``(n, 2, dim)``."""
+    def _end_index(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The primitives' ids, their ``(start, goal)`` configurations and the bounding boxes of
+        their waypoints (lows, highs), ``(n, 2, dim)`` each: built once, then extended by the
+        primitives added since (one concatenation per read, not one per added primitive)."""
         if self._ends is None:
-            pids = np.array(list(self.primitives), dtype=np.int64)
-            ends = np.array([[self.primitives[p].start, self.primitives[p].goal] for p in pids])
-            self._ends = (pids, ends.reshape(len(pids), 2, self.dim))
+            self._ends_pending.clear()
+            self._ends = self._end_rows(list(self.primitives))
+        elif self._ends_pending:
+            new = self._end_rows([p for p in self._ends_pending if p in self.primitives])
+            self._ends_pending.clear()
+            old = self._ends
+            self._ends = (np.concatenate([old[0], new[0]]), np.concatenate([old[1], new[1]]),
+                          np.concatenate([old[2], new[2]]))
         return self._ends
+
+    def _end_rows(self, pids: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        prims = [self.primitives[p] for p in pids]
+        ends = np.array([[p.start, p.goal] for p in prims], dtype=np.float64).reshape(len(prims), 2, self.dim)
+        boxes = np.array([[p.waypoints.min(axis=0), p.waypoints.max(axis=0)] for p in prims],
+                         dtype=np.float64).reshape(len(prims), 2, self.dim)
+        return np.array(pids, dtype=np.int64), ends, boxes
+
+    def could_ramp(self, start: np.ndarray, goal: np.ndarray, tau: float) -> bool:
+        """False when no primitive has a waypoint within ``tau`` of ``goal`` and one within
+        ``tau`` of ``start``: then :meth:`select_offramp` has no candidate it can enter (an
+        off-ramp is a waypoint near the goal, its on-ramp the primitive's waypoint nearest the
+        start, which must lie within ``tau`` of it), and it returns ``None`` without scanning
+        the highway nodes. One vectorised pass over the bounding boxes of the primitives'
+        waypoints (a box is no farther than any waypoint in it, in floating point too: each
+        rounding step is monotone), then the waypoints of the few primitives whose boxes are
+        near both ends, measured as :meth:`nearest_waypoints` measures them, with
+        :data:`END_SCAN_SLACK`."""
+        pids, _, boxes = self._end_index()
+        if not len(pids):
+            return False
+        reach = tau + END_SCAN_SLACK
+        qs = [np.asarray(q, dtype=np.float64) for q in (goal, start)]
+        near = np.ones(len(pids), dtype=bool)
+        for qa in qs:
+            gap = np.maximum(np.maximum(boxes[:, 0] - qa, qa - boxes[:, 1]), 0.0)
+            near &= np.sqrt((gap * gap).sum(axis=1)) <= reach
+        for pid in pids[near].tolist():
+            wp = self.primitives[pid].waypoints
+            if all(float(np.linalg.norm(wp - qa, axis=1).min()) <= reach for qa in qs):
+                return True
+        return False
 
     def _index(self, vertices: np.ndarray) -> tuple[cKDTree | np.ndarray | None, np.ndarray]:
         """The highway nodes' ids and a search structure over their configurations: the
@@ -481,6 +528,8 @@ class HeuristicMotionSpace:
         uncertainty, and among the primitives through one node the uncertainty is asked only
         when more than one can be entered. The choice is the one of scoring everything.
         """
+        if not self.could_ramp(start, goal, tau):  # nothing cached near both ends: no candidate is enterable
+            return None
         g = np.asarray(goal, float)
         total = sum(self.weights.values()) or 1.0
         u_cache: dict[int, float] = {}
@@ -519,7 +568,7 @@ class HeuristicMotionSpace:
             through = self._through[u]
             score, bounds = scored(self.weights[u], d, [p for p, _ in through])
             cands.append(((self.weights[u] / total) * 1.0 / (1.0 + d), (0, u), list(through), score, bounds))
-        pids, ends = self._end_index()
+        pids, ends, _ = self._end_index()
         near_ends = np.zeros((0, 2), dtype=np.int64)
         if len(pids):  # one distance pass over every end; the exact test below decides
             near_ends = np.argwhere(np.sqrt(((ends - g) ** 2).sum(axis=-1)) <= tau + END_SCAN_SLACK)
@@ -570,13 +619,7 @@ class HeuristicMotionSpace:
         waypoints (an index kept until the primitives change) instead of one per primitive."""
         if not self.primitives:
             return {}
-        if self._stack is None:
-            pids = np.array(list(self.primitives), dtype=np.int64)
-            counts = np.array([len(self.primitives[int(p)].waypoints) for p in pids], dtype=np.int64)
-            firsts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
-            rows = np.concatenate([self.primitives[int(p)].waypoints for p in pids])
-            self._stack = (rows, pids, firsts, np.repeat(np.arange(len(pids)), counts))
-        rows, pids, firsts, owner = self._stack
+        rows, pids, firsts, owner = self._waypoint_stack()
         dists = np.linalg.norm(rows - np.asarray(q, float), axis=1)  # row by row as per primitive
         least = np.minimum.reduceat(dists, firsts)
         at_least = np.flatnonzero(dists == least[owner])  # sorted, so by primitive slot too
@@ -584,6 +627,28 @@ class HeuristicMotionSpace:
         first_hit = np.flatnonzero(np.concatenate([[True], slots[1:] != slots[:-1]]))  # the first per primitive
         ks = at_least[first_hit] - firsts
         return {int(p): (int(k), float(d)) for p, k, d in zip(pids.tolist(), ks.tolist(), least.tolist(), strict=True)}
+
+    def _waypoint_stack(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The stacked waypoints ``(rows, pids, first row of each, slot of each row)``, in the
+        order of :attr:`primitives` (built once, extended by the primitives added since)."""
+        if self._stack is None:
+            self._stack_pending.clear()
+            self._stack = self._stack_rows(list(self.primitives), 0, 0)
+        elif self._stack_pending:
+            rows, pids, firsts, owner = self._stack
+            new = self._stack_rows([p for p in self._stack_pending if p in self.primitives], len(rows), len(pids))
+            self._stack_pending.clear()
+            self._stack = (np.concatenate([rows, new[0]]), np.concatenate([pids, new[1]]),
+                           np.concatenate([firsts, new[2]]), np.concatenate([owner, new[3]]))
+        return self._stack
+
+    def _stack_rows(self, pids: list[int], row0: int, slot0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        counts = np.array([len(self.primitives[p].waypoints) for p in pids], dtype=np.int64)
+        firsts = (row0 + np.concatenate([[0], np.cumsum(counts)[:-1]])).astype(np.int64)
+        rows = (np.concatenate([self.primitives[p].waypoints for p in pids]) if pids
+                else np.zeros((0, self.dim), dtype=np.float64))
+        owner = slot0 + np.repeat(np.arange(len(pids), dtype=np.int64), counts)
+        return rows, np.array(pids, dtype=np.int64), firsts, owner
 
     @staticmethod
     def _by_score(cands: list[_Candidate], lam: float) -> Iterator[tuple[Callable[[], float], list[tuple[int, int]]]]:

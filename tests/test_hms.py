@@ -342,3 +342,53 @@ def test_reuse_lookup_matches_a_scan_of_every_end() -> None:
                     s = rng.uniform(-1, 1, size=dim)
                 got = [(p.pid, r) for p, r in hms.find_exact_all(s, g, tol)]
                 assert got == _find_exact_all_by_array(hms, s, g, tol), (trial, step)
+
+
+def test_offramp_early_exit_chooses_as_the_full_scan_and_skips_it_when_nothing_is_near() -> None:
+    """The bounding-box exit of the off-ramp choice (seeded random HMS, primitives added and
+    removed between queries, ends near, at tau and far): the choice equals the full scan's
+    (``_offramp_eager``) on every query, and where the bound says nothing cached lies within tau
+    of both ends, the highway nodes are not scanned at all."""
+    rng = np.random.default_rng(11)
+    verts = rng.uniform(0.0, 4.0, size=(400, 3))
+    exits = chosen = 0
+    for trial in range(4):
+        hms = HeuristicMotionSpace(3, alpha=0.2)
+        for step in range(30):
+            centre = verts[int(rng.integers(len(verts)))]  # a local motion: its waypoints near one another
+            ids = np.argsort(np.linalg.norm(verts - centre, axis=1))[:int(rng.integers(1, 6))]
+            wp = np.vstack([centre + rng.uniform(-0.4, 0.4, 3), verts[ids], centre + rng.uniform(-0.4, 0.4, 3)])
+            hms.add(wp, np.concatenate([[-1], ids, [-1]]), length=float(rng.uniform(0.5, 3.0)))
+            if step % 9 == 8:
+                hms.remove(int(rng.choice(list(hms.primitives))))
+            for _ in range(5):
+                prim = hms.primitives[int(rng.choice(list(hms.primitives)))]
+                kind = int(rng.integers(0, 3))
+                if kind == 0:  # anywhere: mostly nothing near
+                    s, g = rng.uniform(0, 4, 3), rng.uniform(0, 4, 3)
+                else:  # near one primitive's waypoints, inside or just past tau
+                    r = 0.3 * (0.5 if kind == 1 else 1.0 + 1e-6)
+                    s = prim.waypoints[0] + r * _unit(rng)
+                    g = prim.waypoints[-2] + r * _unit(rng)
+                scanned: list[int] = []
+                full_scan = hms.near_highway
+
+                def spy(*args, scanned=scanned, full_scan=full_scan):  # type: ignore[no-untyped-def]
+                    scanned.append(1)
+                    return full_scan(*args)
+
+                hms.near_highway = spy  # type: ignore[method-assign]
+                ramp = hms.select_offramp(verts, s, g, tau=0.3, lam=1.0, uncertainty=lambda p: 0.1)
+                del hms.near_highway
+                got = None if ramp is None else (ramp.pid, ramp.i_on, ramp.i_off, ramp.score)
+                assert got == _offramp_eager(hms, verts, s, g, 0.3, 1.0, lambda p: 0.1, lambda p: True), (trial, step)
+                if not hms.could_ramp(s, g, 0.3):
+                    assert got is None and not scanned
+                    exits += 1
+                chosen += got is not None
+    assert exits > 100 and chosen > 50, (exits, chosen)
+
+
+def _unit(rng: np.random.Generator) -> np.ndarray:
+    v = rng.normal(size=3)
+    return v / np.linalg.norm(v)

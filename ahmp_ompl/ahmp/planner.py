@@ -611,7 +611,8 @@ class AHMP(ob.Planner):
             return reused
         opts = self.options
         wu = max(opts.w_uncertainty, opts.caution_weight) if caution else opts.w_uncertainty
-        qc = qc.with_cost(self._cost_model(obs, objective, wu, qc.world))
+        if wu != qc.cost.w_uncertainty:  # the cautious cost; else the reuse phase's model serves on
+            qc = qc.with_cost(self._cost_model(obs, objective, wu, qc.world))
         direct = self._direct(s, g, qc)
         if direct is not None:
             return direct
@@ -1117,12 +1118,14 @@ class AHMP(ob.Planner):
                 self.hms.use(prim, world_version=world)
                 return prim.pid
         path, vids = self.hms.primitive_arrays(path, vids)  # refused before the store is written
-        delta = np.abs(np.diff(path, axis=0))
+        # the values of np.diff and np.linalg.norm(steps, axis=1), without their wrappers' checks
+        steps = path[1:] - path[:-1]
+        delta = np.abs(steps)
         w = self._weights
         metrics = {
-            "length": float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()),
+            "length": float(np.sqrt(np.add.reduce(steps * steps, axis=1)).sum()),
             "energy": float((delta @ w.energy).sum()),
-            "duration": float(np.max(delta / w.velocity, axis=1).sum()) if len(delta) else 0.0,
+            "duration": float((delta / w.velocity).max(axis=1).sum()) if len(delta) else 0.0,
         }
         created = time.time()
         pid = None
