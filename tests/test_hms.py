@@ -382,8 +382,9 @@ def test_offramp_early_exit_chooses_as_the_full_scan_and_skips_it_when_nothing_i
                 del hms.near_highway
                 got = None if ramp is None else (ramp.pid, ramp.i_on, ramp.i_off, ramp.score)
                 assert got == _offramp_eager(hms, verts, s, g, 0.3, 1.0, lambda p: 0.1, lambda p: True), (trial, step)
-                if not hms.could_ramp(s, g, 0.3):
-                    assert got is None and not scanned
+                if not any(np.linalg.norm(p.waypoints - g, axis=1).min() <= 0.3
+                           and np.linalg.norm(p.waypoints - s, axis=1).min() <= 0.3 for p in hms.primitives.values()):
+                    assert got is None and not scanned  # nothing within tau of both ends
                     exits += 1
                 chosen += got is not None
     assert exits > 100 and chosen > 50, (exits, chosen)
