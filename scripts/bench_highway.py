@@ -21,8 +21,10 @@ import logging
 import sys
 import time
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from bench_scaling import (
@@ -86,6 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     make_planner(ctx, shared, opts, ablation=True).query(home, tank_goals[2])  # untimed first query
 
     times: dict[str, tuple[list[float], list[float]]] = defaultdict(lambda: ([], []))
+    floors: list[float] = []  # per highway leg: AHMP's failed direct check + its two ramp checks (s)
     lengths: dict[str, tuple[list[float], list[float]]] = defaultdict(lambda: ([], []))
     rng = np.random.default_rng(ORDER_SEED)
     for _ in range(runs):
@@ -96,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
                 planner.query(s, g)
         for planner in pair:
             planner.prepare()
+        checks = _MotionCheckClock(pair[0])
         gc.collect()
         gc.freeze()
         for s, g in legs_of(w2.test_start, w2.goals):
@@ -103,12 +107,15 @@ def main(argv: list[str] | None = None) -> int:
             length = [0.0, 0.0]
             source = ""
             for who in rng.permutation(2).tolist():
+                checks.spent = 0.0
                 t0 = time.thread_time()
                 res = pair[who].query(s, g)
                 spent[who] = time.thread_time() - t0
                 length[who] = res.length if res.solved else float("nan")
                 if who == 0:
                     source = res.source.value if res.source else "unsolved"
+                    if source == "highway":
+                        floors.append(checks.spent)
             for who in (0, 1):
                 times[source][who].append(spent[who])
                 lengths[source][who].append(length[who])
@@ -124,7 +131,33 @@ def main(argv: list[str] | None = None) -> int:
         la, lb = lengths[source]
         print(f"| {source} | {len(a)} | {1e3 * np.mean(a):.2f} | {1e3 * np.mean(b):.2f} | {np.mean(b) / np.mean(a):.2f}x | "
               f"{np.mean(la):.3f} / {np.mean(lb):.3f} |")
+    if floors:  # the W2 floor: the motion checks a highway leg cannot do without, no bookkeeping
+        abl = {src: float(np.sum(b)) for src, (_, b) in times.items()}
+        best = sum(abl.values()) / (sum(v for src, v in abl.items() if src != "highway") + float(np.sum(floors)))
+        print(f"floor of a highway leg (failed direct check + the two straight ramp checks, AHMP's CPU time): "
+              f"{1e3 * np.mean(floors):.2f} ms; ablation {1e3 * np.mean(times['highway'][1]):.2f} ms on those legs; "
+              f"best W2 ablation / AHMP of these legs with zero bookkeeping: {best:.2f}x")
     return 0
+
+
+class _MotionCheckClock:
+    """CPU time of ``planner``'s direct-motion check and straight ramp checks in the current
+    leg (``spent``; the caller resets it): instance attributes shadow the two phases."""
+
+    def __init__(self, planner: object) -> None:
+        self.spent = 0.0
+        for name in ("_direct", "_straight_ramps"):
+            setattr(planner, name, self._timed(getattr(planner, name)))
+
+    def _timed(self, fn: Callable[..., Any]) -> Callable[..., Any]:
+        def run(*args: Any, **kwargs: Any) -> Any:
+            t0 = time.thread_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.spent += time.thread_time() - t0
+
+        return run
 
 
 if __name__ == "__main__":
