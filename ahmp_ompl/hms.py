@@ -200,8 +200,9 @@ class HeuristicMotionSpace:
         self._ends: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._ends_pending: list[int] = []
         #: the primitives' ends sorted by their first coordinate (the reuse lookup's bound):
-        #: keys, and per key (insertion rank, pid, is-goal-end, the end's coordinates); None: rebuild
-        self._end_keys: tuple[list[float], list[tuple[int, int, bool, list[float]]]] | None = None
+        #: keys, and per key (insertion rank, pid, is-goal-end, the end's coordinates, the other
+        #: end's); None: rebuild
+        self._end_keys: tuple[list[float], list[tuple[int, int, bool, list[float], list[float]]]] | None = None
         self._end_rank = 0
         #: each primitive's distinct highway nodes (what one use reinforces), per id
         self._nodes: dict[int, list[int]] = {}
@@ -393,17 +394,15 @@ class HeuristicMotionSpace:
         if lo == hi:
             return []
         g = np.asarray(goal, dtype=float).tolist()
+        far = tol + END_SCAN_SLACK  # an other end this far from the goal in its first coordinate cannot match
         hits = []
-        for rank, pid, at_goal, q in items[lo:hi]:
-            if _dist(q, s) <= tol:
-                prim = self.primitives[pid]
-                other = prim.start if at_goal else prim.goal
-                if _dist(other.tolist(), g) <= tol:
-                    hits.append((at_goal, rank, prim))
+        for rank, pid, at_goal, q, other in items[lo:hi]:
+            if abs(other[0] - g[0]) <= far and _dist(q, s) <= tol and _dist(other, g) <= tol:
+                hits.append((at_goal, rank, self.primitives[pid]))
         hits.sort(key=lambda h: (h[0], h[1]))  # forward matches first, each in insertion order
         return [(prim, at_goal) for at_goal, _, prim in hits]
 
-    def _end_keys_sorted(self) -> tuple[list[float], list[tuple[int, int, bool, list[float]]]]:
+    def _end_keys_sorted(self) -> tuple[list[float], list[tuple[int, int, bool, list[float], list[float]]]]:
         """The sorted end keys of :meth:`find_exact_all` (built once, then kept up to date)."""
         if self._end_keys is None:
             self._end_keys = ([], [])
@@ -415,11 +414,12 @@ class HeuristicMotionSpace:
     def _add_end_keys(self, prim: Primitive) -> None:
         assert self._end_keys is not None
         keys, items = self._end_keys
-        for at_goal, q in ((False, prim.start), (True, prim.goal)):
-            coords = q.tolist()
+        ends = (prim.start.tolist(), prim.goal.tolist())
+        for at_goal in (False, True):
+            coords, other = ends[at_goal], ends[not at_goal]
             i = bisect.bisect_right(keys, coords[0])
             keys.insert(i, coords[0])
-            items.insert(i, (self._end_rank, prim.pid, at_goal, coords))
+            items.insert(i, (self._end_rank, prim.pid, at_goal, coords, other))
         self._end_rank += 1
 
     def _end_index(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
