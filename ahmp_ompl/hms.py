@@ -439,35 +439,31 @@ class HeuristicMotionSpace:
 
     def _end_rows(self, pids: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         prims = [self.primitives[p] for p in pids]
-        ends = np.array([[p.start, p.goal] for p in prims], dtype=np.float64).reshape(len(prims), 2, self.dim)
-        boxes = np.array([[p.waypoints.min(axis=0), p.waypoints.max(axis=0)] for p in prims],
-                         dtype=np.float64).reshape(len(prims), 2, self.dim)
+        ends = np.empty((len(prims), 2, self.dim), dtype=np.float64)
+        boxes = np.empty((len(prims), 2, self.dim), dtype=np.float64)
+        for i, p in enumerate(prims):
+            ends[i, 0], ends[i, 1] = p.waypoints[0], p.waypoints[-1]
+            p.waypoints.min(axis=0, out=boxes[i, 0])
+            p.waypoints.max(axis=0, out=boxes[i, 1])
         return np.array(pids, dtype=np.int64), ends, boxes
 
     def could_ramp(self, start: np.ndarray, goal: np.ndarray, tau: float) -> bool:
-        """False when no primitive has a waypoint within ``tau`` of ``goal`` and one within
-        ``tau`` of ``start``: then :meth:`select_offramp` has no candidate it can enter (an
-        off-ramp is a waypoint near the goal, its on-ramp the primitive's waypoint nearest the
-        start, which must lie within ``tau`` of it), and it returns ``None`` without scanning
-        the highway nodes. One vectorised pass over the bounding boxes of the primitives'
-        waypoints (a box is no farther than any waypoint in it, in floating point too: each
-        rounding step is monotone), then the waypoints of the few primitives whose boxes are
-        near both ends, measured as :meth:`nearest_waypoints` measures them, with
-        :data:`END_SCAN_SLACK`."""
+        """False when no primitive's waypoints can lie within ``tau`` of both ``goal`` and
+        ``start``, by the bounding boxes of each primitive's waypoints: then
+        :meth:`select_offramp` has no candidate it can enter (an off-ramp is a waypoint within
+        ``tau`` of the goal, its on-ramp the primitive's waypoint nearest the start, which must
+        lie within ``tau`` of it) and returns ``None`` without scanning the highway nodes. One
+        vectorised pass over the primitives' boxes; a box is no farther than any waypoint in
+        it (in floating point too: each rounding step is monotone; squared distances against
+        the squared reach, which :data:`END_SCAN_SLACK` widens by far more than a rounding)."""
         pids, _, boxes = self._end_index()
         if not len(pids):
             return False
         reach = tau + END_SCAN_SLACK
-        qs = [np.asarray(q, dtype=np.float64) for q in (goal, start)]
-        near = np.ones(len(pids), dtype=bool)
-        for qa in qs:
-            gap = np.maximum(np.maximum(boxes[:, 0] - qa, qa - boxes[:, 1]), 0.0)
-            near &= np.sqrt((gap * gap).sum(axis=1)) <= reach
-        for pid in pids[near].tolist():
-            wp = self.primitives[pid].waypoints
-            if all(float(np.linalg.norm(wp - qa, axis=1).min()) <= reach for qa in qs):
-                return True
-        return False
+        qs = np.array([goal, start], dtype=np.float64)[:, None, :]  # both ends in one pass
+        gap = np.maximum(boxes[None, :, 0] - qs, qs - boxes[None, :, 1])
+        np.maximum(gap, 0.0, out=gap)
+        return bool(((gap * gap).sum(axis=2) <= reach * reach).all(axis=0).any())
 
     def _index(self, vertices: np.ndarray) -> tuple[cKDTree | np.ndarray | None, np.ndarray]:
         """The highway nodes' ids and a search structure over their configurations: the

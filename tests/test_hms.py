@@ -347,7 +347,7 @@ def test_reuse_lookup_matches_a_scan_of_every_end() -> None:
 def test_offramp_early_exit_chooses_as_the_full_scan_and_skips_it_when_nothing_is_near() -> None:
     """The bounding-box exit of the off-ramp choice (seeded random HMS, primitives added and
     removed between queries, ends near, at tau and far): the choice equals the full scan's
-    (``_offramp_eager``) on every query, and where the bound says nothing cached lies within tau
+    (``_offramp_eager``) on every query, and where no primitive's waypoint box lies within tau
     of both ends, the highway nodes are not scanned at all."""
     rng = np.random.default_rng(11)
     verts = rng.uniform(0.0, 4.0, size=(400, 3))
@@ -382,12 +382,17 @@ def test_offramp_early_exit_chooses_as_the_full_scan_and_skips_it_when_nothing_i
                 del hms.near_highway
                 got = None if ramp is None else (ramp.pid, ramp.i_on, ramp.i_off, ramp.score)
                 assert got == _offramp_eager(hms, verts, s, g, 0.3, 1.0, lambda p: 0.1, lambda p: True), (trial, step)
-                if not any(np.linalg.norm(p.waypoints - g, axis=1).min() <= 0.3
-                           and np.linalg.norm(p.waypoints - s, axis=1).min() <= 0.3 for p in hms.primitives.values()):
-                    assert got is None and not scanned  # nothing within tau of both ends
+                if not any(_box_distance(p.waypoints, g) <= 0.3 and _box_distance(p.waypoints, s) <= 0.3
+                           for p in hms.primitives.values()):
+                    assert got is None and not scanned  # no waypoint box within tau of both ends
                     exits += 1
                 chosen += got is not None
     assert exits > 100 and chosen > 50, (exits, chosen)
+
+
+def _box_distance(points: np.ndarray, q: np.ndarray) -> float:
+    """Euclidean distance of ``q`` to the bounding box of ``points`` (0 inside)."""
+    return float(np.linalg.norm(np.maximum(np.maximum(points.min(axis=0) - q, q - points.max(axis=0)), 0.0)))
 
 
 def _unit(rng: np.random.Generator) -> np.ndarray:
