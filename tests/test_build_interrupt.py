@@ -38,10 +38,17 @@ def _arrays(store: Path) -> tuple[dict[str, np.ndarray], dict[str, object]]:
     return loaded
 
 
+def _default_sigint() -> None:
+    """In the child before exec: Ctrl-C's default action, as in a terminal. A suite started in
+    the background of a non-interactive shell (``cmd &``) inherits SIGINT ignored, and Python
+    then installs no KeyboardInterrupt handler: the build would never see the signal."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _subprocess_build(store: Path, env_extra: dict[str, str], samples: int = SAMPLES) -> subprocess.CompletedProcess[str]:
     env = {**os.environ, **env_extra}
     return subprocess.run([sys.executable, "-m", "ahmp_ompl.cli", *_build_args(store, samples)], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=SUBPROCESS_TIMEOUT_S)
+                          capture_output=True, text=True, timeout=SUBPROCESS_TIMEOUT_S, preexec_fn=_default_sigint)
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +100,7 @@ def test_a_real_sigint_during_a_build_exits_cleanly_keeping_the_blocks(tmp_path:
     store = tmp_path / "s.ahmp"
     big = 50_000  # far more than the test waits for
     proc = subprocess.Popen([sys.executable, "-m", "ahmp_ompl.cli", *_build_args(store, big)], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
     try:
         deadline = time.monotonic() + SUBPROCESS_TIMEOUT_S
         while time.monotonic() < deadline and proc.poll() is None:  # until the first checkpoint is in the store

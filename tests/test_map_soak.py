@@ -25,6 +25,10 @@ from ahmp_ompl.space import PlanningContext
 RECHECK_STEP = 0.004
 QUERIES = 150
 P_MAP_CHANGE = 0.3
+#: Share of the map changes dropped away from the cached paths (a cluster 1-1.5 m from a point
+#: on one, merged into the map): the primitives they do not touch are carried into the new world
+#: unchecked, the others re-checked; the soak exercises both.
+P_FAR_CHANGE = 0.5
 
 
 class _Judge:
@@ -81,8 +85,12 @@ def test_map_soak_no_invalid_path(uvms_robot: RobotModel, uvms_srdf: Path, uvms_
                 q = wp[k] + rng.random() * (wp[k + 1] - wp[k])
                 link = ctx.robot.link_names[int(rng.integers(len(ctx.robot.link_names)))]
                 centre = ctx.robot.link_position(q, link)
+                far = rng.random() < P_FAR_CHANGE
+                if far:
+                    away = rng.normal(size=3)
+                    centre = centre + float(rng.uniform(1.0, 1.5)) * away / np.linalg.norm(away)
                 pts = centre + rng.normal(0.0, float(rng.uniform(0.01, 0.05)), (int(rng.integers(20, 400)), 3))
-                scene.update_map(pts, mode="merge" if rng.random() < 0.5 else "replace")
+                scene.update_map(pts, mode="merge" if far or rng.random() < 0.5 else "replace")
             if not ctx.checker.is_valid(start):  # never trap the robot where it stands
                 scene.update_map(before.centers() if before is not None else np.zeros((0, 3)))
             if "map" in cloud_only:
