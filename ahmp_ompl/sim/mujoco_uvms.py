@@ -812,6 +812,9 @@ class MujocoUVMS:
         pinv = self._alloc_pinv
         lim_hi, lim_lo = T200_MAX_FORWARD_N, -T200_MAX_REVERSE_N
         rot9 = np.empty(9)
+        r_small = np.eye(3)  # the estimate's small-angle attitude error, filled in place per step
+        v_meas = np.empty(6)
+        v_ref = np.zeros(6)
         wind = m.opt.wind
         sp = start
         warm_key = None
@@ -853,13 +856,17 @@ class MujocoUVMS:
             mj.mju_quat2Mat(rot9, d.qpos[3:7])
             rot = rot9.reshape(3, 3)
             e_world = sp[:3, 3] - (d.qpos[:3] + est[:3])
-            ex, ey, ez = est[3:]
-            r_est = rot @ np.array([[1.0, -ez, ey], [ez, 1.0, -ex], [-ey, ex, 1.0]])  # small-angle error
+            ex, ey, ez = est[3:].tolist()
+            r_small[0, 1], r_small[0, 2], r_small[1, 0] = -ez, ey, ez
+            r_small[1, 2], r_small[2, 0], r_small[2, 1] = -ex, -ey, ex
+            r_est = rot @ r_small  # small-angle error
             e_pos = r_est.T @ e_world
             e_rot = _rotvec(r_est.T @ sp[:3, :3])
             # free joint: world-frame linear velocity, body-frame angular velocity
-            v_meas = np.concatenate([rot.T @ d.qvel[:3], d.qvel[3:6]]) + vel_sig * row[8:14]
-            v_ref = np.zeros(6)
+            qvel = d.qvel
+            v_meas[:3] = rot.T @ qvel[:3]
+            v_meas[3:] = qvel[3:6]
+            v_meas += vel_sig * row[8:14]
             v_ref[:3] = r_est.T @ ((sp[:3, 3] - prev_set[:3, 3]) / dt_c)
             prev_set = sp
             err = np.concatenate([e_pos, e_rot])
@@ -874,7 +881,7 @@ class MujocoUVMS:
             xf[b_ids, 4] = -lever[:, 0] * b_f
             # pseudo-inverse allocation, scaled down uniformly when a thruster saturates
             u = pinv @ wrench
-            over = np.max(np.where(u > 0, u / lim_hi, u / lim_lo))
+            over = max(x / lim_hi if x > 0 else x / lim_lo for x in u.tolist())
             if over > 1.0:
                 saturated += 1
                 u = u / over
@@ -943,10 +950,15 @@ def _small_rotation(v: np.ndarray) -> np.ndarray:
 
 
 def _rotvec(r: np.ndarray) -> np.ndarray:
-    """Rotation vector (3,) of the rotation matrix ``r``."""
-    c = max(-1.0, min(1.0, (np.trace(r) - 1.0) / 2.0))
+    """Rotation vector (3,) of the rotation matrix ``r`` (per-element float arithmetic: it runs at
+    every control step)."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r.tolist()
+    c = max(-1.0, min(1.0, (r00 + r11 + r22 - 1.0) / 2.0))
     ang = math.acos(c)
-    w = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    w0, w1, w2 = r21 - r12, r02 - r20, r10 - r01
     if ang < 1e-9:
-        return 0.5 * w
-    return ang / (2.0 * math.sin(ang)) * w if ang < math.pi - 1e-6 else ang * np.sqrt(np.maximum(np.diag(r) + 1, 0) / 2)
+        return np.array([0.5 * w0, 0.5 * w1, 0.5 * w2])
+    if ang < math.pi - 1e-6:
+        f = ang / (2.0 * math.sin(ang))
+        return np.array([f * w0, f * w1, f * w2])
+    return ang * np.sqrt(np.maximum(np.diag(r) + 1, 0) / 2)
