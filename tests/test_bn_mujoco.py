@@ -103,3 +103,42 @@ def test_pair_means_average_both_directions_of_a_pose_pair() -> None:
             ("b", 0): {"pair": "p1-s2"}}
     out = pair_means(keys, rows, np.array([1.0, 0.0, 0.25, 0.75]))
     assert sorted(out.tolist()) == [0.25, 0.5, 0.75]
+
+
+def test_calm_executions_apply_to_every_level_but_the_strongest() -> None:
+    """``calm_executions`` sets the executions of the levels below the strongest current (None:
+    ``executions`` everywhere) and must be a positive integer."""
+    cfg = BnMujocoConfig("c", levels=(("calm", 0.0), ("medium", 0.3), ("strong", 0.5)), executions=30,
+                         calm_executions=10)
+    assert [cfg.level_executions(i) for i in range(3)] == [10, 10, 30]
+    assert BnMujocoConfig("d", executions=7).level_executions(0) == 7
+    with pytest.raises(OptionsError, match="calm_executions"):
+        BnMujocoConfig("e", calm_executions=0)
+
+
+@pytest.mark.slow
+def test_a_shared_execution_gives_the_rows_of_separate_ones() -> None:
+    """Two planners returning the same path on a leg share its MuJoCo executions: the rows they
+    get from one executor equal the rows each gets from its own, and only one path's executions
+    are simulated."""
+    from ahmp_ompl.bench import bn_mujoco as bm
+    from ahmp_ompl.bench.problem import make_ablation
+
+    cfg = bm.get_bn_mujoco_config("bn-mujoco-smoke")
+    sc = bm._load_scene("mj_gap_16", cfg, 0, 1)
+    obs, current, key = bm._conditions(sc, cfg, 0, 1, 0)
+
+    def prm() -> bm.AHMP:
+        return make_ablation(sc.problem.ctx, sc.problem.shared, sc.base)
+
+    shared = bm._Executor(sc)
+    together = [bm._row(sc, shared, prm(), name, "validation", cfg.levels[1], 0, obs, current, key, 3)
+                for name in ("a", "b")]
+    assert shared.simulated == 3
+    apart = []
+    for name in ("a", "b"):
+        own = bm._Executor(sc)
+        apart.append(bm._row(sc, own, prm(), name, "validation", cfg.levels[1], 0, obs, current, key, 3))
+        assert own.simulated == 3
+    assert together == apart
+    assert together[0]["digest"] == together[1]["digest"] and together[0]["solved"]

@@ -190,3 +190,20 @@ def test_bench_bn_mujoco_without_mujoco_is_bad_input(tmp_path: Path, monkeypatch
     monkeypatch.setattr(mujoco_uvms, "mujoco_available", lambda: False)
     assert cli_run(["bench", "--config", "bn-mujoco-smoke", "--out", str(tmp_path / "out")]) == 2
     assert "pip install 'ahmp_ompl[sim]'" in capsys.readouterr().err
+
+
+def test_the_same_path_and_seed_give_the_identical_outcome() -> None:
+    """MuJoCo is deterministic here: one trajectory with one seed gives bit-for-bit the same
+    outcome on a fresh simulator, on the same one again (no warm-up restore: another start), and
+    a different seed gives another outcome (the test can tell them apart)."""
+    t = np.arange(0.0, 3.0 + 1e-9, 0.02)
+    s = np.clip(t / 2.5, 0.0, 1.0)[:, None]
+    q = HOME + (np.array([1.1, 2.5, 1.0, 0.8, 1.5]) - HOME) * s
+    cur = Current(0.5, 120.0)
+    first = MujocoUVMS(URDF, options=FAST)
+    a = first.execute(t, q, NAMES, current=cur, visibility=0.3, seed=[7, 0])
+    b = MujocoUVMS(URDF, options=FAST).execute(t, q, NAMES, current=cur, visibility=0.3, seed=[7, 0])
+    assert a == b and a.to_dict() == b.to_dict()
+    again = first.execute(t, q, NAMES, current=cur, visibility=0.3, seed=[7, 0])
+    assert again == a
+    assert first.execute(t, q, NAMES, current=cur, visibility=0.3, seed=[7, 1]) != a

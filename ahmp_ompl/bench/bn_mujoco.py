@@ -132,7 +132,10 @@ class BnMujocoConfig:
         name: ``bn-mujoco``, ``bn-mujoco-smoke`` or a user name.
         samples: roadmap milestones per scene.
         levels: ``((name, current m/s), ...)``, calm first, strongest last.
-        test_legs, executions: legs per test scene and executions per path.
+        test_legs, executions: legs per test scene and executions per path at the strongest current.
+        calm_executions: executions per test path at the other levels (``None``: ``executions``);
+            the calm level is there for the length ratio (planning, no execution) and the calm
+            success rates, which are far from the issue's target and need fewer executions.
         train_legs, train_executions: legs per training scene and executions per training path.
         validation_legs, validation_executions: legs per validation scene and executions.
         penalty_weights: ``clearance_penalty``'s weights (tuned on validation; the test curve).
@@ -155,6 +158,7 @@ class BnMujocoConfig:
     levels: tuple[tuple[str, float], ...] = (("calm", 0.0), ("medium", 0.4), ("strong", 0.8))
     test_legs: int = 34
     executions: int = 30
+    calm_executions: int | None = None
     train_legs: int = 12
     train_executions: int = 4
     validation_legs: int = 8
@@ -173,6 +177,8 @@ class BnMujocoConfig:
         for n in ("samples", "test_chunks", "test_legs", "executions", "train_legs", "train_executions", "validation_legs",
                   "validation_executions"):
             pos_int(n, getattr(self, n))
+        if self.calm_executions is not None:
+            pos_int("calm_executions", self.calm_executions)
         splits = dict(self.scenes)
         if sorted(splits) != sorted(SCENES) or len(splits) != len(self.scenes):
             raise OptionsError(f"BnMujocoConfig.scenes needs the splits {', '.join(SCENES)} once each, "
@@ -200,6 +206,12 @@ class BnMujocoConfig:
         """The scenes of ``split`` (train, validation or test) in this run."""
         return dict(self.scenes)[split]
 
+    def level_executions(self, level: int) -> int:
+        """Executions per test path at level index ``level`` (the strongest is the last)."""
+        if level == len(self.levels) - 1 or self.calm_executions is None:
+            return self.executions
+        return self.calm_executions
+
     @property
     def train_outcomes(self) -> int:
         """Outcomes the trained network learns (every training scene)."""
@@ -222,9 +234,9 @@ STRONG_CURRENT_MPS = 0.5
 #: costs ~4x less (0.10 s at load 1.4, 0.41 s at load 5.9).
 #: The issue's 100 legs x 30 executions is ~8x this.
 BN_MUJOCO = BnMujocoConfig("bn-mujoco", samples=1000, levels=(("calm", 0.0), ("strong", STRONG_CURRENT_MPS)),
-                           test_legs=12, executions=10, train_legs=16, train_executions=6, validation_legs=6,
+                           test_legs=34, executions=30, calm_executions=10, train_legs=16, train_executions=6, validation_legs=6,
                            validation_executions=10, penalty_weights=(1.0, 3.0, 10.0, 30.0), bn_weights=(1.0, 10.0),
-                           learning_points=(0, 96, 192), test_chunks=2)
+                           learning_points=(0, 96, 192), test_chunks=4)
 #: The run of docs/results_mujoco.md, sized to what this shared machine gave in the session (load
 #: 9-10 on 2 cores): the same protocol with smaller roadmaps (600 milestones), 8 legs per test
 #: scene (4 pose pairs: 24 legs, 12 pairs), 10 executions per path, 96 training outcomes, 4
@@ -341,6 +353,8 @@ class _Executor:
     def __init__(self, sc: _Scene) -> None:
         self.sc = sc
         self._memo: dict[tuple[str, tuple[int, ...]], Any] = {}
+        #: executions simulated (the rest were shared)
+        self.simulated = 0
 
     def run(self, path: np.ndarray, current: Any, visibility: float, key: Sequence[int], n: int) -> list[Any]:
         digest = path_digest(path)
@@ -352,6 +366,7 @@ class _Executor:
             if mk not in self._memo:
                 if times is None:
                     times, pos = sample_path(ctx, path, self.sc.execution)
+                self.simulated += 1
                 self._memo[mk] = self.sc.sim.execute(times, pos, list(ctx.robot.joint_names), current=current,
                                                      visibility=visibility, seed=list(mk[1]))
             out.append(self._memo[mk])
@@ -369,7 +384,8 @@ def _row(sc: _Scene, ex: _Executor, planner: AHMP, name: str, split: str, level:
                            "pair": label, "executions": n}
     if not res.solved or res.path is None:
         row.update(solved=False, successes=0, contacts=0, length=math.nan, min_clearance=math.nan,
-                   p_pred=math.nan, digest="", tcp_error_m=math.nan)
+                   p_pred=math.nan, digest="", tcp_error_m=math.nan, tool_failures=0, contact_links="",
+                   max_offset_m=math.nan, duration_s=math.nan)
         return row
     outs = ex.run(res.path, current, obs.visibility, key, n)
     clear = path_min_clearance(sc.problem.ctx, res.path, CLEARANCE_STEP)
@@ -378,9 +394,21 @@ def _row(sc: _Scene, ex: _Executor, planner: AHMP, name: str, split: str, level:
         p_pred = predictor.p_success(obs, PathFeatures(float(res.length), clear))
     row.update(solved=True, successes=sum(o.success for o in outs), contacts=sum(o.contact for o in outs),
                length=float(res.length), min_clearance=clear, p_pred=p_pred, digest=path_digest(res.path),
-               tcp_error_m=float(np.mean([o.tcp_error_m for o in outs])))
+               tcp_error_m=float(np.mean([o.tcp_error_m for o in outs])),
+               tool_failures=sum(not o.success and not o.contact for o in outs),
+               contact_links=_contact_links(outs), max_offset_m=float(np.mean([o.max_vehicle_offset_m for o in outs])),
+               duration_s=float(outs[0].duration_s) if outs else math.nan)
     row["_oks"] = [bool(o.success) for o in outs]
     return row
+
+
+def _contact_links(outs: Sequence[Any]) -> str:
+    """``link:n;...``: the robot links that touched the scene and in how many executions (sorted)."""
+    count: dict[str, int] = {}
+    for o in outs:
+        for link in {pair.split("|", 1)[0].split("/", 1)[0] for pair in o.contact_pairs}:
+            count[link] = count.get(link, 0) + 1
+    return ";".join(f"{k}:{v}" for k, v in sorted(count.items()))
 
 
 # --- tasks ------------------------------------------------------------------------------------
@@ -450,7 +478,7 @@ def _learn(data: Sequence[Sample], upto: int | None = None) -> BayesianNetwork:
 
 
 def test_task(cfg: BnMujocoConfig, seed: int, name: str, data: list[Sample], penalty_w: float, chunk: int = 0
-              ) -> dict[str, list[dict[str, Any]]]:
+              ) -> dict[str, Any]:
     """The test of one held-out scene (its pose pairs of ``chunk``, :attr:`BnMujocoConfig.test_chunks`):
     every planner at every level; the trade-off curves and the learning curve at the strongest level."""
     sc = _load_scene(name, cfg, seed, cfg.test_legs)
@@ -477,8 +505,8 @@ def test_task(cfg: BnMujocoConfig, seed: int, name: str, data: list[Sample], pen
             for p in MJ_PLANNERS:
                 planner, pred, evidence = arms[p]
                 w = penalty_w if p == CLEARANCE_PENALTY else cfg.w_uncertainty if p in (AHMP_BN, AHMP_PRIOR) else math.nan
-                rows.append(_row(sc, ex, planner, p, "test", (lname, speed), i, obs, current, key, cfg.executions,
-                                 evidence=evidence, predictor=pred, weight=w))
+                rows.append(_row(sc, ex, planner, p, "test", (lname, speed), i, obs, current, key,
+                                 cfg.level_executions(lv), evidence=evidence, predictor=pred, weight=w))
             if lv != strong:
                 continue
             for w in cfg.penalty_weights:
@@ -494,7 +522,7 @@ def test_task(cfg: BnMujocoConfig, seed: int, name: str, data: list[Sample], pen
                          weight=cfg.w_uncertainty)
                 r["outcomes_learned"] = n
                 learning.append(r)
-    return {"rows": rows, "curves": curves, "learning": learning}
+    return {"rows": rows, "curves": curves, "learning": learning, "simulated": ex.simulated}
 
 
 def _run(kind: str, cfg: BnMujocoConfig, seed: int, name: str, *extra: Any) -> Any:
@@ -519,6 +547,7 @@ class BnMujocoResult:
     train_outcomes: int
     wall_time_s: float = 0.0
     command: str = ""
+    test_simulated: int = 0
 
 
 def tune_penalty_weight(rows: Sequence[dict[str, Any]], weights: Sequence[float]) -> float:
@@ -568,8 +597,10 @@ def run_bn_mujoco(cfg: BnMujocoConfig, *, seed: int = 0, jobs: int = 1, command:
                              initializer=prepare_worker, initargs=(logging.getLogger().level,)) as pool:
         futs = [pool.submit(_run, "test", cfg, seed, s, data, weight, c) for s, c in chunks]
         curves, learning = [], []
+        simulated = 0
         for (s, c), f in zip(chunks, futs, strict=True):
             out = f.result()
+            simulated += out["simulated"]
             legs += out["rows"]
             curves += out["curves"]
             learning += out["learning"]
@@ -578,7 +609,7 @@ def run_bn_mujoco(cfg: BnMujocoConfig, *, seed: int = 0, jobs: int = 1, command:
                 on_done(f"test {s}" + (f" part {c + 1}/{cfg.test_chunks}" if cfg.test_chunks > 1 else ""), done,
                         total)
     return BnMujocoResult(cfg, seed, legs, curves, learning, weight, len(data),
-                          wall_time_s=time.perf_counter() - t0, command=command)
+                          wall_time_s=time.perf_counter() - t0, command=command, test_simulated=simulated)
 
 
 # --- summary ----------------------------------------------------------------------------------
@@ -619,7 +650,8 @@ def summarize(result: BnMujocoResult) -> dict[str, Any]:
         length = {p: np.array([by[p][k]["length"] for k in keys]) for p in MJ_PLANNERS}
         pairs = {p: pair_means(keys, by[AHMP_BN], rate[p]) for p in MJ_PLANNERS}
         entry: dict[str, Any] = {"current_mps": current, "legs": len(keys), "pose_pairs": len(pairs[AHMP_BN]),
-                                 "executions_per_leg": cfg.executions, "planners": {}, "paired": {}}
+                                 "executions_per_leg": cfg.level_executions([n for n, _ in cfg.levels].index(name)),
+                                 "planners": {}, "paired": {}}
         for p in MJ_PLANNERS:
             entry["planners"][p] = {"success_rate": float(rate[p].mean()) if keys else math.nan,
                                     "length_mean": float(length[p].mean()) if keys else math.nan,
@@ -677,4 +709,5 @@ def summarize(result: BnMujocoResult) -> dict[str, Any]:
             "clearance_penalty_weight": result.penalty_weight, "w_uncertainty": cfg.w_uncertainty,
             "levels": levels, "trained_minus_prior_strong": trained_minus_prior, "calibration": calibration,
             "learning_curve": learning, "tradeoff": curves,
-            "executions_total": int(sum(r["executions"] for r in result.legs if r["solved"]))}
+            "executions_total": int(sum(r["executions"] for r in result.legs if r["solved"])),
+            "test_executions_simulated": result.test_simulated}

@@ -17,10 +17,13 @@ from .tables import write_csv
 
 __all__ = ["MJ_LEG_COLUMNS", "mujoco_markdown", "write_bn_mujoco_outputs"]
 
-#: Columns of ``bn_legs.csv`` (the brief's first nine, then the leg's conditions and path).
+#: Columns of ``bn_legs.csv`` (the brief's first nine, then the leg's conditions and path, then
+#: how its executions failed: ``tool_failures`` ended with the tool beyond the goal tolerance
+#: without a contact, ``contact_links`` the robot links that touched (``link:executions;...``),
+#: ``max_offset_m`` the mean largest vehicle offset, ``duration_s`` the trajectory's duration).
 MJ_LEG_COLUMNS = ("scene", "split", "level", "current_mps", "planner", "leg", "executions", "successes", "length",
                   "weight", "pair", "heading_deg", "visibility", "skerr_m", "solved", "contacts", "min_clearance",
-                  "p_pred", "tcp_error_m", "digest")
+                  "p_pred", "tcp_error_m", "digest", "tool_failures", "contact_links", "max_offset_m", "duration_s")
 MJ_LEARNING_COLUMNS = (*MJ_LEG_COLUMNS, "outcomes_learned")
 
 
@@ -32,15 +35,19 @@ def mujoco_markdown(s: Mapping[str, Any]) -> str:
     """The results tables as Markdown."""
     lines = [f"Command: `{s['command']}` ({s['wall_time_s'] / 60:.1f} min wall); {s['train_outcomes']} training "
              f"outcomes; clearance_penalty weight {s['clearance_penalty_weight']:g} (chosen on validation); "
-             f"{s['executions_total']} MuJoCo executions.", "",
+             f"{s['executions_total']} MuJoCo executions in bn_legs.csv"
+             + (f" (test scenes: {s['test_executions_simulated']} simulated for every table, curve and learning "
+                "point; identical paths of a leg share theirs)" if s.get("test_executions_simulated") else "")
+             + ".", "",
              "| level | current (m/s) | legs (pose pairs) | " + " | ".join(MJ_PLANNERS) + " |",
              "|---|---|---|" + "---|" * len(MJ_PLANNERS)]
     for lv, e in s["levels"].items():
         cells = [f"{_fmt(e['planners'][p]['success_rate'])} % / {_fmt(e['planners'][p]['length_mean'], False)}"
                  for p in MJ_PLANNERS]
         lines.append(f"| {lv} | {e['current_mps']:g} | {e['legs']} ({e.get('pose_pairs', '–')}) | " + " | ".join(cells) + " |")
-    lines += ["", f"Cells: success rate / mean path length (joint space); {s['levels'][next(iter(s['levels']))]['executions_per_leg']} "
-              "executions per path. Differences: `ahmp_bn` minus the other planner, 95 % bootstrap CI over "
+    per_level = ", ".join(f"{e['executions_per_leg']} at {lv}" for lv, e in s["levels"].items())
+    lines += ["", f"Cells: success rate / mean path length (joint space); MuJoCo executions per path: {per_level}. "
+              "Differences: `ahmp_bn` minus the other planner, 95 % bootstrap CI over "
               "pose pairs (both directions of a pair averaged), sign-flip p-value.", "",
               "| level | pair | difference (pp) | 95 % CI | p | length ratio | legs with another path |",
               "|---|---|---|---|---|---|---|"]
