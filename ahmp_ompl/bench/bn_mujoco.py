@@ -225,17 +225,17 @@ class BnMujocoConfig:
 #: clearance-keeping path on the legs where the paths differ; at 0.6 m/s 39 % / 38 % and no
 #: difference left: nearly everything fails whatever the path, as 0.8 m/s did).
 STRONG_CURRENT_MPS = 0.5
-#: The full experiment: calm water and the strongest current, 3 test scenes x 12 legs (6 pose
-#: pairs each: 36 legs, 18 pairs), 10 executions per path, 192 training outcomes (identical paths
-#: of a leg are executed once and share their warm-ups; ~10 distinct paths per test leg over the
-#: table, the curves and the learning points). Not run to the end here: at the day's load (9-10
-#: on 2 cores, each process getting 15-25 % of a core) its first two of six test tasks were still
-#: running 12 min after they started (21 min into the run); on a quiet machine an execution
-#: costs ~4x less (0.10 s at load 1.4, 0.41 s at load 5.9).
-#: The issue's 100 legs x 30 executions is ~8x this.
+#: The full experiment, the issue's size: calm water and the strongest current, 3 test scenes x
+#: 34 legs (17 pose pairs each: 102 legs, 51 pairs), 30 executions per path at 0.5 m/s and 10 in
+#: calm water (there the length ratio is the question, and it needs no execution), 192 training
+#: outcomes, the test scenes' pairs dealt into 4 tasks each (12 tasks for --jobs 2). Sized from
+#: ``scripts/bench_mujoco_cost.py --protocol 4`` (the test task on 4 legs of a validation scene):
+#: 43 CPU s per test leg (108 executions simulated per leg for the table, the curves and the
+#: learning points, identical paths sharing theirs; 0.40 CPU s each), ~4,700 CPU s in all: ~39
+#: min with --jobs 2 on an idle machine, inside the issue's 90 min at a machine load of ~4.
 BN_MUJOCO = BnMujocoConfig("bn-mujoco", samples=1000, levels=(("calm", 0.0), ("strong", STRONG_CURRENT_MPS)),
-                           test_legs=34, executions=30, calm_executions=10, train_legs=16, train_executions=6, validation_legs=6,
-                           validation_executions=10, penalty_weights=(1.0, 3.0, 10.0, 30.0), bn_weights=(1.0, 10.0),
+                           test_legs=34, executions=30, calm_executions=10, train_legs=16, train_executions=6,
+                           validation_legs=6, validation_executions=10, penalty_weights=(1.0, 3.0, 10.0, 30.0), bn_weights=(1.0, 10.0),
                            learning_points=(0, 96, 192), test_chunks=4)
 #: The run of docs/results_mujoco.md, sized to what this shared machine gave in the session (load
 #: 9-10 on 2 cores): the same protocol with smaller roadmaps (600 milestones), 8 legs per test
