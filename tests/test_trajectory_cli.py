@@ -10,6 +10,8 @@ from __future__ import annotations
 import csv
 import json
 import math
+import subprocess
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -51,6 +53,15 @@ def _csv_arg(q: np.ndarray) -> str:
 def _run_json(args: list[str], out: Path) -> tuple[int, dict[str, Any]]:
     code = run(["plan", *args, "--seed", "0", "--json", str(out)])
     return code, json.loads(out.read_text()) if out.exists() else {}
+
+
+def _run_json_fresh(args: list[str], out: Path) -> tuple[int, dict[str, Any], str]:
+    """``ahmp plan ... --seed 0`` in a new process: OMPL takes its RNG seed only once per process,
+    so an OMPL planner's path is the seed's only in a fresh one (in the test process it depends on
+    which tests ran before). Returns the exit code, the JSON and what the command printed."""
+    proc = subprocess.run([sys.executable, "-m", "ahmp_ompl.cli", "plan", *args, "--seed", "0", "--json", str(out)],
+                          capture_output=True, text=True, timeout=600)
+    return proc.returncode, json.loads(out.read_text()) if out.exists() else {}, proc.stdout + proc.stderr
 
 
 def _check_joint_trajectory(doc: dict[str, Any], names: Sequence[str], lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
@@ -144,14 +155,14 @@ def test_uvms_goal_sequence_stops_at_each_goal(tmp_path, tank_goals, uvms_robot,
     assert polyline_distance(pos, path).max() < ON_PATH_TOL  # exact mode stays on the planned path
 
 
-def test_uvms_default_trajectory_stops_only_at_the_goals(tmp_path, tank_goals, uvms_robot, capsys):
-    """Without --mode the trajectory passes every interior waypoint: at rest only at the goals, verified."""
+def test_uvms_default_trajectory_stops_only_at_the_goals(tmp_path, tank_goals, uvms_robot):
+    """Without --mode the trajectory passes every interior waypoint of the seed's path: at rest
+    only at the goals, verified."""
     g = tank_goals["goals"]
     goals = [g[2], g[8], g[0]]
     traj_file = tmp_path / "seq.json"
     args = [*(x for q in goals for x in ("--goal", _csv_arg(q))), "--trajectory", str(traj_file), "--verify"]
-    code, out = _run_json(args, tmp_path / "out.json")
-    printed = capsys.readouterr().out
+    code, out, printed = _run_json_fresh(args, tmp_path / "out.json")
     assert code == 0, printed
     summary = out["trajectory"]
     assert summary["mode"] == "blend" and summary["verified"] is True
