@@ -171,6 +171,36 @@ class OffRamp:
         return self.score_of()
 
 
+class _GrowingIndex:
+    """Rows derived from the primitives (arrays of one row each, or per waypoint): built on first
+    read, then extended by the primitives added since, one concatenation per read; a removal
+    rebuilds. ``rows_of(pids, old)`` gives the rows of ``pids`` (``old``: the index they extend,
+    ``None`` on a build)."""
+
+    def __init__(self, rows_of: Callable[[list[int], tuple[np.ndarray, ...] | None], tuple[np.ndarray, ...]]) -> None:
+        self._rows_of = rows_of
+        self._value: tuple[np.ndarray, ...] | None = None
+        self._pending: list[int] = []
+
+    def added(self, pid: int) -> None:
+        if self._value is not None:  # a row more, appended when the index is next read
+            self._pending.append(pid)
+
+    def reset(self) -> None:
+        self._value = None
+        self._pending.clear()
+
+    def get(self, primitives: dict[int, Primitive]) -> tuple[np.ndarray, ...]:
+        if self._value is None:
+            self._pending.clear()
+            self._value = self._rows_of(list(primitives), None)
+        elif self._pending:
+            new = self._rows_of([p for p in self._pending if p in primitives], self._value)
+            self._pending.clear()
+            self._value = tuple(np.concatenate([a, b]) for a, b in zip(self._value, new, strict=True))
+        return self._value
+
+
 #: A score's range ``(low, high)`` without asking the network (see ``select_offramp``).
 _Bounds = Callable[[], tuple[float, float]]
 #: An off-ramp candidate: (score bound, tie-break key, [(pid, waypoint index)], exact score, range).
@@ -197,8 +227,7 @@ class HeuristicMotionSpace:
         #: the primitives' ids, their ``(start, goal)`` configurations and their waypoints'
         #: bounding boxes (the off-ramp scan's index), and the ids of the primitives added since
         #: it was built (appended when it is next read)
-        self._ends: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self._ends_pending: list[int] = []
+        self._ends = _GrowingIndex(lambda pids, _old: self._end_rows(pids))
         #: the primitives' ends sorted by their first coordinate (the reuse lookup's bound):
         #: keys, and per key (insertion rank, pid, is-goal-end, the end's coordinates, the other
         #: end's); None: rebuild
@@ -209,8 +238,7 @@ class HeuristicMotionSpace:
         #: every primitive's waypoints stacked (rows, pids, each one's first row, each row's
         #: primitive slot): the nearest-waypoint index, rebuilt after a removal, extended by the
         #: primitives added since it was read (their ids pending)
-        self._stack: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
-        self._stack_pending: list[int] = []
+        self._stack = _GrowingIndex(self._stack_rows)
         #: ids of the primitives changed (or added) since the store last wrote them
         self._dirty: set[int] = set()
 
@@ -332,10 +360,8 @@ class HeuristicMotionSpace:
         self._tree = None
         if self._end_keys is not None:  # two more keys (rebuilding them sorts every end)
             self._add_end_keys(prim)
-        if self._stack is not None:
-            self._stack_pending.append(prim.pid)
-        if self._ends is not None:  # one more row, appended when the index is next read
-            self._ends_pending.append(prim.pid)
+        self._stack.added(prim.pid)
+        self._ends.added(prim.pid)
 
     def reinforce(self, prim: Primitive) -> None:
         """Prior update for one use of ``prim``: w(u) += exp(-alpha * length) on its nodes."""
@@ -359,11 +385,9 @@ class HeuristicMotionSpace:
                 self._through.pop(u, None)
                 self.weights.pop(u, None)
         self._tree = None
-        self._ends = None
-        self._ends_pending.clear()
+        self._ends.reset()
         self._end_keys = None
-        self._stack = None
-        self._stack_pending.clear()
+        self._stack.reset()
         return prim
 
     def clear(self) -> None:
@@ -426,16 +450,8 @@ class HeuristicMotionSpace:
         """The primitives' ids, their ``(start, goal)`` configurations and the bounding boxes of
         their waypoints (lows, highs), ``(n, 2, dim)`` each: built once, then extended by the
         primitives added since (one concatenation per read, not one per added primitive)."""
-        if self._ends is None:
-            self._ends_pending.clear()
-            self._ends = self._end_rows(list(self.primitives))
-        elif self._ends_pending:
-            new = self._end_rows([p for p in self._ends_pending if p in self.primitives])
-            self._ends_pending.clear()
-            old = self._ends
-            self._ends = (np.concatenate([old[0], new[0]]), np.concatenate([old[1], new[1]]),
-                          np.concatenate([old[2], new[2]]))
-        return self._ends
+        pids, ends, boxes = self._ends.get(self.primitives)
+        return pids, ends, boxes
 
     def _end_rows(self, pids: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         prims = [self.primitives[p] for p in pids]
@@ -627,18 +643,11 @@ class HeuristicMotionSpace:
     def _waypoint_stack(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The stacked waypoints ``(rows, pids, first row of each, slot of each row)``, in the
         order of :attr:`primitives` (built once, extended by the primitives added since)."""
-        if self._stack is None:
-            self._stack_pending.clear()
-            self._stack = self._stack_rows(list(self.primitives), 0, 0)
-        elif self._stack_pending:
-            rows, pids, firsts, owner = self._stack
-            new = self._stack_rows([p for p in self._stack_pending if p in self.primitives], len(rows), len(pids))
-            self._stack_pending.clear()
-            self._stack = (np.concatenate([rows, new[0]]), np.concatenate([pids, new[1]]),
-                           np.concatenate([firsts, new[2]]), np.concatenate([owner, new[3]]))
-        return self._stack
+        rows, pids, firsts, owner = self._stack.get(self.primitives)
+        return rows, pids, firsts, owner
 
-    def _stack_rows(self, pids: list[int], row0: int, slot0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _stack_rows(self, pids: list[int], old: tuple[np.ndarray, ...] | None) -> tuple[np.ndarray, ...]:
+        row0, slot0 = (0, 0) if old is None else (len(old[0]), len(old[1]))  # the rows they extend
         counts = np.array([len(self.primitives[p].waypoints) for p in pids], dtype=np.int64)
         firsts = (row0 + np.concatenate([[0], np.cumsum(counts)[:-1]])).astype(np.int64)
         rows = (np.concatenate([self.primitives[p].waypoints for p in pids]) if pids
