@@ -906,9 +906,9 @@ class AHMP(ob.Planner):
         ``connect_fallback_k`` nearest (the verdicts of the first try are kept)."""
         k = self.options.connect_k
         wide = self.options.connect_fallback_k
-        if wide is None or wide <= k:
-            return self._search(self._conn(s, False, qc), self._conn(g, True, qc), qc)
         starts, goals = self._conn(s, False, qc), self._conn(g, True, qc)
+        if wide is None or wide <= k:
+            return self._search(starts, goals, qc)
         if starts and goals:
             res = self._search(starts, goals, qc, narrow=True)
             if res.found or res.stopped or qc.stop():
