@@ -643,14 +643,14 @@ def summarize(result: BnMujocoResult) -> dict[str, Any]:
     cfg = result.config
     test = [r for r in result.legs if r["split"] == "test"]
     levels: dict[str, Any] = {}
-    for name, current in cfg.levels:
+    for lv, (name, current) in enumerate(cfg.levels):
         rows = [r for r in test if r["level"] == name]
         keys, by = _rates(rows, MJ_PLANNERS)
         rate = {p: np.array([by[p][k]["successes"] / by[p][k]["executions"] for k in keys]) for p in MJ_PLANNERS}
         length = {p: np.array([by[p][k]["length"] for k in keys]) for p in MJ_PLANNERS}
         pairs = {p: pair_means(keys, by[AHMP_BN], rate[p]) for p in MJ_PLANNERS}
         entry: dict[str, Any] = {"current_mps": current, "legs": len(keys), "pose_pairs": len(pairs[AHMP_BN]),
-                                 "executions_per_leg": cfg.level_executions([n for n, _ in cfg.levels].index(name)),
+                                 "executions_per_leg": cfg.level_executions(lv),
                                  "planners": {}, "paired": {}}
         for p in MJ_PLANNERS:
             entry["planners"][p] = {"success_rate": float(rate[p].mean()) if keys else math.nan,
